@@ -1,0 +1,74 @@
+"""Validation helpers shared by the public constructors (private)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from .exceptions import InvalidProblemError
+
+
+def frozen(a: np.ndarray) -> np.ndarray:
+    """Return ``a`` marked read-only, so that an immutable record stays immutable."""
+    a.flags.writeable = False
+    return a
+
+
+def vector(name: str, value, size: int | None = None) -> np.ndarray:
+    """A finite float vector of the given size, read-only."""
+    try:
+        a = np.array(value, dtype=float).reshape(-1) if np.ndim(value) <= 1 else None
+    except (TypeError, ValueError) as e:
+        raise InvalidProblemError(f"{name} must be a vector of numbers, got {value!r}") from e
+    if a is None:
+        raise InvalidProblemError(f"{name} must be a vector, got shape {np.shape(value)}")
+    if size is not None and a.size != size:
+        raise InvalidProblemError(f"{name} must have length {size}, got {a.size}")
+    if not np.all(np.isfinite(a)):
+        raise InvalidProblemError(f"{name} must be finite, got {a.tolist()}")
+    return frozen(a)
+
+
+def weights(name: str, value, size: int) -> np.ndarray:
+    """A nonnegative weight vector: a scalar is broadcast to ``size`` entries."""
+    a = np.broadcast_to(np.asarray(value, dtype=float), (size,)).copy() if np.ndim(value) == 0 else None
+    a = vector(name, value, size) if a is None else a
+    if not np.all(np.isfinite(a)) or np.any(a < 0):
+        raise InvalidProblemError(f"{name} must be finite and >= 0, got {a.tolist()}")
+    return frozen(a)
+
+
+def scalar(name: str, value, *, minimum: float | None = None, strict: bool = False) -> float:
+    """A finite float, optionally bounded below."""
+    try:
+        x = float(value)
+    except (TypeError, ValueError) as e:
+        raise InvalidProblemError(f"{name} must be a number, got {value!r}") from e
+    if not np.isfinite(x):
+        raise InvalidProblemError(f"{name} must be finite, got {x}")
+    if minimum is not None and (x <= minimum if strict else x < minimum):
+        op = ">" if strict else ">="
+        raise InvalidProblemError(f"{name} must be {op} {minimum}, got {x}")
+    return x
+
+
+def bounds(name: str, value, size: int) -> tuple[np.ndarray, np.ndarray] | None:
+    """A ``(lower, upper)`` pair of vectors with lower <= upper, or None."""
+    if value is None:
+        return None
+    if not isinstance(value, Sequence | np.ndarray) or len(value) != 2:
+        raise InvalidProblemError(f"{name} must be a (lower, upper) pair, got {value!r}")
+    lo = vector(
+        f"{name} lower", np.broadcast_to(value[0], (size,)) if np.ndim(value[0]) == 0 else value[0], size
+    )
+    hi = vector(
+        f"{name} upper", np.broadcast_to(value[1], (size,)) if np.ndim(value[1]) == 0 else value[1], size
+    )
+    bad = np.flatnonzero(lo > hi)
+    if bad.size:
+        i = int(bad[0])
+        raise InvalidProblemError(
+            f"{name}: lower limit above upper limit for joint {i + 1} ({lo[i]} > {hi[i]})"
+        )
+    return lo, hi

@@ -1,0 +1,72 @@
+"""The exceptions of redres: one hierarchy rooted in :class:`RedresError`."""
+
+from __future__ import annotations
+
+__all__ = [
+    "FileFormatError",
+    "InvalidOptionError",
+    "InvalidProblemError",
+    "PoseError",
+    "RedresError",
+    "SingularityError",
+    "UnknownPointError",
+]
+
+
+class RedresError(Exception):
+    """Base class of every error that redres raises on purpose."""
+
+
+class InvalidProblemError(RedresError, ValueError):
+    """A :class:`~redres.Problem` (or one of its parts) was given an invalid value."""
+
+
+class UnknownPointError(InvalidProblemError, KeyError):
+    """A named robot point that the robot does not have.
+
+    Attributes:
+        name: The point that was asked for.
+        available: The points the robot has.
+    """
+
+    def __init__(self, name: str, available: tuple[str, ...]):
+        self.name = name
+        self.available = tuple(available)
+        super().__init__(f"robot has no point {name!r}; choose one of: {', '.join(self.available)}")
+
+    def __str__(self) -> str:  # KeyError would quote the message otherwise
+        return self.args[0]
+
+
+class PoseError(InvalidProblemError):
+    """An initial pose that does not put the end effector on the task's start point.
+
+    Attributes:
+        distance: Distance between f(theta0) and x(t0) [task units].
+        tolerance: The tolerance it exceeded.
+    """
+
+    def __init__(self, message: str, distance: float, tolerance: float):
+        self.distance = float(distance)
+        self.tolerance = float(tolerance)
+        super().__init__(message)
+
+
+class SingularityError(RedresError):
+    """The task drives the arm through (or near) a kinematic singularity.
+
+    Attributes:
+        time: The first time [s] at which det(J Jᵀ) fell below the threshold.
+    """
+
+    def __init__(self, message: str, time: float | None = None):
+        self.time = time
+        super().__init__(message)
+
+
+class InvalidOptionError(RedresError, ValueError):
+    """A solver or search option with an invalid value or an unknown name."""
+
+
+class FileFormatError(RedresError, ValueError):
+    """A file that is not a redres file of the expected kind and version."""

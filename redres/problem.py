@@ -1,0 +1,329 @@
+"""The Problem: an immutable, validated record of the paper's formulation (Section 2–3)."""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import TYPE_CHECKING, Any, Literal
+
+import casadi as ca
+import numpy as np
+
+from . import _checks
+from .exceptions import InvalidProblemError, PoseError
+from .obstacles import SphereObstacle
+from .robots import Robot
+from .tasks import Task
+
+if TYPE_CHECKING:
+    from .model import Model
+
+__all__ = ["BOUNDARY_CONDITIONS", "Problem", "inverse_manipulability"]
+
+BOUNDARY_CONDITIONS = ("periodic", "natural")
+
+
+def inverse_manipulability(robot: Robot, theta: ca.SX) -> ca.SX:
+    r"""The paper's pose cost (eq. 37): :math:`p(\theta) = 1/\sqrt{\det(J J^T)}`."""
+    J = robot.jacobian(theta)
+    return 1.0 / ca.sqrt(ca.det(J @ J.T))
+
+
+@dataclass(frozen=True, eq=False)
+class Problem:
+    r"""Everything the global redundancy-resolution problem needs (eqs. 11–15, 25, 28).
+
+    The cost is :math:`Q^* = D + \int_{t_0}^{t_f} G^*\,dt` with
+
+    .. math:: G^* = \tfrac12 g^T W g + k_h p(\theta) + \tfrac12 \textstyle\sum_i K_{t,i}
+              \max(0, (A g - b)_i)^2,\qquad
+              \dot\theta_{n+1} = \textstyle\sum_i \phi_i \max(0, r_i(\theta))^2,
+
+    and :math:`D = \tfrac12 \Delta\theta^T K_f \Delta\theta + \tfrac12 k_f \Delta\theta_{n+1}^2`
+    (periodic) or :math:`D = \tfrac12 k_f \Delta\theta_{n+1}^2` (natural), where
+    :math:`\Delta` is the change from :math:`t_0` to :math:`t_f`.
+
+    Args:
+        robot: The manipulator (:class:`~redres.PlanarArm`, ...).
+        task: The end-effector path; its dimension m must equal the robot's and be < n.
+        theta0: Initial pose θ(t₀) [rad], shape (n,). Within ``pose_tolerance`` of the task's
+            start it is projected onto Γ(x(t₀)) by minimum-norm Newton steps; the Problem keeps
+            the projected value (``theta0_given`` keeps the value given).
+        t0: Start time [s].
+        tf: Final time [s], > t0.
+        N: Number of control intervals (piecewise-constant u), >= 1.
+        velocity_weight: W, symmetric positive definite, shape (n, n) (or (n,) for a diagonal).
+        pose_weight: k_h >= 0.
+        pose_cost: p(θ): a callable ``(robot, theta_sx) -> SX`` or a CasADi Function of θ;
+            None means inverse manipulability (eq. 37).
+        joint_limits: ``(lower, upper)`` [rad], shape (n,) each; None takes the robot's.
+        velocity_limits: ``(lower, upper)`` [rad/s]; None takes the robot's.
+        obstacles: Obstacles, each against a named robot point.
+        state_penalty_weights: φᵢ >= 0 of eq. 12, scalar or one per state constraint
+            (upper joint limits, lower joint limits, then obstacles).
+        velocity_penalty_weights: diag(K_t) >= 0 of eq. 15, scalar or shape (2n,)
+            (upper rate limits, then lower).
+        periodic_weights: diag(K_f) >= 0 of eq. 25, scalar or shape (n,).
+        state_terminal_weight: k_f >= 0 of eq. 28.
+        boundary: ``"periodic"`` (Table 1, the default) or ``"natural"``.
+        substeps: RK4 steps per control interval of the integrator (default 1: measured, the
+            cost of the paper's example changes by < 1e-6 relative from 1 to 2 substeps).
+        pose_tolerance: Largest accepted |f(θ0) − x(t0)| before projection [length units].
+    """
+
+    robot: Robot
+    task: Task
+    theta0: Sequence[float]
+    t0: float = 0.0
+    tf: float = 1.0
+    N: int = 100
+    velocity_weight: Any = None
+    pose_weight: float = 1.0
+    pose_cost: Callable | ca.Function | None = None
+    joint_limits: Any = None
+    velocity_limits: Any = None
+    obstacles: tuple[SphereObstacle, ...] = ()
+    state_penalty_weights: Any = 100.0
+    velocity_penalty_weights: Any = 100.0
+    periodic_weights: Any = 1000.0
+    state_terminal_weight: float = 1000.0
+    boundary: Literal["periodic", "natural"] = "periodic"
+    substeps: int = 1
+    pose_tolerance: float = 1e-2
+    theta0_given: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self):
+        set_ = object.__setattr__
+        if not isinstance(self.robot, Robot):
+            raise InvalidProblemError(f"robot must be a redres Robot, got {type(self.robot).__name__}")
+        if not isinstance(self.task, Task):
+            raise InvalidProblemError(f"task must be a redres Task, got {type(self.task).__name__}")
+        n, m = self.robot.n, self.task.dim
+        if m != self.robot.dim:
+            raise InvalidProblemError(
+                f"task dimension {m} does not match the robot's end effector dimension {self.robot.dim}"
+            )
+        if m >= n:
+            raise InvalidProblemError(f"the robot must be redundant: n = {n} joints for an m = {m} task")
+        set_(self, "t0", _checks.scalar("t0", self.t0))
+        set_(self, "tf", _checks.scalar("tf", self.tf))
+        if self.tf <= self.t0:
+            raise InvalidProblemError(f"tf must be > t0, got t0 = {self.t0}, tf = {self.tf}")
+        if isinstance(self.N, bool) or not isinstance(self.N, (int, np.integer)) or self.N < 1:
+            raise InvalidProblemError(f"N must be an integer >= 1, got {self.N!r}")
+        set_(self, "N", int(self.N))
+        if (
+            isinstance(self.substeps, bool)
+            or not isinstance(self.substeps, (int, np.integer))
+            or self.substeps < 1
+        ):
+            raise InvalidProblemError(f"substeps must be an integer >= 1, got {self.substeps!r}")
+        set_(self, "substeps", int(self.substeps))
+        set_(self, "velocity_weight", _weight_matrix(self.velocity_weight, n))
+        set_(self, "pose_weight", _checks.scalar("pose_weight (k_h)", self.pose_weight, minimum=0))
+        set_(self, "pose_cost", self._pose_cost_function())
+        jl = self.robot.joint_limits if self.joint_limits is None else self.joint_limits
+        vl = self.robot.velocity_limits if self.velocity_limits is None else self.velocity_limits
+        set_(self, "joint_limits", _checks.bounds("joint_limits", jl, n))
+        set_(self, "velocity_limits", _checks.bounds("velocity_limits", vl, n))
+        obstacles = tuple(self.obstacles)
+        for ob in obstacles:
+            if not isinstance(ob, SphereObstacle):
+                raise InvalidProblemError(f"obstacles must be SphereObstacle, got {type(ob).__name__}")
+            ob.check(self.robot)
+        set_(self, "obstacles", obstacles)
+        set_(
+            self,
+            "state_penalty_weights",
+            _checks.weights(
+                "state_penalty_weights (phi)", self.state_penalty_weights, len(self.state_constraint_names)
+            ),
+        )
+        set_(
+            self,
+            "velocity_penalty_weights",
+            _checks.weights(
+                "velocity_penalty_weights (K_t)",
+                self.velocity_penalty_weights,
+                2 * n if self.velocity_limits is not None else 0,
+            ),
+        )
+        set_(self, "periodic_weights", _checks.weights("periodic_weights (K_f)", self.periodic_weights, n))
+        set_(
+            self,
+            "state_terminal_weight",
+            _checks.scalar("state_terminal_weight (k_f)", self.state_terminal_weight, minimum=0),
+        )
+        if self.boundary not in BOUNDARY_CONDITIONS:
+            raise InvalidProblemError(
+                f"unknown boundary {self.boundary!r}; choose one of: {', '.join(BOUNDARY_CONDITIONS)}"
+            )
+        set_(self, "pose_tolerance", _checks.scalar("pose_tolerance", self.pose_tolerance, minimum=0))
+        if self.boundary == "periodic":
+            gap = np.linalg.norm(self.task.position(self.tf) - self.task.position(self.t0))
+            if gap > 1e-9 * max(1.0, np.abs(self.task.position(self.t0)).max()):
+                raise InvalidProblemError(
+                    f"periodic boundary conditions need a closed task: |x(tf) - x(t0)| = {gap:.3g}; "
+                    "make tf - t0 a period of the task or use boundary='natural'"
+                )
+        given = _checks.vector("theta0", self.theta0, n)
+        set_(self, "theta0_given", given)
+        set_(self, "theta0", _checks.frozen(self._project(given)))
+
+    # -- derived ----------------------------------------------------------------
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return self.robot.n
+
+    @property
+    def m(self) -> int:
+        """Task dimension."""
+        return self.task.dim
+
+    @property
+    def h(self) -> float:
+        """Length of one control interval [s]."""
+        return (self.tf - self.t0) / self.N
+
+    @property
+    def t(self) -> np.ndarray:
+        """The grid t₀ ... t_f, shape (N+1,)."""
+        return np.linspace(self.t0, self.tf, self.N + 1)
+
+    @property
+    def state_constraint_names(self) -> tuple[str, ...]:
+        """Names of the state constraints rᵢ(θ) <= 0, in the order of φ (eqs. 6–8)."""
+        names: list[str] = []
+        if self.joint_limits is not None:
+            names += [f"theta{i + 1} upper" for i in range(self.n)]
+            names += [f"theta{i + 1} lower" for i in range(self.n)]
+        return tuple(names + [ob.name for ob in self.obstacles])
+
+    @property
+    def has_state_penalty(self) -> bool:
+        """Whether θ_{n+1} can grow (some φᵢ > 0)."""
+        return bool(np.any(self.state_penalty_weights > 0))
+
+    @property
+    def has_velocity_penalty(self) -> bool:
+        """Whether the velocity-limit penalty of eq. 15 is on (some K_t > 0)."""
+        return bool(np.any(self.velocity_penalty_weights > 0))
+
+    # paper symbols, read-only
+    W = property(lambda self: self.velocity_weight, doc="W, the velocity weight (n, n).")
+    k_h = property(lambda self: self.pose_weight, doc="k_h, the pose-cost weight.")
+    phi = property(lambda self: self.state_penalty_weights, doc="φ, the state penalty weights.")
+    K_t = property(lambda self: self.velocity_penalty_weights, doc="diag(K_t), shape (2n,).")
+    K_f = property(lambda self: self.periodic_weights, doc="diag(K_f), shape (n,).")
+    k_f = property(lambda self: self.state_terminal_weight, doc="k_f of eq. 28.")
+
+    @cached_property
+    def model(self) -> Model:
+        """The symbolic model, built once on first use and kept."""
+        from .model import Model
+
+        return Model(self)
+
+    def replace(self, **changes) -> Problem:
+        """A new Problem with some fields changed (validated again; ``theta0`` projected again)."""
+        if "theta0" not in changes:
+            changes["theta0"] = self.theta0_given
+        bad = set(changes) - {f.name for f in dataclasses.fields(self) if f.init}
+        if bad:
+            raise InvalidProblemError(f"Problem has no field(s) {sorted(bad)}")
+        return dataclasses.replace(self, **changes)
+
+    def describe(self) -> dict:
+        """A JSON-able summary of the problem's numbers (for reports and saved files)."""
+        lim = lambda b: None if b is None else [b[0].tolist(), b[1].tolist()]
+        return {
+            "robot": repr(self.robot),
+            "task": repr(self.task),
+            "n": self.n,
+            "m": self.m,
+            "t0": self.t0,
+            "tf": self.tf,
+            "N": self.N,
+            "theta0": self.theta0.tolist(),
+            "velocity_weight": self.velocity_weight.tolist(),
+            "pose_weight": self.pose_weight,
+            "joint_limits": lim(self.joint_limits),
+            "velocity_limits": lim(self.velocity_limits),
+            "obstacles": [repr(o) for o in self.obstacles],
+            "state_penalty_weights": self.state_penalty_weights.tolist(),
+            "velocity_penalty_weights": self.velocity_penalty_weights.tolist(),
+            "periodic_weights": self.periodic_weights.tolist(),
+            "state_terminal_weight": self.state_terminal_weight,
+            "boundary": self.boundary,
+            "substeps": self.substeps,
+        }
+
+    # -- helpers ----------------------------------------------------------------
+    def _pose_cost_function(self) -> ca.Function:
+        th = ca.SX.sym("theta", self.robot.n)
+        pc = self.pose_cost
+        if isinstance(pc, ca.Function):
+            if pc.n_in() != 1 or pc.size1_in(0) != self.robot.n or pc.numel_out(0) != 1:
+                raise InvalidProblemError("pose_cost Function must map theta (n,) to a scalar")
+            return pc
+        fn = inverse_manipulability if pc is None else pc
+        if not callable(fn):
+            raise InvalidProblemError(f"pose_cost must be callable or a casadi Function, got {pc!r}")
+        expr = fn(self.robot, th)
+        if not isinstance(expr, (ca.SX, ca.MX, ca.DM, float, int)) or ca.SX(expr).numel() != 1:
+            raise InvalidProblemError("pose_cost(robot, theta) must return a scalar CasADi expression")
+        return ca.Function("p", [th], [expr], ["theta"], ["p"])
+
+    def _project(self, theta: np.ndarray) -> np.ndarray:
+        """Minimum-norm Newton projection of θ onto Γ(x(t₀))."""
+        x0 = self.task.position(self.t0)
+        err = x0 - self.robot.forward_kinematics(theta)
+        dist = float(np.linalg.norm(err))
+        if dist > self.pose_tolerance:
+            raise PoseError(
+                f"theta0 puts the end effector {dist:.4g} from the task start x(t0) = {x0.tolist()} "
+                f"(tolerance {self.pose_tolerance}); choose a pose on the self-motion manifold "
+                "(redres.SelfMotionManifold) or raise pose_tolerance",
+                dist,
+                self.pose_tolerance,
+            )
+        th = theta.copy()
+        for _ in range(50):
+            err = x0 - self.robot.forward_kinematics(th)
+            if np.linalg.norm(err) < 1e-13:
+                break
+            th = th + np.linalg.lstsq(self.robot.jacobian(th), err, rcond=None)[0]
+        if np.linalg.norm(x0 - self.robot.forward_kinematics(th)) > 1e-10:
+            raise PoseError(
+                "could not project theta0 onto the self-motion manifold (singular pose?)",
+                dist,
+                self.pose_tolerance,
+            )
+        return th
+
+    def __repr__(self) -> str:
+        return (
+            f"Problem(robot={self.robot!r}, task={self.task!r}, N={self.N}, "
+            f"boundary={self.boundary!r}, theta0={np.round(self.theta0, 4).tolist()})"
+        )
+
+
+def _weight_matrix(value, n: int) -> np.ndarray:
+    if value is None:
+        return _checks.frozen(np.eye(n))
+    a = np.asarray(value, dtype=float)
+    if a.ndim == 1:
+        a = np.diag(_checks.vector("velocity_weight", a, n))
+    if a.shape != (n, n):
+        raise InvalidProblemError(f"velocity_weight (W) must be {n}x{n}, got shape {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise InvalidProblemError("velocity_weight (W) must be finite")
+    if not np.allclose(a, a.T, atol=1e-12):
+        raise InvalidProblemError("velocity_weight (W) must be symmetric")
+    low = np.linalg.eigvalsh(a).min()
+    if low <= 0:
+        raise InvalidProblemError(f"velocity_weight (W) must be positive definite; min eigenvalue {low:.3g}")
+    return _checks.frozen(a.copy())

@@ -1,0 +1,165 @@
+"""Robots: kinematics only, as CasADi functions of the joint angles.
+
+A :class:`Robot` knows its joint count ``n``, optional default joint and joint-velocity
+limits, and the positions of *named points* (every joint origin and the end effector) as a
+CasADi :class:`~casadi.Function` of θ. Calling it on a CasADi ``SX`` symbol gives the symbolic
+expressions the :class:`~redres.Model` is built from; calling it on numbers gives numbers.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import casadi as ca
+import numpy as np
+
+from . import _checks
+from .exceptions import InvalidProblemError, UnknownPointError
+
+__all__ = ["PlanarArm", "Robot"]
+
+
+class Robot:
+    """A kinematic chain with named points.
+
+    Args:
+        points: A CasADi Function of θ (shape (n,)) with one output per named point, each
+            a position of shape (dim,); its output names are the point names. One of them
+            must be ``end_effector``.
+        end_effector: The name of the point the task drives.
+        joint_limits: Default ``(lower, upper)`` joint limits [rad], each shape (n,), or None.
+        velocity_limits: Default ``(lower, upper)`` joint-velocity limits [rad/s], or None.
+        aliases: Extra names for points, ``{alias: point_name}``.
+        name: A label for reports.
+    """
+
+    def __init__(
+        self,
+        points: ca.Function,
+        end_effector: str,
+        joint_limits=None,
+        velocity_limits=None,
+        aliases: dict[str, str] | None = None,
+        name: str = "robot",
+    ):
+        if points.n_in() != 1:
+            raise InvalidProblemError(f"points must take one input (theta), takes {points.n_in()}")
+        self.n = int(points.size1_in(0))
+        self._points = points
+        self._names = tuple(points.name_out())
+        self._aliases = dict(aliases or {})
+        for _alias, target in self._aliases.items():
+            if target not in self._names:
+                raise UnknownPointError(target, self._names)
+        if end_effector not in self._names:
+            raise UnknownPointError(end_effector, self._names)
+        self.end_effector = end_effector
+        self.dim = int(points.size1_out(self._names.index(end_effector)))
+        self.joint_limits = _checks.bounds("joint_limits", joint_limits, self.n)
+        self.velocity_limits = _checks.bounds("velocity_limits", velocity_limits, self.n)
+        self.name = name
+
+    @property
+    def point_names(self) -> tuple[str, ...]:
+        """Every name a point can be asked by, aliases included."""
+        return self._names + tuple(self._aliases)
+
+    def _index(self, name: str) -> int:
+        name = self._aliases.get(name, name)
+        if name not in self._names:
+            raise UnknownPointError(name, self.point_names)
+        return self._names.index(name)
+
+    def point(self, name: str, theta):
+        """Position of a named point.
+
+        Args:
+            name: A name in :attr:`point_names`.
+            theta: Joint angles [rad], shape (n,): numbers or a CasADi symbol.
+
+        Returns:
+            The position, shape (dim,): a numpy array for numeric input, else a CasADi expression.
+        """
+        k = self._index(name)
+        out = self._points(theta)
+        out = out[k] if isinstance(out, (tuple, list)) else out
+        return _numeric(out, theta)
+
+    def points(self, theta) -> dict[str, np.ndarray]:
+        """Positions of every named point (aliases excluded), ``{name: (dim,)}``."""
+        out = self._points(theta)
+        out = out if isinstance(out, (tuple, list)) else [out]
+        return {nm: _numeric(p, theta) for nm, p in zip(self._names, out, strict=True)}
+
+    def forward_kinematics(self, theta):
+        """End-effector position f(θ), shape (dim,) (eq. 2)."""
+        return self.point(self.end_effector, theta)
+
+    def jacobian(self, theta, point: str | None = None):
+        """Jacobian ∂p/∂θ of a point (the end effector by default), shape (dim, n) (eq. 3)."""
+        th = ca.SX.sym("theta", self.n)
+        p = self.point(point or self.end_effector, th)
+        J = ca.Function("J", [th], [ca.jacobian(p, th)])(theta)
+        return _numeric(J, theta, matrix=True)
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}(name={self.name!r}, n={self.n}, dim={self.dim})"
+
+
+def _numeric(value, theta, matrix: bool = False):
+    if isinstance(theta, (ca.SX, ca.MX)):
+        return value
+    a = np.array(value, dtype=float)
+    return a if matrix else a.reshape(-1)
+
+
+class PlanarArm(Robot):
+    r"""A planar serial arm of revolute joints with relative joint angles.
+
+    The origin of joint ``i`` is the point ``joint{i}`` (``joint1`` is the base); the end of
+    link ``i`` is also called ``link{i}_end`` (so ``link{i}_end`` is ``joint{i+1}`` and the end
+    of the last link is ``ee``). With absolute link angles :math:`\varphi_i = \sum_{j\le i}\theta_j`,
+
+    .. math:: p_i = b + \sum_{j \le i} l_j\,[\cos\varphi_j,\ \sin\varphi_j]^T.
+
+    Args:
+        link_lengths: Link lengths [length units], shape (n,), n >= 2, each > 0.
+        base: Position of the base (joint 1) in the plane, shape (2,).
+        joint_limits: Default ``(lower, upper)`` joint limits [rad], or None.
+        velocity_limits: Default ``(lower, upper)`` joint-velocity limits [rad/s], or None.
+        name: A label for reports.
+    """
+
+    def __init__(
+        self,
+        link_lengths: Sequence[float],
+        base: Sequence[float] = (0.0, 0.0),
+        joint_limits=None,
+        velocity_limits=None,
+        name: str = "planar arm",
+    ):
+        lengths = _checks.vector("link_lengths", link_lengths)
+        if lengths.size < 2:
+            raise InvalidProblemError(f"a planar arm needs at least 2 links, got {lengths.size}")
+        if np.any(lengths <= 0):
+            raise InvalidProblemError(f"link_lengths must all be > 0, got {lengths.tolist()}")
+        self.link_lengths = lengths
+        self.base = _checks.vector("base", base, 2)
+        n = lengths.size
+        th = ca.SX.sym("theta", n)
+        phi = ca.cumsum(th)
+        pts = [ca.SX(self.base)]
+        for i in range(n):
+            pts.append(pts[-1] + lengths[i] * ca.vertcat(ca.cos(phi[i]), ca.sin(phi[i])))
+        names = [f"joint{i + 1}" for i in range(n)] + ["ee"]
+        fun = ca.Function("planar_points", [th], pts, ["theta"], names)
+        aliases = {f"link{i + 1}_end": names[i + 1] for i in range(n)}
+        super().__init__(fun, "ee", joint_limits, velocity_limits, aliases, name)
+
+    @property
+    def reach(self) -> float:
+        """The largest distance of the end effector from the base [length units]."""
+        return float(self.link_lengths.sum())
+
+    def __repr__(self) -> str:
+        return f"PlanarArm(link_lengths={self.link_lengths.tolist()})"

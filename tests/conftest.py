@@ -1,0 +1,35 @@
+"""Shared problem factories: each paper variant is built (and its model compiled) once."""
+
+import numpy as np
+import pytest
+
+import redres as rr
+
+
+@pytest.fixture(scope="session")
+def paper_free():
+    """The paper's example without inequality constraints (Fig. 1)."""
+    return rr.examples.paper_problem(constraints=False)
+
+
+@pytest.fixture(scope="session")
+def paper_con():
+    """The paper's example with the inequality constraints (Fig. 2)."""
+    return rr.examples.paper_problem(constraints=True)
+
+
+@pytest.fixture(params=[False, True], ids=["free", "constrained"], scope="session")
+def paper(request, paper_free, paper_con):
+    """Both paper variants."""
+    return paper_con if request.param else paper_free
+
+
+def fd_jacobian(f, x, eps=1e-6):
+    """Central finite-difference Jacobian of a numpy function f: R^n -> R^k, shape (k, n)."""
+    x = np.asarray(x, float)
+    cols = []
+    for i in range(x.size):
+        e = np.zeros_like(x)
+        e[i] = eps
+        cols.append((np.atleast_1d(f(x + e)) - np.atleast_1d(f(x - e))) / (2 * eps))
+    return np.stack(cols, axis=-1)

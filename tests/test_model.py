@@ -1,0 +1,142 @@
+"""The model's Functions against independent hand formulas and finite differences."""
+
+import numpy as np
+import pytest
+from conftest import fd_jacobian
+
+import redres as rr
+
+
+def _f(fun, *args):
+    return np.array(fun(*args), dtype=float)
+
+
+def test_null_space_identities(paper_con):
+    m = paper_con.model
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        th = rng.uniform(-2, 2, 3)
+        J, Jp, Z = _f(m.jacobian, th), _f(m.pinv, th), _f(m.Z, th)
+        np.testing.assert_allclose(J @ (np.eye(3) - Jp @ J), 0, atol=1e-12)
+        np.testing.assert_allclose(J @ Z.T, 0, atol=1e-12)
+        np.testing.assert_allclose(Z @ Z.T, np.eye(1), atol=1e-12)
+        np.testing.assert_allclose(Jp, np.linalg.pinv(J), atol=1e-10)
+
+
+def test_null_space_basis_for_two_degrees_of_redundancy():
+    arm = rr.PlanarArm([1.0, 0.9, 0.8, 0.7])
+    task = rr.Circle((1.5, 0.5), 0.3)
+    th = np.array([0.2, 0.5, -0.4, 0.6])
+    x0 = arm.forward_kinematics(th)
+    task = rr.Circle(x0 - [0.3, 0.0], 0.3)
+    p = rr.Problem(arm, task, theta0=th, N=10)
+    Z = _f(p.model.Z, th)
+    assert Z.shape == (2, 4)
+    np.testing.assert_allclose(Z @ Z.T, np.eye(2), atol=1e-12)
+    np.testing.assert_allclose(arm.jacobian(th) @ Z.T, 0, atol=1e-12)
+
+
+def _hand_costate_rate_and_dHdu(pb, th, u, psi, psie, t):
+    """Eqs. (19) and (21) coded by hand, with the 2φᵢ that eq. 19 drops; derivatives of g, p and r
+    by central finite differences, so nothing here comes from CasADi's autodiff."""
+    m = pb.model
+    n = pb.n
+    g = lambda q: _f(m.g, q, u, t).ravel()
+    p = lambda q: float(m.G(q, np.zeros(n), t)[1][1]) / pb.k_h  # the pose term of G*, divided by k_h
+    r = lambda q: _f(m.r, q).ravel()
+    W, A = pb.W, np.vstack([np.eye(n), -np.eye(n)])
+    b = np.concatenate([pb.velocity_limits[1], -pb.velocity_limits[0]])
+    gv = g(th)
+    Hv = np.diag((A @ gv - b > 0).astype(float))
+    Kt = np.diag(pb.K_t)
+    dg = fd_jacobian(g, th)
+    rv, dr = r(th), fd_jacobian(r, th)
+    penalty = sum(2 * pb.phi[i] * rv[i] * dr[i] * (rv[i] > 0) for i in range(rv.size))
+    psi_dot = (
+        -dg.T @ (W @ gv + psi + A.T @ Kt.T @ Hv.T @ (A @ gv - b))
+        - pb.k_h * fd_jacobian(p, th).ravel()
+        - psie * penalty
+    )
+    J, Jp = _f(m.jacobian, th), _f(m.pinv, th)
+    dHdu = (np.eye(n) - Jp @ J) @ ((W + A.T @ Kt.T @ Hv.T @ A) @ gv - A.T @ Kt.T @ Hv.T @ b + psi)
+    return psi_dot, dHdu, rv, A @ gv - b
+
+
+def test_autodiff_costates_equal_the_corrected_eqs_19_and_21(paper_con):
+    pb = paper_con
+    rng = np.random.default_rng(1)
+    active_state = active_rate = 0
+    for _ in range(30):
+        # poses near and beyond the limits and the obstacle, controls that break the rate limits
+        th = rng.uniform(-2.4, 2.4, 3)
+        u, psi = rng.normal(0, 3, 3), rng.normal(0, 5, 3)
+        psie, t = rng.uniform(0.5, 5), rng.uniform(0, 1)
+        hand_rate, hand_dHdu, rv, ex = _hand_costate_rate_and_dHdu(pb, th, u, psi, psie, t)
+        rate, rate_e = pb.model.costate_rate(th, 0.0, u, psi, psie, t)
+        np.testing.assert_allclose(np.array(rate).ravel(), hand_rate, rtol=1e-6, atol=1e-5)
+        assert float(rate_e) == 0.0  # eq. 20
+        np.testing.assert_allclose(
+            np.array(pb.model.dHdu(th, u, psi, psie, t)).ravel(), hand_dHdu, rtol=1e-9, atol=1e-9
+        )
+        active_state += bool(np.any(rv > 0))
+        active_rate += bool(np.any(ex > 0))
+    assert active_state >= 10 and active_rate >= 10  # the penalty branches were exercised
+
+
+def test_eq_19_as_printed_misses_the_factor_two(paper_con):
+    """The paper's eq. 19 (without 2φᵢ) differs from the true derivative where a constraint is active."""
+    pb = paper_con
+    th = np.array([1.9, 0.3, -0.2])  # joint 1 beyond its upper limit 1.7
+    u, psi, psie = np.zeros(3), np.zeros(3), 1.0
+    rate = np.array(pb.model.costate_rate(th, 0.0, u, psi, psie, 0.3)[0]).ravel()
+    hand, *_ = _hand_costate_rate_and_dHdu(pb, th, u, psi, psie, 0.3)
+    r1 = th[0] - 1.7
+    printed = (
+        hand
+        + psie * 2 * pb.phi[0] * r1 * np.array([1.0, 0, 0])
+        - psie * pb.phi[0] * r1 * np.array([1.0, 0, 0])
+    )
+    np.testing.assert_allclose(rate, hand, atol=1e-5)
+    assert abs(printed[0] - rate[0]) == pytest.approx(pb.phi[0] * r1, rel=1e-6)
+
+
+def test_running_cost_terms_are_eq_15(paper_con):
+    pb = paper_con
+    th, u, t = np.array([-1.5, 1.9, 1.3]), np.array([3.0, -4.0, 1.0]), 0.2
+    G, terms = pb.model.G(th, u, t)
+    g = np.array(pb.model.g(th, u, t)).ravel()
+    J = pb.robot.jacobian(th)
+    excess = np.concatenate([g - 2.0, -2.0 - g])
+    expected = [
+        0.5 * g @ g,
+        1 / np.sqrt(np.linalg.det(J @ J.T)),
+        0.5 * 100 * np.sum(np.maximum(excess, 0) ** 2),
+    ]
+    np.testing.assert_allclose(np.array(terms).ravel(), expected, rtol=1e-12)
+    assert float(G) == pytest.approx(sum(expected), rel=1e-12)
+    # the joint rate tracks the task: J g = ẋ
+    np.testing.assert_allclose(J @ g, pb.task.velocity(t), atol=1e-12)
+
+
+def test_terminal_cost_is_eqs_25_and_28(paper_con, paper_free):
+    thf, th0 = np.array([0.1, 0.2, 0.3]), np.array([0.0, 0.1, 0.1])
+    D, _terms = paper_con.model.D(thf, 0.05, th0, 0.0)
+    assert float(D) == pytest.approx(0.5 * 1000 * np.sum((thf - th0) ** 2) + 0.5 * 1000 * 0.05**2)
+    nat = paper_con.replace(boundary="natural")
+    assert float(nat.model.D(thf, 0.05, th0, 0.0)[0]) == pytest.approx(0.5 * 1000 * 0.05**2)
+
+
+def test_discrete_adjoint_gradient_equals_finite_differences(paper):
+    rng = np.random.default_rng(3)
+    U = rng.normal(0, 1, (paper.N, 3))
+    Q, dQdU, _lam, dQdth0, *_ = paper.model.gradient(paper.theta0, U)
+    f = lambda v: paper.model.cost(paper.theta0, v.reshape(U.shape))[0]
+    idx = rng.choice(U.size, 12, replace=False)
+    for i in idx:
+        e = np.zeros(U.size)
+        e[i] = 1e-5
+        fd = (f(U.ravel() + e) - f(U.ravel() - e)) / 2e-5
+        assert dQdU.ravel()[i] == pytest.approx(fd, rel=1e-6, abs=1e-6 * abs(Q) * 1e-3)
+    # the gradient with respect to θ(t₀) (D depends on it too)
+    g0 = fd_jacobian(lambda q: paper.model.cost(q, U)[0], paper.theta0, eps=1e-6).ravel()
+    np.testing.assert_allclose(dQdth0, g0, rtol=1e-5)

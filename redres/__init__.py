@@ -1,6 +1,7 @@
 """redres: global resolution of kinematic redundancy as an optimal-control problem."""
 
 from . import examples
+from .direct import DirectNLP, build_direct, solve_direct
 from .exceptions import (
     FileFormatError,
     InvalidOptionError,
@@ -14,6 +15,7 @@ from .model import Model
 from .obstacles import CircleObstacle, SphereObstacle
 from .problem import Problem, inverse_manipulability
 from .robots import PlanarArm, Robot
+from .solution import Solution
 from .tasks import Circle, Task
 
 __version__ = "0.1.0"
@@ -21,6 +23,7 @@ __version__ = "0.1.0"
 __all__ = [
     "Circle",
     "CircleObstacle",
+    "DirectNLP",
     "FileFormatError",
     "InvalidOptionError",
     "InvalidProblemError",
@@ -31,10 +34,13 @@ __all__ = [
     "RedresError",
     "Robot",
     "SingularityError",
+    "Solution",
     "SphereObstacle",
     "Task",
     "UnknownPointError",
     "__version__",
+    "build_direct",
     "examples",
     "inverse_manipulability",
+    "solve_direct",
 ]

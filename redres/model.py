@@ -18,10 +18,19 @@ Function              meaning                                                   
 ``costate_rate``      −∂𝓗/∂θ and −∂𝓗/∂θ_{n+1} by autodiff                          19–20
 ``dHdu``              ∂𝓗/∂u                                                        21
 ``Z``                 orthonormal null-space basis of J, shape (n−m, n)           23
+``project``           P(θ)u = (I − J⁺J)u, the control's null-space part            11
 ``step``              RK4 over one interval of (θ, θ_{n+1}, running cost)         —
 ``costate_step``      RK4 of (θ, ψ) backward over one interval                    17, 19
 ``adjoint_step``      discrete costate recursion of ``step`` (its exact adjoint)   —
+``sample_constraints``  r and A g − b at sample instants inside one interval         —
 ====================  ==========================================================  =======
+
+**Discrete controls.** On interval k the control is the constant ``ū_k = P(θ_k) u_k``: u_k
+projected on the null space of J at the interval's start node. The paper's dynamics (eq. 11)
+project u anyway at every instant; projecting once per interval removes the components of
+u_k along the rows of J(θ_k), which would otherwise leak into the motion inside the interval
+(as J turns) and make the discrete problem ill-posed: solvers exploited them to break velocity
+limits between nodes. Only ū_k matters, and every Solution stores ū.
 
 ``max(0, r)²`` is the paper's ``r² H(r)`` with the Heaviside step H (eq. 13); it is C¹, so
 autodiff of it is exact everywhere.
@@ -87,6 +96,7 @@ class Model:
         self.pinv = ca.Function("pinv", [th], [Jp], ["theta"], ["J_pinv"])
         self.manipulability = ca.Function("manipulability", [th], [ca.det(JJt)], ["theta"], ["det_JJt"])
         self.g = ca.Function("g", [th, u, t], [g], ["theta", "u", "t"], ["g"])
+        self.project = ca.Function("project", [th, u], [P @ u], ["theta", "u"], ["u_null"])
         self.r = ca.Function("r", [th], [r], ["theta"], ["r"])
         self.g_e = ca.Function("g_e", [th], [ge], ["theta"], ["g_e"])
         self.rate_excess = ca.Function("rate_excess", [th, u, t], [excess], ["theta", "u", "t"], ["excess"])
@@ -107,7 +117,7 @@ class Model:
         self.step = self._step(th, te, u, t, g, ge, terms)
         self.costate_step = self._costate_step(th, u, psi, psie, t, g)
         self.adjoint_step = self._adjoint_step()
-        self.sample = self._sampler(th, u, t, g)
+        self.sample_constraints = self._sampler(th, u, t, g)
         self._rollout = self.step.mapaccum("rollout", pb.N, 2)
         self._backward = self.adjoint_step.mapaccum("adjoint", pb.N, 2)
 
@@ -149,7 +159,8 @@ class Model:
         pb = self.problem
         z = ca.vertcat(th, te, ca.SX.sym("c", 3))
         rhs = ca.Function("rhs", [z, u, t], [ca.vertcat(g, ge, terms)])
-        z1 = _rk4(lambda z_, t_: rhs(z_, u, t_), ca.vertcat(th, te, ca.SX.zeros(3)), t, pb.h, pb.substeps)
+        ub = self.project(th, u)  # the interval's control, in the null space of J(θ_k)
+        z1 = _rk4(lambda z_, t_: rhs(z_, ub, t_), ca.vertcat(th, te, ca.SX.zeros(3)), t, pb.h, pb.substeps)
         n = pb.n
         return ca.Function(
             "step",
@@ -197,15 +208,27 @@ class Model:
         )
 
     def _sampler(self, th, u, t, g) -> ca.Function:
-        """States at SAMPLES_PER_INTERVAL equally spaced instants inside one interval."""
+        """Constraint values at SAMPLES_PER_INTERVAL equally spaced instants of one interval.
+
+        Outputs ``r`` (state constraints, (n_r, S)) and ``excess`` (A g − b, (2n, S)), the
+        interval integrated from its start node with its projected control.
+        """
         pb = self.problem
         rhs = ca.Function("rhs_s", [th, u, t], [g])
         hs = pb.h / SAMPLES_PER_INTERVAL
-        z, out = th, []
+        ub = self.project(th, u)
+        z, rs, ex = th, [], []
         for j in range(SAMPLES_PER_INTERVAL):
-            out.append(z)
-            z = _rk4(lambda z_, t_: rhs(z_, u, t_), z, t + j * hs, hs, pb.substeps)
-        return ca.Function("sample", [th, u, t], [ca.horzcat(*out)], ["theta", "u", "t"], ["thetas"])
+            rs.append(self.r(z))
+            ex.append(self.rate_excess(z, ub, t + j * hs))
+            z = _rk4(lambda z_, t_: rhs(z_, ub, t_), z, t + j * hs, hs, pb.substeps)
+        return ca.Function(
+            "sample_constraints",
+            [th, u, t],
+            [ca.horzcat(*rs), ca.horzcat(*ex)],
+            ["theta", "u", "t"],
+            ["r", "excess"],
+        )
 
     # -- numeric helpers used by every solver ---------------------------------------------
     def rollout(self, theta0, U) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -279,20 +302,17 @@ class Model:
         """Largest violation of each constraint group on a fine grid.
 
         Each interval is re-integrated from its node ``theta[k]`` with ``U[k]`` and sampled at
-        ``SAMPLES_PER_INTERVAL`` instants (plus the final node).
+        ``SAMPLES_PER_INTERVAL`` instants, plus the final node.
 
         Returns:
             ``{"joint_limits": ..., "velocity_limits": ..., <obstacle name>: ...}`` [rad, rad/s,
             or the distance measure's units]; 0 means satisfied.
         """
         pb = self.problem
-        N, S = pb.N, SAMPLES_PER_INTERVAL
-        samples = np.array(self.sample.map(N)(theta[:-1].T, U.T, pb.t[:-1][None, :]))
-        ths = np.hstack([samples, theta[-1][:, None]])  # (n, N*S + 1)
-        ts = np.concatenate([np.linspace(pb.t0, pb.tf, N * S + 1)])
-        us = np.hstack([np.repeat(U.T, S, axis=1), U[-1][:, None]])
+        r, ex = self.sample_constraints.map(pb.N)(theta[:-1].T, np.asarray(U, float).T, pb.t[:-1][None, :])
+        r = np.hstack([np.array(r), np.array(self.r(theta[-1]))])
+        ex = np.array(ex)
         out: dict[str, float] = {}
-        r = np.array(self.r.map(ths.shape[1])(ths)) if pb.state_constraint_names else np.zeros((0, 1))
         k = 0
         if pb.joint_limits is not None:
             out["joint_limits"] = float(max(0.0, r[: 2 * pb.n].max()))
@@ -300,7 +320,6 @@ class Model:
         for i, ob in enumerate(pb.obstacles):
             out[ob.name] = float(max(0.0, r[k + i].max()))
         if pb.velocity_limits is not None:
-            ex = np.array(self.rate_excess.map(ths.shape[1])(ths, us, ts[None, :]))
             out["velocity_limits"] = float(max(0.0, ex.max()))
         return out
 

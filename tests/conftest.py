@@ -33,3 +33,21 @@ def fd_jacobian(f, x, eps=1e-6):
         e[i] = eps
         cols.append((np.atleast_1d(f(x + e)) - np.atleast_1d(f(x - e))) / (2 * eps))
     return np.stack(cols, axis=-1)
+
+
+@pytest.fixture(scope="session")
+def direct_free(paper_free):
+    """solve_direct on the unconstrained paper example (solved once per session)."""
+    return rr.solve_direct(paper_free)
+
+
+@pytest.fixture(scope="session")
+def direct_con(paper_con):
+    """solve_direct on the constrained paper example (solved once per session)."""
+    return rr.solve_direct(paper_con)
+
+
+@pytest.fixture(scope="session")
+def direct(request, paper, direct_free, direct_con):
+    """solve_direct on both variants, matching the ``paper`` fixture."""
+    return direct_con if paper.has_state_penalty else direct_free

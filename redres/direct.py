@@ -1,0 +1,270 @@
+r"""The direct cross-check: IPOPT on a multiple-shooting transcription of the same model.
+
+Decision variables are the node states θ_k, θ_{n+1,k} (k = 0..N) and the controls u_k
+(k = 0..N−1). The shooting constraints use the model's one-interval integrator ``step`` (mapped
+over the intervals), so the NLP's optimum, with ``constraints="penalty"``, minimizes exactly
+the discretized Q* that the indirect method descends.
+
+θ_{n+1} stays a *state* (as in the paper): its terminal value enters D, which keeps the NLP's
+Hessian block-sparse. Writing ½k_f(Σ penalties)² into the objective would make it dense.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Literal
+
+import casadi as ca
+import numpy as np
+
+from .exceptions import InvalidOptionError
+from .problem import Problem
+from .solution import Solution
+
+__all__ = ["DirectNLP", "build_direct", "solve_direct"]
+
+CONSTRAINTS = ("penalty", "hard")
+PERIODIC = ("penalty", "exact")
+
+#: IPOPT options used unless overridden by ``ipopt_options``.
+DEFAULT_IPOPT = {
+    "print_level": 0,
+    "sb": "yes",
+    "tol": 1e-6,
+    "acceptable_tol": 1e-5,
+    "max_iter": 1000,
+    "mu_strategy": "adaptive",
+}
+
+
+@dataclass(frozen=True, eq=False)
+class DirectNLP:
+    """The transcribed NLP, for inspection and reuse.
+
+    Attributes:
+        nlp: CasADi's ``{"x", "f", "g"}`` dict (MX).
+        solver: The ``nlpsol`` IPOPT Function (expanded to SX when ``expand``).
+        lbg, ubg: Bounds of the constraints ``g``.
+        unpack: Function ``w -> (theta (n, N+1), theta_e (1, N+1), u (n, N))``.
+        pack: Function ``(theta, theta_e, u) -> w``, its inverse.
+        constraint_groups: Names and sizes of the blocks of ``g``, in order.
+        constraints, periodic, free_initial_pose: The options it was built with.
+        build_time: Seconds spent building.
+    """
+
+    nlp: dict
+    solver: ca.Function
+    lbg: np.ndarray
+    ubg: np.ndarray
+    unpack: ca.Function
+    pack: ca.Function
+    constraint_groups: tuple[tuple[str, int], ...]
+    constraints: str
+    periodic: str
+    free_initial_pose: bool
+    build_time: float
+
+    def bounds(self, theta0) -> tuple[np.ndarray, np.ndarray]:
+        """Variable bounds ``(lbx, ubx)``: θ₀ fixed to ``theta0`` unless the pose is free, θ_{n+1}(t₀) = 0."""
+        n, N1 = np.array(self.unpack.size_out(0))
+        inf = np.full((n, N1), np.inf)
+        lo_th, hi_th = -inf.copy(), inf.copy()
+        if not self.free_initial_pose:
+            lo_th[:, 0] = hi_th[:, 0] = theta0
+        lo_e, hi_e = -np.full((1, N1), np.inf), np.full((1, N1), np.inf)
+        lo_e[0, 0] = hi_e[0, 0] = 0.0
+        uinf = np.full(self.unpack.size_out(2), np.inf)
+        lbx = np.array(self.pack(lo_th, lo_e, -uinf)).ravel()
+        ubx = np.array(self.pack(hi_th, hi_e, uinf)).ravel()
+        return lbx, ubx
+
+
+def build_direct(
+    problem: Problem,
+    constraints: Literal["penalty", "hard"] = "penalty",
+    periodic: Literal["penalty", "exact"] = "penalty",
+    free_initial_pose: bool = False,
+    ipopt_options: dict | None = None,
+    expand: bool = False,
+) -> DirectNLP:
+    """Transcribe the problem into an IPOPT NLP by multiple shooting.
+
+    Args:
+        problem: The problem.
+        constraints: ``"penalty"``: minimize Q* exactly (eq. 14, the indirect method's cost).
+            ``"hard"``: joint limits and obstacles as inequalities r(θ) <= 0 and velocity
+            limits as A g(θ, u_k, t) <= b, imposed at the nodes and at the sample instants
+            inside every interval where :meth:`Solution.violations` measures them; the penalty
+            terms are left out of the objective.
+        periodic: ``"penalty"``: the periodic term of eq. 25 in the cost. ``"exact"``: the
+            equality θ(t_f) = θ(t₀) instead (periodic boundary only).
+        free_initial_pose: Make θ(t₀) a variable with f(θ(t₀)) = x(t₀), for a local optimum on
+            the self-motion manifold.
+        ipopt_options: IPOPT options over :data:`DEFAULT_IPOPT`.
+        expand: Expand the NLP to SX. Off by default: on the paper's example expanding costs
+            2–3 s of build for no faster solve, while the mapped MX graph builds in ~0.05 s.
+
+    Returns:
+        The :class:`DirectNLP`; ``problem.model`` caches one per option set.
+    """
+    if constraints not in CONSTRAINTS:
+        raise InvalidOptionError(
+            f"unknown constraints {constraints!r}; choose one of: {', '.join(CONSTRAINTS)}"
+        )
+    if periodic not in PERIODIC:
+        raise InvalidOptionError(f"unknown periodic {periodic!r}; choose one of: {', '.join(PERIODIC)}")
+    if periodic == "exact" and problem.boundary != "periodic":
+        raise InvalidOptionError("periodic='exact' needs boundary='periodic'")
+    opts = DEFAULT_IPOPT | dict(ipopt_options or {})
+    key = (constraints, periodic, bool(free_initial_pose), expand, tuple(sorted(opts.items(), key=str)))
+    cache = problem.model.__dict__.setdefault("_direct_cache", {})
+    if key in cache:
+        return cache[key]
+
+    t_start = time.perf_counter()
+    m, pb = problem.model, problem
+    n, N = pb.n, pb.N
+    TH = ca.MX.sym("theta", n, N + 1)
+    TE = ca.MX.sym("theta_e", 1, N + 1)
+    U = ca.MX.sym("u", n, N)
+    w = ca.veccat(TH, TE, U)
+    tk = ca.DM(pb.t[:-1]).T
+
+    th_next, te_next, cost = m.step.map(N, "serial")(TH[:, :-1], TE[:, :-1], U, tk)
+    groups: list[tuple[str, ca.MX, float, float]] = [
+        ("shooting theta", ca.vec(TH[:, 1:] - th_next), 0.0, 0.0),
+        ("shooting theta_e", ca.vec(TE[:, 1:] - te_next), 0.0, 0.0),
+        # the step uses P(θ_k)u_k; fixing J(θ_k)u_k = 0 removes the directions it ignores
+        ("control in null space", _null_gauge(m, TH[:, :-1], U), 0.0, 0.0),
+    ]
+    _, Dterms = m.D(TH[:, -1], TE[:, -1], TH[:, 0], 0.0)
+    if constraints == "penalty":
+        f = ca.sum2(ca.sum1(cost)) + Dterms[1]
+    else:
+        f = ca.sum2(cost[0, :] + cost[1, :])
+        r, excess = m.sample_constraints.map(N)(TH[:, :-1], U, tk)
+        if pb.state_constraint_names:
+            groups.append(("state constraints", ca.vertcat(ca.vec(r), m.r(TH[:, -1])), -np.inf, 0.0))
+        if pb.velocity_limits is not None:
+            groups.append(("velocity limits", ca.vec(excess), -np.inf, 0.0))
+    if periodic == "exact":
+        groups.append(("periodicity", TH[:, -1] - TH[:, 0], 0.0, 0.0))
+    else:
+        f = f + Dterms[0]
+    if free_initial_pose:
+        groups.append(("initial pose on task", m.fk(TH[:, 0]) - pb.task.position(pb.t0), 0.0, 0.0))
+
+    g = ca.vertcat(*[e for _, e, _, _ in groups])
+    lbg = np.concatenate([np.full(e.numel(), lo) for _, e, lo, _ in groups])
+    ubg = np.concatenate([np.full(e.numel(), hi) for _, e, _, hi in groups])
+    nlp = {"x": w, "f": f, "g": g}
+    solver = ca.nlpsol("redres_direct", "ipopt", nlp, {"expand": expand, "print_time": False, "ipopt": opts})
+    built = DirectNLP(
+        nlp=nlp,
+        solver=solver,
+        lbg=lbg,
+        ubg=ubg,
+        unpack=ca.Function("unpack", [w], [TH, TE, U], ["w"], ["theta", "theta_e", "u"]),
+        pack=ca.Function("pack", [TH, TE, U], [w], ["theta", "theta_e", "u"], ["w"]),
+        constraint_groups=tuple((name, int(e.numel())) for name, e, _, _ in groups),
+        constraints=constraints,
+        periodic=periodic,
+        free_initial_pose=bool(free_initial_pose),
+        build_time=time.perf_counter() - t_start,
+    )
+    cache[key] = built
+    return built
+
+
+def solve_direct(
+    problem: Problem,
+    *,
+    constraints: Literal["penalty", "hard"] = "penalty",
+    periodic: Literal["penalty", "exact"] = "penalty",
+    free_initial_pose: bool = False,
+    initial_guess: Solution | None = None,
+    ipopt_options: dict | None = None,
+    expand: bool = False,
+) -> Solution:
+    """Solve the problem with IPOPT by multiple shooting.
+
+    Args:
+        problem: The problem.
+        constraints: ``"penalty"`` (the same Q* as the indirect method) or ``"hard"``
+            (see :func:`build_direct`).
+        periodic: ``"penalty"`` or ``"exact"`` (θ(t_f) = θ(t₀) as an equality).
+        free_initial_pose: Optimize θ(t₀) on the self-motion manifold, starting at problem.theta0.
+        initial_guess: A Solution on the same grid to start from (its θ, θ_{n+1} and u); by
+            default the pseudoinverse motion (u = 0).
+        ipopt_options: IPOPT options over :data:`DEFAULT_IPOPT` (e.g. ``{"print_level": 5}``).
+        expand: Expand the NLP to SX.
+
+    Returns:
+        A :class:`~redres.Solution` whose ``cost`` is Q* of the problem (eq. 14), recomputed by
+        integrating the optimal controls from the optimal θ(t₀); ``extras["objective"]`` is
+        the NLP's own objective. A solve that IPOPT does not finish returns ``success=False``
+        with IPOPT's status; it does not raise.
+    """
+    built_before = bool(problem.model.__dict__.get("_direct_cache"))
+    t0 = time.perf_counter()
+    nlp = build_direct(problem, constraints, periodic, free_initial_pose, ipopt_options, expand)
+    build_time = time.perf_counter() - t0 if not built_before else 0.0
+    n, N = problem.n, problem.N
+    if initial_guess is None:
+        u0 = np.zeros((N, n))
+        th, te, _ = problem.model.rollout(problem.theta0, u0)
+    else:
+        _check_guess(initial_guess, problem)
+        th, te, u0 = initial_guess.theta, initial_guess.theta_e, initial_guess.u
+        if not free_initial_pose:  # start from the guess's controls but the problem's pose
+            th, te, _ = problem.model.rollout(problem.theta0, u0)
+    x0 = np.array(nlp.pack(th.T, te[None, :], u0.T)).ravel()
+    lbx, ubx = nlp.bounds(problem.theta0)
+    t1 = time.perf_counter()
+    res = nlp.solver(x0=x0, lbx=lbx, ubx=ubx, lbg=nlp.lbg, ubg=nlp.ubg)
+    solve_time = time.perf_counter() - t1
+    stats = nlp.solver.stats()
+    status = stats.get("return_status", "unknown")
+    TH, _, U = nlp.unpack(res["x"])
+    theta0 = np.array(TH[:, 0]).ravel()
+    success = bool(stats.get("success", False)) and status == "Solve_Succeeded"
+    message = {
+        "Solve_Succeeded": "IPOPT converged to the requested tolerance",
+        "Solved_To_Acceptable_Level": "IPOPT stopped at its looser acceptable tolerance",
+    }.get(status, f"IPOPT did not converge: {status}")
+    return Solution.from_controls(
+        problem,
+        np.array(U).T,
+        theta0=theta0,
+        success=success,
+        status=status,
+        message=message,
+        solver=f"direct:{constraints}" + (":free-pose" if free_initial_pose else ""),
+        iterations=int(stats.get("iter_count", 0)),
+        solve_time=solve_time,
+        build_time=build_time,
+        extras={
+            "objective": float(res["f"]),
+            "t_wall_total": stats.get("t_wall_total"),
+            "constraint_groups": nlp.constraint_groups,
+            "lam_g": np.array(res["lam_g"]).ravel(),
+            "periodic": periodic,
+        },
+    )
+
+
+def _null_gauge(model, TH: ca.MX, U: ca.MX) -> ca.MX:
+    """J(θ_k) u_k for every interval, stacked (m·N,)."""
+    th, u = ca.SX.sym("theta", TH.size1()), ca.SX.sym("u", U.size1())
+    Ju = ca.Function("Ju", [th, u], [model.jacobian(th) @ u])
+    return ca.vec(Ju.map(U.size2())(TH, U))
+
+
+def _check_guess(guess: Solution, problem: Problem) -> None:
+    if not isinstance(guess, Solution):
+        raise InvalidOptionError(f"initial_guess must be a Solution, got {type(guess).__name__}")
+    if guess.u.shape != (problem.N, problem.n):
+        raise InvalidOptionError(
+            f"initial_guess has controls of shape {guess.u.shape}; the problem needs {(problem.N, problem.n)}"
+        )

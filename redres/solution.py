@@ -1,0 +1,272 @@
+"""The one result type that every solver returns, and its ``.npz`` file format."""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from .exceptions import FileFormatError
+
+if TYPE_CHECKING:
+    from .problem import Problem
+
+__all__ = ["Solution"]
+
+FILE_KIND = "redres.Solution"
+FILE_VERSION = 1
+_ARRAYS = ("t", "theta", "theta_e", "u", "psi")
+
+
+@dataclass(eq=False)
+class Solution:
+    """A joint motion on the problem's grid, with its cost and how it was found.
+
+    Attributes:
+        t: Grid times [s], shape (N+1,).
+        theta: Joint angles θ(t_k) [rad], shape (N+1, n).
+        theta_e: The penalty state θ_{n+1}(t_k), shape (N+1,).
+        u: Piecewise-constant controls ū_k, shape (N, n), each in the null space of J(θ_k).
+        cost: Q* of eq. (14), evaluated by the model for this motion (whatever the solver
+            minimized, so that costs of different solvers compare).
+        cost_terms: The parts of Q*: ``velocity`` (∫½gᵀWg), ``pose`` (k_h∫p),
+            ``velocity_limit`` (∫ rate penalty), ``state_penalty`` (eq. 28), ``periodic`` (eq. 25).
+        success: Whether the solver met its own convergence test.
+        status: The solver's status word (e.g. IPOPT's ``Solve_Succeeded``).
+        message: A sentence about how the solve ended.
+        solver: Which solver and method made it (``"direct"``, ``"indirect:paper"``, ...).
+        iterations: Iterations of the solver.
+        solve_time: Wall time of the solve [s], without the model build.
+        build_time: Wall time spent building what the solve needed [s].
+        psi: Costates ψ(t_k), shape (N+1, n), where the solver has them, else None.
+        psi_e: The costate ψ_{n+1} (constant, eq. 20), where the solver has it.
+        history: Per-iteration arrays (``cost``, ``T_c``, ``step``...) for iterative solvers.
+        extras: Raw solver data (IPOPT statistics, objective, options).
+        problem: The problem solved (None for a loaded file without one).
+    """
+
+    t: np.ndarray
+    theta: np.ndarray
+    theta_e: np.ndarray
+    u: np.ndarray
+    cost: float
+    cost_terms: dict[str, float]
+    success: bool
+    status: str
+    message: str
+    solver: str
+    iterations: int = 0
+    solve_time: float = 0.0
+    build_time: float = 0.0
+    psi: np.ndarray | None = None
+    psi_e: float | None = None
+    history: dict[str, np.ndarray] = field(default_factory=dict)
+    extras: dict[str, Any] = field(default_factory=dict)
+    problem: Problem | None = field(default=None, repr=False)
+
+    @classmethod
+    def from_controls(cls, problem: Problem, u, theta0=None, **info) -> Solution:
+        """Integrate the controls from θ(t₀) with the problem's model and fill in the cost.
+
+        Args:
+            problem: The problem.
+            u: Controls, shape (N, n).
+            theta0: Initial pose [rad], shape (n,); default ``problem.theta0``.
+            **info: The other fields (``success``, ``status``, ``message``, ``solver``, ...).
+        """
+        th0 = problem.theta0 if theta0 is None else np.asarray(theta0, float)
+        u = np.array(u, dtype=float).reshape(problem.N, problem.n)
+        m = problem.model
+        Q, terms, (theta, theta_e) = m.cost(th0, u)
+        u = np.array(m.project.map(problem.N)(theta[:-1].T, u.T)).T  # ū_k, what the motion used
+        return cls(
+            t=problem.t, theta=theta, theta_e=theta_e, u=u, cost=Q, cost_terms=terms, problem=problem, **info
+        )
+
+    # -- derived quantities ----------------------------------------------------------------
+    @property
+    def theta_dot(self) -> np.ndarray:
+        """Joint rates g(θ_k, u_k, t_k) [rad/s] at the nodes, shape (N+1, n) (the last uses u_{N-1})."""
+        m = self._model()
+        uu = np.vstack([self.u, self.u[-1]])
+        return np.array(m.g.map(self.t.size)(self.theta.T, uu.T, self.t[None, :])).T
+
+    @property
+    def periodicity_error(self) -> float:
+        """max |θ(t_f) − θ(t₀)| [rad]."""
+        return float(np.abs(self.theta[-1] - self.theta[0]).max())
+
+    @property
+    def tracking_error(self) -> float:
+        """max_k |f(θ_k) − x(t_k)| over the nodes [length units]."""
+        pb = self._problem()
+        x = np.array(pb.model.fk.map(self.t.size)(self.theta.T)).T
+        return float(np.linalg.norm(x - pb.task.position(self.t), axis=1).max())
+
+    @cached_property
+    def _violations(self) -> dict[str, float]:
+        return self._model().violations(self.theta, self.u)
+
+    def violations(self) -> dict[str, float]:
+        """Largest violation of each constraint group, measured on a fine time grid.
+
+        Returns:
+            ``{"joint_limits": [rad], "velocity_limits": [rad/s], <obstacle name>: ...}``,
+            0 where satisfied (see :meth:`redres.Model.violations`).
+        """
+        return dict(self._violations)
+
+    @property
+    def max_violation(self) -> float:
+        """The largest of :meth:`violations` (0 if there are no constraints)."""
+        return max(self._violations.values(), default=0.0)
+
+    def _problem(self) -> Problem:
+        if self.problem is None:
+            raise FileFormatError(
+                "this Solution has no problem attached; load it with Solution.load(path, problem)"
+            )
+        return self.problem
+
+    def _model(self):
+        return self._problem().model
+
+    def summary(self) -> dict[str, Any]:
+        """A JSON-able dict of the headline numbers."""
+        out = {
+            "solver": self.solver,
+            "success": bool(self.success),
+            "status": self.status,
+            "cost": float(self.cost),
+            "cost_terms": {k: float(v) for k, v in self.cost_terms.items()},
+            "iterations": int(self.iterations),
+            "solve_time": float(self.solve_time),
+            "build_time": float(self.build_time),
+        }
+        if self.problem is not None:
+            out |= {
+                "periodicity_error": self.periodicity_error,
+                "tracking_error": self.tracking_error,
+                "violations": self.violations(),
+            }
+        return out
+
+    def __repr__(self) -> str:
+        return (
+            f"Solution(solver={self.solver!r}, success={self.success}, status={self.status!r}, "
+            f"cost={self.cost:.6g}, iterations={self.iterations}, solve_time={self.solve_time:.3g}s)"
+        )
+
+    # -- files -------------------------------------------------------------------------------
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write the solution to an ``.npz`` file, atomically (no pickle).
+
+        The file is written beside the target and renamed over it, so an interrupted save
+        leaves any previous file intact.
+
+        Returns:
+            The path written.
+        """
+        path = Path(path)
+        meta = {
+            "kind": FILE_KIND,
+            "version": FILE_VERSION,
+            "cost": float(self.cost),
+            "cost_terms": self.cost_terms,
+            "success": bool(self.success),
+            "status": self.status,
+            "message": self.message,
+            "solver": self.solver,
+            "iterations": int(self.iterations),
+            "solve_time": float(self.solve_time),
+            "build_time": float(self.build_time),
+            "psi_e": None if self.psi_e is None else float(self.psi_e),
+            "history_keys": sorted(self.history),
+            "extras": _jsonable(self.extras),
+            "problem": None if self.problem is None else self.problem.describe(),
+        }
+        arrays = {k: getattr(self, k) for k in _ARRAYS if getattr(self, k) is not None}
+        arrays |= {f"history.{k}": np.asarray(v) for k, v in self.history.items()}
+        arrays["meta"] = np.array(json.dumps(meta))
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+        try:
+            with os.fdopen(fd, "wb") as f:
+                np.savez(f, **arrays)
+                f.flush()
+                os.fsync(f.fileno())
+            os.replace(tmp, path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+        return path
+
+    @classmethod
+    def load(cls, path: str | os.PathLike, problem: Problem | None = None) -> Solution:
+        """Read a file written by :meth:`save`.
+
+        Args:
+            path: The ``.npz`` file.
+            problem: The problem it solves, to attach (needed for violations and plots).
+
+        Raises:
+            FileFormatError: The file is not a redres Solution of a version this code reads,
+                or its arrays do not fit ``problem``.
+        """
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                data = {k: z[k] for k in z.files}
+            meta = json.loads(str(data.pop("meta")))
+        except (OSError, ValueError, KeyError) as e:
+            raise FileFormatError(f"{path}: not a redres Solution file ({e})") from e
+        if not isinstance(meta, dict) or meta.get("kind") != FILE_KIND:
+            raise FileFormatError(f"{path}: not a redres Solution file (kind {meta.get('kind')!r})")
+        if meta.get("version") != FILE_VERSION:
+            raise FileFormatError(
+                f"{path}: Solution file version {meta.get('version')!r}; this redres reads {FILE_VERSION}"
+            )
+        if problem is not None and data["theta"].shape != (problem.N + 1, problem.n):
+            raise FileFormatError(
+                f"{path}: theta has shape {data['theta'].shape}, problem needs {(problem.N + 1, problem.n)}"
+            )
+        history = {k: data.pop(f"history.{k}") for k in meta["history_keys"]}
+        return cls(
+            t=data["t"],
+            theta=data["theta"],
+            theta_e=data["theta_e"],
+            u=data["u"],
+            psi=data.get("psi"),
+            cost=meta["cost"],
+            cost_terms=meta["cost_terms"],
+            success=meta["success"],
+            status=meta["status"],
+            message=meta["message"],
+            solver=meta["solver"],
+            iterations=meta["iterations"],
+            solve_time=meta["solve_time"],
+            build_time=meta["build_time"],
+            psi_e=meta["psi_e"],
+            history=history,
+            extras=meta["extras"],
+            problem=problem,
+        )
+
+
+def _jsonable(obj):
+    """Keep what JSON can hold (numbers, strings, lists, dicts); arrays become lists."""
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, (np.floating, np.integer, np.bool_)):
+        return obj.item()
+    if obj is None or isinstance(obj, (str, int, float, bool)):
+        return obj
+    return repr(obj)

@@ -1,6 +1,7 @@
 """redres: global resolution of kinematic redundancy as an optimal-control problem."""
 
 from . import examples
+from .compare import Comparison, compare
 from .direct import DirectNLP, build_direct, solve_direct
 from .exceptions import (
     FileFormatError,
@@ -11,6 +12,7 @@ from .exceptions import (
     SingularityError,
     UnknownPointError,
 )
+from .indirect import initial_pose_gradient, solve_indirect
 from .model import Model
 from .obstacles import CircleObstacle, SphereObstacle
 from .problem import Problem, inverse_manipulability
@@ -23,6 +25,7 @@ __version__ = "0.1.0"
 __all__ = [
     "Circle",
     "CircleObstacle",
+    "Comparison",
     "DirectNLP",
     "FileFormatError",
     "InvalidOptionError",
@@ -40,7 +43,10 @@ __all__ = [
     "UnknownPointError",
     "__version__",
     "build_direct",
+    "compare",
     "examples",
+    "initial_pose_gradient",
     "inverse_manipulability",
     "solve_direct",
+    "solve_indirect",
 ]

@@ -120,6 +120,9 @@ class Model:
         self.sample_constraints = self._sampler(th, u, t, g)
         self._rollout = self.step.mapaccum("rollout", pb.N, 2)
         self._backward = self.adjoint_step.mapaccum("adjoint", pb.N, 2)
+        self._costate_sweep = self.costate_step.mapaccum("costate_sweep", pb.N)
+        self._dHdu_nodes = self.dHdu.map(pb.N)
+        self._project_nodes = self.project.map(pb.N)
 
     # -- building blocks -------------------------------------------------------------
     def _state_constraints(self, th: ca.SX) -> ca.SX:
@@ -180,9 +183,9 @@ class Model:
         z0 = _rk4(lambda z_, t_: rhs(z_, u, psie, t_), z, t, -pb.h, pb.substeps)
         return ca.Function(
             "costate_step",
-            [th, psi, psie, u, t],
+            [psi, th, psie, u, t],
             [z0[pb.n :]],
-            ["theta_end", "psi_end", "psi_e", "u", "t_end"],
+            ["psi_end", "theta_end", "psi_e", "u", "t_end"],
             ["psi_start"],
         )
 
@@ -297,6 +300,31 @@ class Model:
         lam = np.vstack([lam, np.array(lamN).ravel()])
         dQdU = np.array(gu).T[::-1]
         return Q, dQdU, lam, lam[0] + np.array(dD0).ravel(), terms, (theta, theta_e)
+
+    def costates(self, theta, theta_e, U):
+        r"""The continuous costates and ∂𝓗/∂u of the paper's first stage (steps 2–3 of Section 4.1).
+
+        ψ(t_f), ψ_{n+1}(t_f) come from the boundary conditions (∂D/∂θ_f, eqs. 26 and 29, or
+        Table 1's natural ψ(t_f) = 0); eq. (19) is integrated backward over each interval with
+        RK4 along the stored states; ψ_{n+1} is constant (eq. 20).
+
+        Args:
+            theta: States θ(t_k), shape (N+1, n), from :meth:`rollout`.
+            theta_e: θ_{n+1}(t_k), shape (N+1,).
+            U: Controls, shape (N, n) (projected per interval as in ``step``).
+
+        Returns:
+            ``psi`` (N+1, n), ``psi_e`` (float), ``dHdu`` (N, n) at the nodes t_0..t_{N-1}, and
+            ``T_c`` = Σ_k h‖∂𝓗/∂u(t_k)‖² (eq. 31 by the rectangle rule of the control grid).
+        """
+        pb = self.problem
+        ub = self._project_nodes(theta[:-1].T, np.asarray(U, float).T)
+        psiN, psie, _ = self._dD(theta[-1], theta_e[-1], theta[0])
+        psie = float(psie)
+        psi = self._costate_sweep(psiN, theta[:0:-1].T, psie, ub[:, ::-1], pb.t[:0:-1][None, :])
+        psi = np.vstack([np.array(psi).T[::-1], np.array(psiN).T])
+        dHdu = np.array(self._dHdu_nodes(theta[:-1].T, ub, psi[:-1].T, psie, pb.t[:-1][None, :])).T
+        return psi, psie, dHdu, float(pb.h * np.sum(dHdu**2))
 
     def violations(self, theta, U) -> dict[str, float]:
         """Largest violation of each constraint group on a fine grid.

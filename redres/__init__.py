@@ -13,10 +13,12 @@ from .exceptions import (
     UnknownPointError,
 )
 from .indirect import initial_pose_gradient, solve_indirect
+from .manifold import SelfMotionManifold
 from .model import Model
 from .obstacles import CircleObstacle, SphereObstacle
 from .problem import Problem, inverse_manipulability
 from .robots import PlanarArm, Robot
+from .search import Evaluation, SearchResult, search_initial_pose
 from .solution import Solution
 from .tasks import Circle, Task
 
@@ -27,6 +29,7 @@ __all__ = [
     "CircleObstacle",
     "Comparison",
     "DirectNLP",
+    "Evaluation",
     "FileFormatError",
     "InvalidOptionError",
     "InvalidProblemError",
@@ -36,6 +39,8 @@ __all__ = [
     "Problem",
     "RedresError",
     "Robot",
+    "SearchResult",
+    "SelfMotionManifold",
     "SingularityError",
     "Solution",
     "SphereObstacle",
@@ -47,6 +52,7 @@ __all__ = [
     "examples",
     "initial_pose_gradient",
     "inverse_manipulability",
+    "search_initial_pose",
     "solve_direct",
     "solve_indirect",
 ]

@@ -159,7 +159,12 @@ def build_direct(
     lbg = np.concatenate([np.full(e.numel(), lo) for _, e, lo, _ in groups])
     ubg = np.concatenate([np.full(e.numel(), hi) for _, e, _, hi in groups])
     nlp = {"x": w, "f": f, "g": g}
-    solver = ca.nlpsol("redres_direct", "ipopt", nlp, {"expand": expand, "print_time": False, "ipopt": opts})
+    solver = ca.nlpsol(
+        "redres_direct",
+        "ipopt",
+        nlp,
+        {"expand": expand, "print_time": False, "show_eval_warnings": False, "ipopt": opts},
+    )
     built = DirectNLP(
         nlp=nlp,
         solver=solver,

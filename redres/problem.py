@@ -234,7 +234,16 @@ class Problem:
         bad = set(changes) - {f.name for f in dataclasses.fields(self) if f.init}
         if bad:
             raise InvalidProblemError(f"Problem has no field(s) {sorted(bad)}")
-        return dataclasses.replace(self, **changes)
+        new = dataclasses.replace(self, **changes)
+        if set(changes) == {"theta0"} and "model" in self.__dict__:
+            new.__dict__["model"] = self.model  # the model does not depend on θ(t₀): share it
+        return new
+
+    def __getstate__(self) -> dict:
+        """Pickle without the cached model (it holds CasADi MX graphs); a worker rebuilds it."""
+        state = dict(self.__dict__)
+        state.pop("model", None)
+        return state
 
     def describe(self) -> dict:
         """A JSON-able summary of the problem's numbers (for reports and saved files)."""

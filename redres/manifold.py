@@ -1,0 +1,240 @@
+r"""The self-motion manifold Γ(x(t₀)) = {θ : f(θ) = x(t₀)} (eq. 34) and its parameterization by α.
+
+Two parameterizations, one interface (:meth:`SelfMotionManifold.theta`,
+:meth:`~SelfMotionManifold.coordinates`, :meth:`~SelfMotionManifold.grid`):
+
+- **analytic**, for a planar 3-link arm with a 2-D position task: α is the absolute angle
+  φ₃ = θ₁ + θ₂ + θ₃ of the last link [rad] and the *branch* is the elbow sign of θ₂
+  (+1: θ₂ >= 0, −1: θ₂ < 0); the wrist is then placed and the first two links solved in
+  closed form;
+- **numeric**, for any robot: Gauss–Newton (minimum-norm) projection onto Γ. For n − m = 1
+  every connected component of Γ is traced by null-space continuation (predictor along the unit
+  null vector, corrector by projection) and parameterized by its arc length α ∈ [0, L)
+  [rad of joint motion]; the branch is the component's index. For n − m >= 2, α are coordinates
+  along Z(θ_ref) of a reference pose, projected onto Γ (a local chart).
+
+Joint angles are taken modulo 2π, in (−π, π].
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .exceptions import InvalidOptionError, PoseError
+from .problem import Problem
+from .robots import PlanarArm
+
+__all__ = ["SelfMotionManifold"]
+
+
+def _wrap(theta):
+    return (np.asarray(theta) + np.pi) % (2 * np.pi) - np.pi
+
+
+@dataclass
+class _Component:
+    """One traced closed curve of Γ: poses (K, n) and cumulative arc length (K+1,)."""
+
+    poses: np.ndarray
+    s: np.ndarray
+
+    @property
+    def length(self) -> float:
+        return float(self.s[-1])
+
+
+class SelfMotionManifold:
+    """The poses that put the end effector on the task's start point x(t₀).
+
+    Args:
+        problem: The problem (its robot, task and t₀; its joint limits and obstacles are used
+            by :meth:`feasible`).
+        kind: ``"auto"`` (analytic where it exists), ``"analytic"`` or ``"numeric"``.
+        step: Arc-length step of the numeric tracing [rad].
+        seeds: Number of random start poses used to find every component (numeric, n − m = 1).
+        seed: Random seed of those start poses.
+        reference: Reference pose of the numeric chart (n − m >= 2); default problem.theta0.
+    """
+
+    def __init__(
+        self,
+        problem: Problem,
+        kind: str = "auto",
+        step: float = 0.02,
+        seeds: int = 64,
+        seed: int = 0,
+        reference=None,
+    ):
+        if kind not in ("auto", "analytic", "numeric"):
+            raise InvalidOptionError(f"unknown kind {kind!r}; choose one of: auto, analytic, numeric")
+        self.problem = problem
+        self.x0 = problem.task.position(problem.t0)
+        self.dim = problem.n - problem.m
+        analytic_ok = isinstance(problem.robot, PlanarArm) and problem.n == 3 and problem.m == 2
+        if kind == "analytic" and not analytic_ok:
+            raise InvalidOptionError(
+                "the analytic manifold needs a 3-link PlanarArm with a 2-D position task"
+            )
+        self.kind = "analytic" if (kind == "auto" and analytic_ok) or kind == "analytic" else "numeric"
+        self._m = problem.model
+        self.reference = problem.theta0 if reference is None else np.asarray(reference, float)
+        self.components: list[_Component] = []
+        if self.kind == "numeric" and self.dim == 1:
+            self._trace_all(step, seeds, seed)
+
+    # -- the public interface ----------------------------------------------------------
+    @property
+    def branches(self) -> tuple[int, ...]:
+        """The discrete branch labels: (+1, −1) analytic, component indices numeric (n − m = 1)."""
+        if self.kind == "analytic":
+            return (1, -1)
+        return tuple(range(len(self.components))) if self.dim == 1 else (0,)
+
+    def alpha_range(self, branch) -> tuple[float, float]:
+        """The interval of α on a branch (one period for the closed curves)."""
+        if self.kind == "analytic":
+            return (-np.pi, np.pi)
+        if self.dim == 1:
+            return (0.0, self.components[branch].length)
+        return (-np.pi, np.pi)
+
+    def theta(self, alpha, branch=None) -> np.ndarray:
+        """The pose θ(α) on Γ, shape (n,), with |f(θ) − x(t₀)| < 1e-10.
+
+        Raises:
+            PoseError: No pose has this α (e.g. the wrist out of reach of the first links).
+        """
+        alpha = np.atleast_1d(np.asarray(alpha, float))
+        if alpha.shape != (self.dim,):
+            raise InvalidOptionError(f"alpha must have {self.dim} entries, got {alpha.shape}")
+        branch = self.branches[0] if branch is None else branch
+        if branch not in self.branches:
+            raise InvalidOptionError(f"unknown branch {branch!r}; choose one of: {self.branches}")
+        if self.kind == "analytic":
+            return self._analytic(float(alpha[0]), branch)
+        if self.dim == 1:
+            return self._on_component(float(alpha[0]), branch)
+        Z = np.array(self._m.Z(self.reference))
+        return self._project(self.reference + Z.T @ alpha)
+
+    def coordinates(self, theta) -> tuple[np.ndarray, int]:
+        """``(alpha, branch)`` of a pose on (or near) Γ."""
+        theta = np.asarray(theta, float)
+        if self.kind == "analytic":
+            return np.array([float(_wrap(theta.sum()))]), (1 if _wrap(theta[1]) >= 0 else -1)
+        if self.dim == 1:
+            best = (np.inf, 0, 0.0)
+            for b, c in enumerate(self.components):
+                K = len(c.poses)
+                k = int(np.linalg.norm(_wrap(c.poses - theta), axis=1).argmin())
+                for j in ((k - 1) % K, k):  # the two segments at the nearest vertex
+                    seg = _wrap(c.poses[(j + 1) % K] - c.poses[j])
+                    rel = _wrap(theta - c.poses[j])
+                    f = float(np.clip(rel @ seg / (seg @ seg), 0.0, 1.0))
+                    d = np.linalg.norm(rel - f * seg)
+                    if d < best[0]:
+                        best = (d, b, c.s[j] + f * (c.s[j + 1] - c.s[j]))
+            return np.array([best[2]]), best[1]
+        Z = np.array(self._m.Z(self.reference))
+        return Z @ (theta - self.reference), 0
+
+    def grid(self, points_per_branch: int) -> list[tuple[np.ndarray, int]]:
+        """Equally spaced ``(alpha, branch)`` over every branch (per dimension for n − m >= 2)."""
+        out = []
+        for b in self.branches:
+            lo, hi = self.alpha_range(b)
+            if self.dim == 1:
+                out += [
+                    (np.array([a]), b)
+                    for a in lo + (hi - lo) * np.arange(points_per_branch) / points_per_branch
+                ]
+            else:
+                axes = [lo + (hi - lo) * np.arange(points_per_branch) / points_per_branch] * self.dim
+                out += [(np.array(a), b) for a in np.stack(np.meshgrid(*axes), -1).reshape(-1, self.dim)]
+        return out
+
+    def feasible(self, theta) -> bool:
+        """Whether a pose is within the joint limits and clear of every obstacle (r(θ) <= 0)."""
+        r = np.array(self._m.r(np.asarray(theta, float))).ravel()
+        return bool(np.all(r <= 0))
+
+    def __repr__(self) -> str:
+        return f"SelfMotionManifold(kind={self.kind!r}, dim={self.dim}, branches={self.branches})"
+
+    # -- analytic ----------------------------------------------------------------------------
+    def _analytic(self, phi3: float, branch: int) -> np.ndarray:
+        arm: PlanarArm = self.problem.robot  # type: ignore[assignment]
+        l1, l2, l3 = arm.link_lengths
+        w = self.x0 - arm.base - l3 * np.array([np.cos(phi3), np.sin(phi3)])
+        c2 = (w @ w - l1**2 - l2**2) / (2 * l1 * l2)
+        if abs(c2) > 1:
+            raise PoseError(
+                f"no pose with last-link angle alpha = {phi3:.6g} rad: the wrist is out of reach",
+                float(np.sqrt(w @ w)),
+                0.0,
+            )
+        t2 = branch * np.arccos(np.clip(c2, -1.0, 1.0))
+        t1 = np.arctan2(w[1], w[0]) - np.arctan2(l2 * np.sin(t2), l1 + l2 * np.cos(t2))
+        return _wrap(np.array([t1, t2, phi3 - t1 - t2]))
+
+    # -- numeric -----------------------------------------------------------------------------
+    def _project(self, theta, tol: float = 1e-12) -> np.ndarray:
+        """Gauss–Newton (minimum-norm) projection onto Γ."""
+        th = np.asarray(theta, float).copy()
+        for _ in range(60):
+            err = self.x0 - np.array(self._m.fk(th)).ravel()
+            if np.linalg.norm(err) < tol:
+                return th
+            J = np.array(self._m.jacobian(th))
+            th = th + np.linalg.lstsq(J, err, rcond=None)[0]
+        raise PoseError(
+            "Gauss-Newton projection onto the self-motion manifold did not converge",
+            float(np.linalg.norm(err)),
+            tol,
+        )
+
+    def _null(self, theta, ref=None) -> np.ndarray:
+        z = np.array(self._m.Z(theta)).ravel()
+        return -z if ref is not None and z @ ref < 0 else z
+
+    def _trace(self, start: np.ndarray, step: float) -> _Component:
+        poses, th, z = [start], start, self._null(start)
+        total = 0.0
+        for _ in range(int(200 * np.pi / step)):
+            nxt = self._project(th + step * z)
+            total += np.linalg.norm(nxt - th)
+            z = self._null(nxt, z)
+            th = nxt
+            # closed when back at the start (modulo 2π), after leaving its neighbourhood
+            if total > 4 * step and np.linalg.norm(_wrap(th - start)) < 0.6 * step:
+                break
+            poses.append(th)
+        else:
+            raise PoseError("null-space continuation did not close the self-motion curve", 0.0, step)
+        P = _wrap(np.array(poses))
+        seg = np.linalg.norm(_wrap(np.roll(P, -1, axis=0) - P), axis=1)  # the last closes the curve
+        return _Component(poses=P, s=np.concatenate([[0.0], np.cumsum(seg)]))
+
+    def _trace_all(self, step: float, seeds: int, seed: int) -> None:
+        rng = np.random.default_rng(seed)
+        starts = [self.reference] + list(rng.uniform(-np.pi, np.pi, (seeds, self.problem.n)))
+        for s in starts:
+            try:
+                th = _wrap(self._project(s))
+            except PoseError:
+                continue
+            if any(np.linalg.norm(_wrap(c.poses - th), axis=1).min() < 3 * step for c in self.components):
+                continue
+            self.components.append(self._trace(th, step))
+
+    def _on_component(self, alpha: float, branch: int) -> np.ndarray:
+        c = self.components[branch]
+        a = alpha % c.length
+        k = int(np.searchsorted(c.s, a, side="right") - 1)
+        k = min(k, len(c.poses) - 1)
+        nxt = c.poses[(k + 1) % len(c.poses)]
+        frac = (a - c.s[k]) / max(c.s[k + 1] - c.s[k], 1e-300)
+        guess = c.poses[k] + frac * _wrap(nxt - c.poses[k])
+        return _wrap(self._project(guess))

@@ -1,0 +1,129 @@
+"""Stage 2 on the paper's example: grid vs EP, executors, checkpoints."""
+
+import json
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+import pytest
+
+import redres as rr
+
+
+@pytest.fixture(scope="module")
+def grid_con(paper_con):
+    return rr.search_initial_pose(paper_con, "grid", progress=False)
+
+
+def test_grid_search_beats_the_papers_initial_pose(grid_con, direct_con):
+    r = grid_con
+    assert len(r.evaluations) == 144 and r.complete
+    statuses = {e.status for e in r.evaluations}
+    assert statuses <= {
+        "Solve_Succeeded",
+        "infeasible start",
+        "unreachable",
+        "Solved_To_Acceptable_Level",
+        "Maximum_Iterations_Exceeded",
+    }
+    assert r.best.success
+    x0 = r.best.problem.task.position(0.0)
+    assert np.linalg.norm(r.best.problem.robot.forward_kinematics(r.theta0) - x0) < 1e-6
+    print(
+        f"grid best: alpha = {r.alpha[0]:.4f} branch {r.branch}, theta0 = {np.round(r.theta0, 4)}, "
+        f"Q* = {r.best.cost:.5f} (raw grid {r.best_evaluation.cost:.5f}) vs paper theta0 {direct_con.cost:.5f}"
+    )
+    assert r.best.cost < 0.95 * direct_con.cost
+    assert r.best.cost <= r.best_evaluation.cost
+
+
+def test_ep_with_a_third_of_the_evaluations_is_within_half_a_percent(paper_con, grid_con):
+    ep = rr.search_initial_pose(paper_con, "ep", budget=48, seed=1, progress=False)
+    assert len([e for e in ep.evaluations if e.status != "unreachable"]) <= 144 // 3
+    assert ep.best.cost <= 1.005 * grid_con.best.cost
+    again = rr.search_initial_pose(paper_con, "ep", budget=48, seed=1, progress=False, refine=False)
+    assert [e.cost for e in again.evaluations] == [e.cost for e in ep.evaluations]  # seeded
+
+
+def test_executors_give_the_same_best_pose(paper_free):
+    from dask.distributed import Client, LocalCluster
+
+    kw = dict(method="grid", budget=6, progress=False, refine=False)
+    serial = rr.search_initial_pose(paper_free, **kw)
+    with ProcessPoolExecutor(2) as ex:
+        pool = rr.search_initial_pose(paper_free, executor=ex, **kw)
+    with (
+        LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster,
+        Client(cluster) as client,
+    ):
+        dask = rr.search_initial_pose(paper_free, executor=client.get_executor(), **kw)
+    for other in (pool, dask):
+        np.testing.assert_allclose(other.theta0, serial.theta0, atol=1e-9)
+        assert [e.cost for e in other.evaluations] == pytest.approx(
+            [e.cost for e in serial.evaluations], rel=1e-9
+        )
+
+
+def test_interrupted_checkpointed_search_resumes_without_repeating(paper_free, tmp_path):
+    path = tmp_path / "stage2.jsonl"
+    seen = []
+
+    def stop_after_five(e):
+        seen.append(e)
+        if len(seen) == 5:
+            raise KeyboardInterrupt
+
+    kw = dict(method="grid", budget=8, progress=False, refine=False, checkpoint=path)
+    with pytest.warns(UserWarning, match="interrupted"):
+        part = rr.search_initial_pose(paper_free, callback=stop_after_five, **kw)
+    assert not part.complete and part.n_computed == 5
+    assert np.isfinite(part.best.cost)  # the best so far
+    assert len(path.read_text().splitlines()) == 1 + 5  # header + five evaluations
+    full = rr.search_initial_pose(paper_free, **kw)
+    assert full.complete and full.n_reused == 5
+    assert full.n_computed + full.n_reused == len([e for e in full.evaluations if e.status != "unreachable"])
+    keys = [(d["branch"], d["alpha"][0]) for d in map(json.loads, path.read_text().splitlines()[1:])]
+    assert len(keys) == len(set(keys))  # nothing computed twice
+
+
+def test_corrupt_checkpoint_lines_are_skipped_and_reported(paper_free, tmp_path):
+    path = tmp_path / "c.jsonl"
+    kw = dict(method="grid", budget=4, progress=False, refine=False, checkpoint=path)
+    rr.search_initial_pose(paper_free, **kw)
+    lines = path.read_text().splitlines()
+    path.write_text("\n".join([lines[0], lines[1], "{not json", lines[2][: len(lines[2]) // 2]]))
+    with pytest.warns(UserWarning, match="corrupt or truncated"):
+        again = rr.search_initial_pose(paper_free, **kw)
+    assert again.n_reused == 1
+
+
+def test_checkpoint_of_another_problem_is_refused(paper_free, paper_con, tmp_path):
+    path = tmp_path / "c.jsonl"
+    rr.search_initial_pose(paper_free, "grid", budget=2, progress=False, refine=False, checkpoint=path)
+    with pytest.raises(rr.FileFormatError, match="another problem"):
+        rr.search_initial_pose(paper_con, "grid", budget=2, progress=False, checkpoint=path)
+
+
+def test_indirect_solver_and_its_gradient_refinement(paper_free):
+    r = rr.search_initial_pose(paper_free, "grid", budget=6, solver="indirect", progress=False)
+    assert r.best.solver == "indirect:lbfgs"
+    assert r.best.cost <= r.best_evaluation.cost
+    assert abs(rr.initial_pose_gradient(r.best)[0]) < abs(
+        rr.initial_pose_gradient(
+            rr.solve_indirect(paper_free.replace(theta0=r.best_evaluation.theta0), "lbfgs")
+        )[0]
+    )
+
+
+@pytest.mark.parametrize(
+    ("kw", "message"),
+    [
+        (dict(method="anneal"), "unknown method 'anneal'; choose one of: grid, ep, cma"),
+        (dict(method="cma"), "n - m >= 2"),
+        (dict(solver="qp"), "unknown solver"),
+        (dict(budget=1), "budget"),
+        (dict(executor="pool"), "Executor"),
+    ],
+)
+def test_bad_options(paper_free, kw, message):
+    with pytest.raises(rr.InvalidOptionError, match=message):
+        rr.search_initial_pose(paper_free, **kw)

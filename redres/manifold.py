@@ -219,7 +219,7 @@ class SelfMotionManifold:
 
     def _trace_all(self, step: float, seeds: int, seed: int) -> None:
         rng = np.random.default_rng(seed)
-        starts = [self.reference] + list(rng.uniform(-np.pi, np.pi, (seeds, self.problem.n)))
+        starts = [self.reference, *rng.uniform(-np.pi, np.pi, (seeds, self.problem.n))]
         for s in starts:
             try:
                 th = _wrap(self._project(s))

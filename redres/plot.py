@@ -26,7 +26,7 @@ __all__ = [
     "plot_solution",
 ]
 
-_LIMIT_STYLE = dict(color="tab:red", alpha=0.12, lw=0)
+_LIMIT_STYLE = dict(color="tab:red", alpha=0.22, lw=0)
 
 
 def _axes(ax, n_rows=1, figsize=(7, 4)):
@@ -46,16 +46,24 @@ def _bands(ax, lo, hi, t):
     span = hi - lo
     ax.fill_between(t, hi, hi + 0.15 * span + 0.2, **_LIMIT_STYLE)
     ax.fill_between(t, lo - 0.15 * span - 0.2, lo, **_LIMIT_STYLE)
+    for v in (lo, hi):
+        ax.axhline(v, color="tab:red", lw=0.8, ls="--")
 
 
 def plot_joint_angles(sol: Solution, ax=None, label: str | None = None) -> Figure:
-    """Joint angles θ_i(t) [rad] against time, with the joint-limit bands shaded (one panel per joint)."""
+    """Joint angles θ_i(t) [rad] against time, with the joint-limit bands shaded.
+
+    Args:
+        sol: The solution.
+        ax: One axes per joint (a sequence), or None for a new figure.
+        label: Legend label.
+    """
     pb = _problem(sol)
-    fig, axs = (
-        (ax.figure, np.atleast_1d(ax))
-        if ax is not None
-        else plt.subplots(pb.n, 1, figsize=(7, 1.6 * pb.n + 0.6), sharex=True, constrained_layout=True)
-    )
+    if ax is None:
+        fig, axs = plt.subplots(pb.n, 1, figsize=(7, 1.6 * pb.n + 0.6), sharex=True, constrained_layout=True)
+    else:
+        axs = np.atleast_1d(ax)
+        fig = axs[0].figure
     axs = np.atleast_1d(axs)
     for i, a in enumerate(axs[: pb.n]):
         a.plot(sol.t, sol.theta[:, i], label=label or sol.solver)
@@ -238,14 +246,26 @@ def plot_landscape(result, ax=None) -> Figure:
     cost = np.array([e.cost for e in ev], dtype=float)
     feas = np.array([e.feasible for e in ev], dtype=bool)
     branch = np.array([e.branch for e in ev])
+    solved = np.isfinite(cost)
     for b in sorted(set(branch.tolist())):
-        sel = branch == b
+        sel = (branch == b) & solved
         order = np.argsort(alpha[sel, 0])
-        ax.plot(alpha[sel, 0][order], cost[sel][order], "-", lw=1, label=f"branch {b}")
+        ax.plot(alpha[sel, 0][order], cost[sel][order], "-", lw=1, label=f"branch {b:+d}")
         ax.plot(alpha[sel & feas, 0], cost[sel & feas], "o", ms=4, color="tab:green")
-        ax.plot(alpha[sel & ~feas, 0], cost[sel & ~feas], "x", ms=4, color="tab:red")
+        ax.plot(alpha[sel & ~feas, 0], cost[sel & ~feas], "x", ms=5, color="tab:red")
+    # starts that were not solved (unreachable or infeasible): a rug along the bottom
+    rug = ~solved
+    ax.plot(
+        alpha[rug, 0],
+        np.full(rug.sum(), 0.03),
+        "|",
+        ms=10,
+        color="tab:red",
+        transform=ax.get_xaxis_transform(),
+    )
     ax.plot([], [], "o", color="tab:green", label="start pose within limits, clear of obstacles")
     ax.plot([], [], "x", color="tab:red", label="start pose violates a constraint")
+    ax.plot([], [], "|", ms=10, color="tab:red", label="not solved (unreachable or infeasible start)")
     ax.plot(result.alpha[0], result.best.cost, "*", ms=16, color="gold", mec="k", label="best")
     ax.set_yscale("log")
     ax.set_xlabel("α: absolute angle of the last link at t₀ [rad]")

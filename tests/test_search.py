@@ -30,7 +30,7 @@ def test_grid_search_beats_the_papers_initial_pose(grid_con, direct_con):
     assert np.linalg.norm(r.best.problem.robot.forward_kinematics(r.theta0) - x0) < 1e-6
     print(
         f"grid best: alpha = {r.alpha[0]:.4f} branch {r.branch}, theta0 = {np.round(r.theta0, 4)}, "
-        f"Q* = {r.best.cost:.5f} (raw grid {r.best_evaluation.cost:.5f}) vs paper theta0 {direct_con.cost:.5f}"
+        f"Q* = {r.best.cost:.5f} (raw grid {r.best_evaluation.cost:.5f}) vs paper's {direct_con.cost:.5f}"
     )
     assert r.best.cost < 0.95 * direct_con.cost
     assert r.best.cost <= r.best_evaluation.cost

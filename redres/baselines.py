@@ -1,0 +1,96 @@
+r"""Local redundancy resolution, for comparison with the global optimum.
+
+Both baselines follow the task with θ̇ = J⁺ẋ + (I − J⁺J)u on the problem's grid (the model's
+``step``) and repeat the cycle several times:
+
+- ``"pseudoinverse"``: u = 0, the minimum-norm joint rate;
+- ``"gradient_projection"``: u = −k ∇p(θ), the local descent of the pose cost p (eq. 37),
+  evaluated at each node (Liégeois' gradient projection).
+
+Neither looks ahead, so neither is periodic in general: the joints drift from cycle to cycle,
+and nothing keeps them inside the limits.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from .exceptions import InvalidOptionError
+from .problem import Problem
+
+__all__ = ["LocalMotion", "local_motion"]
+
+METHODS = ("pseudoinverse", "gradient_projection")
+
+
+@dataclass(frozen=True)
+class LocalMotion:
+    """A locally resolved motion over several task cycles.
+
+    Attributes:
+        method: The baseline.
+        t: Times [s], shape (cycles·N + 1,).
+        theta: Joint angles [rad], shape (cycles·N + 1, n).
+        u: Controls, shape (cycles·N, n).
+        drift: |θ at the end of cycle c − θ at its start|_∞ [rad], shape (cycles,).
+        cost: Q* of each cycle (the problem's cost functional, from that cycle's start), (cycles,).
+        violations: The largest violation of each constraint group in each cycle.
+    """
+
+    method: str
+    t: np.ndarray
+    theta: np.ndarray
+    u: np.ndarray
+    drift: np.ndarray
+    cost: np.ndarray
+    violations: list[dict[str, float]]
+
+
+def local_motion(
+    problem: Problem, method: str = "pseudoinverse", cycles: int = 5, gain: float = 1.0
+) -> LocalMotion:
+    """Integrate a local redundancy resolution over ``cycles`` repetitions of the task.
+
+    Args:
+        problem: The problem (task, grid and θ(t₀); the task must be periodic over [t₀, t_f]).
+        method: ``"pseudoinverse"`` or ``"gradient_projection"``.
+        cycles: Number of task cycles, >= 1.
+        gain: k of the gradient projection, >= 0 [rad²/s per unit of p].
+    """
+    if method not in METHODS:
+        raise InvalidOptionError(f"unknown method {method!r}; choose one of: {', '.join(METHODS)}")
+    if isinstance(cycles, bool) or not isinstance(cycles, (int, np.integer)) or cycles < 1:
+        raise InvalidOptionError(f"cycles must be an integer >= 1, got {cycles!r}")
+    if not np.isfinite(gain) or gain < 0:
+        raise InvalidOptionError(f"gain must be finite and >= 0, got {gain}")
+    m, N, n = problem.model, problem.N, problem.n
+    th_sym = ca.SX.sym("theta", n)
+    grad_p = ca.Function("grad_p", [th_sym], [ca.gradient(problem.pose_cost(th_sym), th_sym)])
+    thetas, us = [np.asarray(problem.theta0, float)], []
+    drift, cost, viol = [], [], []
+    for _ in range(cycles):
+        start = len(thetas) - 1
+        th = thetas[-1]
+        for k in range(N):
+            u = np.zeros(n) if method == "pseudoinverse" else -gain * np.array(grad_p(th)).ravel()
+            th = np.array(m.step(th, 0.0, u, problem.t[k])[0]).ravel()
+            thetas.append(th)
+            us.append(u)
+        U = np.array(us[start:])
+        q, _, (traj, _) = m.cost(thetas[start], U)
+        drift.append(float(np.abs(thetas[-1] - thetas[start]).max()))
+        cost.append(q)
+        viol.append(m.violations(traj, U))
+    t = problem.t0 + np.arange(cycles * N + 1) * problem.h
+    return LocalMotion(
+        method=method,
+        t=t,
+        theta=np.array(thetas),
+        u=np.array(us),
+        drift=np.array(drift),
+        cost=np.array(cost),
+        violations=viol,
+    )

@@ -1,0 +1,44 @@
+import json
+import subprocess
+import sys
+
+import pytest
+
+import redres as rr
+
+
+@pytest.fixture(scope="module")
+def paper_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("paper")
+    proc = subprocess.run(
+        [sys.executable, "-m", "redres", "paper", "--quick", "--no-progress", "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        check=False,
+    )
+    assert proc.returncode == 0, proc.stderr
+    return out, proc.stdout
+
+
+def test_paper_quick_writes_the_figures_and_the_summary(paper_run):
+    out, stdout = paper_run
+    assert "stage 2 grid" in stdout and "indirect paper" in stdout
+    summary = json.loads((out / "summary.json").read_text())
+    for variant in ("unconstrained", "constrained"):
+        v = summary["variants"][variant]
+        for fig in v["figures"]:
+            assert (out / fig).stat().st_size > 10_000, fig
+        assert {"grid", "ep"} <= set(v["search"])
+    assert (out / "fig1_unconstrained.png").exists() and (out / "fig2_constrained.png").exists()
+
+
+@pytest.mark.parametrize("constrained", [False, True])
+def test_paper_summary_costs_match_solve_direct(paper_run, constrained):
+    out, _ = paper_run
+    summary = json.loads((out / "summary.json").read_text())
+    v = summary["variants"]["constrained" if constrained else "unconstrained"]
+    direct = rr.solve_direct(rr.examples.paper_problem(constrained, N=summary["N"]))
+    assert v["solutions"]["direct"]["cost"] == pytest.approx(direct.cost, rel=1e-9)
+    assert v["solutions"]["indirect_lbfgs"]["cost"] == pytest.approx(direct.cost, rel=1e-3)
+    assert v["search"]["grid"]["best_cost"] <= direct.cost

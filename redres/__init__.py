@@ -10,6 +10,7 @@ from .exceptions import (
     PoseError,
     RedresError,
     SingularityError,
+    SingularityWarning,
     UnknownPointError,
 )
 from .indirect import initial_pose_gradient, solve_indirect
@@ -42,6 +43,7 @@ __all__ = [
     "SearchResult",
     "SelfMotionManifold",
     "SingularityError",
+    "SingularityWarning",
     "Solution",
     "SphereObstacle",
     "Task",

@@ -9,7 +9,7 @@ from .problem import Problem
 from .robots import PlanarArm
 from .tasks import Circle
 
-__all__ = ["PAPER_THETA0", "paper_problem"]
+__all__ = ["PAPER_THETA0", "paper_problem", "planar_problem"]
 
 #: The paper's initial pose θ(0) [rad] (Section 5, rounded to 3 decimals there).
 PAPER_THETA0 = (-1.521, 1.951, 1.353)
@@ -53,6 +53,42 @@ def paper_problem(constraints: bool = True, **changes) -> Problem:
         periodic_weights=1000.0,
         state_terminal_weight=1000.0,
         boundary="periodic",
+    )
+    fields.update(changes)
+    return Problem(**fields)
+
+
+def planar_problem(n: int, constraints: bool = False, **changes) -> Problem:
+    """An n-link planar arm (total reach 7.5, like the paper's) tracking a circle of radius 1.
+
+    The start pose is a curl θᵢ = 3.5/n (the arm bent into an arc, its end effector about 4.2
+    from the base); the circle starts there, lies between it and the base, and is traced once
+    per second counter-clockwise. With
+    ``constraints`` the joints are limited to ±2.5 rad and ±3 rad/s with the paper's weights.
+    Used for the scaling benchmarks and tests with many degrees of redundancy.
+
+    Args:
+        n: Number of links, >= 3.
+        constraints: Whether joint and rate limits are penalized.
+        **changes: Fields of :class:`~redres.Problem` to override.
+    """
+    arm = PlanarArm(np.full(n, 7.5 / n))
+    theta0 = np.full(n, 3.5 / n)
+    x0 = arm.forward_kinematics(theta0)
+    inward = -x0 / np.linalg.norm(x0)
+    task = Circle(
+        center=x0 + inward, radius=1.0, period=1.0, start_angle=float(np.arctan2(-inward[1], -inward[0]))
+    )
+    weight = 100.0 if constraints else 0.0
+    fields = dict(
+        robot=arm,
+        task=task,
+        theta0=theta0,
+        N=100,
+        joint_limits=(-2.5 * np.ones(n), 2.5 * np.ones(n)),
+        velocity_limits=(-3.0 * np.ones(n), 3.0 * np.ones(n)),
+        state_penalty_weights=weight,
+        velocity_penalty_weights=weight,
     )
     fields.update(changes)
     return Problem(**fields)

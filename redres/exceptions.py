@@ -9,6 +9,7 @@ __all__ = [
     "PoseError",
     "RedresError",
     "SingularityError",
+    "SingularityWarning",
     "UnknownPointError",
 ]
 
@@ -70,3 +71,7 @@ class InvalidOptionError(RedresError, ValueError):
 
 class FileFormatError(RedresError, ValueError):
     """A file that is not a redres file of the expected kind and version."""
+
+
+class SingularityWarning(UserWarning):
+    """A motion that passes close to a kinematic singularity (det(J Jᵀ) below the threshold)."""

@@ -72,7 +72,8 @@ class Model:
         x = pb.robot.forward_kinematics(th)
         J = ca.jacobian(x, th)  # (m, n)
         JJt = J @ J.T
-        Jp = ca.solve(JJt, J).T  # J⁺ = Jᵀ(JJᵀ)⁻¹, (n, m)
+        # J⁺ = Jᵀ(JJᵀ + λ²I)⁻¹, (n, m); λ = 0 is the exact pseudoinverse
+        Jp = ca.solve(JJt + pb.damping**2 * ca.SX.eye(m), J).T
         P = ca.SX.eye(n) - Jp @ J  # null-space projector
         g = Jp @ pb.task.velocity(t) + P @ u
 

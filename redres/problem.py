@@ -26,9 +26,12 @@ BOUNDARY_CONDITIONS = ("periodic", "natural")
 
 
 def inverse_manipulability(robot: Robot, theta: ca.SX) -> ca.SX:
-    r"""The paper's pose cost (eq. 37): :math:`p(\theta) = 1/\sqrt{\det(J J^T)}`."""
+    r"""The paper's pose cost (eq. 37): :math:`p(\theta) = 1/\sqrt{\det(J J^T)}`.
+
+    Guarded: det(JJᵀ) is floored at 1e-12, so p stays finite (<= 1e6) at a singularity.
+    """
     J = robot.jacobian(theta)
-    return 1.0 / ca.sqrt(ca.det(J @ J.T))
+    return 1.0 / ca.sqrt(ca.fmax(ca.det(J @ J.T), 1e-12))
 
 
 @dataclass(frozen=True, eq=False)
@@ -71,6 +74,11 @@ class Problem:
         substeps: RK4 steps per control interval of the integrator (default 1: measured, the
             cost of the paper's example changes by < 1e-6 relative from 1 to 2 substeps).
         pose_tolerance: Largest accepted |f(θ0) − x(t0)| before projection [length units].
+        damping: λ >= 0 of the damped least-squares pseudoinverse J⁺ = Jᵀ(JJᵀ + λ²I)⁻¹ (0: the
+            exact pseudoinverse of eq. 11). With λ > 0 the motion stays finite through
+            singularities at the price of tracking errors near them.
+        singularity_threshold: A Solution warns (:class:`~redres.SingularityWarning`) when
+            det(JJᵀ) falls below this at a node, naming the first such time.
     """
 
     robot: Robot
@@ -92,6 +100,8 @@ class Problem:
     boundary: Literal["periodic", "natural"] = "periodic"
     substeps: int = 1
     pose_tolerance: float = 1e-2
+    damping: float = 0.0
+    singularity_threshold: float = 1e-6
     theta0_given: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self):
@@ -161,6 +171,13 @@ class Problem:
                 f"unknown boundary {self.boundary!r}; choose one of: {', '.join(BOUNDARY_CONDITIONS)}"
             )
         set_(self, "pose_tolerance", _checks.scalar("pose_tolerance", self.pose_tolerance, minimum=0))
+        set_(self, "damping", _checks.scalar("damping", self.damping, minimum=0))
+        set_(
+            self,
+            "singularity_threshold",
+            _checks.scalar("singularity_threshold", self.singularity_threshold, minimum=0),
+        )
+        self._check_workspace()
         if self.boundary == "periodic":
             gap = np.linalg.norm(self.task.position(self.tf) - self.task.position(self.t0))
             if gap > 1e-9 * max(1.0, np.abs(self.task.position(self.t0)).max()):
@@ -271,6 +288,22 @@ class Problem:
         }
 
     # -- helpers ----------------------------------------------------------------
+    def _check_workspace(self) -> None:
+        """Refuse a task that leaves the robot's reachable annulus, naming the first such time."""
+        radii = getattr(self.robot, "workspace_radii", None)
+        if radii is None:
+            return
+        r_in, r_out = radii
+        ts = np.linspace(self.t0, self.tf, 20 * self.N + 1)
+        d = np.linalg.norm(self.task.position(ts) - self.robot.base, axis=1)
+        bad = np.flatnonzero((d > r_out * (1 + 1e-12)) | (d < r_in * (1 - 1e-12)))
+        if bad.size:
+            k = int(bad[0])
+            raise InvalidProblemError(
+                f"the task leaves the workspace at t = {ts[k]:.6g} s: the end effector would be "
+                f"{d[k]:.6g} from the base, the arm reaches [{r_in:.6g}, {r_out:.6g}]"
+            )
+
     def _pose_cost_function(self) -> ca.Function:
         th = ca.SX.sym("theta", self.robot.n)
         pc = self.pose_cost

@@ -161,5 +161,10 @@ class PlanarArm(Robot):
         """The largest distance of the end effector from the base [length units]."""
         return float(self.link_lengths.sum())
 
+    @property
+    def workspace_radii(self) -> tuple[float, float]:
+        """Inner and outer radius of the reachable annulus around the base [length units]."""
+        return max(0.0, float(2 * self.link_lengths.max() - self.reach)), self.reach
+
     def __repr__(self) -> str:
         return f"PlanarArm(link_lengths={self.link_lengths.tolist()})"

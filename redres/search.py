@@ -18,6 +18,7 @@ import json
 import os
 import warnings
 from collections.abc import Callable
+from concurrent.futures import BrokenExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -81,7 +82,8 @@ class SearchResult:
         method, solver: How the search ran.
         n_computed: Evaluations solved in this call; n_reused: taken from the checkpoint.
         complete: False when the search was interrupted; ``best`` is then the best so far.
-        failures: Evaluations whose worker raised or died (retried on a rerun).
+        failures: Evaluations whose solve raised (not checkpointed: a rerun retries them).
+        retried: Evaluations whose worker died and that were solved again in this process.
         manifold: The manifold searched.
     """
 
@@ -97,6 +99,7 @@ class SearchResult:
     n_reused: int
     complete: bool
     failures: list[Evaluation]
+    retried: int
     manifold: SelfMotionManifold = field(repr=False)
 
     def summary(self) -> dict:
@@ -109,6 +112,7 @@ class SearchResult:
             "computed": self.n_computed,
             "reused": self.n_reused,
             "failures": len(self.failures),
+            "retried": self.retried,
             "best_alpha": self.alpha.tolist(),
             "best_branch": self.branch,
             "best_theta0": self.theta0.tolist(),
@@ -214,7 +218,7 @@ class _Runner:
         self.executor, self.store, self.bar, self.callback = executor, checkpoint, progress_bar, callback
         self.evaluations: list[Evaluation] = []
         self.failures: list[Evaluation] = []
-        self.n_computed = self.n_reused = 0
+        self.n_computed = self.n_reused = self.retried = 0
 
     def _period(self, branch) -> float:
         lo, hi = self.manifold.alpha_range(branch)
@@ -291,14 +295,16 @@ class _Runner:
         if self.callback is not None:
             self.callback(e)
 
+    def _solve_here(self, job):
+        try:
+            return _solve_one(self.problem, job[2], self.solver, job[3])
+        except Exception as err:  # a failed solve is recorded, the search goes on
+            return err
+
     def _solve(self, jobs: dict, out: dict) -> None:
         if self.executor is None:
             for i, job in jobs.items():
-                try:
-                    res = _solve_one(self.problem, job[2], self.solver, job[3])
-                except Exception as err:  # a failed solve is recorded, the search goes on
-                    res = err
-                self._finish(i, job, res, out)
+                self._finish(i, job, self._solve_here(job), out)
             return
         futures = {
             self.executor.submit(_solve_one, self.problem, job[2], self.solver, job[3]): i
@@ -309,7 +315,16 @@ class _Runner:
                 i = futures[fut]
                 try:
                     res = fut.result()
-                except Exception as err:  # includes a dead worker (BrokenProcessPool)
+                except BrokenExecutor as err:  # a worker died: retry here, then go on without the pool
+                    warnings.warn(
+                        f"a stage-2 worker died ({err!r}); retrying alpha = {jobs[i][0].tolist()} "
+                        "here and running the rest of the search serially",
+                        stacklevel=4,
+                    )
+                    self.executor = None
+                    self.retried += 1
+                    res = self._solve_here(jobs[i])
+                except Exception as err:
                     res = err
                 self._finish(i, jobs[i], res, out)
         except BaseException:
@@ -564,6 +579,7 @@ def _result(problem, runner, manifold, method, solver, complete, refine) -> Sear
         n_reused=runner.n_reused,
         complete=complete,
         failures=list(runner.failures),
+        retried=runner.retried,
         manifold=manifold,
     )
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import warnings
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -12,7 +13,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ._io import atomic_write
-from .exceptions import FileFormatError
+from .exceptions import FileFormatError, SingularityError, SingularityWarning
 
 if TYPE_CHECKING:
     from .problem import Problem
@@ -84,6 +85,7 @@ class Solution:
         u = np.array(u, dtype=float).reshape(problem.N, problem.n)
         m = problem.model
         Q, terms, (theta, theta_e) = m.cost(th0, u)
+        _check_singular(problem, theta, Q)
         u = np.array(m.project.map(problem.N)(theta[:-1].T, u.T)).T  # ū_k, what the motion used
         return cls(
             t=problem.t, theta=theta, theta_e=theta_e, u=u, cost=Q, cost_terms=terms, problem=problem, **info
@@ -243,6 +245,30 @@ class Solution:
             history=history,
             extras=meta["extras"],
             problem=problem,
+        )
+
+
+def _check_singular(problem: Problem, theta: np.ndarray, Q: float) -> None:
+    """Raise on a non-finite motion, warn near a singularity; both name the first time."""
+    t = problem.t
+    bad = np.flatnonzero(~np.all(np.isfinite(theta), axis=1))
+    if bad.size or not np.isfinite(Q):
+        k = int(bad[0]) if bad.size else 0
+        raise SingularityError(
+            f"the motion is not finite from t = {t[k]:.6g} s on (Q* = {Q}): the task drives the arm "
+            "through a singularity; use Problem(damping=...) or another initial pose",
+            time=float(t[k]),
+        )
+    det = np.array(problem.model.manipulability.map(t.size)(theta.T)).ravel()
+    low = np.flatnonzero(det < problem.singularity_threshold)
+    if low.size:
+        k = int(low[0])
+        warnings.warn(
+            SingularityWarning(
+                f"det(J Jᵀ) = {det[k]:.3g} < {problem.singularity_threshold:g} at t = {t[k]:.6g} s: "
+                "the motion passes close to a singularity"
+            ),
+            stacklevel=3,
         )
 
 

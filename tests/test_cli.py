@@ -42,3 +42,19 @@ def test_paper_summary_costs_match_solve_direct(paper_run, constrained):
     assert v["solutions"]["direct"]["cost"] == pytest.approx(direct.cost, rel=1e-9)
     assert v["solutions"]["indirect_lbfgs"]["cost"] == pytest.approx(direct.cost, rel=1e-3)
     assert v["search"]["grid"]["best_cost"] <= direct.cost
+
+
+def test_bench_quick_runs_and_writes_json(tmp_path):
+    out = tmp_path / "bench.json"
+    proc = subprocess.run(
+        [sys.executable, "-m", "redres", "bench", "--quick", "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        check=False,
+    )
+    assert proc.returncode == 0, proc.stderr
+    data = json.loads(out.read_text())
+    assert data["paper"]["constrained"]["direct_penalty"]["status"] == "Solve_Succeeded"
+    assert data["scaling_N_exponent"] > 0 and len(data["scaling_n"]) == 2
+    assert "fitted exponent" in proc.stdout

@@ -127,3 +127,31 @@ def test_indirect_solver_and_its_gradient_refinement(paper_free):
 def test_bad_options(paper_free, kw, message):
     with pytest.raises(rr.InvalidOptionError, match=message):
         rr.search_initial_pose(paper_free, **kw)
+
+
+def _dies_in_a_worker(problem, theta0, solver, guess_u):
+    import os
+
+    if os.getpid() != PARENT_PID and theta0[0] > 0:
+        os._exit(3)  # a worker killed mid-solve
+    return ORIGINAL_SOLVE(problem, theta0, solver, guess_u)
+
+
+PARENT_PID = __import__("os").getpid()
+ORIGINAL_SOLVE = __import__("redres.search", fromlist=["_solve_one"])._solve_one
+
+
+def test_a_dead_worker_is_reported_and_its_alpha_retried(paper_free, monkeypatch):
+    import multiprocessing
+
+    import redres.search
+
+    monkeypatch.setattr(redres.search, "_solve_one", _dies_in_a_worker)
+    serial = rr.search_initial_pose(paper_free, "grid", budget=4, progress=False, refine=False)
+    with (
+        ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("fork")) as ex,
+        pytest.warns(UserWarning, match="worker died"),
+    ):
+        res = rr.search_initial_pose(paper_free, "grid", budget=4, progress=False, refine=False, executor=ex)
+    assert res.complete and res.retried >= 1 and not res.failures
+    assert [e.cost for e in res.evaluations] == pytest.approx([e.cost for e in serial.evaluations], rel=1e-9)

@@ -1,0 +1,231 @@
+"""``redres bench``: solve times, iterations, scaling and a hand-written CasADi peer.
+
+Timings are wall-clock seconds on this machine, measured once per entry in one process (the
+first solve of a problem includes its model and NLP build; ``build`` says how much of it).
+"""
+
+from __future__ import annotations
+
+import resource
+import time
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from . import examples
+from ._io import write_json
+from .direct import solve_direct
+from .indirect import solve_indirect
+from .search import search_initial_pose
+
+__all__ = ["opti_peer", "run_bench"]
+
+
+def _timed(fn, *a, **k):
+    t = time.perf_counter()
+    out = fn(*a, **k)
+    return out, time.perf_counter() - t
+
+
+def opti_peer(problem, ipopt_options: dict | None = None) -> tuple[float, float, int, str]:
+    """The same problem written by hand the way CasADi's direct multiple-shooting example does.
+
+    ``Opti`` variables for the states (θ and θ_{n+1}) and the controls, one RK4 step Function
+    (the running cost integrated as an extra state) applied on each interval in a Python loop,
+    IPOPT with default options. It builds its own expressions; nothing of redres's Model is used.
+
+    Returns:
+        ``(total seconds including the build, cost, iterations, status)``.
+    """
+    t_start = time.perf_counter()
+    pb = problem
+    n, N, h = pb.n, pb.N, pb.h
+    th, u, t = ca.MX.sym("th", n), ca.MX.sym("u", n), ca.MX.sym("t")
+    x = pb.robot.forward_kinematics(th)
+    J = ca.jacobian(x, th)
+    Jp = ca.pinv(J)
+    g = Jp @ pb.task.velocity(t) + (ca.MX.eye(n) - Jp @ J) @ u
+    lo, hi = pb.joint_limits
+    r = [th - hi, lo - th] + [o.constraint(pb.robot, th) for o in pb.obstacles]
+    ge = ca.sum1(ca.DM(pb.phi) * ca.fmax(ca.vertcat(*r), 0) ** 2)
+    vlo, vhi = pb.velocity_limits
+    L = (
+        0.5 * ca.dot(g, g)
+        + pb.k_h / ca.sqrt(ca.det(J @ J.T))
+        + 0.5 * ca.sum1(ca.DM(pb.K_t) * ca.fmax(ca.vertcat(g - vhi, vlo - g), 0) ** 2)
+    )
+    f = ca.Function("f", [th, u, t], [ca.vertcat(g, ge, L)])
+    X = ca.MX.sym("X", n + 2)
+    k1 = f(X[:n], u, t)
+    k2 = f(X[:n] + h / 2 * k1[:n], u, t + h / 2)
+    k3 = f(X[:n] + h / 2 * k2[:n], u, t + h / 2)
+    k4 = f(X[:n] + h * k3[:n], u, t + h)
+    F = ca.Function("F", [X, u, t], [X + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)])
+    opti = ca.Opti()
+    S = opti.variable(n + 1, N + 1)
+    U = opti.variable(n, N)
+    cost = 0
+    for k in range(N):
+        nxt = F(ca.vertcat(S[:, k], 0), U[:, k], pb.t[k])
+        opti.subject_to(S[:, k + 1] == nxt[: n + 1])
+        cost += nxt[n + 1]
+    d = S[:n, N] - S[:n, 0]
+    cost += 0.5 * ca.dot(d, ca.DM(pb.K_f) * d) + 0.5 * pb.k_f * S[n, N] ** 2
+    opti.subject_to(S[:n, 0] == pb.theta0)
+    opti.set_initial(S[:n, :], np.tile(pb.theta0[:, None], (1, N + 1)))  # θ = 0 is singular
+    opti.subject_to(S[n, 0] == 0)
+    opti.minimize(cost)
+    opti.solver("ipopt", {"print_time": False}, {"print_level": 0, "sb": "yes"} | dict(ipopt_options or {}))
+    try:
+        sol = opti.solve()
+        value, stats = float(sol.value(cost)), sol.stats()
+    except RuntimeError:  # Opti raises when IPOPT fails; report its status
+        stats = opti.stats()
+        try:
+            value = float(opti.debug.value(cost))
+        except RuntimeError:
+            value = float("nan")
+    return time.perf_counter() - t_start, value, int(stats["iter_count"]), stats["return_status"]
+
+
+def _time_to(sol, target: float, stamps: list[float]):
+    """Iterations and seconds until the history first reaches ``target``."""
+    h = sol.history["cost"]
+    hit = np.flatnonzero(h <= target)
+    if hit.size == 0:
+        return None, None
+    i = int(hit[0])
+    return i, (stamps[i - 1] if i > 0 else 0.0)
+
+
+def run_bench(out: Path, quick: bool = False) -> dict:
+    """Run the benchmarks, print a table and write JSON to ``out``."""
+    rows: list[tuple[str, str]] = []
+    data: dict = {"quick": quick, "paper": {}, "scaling_N": [], "scaling_n": []}
+
+    def row(name, text):
+        rows.append((name, text))
+        print(f"{name:<44}{text}", flush=True)
+
+    for constrained in (False, True):
+        var = "constrained" if constrained else "unconstrained"
+        d: dict = {}
+        prob = examples.paper_problem(constrained)
+        direct, total = _timed(solve_direct, prob)
+        d["direct_penalty"] = {
+            "total": total,
+            "build": direct.build_time,
+            "solve": direct.solve_time,
+            "iterations": direct.iterations,
+            "cost": direct.cost,
+            "status": direct.status,
+        }
+        row(
+            f"{var}: solve_direct penalty",
+            f"{total:7.3f} s total ({direct.build_time:.3f} build), "
+            f"{direct.iterations} it, Q* = {direct.cost:.6f}",
+        )
+        _, again = _timed(solve_direct, prob)
+        d["direct_penalty"]["resolve"] = again
+        row(f"{var}: solve_direct penalty, built", f"{again:7.3f} s")
+        if not quick:
+            hard, t_hard = _timed(solve_direct, prob, constraints="hard")
+            d["direct_hard"] = {
+                "total": t_hard,
+                "iterations": hard.iterations,
+                "cost": hard.cost,
+                "status": hard.status,
+                "max_violation": hard.max_violation,
+            }
+            row(
+                f"{var}: solve_direct hard",
+                f"{t_hard:7.3f} s, {hard.iterations} it, Q* = {hard.cost:.6f}, {hard.status}",
+            )
+        for method, kw in (("paper", {"gain": 1e-5} if constrained else {}), ("armijo", {}), ("lbfgs", {})):
+            if quick and method != "lbfgs":
+                kw = kw | {"max_iter": 50}
+            stamps: list[float] = []
+            t0 = time.perf_counter()
+            sol = solve_indirect(
+                prob, method, callback=lambda *a, t0=t0, st=stamps: st.append(time.perf_counter() - t0), **kw
+            )
+            entry = {
+                "iterations": sol.iterations,
+                "time": sol.solve_time,
+                "cost": sol.cost,
+                "status": sol.status,
+            }
+            for pct, tgt in (("1%", 1.01), ("0.1%", 1.001)):
+                it, sec = _time_to(sol, tgt * direct.cost, stamps)
+                entry[f"to_{pct}"] = {"iterations": it, "seconds": sec}
+            d[f"indirect_{method}"] = entry
+            fmt = lambda e: (
+                "never" if e["iterations"] is None else f"{e['iterations']} it / {e['seconds']:.3f} s"
+            )
+            row(
+                f"{var}: indirect {method}",
+                f"{sol.solve_time:7.3f} s, {sol.iterations} it, {sol.status}; "
+                f"to 1%: {fmt(entry['to_1%'])}; to 0.1%: {fmt(entry['to_0.1%'])}",
+            )
+        lb = d["indirect_lbfgs"]["to_0.1%"]["seconds"]
+        if lb is not None:
+            d["lbfgs_over_direct"] = lb / total
+            row(f"{var}: lbfgs (to 0.1%) / direct (total)", f"{lb / total:7.2f}x")
+        if not quick:
+            for method, budget in (("grid", 72), ("ep", 48)):
+                res, t_s = _timed(search_initial_pose, prob, method, budget=budget, seed=0, progress=False)
+                d[f"stage2_{method}"] = {
+                    "time": t_s,
+                    "solves": res.n_computed,
+                    "best_cost": res.best.cost,
+                    "best_alpha": res.alpha.tolist(),
+                    "best_branch": res.branch,
+                }
+                row(
+                    f"{var}: stage 2 {method}",
+                    f"{t_s:7.2f} s, {res.n_computed} solves, Q* = {res.best.cost:.6f}",
+                )
+        data["paper"][var] = d
+
+    prob = examples.paper_problem(True)
+    if not quick:
+        t_peer, c_peer, it_peer, st_peer = opti_peer(prob)
+        ours = data["paper"]["constrained"]["direct_penalty"]["total"]
+        data["peer"] = {
+            "time": t_peer,
+            "cost": c_peer,
+            "iterations": it_peer,
+            "status": st_peer,
+            "ratio": t_peer / ours,
+        }
+        row(
+            "peer: hand-written Opti (constrained)",
+            f"{t_peer:7.3f} s, {it_peer} it, Q* = {c_peer:.6f}, "
+            f"{st_peer}; redres is {t_peer / ours:.1f}x faster",
+        )
+
+    Ns = (50, 100, 200) if quick else (50, 100, 200, 400, 800)
+    for N in Ns:
+        sol, t = _timed(solve_direct, examples.paper_problem(True, N=N))
+        data["scaling_N"].append({"N": N, "time": t, "iterations": sol.iterations, "cost": sol.cost})
+        row(f"scaling: solve_direct constrained, N = {N}", f"{t:7.3f} s, {sol.iterations} it")
+    ts = np.array([e["time"] for e in data["scaling_N"]])
+    slope = float(np.polyfit(np.log(Ns), np.log(ts), 1)[0])
+    data["scaling_N_exponent"] = slope
+    row("scaling: fitted exponent of time ~ N^p", f"{slope:7.2f}")
+
+    for n in (3, 5) if quick else (3, 5, 10, 20):
+        p = examples.planar_problem(n)
+        d_sol, t_d = _timed(solve_direct, p)
+        l_sol, t_l = _timed(solve_indirect, p, "lbfgs")
+        data["scaling_n"].append(
+            {"n": n, "direct": t_d, "lbfgs": t_l, "cost_direct": d_sol.cost, "cost_lbfgs": l_sol.cost}
+        )
+        row(f"scaling: planar arm n = {n}", f"direct {t_d:7.3f} s, lbfgs {t_l:7.3f} s, Q* = {d_sol.cost:.5f}")
+
+    data["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    row("peak memory (max RSS)", f"{data['peak_rss_mb']:7.1f} MB")
+    write_json(out, data)
+    print(f"\nwrote {out}")
+    return data

@@ -1,0 +1,48 @@
+"""Singular configurations and workspaces: clear errors and warnings, never a silent NaN."""
+
+import numpy as np
+import pytest
+
+import redres as rr
+
+
+@pytest.fixture(scope="module")
+def stretched():
+    """A 3-link arm starting fully stretched (det JJᵀ = 0) on a circle through that point."""
+    arm = rr.PlanarArm([1.0, 1.0, 1.0])
+    return rr.Problem(arm, rr.Circle(center=(2.0, 0.0), radius=1.0), theta0=[0.0, 0.0, 0.0], N=50)
+
+
+def test_a_task_outside_the_workspace_is_refused_with_its_first_time():
+    arm = rr.PlanarArm([1.0, 1.0, 1.0])
+    with pytest.raises(rr.InvalidProblemError, match=r"leaves the workspace at t = 0\.288"):
+        rr.Problem(
+            arm,
+            rr.Circle(center=(2.6, 0.0), radius=1.0, start_angle=np.pi),
+            theta0=[1.0, -2.0, 1.0],
+            pose_tolerance=10.0,
+        )
+    inner = rr.PlanarArm([1.0, 3.0, 1.0])  # cannot reach within 1 of its base
+    with pytest.raises(rr.InvalidProblemError, match="reaches \\[1, 5\\]"):
+        rr.Problem(
+            inner, rr.Circle(center=(1.5, 0.0), radius=1.0), theta0=[0.0, 0.0, 0.0], pose_tolerance=10.0
+        )
+
+
+def test_a_singular_start_raises_a_singularity_error_naming_the_time(stretched):
+    for solve in (lambda p: rr.solve_indirect(p, "lbfgs"), rr.solve_direct):
+        with pytest.raises(rr.SingularityError, match=r"not finite from t = 0\.02 s") as info:
+            solve(stretched)
+        assert info.value.time == pytest.approx(0.02)
+
+
+def test_damping_keeps_the_motion_finite_and_warns_where_it_is_singular(stretched):
+    with pytest.warns(rr.SingularityWarning, match=r"at t = 0 s"):
+        sol = rr.solve_direct(stretched.replace(damping=0.1))
+    assert sol.success and np.all(np.isfinite(sol.theta)) and np.isfinite(sol.cost)
+    assert sol.tracking_error > 1e-3  # the price of damping near the singularity
+
+
+def test_pose_cost_is_guarded_at_a_singularity(stretched):
+    p = float(stretched.pose_cost(np.zeros(3)))
+    assert np.isfinite(p) and p == pytest.approx(1e6)

@@ -155,3 +155,15 @@ def test_a_dead_worker_is_reported_and_its_alpha_retried(paper_free, monkeypatch
         res = rr.search_initial_pose(paper_free, "grid", budget=4, progress=False, refine=False, executor=ex)
     assert res.complete and res.retried >= 1 and not res.failures
     assert [e.cost for e in res.evaluations] == pytest.approx([e.cost for e in serial.evaluations], rel=1e-9)
+
+
+def test_cma_over_two_degrees_of_redundancy():
+    pytest.importorskip("cma")
+    p = rr.examples.planar_problem(4, N=20)
+    res = rr.search_initial_pose(p, "cma", budget=12, seed=0, progress=False)
+    assert res.best.success and res.alpha.shape == (2,)
+    assert res.best.cost <= rr.solve_direct(p).cost
+    x0 = p.task.position(0.0)
+    assert (
+        max(abs(p.robot.forward_kinematics(e.theta0) - x0).max() for e in res.evaluations if e.theta0) < 1e-10
+    )

@@ -18,7 +18,7 @@ from .manifold import SelfMotionManifold
 from .model import Model
 from .obstacles import CircleObstacle, SphereObstacle
 from .problem import Problem, inverse_manipulability
-from .robots import PlanarArm, Robot
+from .robots import PlanarArm, Robot, SerialChain
 from .search import Evaluation, SearchResult, search_initial_pose
 from .solution import Solution
 from .tasks import Circle, Task
@@ -42,6 +42,7 @@ __all__ = [
     "Robot",
     "SearchResult",
     "SelfMotionManifold",
+    "SerialChain",
     "SingularityError",
     "SingularityWarning",
     "Solution",

@@ -6,10 +6,10 @@ import numpy as np
 
 from .obstacles import SphereObstacle
 from .problem import Problem
-from .robots import PlanarArm
+from .robots import PlanarArm, SerialChain
 from .tasks import Circle
 
-__all__ = ["PAPER_THETA0", "paper_problem", "planar_problem"]
+__all__ = ["PAPER_THETA0", "panda", "panda_problem", "paper_problem", "planar_problem"]
 
 #: The paper's initial pose θ(0) [rad] (Section 5, rounded to 3 decimals there).
 PAPER_THETA0 = (-1.521, 1.951, 1.353)
@@ -87,6 +87,62 @@ def planar_problem(n: int, constraints: bool = False, **changes) -> Problem:
         N=100,
         joint_limits=(-2.5 * np.ones(n), 2.5 * np.ones(n)),
         velocity_limits=(-3.0 * np.ones(n), 3.0 * np.ones(n)),
+        state_penalty_weights=weight,
+        velocity_penalty_weights=weight,
+    )
+    fields.update(changes)
+    return Problem(**fields)
+
+
+#: The Franka Emika Panda's ready pose [rad].
+PANDA_READY = (0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi / 4)
+
+
+def panda() -> SerialChain:
+    """The Franka Emika Panda: Craig (modified) DH parameters, joint and velocity limits from its datasheet."""
+    pi = np.pi
+    return SerialChain.from_dh(
+        a=[0.0, 0.0, 0.0, 0.0825, -0.0825, 0.0, 0.088],
+        d=[0.333, 0.0, 0.316, 0.0, 0.384, 0.0, 0.0],
+        alpha=[0.0, -pi / 2, pi / 2, pi / 2, -pi / 2, pi / 2, pi / 2],
+        convention="modified",
+        tool_d=0.107,
+        joint_limits=(
+            [-2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973],
+            [2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973],
+        ),
+        velocity_limits=(
+            -np.array([2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61]),
+            np.array([2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61]),
+        ),
+        name="Franka Panda",
+    )
+
+
+def panda_problem(constraints: bool = True, **changes) -> Problem:
+    """The Panda tracks a horizontal circle (radius 0.15 m, 2 s) in front of it, m = 3, α ∈ ℝ⁴.
+
+    The circle starts at the flange position of the ready pose (0.307, 0, 0.590) m, its center
+    0.15 m closer to the base; a sphere of radius 0.1 m sits 0.2 m above the circle's center
+    against the elbow (joint 4's origin). Weights as in :func:`paper_problem`, N = 50.
+    """
+    arm = panda()
+    theta0 = np.array(PANDA_READY)
+    x0 = arm.forward_kinematics(theta0)
+    task = Circle(center=x0 - np.array([0.15, 0.0, 0.0]), radius=0.15, period=2.0, start_angle=0.0)
+    weight = 100.0 if constraints else 0.0
+    fields = dict(
+        robot=arm,
+        task=task,
+        theta0=theta0,
+        t0=0.0,
+        tf=2.0,
+        N=50,
+        obstacles=(
+            SphereObstacle(
+                center=x0 + np.array([-0.15, 0.0, 0.2]), radius=0.1, point="joint4", name="sphere@elbow"
+            ),
+        ),
         state_penalty_weights=weight,
         velocity_penalty_weights=weight,
     )

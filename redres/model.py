@@ -113,7 +113,8 @@ class Model:
         self.dHdu = ca.Function(
             "dHdu", [th, u, psi, psie, t], [ca.gradient(H, u)], ["theta", "u", "psi", "psi_e", "t"], ["dHdu"]
         )
-        self.Z = ca.Function("Z", [th], [_null_space_basis(J, n, m)], ["theta"], ["Z"])
+        pivot = _pivot_columns(np.array(ca.Function("J0", [th], [J])(pb.theta0)))
+        self.Z = ca.Function("Z", [th], [_null_space_basis(J, n, m, pivot)], ["theta"], ["Z"])
         self.D, self._dD = self._terminal_cost()
         self.step = self._step(th, te, u, t, g, ge, terms)
         self.costate_step = self._costate_step(th, u, psi, psie, t, g)
@@ -366,18 +367,34 @@ def _rk4(rhs, z, t, h: float, steps: int):
     return z
 
 
-def _null_space_basis(J: ca.SX, n: int, m: int) -> ca.SX:
+def _pivot_columns(J0: np.ndarray) -> np.ndarray:
+    """A column order of J whose first m columns are well conditioned at J0 (greedy pivoting)."""
+    m, n = J0.shape
+    R, order = J0.copy(), list(range(n))
+    for k in range(m):
+        j = k + int(np.argmax(np.linalg.norm(R[:, order[k:]], axis=0)))
+        order[k], order[j] = order[j], order[k]
+        q = R[:, order[k]] / max(np.linalg.norm(R[:, order[k]]), 1e-300)
+        R = R - np.outer(q, q @ R)
+    return np.array(order)
+
+
+def _null_space_basis(J: ca.SX, n: int, m: int, pivot: np.ndarray) -> ca.SX:
     """Rows spanning the null space of J (Z Jᵀ = 0), orthonormal where J has full rank.
 
     For n − m = 1 it is the normalized generalized cross product of J's rows (cofactors), smooth
-    wherever J has full rank. Otherwise the columns of [−J_A⁻¹J_B; I] (J = [J_A J_B]) are
-    orthonormalized by Gram–Schmidt; this needs J_A, the first m columns, to be invertible.
+    wherever J has full rank. Otherwise, with the columns reordered by ``pivot`` into
+    J = [J_A J_B] (J_A the m columns best conditioned at the problem's θ(t₀)), the columns of
+    [−J_A⁻¹J_B; I] are orthonormalized by Gram–Schmidt and put back in joint order; this needs
+    J_A to be invertible, which the pivoting ensures near θ(t₀).
     """
     if n - m == 1:
         cof = [(-1) ** i * ca.det(ca.horzcat(J[:, :i], J[:, i + 1 :])) for i in range(n)]
         z = ca.vertcat(*cof)
         return (z / ca.norm_2(z)).T
-    B = ca.vertcat(-ca.solve(J[:, :m], J[:, m:]), ca.SX.eye(n - m))  # (n, n−m)
+    Jp = J[:, pivot.tolist()]
+    B = ca.vertcat(-ca.solve(Jp[:, :m], Jp[:, m:]), ca.SX.eye(n - m))  # (n, n−m), pivoted order
+    B = B[np.argsort(pivot).tolist(), :]  # back to joint order
     rows: list[ca.SX] = []
     for j in range(n - m):
         v = B[:, j]

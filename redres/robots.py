@@ -16,7 +16,7 @@ import numpy as np
 from . import _checks
 from .exceptions import InvalidProblemError, UnknownPointError
 
-__all__ = ["PlanarArm", "Robot"]
+__all__ = ["PlanarArm", "Robot", "SerialChain"]
 
 
 class Robot:
@@ -168,3 +168,106 @@ class PlanarArm(Robot):
 
     def __repr__(self) -> str:
         return f"PlanarArm(link_lengths={self.link_lengths.tolist()})"
+
+
+def _rot_z(q):
+    c, s = ca.cos(q), ca.sin(q)
+    z = ca.SX(0)
+    return ca.vertcat(
+        ca.horzcat(c, -s, z, z), ca.horzcat(s, c, z, z), ca.horzcat(z, z, 1, z), ca.horzcat(z, z, z, 1)
+    )
+
+
+def _rot_x(q: float) -> ca.DM:
+    c, s = np.cos(q), np.sin(q)
+    return ca.DM([[1, 0, 0, 0], [0, c, -s, 0], [0, s, c, 0], [0, 0, 0, 1]])
+
+
+def _trans(x: float, y: float, z: float) -> ca.DM:
+    return ca.DM([[1, 0, 0, x], [0, 1, 0, y], [0, 0, 1, z], [0, 0, 0, 1]])
+
+
+class SerialChain(Robot):
+    """A spatial serial chain of revolute joints.
+
+    Build it with :meth:`from_dh`. Its points are the joint origins ``joint1`` ... ``joint{n}``
+    (on each joint's axis) and the end effector ``ee``, in 3-D; ``link{i}_end`` names the origin
+    of joint i+1 (and ``ee`` for the last link).
+    """
+
+    def __init__(
+        self,
+        points: ca.Function,
+        transform: ca.Function,
+        joint_limits=None,
+        velocity_limits=None,
+        name: str = "serial chain",
+    ):
+        n = int(points.size1_in(0))
+        aliases = {f"link{i + 1}_end": (f"joint{i + 2}" if i + 1 < n else "ee") for i in range(n)}
+        super().__init__(points, "ee", joint_limits, velocity_limits, aliases, name)
+        self._transform = transform
+
+    def transform(self, theta) -> np.ndarray:
+        """The end-effector pose as a 4×4 homogeneous transform in the base frame."""
+        return np.array(self._transform(np.asarray(theta, float)), dtype=float)
+
+    @classmethod
+    def from_dh(
+        cls,
+        a,
+        d,
+        alpha,
+        offset=None,
+        convention: str = "standard",
+        tool_d: float = 0.0,
+        base=None,
+        joint_limits=None,
+        velocity_limits=None,
+        name: str = "DH chain",
+    ) -> SerialChain:
+        """A revolute chain from Denavit–Hartenberg parameters.
+
+        Args:
+            a: Link lengths a_i [m], shape (n,).
+            d: Link offsets d_i [m], shape (n,).
+            alpha: Link twists α_i [rad], shape (n,).
+            offset: Joint-angle offsets [rad], shape (n,) (θ_i + offset_i enters the transform).
+            convention: ``"standard"`` (T_i = Rz(θ) Tz(d) Tx(a) Rx(α); joint i sits at the origin
+                of frame i−1) or ``"modified"`` (Craig: T_i = Rx(α_{i−1}) Tx(a_{i−1}) Rz(θ) Tz(d);
+                joint i sits at the origin of frame i, the convention of Franka's Panda data).
+            tool_d: A flange offset along the last z axis [m].
+            base: A 4×4 base transform, default identity.
+            joint_limits: ``(lower, upper)`` [rad].
+            velocity_limits: ``(lower, upper)`` [rad/s].
+            name: A label for reports.
+        """
+        a, d, alpha = (_checks.vector(k, v) for k, v in (("a", a), ("d", d), ("alpha", alpha)))
+        n = a.size
+        if d.size != n or alpha.size != n:
+            raise InvalidProblemError(
+                f"a, d and alpha must have one length, got {a.size}, {d.size}, {alpha.size}"
+            )
+        if n < 2:
+            raise InvalidProblemError(f"a chain needs at least 2 joints, got {n}")
+        offset = np.zeros(n) if offset is None else _checks.vector("offset", offset, n)
+        if convention not in ("standard", "modified"):
+            raise InvalidProblemError(f"unknown convention {convention!r}; choose one of: standard, modified")
+        th = ca.SX.sym("theta", n)
+        T = ca.SX(ca.DM.eye(4) if base is None else ca.DM(np.asarray(base, float)))
+        origins = []
+        for i in range(n):
+            if convention == "standard":
+                origins.append(T[:3, 3])
+                T = T @ _rot_z(th[i] + offset[i]) @ _trans(a[i], 0, d[i]) @ _rot_x(alpha[i])
+            else:
+                T = T @ _rot_x(alpha[i]) @ _trans(a[i], 0, 0) @ _rot_z(th[i] + offset[i]) @ _trans(0, 0, d[i])
+                origins.append(T[:3, 3])
+        T = T @ _trans(0, 0, tool_d)
+        names = [f"joint{i + 1}" for i in range(n)] + ["ee"]
+        pts = ca.Function("chain_points", [th], [*origins, T[:3, 3]], ["theta"], names)
+        chain = cls(
+            pts, ca.Function("ee_transform", [th], [T], ["theta"], ["T"]), joint_limits, velocity_limits, name
+        )
+        chain.dh = {"a": a, "d": d, "alpha": alpha, "offset": offset, "convention": convention}
+        return chain

@@ -70,20 +70,23 @@ class Task:
 
 
 class Circle(Task):
-    r"""A circle traced at constant speed in the plane.
+    r"""A circle traced at constant speed, in the plane or in any plane of space.
 
-    .. math:: x(t) = c + r\,[\cos\varphi(t),\ \sin\varphi(t)]^T,\quad
+    .. math:: x(t) = c + r\,(\cos\varphi(t)\,e_1 + \sin\varphi(t)\,e_2),\quad
               \varphi(t) = \varphi_0 \pm 2\pi t / T
 
-    (``+`` counter-clockwise). The paper's task (eq. 36), x(t) = (3 − cos 2πt, −sin 2πt), is
-    ``Circle(center=(3, 0), radius=1, period=1, start_angle=π)``.
+    (``+`` counter-clockwise about the normal). In 2-D e₁, e₂ are the x and y axes; in 3-D they
+    span the plane through c normal to ``normal`` (e₁ is the x axis projected onto it, or the y
+    axis if the normal is along x, and e₂ = normal × e₁). The paper's task (eq. 36),
+    x(t) = (3 − cos 2πt, −sin 2πt), is ``Circle(center=(3, 0), radius=1, period=1, start_angle=π)``.
 
     Args:
-        center: Center c, shape (2,) [length units].
+        center: Center c, shape (2,) or (3,) [length units].
         radius: Radius r > 0 [length units].
         period: Time T > 0 [s] of one revolution.
         start_angle: φ₀ [rad], the angle of x(0) seen from the center.
         clockwise: Direction of travel.
+        normal: The plane's normal, shape (3,), for a 3-D center (default the z axis).
     """
 
     def __init__(
@@ -93,8 +96,25 @@ class Circle(Task):
         period: float = 1.0,
         start_angle: float = 0.0,
         clockwise: bool = False,
+        normal: Sequence[float] | None = None,
     ):
-        self.center = _checks.vector("center", center, 2)
+        self.center = _checks.vector("center", center)
+        if self.center.size not in (2, 3):
+            raise InvalidProblemError(f"center must have 2 or 3 coordinates, got {self.center.size}")
+        if self.center.size == 2:
+            if normal is not None:
+                raise InvalidProblemError("normal is only for a circle in 3-D")
+            e1, e2 = np.array([1.0, 0.0]), np.array([0.0, 1.0])
+        else:
+            nv = _checks.vector("normal", (0.0, 0.0, 1.0) if normal is None else normal, 3)
+            if np.linalg.norm(nv) == 0:
+                raise InvalidProblemError("normal must not be zero")
+            nv = nv / np.linalg.norm(nv)
+            ref = np.array([1.0, 0.0, 0.0]) if abs(nv[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+            e1 = ref - (ref @ nv) * nv
+            e1 /= np.linalg.norm(e1)
+            e2 = np.cross(nv, e1)
+            self.normal = _checks.frozen(nv)
         self.radius = _checks.scalar("radius", radius, minimum=0, strict=True)
         period = _checks.scalar("period", period, minimum=0, strict=True)
         self.start_angle = _checks.scalar("start_angle", start_angle)
@@ -104,7 +124,7 @@ class Circle(Task):
 
         def position(t):
             a = a0 + sign * 2 * np.pi * t / period
-            return ca.vertcat(c[0] + r * ca.cos(a), c[1] + r * ca.sin(a))
+            return ca.DM(c) + r * ca.cos(a) * ca.DM(e1) + r * ca.sin(a) * ca.DM(e2)
 
         super().__init__(position, period=period, name="circle")
 

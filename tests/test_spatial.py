@@ -1,0 +1,71 @@
+"""Spatial chains (DH), 3-D tasks and many degrees of redundancy."""
+
+import numpy as np
+import pytest
+from conftest import fd_jacobian
+
+import redres as rr
+
+
+def test_standard_dh_of_a_planar_arm_equals_planararm():
+    chain = rr.SerialChain.from_dh(a=[3.0, 2.5, 2.0], d=[0, 0, 0], alpha=[0, 0, 0])
+    arm = rr.PlanarArm([3.0, 2.5, 2.0])
+    for th in np.random.default_rng(0).uniform(-3, 3, (10, 3)):
+        np.testing.assert_allclose(chain.forward_kinematics(th)[:2], arm.forward_kinematics(th), atol=1e-12)
+        np.testing.assert_allclose(chain.point("joint3", th)[:2], arm.point("joint3", th), atol=1e-12)
+        np.testing.assert_allclose(chain.jacobian(th)[:2], arm.jacobian(th), atol=1e-12)
+
+
+def test_panda_kinematics():
+    panda = rr.examples.panda()
+    ready = np.array(rr.examples.PANDA_READY)
+    # Franka's ready pose puts the flange at (0.307, 0, 0.590) m, pointing down
+    np.testing.assert_allclose(panda.forward_kinematics(ready), [0.30689, 0.0, 0.59028], atol=1e-5)
+    np.testing.assert_allclose(panda.transform(ready)[:3, 2], [0, 0, -1], atol=1e-12)
+    np.testing.assert_allclose(panda.forward_kinematics(np.zeros(7)), [0.088, 0.0, 0.926], atol=1e-12)
+    th = np.random.default_rng(1).uniform(-1, 1, 7)
+    np.testing.assert_allclose(panda.jacobian(th), fd_jacobian(panda.forward_kinematics, th), atol=1e-7)
+
+
+def test_circle_in_a_tilted_plane():
+    n = np.array([1.0, 1.0, 1.0]) / np.sqrt(3)
+    c = rr.Circle(center=(0.1, 0.2, 0.3), radius=0.5, normal=n, period=2.0)
+    x = c.position(np.linspace(0, 2, 33))
+    np.testing.assert_allclose(np.linalg.norm(x - [0.1, 0.2, 0.3], axis=1), 0.5, atol=1e-12)
+    np.testing.assert_allclose((x - [0.1, 0.2, 0.3]) @ n, 0.0, atol=1e-12)
+    np.testing.assert_allclose(np.cross(x[0] - c.center, c.velocity(0.0)) @ n > 0, True)  # counter-clockwise
+    with pytest.raises(rr.InvalidProblemError, match="normal is only"):
+        rr.Circle((0, 0), 1.0, normal=(0, 0, 1))
+
+
+@pytest.fixture(scope="module")
+def panda_con():
+    return rr.examples.panda_problem(True)
+
+
+@pytest.fixture(scope="module")
+def panda_direct(panda_con):
+    return rr.solve_direct(panda_con)
+
+
+def test_panda_solves_with_both_solvers(panda_con, panda_direct):
+    lbfgs = rr.solve_indirect(panda_con, "lbfgs")
+    assert panda_direct.success and lbfgs.success
+    assert abs(lbfgs.cost - panda_direct.cost) / panda_direct.cost < 1e-3
+    assert max(panda_direct.violations().values()) < 1e-3  # the penalties hold the limits
+    assert panda_direct.tracking_error < 1e-5 and panda_direct.periodicity_error < 1e-2
+
+
+def test_panda_manifold_poses_reach_the_start(panda_con):
+    M = rr.SelfMotionManifold(panda_con)
+    assert M.kind == "numeric" and M.dim == 4
+    x0 = panda_con.task.position(0.0)
+    for a in np.random.default_rng(2).uniform(-0.6, 0.6, (8, 4)):
+        assert np.linalg.norm(panda_con.robot.forward_kinematics(M.theta(a)) - x0) < 1e-10
+
+
+def test_a_twenty_link_planar_arm_solves_directly():
+    p = rr.examples.planar_problem(20)
+    sol = rr.solve_direct(p)
+    assert sol.success and sol.theta.shape == (101, 20)
+    assert sol.periodicity_error < 1e-2 and sol.tracking_error < 1e-6

@@ -99,7 +99,7 @@ PANDA_READY = (0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi / 4)
 
 
 def panda() -> SerialChain:
-    """The Franka Emika Panda: Craig (modified) DH parameters, joint and velocity limits from its datasheet."""
+    """The Franka Emika Panda: modified (Craig) DH parameters, joint and rate limits from its datasheet."""
     pi = np.pi
     return SerialChain.from_dh(
         a=[0.0, 0.0, 0.0, 0.0825, -0.0825, 0.0, 0.088],

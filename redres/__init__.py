@@ -16,7 +16,7 @@ from .exceptions import (
 from .indirect import initial_pose_gradient, solve_indirect
 from .manifold import SelfMotionManifold
 from .model import Model
-from .obstacles import CircleObstacle, SphereObstacle
+from .obstacles import CircleObstacle, Obstacle, SegmentObstacle, SphereObstacle
 from .problem import Problem, inverse_manipulability
 from .robots import PlanarArm, Robot, SerialChain
 from .search import Evaluation, SearchResult, search_initial_pose
@@ -35,12 +35,14 @@ __all__ = [
     "InvalidOptionError",
     "InvalidProblemError",
     "Model",
+    "Obstacle",
     "PlanarArm",
     "PoseError",
     "Problem",
     "RedresError",
     "Robot",
     "SearchResult",
+    "SegmentObstacle",
     "SelfMotionManifold",
     "SerialChain",
     "SingularityError",

@@ -13,7 +13,7 @@ import numpy as np
 
 from . import _checks
 from .exceptions import InvalidProblemError, PoseError
-from .obstacles import SphereObstacle
+from .obstacles import Obstacle
 from .robots import Robot
 from .tasks import Task
 
@@ -92,7 +92,7 @@ class Problem:
     pose_cost: Callable | ca.Function | None = None
     joint_limits: Any = None
     velocity_limits: Any = None
-    obstacles: tuple[SphereObstacle, ...] = ()
+    obstacles: tuple[Obstacle, ...] = ()
     state_penalty_weights: Any = 100.0
     velocity_penalty_weights: Any = 100.0
     periodic_weights: Any = 1000.0
@@ -140,8 +140,8 @@ class Problem:
         set_(self, "velocity_limits", _checks.bounds("velocity_limits", vl, n))
         obstacles = tuple(self.obstacles)
         for ob in obstacles:
-            if not isinstance(ob, SphereObstacle):
-                raise InvalidProblemError(f"obstacles must be SphereObstacle, got {type(ob).__name__}")
+            if not isinstance(ob, Obstacle):
+                raise InvalidProblemError(f"obstacles must be redres Obstacles, got {type(ob).__name__}")
             ob.check(self.robot)
         set_(self, "obstacles", obstacles)
         set_(

@@ -9,6 +9,7 @@ expressions the :class:`~redres.Model` is built from; calling it on numbers give
 from __future__ import annotations
 
 from collections.abc import Sequence
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -187,6 +188,18 @@ def _trans(x: float, y: float, z: float) -> ca.DM:
     return ca.DM([[1, 0, 0, x], [0, 1, 0, y], [0, 0, 1, z], [0, 0, 0, 1]])
 
 
+def _np(T) -> np.ndarray:
+    return np.array(ca.DM(T), dtype=float)
+
+
+def _origin(T: np.ndarray) -> str:
+    """A URDF <origin> of a 4×4 transform (rpy: R = Rz(yaw) Ry(pitch) Rx(roll))."""
+    R, p = T[:3, :3], T[:3, 3]
+    rpy = (np.arctan2(R[2, 1], R[2, 2]), np.arcsin(-np.clip(R[2, 0], -1, 1)), np.arctan2(R[1, 0], R[0, 0]))
+    fmt = lambda v: " ".join(repr(float(x)) for x in v)
+    return f'<origin xyz="{fmt(p)}" rpy="{fmt(rpy)}"/>'
+
+
 class SerialChain(Robot):
     """A spatial serial chain of revolute joints.
 
@@ -269,5 +282,140 @@ class SerialChain(Robot):
         chain = cls(
             pts, ca.Function("ee_transform", [th], [T], ["theta"], ["T"]), joint_limits, velocity_limits, name
         )
-        chain.dh = {"a": a, "d": d, "alpha": alpha, "offset": offset, "convention": convention}
+        chain.dh = {
+            "a": a,
+            "d": d,
+            "alpha": alpha,
+            "offset": offset,
+            "convention": convention,
+            "tool_d": float(tool_d),
+            "base": np.eye(4) if base is None else np.asarray(base, float),
+        }
         return chain
+
+    def to_urdf(self, path, name: str = "redres_chain") -> Path:
+        """Write a chain made by :meth:`from_dh` as a URDF file (kinematics only).
+
+        Links ``link0`` (base) ... ``link{n}`` and ``ee``; joints ``joint1`` ... ``joint{n}``
+        (revolute about z) and a fixed ``ee_joint``. Limits are written where the chain has them.
+        """
+        dh = getattr(self, "dh", None)
+        if dh is None:
+            raise InvalidProblemError("to_urdf needs a chain made by SerialChain.from_dh")
+        n = self.n
+        fixed = []  # the fixed transform in front of joint i's rotation, and after the last one
+        for i in range(n):
+            if dh["convention"] == "standard":
+                prev = (
+                    np.eye(4)
+                    if i == 0
+                    else _np(
+                        _rot_z(ca.DM(dh["offset"][i - 1]))
+                        @ _trans(dh["a"][i - 1], 0, dh["d"][i - 1])
+                        @ _rot_x(dh["alpha"][i - 1])
+                    )
+                )
+                fixed.append(dh["base"] @ prev if i == 0 else prev)
+            else:
+                f = _np(
+                    _rot_x(dh["alpha"][i])
+                    @ _trans(dh["a"][i], 0, 0)
+                    @ _rot_z(ca.DM(dh["offset"][i]))
+                    @ _trans(0, 0, dh["d"][i])
+                )
+                fixed.append(dh["base"] @ f if i == 0 else f)
+        if dh["convention"] == "standard":
+            last = _np(
+                _rot_z(ca.DM(dh["offset"][-1]))
+                @ _trans(dh["a"][-1], 0, dh["d"][-1])
+                @ _rot_x(dh["alpha"][-1])
+            )
+        else:
+            last = np.eye(4)
+        last = last @ _np(_trans(0, 0, dh["tool_d"]))
+        lines = ['<?xml version="1.0"?>', f'<robot name="{name}">']
+        lines += [f'  <link name="link{i}"/>' for i in range(n + 1)] + ['  <link name="ee"/>']
+        for i in range(n):
+            lim = ""
+            if self.joint_limits is not None:
+                vel = 10.0 if self.velocity_limits is None else float(self.velocity_limits[1][i])
+                lo, hi = float(self.joint_limits[0][i]), float(self.joint_limits[1][i])
+                lim = f'<limit lower="{lo!r}" upper="{hi!r}" effort="100" velocity="{vel!r}"/>'
+            lines.append(
+                f'  <joint name="joint{i + 1}" type="revolute"><parent link="link{i}"/>'
+                f'<child link="link{i + 1}"/>{_origin(fixed[i])}<axis xyz="0 0 1"/>{lim}</joint>'
+            )
+        lines.append(
+            f'  <joint name="ee_joint" type="fixed"><parent link="link{n}"/><child link="ee"/>'
+            f"{_origin(last)}</joint>"
+        )
+        lines.append("</robot>")
+        path = Path(path)
+        path.write_text("\n".join(lines) + "\n")
+        return path
+
+    @classmethod
+    def from_urdf(
+        cls,
+        path,
+        joints: list[str],
+        end_effector: str,
+        root_link: str | None = None,
+        joint_limits=None,
+        velocity_limits=None,
+        name: str | None = None,
+    ) -> SerialChain:
+        """A chain from a URDF file through adam's CasADi backend (``pip install 'redres[urdf]'``).
+
+        Args:
+            path: The URDF file.
+            joints: The actuated joints, in chain order (their child links' frames are the
+                points ``joint1`` ... ``joint{n}``).
+            end_effector: The link whose frame origin is ``ee``.
+            root_link: The base link (default: adam's choice, the URDF's root).
+            joint_limits: ``(lower, upper)`` [rad]; default the URDF's ``<limit>`` values.
+            velocity_limits: ``(lower, upper)`` [rad/s]; default ± the URDF's velocity limits.
+            name: A label; default the URDF's robot name.
+        """
+        try:
+            from adam.casadi import KinDynComputations
+        except ImportError as e:
+            raise InvalidProblemError("SerialChain.from_urdf needs adam: pip install 'redres[urdf]'") from e
+        import xml.etree.ElementTree as ET
+
+        text = Path(path).read_text()
+        root = ET.fromstring(text)
+        by_name = {j.get("name"): j for j in root.iter("joint")}
+        missing = [j for j in joints if j not in by_name]
+        if missing:
+            raise InvalidProblemError(f"URDF has no joint(s) {missing}; it has: {', '.join(by_name)}")
+        links = {lk.get("name") for lk in root.iter("link")}
+        if end_effector not in links:
+            raise UnknownPointError(end_effector, tuple(sorted(links)))
+        kd = (
+            KinDynComputations(text, list(joints), root_link)
+            if root_link
+            else KinDynComputations(text, list(joints))
+        )
+        th = ca.SX.sym("theta", len(joints))
+        H = ca.SX.eye(4)
+        frames = [by_name[j].find("child").get("link") for j in joints] + [end_effector]
+        pts = [kd.forward_kinematics_fun(f)(H, th)[:3, 3] for f in frames]
+        names = [f"joint{i + 1}" for i in range(len(joints))] + ["ee"]
+        T = kd.forward_kinematics_fun(end_effector)(H, th)
+        lims = [by_name[j].find("limit") for j in joints]
+        if joint_limits is None and all(lim is not None for lim in lims):
+            joint_limits = (
+                [float(lim.get("lower")) for lim in lims],
+                [float(lim.get("upper")) for lim in lims],
+            )
+        if velocity_limits is None and all(lim is not None and lim.get("velocity") for lim in lims):
+            v = np.array([float(lim.get("velocity")) for lim in lims])
+            velocity_limits = (-v, v)
+        return cls(
+            ca.Function("urdf_points", [th], pts, ["theta"], names),
+            ca.Function("ee_transform", [th], [T], ["theta"], ["T"]),
+            joint_limits,
+            velocity_limits,
+            name or root.get("name", "urdf chain"),
+        )

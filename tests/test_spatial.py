@@ -69,3 +69,53 @@ def test_a_twenty_link_planar_arm_solves_directly():
     sol = rr.solve_direct(p)
     assert sol.success and sol.theta.shape == (101, 20)
     assert sol.periodicity_error < 1e-2 and sol.tracking_error < 1e-6
+
+
+def test_segment_obstacle_is_the_distance_to_the_link():
+    arm = rr.PlanarArm([3.0, 2.5, 2.0])
+    ob = rr.SegmentObstacle(center=(1.0, 1.0), radius=0.5, points=("joint2", "joint3"))
+    import casadi as ca
+
+    th = ca.SX.sym("th", 3)
+    r = ca.Function("r", [th], [ob.constraint(arm, th)])
+    for q in np.random.default_rng(3).uniform(-3, 3, (20, 3)):
+        a, b = arm.point("joint2", q), arm.point("joint3", q)
+        s = np.clip((np.array([1.0, 1.0]) - a) @ (b - a) / ((b - a) @ (b - a)), 0, 1)
+        dist = np.linalg.norm(a + s * (b - a) - [1.0, 1.0])
+        assert float(r(q)) == pytest.approx(0.25 - dist**2, abs=1e-12)
+    # a ball on the middle of link 2: the segment sees it, the points at its ends do not
+    q = np.array([0.0, 0.0, 0.0])  # link 2 from (3, 0) to (5.5, 0)
+    mid = rr.SegmentObstacle(center=(4.25, 0.2), radius=0.3, points=("joint2", "joint3"))
+    end = rr.SphereObstacle(center=(4.25, 0.2), radius=0.3, point="joint3")
+    assert float(ca.Function("f", [th], [mid.constraint(arm, th)])(q)) > 0
+    assert float(ca.Function("f", [th], [end.constraint(arm, th)])(q)) < 0
+
+
+def test_hard_segment_obstacle_holds_on_the_fine_grid():
+    seg = rr.SegmentObstacle((4.3, -3.0), np.sqrt(2.0), points=("joint2", "joint3"), name="r7 on link 2")
+    p = rr.examples.paper_problem(True, obstacles=(seg,), N=50)
+    hard = rr.solve_direct(p, constraints="hard")
+    assert hard.success and hard.violations()["r7 on link 2"] <= 1e-6
+
+
+def test_urdf_of_the_dh_chain_gives_the_same_kinematics():
+    pytest.importorskip("adam")
+    from pathlib import Path
+
+    data = Path(__file__).parent / "data" / "panda_dh.urdf"
+    dh = rr.examples.panda()
+    fresh = dh.to_urdf(Path(__file__).parent / "data" / ".fresh.urdf", name="panda_dh")
+    try:
+        assert fresh.read_text() == data.read_text()  # the committed file is what to_urdf writes
+    finally:
+        fresh.unlink()
+    urdf = rr.SerialChain.from_urdf(data, [f"joint{i}" for i in range(1, 8)], "ee")
+    np.testing.assert_allclose(urdf.joint_limits, dh.joint_limits)
+    np.testing.assert_allclose(urdf.velocity_limits, dh.velocity_limits)
+    for th in np.random.default_rng(4).uniform(-2.5, 2.5, (10, 7)):
+        np.testing.assert_allclose(urdf.forward_kinematics(th), dh.forward_kinematics(th), atol=1e-9)
+        np.testing.assert_allclose(urdf.jacobian(th), dh.jacobian(th), atol=1e-9)
+        for i in range(1, 8):
+            np.testing.assert_allclose(urdf.point(f"joint{i}", th), dh.point(f"joint{i}", th), atol=1e-9)
+    with pytest.raises(rr.InvalidProblemError, match="no joint"):
+        rr.SerialChain.from_urdf(data, ["elbow"], "ee")

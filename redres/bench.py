@@ -224,6 +224,24 @@ def run_bench(out: Path, quick: bool = False) -> dict:
         )
         row(f"scaling: planar arm n = {n}", f"direct {t_d:7.3f} s, lbfgs {t_l:7.3f} s, Q* = {d_sol.cost:.5f}")
 
+    pp = examples.panda_problem(True, N=25 if quick else 50)
+    pd, t_pd = _timed(solve_direct, pp)
+    pl, t_pl = _timed(solve_indirect, pp, "lbfgs")
+    data["panda"] = {
+        "N": pp.N,
+        "direct": t_pd,
+        "lbfgs": t_pl,
+        "cost_direct": pd.cost,
+        "cost_lbfgs": pl.cost,
+        "iterations_direct": pd.iterations,
+        "iterations_lbfgs": pl.iterations,
+    }
+    row(
+        f"panda (n = 7, m = 3), N = {pp.N}",
+        f"direct {t_pd:7.3f} s ({pd.iterations} it), lbfgs {t_pl:7.3f} s "
+        f"({pl.iterations} it), Q* = {pd.cost:.5f} / {pl.cost:.5f}",
+    )
+
     data["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     row("peak memory (max RSS)", f"{data['peak_rss_mb']:7.1f} MB")
     write_json(out, data)

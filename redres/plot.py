@@ -101,22 +101,35 @@ def _chain(pb, theta) -> np.ndarray:
     return np.array(list(pb.robot.points(theta).values()))
 
 
+def _on(ob) -> str:
+    return getattr(ob, "point", None) or "-".join(getattr(ob, "points", ()))
+
+
 def _draw_scene(ax, pb, t_path):
     x = pb.task.position(t_path)
-    ax.plot(x[:, 0], x[:, 1], "k--", lw=1.2, label="task path")
+    three_d = pb.robot.dim == 3
+    ax.plot(*x.T[: 3 if three_d else 2], "k--", lw=1.2, label="task path")
     for ob in pb.obstacles:
-        ax.add_patch(
-            plt.Circle(
-                ob.center[:2],
-                ob.radius,
+        label = f"obstacle {ob.name} (on {_on(ob)})"
+        if three_d:
+            u, v = np.mgrid[0 : 2 * np.pi : 24j, 0 : np.pi : 12j]
+            c, r = ob.center, ob.radius
+            ax.plot_wireframe(
+                c[0] + r * np.cos(u) * np.sin(v),
+                c[1] + r * np.sin(u) * np.sin(v),
+                c[2] + r * np.cos(v),
                 color="tab:gray",
-                alpha=0.45,
-                label=f"obstacle {ob.name} (on {ob.point})",
+                alpha=0.4,
+                lw=0.6,
+                label=label,
             )
-        )
+        else:
+            ax.add_patch(plt.Circle(ob.center[:2], ob.radius, color="tab:gray", alpha=0.45, label=label))
     ax.set_aspect("equal")
     ax.set_xlabel("x [length units]")
     ax.set_ylabel("y [length units]")
+    if three_d:
+        ax.set_zlabel("z [length units]")
     ax.grid(alpha=0.3)
 
 
@@ -124,19 +137,24 @@ def plot_arm(sol: Solution, frames: int = 12, ax=None, title: str | None = None)
     """The arm drawn at ``frames`` regular instants over the task path, with the obstacles.
 
     This is the paper's Fig. 1 (without inequality constraints) and Fig. 2 (with them) in one
-    call. Planar robots only (the first two coordinates are drawn).
+    call. Planar robots are drawn in the plane, spatial ones (dim 3) in 3-D axes.
     """
     pb = _problem(sol)
-    fig, ax = _axes(ax, figsize=(6.5, 6))
+    three_d = pb.robot.dim == 3
+    if ax is None:
+        fig = plt.figure(figsize=(6.5, 6), constrained_layout=True)
+        ax = fig.add_subplot(projection="3d" if three_d else None)
+    fig = ax.figure
     _draw_scene(ax, pb, np.linspace(pb.t0, pb.tf, 200))
     idx = np.linspace(0, sol.t.size - 1, frames).round().astype(int)
     colors = plt.cm.viridis(np.linspace(0, 1, frames))
+    dims = 3 if three_d else 2
     for c, k in zip(colors, idx, strict=True):
         p = _chain(pb, sol.theta[k])
-        ax.plot(p[:, 0], p[:, 1], "-o", color=c, lw=2, ms=3, alpha=0.85)
+        ax.plot(*p.T[:dims], "-o", color=c, lw=2, ms=3, alpha=0.85)
     sm = plt.cm.ScalarMappable(cmap="viridis", norm=plt.Normalize(sol.t[0], sol.t[-1]))
     fig.colorbar(sm, ax=ax, label="t [s]", shrink=0.8)
-    ax.plot(*_chain(pb, sol.theta[0])[0, :2], "ks", ms=8, label="base")
+    ax.plot(*_chain(pb, sol.theta[0])[0, :dims].reshape(dims, 1), "ks", ms=8, label="base")
     ax.legend(loc="lower left", fontsize="small")
     ax.set_title(title or f"{sol.solver}: Q* = {sol.cost:.4g}")
     return fig

@@ -15,6 +15,14 @@ __all__ = ["PAPER_THETA0", "panda", "panda_problem", "paper_problem", "planar_pr
 PAPER_THETA0 = (-1.521, 1.951, 1.353)
 
 
+def _problem(constraints: bool, changes: dict, **fields) -> Problem:
+    """A Problem with the project's penalty weights on (100) or off (0), then the user's changes."""
+    weight = 100.0 if constraints else 0.0
+    return Problem(
+        **(fields | {"state_penalty_weights": weight, "velocity_penalty_weights": weight} | changes)
+    )
+
+
 def paper_problem(constraints: bool = True, **changes) -> Problem:
     r"""The seed paper's 3-dof example (Section 5, Table 2, eqs. 36–38).
 
@@ -35,8 +43,9 @@ def paper_problem(constraints: bool = True, **changes) -> Problem:
     """
     arm = PlanarArm([3.0, 2.5, 2.0])
     task = Circle(center=(3.0, 0.0), radius=1.0, period=1.0, start_angle=np.pi)
-    weight = 100.0 if constraints else 0.0
-    fields = dict(
+    return _problem(
+        constraints,
+        changes,
         robot=arm,
         task=task,
         theta0=PAPER_THETA0,
@@ -48,14 +57,10 @@ def paper_problem(constraints: bool = True, **changes) -> Problem:
         joint_limits=(-np.array([1.7, 2.1, 2.1]), np.array([1.7, 2.1, 2.1])),
         velocity_limits=(-2.0 * np.ones(3), 2.0 * np.ones(3)),
         obstacles=(SphereObstacle(center=(4.3, -3.0), radius=np.sqrt(2.0), point="link2_end", name="r7"),),
-        state_penalty_weights=weight,
-        velocity_penalty_weights=weight,
         periodic_weights=1000.0,
         state_terminal_weight=1000.0,
         boundary="periodic",
     )
-    fields.update(changes)
-    return Problem(**fields)
 
 
 def planar_problem(n: int, constraints: bool = False, **changes) -> Problem:
@@ -79,19 +84,16 @@ def planar_problem(n: int, constraints: bool = False, **changes) -> Problem:
     task = Circle(
         center=x0 + inward, radius=1.0, period=1.0, start_angle=float(np.arctan2(-inward[1], -inward[0]))
     )
-    weight = 100.0 if constraints else 0.0
-    fields = dict(
+    return _problem(
+        constraints,
+        changes,
         robot=arm,
         task=task,
         theta0=theta0,
         N=100,
         joint_limits=(-2.5 * np.ones(n), 2.5 * np.ones(n)),
         velocity_limits=(-3.0 * np.ones(n), 3.0 * np.ones(n)),
-        state_penalty_weights=weight,
-        velocity_penalty_weights=weight,
     )
-    fields.update(changes)
-    return Problem(**fields)
 
 
 #: The Franka Emika Panda's ready pose [rad].
@@ -130,8 +132,9 @@ def panda_problem(constraints: bool = True, **changes) -> Problem:
     theta0 = np.array(PANDA_READY)
     x0 = arm.forward_kinematics(theta0)
     task = Circle(center=x0 - np.array([0.15, 0.0, 0.0]), radius=0.15, period=2.0, start_angle=0.0)
-    weight = 100.0 if constraints else 0.0
-    fields = dict(
+    return _problem(
+        constraints,
+        changes,
         robot=arm,
         task=task,
         theta0=theta0,
@@ -143,8 +146,4 @@ def panda_problem(constraints: bool = True, **changes) -> Problem:
                 center=x0 + np.array([-0.15, 0.0, 0.2]), radius=0.1, point="joint4", name="sphere@elbow"
             ),
         ),
-        state_penalty_weights=weight,
-        velocity_penalty_weights=weight,
     )
-    fields.update(changes)
-    return Problem(**fields)

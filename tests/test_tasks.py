@@ -37,7 +37,7 @@ def test_task_that_fails_is_reported():
 
 
 @pytest.mark.parametrize(
-    "kw", [dict(radius=0.0), dict(radius=-1.0), dict(period=0.0), dict(center=(1, 2, 3))]
+    "kw", [dict(radius=0.0), dict(radius=-1.0), dict(period=0.0), dict(center=(1, 2, 3, 4))]
 )
 def test_bad_circle(kw):
     args = dict(center=(0, 0), radius=1.0) | kw

@@ -21,7 +21,7 @@ from .problem import Problem, inverse_manipulability
 from .robots import PlanarArm, Robot, SerialChain
 from .search import Evaluation, SearchResult, search_initial_pose
 from .solution import Solution
-from .tasks import Circle, Task
+from .tasks import Circle, PoseTask, Task
 
 __version__ = "0.1.0"
 
@@ -38,6 +38,7 @@ __all__ = [
     "Obstacle",
     "PlanarArm",
     "PoseError",
+    "PoseTask",
     "Problem",
     "RedresError",
     "Robot",

@@ -153,7 +153,7 @@ def build_direct(
     else:
         f = f + Dterms[0]
     if free_initial_pose:
-        groups.append(("initial pose on task", m.fk(TH[:, 0]) - pb.task.position(pb.t0), 0.0, 0.0))
+        groups.append(("initial pose on task", m.task_error(TH[:, 0], pb.t0), 0.0, 0.0))
 
     g = ca.vertcat(*[e for _, e, _, _ in groups])
     lbg = np.concatenate([np.full(e.numel(), lo) for _, e, lo, _ in groups])

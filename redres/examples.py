@@ -7,9 +7,9 @@ import numpy as np
 from .obstacles import SphereObstacle
 from .problem import Problem
 from .robots import PlanarArm, SerialChain
-from .tasks import Circle
+from .tasks import Circle, PoseTask
 
-__all__ = ["PAPER_THETA0", "panda", "panda_problem", "paper_problem", "planar_problem"]
+__all__ = ["PAPER_THETA0", "panda", "panda_pose_problem", "panda_problem", "paper_problem", "planar_problem"]
 
 #: The paper's initial pose θ(0) [rad] (Section 5, rounded to 3 decimals there).
 PAPER_THETA0 = (-1.521, 1.951, 1.353)
@@ -147,3 +147,14 @@ def panda_problem(constraints: bool = True, **changes) -> Problem:
             ),
         ),
     )
+
+
+def panda_pose_problem(constraints: bool = True, **changes) -> Problem:
+    """:func:`panda_problem` with the flange's orientation held too (m = 6, one degree of redundancy).
+
+    The flange keeps the ready pose's downward orientation while it tracks the circle, so the
+    task is a position-and-orientation task with the geometric Jacobian and Γ(x(t₀)) is a curve.
+    """
+    base = panda_problem(constraints)
+    task = PoseTask(base.task, base.robot.rotation(base.theta0), name="circle, flange down")
+    return base.replace(task=task, **changes)

@@ -184,7 +184,7 @@ class SelfMotionManifold:
         """Gauss–Newton (minimum-norm) projection onto Γ."""
         th = np.asarray(theta, float).copy()
         for _ in range(60):
-            err = self.x0 - np.array(self._m.fk(th)).ravel()
+            err = np.array(self._m.task_error(th, self.problem.t0)).ravel()
             if np.linalg.norm(err) < tol:
                 return th
             J = np.array(self._m.jacobian(th))

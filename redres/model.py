@@ -7,6 +7,7 @@ have named inputs and outputs (``theta``, ``u``, ``t``, ``psi``, ...):
 Function              meaning                                                     eq.
 ====================  ==========================================================  =======
 ``fk``                end-effector position f(θ)                                  2
+``task_error``        x_d(t) − f(θ) (and the orientation error of a pose task)    2
 ``jacobian``          J(θ), shape (m, n)                                          3
 ``g``                 joint rate g(θ,u,t) = J⁺ẋ + (I − J⁺J)u                        11
 ``r``                 state constraints r(θ) <= 0 (joint limits, obstacles)        6–8
@@ -70,7 +71,7 @@ class Model:
         psie = ca.SX.sym("psi_e")
 
         x = pb.robot.forward_kinematics(th)
-        J = ca.jacobian(x, th)  # (m, n)
+        J = pb._kin[1](th)  # the task Jacobian (m, n): ∂f/∂θ, or geometric for a pose task
         JJt = J @ J.T
         # J⁺ = Jᵀ(JJᵀ + λ²I)⁻¹, (n, m); λ = 0 is the exact pseudoinverse
         Jp = ca.solve(JJt + pb.damping**2 * ca.SX.eye(m), J).T
@@ -93,6 +94,7 @@ class Model:
         H = G + ca.dot(psi, g) + psie * ge
 
         self.fk = ca.Function("fk", [th], [x], ["theta"], ["x"])
+        self.task_error = pb._kin[0]
         self.jacobian = ca.Function("jacobian", [th], [J], ["theta"], ["J"])
         self.pinv = ca.Function("pinv", [th], [Jp], ["theta"], ["J_pinv"])
         self.manipulability = ca.Function("manipulability", [th], [ca.det(JJt)], ["theta"], ["det_JJt"])

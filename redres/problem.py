@@ -15,7 +15,7 @@ from . import _checks
 from .exceptions import InvalidProblemError, PoseError
 from .obstacles import Obstacle
 from .robots import Robot
-from .tasks import Task
+from .tasks import PoseTask, Task
 
 if TYPE_CHECKING:
     from .model import Model
@@ -111,7 +111,12 @@ class Problem:
         if not isinstance(self.task, Task):
             raise InvalidProblemError(f"task must be a redres Task, got {type(self.task).__name__}")
         n, m = self.robot.n, self.task.dim
-        if m != self.robot.dim:
+        if isinstance(self.task, PoseTask):
+            if self.robot.dim != 3 or self.robot.rotation(ca.SX.sym("q", n)) is None:
+                raise InvalidProblemError(
+                    "a PoseTask needs a spatial robot with an orientation (SerialChain)"
+                )
+        elif m != self.robot.dim:
             raise InvalidProblemError(
                 f"task dimension {m} does not match the robot's end effector dimension {self.robot.dim}"
             )
@@ -178,8 +183,11 @@ class Problem:
             _checks.scalar("singularity_threshold", self.singularity_threshold, minimum=0),
         )
         self._check_workspace()
+        set_(self, "_kin", _task_kinematics(self.robot, self.task))
         if self.boundary == "periodic":
             gap = np.linalg.norm(self.task.position(self.tf) - self.task.position(self.t0))
+            if isinstance(self.task, PoseTask):
+                gap += np.linalg.norm(self.task.rotation(self.tf) - self.task.rotation(self.t0))
             if gap > 1e-9 * max(1.0, np.abs(self.task.position(self.t0)).max()):
                 raise InvalidProblemError(
                     f"periodic boundary conditions need a closed task: |x(tf) - x(t0)| = {gap:.3g}; "
@@ -319,10 +327,19 @@ class Problem:
             raise InvalidProblemError("pose_cost(robot, theta) must return a scalar CasADi expression")
         return ca.Function("p", [th], [expr], ["theta"], ["p"])
 
+    def task_error(self, theta, t: float) -> np.ndarray:
+        """The task error x_d(t) − f(θ), shape (m,): position, and for a :class:`PoseTask` also the
+        orientation error ½ vee(R_d Rᵀ − R R_dᵀ) (≈ the rotation vector from R to R_d, base frame)."""
+        return np.array(self._kin[0](np.asarray(theta, float), t), dtype=float).ravel()
+
+    def task_jacobian(self, theta) -> np.ndarray:
+        """The task Jacobian, shape (m, n): ∂f/∂θ, or the geometric [J_p; J_ω] for a PoseTask."""
+        return np.array(self._kin[1](np.asarray(theta, float)), dtype=float)
+
     def _project(self, theta: np.ndarray) -> np.ndarray:
         """Minimum-norm Newton projection of θ onto Γ(x(t₀))."""
         x0 = self.task.position(self.t0)
-        err = x0 - self.robot.forward_kinematics(theta)
+        err = self.task_error(theta, self.t0)
         dist = float(np.linalg.norm(err))
         if dist > self.pose_tolerance:
             raise PoseError(
@@ -334,11 +351,11 @@ class Problem:
             )
         th = theta.copy()
         for _ in range(50):
-            err = x0 - self.robot.forward_kinematics(th)
+            err = self.task_error(th, self.t0)
             if np.linalg.norm(err) < 1e-13:
                 break
-            th = th + np.linalg.lstsq(self.robot.jacobian(th), err, rcond=None)[0]
-        if np.linalg.norm(x0 - self.robot.forward_kinematics(th)) > 1e-10:
+            th = th + np.linalg.lstsq(self.task_jacobian(th), err, rcond=None)[0]
+        if np.linalg.norm(self.task_error(th, self.t0)) > 1e-10:
             raise PoseError(
                 "could not project theta0 onto the self-motion manifold (singular pose?)",
                 dist,
@@ -351,6 +368,27 @@ class Problem:
             f"Problem(robot={self.robot!r}, task={self.task!r}, N={self.N}, "
             f"boundary={self.boundary!r}, theta0={np.round(self.theta0, 4).tolist()})"
         )
+
+
+def _task_kinematics(robot: Robot, task: Task) -> tuple[ca.Function, ca.Function]:
+    """``task_error(theta, t)`` and ``task_jacobian(theta)`` for a position or a pose task."""
+    th, t = ca.SX.sym("theta", robot.n), ca.SX.sym("t")
+    p = robot.forward_kinematics(th)
+    err = task.position(t) - p
+    J = ca.jacobian(p, th)
+    if isinstance(task, PoseTask):
+        R, Rd = robot.rotation(th), task.rotation(t)
+        S = Rd @ R.T
+        err = ca.vertcat(err, 0.5 * ca.vertcat(S[2, 1] - S[1, 2], S[0, 2] - S[2, 0], S[1, 0] - S[0, 1]))
+        Jw = []
+        for i in range(robot.n):
+            W = ca.jacobian(ca.vec(R), th[i]).reshape((3, 3)) @ R.T  # [ω_i]×
+            Jw.append(ca.vertcat(W[2, 1], W[0, 2], W[1, 0]))
+        J = ca.vertcat(J, ca.horzcat(*Jw))
+    return (
+        ca.Function("task_error", [th, t], [err], ["theta", "t"], ["e"]),
+        ca.Function("task_jacobian", [th], [J], ["theta"], ["J"]),
+    )
 
 
 def _weight_matrix(value, n: int) -> np.ndarray:

@@ -96,6 +96,10 @@ class Robot:
         """End-effector position f(θ), shape (dim,) (eq. 2)."""
         return self.point(self.end_effector, theta)
 
+    def rotation(self, theta):
+        """End-effector orientation R(θ), shape (3, 3), for robots that have one (else None)."""
+        return None
+
     def jacobian(self, theta, point: str | None = None):
         """Jacobian ∂p/∂θ of a point (the end effector by default), shape (dim, n) (eq. 3)."""
         th = ca.SX.sym("theta", self.n)
@@ -224,6 +228,11 @@ class SerialChain(Robot):
     def transform(self, theta) -> np.ndarray:
         """The end-effector pose as a 4×4 homogeneous transform in the base frame."""
         return np.array(self._transform(np.asarray(theta, float)), dtype=float)
+
+    def rotation(self, theta):
+        """End-effector orientation R(θ), shape (3, 3) (numbers, or CasADi for a symbol)."""
+        T = self._transform(theta)
+        return T[:3, :3] if isinstance(theta, (ca.SX, ca.MX)) else np.array(T, dtype=float)[:3, :3]
 
     @classmethod
     def from_dh(

@@ -106,10 +106,10 @@ class Solution:
 
     @property
     def tracking_error(self) -> float:
-        """max_k |f(θ_k) − x(t_k)| over the nodes [length units]."""
+        """max_k |x(t_k) − f(θ_k)| over the nodes [length units; plus rad for a pose task]."""
         pb = self._problem()
-        x = np.array(pb.model.fk.map(self.t.size)(self.theta.T)).T
-        return float(np.linalg.norm(x - pb.task.position(self.t), axis=1).max())
+        e = np.array(pb.model.task_error.map(self.t.size)(self.theta.T, self.t[None, :]))
+        return float(np.linalg.norm(e, axis=0).max())
 
     @cached_property
     def _violations(self) -> dict[str, float]:

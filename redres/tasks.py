@@ -10,7 +10,7 @@ import numpy as np
 from . import _checks
 from .exceptions import InvalidProblemError
 
-__all__ = ["Circle", "Task"]
+__all__ = ["Circle", "PoseTask", "Task"]
 
 
 class Task:
@@ -133,3 +133,59 @@ class Circle(Task):
             f"Circle(center={self.center.tolist()}, radius={self.radius}, period={self.period}, "
             f"start_angle={self.start_angle}, clockwise={self.clockwise})"
         )
+
+
+def _vee(S):
+    """The vector of a skew-symmetric 3×3 matrix."""
+    return ca.vertcat(S[2, 1], S[0, 2], S[1, 0])
+
+
+class PoseTask(Task):
+    r"""A position-and-orientation task (m = 6) for a spatial robot.
+
+    The desired end-effector position p_d(t) comes from a position task (a :class:`Task` of
+    dimension 3, e.g. a 3-D :class:`Circle`) and the desired orientation R_d(t) from a callable
+    returning a 3×3 rotation matrix (a CasADi expression of t, or a constant array). The task
+    rate is the twist :math:`\dot x = [\dot p_d;\ \omega_d]` with
+    :math:`[\omega_d]_\times = \dot R_d R_d^T` (base frame), which the geometric Jacobian
+    :math:`J = [J_p;\ J_\omega]` maps to joint rates.
+
+    Args:
+        position: The position task, dimension 3.
+        rotation: R_d(t): a callable of a CasADi ``SX`` scalar t, or a constant (3, 3) array.
+        name: A label for reports.
+    """
+
+    def __init__(self, position: Task, rotation, name: str = "pose"):
+        if not isinstance(position, Task) or position.dim != 3:
+            raise InvalidProblemError("PoseTask needs a 3-D position task (e.g. a Circle with a 3-D center)")
+        t = ca.SX.sym("t")
+        if callable(rotation):
+            R = ca.SX(rotation(t))
+        else:
+            R0 = np.asarray(rotation, dtype=float)
+            if R0.shape != (3, 3):
+                raise InvalidProblemError(f"rotation must be 3x3, got shape {R0.shape}")
+            R = ca.SX(ca.DM(R0))
+        if R.shape != (3, 3):
+            raise InvalidProblemError(f"rotation(t) must be 3x3, got shape {R.shape}")
+        Rt0 = np.array(ca.Function("R0", [t], [R])(0.0))
+        if np.abs(Rt0 @ Rt0.T - np.eye(3)).max() > 1e-9 or np.linalg.det(Rt0) < 0:
+            raise InvalidProblemError("rotation(t) must be a rotation matrix (orthonormal, det = +1)")
+        self.translation = position
+        self._R = ca.Function("R", [t], [R], ["t"], ["R"])
+        omega = _vee(ca.jacobian(ca.vec(R), t).reshape((3, 3)) @ R.T)
+        self._x = position._x
+        self._xdot = ca.Function("xdot", [t], [ca.vertcat(position._xdot(t), omega)], ["t"], ["xdot"])
+        self.dim = 6
+        self.period = position.period
+        self.name = name
+
+    def rotation(self, t) -> np.ndarray:
+        """R_d(t), shape (3, 3)."""
+        if isinstance(t, (ca.SX, ca.MX)):
+            return self._R(t)
+        return np.array(self._R(float(t)), dtype=float)
+
+    def __repr__(self) -> str:
+        return f"PoseTask(position={self.translation!r}, name={self.name!r})"

@@ -119,3 +119,37 @@ def test_urdf_of_the_dh_chain_gives_the_same_kinematics():
             np.testing.assert_allclose(urdf.point(f"joint{i}", th), dh.point(f"joint{i}", th), atol=1e-9)
     with pytest.raises(rr.InvalidProblemError, match="no joint"):
         rr.SerialChain.from_urdf(data, ["elbow"], "ee")
+
+
+def test_position_and_orientation_task_on_the_panda():
+    p = rr.examples.panda_pose_problem(True, N=25)
+    assert p.m == 6 and p.n - p.m == 1
+    direct = rr.solve_direct(p)
+    lbfgs = rr.solve_indirect(p, "lbfgs")
+    assert direct.success and lbfgs.success
+    assert abs(lbfgs.cost - direct.cost) / direct.cost < 1e-3
+    assert direct.tracking_error < 1e-5  # position [m] and orientation [rad] together
+    R0 = p.robot.rotation(direct.theta[0])
+    assert max(np.linalg.norm(p.robot.rotation(q) - R0) for q in direct.theta) < 1e-5  # the flange stays down
+    # the geometric Jacobian: its angular rows map joint rates to the flange's angular velocity
+    q, dq, h = direct.theta[5], direct.theta_dot[5], 1e-6
+    Jw = p.task_jacobian(q)[3:]
+    W = (p.robot.rotation(q + h * dq) - p.robot.rotation(q - h * dq)) / (2 * h) @ p.robot.rotation(q).T
+    np.testing.assert_allclose(Jw @ dq, [W[2, 1], W[0, 2], W[1, 0]], atol=1e-6)
+    # one degree of redundancy: Γ is a set of closed curves; every traced pose holds the pose exactly
+    M = rr.SelfMotionManifold(p, seeds=16)
+    assert M.dim == 1 and len(M.components) >= 1
+    for c in M.components:
+        for th in c.poses[:: max(1, len(c.poses) // 5)]:
+            assert np.linalg.norm(p.task_error(th, 0.0)) < 1e-10
+
+
+def test_pose_task_needs_a_spatial_robot_with_an_orientation(paper_con):
+    circle = rr.Circle((0.3, 0.0, 0.5), 0.1)
+    with pytest.raises(rr.InvalidProblemError, match="3-D position task"):
+        rr.PoseTask(paper_con.task, np.eye(3))
+    with pytest.raises(rr.InvalidProblemError, match="rotation matrix"):
+        rr.PoseTask(circle, 2 * np.eye(3))
+    arm = rr.SerialChain.from_dh(a=[0.3, 0.3, 0.2], d=[0, 0, 0], alpha=[0, 0, 0])
+    with pytest.raises(rr.InvalidProblemError, match="redundant"):
+        rr.Problem(arm, rr.PoseTask(circle, np.eye(3)), theta0=[0, 0, 0], pose_tolerance=10)

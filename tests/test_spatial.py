@@ -153,3 +153,18 @@ def test_pose_task_needs_a_spatial_robot_with_an_orientation(paper_con):
     arm = rr.SerialChain.from_dh(a=[0.3, 0.3, 0.2], d=[0, 0, 0], alpha=[0, 0, 0])
     with pytest.raises(rr.InvalidProblemError, match="redundant"):
         rr.Problem(arm, rr.PoseTask(circle, np.eye(3)), theta0=[0, 0, 0], pose_tolerance=10)
+
+
+def test_a_ten_link_planar_arm_runs_through_every_solver():
+    p = rr.examples.planar_problem(10, N=20)
+    direct = rr.solve_direct(p)
+    sols = [
+        rr.solve_indirect(p, m, max_iter=m_iter)
+        for m, m_iter in (("paper", 30), ("armijo", 30), ("lbfgs", 500))
+    ]
+    assert direct.success and sols[-1].success
+    assert abs(sols[-1].cost - direct.cost) / direct.cost < 1e-3
+    for s in sols[:2]:
+        assert np.all(np.diff(s.history["cost"]) <= 1e-12) and s.cost < s.history["cost"][0]
+    res = rr.search_initial_pose(p, "ep", budget=4, progress=False)
+    assert res.alpha.shape == (8,) and np.isfinite(res.best.cost)

@@ -253,7 +253,12 @@ class Problem:
         return Model(self)
 
     def replace(self, **changes) -> Problem:
-        """A new Problem with some fields changed (validated again; ``theta0`` projected again)."""
+        """A new Problem with some fields changed (validated again; ``theta0`` projected again).
+
+        When only ``theta0`` changes, the new problem shares this one's model (nothing in it
+        depends on θ(t₀) except the column pivoting of the n − m >= 2 null-space basis Z, chosen
+        at the first problem's pose), so stage 2 builds the model and the NLP once.
+        """
         if "theta0" not in changes:
             changes["theta0"] = self.theta0_given
         bad = set(changes) - {f.name for f in dataclasses.fields(self) if f.init}

@@ -154,7 +154,7 @@ def _evaluate(problem: Problem, U: np.ndarray):
     """Q*, its terms, the trajectory and the Pontryagin gradient for controls U."""
     m = problem.model
     Q, _, (theta, theta_e) = m.cost(problem.theta0, U)
-    Ub = np.array(m._project_nodes(theta[:-1].T, U.T)).T
+    Ub = m.null_controls(theta, U)
     _, _, dHdu, Tc = m.costates(theta, theta_e, Ub)
     return Q, Ub, dHdu, Tc
 

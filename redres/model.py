@@ -305,6 +305,15 @@ class Model:
         dQdU = np.array(gu).T[::-1]
         return Q, dQdU, lam, lam[0] + np.array(dD0).ravel(), terms, (theta, theta_e)
 
+    def null_controls(self, theta, U) -> np.ndarray:
+        """The controls each interval actually uses, ū_k = P(θ_k) u_k, shape (N, n).
+
+        Args:
+            theta: Node states, shape (N+1, n) (the last is not used).
+            U: Controls, shape (N, n).
+        """
+        return np.array(self._project_nodes(np.asarray(theta, float)[:-1].T, np.asarray(U, float).T)).T
+
     def costates(self, theta, theta_e, U):
         r"""The continuous costates and ∂𝓗/∂u of the paper's first stage (steps 2–3 of Section 4.1).
 
@@ -322,7 +331,7 @@ class Model:
             ``T_c`` = Σ_k h‖∂𝓗/∂u(t_k)‖² (eq. 31 by the rectangle rule of the control grid).
         """
         pb = self.problem
-        ub = self._project_nodes(theta[:-1].T, np.asarray(U, float).T)
+        ub = self.null_controls(theta, U).T
         psiN, psie, _ = self._dD(theta[-1], theta_e[-1], theta[0])
         psie = float(psie)
         psi = self._costate_sweep(psiN, theta[:0:-1].T, psie, ub[:, ::-1], pb.t[:0:-1][None, :])

@@ -86,7 +86,7 @@ class Solution:
         m = problem.model
         Q, terms, (theta, theta_e) = m.cost(th0, u)
         _check_singular(problem, theta, Q)
-        u = np.array(m.project.map(problem.N)(theta[:-1].T, u.T)).T  # ū_k, what the motion used
+        u = m.null_controls(theta, u)  # ū_k, what the motion used
         return cls(
             t=problem.t, theta=theta, theta_e=theta_e, u=u, cost=Q, cost_terms=terms, problem=problem, **info
         )

@@ -10,7 +10,7 @@ from redres.indirect import default_gain
 def _null_controls(problem, U):
     """U projected, per interval, on the null space of J at its start node (what the step uses)."""
     theta, _, _ = problem.model.rollout(problem.theta0, U)
-    return np.array(problem.model.project.map(problem.N)(theta[:-1].T, U.T)).T
+    return problem.model.null_controls(theta, U)
 
 
 def _smooth_controls(problem, scale=3.0):

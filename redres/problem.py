@@ -298,6 +298,12 @@ class Problem:
             "state_terminal_weight": self.state_terminal_weight,
             "boundary": self.boundary,
             "substeps": self.substeps,
+            "damping": self.damping,
+            "singularity_threshold": self.singularity_threshold,
+            # the symbolic parts, by content (two problems with equal hashes are the same problem)
+            "robot_hash": _hash(self.robot._points),
+            "task_hash": _hash(self.task._x, self.task._xdot),
+            "pose_cost_hash": _hash(self.pose_cost),
         }
 
     # -- helpers ----------------------------------------------------------------
@@ -373,6 +379,13 @@ class Problem:
             f"Problem(robot={self.robot!r}, task={self.task!r}, N={self.N}, "
             f"boundary={self.boundary!r}, theta0={np.round(self.theta0, 4).tolist()})"
         )
+
+
+def _hash(*functions: ca.Function) -> str:
+    """A short content hash of CasADi Functions (their serialized form)."""
+    import hashlib
+
+    return hashlib.sha256("".join(f.serialize() for f in functions).encode()).hexdigest()[:16]
 
 
 def _task_kinematics(robot: Robot, task: Task) -> tuple[ca.Function, ca.Function]:

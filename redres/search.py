@@ -129,11 +129,24 @@ def _key(alpha, branch) -> tuple:
 SEARCH_MAX_ITER = {"direct": 300, "indirect": 1000}
 
 
+_WORKER_MODELS: dict[str, object] = {}
+
+
 def _solve_one(problem: Problem, theta0, solver: str, guess_u):
-    """Solve stage 1 from θ(t₀) (run in a worker; module level so that it pickles)."""
+    """Solve stage 1 from θ(t₀) (run in a worker; module level so that it pickles).
+
+    A problem arrives in a worker without its model (it does not pickle); the worker keeps one
+    model (and its NLP) per problem fingerprint, so that it builds them once, not once per task.
+    """
     from .direct import solve_direct
     from .indirect import solve_indirect
 
+    if "model" not in problem.__dict__:
+        key = _fingerprint(problem, solver, None)
+        if key in _WORKER_MODELS:
+            problem.__dict__["model"] = _WORKER_MODELS[key]
+        else:
+            _WORKER_MODELS[key] = problem.model
     pb = problem.replace(theta0=theta0)
     guess = (
         None
@@ -449,10 +462,12 @@ def _progress_bar(total, progress, desc):
     return tqdm(total=total, desc=desc, unit="solve")
 
 
-def _fingerprint(problem: Problem, solver: str, manifold: SelfMotionManifold) -> str:
+def _fingerprint(problem: Problem, solver: str, manifold: SelfMotionManifold | None) -> str:
     d = problem.describe()
     d.pop("theta0")
-    d |= {"solver": solver, "manifold": manifold.kind, "x0": manifold.x0.tolist()}
+    d |= {"solver": solver}
+    if manifold is not None:
+        d |= {"manifold": manifold.kind, "x0": manifold.x0.tolist()}
     return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
 
 

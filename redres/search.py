@@ -33,6 +33,10 @@ __all__ = ["METHODS", "Evaluation", "SearchResult", "search_initial_pose"]
 
 METHODS = ("grid", "ep", "cma")
 SOLVERS = ("direct", "indirect")
+#: Default grid points per branch (n − m = 1; 6 per dimension for n − m >= 2).
+DEFAULT_GRID = 72
+#: Default number of stage-1 solves of EP and CMA-ES.
+DEFAULT_BUDGET = 48
 CHECKPOINT_KIND = "redres.checkpoint"
 CHECKPOINT_VERSION = 1
 
@@ -368,7 +372,7 @@ def search_initial_pose(
         problem: The problem; its θ(t₀) only fixes the task start and seeds the numeric manifold.
         method: ``"grid"`` (the paper's conventional search), ``"ep"`` (evolutionary
             programming, Fogel style) or ``"cma"`` (CMA-ES, needs the ``cma`` package and n − m >= 2).
-        budget: Grid: points per branch (per dimension for n − m >= 2), default 72.
+        budget: Grid: points per branch, default 72 (per dimension for n − m >= 2, default 6).
             EP and CMA: number of stage-1 solves, default 48.
         seed: Random seed (EP, CMA); the search is deterministic for a given seed.
         solver: ``"direct"`` (IPOPT) or ``"indirect"`` (L-BFGS on the discrete adjoint).
@@ -415,9 +419,11 @@ def search_initial_pose(
             raise InvalidOptionError(
                 "method='cma' needs the cma package: pip install 'redres[search]'"
             ) from e
+    if budget is None:
+        budget = DEFAULT_BUDGET if method != "grid" else (DEFAULT_GRID if manifold.dim == 1 else 6)
     fingerprint = _fingerprint(problem, solver, manifold)
     store = _Checkpoint(checkpoint, fingerprint)
-    total = _planned(method, budget, manifold)
+    total = len(manifold.branches) * budget**manifold.dim if method == "grid" else budget
     bar = _progress_bar(total, progress, f"stage 2 ({method})")
     if skip_infeasible is None:
         skip_infeasible = problem.has_state_penalty
@@ -425,13 +431,13 @@ def search_initial_pose(
     complete = True
     try:
         if method == "grid":
-            cands = manifold.grid(72 if budget is None else budget)
+            cands = manifold.grid(budget)
             for k in range(0, len(cands), batch_size):
                 runner.run(cands[k : k + batch_size])
         elif method == "ep":
-            _ep(runner, manifold, 48 if budget is None else budget, np.random.default_rng(seed))
+            _ep(runner, manifold, budget, np.random.default_rng(seed))
         else:
-            _cma(runner, manifold, 48 if budget is None else budget, seed)
+            _cma(runner, manifold, budget, seed)
     except KeyboardInterrupt:
         complete = False
         warnings.warn(
@@ -443,13 +449,6 @@ def search_initial_pose(
         if bar is not None:
             bar.close()
     return _result(problem, runner, manifold, method, solver, complete, refine)
-
-
-def _planned(method, budget, manifold) -> int:
-    if method == "grid":
-        k = 72 if budget is None else budget
-        return len(manifold.branches) * k**manifold.dim
-    return 48 if budget is None else budget
 
 
 def _progress_bar(total, progress, desc):

@@ -211,10 +211,9 @@ def solve_direct(
         the NLP's own objective. A solve that IPOPT does not finish returns ``success=False``
         with IPOPT's status; it does not raise.
     """
-    built_before = bool(problem.model.__dict__.get("_direct_cache"))
     t0 = time.perf_counter()
     nlp = build_direct(problem, constraints, periodic, free_initial_pose, ipopt_options, expand)
-    build_time = time.perf_counter() - t0 if not built_before else 0.0
+    build_time = time.perf_counter() - t0  # ~0 when the model and this NLP were built before
     n, N = problem.n, problem.N
     if initial_guess is None:
         u0 = np.zeros((N, n))

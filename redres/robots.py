@@ -102,10 +102,12 @@ class Robot:
 
     def jacobian(self, theta, point: str | None = None):
         """Jacobian ∂p/∂θ of a point (the end effector by default), shape (dim, n) (eq. 3)."""
-        th = ca.SX.sym("theta", self.n)
-        p = self.point(point or self.end_effector, th)
-        J = ca.Function("J", [th], [ca.jacobian(p, th)])(theta)
-        return _numeric(J, theta, matrix=True)
+        name = self._aliases.get(point or self.end_effector, point or self.end_effector)
+        cache = self.__dict__.setdefault("_jacobians", {})
+        if name not in cache:  # built once per point
+            th = ca.SX.sym("theta", self.n)
+            cache[name] = ca.Function("J", [th], [ca.jacobian(self.point(name, th), th)])
+        return _numeric(cache[name](theta), theta, matrix=True)
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}(name={self.name!r}, n={self.n}, dim={self.dim})"

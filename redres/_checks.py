@@ -30,11 +30,15 @@ def vector(name: str, value, size: int | None = None) -> np.ndarray:
     return frozen(a)
 
 
+def broadcast(name: str, value, size: int) -> np.ndarray:
+    """``vector(name, value, size)``, with a scalar repeated ``size`` times."""
+    return vector(name, np.full(size, value, dtype=float) if np.ndim(value) == 0 else value, size)
+
+
 def weights(name: str, value, size: int) -> np.ndarray:
     """A nonnegative weight vector: a scalar is broadcast to ``size`` entries."""
-    a = np.broadcast_to(np.asarray(value, dtype=float), (size,)).copy() if np.ndim(value) == 0 else None
-    a = vector(name, value, size) if a is None else a
-    if not np.all(np.isfinite(a)) or np.any(a < 0):
+    a = broadcast(name, value, size)
+    if np.any(a < 0):
         raise InvalidProblemError(f"{name} must be finite and >= 0, got {a.tolist()}")
     return frozen(a)
 
@@ -59,12 +63,7 @@ def bounds(name: str, value, size: int) -> tuple[np.ndarray, np.ndarray] | None:
         return None
     if not isinstance(value, Sequence | np.ndarray) or len(value) != 2:
         raise InvalidProblemError(f"{name} must be a (lower, upper) pair, got {value!r}")
-    lo = vector(
-        f"{name} lower", np.broadcast_to(value[0], (size,)) if np.ndim(value[0]) == 0 else value[0], size
-    )
-    hi = vector(
-        f"{name} upper", np.broadcast_to(value[1], (size,)) if np.ndim(value[1]) == 0 else value[1], size
-    )
+    lo, hi = broadcast(f"{name} lower", value[0], size), broadcast(f"{name} upper", value[1], size)
     bad = np.flatnonzero(lo > hi)
     if bad.size:
         i = int(bad[0])

@@ -7,41 +7,52 @@ from .exceptions import (
     FileFormatError,
     InvalidOptionError,
     InvalidProblemError,
+    MissingDependencyError,
     PoseError,
     RedresError,
+    SearchError,
     SingularityError,
     SingularityWarning,
     UnknownPointError,
 )
 from .indirect import initial_pose_gradient, solve_indirect
+from .kinematics import TaskKinematics, task_kinematics
 from .manifold import SelfMotionManifold
-from .model import Model
+from .model import Cost, Costates, Gradient, Model, Trajectory
 from .obstacles import CircleObstacle, Obstacle, SegmentObstacle, SphereObstacle
+from .paths import PathTask
 from .problem import Problem, inverse_manipulability
 from .robots import PlanarArm, Robot, SerialChain
 from .search import Evaluation, SearchResult, search_initial_pose
-from .solution import Solution
+from .solution import STATUSES, Solution
 from .tasks import Circle, PoseTask, Task
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 __all__ = [
+    "STATUSES",
     "Circle",
     "CircleObstacle",
     "Comparison",
+    "Cost",
+    "Costates",
     "DirectNLP",
     "Evaluation",
     "FileFormatError",
+    "Gradient",
     "InvalidOptionError",
     "InvalidProblemError",
+    "MissingDependencyError",
     "Model",
     "Obstacle",
+    "PathTask",
     "PlanarArm",
     "PoseError",
     "PoseTask",
     "Problem",
     "RedresError",
     "Robot",
+    "SearchError",
     "SearchResult",
     "SegmentObstacle",
     "SelfMotionManifold",
@@ -51,6 +62,8 @@ __all__ = [
     "Solution",
     "SphereObstacle",
     "Task",
+    "TaskKinematics",
+    "Trajectory",
     "UnknownPointError",
     "__version__",
     "build_direct",
@@ -61,4 +74,5 @@ __all__ = [
     "search_initial_pose",
     "solve_direct",
     "solve_indirect",
+    "task_kinematics",
 ]

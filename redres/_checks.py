@@ -6,7 +6,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .exceptions import InvalidProblemError
+from .exceptions import InvalidProblemError, RedresError
 
 
 def frozen(a: np.ndarray) -> np.ndarray:
@@ -71,3 +71,28 @@ def bounds(name: str, value, size: int) -> tuple[np.ndarray, np.ndarray] | None:
             f"{name}: lower limit above upper limit for joint {i + 1} ({lo[i]} > {hi[i]})"
         )
     return lo, hi
+
+
+def choice(name: str, value, options: Sequence, error: type[RedresError] = InvalidProblemError):
+    """``value`` if it is one of ``options``, else ``error("unknown <name> ...; choose one of: ...")``."""
+    if not isinstance(value, str | int) or value not in options:
+        raise error(f"unknown {name} {value!r}; choose one of: {', '.join(map(str, options))}")
+    return value
+
+
+def integer(name: str, value, minimum: int = 0, error: type[RedresError] = InvalidProblemError) -> int:
+    """``value`` as an int if it is an integer (not a bool) >= ``minimum``, else ``error``."""
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < minimum:
+        raise error(f"{name} must be an integer >= {minimum}, got {value!r}")
+    return int(value)
+
+
+def positive(name: str, value, error: type[RedresError] = InvalidProblemError) -> float:
+    """``value`` as a float if it is finite and > 0, else ``error``."""
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        x = float("nan")
+    if isinstance(value, bool) or not np.isfinite(x) or x <= 0:
+        raise error(f"{name} must be finite and > 0, got {value!r}")
+    return x

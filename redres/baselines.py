@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from . import _checks
 from .exceptions import InvalidOptionError
 from .problem import Problem
 
@@ -50,7 +51,12 @@ class LocalMotion:
 
 
 def local_motion(
-    problem: Problem, method: str = "pseudoinverse", cycles: int = 5, gain: float = 1.0
+    problem: Problem,
+    method: str = "pseudoinverse",
+    cycles: int = 5,
+    gain: float = 1.0,
+    *,
+    theta0=None,
 ) -> LocalMotion:
     """Integrate a local redundancy resolution over ``cycles`` repetitions of the task.
 
@@ -59,31 +65,30 @@ def local_motion(
         method: ``"pseudoinverse"`` or ``"gradient_projection"``.
         cycles: Number of task cycles, >= 1.
         gain: k of the gradient projection, >= 0 [rad²/s per unit of p].
+        theta0: The start pose [rad], shape (n,); default ``problem.theta0``.
     """
-    if method not in METHODS:
-        raise InvalidOptionError(f"unknown method {method!r}; choose one of: {', '.join(METHODS)}")
-    if isinstance(cycles, bool) or not isinstance(cycles, (int, np.integer)) or cycles < 1:
-        raise InvalidOptionError(f"cycles must be an integer >= 1, got {cycles!r}")
+    _checks.choice("method", method, METHODS, InvalidOptionError)
+    cycles = _checks.integer("cycles", cycles, 1, InvalidOptionError)
     if not np.isfinite(gain) or gain < 0:
         raise InvalidOptionError(f"gain must be finite and >= 0, got {gain}")
-    m, N, n = problem.model, problem.N, problem.n
+    model, N, n = problem.model, problem.N, problem.n
     th_sym = ca.SX.sym("theta", n)
     grad_p = ca.Function("grad_p", [th_sym], [ca.gradient(problem.pose_cost(th_sym), th_sym)])
-    thetas, us = [np.asarray(problem.theta0, float)], []
+    thetas, us = [np.asarray(problem.start_pose(theta0), float)], []
     drift, cost, viol = [], [], []
     for _ in range(cycles):
         start = len(thetas) - 1
         th = thetas[-1]
         for k in range(N):
             u = np.zeros(n) if method == "pseudoinverse" else -gain * np.array(grad_p(th)).ravel()
-            th = np.array(m.step(th, 0.0, u, problem.t[k])[0]).ravel()
+            th = np.array(model.step(th, 0.0, u, problem.t[k])[0]).ravel()
             thetas.append(th)
             us.append(u)
         U = np.array(us[start:])
-        q, _, (traj, _) = m.cost(thetas[start], U)
+        q, _, traj = model.cost(thetas[start], U)
         drift.append(float(np.abs(thetas[-1] - thetas[start]).max()))
         cost.append(q)
-        viol.append(m.violations(traj, U))
+        viol.append(model.violations(traj.theta, U))
     t = problem.t0 + np.arange(cycles * N + 1) * problem.h
     return LocalMotion(
         method=method,

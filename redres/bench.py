@@ -19,7 +19,7 @@ from .direct import solve_direct
 from .indirect import solve_indirect
 from .search import search_initial_pose
 
-__all__ = ["opti_peer", "run_bench"]
+__all__ = ["SECTIONS", "opti_peer", "run_bench"]
 
 
 def _timed(fn, *a, **k):
@@ -72,8 +72,9 @@ def opti_peer(problem, ipopt_options: dict | None = None) -> tuple[float, float,
         cost += nxt[n + 1]
     d = S[:n, N] - S[:n, 0]
     cost += 0.5 * ca.dot(d, ca.DM(pb.K_f) * d) + 0.5 * pb.k_f * S[n, N] ** 2
-    opti.subject_to(S[:n, 0] == pb.theta0)
-    opti.set_initial(S[:n, :], np.tile(pb.theta0[:, None], (1, N + 1)))  # θ = 0 is singular
+    theta0 = pb.start_pose()
+    opti.subject_to(S[:n, 0] == theta0)
+    opti.set_initial(S[:n, :], np.tile(theta0[:, None], (1, N + 1)))  # θ = 0 is singular
     opti.subject_to(S[n, 0] == 0)
     opti.minimize(cost)
     opti.solver("ipopt", {"print_time": False}, {"print_level": 0, "sb": "yes"} | dict(ipopt_options or {}))
@@ -99,15 +100,23 @@ def _time_to(sol, target: float, stamps: list[float]):
     return i, (stamps[i - 1] if i > 0 else 0.0)
 
 
-def run_bench(out: Path, quick: bool = False) -> dict:
-    """Run the benchmarks, print a table and write JSON to ``out``."""
-    rows: list[tuple[str, str]] = []
-    data: dict = {"quick": quick, "paper": {}, "scaling_N": [], "scaling_n": []}
+class _Report:
+    """The rows printed so far and the JSON data of a benchmark run."""
 
-    def row(name, text):
-        rows.append((name, text))
+    def __init__(self, quick: bool):
+        self.quick = quick
+        self.rows: list[tuple[str, str]] = []
+        self.data: dict = {"quick": quick}
+
+    def row(self, name: str, text: str) -> None:
+        self.rows.append((name, text))
         print(f"{name:<44}{text}", flush=True)
 
+
+def bench_paper(rep: _Report) -> None:
+    """The paper example: direct (penalty, hard), the three indirect methods, stage 2."""
+    quick, row = rep.quick, rep.row
+    rep.data["paper"] = {}
     for constrained in (False, True):
         var = "constrained" if constrained else "unconstrained"
         d: dict = {}
@@ -186,48 +195,63 @@ def run_bench(out: Path, quick: bool = False) -> dict:
                     f"{var}: stage 2 {method}",
                     f"{t_s:7.2f} s, {res.n_computed} solves, Q* = {res.best.cost:.6f}",
                 )
-        data["paper"][var] = d
+        rep.data["paper"][var] = d
 
-    prob = examples.paper_problem(True)
-    if not quick:
-        t_peer, c_peer, it_peer, st_peer = opti_peer(prob)
-        ours = data["paper"]["constrained"]["direct_penalty"]["total"]
-        data["peer"] = {
-            "time": t_peer,
-            "cost": c_peer,
-            "iterations": it_peer,
-            "status": st_peer,
-            "ratio": t_peer / ours,
-        }
-        row(
-            "peer: hand-written Opti (constrained)",
-            f"{t_peer:7.3f} s, {it_peer} it, Q* = {c_peer:.6f}, "
-            f"{st_peer}; redres is {t_peer / ours:.1f}x faster",
-        )
 
-    Ns = (50, 100, 200) if quick else (50, 100, 200, 400, 800)
+def bench_peer(rep: _Report) -> None:
+    """The hand-written CasADi Opti peer on the constrained paper example (skipped when quick)."""
+    if rep.quick:
+        return
+    t_peer, c_peer, it_peer, st_peer = opti_peer(examples.paper_problem(True))
+    ours = rep.data["paper"]["constrained"]["direct_penalty"]["total"]
+    rep.data["peer"] = {
+        "time": t_peer,
+        "cost": c_peer,
+        "iterations": it_peer,
+        "status": st_peer,
+        "ratio": t_peer / ours,
+    }
+    rep.row(
+        "peer: hand-written Opti (constrained)",
+        f"{t_peer:7.3f} s, {it_peer} it, Q* = {c_peer:.6f}, {st_peer}; redres is {t_peer / ours:.1f}x faster",
+    )
+
+
+def bench_scaling_N(rep: _Report) -> None:
+    """One constrained paper solve (build included) against the number of intervals N."""
+    Ns = (50, 100, 200) if rep.quick else (50, 100, 200, 400, 800)
+    rep.data["scaling_N"] = []
     for N in Ns:
         sol, t = _timed(solve_direct, examples.paper_problem(True, N=N))
-        data["scaling_N"].append({"N": N, "time": t, "iterations": sol.iterations, "cost": sol.cost})
-        row(f"scaling: solve_direct constrained, N = {N}", f"{t:7.3f} s, {sol.iterations} it")
-    ts = np.array([e["time"] for e in data["scaling_N"]])
+        rep.data["scaling_N"].append({"N": N, "time": t, "iterations": sol.iterations, "cost": sol.cost})
+        rep.row(f"scaling: solve_direct constrained, N = {N}", f"{t:7.3f} s, {sol.iterations} it")
+    ts = np.array([e["time"] for e in rep.data["scaling_N"]])
     slope = float(np.polyfit(np.log(Ns), np.log(ts), 1)[0])
-    data["scaling_N_exponent"] = slope
-    row("scaling: fitted exponent of time ~ N^p", f"{slope:7.2f}")
+    rep.data["scaling_N_exponent"] = slope
+    rep.row("scaling: fitted exponent of time ~ N^p", f"{slope:7.2f}")
 
-    for n in (3, 5) if quick else (3, 5, 10, 20):
+
+def bench_scaling_n(rep: _Report) -> None:
+    """Planar arms of n links: direct and L-BFGS, build included."""
+    rep.data["scaling_n"] = []
+    for n in (3, 5) if rep.quick else (3, 5, 10, 20):
         p = examples.planar_problem(n)
         d_sol, t_d = _timed(solve_direct, p)
         l_sol, t_l = _timed(solve_indirect, p, "lbfgs")
-        data["scaling_n"].append(
+        rep.data["scaling_n"].append(
             {"n": n, "direct": t_d, "lbfgs": t_l, "cost_direct": d_sol.cost, "cost_lbfgs": l_sol.cost}
         )
-        row(f"scaling: planar arm n = {n}", f"direct {t_d:7.3f} s, lbfgs {t_l:7.3f} s, Q* = {d_sol.cost:.5f}")
+        rep.row(
+            f"scaling: planar arm n = {n}", f"direct {t_d:7.3f} s, lbfgs {t_l:7.3f} s, Q* = {d_sol.cost:.5f}"
+        )
 
-    pp = examples.panda_problem(True, N=25 if quick else 50)
+
+def bench_panda(rep: _Report) -> None:
+    """The Franka Panda (n = 7, m = 3): direct and L-BFGS, build included."""
+    pp = examples.panda_problem(True, N=25 if rep.quick else 50)
     pd, t_pd = _timed(solve_direct, pp)
     pl, t_pl = _timed(solve_indirect, pp, "lbfgs")
-    data["panda"] = {
+    rep.data["panda"] = {
         "N": pp.N,
         "direct": t_pd,
         "lbfgs": t_pl,
@@ -236,14 +260,24 @@ def run_bench(out: Path, quick: bool = False) -> dict:
         "iterations_direct": pd.iterations,
         "iterations_lbfgs": pl.iterations,
     }
-    row(
+    rep.row(
         f"panda (n = 7, m = 3), N = {pp.N}",
         f"direct {t_pd:7.3f} s ({pd.iterations} it), lbfgs {t_pl:7.3f} s "
         f"({pl.iterations} it), Q* = {pd.cost:.5f} / {pl.cost:.5f}",
     )
 
-    data["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    row("peak memory (max RSS)", f"{data['peak_rss_mb']:7.1f} MB")
-    write_json(out, data)
+
+#: The sections of ``redres bench``, in the order they run.
+SECTIONS = (bench_paper, bench_peer, bench_scaling_N, bench_scaling_n, bench_panda)
+
+
+def run_bench(out: Path, quick: bool = False) -> dict:
+    """Run every section of :data:`SECTIONS`, print a table and write JSON to ``out``."""
+    rep = _Report(quick)
+    for section in SECTIONS:
+        section(rep)
+    rep.data["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    rep.row("peak memory (max RSS)", f"{rep.data['peak_rss_mb']:7.1f} MB")
+    write_json(out, rep.data)
     print(f"\nwrote {out}")
-    return data
+    return rep.data

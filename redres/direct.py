@@ -18,9 +18,10 @@ from typing import Literal
 import casadi as ca
 import numpy as np
 
+from . import _checks
 from .exceptions import InvalidOptionError
 from .problem import Problem
-from .solution import Solution
+from .solution import Solution, guess_controls, ipopt_status
 
 __all__ = ["DirectNLP", "build_direct", "solve_direct"]
 
@@ -66,7 +67,11 @@ class DirectNLP:
     build_time: float
 
     def bounds(self, theta0) -> tuple[np.ndarray, np.ndarray]:
-        """Variable bounds ``(lbx, ubx)``: θ₀ fixed to ``theta0`` unless the pose is free, θ_{n+1}(t₀) = 0."""
+        """Variable bounds ``(lbx, ubx)``: θ₀ fixed to ``theta0`` unless the pose is free, θ_{n+1}(t₀) = 0.
+
+        The start pose enters the NLP only here, as equal bounds on the node θ₀ (IPOPT treats
+        fixed variables as parameters), so one built NLP serves every start pose.
+        """
         n, N1 = np.array(self.unpack.size_out(0))
         inf = np.full((n, N1), np.inf)
         lo_th, hi_th = -inf.copy(), inf.copy()
@@ -108,44 +113,51 @@ def build_direct(
     Returns:
         The :class:`DirectNLP`; ``problem.model`` caches one per option set.
     """
-    if constraints not in CONSTRAINTS:
-        raise InvalidOptionError(
-            f"unknown constraints {constraints!r}; choose one of: {', '.join(CONSTRAINTS)}"
-        )
-    if periodic not in PERIODIC:
-        raise InvalidOptionError(f"unknown periodic {periodic!r}; choose one of: {', '.join(PERIODIC)}")
+    _checks.choice("constraints", constraints, CONSTRAINTS, InvalidOptionError)
+    _checks.choice("periodic", periodic, PERIODIC, InvalidOptionError)
     if periodic == "exact" and problem.boundary != "periodic":
         raise InvalidOptionError("periodic='exact' needs boundary='periodic'")
     opts = DEFAULT_IPOPT | dict(ipopt_options or {})
-    key = (constraints, periodic, bool(free_initial_pose), expand, tuple(sorted(opts.items(), key=str)))
-    cache = problem.model.__dict__.setdefault("_direct_cache", {})
-    if key in cache:
-        return cache[key]
+    key = (
+        "direct",
+        constraints,
+        periodic,
+        bool(free_initial_pose),
+        expand,
+        tuple(sorted(opts.items(), key=str)),
+    )
+    return problem.model.memo(
+        key, lambda: _build(problem, constraints, periodic, bool(free_initial_pose), opts, expand)
+    )
 
+
+def _build(problem: Problem, constraints, periodic, free_initial_pose, opts, expand) -> DirectNLP:
     t_start = time.perf_counter()
-    m, pb = problem.model, problem
+    model, pb = problem.model, problem
     n, N = pb.n, pb.N
     TH = ca.MX.sym("theta", n, N + 1)
-    TE = ca.MX.sym("theta_e", 1, N + 1)
+    TE = ca.MX.sym("penalty_state", 1, N + 1)
     U = ca.MX.sym("u", n, N)
     w = ca.veccat(TH, TE, U)
     tk = ca.DM(pb.t[:-1]).T
 
-    th_next, te_next, cost = m.step.map(N, "serial")(TH[:, :-1], TE[:, :-1], U, tk)
+    th_next, te_next, cost = model.step.map(N, "serial")(TH[:, :-1], TE[:, :-1], U, tk)
     groups: list[tuple[str, ca.MX, float, float]] = [
         ("shooting theta", ca.vec(TH[:, 1:] - th_next), 0.0, 0.0),
-        ("shooting theta_e", ca.vec(TE[:, 1:] - te_next), 0.0, 0.0),
+        ("shooting penalty_state", ca.vec(TE[:, 1:] - te_next), 0.0, 0.0),
         # the step uses P(θ_k)u_k; fixing J(θ_k)u_k = 0 removes the directions it ignores
-        ("control in null space", _null_gauge(m, TH[:, :-1], U), 0.0, 0.0),
+        ("control in null space", _null_gauge(model, TH[:, :-1], U), 0.0, 0.0),
     ]
-    _, Dterms = m.D(TH[:, -1], TE[:, -1], TH[:, 0], 0.0)
+    _, Dterms = model.terminal_cost(TH[:, -1], TE[:, -1], TH[:, 0], 0.0)
     if constraints == "penalty":
         f = ca.sum2(ca.sum1(cost)) + Dterms[1]
     else:
         f = ca.sum2(cost[0, :] + cost[1, :])
-        r, excess = m.sample_constraints.map(N)(TH[:, :-1], U, tk)
+        r, excess = model.sample_constraints.map(N)(TH[:, :-1], U, tk)
         if pb.state_constraint_names:
-            groups.append(("state constraints", ca.vertcat(ca.vec(r), m.r(TH[:, -1])), -np.inf, 0.0))
+            groups.append(
+                ("state constraints", ca.vertcat(ca.vec(r), model.state_constraints(TH[:, -1])), -np.inf, 0.0)
+            )
         if pb.velocity_limits is not None:
             groups.append(("velocity limits", ca.vec(excess), -np.inf, 0.0))
     if periodic == "exact":
@@ -153,7 +165,7 @@ def build_direct(
     else:
         f = f + Dterms[0]
     if free_initial_pose:
-        groups.append(("initial pose on task", m.task_error(TH[:, 0], pb.t0), 0.0, 0.0))
+        groups.append(("initial pose on task", model.task_error(TH[:, 0], pb.t0), 0.0, 0.0))
 
     g = ca.vertcat(*[e for _, e, _, _ in groups])
     lbg = np.concatenate([np.full(e.numel(), lo) for _, e, lo, _ in groups])
@@ -165,26 +177,25 @@ def build_direct(
         nlp,
         {"expand": expand, "print_time": False, "show_eval_warnings": False, "ipopt": opts},
     )
-    built = DirectNLP(
+    return DirectNLP(
         nlp=nlp,
         solver=solver,
         lbg=lbg,
         ubg=ubg,
-        unpack=ca.Function("unpack", [w], [TH, TE, U], ["w"], ["theta", "theta_e", "u"]),
-        pack=ca.Function("pack", [TH, TE, U], [w], ["theta", "theta_e", "u"], ["w"]),
+        unpack=ca.Function("unpack", [w], [TH, TE, U], ["w"], ["theta", "penalty_state", "u"]),
+        pack=ca.Function("pack", [TH, TE, U], [w], ["theta", "penalty_state", "u"], ["w"]),
         constraint_groups=tuple((name, int(e.numel())) for name, e, _, _ in groups),
         constraints=constraints,
         periodic=periodic,
-        free_initial_pose=bool(free_initial_pose),
+        free_initial_pose=free_initial_pose,
         build_time=time.perf_counter() - t_start,
     )
-    cache[key] = built
-    return built
 
 
 def solve_direct(
     problem: Problem,
     *,
+    theta0=None,
     constraints: Literal["penalty", "hard"] = "penalty",
     periodic: Literal["penalty", "exact"] = "penalty",
     free_initial_pose: bool = False,
@@ -196,53 +207,55 @@ def solve_direct(
 
     Args:
         problem: The problem.
+        theta0: The initial pose θ(t₀) [rad], shape (n,) (projected onto Γ(x(t₀))); default
+            ``problem.theta0``. The model and the NLP are reused for any start pose.
         constraints: ``"penalty"`` (the same Q* as the indirect method) or ``"hard"``
             (see :func:`build_direct`).
         periodic: ``"penalty"`` or ``"exact"`` (θ(t_f) = θ(t₀) as an equality).
-        free_initial_pose: Optimize θ(t₀) on the self-motion manifold, starting at problem.theta0.
-        initial_guess: A Solution on the same grid to start from (its θ, θ_{n+1} and u); by
-            default the pseudoinverse motion (u = 0).
+        free_initial_pose: Optimize θ(t₀) on the self-motion manifold, starting at ``theta0``.
+        initial_guess: A Solution on the same grid, or controls of shape (N, n), to start from
+            (with ``free_initial_pose`` a Solution's θ and θ_{n+1} too); by default the
+            pseudoinverse motion (u = 0).
         ipopt_options: IPOPT options over :data:`DEFAULT_IPOPT` (e.g. ``{"print_level": 5}``).
         expand: Expand the NLP to SX.
 
     Returns:
         A :class:`~redres.Solution` whose ``cost`` is Q* of the problem (eq. 14), recomputed by
         integrating the optimal controls from the optimal θ(t₀); ``extras["objective"]`` is
-        the NLP's own objective. A solve that IPOPT does not finish returns ``success=False``
-        with IPOPT's status; it does not raise.
+        the NLP's own objective. A solve that IPOPT does not finish returns ``converged=False``
+        with IPOPT's status in ``solver_status``; it does not raise.
     """
+    start = problem.start_pose(theta0)
     t0 = time.perf_counter()
     nlp = build_direct(problem, constraints, periodic, free_initial_pose, ipopt_options, expand)
     build_time = time.perf_counter() - t0  # ~0 when the model and this NLP were built before
     n, N = problem.n, problem.N
+    model = problem.model
     if initial_guess is None:
         u0 = np.zeros((N, n))
-        th, te, _ = problem.model.rollout(problem.theta0, u0)
+        th, te, _ = model.rollout(start, u0)
     else:
-        _check_guess(initial_guess, problem)
-        th, te, u0 = initial_guess.theta, initial_guess.theta_e, initial_guess.u
-        if not free_initial_pose:  # start from the guess's controls but the problem's pose
-            th, te, _ = problem.model.rollout(problem.theta0, u0)
+        u0 = guess_controls(initial_guess, problem)
+        if free_initial_pose and isinstance(initial_guess, Solution):
+            th, te = initial_guess.theta, initial_guess.penalty_state
+        else:  # start from the guess's controls but this solve's pose
+            th, te, _ = model.rollout(start, u0)
     x0 = np.array(nlp.pack(th.T, te[None, :], u0.T)).ravel()
-    lbx, ubx = nlp.bounds(problem.theta0)
+    lbx, ubx = nlp.bounds(start)
     t1 = time.perf_counter()
     res = nlp.solver(x0=x0, lbx=lbx, ubx=ubx, lbg=nlp.lbg, ubg=nlp.ubg)
     solve_time = time.perf_counter() - t1
     stats = nlp.solver.stats()
-    status = stats.get("return_status", "unknown")
+    raw = stats.get("return_status", "unknown")
+    status, message = ipopt_status(raw)
     TH, _, U = nlp.unpack(res["x"])
-    theta0 = np.array(TH[:, 0]).ravel()
-    success = bool(stats.get("success", False)) and status == "Solve_Succeeded"
-    message = {
-        "Solve_Succeeded": "IPOPT converged to the requested tolerance",
-        "Solved_To_Acceptable_Level": "IPOPT stopped at its looser acceptable tolerance",
-    }.get(status, f"IPOPT did not converge: {status}")
     return Solution.from_controls(
         problem,
         np.array(U).T,
-        theta0=theta0,
-        success=success,
+        theta0=np.array(TH[:, 0]).ravel(),
+        converged=status == "converged",
         status=status,
+        solver_status=raw,
         message=message,
         solver=f"direct:{constraints}" + (":free-pose" if free_initial_pose else ""),
         iterations=int(stats.get("iter_count", 0)),
@@ -263,12 +276,3 @@ def _null_gauge(model, TH: ca.MX, U: ca.MX) -> ca.MX:
     th, u = ca.SX.sym("theta", TH.size1()), ca.SX.sym("u", U.size1())
     Ju = ca.Function("Ju", [th, u], [model.jacobian(th) @ u])
     return ca.vec(Ju.map(U.size2())(TH, U))
-
-
-def _check_guess(guess: Solution, problem: Problem) -> None:
-    if not isinstance(guess, Solution):
-        raise InvalidOptionError(f"initial_guess must be a Solution, got {type(guess).__name__}")
-    if guess.u.shape != (problem.N, problem.n):
-        raise InvalidOptionError(
-            f"initial_guess has controls of shape {guess.u.shape}; the problem needs {(problem.N, problem.n)}"
-        )

@@ -6,8 +6,10 @@ __all__ = [
     "FileFormatError",
     "InvalidOptionError",
     "InvalidProblemError",
+    "MissingDependencyError",
     "PoseError",
     "RedresError",
+    "SearchError",
     "SingularityError",
     "SingularityWarning",
     "UnknownPointError",
@@ -71,6 +73,23 @@ class InvalidOptionError(RedresError, ValueError):
 
 class FileFormatError(RedresError, ValueError):
     """A file that is not a redres file of the expected kind and version."""
+
+
+class SearchError(RedresError):
+    """A stage-2 search that could not produce a result (e.g. no start pose could be solved)."""
+
+
+class MissingDependencyError(RedresError, ImportError):
+    """An optional package that a feature needs is not installed.
+
+    Attributes:
+        package: The import name that failed.
+        extra: The redres extra that installs it.
+    """
+
+    def __init__(self, feature: str, package: str, extra: str):
+        self.package, self.extra = package, extra
+        super().__init__(f"{feature} needs the {package} package: pip install 'redres[{extra}]'")
 
 
 class SingularityWarning(UserWarning):

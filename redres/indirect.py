@@ -44,9 +44,11 @@ from collections.abc import Callable
 
 import numpy as np
 
+from . import _checks
 from .exceptions import InvalidOptionError
+from .model import Model
 from .problem import Problem
-from .solution import Solution
+from .solution import Solution, guess_controls
 
 __all__ = ["METHODS", "initial_pose_gradient", "solve_indirect"]
 
@@ -68,6 +70,7 @@ def solve_indirect(
     problem: Problem,
     method: str = "paper",
     *,
+    theta0=None,
     gain: float | np.ndarray | None = None,
     tol: float | None = None,
     max_iter: int | None = None,
@@ -78,47 +81,45 @@ def solve_indirect(
     """Solve the first stage (θ(t₀) given) by the paper's steepest descent or a faster variant.
 
     Args:
-        problem: The problem; θ(t₀) is ``problem.theta0``.
+        problem: The problem.
         method: ``"paper"``, ``"armijo"`` or ``"lbfgs"`` (see the module docstring).
+        theta0: The initial pose θ(t₀) [rad], shape (n,) (projected onto Γ(x(t₀))); default
+            ``problem.theta0``.
         gain: K_u of eq. (32): a scalar or the diagonal, shape (n,); for ``"armijo"`` the
             first trial step. Default :func:`default_gain`.
         tol: ε of eq. (33): stop when T_c <= tol. For ``"lbfgs"`` T_c is computed from the exact
             discrete gradient, Σ_k ‖∂Q/∂u_k‖²/h. Default :data:`DEFAULT_TOL`.
         max_iter: M of eq. (33). Default :data:`DEFAULT_MAX_ITER`.
-        initial_guess: A Solution whose controls start the iteration (default u⁽⁰⁾ = 0).
+        initial_guess: A Solution, or controls of shape (N, n), to start the iteration from
+            (default u⁽⁰⁾ = 0).
         memory: Number of L-BFGS correction pairs.
         callback: Called as ``callback(j, Q, T_c)`` after every iteration.
 
     Returns:
-        A :class:`~redres.Solution` with ``psi`` (N+1, n), ``psi_e``, and ``history`` arrays
-        ``cost``, ``T_c`` and ``step`` (one entry per iteration, the first for u⁽⁰⁾).
-        ``success`` is True when T_c <= tol was met, False when M was reached first.
+        A :class:`~redres.Solution` with ``psi`` (N+1, n), ``penalty_costate``, and ``history``
+        arrays ``cost``, ``T_c`` and ``step`` (one entry per iteration, the first for u⁽⁰⁾).
+        ``converged`` is True when T_c <= tol was met, False when M was reached first.
     """
-    if method not in METHODS:
-        raise InvalidOptionError(f"unknown method {method!r}; choose one of: {', '.join(METHODS)}")
+    _checks.choice("method", method, METHODS, InvalidOptionError)
     n, N = problem.n, problem.N
     tol = DEFAULT_TOL[method] if tol is None else float(tol)
     max_iter = DEFAULT_MAX_ITER[method] if max_iter is None else max_iter
     if not np.isfinite(tol) or tol < 0:
         raise InvalidOptionError(f"tol must be finite and >= 0, got {tol}")
-    if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or max_iter < 0:
-        raise InvalidOptionError(f"max_iter must be an integer >= 0, got {max_iter!r}")
+    max_iter = _checks.integer("max_iter", max_iter, 0, InvalidOptionError)
+    start_pose = problem.start_pose(theta0)
     K = default_gain(problem) if gain is None else np.asarray(gain, float)
     if K.shape not in ((), (n,)) or not np.all(np.isfinite(K)) or np.any(K <= 0):
         raise InvalidOptionError(f"gain must be > 0, a scalar or shape ({n},), got {gain!r}")
-    if memory < 1:
-        raise InvalidOptionError(f"memory must be >= 1, got {memory}")
-    if initial_guess is not None:
-        if not isinstance(initial_guess, Solution) or initial_guess.u.shape != (N, n):
-            raise InvalidOptionError(f"initial_guess must be a Solution with controls of shape {(N, n)}")
-    U0 = np.zeros((N, n)) if initial_guess is None else np.array(initial_guess.u, float)
+    memory = _checks.integer("memory", memory, 1, InvalidOptionError)
+    U0 = np.zeros((N, n)) if initial_guess is None else guess_controls(initial_guess, problem)
 
     start = time.perf_counter()
     run = _lbfgs if method == "lbfgs" else _steepest
-    U, hist, status, info = run(problem, U0, K, tol, int(max_iter), method, memory, callback)
+    U, hist, status, info = run(problem.model, start_pose, U0, K, tol, max_iter, method, memory, callback)
     solve_time = time.perf_counter() - start
 
-    m = problem.model
+    model = problem.model
     iters = len(hist["cost"]) - 1
     Tc = hist["T_c"][-1]
     message = {
@@ -133,8 +134,10 @@ def solve_indirect(
     sol = Solution.from_controls(
         problem,
         U,
-        success=status == "converged",
+        theta0=start_pose,
+        converged=status == "converged",
         status=status,
+        solver_status=status,
         message=message,
         solver=f"indirect:{method}",
         iterations=iters,
@@ -143,29 +146,29 @@ def solve_indirect(
         extras={"tol": tol, "max_iter": int(max_iter), "gain": np.asarray(K).tolist(), **info},
     )
     if method == "lbfgs":
-        _, _, sol.psi, *_ = m.gradient(problem.theta0, sol.u)
-        sol.psi_e = float(problem.k_f * sol.theta_e[-1])
+        sol.psi = model.gradient(start_pose, sol.u).costates
+        sol.penalty_costate = float(problem.k_f * sol.penalty_state[-1])
     else:
-        sol.psi, sol.psi_e, _, _ = m.costates(sol.theta, sol.theta_e, sol.u)
+        c = model.costates(sol.theta, sol.penalty_state, sol.u)
+        sol.psi, sol.penalty_costate = c.psi, c.penalty_costate
     return sol
 
 
-def _evaluate(problem: Problem, U: np.ndarray):
-    """Q*, its terms, the trajectory and the Pontryagin gradient for controls U."""
-    m = problem.model
-    Q, _, (theta, theta_e) = m.cost(problem.theta0, U)
-    Ub = m.null_controls(theta, U)
-    _, _, dHdu, Tc = m.costates(theta, theta_e, Ub)
-    return Q, Ub, dHdu, Tc
+def _evaluate(model: Model, theta0: np.ndarray, U: np.ndarray):
+    """Q*, the effective controls, the Pontryagin gradient ∂𝓗/∂u and T_c for controls U."""
+    Q, _, traj = model.cost(theta0, U)
+    Ub = model.null_controls(traj.theta, U)
+    c = model.costates(traj.theta, traj.penalty_state, Ub)
+    return Q, Ub, c.dH_du, c.T_c
 
 
-def _steepest(problem, U, K, tol, max_iter, method, memory, callback):
+def _steepest(model, theta0, U, K, tol, max_iter, method, memory, callback):
     """Eq. (32) with a fixed gain ("paper") or with a backtracking line search ("armijo").
 
     A fixed gain that is too large for the problem's curvature makes Q* grow; the iteration
     then stops with status ``diverged`` and returns the best iterate, never NaN.
     """
-    Q, U, d, Tc = _evaluate(problem, U)
+    Q, U, d, Tc = _evaluate(model, theta0, U)
     hist = {"cost": [Q], "T_c": [Tc], "step": [0.0]}
     best = (Q, U)
     step = K
@@ -175,14 +178,14 @@ def _steepest(problem, U, K, tol, max_iter, method, memory, callback):
             status = "converged"
             break
         if method == "paper":
-            trial = _evaluate(problem, U - K * d)
+            trial = _evaluate(model, theta0, U - K * d)
             if not np.isfinite(trial[0]) or trial[0] > 10 * hist["cost"][0] + 1.0:
                 status = "diverged"
                 break
         else:
             step = step * 2.0  # try a longer step after each success
             while True:
-                trial = _evaluate(problem, U - step * d)
+                trial = _evaluate(model, theta0, U - step * d)
                 # Armijo on Q*: the directional derivative along −d is ≈ −Σ h‖d‖² = −T_c
                 if trial[0] <= Q - 1e-4 * np.mean(step) * Tc:
                     break
@@ -206,14 +209,13 @@ def _steepest(problem, U, K, tol, max_iter, method, memory, callback):
     return best[1] if status == "diverged" else U, hist, status, {"backtracks": backtracks}
 
 
-def _lbfgs(problem, U, K, tol, max_iter, method, memory, callback):
+def _lbfgs(model, theta0, U, K, tol, max_iter, method, memory, callback):
     """L-BFGS (two-loop recursion) with a backtracking Armijo line search on the exact gradient."""
-    m, h = problem.model, problem.h
+    h = model.h
 
     def fg(v):
-        Uv = v.reshape(U.shape)
-        Q, dQ, *_ = m.gradient(problem.theta0, Uv)
-        return Q, dQ.ravel()
+        gr = model.gradient(theta0, v.reshape(U.shape))
+        return gr.value, gr.controls.ravel()
 
     x = U.ravel().copy()
     Q, g = fg(x)
@@ -283,5 +285,5 @@ def initial_pose_gradient(solution: Solution) -> np.ndarray:
     pb = solution.problem
     if pb is None:
         raise InvalidOptionError("the solution has no problem attached")
-    *_, dQdth0, _, _ = pb.model.gradient(solution.theta[0], solution.u)
-    return np.array(pb.model.Z(solution.theta[0])) @ dQdth0
+    grad = pb.model.gradient(solution.theta[0], solution.u).initial_pose
+    return np.array(pb.model.null_basis(solution.theta[0])) @ grad

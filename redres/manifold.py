@@ -11,7 +11,9 @@ Two parameterizations, one interface (:meth:`SelfMotionManifold.theta`,
   every connected component of Γ is traced by null-space continuation (predictor along the unit
   null vector, corrector by projection) and parameterized by its arc length α ∈ [0, L)
   [rad of joint motion]; the branch is the component's index. For n − m >= 2, α are coordinates
-  along Z(θ_ref) of a reference pose, projected onto Γ (a local chart).
+  along an orthonormal basis of null(J(θ_ref)) at a reference pose, projected onto Γ (a local
+  chart; :attr:`SelfMotionManifold.chart` holds the basis, and the checkpoints of stage 2 record
+  it, because the same α means another pose in another chart).
 
 Joint angles are taken modulo 2π, in (−π, π].
 """
@@ -22,7 +24,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import _checks
 from .exceptions import InvalidOptionError, PoseError
+from .kinematics import project_to_manifold
 from .problem import Problem
 from .robots import PlanarArm
 
@@ -55,7 +59,9 @@ class SelfMotionManifold:
         step: Arc-length step of the numeric tracing [rad].
         seeds: Number of random start poses used to find every component (numeric, n − m = 1).
         seed: Random seed of those start poses.
-        reference: Reference pose of the numeric chart (n − m >= 2); default problem.theta0.
+        reference: Reference pose of the numeric chart (n − m >= 2) and first seed of the tracing
+            (n − m = 1) [rad], shape (n,); default problem.theta0, else the first random seed
+            that projects onto Γ.
     """
 
     def __init__(
@@ -67,8 +73,7 @@ class SelfMotionManifold:
         seed: int = 0,
         reference=None,
     ):
-        if kind not in ("auto", "analytic", "numeric"):
-            raise InvalidOptionError(f"unknown kind {kind!r}; choose one of: auto, analytic, numeric")
+        _checks.choice("kind", kind, ("auto", "analytic", "numeric"), InvalidOptionError)
         self.problem = problem
         self.x0 = problem.task.position(problem.t0)
         self.dim = problem.n - problem.m
@@ -78,11 +83,21 @@ class SelfMotionManifold:
                 "the analytic manifold needs a 3-link PlanarArm with a 2-D position task"
             )
         self.kind = "analytic" if (kind == "auto" and analytic_ok) or kind == "analytic" else "numeric"
-        self._m = problem.model
-        self.reference = problem.theta0 if reference is None else np.asarray(reference, float)
+        self._model = problem.model
+        self._rng_seed = seed
+        if reference is None:
+            reference = problem.theta0
+        self.reference = (
+            None if reference is None else self.project(_checks.vector("reference", reference, problem.n))
+        )
         self.components: list[_Component] = []
+        self.chart: np.ndarray | None = None
         if self.kind == "numeric" and self.dim == 1:
             self._trace_all(step, seeds, seed)
+        elif self.kind == "numeric":
+            if self.reference is None:
+                self.reference = self._first_pose(seeds, seed)
+            self.chart = chart_basis(np.array(self._model.jacobian(self.reference)))
 
     # -- the public interface ----------------------------------------------------------
     @property
@@ -116,8 +131,7 @@ class SelfMotionManifold:
             return self._analytic(float(alpha[0]), branch)
         if self.dim == 1:
             return self._on_component(float(alpha[0]), branch)
-        Z = np.array(self._m.Z(self.reference))
-        return self._project(self.reference + Z.T @ alpha)
+        return self.project(self.reference + self.chart.T @ alpha)
 
     def coordinates(self, theta) -> tuple[np.ndarray, int]:
         """``(alpha, branch)`` of a pose on (or near) Γ."""
@@ -137,8 +151,7 @@ class SelfMotionManifold:
                     if d < best[0]:
                         best = (d, b, c.s[j] + f * (c.s[j + 1] - c.s[j]))
             return np.array([best[2]]), best[1]
-        Z = np.array(self._m.Z(self.reference))
-        return Z @ (theta - self.reference), 0
+        return self.chart @ (theta - self.reference), 0
 
     def grid(self, points_per_branch: int) -> list[tuple[np.ndarray, int]]:
         """Equally spaced ``(alpha, branch)`` over every branch (per dimension for n − m >= 2)."""
@@ -157,7 +170,7 @@ class SelfMotionManifold:
 
     def feasible(self, theta) -> bool:
         """Whether a pose is within the joint limits and clear of every obstacle (r(θ) <= 0)."""
-        r = np.array(self._m.r(np.asarray(theta, float))).ravel()
+        r = np.array(self._model.state_constraints(np.asarray(theta, float))).ravel()
         return bool(np.all(r <= 0))
 
     def __repr__(self) -> str:
@@ -179,31 +192,43 @@ class SelfMotionManifold:
         t1 = np.arctan2(w[1], w[0]) - np.arctan2(l2 * np.sin(t2), l1 + l2 * np.cos(t2))
         return _wrap(np.array([t1, t2, phi3 - t1 - t2]))
 
+    def project(self, theta) -> np.ndarray:
+        """The pose on Γ nearest to ``theta`` to first order (Gauss–Newton, minimum norm), (n,).
+
+        Raises:
+            PoseError: The projection did not converge (a singular or unreachable pose).
+        """
+        return project_to_manifold(self.problem.kinematics, theta, self.problem.t0)
+
     # -- numeric -----------------------------------------------------------------------------
-    def _project(self, theta, tol: float = 1e-12) -> np.ndarray:
-        """Gauss–Newton (minimum-norm) projection onto Γ."""
-        th = np.asarray(theta, float).copy()
-        for _ in range(60):
-            err = np.array(self._m.task_error(th, self.problem.t0)).ravel()
-            if np.linalg.norm(err) < tol:
+    def _first_pose(self, seeds: int, seed: int) -> np.ndarray:
+        """The first of ``seeds`` random poses that projects onto Γ (feasible ones first)."""
+        found = []
+        for s in np.random.default_rng(seed).uniform(-np.pi, np.pi, (seeds, self.problem.n)):
+            try:
+                th = _wrap(self.project(s))
+            except PoseError:
+                continue
+            if self.feasible(th):
                 return th
-            J = np.array(self._m.jacobian(th))
-            th = th + np.linalg.lstsq(J, err, rcond=None)[0]
-        raise PoseError(
-            "Gauss-Newton projection onto the self-motion manifold did not converge",
-            float(np.linalg.norm(err)),
-            tol,
-        )
+            found.append(th)
+        if not found:
+            raise PoseError(
+                f"no pose on the task's start x(t0) = {self.x0.tolist()} found from {seeds} random seeds",
+                float("nan"),
+                0.0,
+            )
+        return found[0]
 
     def _null(self, theta, ref=None) -> np.ndarray:
-        z = np.array(self._m.Z(theta)).ravel()
+        z = np.array(self._model.null_basis(theta)).ravel()
         return -z if ref is not None and z @ ref < 0 else z
 
     def _trace(self, start: np.ndarray, step: float) -> _Component:
         poses, th, z = [start], start, self._null(start)
         total = 0.0
         for _ in range(int(200 * np.pi / step)):
-            nxt = self._project(th + step * z)
+            nxt = self.project(th + step * z)
             total += np.linalg.norm(nxt - th)
             z = self._null(nxt, z)
             th = nxt
@@ -219,10 +244,11 @@ class SelfMotionManifold:
 
     def _trace_all(self, step: float, seeds: int, seed: int) -> None:
         rng = np.random.default_rng(seed)
-        starts = [self.reference, *rng.uniform(-np.pi, np.pi, (seeds, self.problem.n))]
+        starts = [] if self.reference is None else [self.reference]
+        starts += list(rng.uniform(-np.pi, np.pi, (seeds, self.problem.n)))
         for s in starts:
             try:
-                th = _wrap(self._project(s))
+                th = _wrap(self.project(s))
             except PoseError:
                 continue
             if any(np.linalg.norm(_wrap(c.poses - th), axis=1).min() < 3 * step for c in self.components):
@@ -237,4 +263,29 @@ class SelfMotionManifold:
         nxt = c.poses[(k + 1) % len(c.poses)]
         frac = (a - c.s[k]) / max(c.s[k + 1] - c.s[k], 1e-300)
         guess = c.poses[k] + frac * _wrap(nxt - c.poses[k])
-        return _wrap(self._project(guess))
+        return _wrap(self.project(guess))
+
+
+def chart_basis(J: np.ndarray) -> np.ndarray:
+    """Orthonormal rows, shape (n − m, n), spanning null(J) at one pose: the chart of α.
+
+    The columns of J are reordered greedily so that the first m are best conditioned (J_A),
+    the columns of [−J_A⁻¹J_B; I] are orthonormalized by Gram–Schmidt and put back in joint order.
+    """
+    m, n = J.shape
+    R, order = J.copy(), list(range(n))
+    for k in range(m):
+        j = k + int(np.argmax(np.linalg.norm(R[:, order[k:]], axis=0)))
+        order[k], order[j] = order[j], order[k]
+        q = R[:, order[k]] / max(np.linalg.norm(R[:, order[k]]), 1e-300)
+        R = R - np.outer(q, q @ R)
+    pivot = np.array(order)
+    Jp = J[:, pivot]
+    B = np.vstack([-np.linalg.solve(Jp[:, :m], Jp[:, m:]), np.eye(n - m)])[np.argsort(pivot)]
+    rows: list[np.ndarray] = []
+    for j in range(n - m):
+        v = B[:, j]
+        for q in rows:
+            v = v - (q @ v) * q
+        rows.append(v / np.linalg.norm(v))
+    return np.array(rows)

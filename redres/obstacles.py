@@ -10,6 +10,7 @@ import numpy as np
 
 from . import _checks
 from .exceptions import InvalidProblemError
+from .kinematics import function_hash
 
 __all__ = ["CircleObstacle", "Obstacle", "SegmentObstacle", "SphereObstacle"]
 
@@ -27,6 +28,11 @@ class Obstacle:
 
     def check(self, robot) -> None:  # pragma: no cover - interface
         raise NotImplementedError
+
+    def fingerprint(self, robot) -> str:
+        """A content hash of the constraint r(θ) on ``robot`` and of the obstacle's name."""
+        th = ca.SX.sym("theta", robot.n)
+        return function_hash(ca.Function("r", [th], [self.constraint(robot, th)]), self.name)
 
 
 @dataclass(frozen=True, eq=False)

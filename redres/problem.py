@@ -3,22 +3,22 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import TYPE_CHECKING, Any, Literal
+from typing import Any, Literal
 
 import casadi as ca
 import numpy as np
 
 from . import _checks
 from .exceptions import InvalidProblemError, PoseError
+from .kinematics import TaskKinematics, function_hash, project_to_manifold, task_kinematics
+from .model import Model
 from .obstacles import Obstacle
 from .robots import Robot
 from .tasks import PoseTask, Task
-
-if TYPE_CHECKING:
-    from .model import Model
 
 __all__ = ["BOUNDARY_CONDITIONS", "Problem", "inverse_manipulability"]
 
@@ -51,9 +51,11 @@ class Problem:
     Args:
         robot: The manipulator (:class:`~redres.PlanarArm`, ...).
         task: The end-effector path; its dimension m must equal the robot's and be < n.
-        theta0: Initial pose θ(t₀) [rad], shape (n,). Within ``pose_tolerance`` of the task's
-            start it is projected onto Γ(x(t₀)) by minimum-norm Newton steps; the Problem keeps
-            the projected value (``theta0_given`` keeps the value given).
+        theta0: The *default* initial pose θ(t₀) [rad], shape (n,), or None. Every solve takes
+            ``theta0=`` and uses this one when it is not given; nothing built from the problem
+            (its model, NLPs) depends on it. Within ``pose_tolerance`` of the task's start it is
+            projected onto Γ(x(t₀)) by minimum-norm Newton steps; the Problem keeps the
+            projected value (``theta0_given`` keeps the value given).
         t0: Start time [s].
         tf: Final time [s], > t0.
         N: Number of control intervals (piecewise-constant u), >= 1.
@@ -83,7 +85,7 @@ class Problem:
 
     robot: Robot
     task: Task
-    theta0: Sequence[float]
+    theta0: Sequence[float] | None = None
     t0: float = 0.0
     tf: float = 1.0
     N: int = 100
@@ -102,7 +104,8 @@ class Problem:
     pose_tolerance: float = 1e-2
     damping: float = 0.0
     singularity_threshold: float = 1e-6
-    theta0_given: np.ndarray = field(init=False, repr=False)
+    theta0_given: np.ndarray | None = field(init=False, repr=False)
+    kinematics: TaskKinematics = field(init=False, repr=False)
 
     def __post_init__(self):
         set_ = object.__setattr__
@@ -183,7 +186,7 @@ class Problem:
             _checks.scalar("singularity_threshold", self.singularity_threshold, minimum=0),
         )
         self._check_workspace()
-        set_(self, "_kin", _task_kinematics(self.robot, self.task))
+        set_(self, "kinematics", task_kinematics(self.robot, self.task))
         if self.boundary == "periodic":
             gap = np.linalg.norm(self.task.position(self.tf) - self.task.position(self.t0))
             if isinstance(self.task, PoseTask):
@@ -193,9 +196,12 @@ class Problem:
                     f"periodic boundary conditions need a closed task: |x(tf) - x(t0)| = {gap:.3g}; "
                     "make tf - t0 a period of the task or use boundary='natural'"
                 )
-        given = _checks.vector("theta0", self.theta0, n)
-        set_(self, "theta0_given", given)
-        set_(self, "theta0", _checks.frozen(self._project(given)))
+        if self.theta0 is None:
+            set_(self, "theta0_given", None)
+        else:
+            given = _checks.vector("theta0", self.theta0, n)
+            set_(self, "theta0_given", given)
+            set_(self, "theta0", self._project(given))
 
     # -- derived ----------------------------------------------------------------
     @property
@@ -247,17 +253,37 @@ class Problem:
 
     @cached_property
     def model(self) -> Model:
-        """The symbolic model, built once on first use and kept."""
-        from .model import Model
-
+        """The symbolic model, built once on first use and kept (it never depends on θ(t₀))."""
         return Model(self)
+
+    def start_pose(self, theta0=None) -> np.ndarray:
+        """The initial pose θ(t₀) of a solve: ``theta0`` projected onto Γ(x(t₀)), or the default.
+
+        Args:
+            theta0: A pose [rad], shape (n,), within ``pose_tolerance`` of the task's start; None
+                takes the problem's default ``theta0``.
+
+        Returns:
+            The pose on Γ(x(t₀)) [rad], shape (n,), read-only.
+
+        Raises:
+            InvalidProblemError: No pose was given and the problem has no default.
+            PoseError: The pose is too far from the task's start.
+        """
+        if theta0 is None:
+            if self.theta0 is None:
+                raise InvalidProblemError(
+                    "no initial pose: pass theta0= to the solve (or give Problem(theta0=...)); "
+                    "redres.start_pose(problem, near=home) finds one on the task's start"
+                )
+            return self.theta0
+        return self._project(_checks.vector("theta0", theta0, self.n))
 
     def replace(self, **changes) -> Problem:
         """A new Problem with some fields changed (validated again; ``theta0`` projected again).
 
-        When only ``theta0`` changes, the new problem shares this one's model (nothing in it
-        depends on θ(t₀) except the column pivoting of the n − m >= 2 null-space basis Z, chosen
-        at the first problem's pose), so stage 2 builds the model and the NLP once.
+        When only ``theta0`` changes, the new problem shares this one's model: nothing in the
+        model depends on θ(t₀).
         """
         if "theta0" not in changes:
             changes["theta0"] = self.theta0_given
@@ -266,8 +292,18 @@ class Problem:
             raise InvalidProblemError(f"Problem has no field(s) {sorted(bad)}")
         new = dataclasses.replace(self, **changes)
         if set(changes) == {"theta0"} and "model" in self.__dict__:
-            new.__dict__["model"] = self.model  # the model does not depend on θ(t₀): share it
+            new.__dict__["model"] = self.model
         return new
+
+    def fingerprint(self) -> str:
+        """A content hash of everything that changes a result, θ(t₀) excluded.
+
+        Two problems with equal fingerprints have the same model: the same robot (its
+        kinematics and orientation), task, grid, weights, limits, obstacles and options.
+        """
+        d = self.describe()
+        d.pop("theta0")
+        return function_hash(json.dumps(d, sort_keys=True))
 
     def __getstate__(self) -> dict:
         """Pickle without the cached model (it holds CasADi MX graphs); a worker rebuilds it."""
@@ -286,7 +322,7 @@ class Problem:
             "t0": self.t0,
             "tf": self.tf,
             "N": self.N,
-            "theta0": self.theta0.tolist(),
+            "theta0": None if self.theta0 is None else self.theta0.tolist(),
             "velocity_weight": self.velocity_weight.tolist(),
             "pose_weight": self.pose_weight,
             "joint_limits": lim(self.joint_limits),
@@ -301,9 +337,10 @@ class Problem:
             "damping": self.damping,
             "singularity_threshold": self.singularity_threshold,
             # the symbolic parts, by content (two problems with equal hashes are the same problem)
-            "robot_hash": _hash(self.robot._points),
-            "task_hash": _hash(self.task._x, self.task._xdot),
-            "pose_cost_hash": _hash(self.pose_cost),
+            "robot_hash": self.robot.fingerprint(),
+            "task_hash": self.task.fingerprint(),
+            "pose_cost_hash": function_hash(self.pose_cost),
+            "obstacles_hash": function_hash(*(ob.fingerprint(self.robot) for ob in self.obstacles)),
         }
 
     # -- helpers ----------------------------------------------------------------
@@ -341,72 +378,34 @@ class Problem:
     def task_error(self, theta, t: float) -> np.ndarray:
         """The task error x_d(t) − f(θ), shape (m,): position, and for a :class:`PoseTask` also the
         orientation error ½ vee(R_d Rᵀ − R R_dᵀ) (≈ the rotation vector from R to R_d, base frame)."""
-        return np.array(self._kin[0](np.asarray(theta, float), t), dtype=float).ravel()
+        return np.array(self.kinematics.error(np.asarray(theta, float), t), dtype=float).ravel()
 
     def task_jacobian(self, theta) -> np.ndarray:
         """The task Jacobian, shape (m, n): ∂f/∂θ, or the geometric [J_p; J_ω] for a PoseTask."""
-        return np.array(self._kin[1](np.asarray(theta, float)), dtype=float)
+        return np.array(self.kinematics.jacobian(np.asarray(theta, float)), dtype=float)
 
     def _project(self, theta: np.ndarray) -> np.ndarray:
-        """Minimum-norm Newton projection of θ onto Γ(x(t₀))."""
+        """Minimum-norm Newton projection of θ onto Γ(x(t₀)), read-only."""
         x0 = self.task.position(self.t0)
-        err = self.task_error(theta, self.t0)
-        dist = float(np.linalg.norm(err))
+        dist = float(np.linalg.norm(self.task_error(theta, self.t0)))
         if dist > self.pose_tolerance:
             raise PoseError(
                 f"theta0 puts the end effector {dist:.4g} from the task start x(t0) = {x0.tolist()} "
-                f"(tolerance {self.pose_tolerance}); choose a pose on the self-motion manifold "
-                "(redres.SelfMotionManifold) or raise pose_tolerance",
+                f"(tolerance {self.pose_tolerance}); find a pose on the task's start with "
+                "redres.inverse_kinematics(robot, x0) or redres.start_pose(problem, near=home), "
+                "or raise pose_tolerance",
                 dist,
                 self.pose_tolerance,
             )
-        th = theta.copy()
-        for _ in range(50):
-            err = self.task_error(th, self.t0)
-            if np.linalg.norm(err) < 1e-13:
-                break
-            th = th + np.linalg.lstsq(self.task_jacobian(th), err, rcond=None)[0]
-        if np.linalg.norm(self.task_error(th, self.t0)) > 1e-10:
-            raise PoseError(
-                "could not project theta0 onto the self-motion manifold (singular pose?)",
-                dist,
-                self.pose_tolerance,
-            )
-        return th
+        th = project_to_manifold(self.kinematics, theta, self.t0, tol=1e-13, max_iter=50, accept=1e-10)
+        return _checks.frozen(th)
 
     def __repr__(self) -> str:
+        th0 = None if self.theta0 is None else np.round(self.theta0, 4).tolist()
         return (
             f"Problem(robot={self.robot!r}, task={self.task!r}, N={self.N}, "
-            f"boundary={self.boundary!r}, theta0={np.round(self.theta0, 4).tolist()})"
+            f"boundary={self.boundary!r}, theta0={th0})"
         )
-
-
-def _hash(*functions: ca.Function) -> str:
-    """A short content hash of CasADi Functions (their serialized form)."""
-    import hashlib
-
-    return hashlib.sha256("".join(f.serialize() for f in functions).encode()).hexdigest()[:16]
-
-
-def _task_kinematics(robot: Robot, task: Task) -> tuple[ca.Function, ca.Function]:
-    """``task_error(theta, t)`` and ``task_jacobian(theta)`` for a position or a pose task."""
-    th, t = ca.SX.sym("theta", robot.n), ca.SX.sym("t")
-    p = robot.forward_kinematics(th)
-    err = task.position(t) - p
-    J = ca.jacobian(p, th)
-    if isinstance(task, PoseTask):
-        R, Rd = robot.rotation(th), task.rotation(t)
-        S = Rd @ R.T
-        err = ca.vertcat(err, 0.5 * ca.vertcat(S[2, 1] - S[1, 2], S[0, 2] - S[2, 0], S[1, 0] - S[0, 1]))
-        Jw = []
-        for i in range(robot.n):
-            W = ca.jacobian(ca.vec(R), th[i]).reshape((3, 3)) @ R.T  # [ω_i]×
-            Jw.append(ca.vertcat(W[2, 1], W[0, 2], W[1, 0]))
-        J = ca.vertcat(J, ca.horzcat(*Jw))
-    return (
-        ca.Function("task_error", [th, t], [err], ["theta", "t"], ["e"]),
-        ca.Function("task_jacobian", [th], [J], ["theta"], ["J"]),
-    )
 
 
 def _weight_matrix(value, n: int) -> np.ndarray:

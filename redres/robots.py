@@ -16,6 +16,7 @@ import numpy as np
 
 from . import _checks
 from .exceptions import InvalidProblemError, UnknownPointError
+from .kinematics import function_hash
 
 __all__ = ["PlanarArm", "Robot", "SerialChain"]
 
@@ -108,6 +109,28 @@ class Robot:
             th = ca.SX.sym("theta", self.n)
             cache[name] = ca.Function("J", [th], [ca.jacobian(self.point(name, th), th)])
         return _numeric(cache[name](theta), theta, matrix=True)
+
+    @property
+    def points_function(self) -> ca.Function:
+        """The positions of every named point as one CasADi Function ``theta -> (p_1, ...)``."""
+        return self._points
+
+    def fingerprint(self) -> str:
+        """A content hash of everything that changes results.
+
+        It covers the point positions and the end effector's orientation (as CasADi Functions,
+        by content), the point names and aliases, and the default joint and rate limits.
+        """
+        lim = lambda b: None if b is None else (b[0], b[1])
+        return function_hash(
+            type(self).__name__,
+            self._points,
+            getattr(self, "_transform", None) or "no orientation",
+            self.end_effector,
+            sorted(self._aliases.items()),
+            *(lim(self.joint_limits) or ("no joint limits",)),
+            *(lim(self.velocity_limits) or ("no velocity limits",)),
+        )
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}(name={self.name!r}, n={self.n}, dim={self.dim})"
@@ -368,65 +391,87 @@ class SerialChain(Robot):
     @classmethod
     def from_urdf(
         cls,
-        path,
-        joints: list[str],
-        end_effector: str,
-        root_link: str | None = None,
+        path_or_xml,
+        joints: Sequence[str] | None = None,
+        end_effector: str | None = None,
+        root: str | None = None,
         joint_limits=None,
         velocity_limits=None,
         name: str | None = None,
     ) -> SerialChain:
-        """A chain from a URDF file through adam's CasADi backend (``pip install 'redres[urdf]'``).
+        """A chain from a URDF as shipped, read by :mod:`redres.urdf` (no extra dependency).
+
+        Only the ``<link>`` and ``<joint>`` elements of ``<robot>`` are read (``<transmission>``,
+        ``<ros2_control>``, ``<gazebo>`` are ignored); fixed joints are folded into constant
+        transforms. The points are ``joint1`` ... ``joint{n}`` (each movable joint's frame
+        origin, on its axis) and ``ee`` (the ``end_effector`` link's origin); the names of the
+        movable joints, of their child links, of the end-effector link, and of links fixed to
+        one of these with no translation, are aliases of those points (unless the name is
+        already a point name).
 
         Args:
-            path: The URDF file.
-            joints: The actuated joints, in chain order (their child links' frames are the
-                points ``joint1`` ... ``joint{n}``).
-            end_effector: The link whose frame origin is ``ee``.
-            root_link: The base link (default: adam's choice, the URDF's root).
-            joint_limits: ``(lower, upper)`` [rad]; default the URDF's ``<limit>`` values.
-            velocity_limits: ``(lower, upper)`` [rad/s]; default ± the URDF's velocity limits.
+            path_or_xml: A URDF file path, or the URDF as an XML string (first non-blank ``<``).
+            joints: The movable joints from ``root`` to ``end_effector`` in order, as a check;
+                None takes them all (a list that leaves one out is refused).
+            end_effector: The link whose frame is the end effector (required).
+            root: The base link, whose frame positions are in; default the URDF's root link.
+            joint_limits: ``(lower, upper)`` [rad; m for prismatic joints], or False for none;
+                None takes each joint's ``<limit lower upper>`` if every joint of the chain has
+                both, and none if no joint has any (continuous joints have none; neither has a
+                ``<limit>`` with only effort and velocity). A chain where some joints have
+                limits and others not is refused, with the URDF's values in the message: a
+                Robot's limits are finite (``chain.urdf.position_limits()`` has them with inf).
+            velocity_limits: ``(lower, upper)`` [rad/s; m/s], or False for none; None takes
+                ``∓`` each joint's ``<limit velocity>``, by the same rule.
             name: A label; default the URDF's robot name.
-        """
-        try:
-            from adam.casadi import KinDynComputations
-        except ImportError as e:
-            raise InvalidProblemError("SerialChain.from_urdf needs adam: pip install 'redres[urdf]'") from e
-        import xml.etree.ElementTree as ET
 
-        text = Path(path).read_text()
-        root = ET.fromstring(text)
-        by_name = {j.get("name"): j for j in root.iter("joint")}
-        missing = [j for j in joints if j not in by_name]
-        if missing:
-            raise InvalidProblemError(f"URDF has no joint(s) {missing}; it has: {', '.join(by_name)}")
-        links = {lk.get("name") for lk in root.iter("link")}
-        if end_effector not in links:
-            raise UnknownPointError(end_effector, tuple(sorted(links)))
-        kd = (
-            KinDynComputations(text, list(joints), root_link)
-            if root_link
-            else KinDynComputations(text, list(joints))
-        )
-        th = ca.SX.sym("theta", len(joints))
-        H = ca.SX.eye(4)
-        frames = [by_name[j].find("child").get("link") for j in joints] + [end_effector]
-        pts = [kd.forward_kinematics_fun(f)(H, th)[:3, 3] for f in frames]
-        names = [f"joint{i + 1}" for i in range(len(joints))] + ["ee"]
-        T = kd.forward_kinematics_fun(end_effector)(H, th)
-        lims = [by_name[j].find("limit") for j in joints]
-        if joint_limits is None and all(lim is not None for lim in lims):
-            joint_limits = (
-                [float(lim.get("lower")) for lim in lims],
-                [float(lim.get("upper")) for lim in lims],
+        Returns:
+            The chain; its attribute ``urdf`` is the :class:`redres.urdf.Chain` it was built from.
+
+        Raises:
+            UnknownPointError: ``end_effector`` or ``root`` is not a link of the URDF.
+            InvalidProblemError: the chain has a floating, planar or mimic joint, ``joints`` is
+                not its movable joints in order (the message lists them), or the URDF has
+                limits for some of its joints only (and no limits are given).
+            FileFormatError: the URDF is not valid XML or is malformed.
+        """
+        from . import urdf
+
+        model = urdf.load(path_or_xml)
+        if not end_effector:
+            raise InvalidProblemError(
+                f"from_urdf needs end_effector=, a link name; the URDF has: {', '.join(model.links)}"
             )
-        if velocity_limits is None and all(lim is not None and lim.get("velocity") for lim in lims):
-            v = np.array([float(lim.get("velocity")) for lim in lims])
-            velocity_limits = (-v, v)
-        return cls(
-            ca.Function("urdf_points", [th], pts, ["theta"], names),
+        chain = model.chain(end_effector, joints, root)
+        th = ca.SX.sym("theta", chain.n)
+        frames, T = chain.frames(th)
+        names = [f"joint{i + 1}" for i in range(chain.n)] + ["ee"]
+        pts = ca.Function("urdf_points", [th], [F[:3, 3] for F in frames] + [T[:3, 3]], ["theta"], names)
+
+        def urdf_limits(kind: str, given, lo: np.ndarray, hi: np.ndarray):
+            if given is not None:
+                return None if given is False else given
+            free = np.isinf(lo) | np.isinf(hi)
+            if free.all() or not free.any():
+                return None if free.all() else (lo, hi)
+            which = ", ".join(f"{j.name!r} ({j.type})" for j, f in zip(chain.movable, free, strict=True) if f)
+            raise InvalidProblemError(
+                f"the URDF gives {kind} for some joints of the chain but not for {which}; a chain's "
+                f"{kind} are finite for every joint or absent: pass {kind}=(lower, upper) with finite "
+                f"values (the URDF's, inf where it has none: lower={lo.tolist()}, upper={hi.tolist()}), "
+                f"or {kind}=False for none"
+            )
+
+        robot = cls(
+            pts,
             ca.Function("ee_transform", [th], [T], ["theta"], ["T"]),
-            joint_limits,
-            velocity_limits,
-            name or root.get("name", "urdf chain"),
+            urdf_limits("joint_limits", joint_limits, *chain.position_limits()),
+            urdf_limits("velocity_limits", velocity_limits, *chain.velocity_limits()),
+            name or model.name or "urdf chain",
         )
+        extra = {j.name: names[i] for i, j in enumerate(chain.movable)}
+        extra.update({link: names[-1 if i is None else i] for link, i in chain.link_points().items()})
+        taken = set(robot.point_names)
+        robot._aliases.update({k: v for k, v in extra.items() if k not in taken})
+        robot.urdf = chain
+        return robot

@@ -4,27 +4,26 @@ Q*_min(α) is the stage-1 optimum from θ(t₀) = θ(α). :func:`search_initial_
 over Γ(x(t₀)) by the paper's grid search, by evolutionary programming (EP, as the paper
 suggests) or by CMA-ES, then refines the best pose locally.
 
-Evaluations run in *batches*. Each evaluation warm-starts from the nearest α solved in an
-earlier batch, so the inputs of every solve, and therefore the results, do not depend on the
-executor or on the order in which workers finish. A checkpoint file records every finished
-evaluation as one JSON line; a rerun with the same file reuses them.
+The runner (warm starts, executors, retries) is in ``redres._runner``, the checkpoint file
+(one JSON line per finished evaluation, reused by a rerun) in ``redres._checkpoint``.
 """
 
 from __future__ import annotations
 
 import concurrent.futures as cf
-import hashlib
 import json
 import os
 import warnings
 from collections.abc import Callable
-from concurrent.futures import BrokenExecutor
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
-from .exceptions import FileFormatError, InvalidOptionError, PoseError
+from . import _checks
+from ._checkpoint import Checkpoint, Evaluation
+from ._runner import SEARCH_MAX_ITER, Runner
+from .exceptions import InvalidOptionError, MissingDependencyError, PoseError, SearchError
+from .kinematics import function_hash
 from .manifold import SelfMotionManifold
 from .problem import Problem
 from .solution import Solution
@@ -37,41 +36,6 @@ SOLVERS = ("direct", "indirect")
 DEFAULT_GRID = 72
 #: Default number of stage-1 solves of EP and CMA-ES.
 DEFAULT_BUDGET = 48
-CHECKPOINT_KIND = "redres.checkpoint"
-CHECKPOINT_VERSION = 1
-
-
-@dataclass(frozen=True)
-class Evaluation:
-    """One stage-1 solve from θ(t₀) = θ(α).
-
-    Attributes:
-        alpha: Manifold coordinates α, shape (n − m,).
-        branch: The manifold branch (elbow sign or component index).
-        theta0: The initial pose [rad], shape (n,).
-        cost: Q*_min(α) (inf where the solve failed or no pose has this α).
-        success: Whether the stage-1 solver converged.
-        status: The solver's status, or ``unreachable`` / ``error: ...``.
-        feasible: Whether θ(t₀) itself is within the joint limits and clear of obstacles.
-        iterations: Iterations of the stage-1 solve.
-        solve_time: Seconds of the stage-1 solve.
-        u: The optimal controls (N, n) as nested lists (kept for warm starts), or None.
-    """
-
-    alpha: tuple[float, ...]
-    branch: int
-    theta0: tuple[float, ...]
-    cost: float
-    success: bool
-    status: str
-    feasible: bool
-    iterations: int = 0
-    solve_time: float = 0.0
-    u: list | None = field(default=None, repr=False, compare=False)
-
-    @property
-    def key(self) -> tuple:
-        return _key(self.alpha, self.branch)
 
 
 @dataclass
@@ -125,231 +89,6 @@ class SearchResult:
         }
 
 
-def _key(alpha, branch) -> tuple:
-    return (int(branch), *(round(float(a), 10) for a in np.atleast_1d(alpha)))
-
-
-#: Iteration limit of each stage-1 solve inside a search (IPOPT or L-BFGS).
-SEARCH_MAX_ITER = {"direct": 300, "indirect": 1000}
-
-
-_WORKER_MODELS: dict[str, object] = {}
-
-
-def _solve_one(problem: Problem, theta0, solver: str, guess_u):
-    """Solve stage 1 from θ(t₀) (run in a worker; module level so that it pickles).
-
-    A problem arrives in a worker without its model (it does not pickle); the worker keeps one
-    model (and its NLP) per problem fingerprint, so that it builds them once, not once per task.
-    """
-    from .direct import solve_direct
-    from .indirect import solve_indirect
-
-    if "model" not in problem.__dict__:
-        key = _fingerprint(problem, solver, None)
-        if key in _WORKER_MODELS:
-            problem.__dict__["model"] = _WORKER_MODELS[key]
-        else:
-            _WORKER_MODELS[key] = problem.model
-    pb = problem.replace(theta0=theta0)
-    guess = (
-        None
-        if guess_u is None
-        else Solution.from_controls(
-            pb, np.asarray(guess_u), success=False, status="guess", message="", solver="guess"
-        )
-    )
-    if solver == "direct":
-        sol = solve_direct(pb, initial_guess=guess, ipopt_options={"max_iter": SEARCH_MAX_ITER["direct"]})
-    else:
-        sol = solve_indirect(pb, "lbfgs", initial_guess=guess, max_iter=SEARCH_MAX_ITER["indirect"])
-    return {
-        "cost": float(sol.cost) if np.isfinite(sol.cost) else float("inf"),
-        "success": bool(sol.success),
-        "status": sol.status,
-        "iterations": int(sol.iterations),
-        "solve_time": float(sol.solve_time),
-        "u": sol.u.tolist(),
-    }
-
-
-class _Checkpoint:
-    """A JSON-lines file of finished evaluations, appended to as they finish."""
-
-    def __init__(self, path, fingerprint: str):
-        self.path = None if path is None else Path(path)
-        self.fingerprint = fingerprint
-        self.done: dict[tuple, Evaluation] = {}
-        if self.path is None:
-            return
-        header = {"kind": CHECKPOINT_KIND, "version": CHECKPOINT_VERSION, "fingerprint": fingerprint}
-        if not self.path.exists() or self.path.stat().st_size == 0:
-            self._append(header)
-            return
-        text = self.path.read_text()
-        lines = text.splitlines()
-        try:
-            head = json.loads(lines[0])
-        except (json.JSONDecodeError, IndexError) as e:
-            raise FileFormatError(f"{self.path}: not a redres checkpoint (bad header)") from e
-        if head.get("kind") != CHECKPOINT_KIND or head.get("version") != CHECKPOINT_VERSION:
-            raise FileFormatError(f"{self.path}: not a redres checkpoint of version {CHECKPOINT_VERSION}")
-        if head.get("fingerprint") != fingerprint:
-            raise FileFormatError(
-                f"{self.path}: the checkpoint belongs to another problem or solver; use a new file"
-            )
-        for i, line in enumerate(lines[1:], start=2):
-            try:
-                e = Evaluation(**json.loads(line))
-            except (json.JSONDecodeError, TypeError) as err:
-                warnings.warn(
-                    f"{self.path}: line {i} is corrupt or truncated and was skipped ({err})", stacklevel=3
-                )
-                continue
-            self.done[e.key] = e
-        if not text.endswith("\n"):  # a line cut by a crash: start the next one on its own line
-            with open(self.path, "a") as f:
-                f.write("\n")
-
-    def _append(self, record: dict) -> None:
-        if self.path is None:
-            return
-        with open(self.path, "a") as f:
-            f.write(json.dumps(record) + "\n")
-            f.flush()
-            os.fsync(f.fileno())
-
-    def add(self, e: Evaluation) -> None:
-        self.done[e.key] = e
-        self._append(e.__dict__ | {"alpha": list(e.alpha), "theta0": list(e.theta0)})
-
-
-class _Runner:
-    """Evaluates batches of (α, branch): warm starts, executor, checkpoint, progress."""
-
-    def __init__(
-        self, problem, manifold, solver, executor, checkpoint, progress_bar, callback, skip_infeasible
-    ):
-        self.problem, self.manifold, self.solver = problem, manifold, solver
-        self.skip_infeasible = skip_infeasible
-        self.executor, self.store, self.bar, self.callback = executor, checkpoint, progress_bar, callback
-        self.evaluations: list[Evaluation] = []
-        self.failures: list[Evaluation] = []
-        self.n_computed = self.n_reused = self.retried = 0
-
-    def _period(self, branch) -> float:
-        lo, hi = self.manifold.alpha_range(branch)
-        return hi - lo
-
-    def _guess(self, alpha, branch):
-        """Controls of the nearest α already solved (earlier batches only), on the same branch."""
-        best, dist = None, np.inf
-        for e in self.evaluations:
-            if e.branch != branch or not e.success or e.u is None:
-                continue
-            d = np.abs(np.asarray(e.alpha) - alpha)
-            if self.manifold.dim == 1:
-                d = np.minimum(d, self._period(branch) - d)
-            d = float(np.linalg.norm(d))
-            if d < dist:
-                best, dist = e, d
-        return None if best is None else best.u
-
-    def run(self, batch: list[tuple[np.ndarray, int]]) -> list[Evaluation]:
-        """Evaluate one batch; returns its evaluations in order (KeyboardInterrupt propagates)."""
-        out: dict[int, Evaluation] = {}
-        jobs = {}
-        for i, (alpha, branch) in enumerate(batch):
-            alpha = np.atleast_1d(np.asarray(alpha, float))
-            key = _key(alpha, branch)
-            if key in self.store.done:
-                out[i] = self.store.done[key]
-                self.n_reused += 1
-                continue
-            try:
-                th0 = self.manifold.theta(alpha, branch)
-            except PoseError:
-                out[i] = Evaluation(tuple(alpha), branch, (), float("inf"), False, "unreachable", False)
-                continue
-            if self.skip_infeasible and not self.manifold.feasible(th0):
-                out[i] = Evaluation(
-                    tuple(alpha), branch, tuple(th0.tolist()), float("inf"), False, "infeasible start", False
-                )
-                continue
-            jobs[i] = (alpha, branch, th0, self._guess(alpha, branch))
-        try:
-            self._solve(jobs, out)
-        finally:  # an interrupted batch keeps what finished
-            done = [out[i] for i in range(len(batch)) if i in out]
-            self.evaluations += done
-        return done
-
-    def _finish(self, i, job, result, out) -> None:
-        alpha, branch, th0, _ = job
-        if isinstance(result, BaseException):
-            e = Evaluation(
-                tuple(alpha),
-                branch,
-                tuple(th0),
-                float("inf"),
-                False,
-                f"error: {type(result).__name__}: {result}",
-                self.manifold.feasible(th0),
-            )
-            self.failures.append(e)
-        else:
-            e = Evaluation(
-                tuple(alpha), branch, tuple(th0.tolist()), feasible=self.manifold.feasible(th0), **result
-            )
-            self.store.add(e)
-            self.n_computed += 1
-        out[i] = e
-        if self.bar is not None:
-            self.bar.update(1)
-            self.bar.set_postfix(
-                best=f"{min((x.cost for x in self.evaluations + list(out.values())), default=np.inf):.5g}"
-            )
-        if self.callback is not None:
-            self.callback(e)
-
-    def _solve_here(self, job):
-        try:
-            return _solve_one(self.problem, job[2], self.solver, job[3])
-        except Exception as err:  # a failed solve is recorded, the search goes on
-            return err
-
-    def _solve(self, jobs: dict, out: dict) -> None:
-        if self.executor is None:
-            for i, job in jobs.items():
-                self._finish(i, job, self._solve_here(job), out)
-            return
-        futures = {
-            self.executor.submit(_solve_one, self.problem, job[2], self.solver, job[3]): i
-            for i, job in jobs.items()
-        }
-        try:
-            for fut in cf.as_completed(futures):
-                i = futures[fut]
-                try:
-                    res = fut.result()
-                except BrokenExecutor as err:  # a worker died: retry here, then go on without the pool
-                    warnings.warn(
-                        f"a stage-2 worker died ({err!r}); retrying alpha = {jobs[i][0].tolist()} "
-                        "here and running the rest of the search serially",
-                        stacklevel=4,
-                    )
-                    self.executor = None
-                    self.retried += 1
-                    res = self._solve_here(jobs[i])
-                except Exception as err:
-                    res = err
-                self._finish(i, jobs[i], res, out)
-        except BaseException:
-            for fut in futures:
-                fut.cancel()
-            raise
-
-
 def search_initial_pose(
     problem: Problem,
     method: str = "grid",
@@ -395,14 +134,11 @@ def search_initial_pose(
         A :class:`SearchResult`. Interrupted (Ctrl-C), it returns the best so far with
         ``complete=False``; every finished evaluation is already in the checkpoint.
     """
-    if method not in METHODS:
-        raise InvalidOptionError(f"unknown method {method!r}; choose one of: {', '.join(METHODS)}")
-    if solver not in SOLVERS:
-        raise InvalidOptionError(f"unknown solver {solver!r}; choose one of: {', '.join(SOLVERS)}")
-    if budget is not None and (
-        isinstance(budget, bool) or not isinstance(budget, (int, np.integer)) or budget < 2
-    ):
-        raise InvalidOptionError(f"budget must be an integer >= 2, got {budget!r}")
+    _checks.choice("method", method, METHODS, InvalidOptionError)
+    _checks.choice("solver", solver, SOLVERS, InvalidOptionError)
+    if budget is not None:
+        budget = _checks.integer("budget", budget, 2, InvalidOptionError)
+    batch_size = _checks.integer("batch_size", batch_size, 1, InvalidOptionError)
     if executor is not None and not isinstance(executor, cf.Executor):
         raise InvalidOptionError(
             f"executor must be a concurrent.futures.Executor, got {type(executor).__name__}"
@@ -416,18 +152,15 @@ def search_initial_pose(
         try:
             import cma  # noqa: F401
         except ImportError as e:
-            raise InvalidOptionError(
-                "method='cma' needs the cma package: pip install 'redres[search]'"
-            ) from e
+            raise MissingDependencyError("method='cma'", "cma", "search") from e
     if budget is None:
         budget = DEFAULT_BUDGET if method != "grid" else (DEFAULT_GRID if manifold.dim == 1 else 6)
-    fingerprint = _fingerprint(problem, solver, manifold)
-    store = _Checkpoint(checkpoint, fingerprint)
+    store = Checkpoint(checkpoint, search_fingerprint(problem, solver, manifold))
     total = len(manifold.branches) * budget**manifold.dim if method == "grid" else budget
     bar = _progress_bar(total, progress, f"stage 2 ({method})")
     if skip_infeasible is None:
         skip_infeasible = problem.has_state_penalty
-    runner = _Runner(problem, manifold, solver, executor, store, bar, callback, bool(skip_infeasible))
+    runner = Runner(problem, manifold, solver, executor, store, bar, callback, bool(skip_infeasible))
     complete = True
     try:
         if method == "grid":
@@ -461,16 +194,29 @@ def _progress_bar(total, progress, desc):
     return tqdm(total=total, desc=desc, unit="solve")
 
 
-def _fingerprint(problem: Problem, solver: str, manifold: SelfMotionManifold | None) -> str:
-    d = problem.describe()
-    d.pop("theta0")
-    d |= {"solver": solver}
-    if manifold is not None:
-        d |= {"manifold": manifold.kind, "x0": manifold.x0.tolist()}
-    return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
+def search_fingerprint(problem: Problem, solver: str, manifold: SelfMotionManifold) -> str:
+    """What a checkpoint's evaluations depend on: the problem, the stage-1 solver, the manifold.
+
+    The manifold's part is its kind, the task's start point and its coordinates: the chart
+    (reference pose and basis) for n − m >= 2, the traced components for the numeric n − m = 1,
+    so that an α is only ever reused for the pose it meant.
+    """
+    chart = (
+        [manifold.reference, manifold.chart]
+        if manifold.chart is not None
+        else [c.poses for c in manifold.components]
+    )
+    return function_hash(
+        problem.fingerprint(),
+        solver,
+        json.dumps(SEARCH_MAX_ITER, sort_keys=True),
+        manifold.kind,
+        np.asarray(manifold.x0),
+        *[np.asarray(a, float) for a in chart],
+    )
 
 
-def _ep(runner: _Runner, manifold: SelfMotionManifold, budget: int, rng: np.random.Generator) -> None:
+def _ep(runner: Runner, manifold: SelfMotionManifold, budget: int, rng: np.random.Generator) -> None:
     """Fogel's evolutionary programming over (α, branch).
 
     μ parents each make one child: σ' = σ·exp(τ·N(0,1)), α' = α + σ'·N(0, I); the branch flips
@@ -533,7 +279,7 @@ def _ep(runner: _Runner, manifold: SelfMotionManifold, budget: int, rng: np.rand
         costs = [float(pcost[i]) for i in order]
 
 
-def _cma(runner: _Runner, manifold: SelfMotionManifold, budget: int, seed: int) -> None:
+def _cma(runner: Runner, manifold: SelfMotionManifold, budget: int, seed: int) -> None:
     """CMA-ES (the ``cma`` package) over α on branch 0 of the manifold's chart."""
     import cma
 
@@ -558,13 +304,17 @@ def _result(problem, runner, manifold, method, solver, complete, refine) -> Sear
 
     done = [e for e in runner.evaluations if np.isfinite(e.cost)]
     if not done:
-        raise PoseError("stage 2 found no initial pose it could solve from", float("nan"), 0.0)
+        raise SearchError(
+            f"stage 2 found no initial pose it could solve from ({len(runner.evaluations)} evaluations: "
+            f"{', '.join(sorted({e.status for e in runner.evaluations})) or 'none'})"
+        )
     best_e = min(done, key=lambda e: (not e.success, e.cost))
-    pb = problem.replace(theta0=np.asarray(best_e.theta0))
+    theta0 = np.asarray(best_e.theta0)
     guess = Solution.from_controls(
-        pb,
+        problem,
         np.asarray(best_e.u),
-        success=best_e.success,
+        theta0=theta0,
+        converged=best_e.success,
         status=best_e.status,
         message="best evaluation of the search",
         solver=f"stage2:{solver}",
@@ -574,9 +324,9 @@ def _result(problem, runner, manifold, method, solver, complete, refine) -> Sear
     best = guess
     if refine:
         if solver == "direct":
-            ref = solve_direct(pb, free_initial_pose=True, initial_guess=guess)
+            ref = solve_direct(problem, theta0=theta0, free_initial_pose=True, initial_guess=guess)
         else:
-            ref = _refine_indirect(pb, manifold, best_e, guess)
+            ref = _refine_indirect(problem, manifold, guess)
         if ref.success and ref.cost <= guess.cost:
             best = ref
     alpha, branch = manifold.coordinates(best.theta[0])
@@ -598,26 +348,24 @@ def _result(problem, runner, manifold, method, solver, complete, refine) -> Sear
     )
 
 
-def _refine_indirect(
-    pb: Problem, manifold: SelfMotionManifold, best_e: Evaluation, guess: Solution, steps: int = 20
-) -> Solution:
+def _refine_indirect(pb: Problem, manifold: SelfMotionManifold, guess: Solution, steps: int = 20) -> Solution:
     """Descend Q*_min along Γ with the costate gradient (:func:`~redres.initial_pose_gradient`)."""
     from .indirect import initial_pose_gradient, solve_indirect
 
-    sol = solve_indirect(pb, "lbfgs", initial_guess=guess)
+    sol = solve_indirect(pb, "lbfgs", theta0=guess.theta[0], initial_guess=guess)
     step = 0.05
     for _ in range(steps):
         g = initial_pose_gradient(sol)
         if np.linalg.norm(g) < 1e-6:
             break
-        z = np.array(pb.model.Z(sol.theta[0]))
+        z = np.array(pb.model.null_basis(sol.theta[0]))
         while step > 1e-6:
             try:
-                th = manifold._project(sol.theta[0] - step * z.T @ (g / np.linalg.norm(g)))
+                th = manifold.project(sol.theta[0] - step * z.T @ (g / np.linalg.norm(g)))
             except PoseError:
                 step /= 2
                 continue
-            trial = solve_indirect(pb.replace(theta0=th), "lbfgs", initial_guess=sol)
+            trial = solve_indirect(pb, "lbfgs", theta0=th, initial_guess=sol)
             if trial.cost < sol.cost:
                 sol, step = trial, step * 1.5
                 break

@@ -12,17 +12,52 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ._io import atomic_write
-from .exceptions import FileFormatError, SingularityError, SingularityWarning
+from ._io import atomic_write, jsonable
+from .exceptions import FileFormatError, InvalidOptionError, SingularityError, SingularityWarning
 
 if TYPE_CHECKING:
     from .problem import Problem
 
-__all__ = ["Solution"]
+__all__ = ["STATUSES", "Solution", "ipopt_status"]
 
 FILE_KIND = "redres.Solution"
 FILE_VERSION = 1
-_ARRAYS = ("t", "theta", "theta_e", "u", "psi")
+
+#: The status words of every solver, with what they mean. The solver's own word (IPOPT's
+#: ``return_status``, ...) is kept beside it in :attr:`Solution.solver_status`.
+STATUSES = {
+    "converged": "the solver met its convergence test",
+    "acceptable": "the solver stopped at its looser 'acceptable' tolerance",
+    "max_iter": "the iteration limit was reached first",
+    "diverged": "the cost grew without bound (best iterate returned)",
+    "stalled": "the line search found no decrease",
+    "infeasible": "the solver found the constraints infeasible",
+    "interrupted": "the solve was interrupted (Ctrl-C)",
+    "failed": "the solver failed for another reason (see solver_status and message)",
+}
+
+_IPOPT = {
+    "Solve_Succeeded": ("converged", "IPOPT converged to the requested tolerance"),
+    "Solved_To_Acceptable_Level": ("acceptable", "IPOPT stopped at its looser acceptable tolerance"),
+    "Maximum_Iterations_Exceeded": ("max_iter", "IPOPT did not converge: it reached its iteration limit"),
+    "Maximum_CpuTime_Exceeded": ("max_iter", "IPOPT did not converge: it reached its CPU time limit"),
+    "Maximum_WallTime_Exceeded": ("max_iter", "IPOPT did not converge: it reached its wall time limit"),
+    "Infeasible_Problem_Detected": (
+        "infeasible",
+        "IPOPT did not converge: it found the constraints locally infeasible",
+    ),
+    "Diverging_Iterates": ("diverged", "IPOPT did not converge: its iterates diverged"),
+    "Search_Direction_Becomes_Too_Small": (
+        "stalled",
+        "IPOPT did not converge: its search direction became too small",
+    ),
+    "User_Requested_Stop": ("interrupted", "the solve was stopped"),
+}
+
+
+def ipopt_status(raw: str) -> tuple[str, str]:
+    """``(status, message)`` of an IPOPT ``return_status`` in the vocabulary of :data:`STATUSES`."""
+    return _IPOPT.get(raw, ("failed", f"IPOPT did not converge: {raw}"))
 
 
 @dataclass(eq=False)
@@ -32,21 +67,23 @@ class Solution:
     Attributes:
         t: Grid times [s], shape (N+1,).
         theta: Joint angles θ(t_k) [rad], shape (N+1, n).
-        theta_e: The penalty state θ_{n+1}(t_k), shape (N+1,).
+        penalty_state: The penalty state θ_{n+1}(t_k), shape (N+1,) (alias ``theta_e``).
         u: Piecewise-constant controls ū_k, shape (N, n), each in the null space of J(θ_k).
         cost: Q* of eq. (14), evaluated by the model for this motion (whatever the solver
             minimized, so that costs of different solvers compare).
         cost_terms: The parts of Q*: ``velocity`` (∫½gᵀWg), ``pose`` (k_h∫p),
             ``velocity_limit`` (∫ rate penalty), ``state_penalty`` (eq. 28), ``periodic`` (eq. 25).
-        success: Whether the solver met its own convergence test.
-        status: The solver's status word (e.g. IPOPT's ``Solve_Succeeded``).
+        converged: Whether the solver met its own convergence test.
+        status: How the solve ended, a word of :data:`STATUSES` (``converged``, ``max_iter``, ...).
         message: A sentence about how the solve ended.
         solver: Which solver and method made it (``"direct"``, ``"indirect:paper"``, ...).
+        solver_status: The solver's own status (e.g. IPOPT's ``Solve_Succeeded``).
         iterations: Iterations of the solver.
         solve_time: Wall time of the solve [s], without the model build.
         build_time: Wall time spent building what the solve needed [s].
         psi: Costates ψ(t_k), shape (N+1, n), where the solver has them, else None.
-        psi_e: The costate ψ_{n+1} (constant, eq. 20), where the solver has it.
+        penalty_costate: The costate ψ_{n+1} (constant, eq. 20), where the solver has it
+            (alias ``psi_e``).
         history: Per-iteration arrays (``cost``, ``T_c``, ``step``...) for iterative solvers.
         extras: Raw solver data (IPOPT statistics, objective, options).
         problem: The problem solved (None for a loaded file without one).
@@ -54,19 +91,20 @@ class Solution:
 
     t: np.ndarray
     theta: np.ndarray
-    theta_e: np.ndarray
+    penalty_state: np.ndarray
     u: np.ndarray
     cost: float
     cost_terms: dict[str, float]
-    success: bool
+    converged: bool
     status: str
     message: str
     solver: str
+    solver_status: str = ""
     iterations: int = 0
     solve_time: float = 0.0
     build_time: float = 0.0
     psi: np.ndarray | None = None
-    psi_e: float | None = None
+    penalty_costate: float | None = None
     history: dict[str, np.ndarray] = field(default_factory=dict)
     extras: dict[str, Any] = field(default_factory=dict)
     problem: Problem | None = field(default=None, repr=False)
@@ -79,25 +117,47 @@ class Solution:
             problem: The problem.
             u: Controls, shape (N, n).
             theta0: Initial pose [rad], shape (n,); default ``problem.theta0``.
-            **info: The other fields (``success``, ``status``, ``message``, ``solver``, ...).
+            **info: The other fields (``converged``, ``status``, ``message``, ``solver``, ...).
         """
-        th0 = problem.theta0 if theta0 is None else np.asarray(theta0, float)
+        th0 = problem.start_pose() if theta0 is None else np.asarray(theta0, float)
         u = np.array(u, dtype=float).reshape(problem.N, problem.n)
-        m = problem.model
-        Q, terms, (theta, theta_e) = m.cost(th0, u)
-        _check_singular(problem, theta, Q)
-        u = m.null_controls(theta, u)  # ū_k, what the motion used
+        model = problem.model
+        Q, terms, traj = model.cost(th0, u)
+        _check_singular(problem, traj.theta, Q)
+        u = model.null_controls(traj.theta, u)  # ū_k, what the motion used
         return cls(
-            t=problem.t, theta=theta, theta_e=theta_e, u=u, cost=Q, cost_terms=terms, problem=problem, **info
+            t=problem.t,
+            theta=traj.theta,
+            penalty_state=traj.penalty_state,
+            u=u,
+            cost=Q,
+            cost_terms=terms,
+            problem=problem,
+            **info,
         )
 
     # -- derived quantities ----------------------------------------------------------------
     @property
+    def success(self) -> bool:
+        """Whether the solver converged."""
+        return bool(self.converged)
+
+    @property
+    def theta_e(self) -> np.ndarray:
+        """Alias of :attr:`penalty_state` (the paper's θ_{n+1})."""
+        return self.penalty_state
+
+    @property
+    def psi_e(self) -> float | None:
+        """Alias of :attr:`penalty_costate` (the paper's ψ_{n+1})."""
+        return self.penalty_costate
+
+    @property
     def theta_dot(self) -> np.ndarray:
         """Joint rates g(θ_k, u_k, t_k) [rad/s] at the nodes, shape (N+1, n) (the last uses u_{N-1})."""
-        m = self._model()
+        model = self._model()
         uu = np.vstack([self.u, self.u[-1]])
-        return np.array(m.g.map(self.t.size)(self.theta.T, uu.T, self.t[None, :])).T
+        return np.array(model.joint_rate.map(self.t.size)(self.theta.T, uu.T, self.t[None, :])).T
 
     @property
     def periodicity_error(self) -> float:
@@ -144,7 +204,9 @@ class Solution:
         out = {
             "solver": self.solver,
             "success": bool(self.success),
+            "converged": bool(self.converged),
             "status": self.status,
+            "solver_status": self.solver_status,
             "cost": float(self.cost),
             "cost_terms": {k: float(v) for k, v in self.cost_terms.items()},
             "iterations": int(self.iterations),
@@ -181,18 +243,22 @@ class Solution:
             "cost": float(self.cost),
             "cost_terms": self.cost_terms,
             "success": bool(self.success),
+            "converged": bool(self.converged),
             "status": self.status,
+            "solver_status": self.solver_status,
             "message": self.message,
             "solver": self.solver,
             "iterations": int(self.iterations),
             "solve_time": float(self.solve_time),
             "build_time": float(self.build_time),
-            "psi_e": None if self.psi_e is None else float(self.psi_e),
+            "psi_e": None if self.penalty_costate is None else float(self.penalty_costate),
             "history_keys": sorted(self.history),
-            "extras": _jsonable(self.extras),
+            "extras": jsonable(self.extras),
             "problem": None if self.problem is None else self.problem.describe(),
         }
-        arrays = {k: getattr(self, k) for k in _ARRAYS if getattr(self, k) is not None}
+        arrays = {"t": self.t, "theta": self.theta, "theta_e": self.penalty_state, "u": self.u}
+        if self.psi is not None:
+            arrays["psi"] = self.psi
         arrays |= {f"history.{k}": np.asarray(v) for k, v in self.history.items()}
         arrays["meta"] = np.array(json.dumps(meta))
         return atomic_write(path, lambda f: np.savez(f, **arrays))
@@ -229,23 +295,47 @@ class Solution:
         return cls(
             t=data["t"],
             theta=data["theta"],
-            theta_e=data["theta_e"],
+            penalty_state=data["theta_e"],
             u=data["u"],
             psi=data.get("psi"),
             cost=meta["cost"],
             cost_terms=meta["cost_terms"],
-            success=meta["success"],
+            converged=meta.get("converged", meta["success"]),
             status=meta["status"],
+            solver_status=meta.get("solver_status", ""),
             message=meta["message"],
             solver=meta["solver"],
             iterations=meta["iterations"],
             solve_time=meta["solve_time"],
             build_time=meta["build_time"],
-            psi_e=meta["psi_e"],
+            penalty_costate=meta["psi_e"],
             history=history,
             extras=meta["extras"],
             problem=problem,
         )
+
+
+def guess_controls(guess, problem: Problem) -> np.ndarray:
+    """The controls (N, n) of an ``initial_guess``: a Solution on the problem's grid or an array.
+
+    Raises:
+        InvalidOptionError: Not a Solution or array of the problem's control shape, or not finite.
+    """
+    shape = (problem.N, problem.n)
+    if isinstance(guess, Solution):
+        U = np.asarray(guess.u, float)
+    else:
+        try:
+            U = np.array(guess, dtype=float)
+        except (TypeError, ValueError) as e:
+            raise InvalidOptionError(
+                f"initial_guess must be a Solution or controls of shape {shape}, got {type(guess).__name__}"
+            ) from e
+    if U.shape != shape:
+        raise InvalidOptionError(f"initial_guess has controls of shape {U.shape}; the problem needs {shape}")
+    if not np.all(np.isfinite(U)):
+        raise InvalidOptionError("initial_guess has non-finite controls")
+    return U
 
 
 def _check_singular(problem: Problem, theta: np.ndarray, Q: float) -> None:
@@ -270,18 +360,3 @@ def _check_singular(problem: Problem, theta: np.ndarray, Q: float) -> None:
             ),
             stacklevel=3,
         )
-
-
-def _jsonable(obj):
-    """Keep what JSON can hold (numbers, strings, lists, dicts); arrays become lists."""
-    if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, (np.floating, np.integer, np.bool_)):
-        return obj.item()
-    if obj is None or isinstance(obj, (str, int, float, bool)):
-        return obj
-    return repr(obj)

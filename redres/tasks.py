@@ -9,6 +9,7 @@ import numpy as np
 
 from . import _checks
 from .exceptions import InvalidProblemError
+from .kinematics import function_hash, vee
 
 __all__ = ["Circle", "PoseTask", "Task"]
 
@@ -48,9 +49,29 @@ class Task:
         self.period = None if period is None else _checks.scalar("period", period, minimum=0, strict=True)
         self.name = name
 
+    #: Whether the task also prescribes an orientation (rows 4–6 of a pose task).
+    has_orientation = False
+
     def position(self, t):
         """x(t): shape (m,) for a scalar t, (len(t), m) for an array of times."""
         return self._eval(self._x, t)
+
+    @property
+    def position_function(self) -> ca.Function:
+        """x(t) as a CasADi Function ``t -> x`` (the position part of a pose task)."""
+        return self._x
+
+    @property
+    def velocity_function(self) -> ca.Function:
+        """ẋ(t) as a CasADi Function ``t -> xdot`` (the twist [ṗ; ω] of a pose task)."""
+        return self._xdot
+
+    def fingerprint(self) -> str:
+        """A content hash of everything that changes results: x(t), ẋ(t) (and R_d(t)), period."""
+        parts = [self._x, self._xdot, self.period, type(self).__name__]
+        if self.has_orientation:
+            parts.append(self._R)
+        return function_hash(*parts)
 
     def velocity(self, t):
         """ẋ(t): shape (m,) for a scalar t, (len(t), m) for an array of times."""
@@ -135,11 +156,6 @@ class Circle(Task):
         )
 
 
-def _vee(S):
-    """The vector of a skew-symmetric 3×3 matrix."""
-    return ca.vertcat(S[2, 1], S[0, 2], S[1, 0])
-
-
 class PoseTask(Task):
     r"""A position-and-orientation task (m = 6) for a spatial robot.
 
@@ -174,12 +190,16 @@ class PoseTask(Task):
             raise InvalidProblemError("rotation(t) must be a rotation matrix (orthonormal, det = +1)")
         self.translation = position
         self._R = ca.Function("R", [t], [R], ["t"], ["R"])
-        omega = _vee(ca.jacobian(ca.vec(R), t).reshape((3, 3)) @ R.T)
-        self._x = position._x
-        self._xdot = ca.Function("xdot", [t], [ca.vertcat(position._xdot(t), omega)], ["t"], ["xdot"])
+        omega = vee(ca.jacobian(ca.vec(R), t).reshape((3, 3)) @ R.T)
+        self._x = position.position_function
+        self._xdot = ca.Function(
+            "xdot", [t], [ca.vertcat(position.velocity_function(t), omega)], ["t"], ["xdot"]
+        )
         self.dim = 6
         self.period = position.period
         self.name = name
+
+    has_orientation = True
 
     def rotation(self, t) -> np.ndarray:
         """R_d(t), shape (3, 3)."""

@@ -55,6 +55,6 @@ def test_bench_quick_runs_and_writes_json(tmp_path):
     )
     assert proc.returncode == 0, proc.stderr
     data = json.loads(out.read_text())
-    assert data["paper"]["constrained"]["direct_penalty"]["status"] == "Solve_Succeeded"
+    assert data["paper"]["constrained"]["direct_penalty"]["status"] == "converged"
     assert data["scaling_N_exponent"] > 0 and len(data["scaling_n"]) == 2
     assert "fitted exponent" in proc.stdout

@@ -15,7 +15,7 @@ def _variant(p):
 
 def test_solve_direct_succeeds_with_the_pinned_cost(paper, direct):
     assert direct.success, direct.message
-    assert direct.status == "Solve_Succeeded"
+    assert (direct.status, direct.solver_status) == ("converged", "Solve_Succeeded")
     assert direct.cost == pytest.approx(PAPER_COST[_variant(paper)], abs=5e-5)
     assert direct.periodicity_error < 1e-2
     assert direct.tracking_error < 1e-6
@@ -76,7 +76,7 @@ def test_warm_start_from_the_solution_takes_few_iterations(paper, direct):
 def test_non_convergence_is_reported_not_raised(paper_con):
     sol = rr.solve_direct(paper_con, ipopt_options={"max_iter": 2})
     assert not sol.success
-    assert sol.status == "Maximum_Iterations_Exceeded"
+    assert (sol.status, sol.solver_status) == ("max_iter", "Maximum_Iterations_Exceeded")
     assert "did not converge" in sol.message
 
 
@@ -85,7 +85,7 @@ def test_build_direct_exposes_the_nlp(paper_con):
     names = [g for g, _ in nlp.constraint_groups]
     assert names == [
         "shooting theta",
-        "shooting theta_e",
+        "shooting penalty_state",
         "control in null space",
         "state constraints",
         "velocity limits",

@@ -38,7 +38,7 @@ def test_figures(direct_con, lbfgs, paper_con):
 
 def test_animation_saves_as_gif(direct_con, tmp_path, paper_con):
     short = rr.Solution.from_controls(
-        paper_con.replace(N=10), direct_con.u[::10], success=True, status="", message="", solver="test"
+        paper_con.replace(N=10), direct_con.u[::10], converged=True, status="", message="", solver="test"
     )
     anim = plot.animate(short, interval=20)
     path = tmp_path / "arm.gif"

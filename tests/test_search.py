@@ -19,11 +19,11 @@ def test_grid_search_beats_the_papers_initial_pose(grid_con, direct_con):
     assert len(r.evaluations) == 144 and r.complete
     statuses = {e.status for e in r.evaluations}
     assert statuses <= {
-        "Solve_Succeeded",
+        "converged",
         "infeasible start",
         "unreachable",
-        "Solved_To_Acceptable_Level",
-        "Maximum_Iterations_Exceeded",
+        "acceptable",
+        "max_iter",
     }
     assert r.best.success
     x0 = r.best.problem.task.position(0.0)
@@ -129,24 +129,24 @@ def test_bad_options(paper_free, kw, message):
         rr.search_initial_pose(paper_free, **kw)
 
 
-def _dies_in_a_worker(problem, theta0, solver, guess_u):
+def _dies_in_a_worker(problem, fingerprint, theta0, solver, guess_u):
     import os
 
     if os.getpid() != PARENT_PID and theta0[0] > 0:
         os._exit(3)  # a worker killed mid-solve
-    return ORIGINAL_SOLVE(problem, theta0, solver, guess_u)
+    return ORIGINAL_SOLVE(problem, fingerprint, theta0, solver, guess_u)
 
 
 PARENT_PID = __import__("os").getpid()
-ORIGINAL_SOLVE = __import__("redres.search", fromlist=["_solve_one"])._solve_one
+ORIGINAL_SOLVE = __import__("redres._runner", fromlist=["solve_one"]).solve_one
 
 
 def test_a_dead_worker_is_reported_and_its_alpha_retried(paper_free, monkeypatch):
     import multiprocessing
 
-    import redres.search
+    import redres._runner
 
-    monkeypatch.setattr(redres.search, "_solve_one", _dies_in_a_worker)
+    monkeypatch.setattr(redres._runner, "solve_one", _dies_in_a_worker)
     serial = rr.search_initial_pose(paper_free, "grid", budget=4, progress=False, refine=False)
     with (
         ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("fork")) as ex,

@@ -99,7 +99,6 @@ def test_hard_segment_obstacle_holds_on_the_fine_grid():
 
 
 def test_urdf_of_the_dh_chain_gives_the_same_kinematics():
-    pytest.importorskip("adam")
     from pathlib import Path
 
     data = Path(__file__).parent / "data" / "panda_dh.urdf"

@@ -1,0 +1,192 @@
+"""The stage-2 runner (private): batches of stage-1 solves, warm starts, executors, retries.
+
+Evaluations run in *batches*. Each evaluation warm-starts from the nearest α solved in an
+earlier batch, so the inputs of every solve, and therefore the results, do not depend on the
+executor or on the order in which workers finish. A worker that dies is reported, its α solved
+again in this process, and the rest of the search runs serially.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import warnings
+from concurrent.futures import BrokenExecutor
+
+import numpy as np
+
+from ._checkpoint import Evaluation, evaluation_key
+from .exceptions import PoseError
+from .problem import Problem
+
+__all__ = ["SEARCH_MAX_ITER", "Runner", "solve_one"]
+
+#: Iteration limit of each stage-1 solve inside a search (IPOPT or L-BFGS).
+SEARCH_MAX_ITER = {"direct": 300, "indirect": 1000}
+
+#: In a worker process: the first problem received with each fingerprint, so that its model and
+#: NLP are built once per worker, not once per task (a problem pickles without its model).
+_WORKER_PROBLEMS: dict[str, Problem] = {}
+
+
+def solve_one(problem: Problem, fingerprint: str | None, theta0, solver: str, guess_u) -> dict:
+    """Solve stage 1 from θ(t₀) (run in a worker; module level so that it pickles).
+
+    Args:
+        problem: The problem.
+        fingerprint: ``problem.fingerprint()`` when run in a worker (None: solve on ``problem``).
+        theta0: The start pose [rad], shape (n,).
+        solver: ``"direct"`` or ``"indirect"``.
+        guess_u: Controls (N, n) to warm-start from, or None.
+
+    Returns:
+        The fields of an :class:`~redres.search.Evaluation` that the solve fills in.
+    """
+    from .direct import solve_direct
+    from .indirect import solve_indirect
+
+    if fingerprint is not None:
+        problem = _WORKER_PROBLEMS.setdefault(fingerprint, problem)
+    guess = None if guess_u is None else np.asarray(guess_u, float)
+    if solver == "direct":
+        sol = solve_direct(
+            problem, theta0=theta0, initial_guess=guess, ipopt_options={"max_iter": SEARCH_MAX_ITER["direct"]}
+        )
+    else:
+        sol = solve_indirect(
+            problem, "lbfgs", theta0=theta0, initial_guess=guess, max_iter=SEARCH_MAX_ITER["indirect"]
+        )
+    return {
+        "cost": float(sol.cost) if np.isfinite(sol.cost) else float("inf"),
+        "success": bool(sol.success),
+        "status": sol.status,
+        "iterations": int(sol.iterations),
+        "solve_time": float(sol.solve_time),
+        "u": sol.u.tolist(),
+    }
+
+
+class Runner:
+    """Evaluates batches of (α, branch): warm starts, executor, checkpoint, progress."""
+
+    def __init__(
+        self, problem, manifold, solver, executor, checkpoint, progress_bar, callback, skip_infeasible
+    ):
+        self.problem, self.manifold, self.solver = problem, manifold, solver
+        self.skip_infeasible = skip_infeasible
+        self.executor, self.store, self.bar, self.callback = executor, checkpoint, progress_bar, callback
+        self.evaluations: list[Evaluation] = []
+        self.failures: list[Evaluation] = []
+        self.n_computed = self.n_reused = self.retried = 0
+        self.fingerprint = problem.fingerprint()
+
+    def _period(self, branch) -> float:
+        lo, hi = self.manifold.alpha_range(branch)
+        return hi - lo
+
+    def _guess(self, alpha, branch):
+        """Controls of the nearest α already solved (earlier batches only), on the same branch."""
+        best, dist = None, np.inf
+        for e in self.evaluations:
+            if e.branch != branch or not e.success or e.u is None:
+                continue
+            d = np.abs(np.asarray(e.alpha) - alpha)
+            if self.manifold.dim == 1:
+                d = np.minimum(d, self._period(branch) - d)
+            d = float(np.linalg.norm(d))
+            if d < dist:
+                best, dist = e, d
+        return None if best is None else best.u
+
+    def run(self, batch: list[tuple[np.ndarray, int]]) -> list[Evaluation]:
+        """Evaluate one batch; returns its evaluations in order (KeyboardInterrupt propagates)."""
+        out: dict[int, Evaluation] = {}
+        jobs = {}
+        for i, (alpha, branch) in enumerate(batch):
+            alpha = np.atleast_1d(np.asarray(alpha, float))
+            key = evaluation_key(alpha, branch)
+            if key in self.store.done:
+                out[i] = self.store.done[key]
+                self.n_reused += 1
+                continue
+            try:
+                th0 = self.manifold.theta(alpha, branch)
+            except PoseError:
+                out[i] = Evaluation(tuple(alpha), branch, (), float("inf"), False, "unreachable", False)
+                continue
+            if self.skip_infeasible and not self.manifold.feasible(th0):
+                out[i] = Evaluation(
+                    tuple(alpha), branch, tuple(th0.tolist()), float("inf"), False, "infeasible start", False
+                )
+                continue
+            jobs[i] = (alpha, branch, th0, self._guess(alpha, branch))
+        try:
+            self._solve(jobs, out)
+        finally:  # an interrupted batch keeps what finished
+            done = [out[i] for i in range(len(batch)) if i in out]
+            self.evaluations += done
+        return done
+
+    def _finish(self, i, job, result, out) -> None:
+        alpha, branch, th0, _ = job
+        if isinstance(result, BaseException):
+            e = Evaluation(
+                tuple(alpha),
+                branch,
+                tuple(th0),
+                float("inf"),
+                False,
+                f"error: {type(result).__name__}: {result}",
+                self.manifold.feasible(th0),
+            )
+            self.failures.append(e)
+        else:
+            e = Evaluation(
+                tuple(alpha), branch, tuple(th0.tolist()), feasible=self.manifold.feasible(th0), **result
+            )
+            self.store.add(e)
+            self.n_computed += 1
+        out[i] = e
+        if self.bar is not None:
+            self.bar.update(1)
+            self.bar.set_postfix(
+                best=f"{min((x.cost for x in self.evaluations + list(out.values())), default=np.inf):.5g}"
+            )
+        if self.callback is not None:
+            self.callback(e)
+
+    def _solve_here(self, job):
+        try:
+            return solve_one(self.problem, None, job[2], self.solver, job[3])
+        except Exception as err:  # a failed solve is recorded, the search goes on
+            return err
+
+    def _solve(self, jobs: dict, out: dict) -> None:
+        if self.executor is None:
+            for i, job in jobs.items():
+                self._finish(i, job, self._solve_here(job), out)
+            return
+        futures = {
+            self.executor.submit(solve_one, self.problem, self.fingerprint, job[2], self.solver, job[3]): i
+            for i, job in jobs.items()
+        }
+        try:
+            for fut in cf.as_completed(futures):
+                i = futures[fut]
+                try:
+                    res = fut.result()
+                except BrokenExecutor as err:  # a worker died: retry here, then go on without the pool
+                    warnings.warn(
+                        f"a stage-2 worker died ({err!r}); retrying alpha = {jobs[i][0].tolist()} "
+                        "here and running the rest of the search serially",
+                        stacklevel=4,
+                    )
+                    self.executor = None
+                    self.retried += 1
+                    res = self._solve_here(jobs[i])
+                except Exception as err:
+                    res = err
+                self._finish(i, jobs[i], res, out)
+        except BaseException:
+            for fut in futures:
+                fut.cancel()
+            raise

@@ -47,7 +47,7 @@ class Evaluation:
         feasible: Whether θ(t₀) itself is within the joint limits and clear of obstacles.
         iterations: Iterations of the stage-1 solve.
         solve_time: Seconds of the stage-1 solve.
-        u: The optimal controls (N, n) as nested lists (kept for warm starts), or None.
+        v: The optimal node controls V (N+1, n − m) as nested lists (kept for warm starts), or None.
     """
 
     alpha: tuple[float, ...]
@@ -59,7 +59,7 @@ class Evaluation:
     feasible: bool
     iterations: int = 0
     solve_time: float = 0.0
-    u: list | None = field(default=None, repr=False, compare=False)
+    v: list | None = field(default=None, repr=False, compare=False)
 
     @property
     def key(self) -> tuple:
@@ -97,7 +97,7 @@ class Evaluation:
             "feasible": isinstance(rec["feasible"], bool),
             "iterations": isinstance(rec.get("iterations", 0), int),
             "solve_time": num(rec.get("solve_time", 0.0)),
-            "u": rec.get("u") is None or (isinstance(rec["u"], list) and all(vec(r) for r in rec["u"])),
+            "v": rec.get("v") is None or (isinstance(rec["v"], list) and all(vec(r) for r in rec["v"])),
         }
         bad = [k for k, ok in checks.items() if not ok]
         if bad:

@@ -4,6 +4,11 @@ Evaluations run in *batches*. Each evaluation warm-starts from the nearest α so
 earlier batch, so the inputs of every solve, and therefore the results, do not depend on the
 executor or on the order in which workers finish. A worker that dies is reported, its α solved
 again in this process, and the rest of the search runs serially.
+
+Threads share the problem and its model (``ThreadPoolExecutor`` works: the IPOPT call has a
+memory object of its own per solve, see ``redres._solver_call``). An interrupted solve (Ctrl-C,
+a ``KeyboardInterrupt`` from the solve or from a worker, or a result with status
+``interrupted``) is never recorded: the interrupt propagates and a resume solves that α again.
 """
 
 from __future__ import annotations
@@ -28,7 +33,7 @@ SEARCH_MAX_ITER = {"direct": 300, "indirect": 1000}
 _WORKER_PROBLEMS: dict[str, Problem] = {}
 
 
-def solve_one(problem: Problem, fingerprint: str | None, theta0, solver: str, guess_u) -> dict:
+def solve_one(problem: Problem, fingerprint: str | None, theta0, solver: str, guess_v) -> dict:
     """Solve stage 1 from θ(t₀) (run in a worker; module level so that it pickles).
 
     Args:
@@ -36,7 +41,7 @@ def solve_one(problem: Problem, fingerprint: str | None, theta0, solver: str, gu
         fingerprint: ``problem.fingerprint()`` when run in a worker (None: solve on ``problem``).
         theta0: The start pose [rad], shape (n,).
         solver: ``"direct"`` or ``"indirect"``.
-        guess_u: Controls (N, n) to warm-start from, or None.
+        guess_v: Node controls V (N+1, n − m) to warm-start from, or None.
 
     Returns:
         The fields of an :class:`~redres.search.Evaluation` that the solve fills in.
@@ -46,7 +51,7 @@ def solve_one(problem: Problem, fingerprint: str | None, theta0, solver: str, gu
 
     if fingerprint is not None:
         problem = _WORKER_PROBLEMS.setdefault(fingerprint, problem)
-    guess = None if guess_u is None else np.asarray(guess_u, float)
+    guess = None if guess_v is None else np.asarray(guess_v, float)
     if solver == "direct":
         sol = solve_direct(
             problem, theta0=theta0, initial_guess=guess, ipopt_options={"max_iter": SEARCH_MAX_ITER["direct"]}
@@ -61,7 +66,7 @@ def solve_one(problem: Problem, fingerprint: str | None, theta0, solver: str, gu
         "status": sol.status,
         "iterations": int(sol.iterations),
         "solve_time": float(sol.solve_time),
-        "u": sol.u.tolist(),
+        "v": sol.v.tolist(),
     }
 
 
@@ -78,6 +83,8 @@ class Runner:
         self.failures: list[Evaluation] = []
         self.n_computed = self.n_reused = self.retried = 0
         self.fingerprint = problem.fingerprint()
+        # threads solve on the runner's problem itself; processes keep one copy per fingerprint
+        self._worker_key = None if isinstance(executor, cf.ThreadPoolExecutor) else self.fingerprint
 
     def _period(self, branch) -> float:
         lo, hi = self.manifold.alpha_range(branch)
@@ -87,7 +94,7 @@ class Runner:
         """Controls of the nearest α already solved (earlier batches only), on the same branch."""
         best, dist = None, np.inf
         for e in self.evaluations:
-            if e.branch != branch or not e.success or e.u is None:
+            if e.branch != branch or not e.success or e.v is None:
                 continue
             d = np.abs(np.asarray(e.alpha) - alpha)
             if self.manifold.dim == 1:
@@ -95,7 +102,7 @@ class Runner:
             d = float(np.linalg.norm(d))
             if d < dist:
                 best, dist = e, d
-        return None if best is None else best.u
+        return None if best is None else best.v
 
     def run(self, batch: list[tuple[np.ndarray, int]]) -> list[Evaluation]:
         """Evaluate one batch; returns its evaluations in order (KeyboardInterrupt propagates)."""
@@ -104,7 +111,7 @@ class Runner:
         for i, (alpha, branch) in enumerate(batch):
             alpha = np.atleast_1d(np.asarray(alpha, float))
             key = evaluation_key(alpha, branch)
-            if key in self.store.done:
+            if key in self.store.done and self.store.done[key].status != "interrupted":
                 out[i] = self.store.done[key]
                 self.n_reused += 1
                 continue
@@ -128,6 +135,8 @@ class Runner:
 
     def _finish(self, i, job, result, out) -> None:
         alpha, branch, th0, _ = job
+        if isinstance(result, dict) and result.get("status") == "interrupted":
+            raise KeyboardInterrupt  # a solve stopped early is not an evaluation
         if isinstance(result, BaseException):
             e = Evaluation(
                 tuple(alpha),
@@ -166,7 +175,7 @@ class Runner:
                 self._finish(i, job, self._solve_here(job), out)
             return
         futures = {
-            self.executor.submit(solve_one, self.problem, self.fingerprint, job[2], self.solver, job[3]): i
+            self.executor.submit(solve_one, self.problem, self._worker_key, job[2], self.solver, job[3]): i
             for i, job in jobs.items()
         }
         try:

@@ -4,8 +4,10 @@ Both baselines follow the task with θ̇ = J⁺ẋ + (I − J⁺J)u on the probl
 ``step``) and repeat the cycle several times:
 
 - ``"pseudoinverse"``: u = 0, the minimum-norm joint rate;
-- ``"gradient_projection"``: u = −k ∇p(θ), the local descent of the pose cost p (eq. 37),
-  evaluated at each node (Liégeois' gradient projection).
+- ``"gradient_projection"``: u = −k ∇p(θ), the local descent of the pose cost p (eq. 37)
+  (Liégeois' gradient projection), evaluated at each node in null-space coordinates,
+  v_k = Z(θ_k)u_k, and held to first order between nodes like every redres control (the value
+  at the interval's end from a predictor step).
 
 Neither looks ahead, so neither is periodic in general: the joints drift from cycle to cycle,
 and nothing keeps them inside the limits.
@@ -35,7 +37,7 @@ class LocalMotion:
         method: The baseline.
         t: Times [s], shape (cycles·N + 1,).
         theta: Joint angles [rad], shape (cycles·N + 1, n).
-        u: Controls, shape (cycles·N, n).
+        u: The joint-space node controls, shape (cycles·N + 1, n).
         drift: |θ at the end of cycle c − θ at its start|_∞ [rad], shape (cycles,).
         cost: Q* of each cycle (the problem's cost functional, from that cycle's start), (cycles,).
         violations: The largest violation of each constraint group in each cycle.
@@ -73,28 +75,43 @@ def local_motion(
         raise InvalidOptionError(f"gain must be finite and >= 0, got {gain}")
     model, N, n = problem.model, problem.N, problem.n
     th_sym = ca.SX.sym("theta", n)
-    grad_p = ca.Function("grad_p", [th_sym], [ca.gradient(problem.pose_cost(th_sym), th_sym)])
-    thetas, us = [np.asarray(problem.start_pose(theta0), float)], []
+    law = ca.Function(
+        "local_law",
+        [th_sym],
+        [model.null_basis(th_sym) @ (-gain * ca.gradient(problem.pose_cost(th_sym), th_sym))],
+    )
+    if method == "pseudoinverse":
+        v_of = lambda th: np.zeros(model.redundancy)
+    else:
+        v_of = lambda th: np.array(law(th)).ravel()
+    step = lambda th, v0, v1, k: np.array(model.step(th, 0.0, v0, v1, problem.t[k])[0]).ravel()
+    thetas = [np.asarray(problem.start_pose(theta0), float)]
+    vs: list[np.ndarray] = []
     drift, cost, viol = [], [], []
     for _ in range(cycles):
         start = len(thetas) - 1
         th = thetas[-1]
+        V = [v_of(th)]
         for k in range(N):
-            u = np.zeros(n) if method == "pseudoinverse" else -gain * np.array(grad_p(th)).ravel()
-            th = np.array(model.step(th, 0.0, u, problem.t[k])[0]).ravel()
+            v_end = v_of(step(th, V[-1], V[-1], k))  # the law at the predicted end of the interval
+            th = step(th, V[-1], v_end, k)
             thetas.append(th)
-            us.append(u)
-        U = np.array(us[start:])
-        q, _, traj = model.cost(thetas[start], U)
+            V.append(v_end)
+        V = np.array(V)
+        q, _, traj = model.cost(thetas[start], V)
         drift.append(float(np.abs(thetas[-1] - thetas[start]).max()))
         cost.append(q)
-        viol.append(model.violations(traj.theta, U))
+        viol.append(model.violations(traj.theta, V))
+        vs += list(V[:-1])
+    vs.append(V[-1])
+    theta = np.array(thetas)
     t = problem.t0 + np.arange(cycles * N + 1) * problem.h
+    Z = [np.array(model.null_basis(th)) for th in theta]
     return LocalMotion(
         method=method,
         t=t,
-        theta=np.array(thetas),
-        u=np.array(us),
+        theta=theta,
+        u=np.array([z.T @ v for z, v in zip(Z, vs, strict=True)]),
         drift=np.array(drift),
         cost=np.array(cost),
         violations=viol,

@@ -1,8 +1,9 @@
 r"""The direct cross-check: IPOPT on a multiple-shooting transcription of the same model.
 
-Decision variables are the node states θ_k, θ_{n+1,k} (k = 0..N) and the controls u_k
-(k = 0..N−1). The shooting constraints use the model's one-interval integrator ``step`` (mapped
-over the intervals), so the NLP's optimum, with ``constraints="penalty"``, minimizes exactly
+Decision variables are the node states θ_k, θ_{n+1,k} and the node controls v_k (k = 0..N,
+null-space coordinates held to first order between nodes, see :mod:`redres.model`). The
+shooting constraints use the model's one-interval integrator ``step`` (mapped over the
+intervals), so the NLP's optimum, with ``constraints="penalty"``, minimizes exactly
 the discretized Q* that the indirect method descends.
 
 θ_{n+1} stays a *state* (as in the paper): its terminal value enters D, which keeps the NLP's
@@ -11,6 +12,7 @@ Hessian block-sparse. Writing ½k_f(Σ penalties)² into the objective would mak
 
 from __future__ import annotations
 
+import re
 import time
 from dataclasses import dataclass
 from typing import Literal
@@ -19,6 +21,7 @@ import casadi as ca
 import numpy as np
 
 from . import _checks
+from ._solver_call import call_nlpsol
 from .exceptions import InvalidOptionError
 from .problem import Problem
 from .solution import Solution, guess_controls, ipopt_status
@@ -117,6 +120,10 @@ def build_direct(
     _checks.choice("periodic", periodic, PERIODIC, InvalidOptionError)
     if periodic == "exact" and problem.boundary != "periodic":
         raise InvalidOptionError("periodic='exact' needs boundary='periodic'")
+    if ipopt_options is not None and not isinstance(ipopt_options, dict):
+        raise InvalidOptionError(
+            f"ipopt_options must be a dict of IPOPT options, got {type(ipopt_options).__name__}"
+        )
     opts = DEFAULT_IPOPT | dict(ipopt_options or {})
     key = (
         "direct",
@@ -124,7 +131,7 @@ def build_direct(
         periodic,
         bool(free_initial_pose),
         expand,
-        tuple(sorted(opts.items(), key=str)),
+        repr(sorted(opts.items(), key=str)),  # a repr: an unhashable (wrong) value reaches nlpsol
     )
     return problem.model.memo(
         key, lambda: _build(problem, constraints, periodic, bool(free_initial_pose), opts, expand)
@@ -137,23 +144,21 @@ def _build(problem: Problem, constraints, periodic, free_initial_pose, opts, exp
     n, N = pb.n, pb.N
     TH = ca.MX.sym("theta", n, N + 1)
     TE = ca.MX.sym("penalty_state", 1, N + 1)
-    U = ca.MX.sym("u", n, N)
-    w = ca.veccat(TH, TE, U)
+    V = ca.MX.sym("v", model.redundancy, N + 1)
+    w = ca.veccat(TH, TE, V)
     tk = ca.DM(pb.t[:-1]).T
 
-    th_next, te_next, cost = model.step.map(N, "serial")(TH[:, :-1], TE[:, :-1], U, tk)
+    th_next, te_next, cost = model.step.map(N, "serial")(TH[:, :-1], TE[:, :-1], V[:, :-1], V[:, 1:], tk)
     groups: list[tuple[str, ca.MX, float, float]] = [
         ("shooting theta", ca.vec(TH[:, 1:] - th_next), 0.0, 0.0),
         ("shooting penalty_state", ca.vec(TE[:, 1:] - te_next), 0.0, 0.0),
-        # the step uses P(θ_k)u_k; fixing J(θ_k)u_k = 0 removes the directions it ignores
-        ("control in null space", _null_gauge(model, TH[:, :-1], U), 0.0, 0.0),
     ]
     _, Dterms = model.terminal_cost(TH[:, -1], TE[:, -1], TH[:, 0], 0.0)
     if constraints == "penalty":
         f = ca.sum2(ca.sum1(cost)) + Dterms[1]
     else:
         f = ca.sum2(cost[0, :] + cost[1, :])
-        r, excess = model.sample_constraints.map(N)(TH[:, :-1], U, tk)
+        r, excess = model.sample_constraints.map(N)(TH[:, :-1], V[:, :-1], V[:, 1:], tk)
         if pb.state_constraint_names:
             groups.append(
                 ("state constraints", ca.vertcat(ca.vec(r), model.state_constraints(TH[:, -1])), -np.inf, 0.0)
@@ -171,19 +176,22 @@ def _build(problem: Problem, constraints, periodic, free_initial_pose, opts, exp
     lbg = np.concatenate([np.full(e.numel(), lo) for _, e, lo, _ in groups])
     ubg = np.concatenate([np.full(e.numel(), hi) for _, e, _, hi in groups])
     nlp = {"x": w, "f": f, "g": g}
-    solver = ca.nlpsol(
-        "redres_direct",
-        "ipopt",
-        nlp,
-        {"expand": expand, "print_time": False, "show_eval_warnings": False, "ipopt": opts},
-    )
+    try:
+        solver = ca.nlpsol(
+            "redres_direct",
+            "ipopt",
+            nlp,
+            {"expand": expand, "print_time": False, "show_eval_warnings": False, "ipopt": opts},
+        )
+    except RuntimeError as e:  # IPOPT refused an option (unknown name, wrong type or value)
+        raise InvalidOptionError(_refused_ipopt_option(opts, e)) from e
     return DirectNLP(
         nlp=nlp,
         solver=solver,
         lbg=lbg,
         ubg=ubg,
-        unpack=ca.Function("unpack", [w], [TH, TE, U], ["w"], ["theta", "penalty_state", "u"]),
-        pack=ca.Function("pack", [TH, TE, U], [w], ["theta", "penalty_state", "u"], ["w"]),
+        unpack=ca.Function("unpack", [w], [TH, TE, V], ["w"], ["theta", "penalty_state", "v"]),
+        pack=ca.Function("pack", [TH, TE, V], [w], ["theta", "penalty_state", "v"], ["w"]),
         constraint_groups=tuple((name, int(e.numel())) for name, e, _, _ in groups),
         constraints=constraints,
         periodic=periodic,
@@ -213,9 +221,9 @@ def solve_direct(
             (see :func:`build_direct`).
         periodic: ``"penalty"`` or ``"exact"`` (θ(t_f) = θ(t₀) as an equality).
         free_initial_pose: Optimize θ(t₀) on the self-motion manifold, starting at ``theta0``.
-        initial_guess: A Solution on the same grid, or controls of shape (N, n), to start from
-            (with ``free_initial_pose`` a Solution's θ and θ_{n+1} too); by default the
-            pseudoinverse motion (u = 0).
+        initial_guess: A Solution on the same grid, or node controls V of shape (N+1, n − m),
+            to start from (with ``free_initial_pose`` a Solution's θ and θ_{n+1} too); by default
+            the pseudoinverse motion (v = 0).
         ipopt_options: IPOPT options over :data:`DEFAULT_IPOPT` (e.g. ``{"print_level": 5}``).
         expand: Expand the NLP to SX.
 
@@ -224,34 +232,36 @@ def solve_direct(
         integrating the optimal controls from the optimal θ(t₀); ``extras["objective"]`` is
         the NLP's own objective. A solve that IPOPT does not finish returns ``converged=False``
         with IPOPT's status in ``solver_status``; it does not raise.
+
+    Raises:
+        KeyboardInterrupt: Ctrl-C during the solve (IPOPT catches it and stops early; that
+            solve is not returned). Threads may call this on one shared problem at once.
     """
     start = problem.start_pose(theta0)
     t0 = time.perf_counter()
     nlp = build_direct(problem, constraints, periodic, free_initial_pose, ipopt_options, expand)
     build_time = time.perf_counter() - t0  # ~0 when the model and this NLP were built before
-    n, N = problem.n, problem.N
     model = problem.model
     if initial_guess is None:
-        u0 = np.zeros((N, n))
-        th, te, _ = model.rollout(start, u0)
+        v0 = np.zeros((problem.N + 1, model.redundancy))
     else:
-        u0 = guess_controls(initial_guess, problem)
-        if free_initial_pose and isinstance(initial_guess, Solution):
-            th, te = initial_guess.theta, initial_guess.penalty_state
-        else:  # start from the guess's controls but this solve's pose
-            th, te, _ = model.rollout(start, u0)
-    x0 = np.array(nlp.pack(th.T, te[None, :], u0.T)).ravel()
+        v0 = guess_controls(initial_guess, problem)
+    if free_initial_pose and isinstance(initial_guess, Solution):
+        th, te = initial_guess.theta, initial_guess.penalty_state
+    else:  # the guess's controls from this solve's pose
+        th, te, _ = model.rollout(start, v0)
+    x0 = np.array(nlp.pack(th.T, te[None, :], v0.T)).ravel()
     lbx, ubx = nlp.bounds(start)
     t1 = time.perf_counter()
-    res = nlp.solver(x0=x0, lbx=lbx, ubx=ubx, lbg=nlp.lbg, ubg=nlp.ubg)
+    # on a memory object of its own (threads may share the NLP); an interrupt raises KeyboardInterrupt
+    res, stats = call_nlpsol(nlp.solver, x0=x0, lbx=lbx, ubx=ubx, lbg=nlp.lbg, ubg=nlp.ubg)
     solve_time = time.perf_counter() - t1
-    stats = nlp.solver.stats()
     raw = stats.get("return_status", "unknown")
     status, message = ipopt_status(raw)
-    TH, _, U = nlp.unpack(res["x"])
+    TH, _, V = nlp.unpack(res["x"])
     return Solution.from_controls(
         problem,
-        np.array(U).T,
+        np.array(V).T,
         theta0=np.array(TH[:, 0]).ravel(),
         converged=status == "converged",
         status=status,
@@ -271,8 +281,23 @@ def solve_direct(
     )
 
 
-def _null_gauge(model, TH: ca.MX, U: ca.MX) -> ca.MX:
-    """J(θ_k) u_k for every interval, stacked (m·N,)."""
-    th, u = ca.SX.sym("theta", TH.size1()), ca.SX.sym("u", U.size1())
-    Ju = ca.Function("Ju", [th, u], [model.jacobian(th) @ u])
-    return ca.vec(Ju.map(U.size2())(TH, U))
+def _refused_ipopt_option(opts: dict, err: RuntimeError) -> str:
+    """The message for IPOPT options that ``nlpsol`` refused, naming the option.
+
+    CasADi names an unknown option but not one of the wrong type or value: those are found by
+    trying each option alone on a one-variable NLP (only on this error path).
+    """
+    unknown = re.search(r"No such IPOPT option: (\S+)", str(err))
+    if unknown:
+        return (
+            f"unknown IPOPT option {unknown.group(1)!r} in ipopt_options; see the IPOPT options "
+            "reference (https://coin-or.github.io/Ipopt/OPTIONS.html)"
+        )
+    x = ca.SX.sym("x")
+    for k, v in opts.items():
+        try:
+            ca.nlpsol("probe", "ipopt", {"x": x, "f": x**2}, {"print_time": False, "ipopt": {k: v}})
+        except RuntimeError as e:
+            reason = str(e).strip().splitlines()[-1]
+            return f"IPOPT refused ipopt_options[{k!r}] = {v!r}: {reason} (wrong type or value)"
+    return f"IPOPT refused ipopt_options: {str(err).strip().splitlines()[-1]}"

@@ -1,39 +1,37 @@
 r"""Stage 1: the paper's indirect method (Section 4.1), and two faster descents of the same cost.
 
-All three methods work on the controls U = (u_0 ... u_{N-1}) of the problem's grid and call
-only the Model's Functions (``step`` for the states, ``costate_step``/``dHdu`` for the
-Pontryagin gradient, ``adjoint_step`` for the exact discrete gradient).
+All three methods work on the node controls V = (v_0 ... v_N) of the problem's grid (null-space
+coordinates held to first order between nodes, see :mod:`redres.model`) and call only the
+Model's Functions: ``step`` for the states; ``adjoint_step`` for the costates of the discrete
+problem (λ_k = ∂Q*/∂θ_k, its exact gradient); ``costate_step``/``dH_du`` for the continuous
+costates of eq. (19), when asked for.
 
 ``method="paper"``
-    Steps 1–4 of Section 4.1: integrate eqs. (17)–(18) forward, set ψ(t_f), ψ_{n+1}(t_f) from
-    the boundary conditions, integrate eqs. (19)–(20) backward, and update every node with
-    eq. (32), :math:`u_k \leftarrow u_k - K_u\,\partial\mathcal H/\partial u(t_k)`, until
-    :math:`T_c \le \epsilon` or M iterations (eq. 33).
+    Steps 1–4 of Section 4.1: integrate eqs. (17)–(18) forward, set the costates at t_f from the
+    boundary conditions, integrate them backward, and update every node with eq. (32),
+    :math:`v_k \leftarrow v_k - K_u\,\partial\mathcal H/\partial v(t_k)`, until
+    :math:`T_c \le \epsilon` or M iterations (eq. 33), with two safeguards that keep that
+    structure (measured on the paper's examples, where the plain method diverged at iteration 1
+    with its default gain on the constrained one):
 
-    **The gain and the interval length.** The discrete gradient is
-    :math:`\partial Q^*/\partial u_k \approx h\,\partial\mathcal H/\partial u(t_k)`, so eq. (32)
-    is gradient descent on :math:`Q^*(U)` with step :math:`K_u/h`. It is stable when
-    :math:`K_u/h < 2/\lambda_{max}`, where the largest curvature of :math:`Q^*(U)` is set by the
-    periodic weight: :math:`\lambda_{max} \approx h\,(\lVert W\rVert + K_f (t_f - t_0))`. Hence
-    the default gain :math:`K_u = 1/(\lVert W\rVert + \max K_t + \max K_f\,(t_f - t_0))`,
-    independent of N (1/1001 on the unconstrained paper example). The slow modes then contract
-    by about :math:`1 - K_u\,\lambda_{min}/h` per iteration, which is why the paper's method
-    needs thousands of iterations when K_f is large. The state penalty ½k_f θ_{n+1}² adds
-    curvature that grows with the violation itself; on the constrained example, from u⁽⁰⁾ = 0,
-    gains above about 3e-5 diverge (measured), so pass ``gain=1e-5`` there or use
-    ``"armijo"``/``"lbfgs"``. A diverging run stops with status ``diverged``.
+    - **the costates of the discrete problem** (``costates="discrete"``, the default): the
+      backward sweep is the adjoint of the integrator, so ∂𝓗/∂v_k = (∂Q*/∂v_k)/(h w_k) is exactly
+      the gradient of the cost being minimized (w_k the trapezoid weight of node k). With the
+      continuous costates of eq. (19) (``costates="continuous"``) ∂𝓗/∂u does not vanish at the
+      discrete optimum (T_c = 0.31 there at N = 100 on the constrained example, falling like
+      h^0.8): the descent stalls 0.26 % above it;
+    - **a gain that backs off**: a step that increases Q* is rejected and K_u halved; an
+      accepted one multiplies K_u by 1.2. The start is the classic
+      :math:`K_u = 1/(\lVert W\rVert + \max K_t + \max K_f\,(t_f - t_0))` (eq. 32's step is
+      :math:`K_u/h` in Q*(V), whose largest curvature is about
+      :math:`h(\lVert W\rVert + K_f(t_f - t_0))`).
 
 ``method="armijo"``
-    The same Pontryagin direction −∂𝓗/∂u(t_k), with a backtracking (Armijo) line search on Q*:
-    every accepted iteration decreases Q*, whatever the initial gain.
+    The same direction with a backtracking (Armijo) line search on Q*: every accepted iteration
+    decreases Q* by at least a fraction of the predicted decrease.
 
 ``method="lbfgs"``
-    L-BFGS on the exact gradient of the discretized Q*(U), from the discrete costate recursion
-    (the adjoint of the interval integrator). Its optimum is the direct method's optimum.
-
-At each iteration the controls are replaced by their effective, null-space values
-ū_k = P(θ_k)u_k (which leaves Q* unchanged); with u_k in the null space, the continuous and the
-discrete costates agree to O(h).
+    L-BFGS on the exact gradient of the discretized Q*(V). Its optimum is the direct method's.
 """
 
 from __future__ import annotations
@@ -53,6 +51,7 @@ from .solution import Solution, guess_controls
 __all__ = ["METHODS", "initial_pose_gradient", "solve_indirect"]
 
 METHODS = ("paper", "armijo", "lbfgs")
+COSTATES = ("discrete", "continuous")
 #: Default termination constant ε of eq. (33) for each method (on T_c, in cost²·s units).
 DEFAULT_TOL = {"paper": 1e-4, "armijo": 1e-6, "lbfgs": 1e-9}
 #: Default iteration limit M of eq. (33) for each method.
@@ -76,6 +75,7 @@ def solve_indirect(
     max_iter: int | None = None,
     initial_guess: Solution | None = None,
     memory: int = 10,
+    costates: str = "discrete",
     callback: Callable[[int, float, float], None] | None = None,
 ) -> Solution:
     """Solve the first stage (θ(t₀) given) by the paper's steepest descent or a faster variant.
@@ -85,14 +85,17 @@ def solve_indirect(
         method: ``"paper"``, ``"armijo"`` or ``"lbfgs"`` (see the module docstring).
         theta0: The initial pose θ(t₀) [rad], shape (n,) (projected onto Γ(x(t₀))); default
             ``problem.theta0``.
-        gain: K_u of eq. (32): a scalar or the diagonal, shape (n,); for ``"armijo"`` the
-            first trial step. Default :func:`default_gain`.
-        tol: ε of eq. (33): stop when T_c <= tol. For ``"lbfgs"`` T_c is computed from the exact
-            discrete gradient, Σ_k ‖∂Q/∂u_k‖²/h. Default :data:`DEFAULT_TOL`.
+        gain: K_u of eq. (32), the first gain of the safeguarded iteration: a scalar or the
+            diagonal, shape (n − m,). Default :func:`default_gain`.
+        tol: ε of eq. (33): stop when T_c = Σ_k h w_k ‖∂𝓗/∂v_k‖² <= tol (with the discrete
+            costates, Σ_k ‖∂Q*/∂v_k‖²/(h w_k)). Default :data:`DEFAULT_TOL`.
         max_iter: M of eq. (33). Default :data:`DEFAULT_MAX_ITER`.
-        initial_guess: A Solution, or controls of shape (N, n), to start the iteration from
-            (default u⁽⁰⁾ = 0).
+        initial_guess: A Solution, or node controls V of shape (N+1, n − m), to start the
+            iteration from (default v⁽⁰⁾ = 0).
         memory: Number of L-BFGS correction pairs.
+        costates: ``"discrete"`` (the adjoint of the integrator: the exact gradient of the
+            discrete Q*) or ``"continuous"`` (eq. 19 integrated backward, the paper's), for
+            ``"paper"`` and ``"armijo"``.
         callback: Called as ``callback(j, Q, T_c)`` after every iteration.
 
     Returns:
@@ -101,7 +104,8 @@ def solve_indirect(
         ``converged`` is True when T_c <= tol was met, False when M was reached first.
     """
     _checks.choice("method", method, METHODS, InvalidOptionError)
-    n, N = problem.n, problem.N
+    _checks.choice("costates", costates, COSTATES, InvalidOptionError)
+    N, r = problem.N, problem.n - problem.m
     tol = DEFAULT_TOL[method] if tol is None else float(tol)
     max_iter = DEFAULT_MAX_ITER[method] if max_iter is None else max_iter
     if not np.isfinite(tol) or tol < 0:
@@ -109,14 +113,17 @@ def solve_indirect(
     max_iter = _checks.integer("max_iter", max_iter, 0, InvalidOptionError)
     start_pose = problem.start_pose(theta0)
     K = default_gain(problem) if gain is None else np.asarray(gain, float)
-    if K.shape not in ((), (n,)) or not np.all(np.isfinite(K)) or np.any(K <= 0):
-        raise InvalidOptionError(f"gain must be > 0, a scalar or shape ({n},), got {gain!r}")
+    if K.shape not in ((), (r,)) or not np.all(np.isfinite(K)) or np.any(K <= 0):
+        raise InvalidOptionError(f"gain must be > 0, a scalar or shape ({r},), got {gain!r}")
     memory = _checks.integer("memory", memory, 1, InvalidOptionError)
-    U0 = np.zeros((N, n)) if initial_guess is None else guess_controls(initial_guess, problem)
+    V0 = np.zeros((N + 1, r)) if initial_guess is None else guess_controls(initial_guess, problem)
 
     start = time.perf_counter()
-    run = _lbfgs if method == "lbfgs" else _steepest
-    U, hist, status, info = run(problem.model, start_pose, U0, K, tol, max_iter, method, memory, callback)
+    if method == "lbfgs":
+        V, hist, status, info = _lbfgs(problem.model, start_pose, V0, K, tol, max_iter, memory, callback)
+    else:
+        direction = _Direction(problem.model, start_pose, costates)
+        V, hist, status, info = _steepest(direction, V0, K, tol, max_iter, method, callback)
     solve_time = time.perf_counter() - start
 
     model = problem.model
@@ -125,15 +132,17 @@ def solve_indirect(
     message = {
         "converged": f"T_c = {Tc:.3g} <= tol = {tol:g} after {iters} iterations",
         "max_iter": f"reached max_iter = {max_iter} with T_c = {Tc:.3g} > tol = {tol:g}",
-        "diverged": f"Q* grew past 10x its start at iteration {iters + 1}: the gain {np.max(K):.3g} is "
-        "too large for this problem's curvature; lower it or use method='armijo' (best iterate returned)",
-        "stalled": f"the line search found no decrease at iteration {iters + 1} (T_c = {Tc:.3g}); for the "
-        "Pontryagin direction this is the O(h) gap between the continuous and discrete gradients; "
-        "method='lbfgs' descends the discrete Q* exactly",
+        "stalled": f"no step along the direction decreased Q* at iteration {iters + 1} (T_c = {Tc:.3g})"
+        + (
+            "; with costates='continuous' this is the O(h) gap between the continuous and the discrete "
+            "gradient: costates='discrete' descends the discrete Q* exactly"
+            if costates == "continuous" and method != "lbfgs"
+            else ""
+        ),
     }[status]
     sol = Solution.from_controls(
         problem,
-        U,
+        V,
         theta0=start_pose,
         converged=status == "converged",
         status=status,
@@ -143,83 +152,97 @@ def solve_indirect(
         iterations=iters,
         solve_time=solve_time,
         history={k: np.asarray(v, float) for k, v in hist.items()},
-        extras={"tol": tol, "max_iter": int(max_iter), "gain": np.asarray(K).tolist(), **info},
+        extras={
+            "tol": tol,
+            "max_iter": int(max_iter),
+            "gain": np.asarray(K).tolist(),
+            "costates": "discrete" if method == "lbfgs" else costates,
+            **info,
+        },
     )
-    if method == "lbfgs":
-        sol.psi = model.gradient(start_pose, sol.u).costates
+    if method == "lbfgs" or costates == "discrete":
+        sol.psi = model.gradient(start_pose, sol.v).costates
         sol.penalty_costate = float(problem.k_f * sol.penalty_state[-1])
     else:
-        c = model.costates(sol.theta, sol.penalty_state, sol.u)
+        c = model.costates(sol.theta, sol.penalty_state, sol.v)
         sol.psi, sol.penalty_costate = c.psi, c.penalty_costate
     return sol
 
 
-def _evaluate(model: Model, theta0: np.ndarray, U: np.ndarray):
-    """Q*, the effective controls, the Pontryagin gradient ∂𝓗/∂u and T_c for controls U."""
-    Q, _, traj = model.cost(theta0, U)
-    Ub = model.null_controls(traj.theta, U)
-    c = model.costates(traj.theta, traj.penalty_state, Ub)
-    return Q, Ub, c.dH_du, c.T_c
+def _tc(model: Model, dQdV: np.ndarray) -> float:
+    """T_c of the discrete gradient: Σ_k ‖∂Q*/∂v_k‖² / (h w_k)."""
+    return float(np.sum(dQdV**2 / (model.h * model.node_weights[:, None])))
 
 
-def _steepest(model, theta0, U, K, tol, max_iter, method, memory, callback):
-    """Eq. (32) with a fixed gain ("paper") or with a backtracking line search ("armijo").
+class _Direction:
+    """Q*(V) and the Pontryagin direction ∂𝓗/∂v at the nodes, with its T_c (eq. 31)."""
 
-    A fixed gain that is too large for the problem's curvature makes Q* grow; the iteration
-    then stops with status ``diverged`` and returns the best iterate, never NaN.
+    def __init__(self, model: Model, theta0: np.ndarray, costates: str):
+        self.model, self.theta0, self.costates = model, theta0, costates
+
+    def __call__(self, V: np.ndarray) -> tuple[float, np.ndarray, np.ndarray, float]:
+        m = self.model
+        if self.costates == "discrete":
+            gr = m.gradient(self.theta0, V)
+            return gr.value, V, gr.controls / (m.h * m.node_weights[:, None]), _tc(m, gr.controls)
+        Q, _, traj = m.cost(self.theta0, V)
+        c = m.costates(traj.theta, traj.penalty_state, V)
+        return Q, V, c.dH_du, c.T_c
+
+
+def _steepest(direction: _Direction, V, K, tol, max_iter, method, callback):
+    """Eq. (32) with a gain that backs off ("paper") or with an Armijo line search ("armijo").
+
+    "paper": a step that does not decrease Q* is rejected and the gain halved; an accepted step
+    grows it by 1.2. "armijo": the step must decrease Q* by 1e-4 of the predicted decrease
+    K·T_c; it doubles after each success. Both stop ``stalled`` when the gain falls below 1e-14
+    of its start.
     """
-    Q, U, d, Tc = _evaluate(model, theta0, U)
+    grow, accept = (1.2, 0.0) if method == "paper" else (2.0, 1e-4)
+    Q, V, d, Tc = direction(V)
     hist = {"cost": [Q], "T_c": [Tc], "step": [0.0]}
-    best = (Q, U)
-    step = K
-    backtracks = 0
+    step, K0 = K, float(np.max(K))
+    rejected = 0
+    status = "max_iter"
     for j in range(max_iter):
         if Tc <= tol:
             status = "converged"
             break
-        if method == "paper":
-            trial = _evaluate(model, theta0, U - K * d)
-            if not np.isfinite(trial[0]) or trial[0] > 10 * hist["cost"][0] + 1.0:
-                status = "diverged"
+        while True:
+            trial = direction(V - step * d)
+            if np.isfinite(trial[0]) and trial[0] <= Q - accept * float(np.mean(step)) * Tc:
                 break
-        else:
-            step = step * 2.0  # try a longer step after each success
-            while True:
-                trial = _evaluate(model, theta0, U - step * d)
-                # Armijo on Q*: the directional derivative along −d is ≈ −Σ h‖d‖² = −T_c
-                if trial[0] <= Q - 1e-4 * np.mean(step) * Tc:
-                    break
-                step = step * 0.5
-                backtracks += 1
-                if np.max(step) < 1e-14 * np.max(K):
-                    break
-            if not trial[0] <= Q - 1e-4 * np.mean(step) * Tc:
-                status = "stalled"
+            step = step * 0.5
+            rejected += 1
+            if np.max(step) < 1e-14 * K0:
                 break
-        Q, U, d, Tc = trial
-        if Q < best[0]:
-            best = (Q, U)
+        if np.max(step) < 1e-14 * K0:
+            status = "stalled"
+            break
+        Q, V, d, Tc = trial
         hist["cost"].append(Q)
         hist["T_c"].append(Tc)
         hist["step"].append(float(np.mean(step)))
+        step = step * grow
         if callback is not None:
             callback(j + 1, Q, Tc)
     else:
         status = "converged" if Tc <= tol else "max_iter"
-    return best[1] if status == "diverged" else U, hist, status, {"backtracks": backtracks}
+    return V, hist, status, {"rejected_steps": rejected}
 
 
-def _lbfgs(model, theta0, U, K, tol, max_iter, method, memory, callback):
+def _lbfgs(model, theta0, V, K, tol, max_iter, memory, callback):
     """L-BFGS (two-loop recursion) with a backtracking Armijo line search on the exact gradient."""
     h = model.h
+    w = np.repeat(model.node_weights, V.shape[1])
 
-    def fg(v):
-        gr = model.gradient(theta0, v.reshape(U.shape))
+    def fg(x):
+        gr = model.gradient(theta0, x.reshape(V.shape))
         return gr.value, gr.controls.ravel()
 
-    x = U.ravel().copy()
+    x = V.ravel().copy()
     Q, g = fg(x)
-    hist = {"cost": [Q], "T_c": [float(g @ g / h)], "step": [0.0]}
+    hist = {"cost": [Q], "T_c": [float(g @ (g / w) / h)], "step": [0.0]}
     S: deque = deque(maxlen=memory)
     Y: deque = deque(maxlen=memory)
     evals = 1
@@ -235,14 +258,15 @@ def _lbfgs(model, theta0, U, K, tol, max_iter, method, memory, callback):
         if S:
             q *= (S[-1] @ Y[-1]) / (Y[-1] @ Y[-1])
         else:
-            q *= float(np.mean(K)) / h  # the paper's step K_u/h for the first iteration
+            q *= float(np.mean(K)) / (h * w)  # the paper's step K_u/(h w_k) for the first iteration
         for (s, y), a in zip(zip(S, Y, strict=True), reversed(alphas), strict=True):
             q += s * (a - (y @ q) / (y @ s))
         d = -q
         slope = g @ d
         if slope >= 0:  # not a descent direction: restart from the gradient
             S.clear(), Y.clear()
-            d, slope = -g * float(np.mean(K)) / h, -(g @ g) * float(np.mean(K)) / h
+            d = -g * float(np.mean(K)) / (h * w)
+            slope = g @ d
         t = 1.0
         while True:
             Qn, gn = fg(x + t * d)
@@ -251,19 +275,19 @@ def _lbfgs(model, theta0, U, K, tol, max_iter, method, memory, callback):
                 break
             t *= 0.5
             if t < 1e-12:
-                return x.reshape(U.shape), hist, "stalled", {"evaluations": evals}
+                return x.reshape(V.shape), hist, "stalled", {"evaluations": evals}
         s, y = t * d, gn - g
         if s @ y > 1e-12 * np.linalg.norm(s) * np.linalg.norm(y):
             S.append(s)
             Y.append(y)
         x, Q, g = x + s, Qn, gn
         hist["cost"].append(Q)
-        hist["T_c"].append(float(g @ g / h))
+        hist["T_c"].append(float(g @ (g / w) / h))
         hist["step"].append(t)
         if callback is not None:
             callback(j + 1, Q, hist["T_c"][-1])
     return (
-        x.reshape(U.shape),
+        x.reshape(V.shape),
         hist,
         "converged" if hist["T_c"][-1] <= tol else "max_iter",
         {"evaluations": evals},
@@ -285,5 +309,5 @@ def initial_pose_gradient(solution: Solution) -> np.ndarray:
     pb = solution.problem
     if pb is None:
         raise InvalidOptionError("the solution has no problem attached")
-    grad = pb.model.gradient(solution.theta[0], solution.u).initial_pose
+    grad = pb.model.gradient(solution.theta[0], solution.v).initial_pose
     return np.array(pb.model.null_basis(solution.theta[0])) @ grad

@@ -6,8 +6,9 @@ numpy helpers:
 - :func:`task_kinematics` turns a robot and a task into the task error
   ``e(θ, t) = x_d(t) − f(θ)`` (for a :class:`~redres.PoseTask` also the orientation error) and
   the task Jacobian ``J(θ)`` (∂f/∂θ, or the geometric ``[J_p; J_ω]``);
-- :func:`null_space_basis` gives orthonormal rows spanning null(J) as an SX expression, with no
-  dependence on any reference pose;
+- :func:`null_space_basis` gives orthonormal rows spanning null(J) as a smooth SX expression,
+  and :func:`null_directions` chooses its joint directions once per problem (never from a start
+  pose);
 - :func:`project_to_manifold` is *the* Gauss–Newton (minimum-norm) projection of a pose onto the
   self-motion manifold Γ(x(t)) = {θ : e(θ, t) = 0};
 - :func:`vee` is the vector of a skew-symmetric matrix;
@@ -31,6 +32,7 @@ if TYPE_CHECKING:
 __all__ = [
     "TaskKinematics",
     "function_hash",
+    "null_directions",
     "null_space_basis",
     "project_to_manifold",
     "task_kinematics",
@@ -83,33 +85,73 @@ def task_kinematics(robot: Robot, task: Task) -> TaskKinematics:
     )
 
 
-def null_space_basis(J: ca.SX) -> ca.SX:
+def null_space_basis(J: ca.SX, directions: tuple[int, ...] | None = None) -> ca.SX:
     r"""Orthonormal rows Z, shape (n − m, n), spanning the null space of J (Z Jᵀ = 0, Z Zᵀ = I).
 
-    For n − m = 1 it is the normalized generalized cross product of J's rows (the cofactors),
-    smooth wherever J has full rank. For n − m >= 2 it is the last n − m columns of the
-    Householder QR factor of Jᵀ (``Q = H_1 ⋯ H_m``), evaluated at every θ: orthonormal to rounding
-    wherever J has full rank, whatever the pose (no pivot, no reference pose). The reflections'
-    sign choice makes this basis jump where a pivot entry changes sign; the span never jumps.
+    Smooth in θ wherever it is defined, because the controls of every interval are held in these
+    coordinates (:mod:`redres.model`):
+
+    - n − m = 1: the normalized generalized cross product of J's rows (the cofactors), smooth
+      wherever J has full rank (no choice of any kind);
+    - n − m >= 2: the joint directions e_j, j in ``directions`` (n − m of them), projected on
+      null(J) by P = I − J⁺J and orthonormalized by Gram–Schmidt. It is defined where those
+      projections are independent; :func:`null_directions` picks the directions that are best
+      conditioned over the task's whole self-motion manifold.
     """
     m, n = J.shape
     if n - m == 1:
         cof = [(-1) ** i * ca.det(ca.horzcat(J[:, :i], J[:, i + 1 :])) for i in range(n)]
         z = ca.vertcat(*cof)
-        return (z / ca.norm_2(z)).T
-    A = J.T  # (n, m)
-    Q = ca.SX.eye(n)
-    for k in range(m):
-        x = A[k:, k]
-        alpha = ca.norm_2(x)
-        sign = ca.if_else(x[0] >= 0, 1.0, -1.0)
-        v = ca.vertcat(x[0] + sign * alpha, x[1:])
-        v = v / ca.fmax(ca.norm_2(v), 1e-300)
-        Hk = ca.SX.eye(n)
-        Hk[k:, k:] = ca.SX.eye(n - k) - 2 * (v @ v.T)
-        A = Hk @ A
-        Q = Q @ Hk
-    return Q[:, m:].T
+        return (z / ca.sqrt(ca.dot(z, z) + 1e-24)).T  # smooth; 0 (no self-motion) where J is singular
+    if directions is None or len(directions) != n - m:
+        raise ValueError(f"null_space_basis needs {n - m} joint directions for n - m = {n - m}")
+    P = ca.SX.eye(n) - ca.solve(J @ J.T + 1e-12 * ca.SX.eye(m), J).T @ J
+    rows: list[ca.SX] = []
+    for j in directions:
+        v = P[:, j]
+        for q in rows:
+            v = v - ca.dot(q, v) * q
+        rows.append(v / ca.sqrt(ca.dot(v, v) + 1e-24))
+    return ca.horzcat(*rows).T
+
+
+def null_directions(problem, samples: int = 48, seed: int = 0) -> tuple[int, ...] | None:
+    """The n − m joint directions of :func:`null_space_basis` for a problem (None if n − m = 1).
+
+    Poses are sampled on the self-motion manifolds Γ(x(t)) of the task (random joint angles at
+    random times t, projected by Gauss–Newton); for every choice of n − m joints the smallest
+    singular value of P(θ)E (E the chosen columns of I) is taken over the samples, and the
+    choice with the largest such value wins: the basis is then as well conditioned as it can be
+    over the whole manifold. It depends on the robot and the task only, never on a start pose.
+    """
+    from itertools import combinations
+
+    n, m = problem.n, problem.m
+    if n - m == 1:
+        return None
+    rng = np.random.default_rng(seed)
+    box = (-np.pi * np.ones(n), np.pi * np.ones(n))
+    lo, hi = box if problem.joint_limits is None else problem.joint_limits
+    lo, hi = np.maximum(lo, -np.pi), np.minimum(hi, np.pi)
+    times = rng.uniform(problem.t0, problem.tf, samples)
+    poses = []
+    for th, t in zip(rng.uniform(lo, hi, (samples, n)), times, strict=True):
+        try:
+            poses.append(project_to_manifold(problem.kinematics, th, t, tol=1e-8, max_iter=30))
+        except PoseError:
+            continue
+    if not poses:  # nothing reachable found: condition the basis over the joint box instead
+        poses = list(rng.uniform(lo, hi, (samples, n)))
+    Ps = []
+    for th in poses:
+        J = np.array(problem.kinematics.jacobian(th), dtype=float)
+        Ps.append(np.eye(n) - np.linalg.pinv(J) @ J)
+    best, choice = -1.0, tuple(range(m, n))
+    for cols in combinations(range(n), n - m):
+        worst = min(np.linalg.svd(P[:, cols], compute_uv=False)[-1] for P in Ps)
+        if worst > best:
+            best, choice = worst, cols
+    return tuple(int(c) for c in choice)
 
 
 def project_to_manifold(

@@ -24,6 +24,7 @@ Function                alias    meaning                                        
 ``dH_du``               ``dHdu`` ∂𝓗/∂u                                                 21
 ``null_basis``          ``Z``    orthonormal rows spanning null(J), (n−m, n)           23
 ``project``                      P(θ)u = (I − J⁺J)u, the control's null-space part     11
+``control``                      u(τ) = Z(θ(τ))ᵀ((1 − s)v_k + s v_{k+1}) in an interval  —
 ``step``                         RK4 over one interval of (θ, θ_{n+1}, running cost)   —
 ``costate_step``                 RK4 of (θ, ψ) backward over one interval              17, 19
 ``adjoint_step``                 discrete costate recursion of ``step`` (its adjoint)  —
@@ -33,12 +34,18 @@ Function                alias    meaning                                        
 Nothing in the model depends on the initial pose θ(t₀): every solve passes it in, so one model
 (and one NLP built on it) serves every start pose of stage 2.
 
-**Discrete controls.** On interval k the control is the constant ``ū_k = P(θ_k) u_k``: u_k
-projected on the null space of J at the interval's start node. The paper's dynamics (eq. 11)
-project u anyway at every instant; projecting once per interval removes the components of
-u_k along the rows of J(θ_k), which would otherwise leak into the motion inside the interval
-(as J turns) and make the discrete problem ill-posed: solvers exploited them to break velocity
-limits between nodes. Only ū_k matters, and every Solution stores ū.
+**Discrete controls.** The controls are the *null-space coordinates* v_k ∈ ℝⁿ⁻ᵐ at the N + 1
+nodes, held to first order in between: on interval k, with s = (τ − t_k)/h,
+
+    u(τ) = Z(θ(τ))ᵀ ((1 − s) v_k + s v_{k+1}),
+
+Z evaluated at every RK4 stage (:data:`null_basis`). The control is continuous, piecewise linear
+in v and always in the null space of J(θ(τ)), so nothing of it leaks into the task directions
+and no gauge is needed: every v is a distinct motion. Measured on the constrained paper example
+(see ``redres bench``), Q*(N) converges with order ≈ 2.5–4.6 (≈ 1.7 for controls held constant
+at the node, the previous parameterization): at N = 100 it is 3e-5 relative above the N → ∞
+limit (7.9e-4 before), in as many IPOPT iterations (10). Both solvers minimize this one discrete
+Q*(V); :attr:`Solution.u` holds the joint-space node values u_k = Z(θ_k)ᵀv_k.
 
 ``max(0, r)²`` is the paper's ``r² H(r)`` with the Heaviside step H (eq. 13); it is C¹, so
 autodiff of it is exact everywhere.
@@ -53,7 +60,8 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 import casadi as ca
 import numpy as np
 
-from .kinematics import null_space_basis
+from .exceptions import InvalidOptionError
+from .kinematics import null_directions, null_space_basis
 
 if TYPE_CHECKING:
     from .problem import Problem
@@ -140,6 +148,7 @@ class Model:
     def __init__(self, problem: Problem):
         pb = problem
         self.n, self.m, self.N = n, m, N = pb.n, pb.m, pb.N
+        self.redundancy = n - m  # the degrees of redundancy: controls per node
         self.h, self.t = pb.h, pb.t
         self.t0, self.tf = pb.t0, pb.tf
         self._substeps = pb.substeps
@@ -212,17 +221,27 @@ class Model:
             ["theta", "u", "psi", "penalty_costate", "t"],
             ["dH_du"],
         )
-        self.null_basis = ca.Function("null_basis", [th], [null_space_basis(J)], ["theta"], ["Z"])
+        self.null_directions = null_directions(pb)
+        Z = null_space_basis(J, self.null_directions)
+        self.null_basis = ca.Function("null_basis", [th], [Z], ["theta"], ["Z"])
+        v0, v1, s_ = ca.SX.sym("v", self.redundancy), ca.SX.sym("v_next", self.redundancy), ca.SX.sym("s")
+        self.control = ca.Function(
+            "control",
+            [th, v0, v1, s_],
+            [Z.T @ ((1 - s_) * v0 + s_ * v1)],
+            ["theta", "v", "v_next", "s"],
+            ["u"],
+        )
         self.terminal_cost, self._terminal_gradient = _terminal_cost(pb)
-        self.step = self._step(th, te, u, t, g, ge, terms)
+        self.step = self._step(th, te, t, g, ge, terms, u)
         self.costate_step = self._costate_step(th, u, psi, psie, t, g)
         self.adjoint_step = self._adjoint_step()
         self.sample_constraints = self._sampler(th, u, t, g)
         self._rollout = self.step.mapaccum("rollout", N, 2)
         self._backward = self.adjoint_step.mapaccum("adjoint", N, 2)
         self._costate_sweep = self.costate_step.mapaccum("costate_sweep", N)
-        self._dHdu_nodes = self.dH_du.map(N)
-        self._project_nodes = self.project.map(N)
+        self._dHdu_nodes = self.dH_du.map(N + 1)
+        self._basis_nodes = self.null_basis.map(N + 1)
         self._samples = self.sample_constraints.map(N)
 
     # the paper's symbols, as read-only aliases
@@ -258,34 +277,46 @@ class Model:
         self._memo_lock = threading.Lock()
 
     # -- building blocks -------------------------------------------------------------
-    def _step(self, th, te, u, t, g, ge, terms) -> ca.Function:
+    def _held(self, v0, v1, t_start: ca.SX, h: float):
+        """The first-order hold: τ ↦ u(θ, τ) on [t_start, t_start + h] from the node values v0, v1."""
+        return lambda th_, t_: self.control(th_, v0, v1, (t_ - t_start) / h)
+
+    def _step(self, th, te, t, g, ge, terms, u) -> ca.Function:
+        n, r = self.n, self.redundancy
+        v0, v1 = ca.SX.sym("v", r), ca.SX.sym("v_next", r)
         z = ca.vertcat(th, te, ca.SX.sym("c", 3))
         rhs = ca.Function("rhs", [z, u, t], [ca.vertcat(g, ge, terms)])
-        ub = self.project(th, u)  # the interval's control, in the null space of J(θ_k)
+        hold = self._held(v0, v1, t, self.h)
         z1 = _rk4(
-            lambda z_, t_: rhs(z_, ub, t_), ca.vertcat(th, te, ca.SX.zeros(3)), t, self.h, self._substeps
+            lambda z_, t_: rhs(z_, hold(z_[:n], t_), t_),
+            ca.vertcat(th, te, ca.SX.zeros(3)),
+            t,
+            self.h,
+            self._substeps,
         )
-        n = self.n
         return ca.Function(
             "step",
-            [th, te, u, t],
+            [th, te, v0, v1, t],
             [z1[:n], z1[n], z1[n + 1 :]],
-            ["theta", "penalty_state", "u", "t"],
+            ["theta", "penalty_state", "v", "v_next", "t"],
             ["theta_next", "penalty_state_next", "cost"],
         )
 
     def _costate_step(self, th, u, psi, psie, t, g) -> ca.Function:
         """Integrate (θ, ψ) backward from t_{k+1} to t_k along eqs. (17) and (19)."""
+        n, r = self.n, self.redundancy
         te = ca.SX.sym("penalty_state")
+        v0, v1 = ca.SX.sym("v", r), ca.SX.sym("v_next", r)
         psi_dot = self.costate_rate(th, te, u, psi, psie, t)[0]
         z = ca.vertcat(th, psi)
         rhs = ca.Function("rhs_b", [z, u, psie, t], [ca.vertcat(g, psi_dot)])
-        z0 = _rk4(lambda z_, t_: rhs(z_, u, psie, t_), z, t, -self.h, self._substeps)
+        hold = self._held(v0, v1, t - self.h, self.h)  # t is the interval's end here
+        z0 = _rk4(lambda z_, t_: rhs(z_, hold(z_[:n], t_), psie, t_), z, t, -self.h, self._substeps)
         return ca.Function(
             "costate_step",
-            [psi, th, psie, u, t],
-            [z0[self.n :]],
-            ["psi_end", "theta_end", "penalty_costate", "u", "t_end"],
+            [psi, th, psie, v0, v1, t],
+            [z0[n:]],
+            ["psi_end", "theta_end", "penalty_costate", "v", "v_next", "t_end"],
             ["psi_start"],
         )
 
@@ -293,63 +324,78 @@ class Model:
         r"""One step of the discrete costate recursion of ``step``.
 
         With the discrete Hamiltonian :math:`S_k = L_k + \lambda_{k+1}^T F_\theta + \lambda_{e}F_e`,
-        :math:`\lambda_k = \partial S_k/\partial\theta_k` and
-        :math:`\partial Q/\partial u_k = \partial S_k / \partial u_k`.
+        :math:`\lambda_k = \partial S_k/\partial\theta_k`; interval k's part of ∂Q/∂v is
+        :math:`\partial S_k / \partial v_k` at node k and :math:`\partial S_k / \partial v_{k+1}` at
+        node k + 1.
         """
-        th, u = ca.SX.sym("theta", self.n), ca.SX.sym("u", self.n)
+        th = ca.SX.sym("theta", self.n)
+        v0, v1 = ca.SX.sym("v", self.redundancy), ca.SX.sym("v_next", self.redundancy)
         te, t = ca.SX.sym("penalty_state"), ca.SX.sym("t")
         lam, lame = ca.SX.sym("lam", self.n), ca.SX.sym("lam_penalty")
-        th1, te1, cost = self.step(th, te, u, t)
+        th1, te1, cost = self.step(th, te, v0, v1, t)
         S = ca.sum1(cost) + ca.dot(lam, th1) + lame * te1
         return ca.Function(
             "adjoint_step",
-            [lam, lame, th, te, u, t],
-            [ca.gradient(S, th), ca.gradient(S, te), ca.gradient(S, u)],
-            ["lam_next", "lam_penalty_next", "theta", "penalty_state", "u", "t"],
-            ["lam", "lam_penalty", "dQdu"],
+            [lam, lame, th, te, v0, v1, t],
+            [ca.gradient(S, th), ca.gradient(S, te), ca.gradient(S, v0), ca.gradient(S, v1)],
+            ["lam_next", "lam_penalty_next", "theta", "penalty_state", "v", "v_next", "t"],
+            ["lam", "lam_penalty", "dQdv", "dQdv_next"],
         )
 
     def _sampler(self, th, u, t, g) -> ca.Function:
         """Constraint values at SAMPLES_PER_INTERVAL equally spaced instants of one interval.
 
         Outputs ``r`` (state constraints, (n_r, S)) and ``excess`` (A g − b, (2n, S)), the
-        interval integrated from its start node with its projected control.
+        interval integrated from its start node with its held control.
         """
+        v0, v1 = ca.SX.sym("v", self.redundancy), ca.SX.sym("v_next", self.redundancy)
         rhs = ca.Function("rhs_s", [th, u, t], [g])
         hs = self.h / SAMPLES_PER_INTERVAL
-        ub = self.project(th, u)
+        hold = self._held(v0, v1, t, self.h)
         z, rs, ex = th, [], []
         for j in range(SAMPLES_PER_INTERVAL):
+            tj = t + j * hs
             rs.append(self.state_constraints(z))
-            ex.append(self.rate_excess(z, ub, t + j * hs))
-            z = _rk4(lambda z_, t_: rhs(z_, ub, t_), z, t + j * hs, hs, self._substeps)
+            ex.append(self.rate_excess(z, hold(z, tj), tj))
+            z = _rk4(lambda z_, t_: rhs(z_, hold(z_, t_), t_), z, tj, hs, self._substeps)
         return ca.Function(
             "sample_constraints",
-            [th, u, t],
+            [th, v0, v1, t],
             [ca.horzcat(*rs), ca.horzcat(*ex)],
-            ["theta", "u", "t"],
+            ["theta", "v", "v_next", "t"],
             ["r", "excess"],
         )
 
     # -- numeric helpers used by every solver ---------------------------------------------
-    def rollout(self, theta0, U) -> Trajectory:
+    def _controls(self, V) -> np.ndarray:
+        """V as a float array of shape (N+1, n − m), or InvalidOptionError."""
+        V = np.asarray(V, float)
+        shape = (self.N + 1, self.redundancy)
+        if V.shape != shape and V.shape != (V.size,) or V.size != shape[0] * shape[1]:
+            raise InvalidOptionError(
+                f"controls V must have shape (N+1, n - m) = {shape} (null-space coordinates at the "
+                f"nodes), got {V.shape}"
+            )
+        return V.reshape(shape)
+
+    def rollout(self, theta0, V) -> Trajectory:
         """Integrate the state equations (17)–(18) over the whole grid.
 
         Args:
             theta0: θ(t₀) [rad], shape (n,).
-            U: Piecewise-constant controls, shape (N, n).
+            V: The node controls in null-space coordinates, shape (N+1, n − m).
         """
-        theta0 = np.asarray(theta0, float)
-        th, te, c = self._rollout(theta0, 0.0, np.asarray(U, float).T, self.t[:-1][None, :])
+        theta0, V = np.asarray(theta0, float), self._controls(V)
+        th, te, c = self._rollout(theta0, 0.0, V[:-1].T, V[1:].T, self.t[:-1][None, :])
         return Trajectory(
             theta=np.vstack([theta0, np.array(th).T]),
             penalty_state=np.concatenate([[0.0], np.array(te).ravel()]),
             running_cost=np.array(c).T,
         )
 
-    def cost(self, theta0, U) -> Cost:
-        """Q* of eq. (14) for the controls U from θ(t₀)."""
-        traj = self.rollout(theta0, U)
+    def cost(self, theta0, V) -> Cost:
+        """Q* of eq. (14) for the controls V (N+1, n − m) from θ(t₀)."""
+        traj = self.rollout(theta0, V)
         theta, theta_e = traj.theta, traj.penalty_state
         _, dterms = self.terminal_cost(theta[-1], theta_e[-1], theta[0], 0.0)
         s = traj.running_cost.sum(axis=0)
@@ -363,68 +409,99 @@ class Model:
         }
         return Cost(float(sum(terms.values())), terms, traj)
 
-    def gradient(self, theta0, U) -> Gradient:
-        """Q*(U) and its exact gradient by the discrete costate recursion.
+    def gradient(self, theta0, V) -> Gradient:
+        """Q*(V) and its exact gradient by the discrete costate recursion.
 
         Args:
             theta0: θ(t₀) [rad], shape (n,).
-            U: Controls, shape (N, n).
+            V: The node controls, shape (N+1, n − m).
         """
-        Q, terms, traj = self.cost(theta0, U)
+        V = self._controls(V)
+        Q, terms, traj = self.cost(theta0, V)
         theta, theta_e = traj.theta, traj.penalty_state
         lamN, lameN, dD0 = self._terminal_gradient(theta[-1], theta_e[-1], theta[0])
-        lam, _lame, gu = self._backward(
+        lam, _lame, gv0, gv1 = self._backward(
             lamN,
             lameN,
             theta[-2::-1].T,
             theta_e[-2::-1][None, :],
-            np.asarray(U, float)[::-1].T,
+            V[-2::-1].T,
+            V[:0:-1].T,
             self.t[-2::-1][None, :],
         )
-        lam = np.array(lam).T[::-1]  # lam[k] for k = 0..N-1
-        lam = np.vstack([lam, np.array(lamN).ravel()])
-        return Gradient(Q, np.array(gu).T[::-1], lam, lam[0] + np.array(dD0).ravel(), terms, traj)
+        lam = np.vstack([np.array(lam).T[::-1], np.array(lamN).ravel()])  # λ_0 .. λ_N
+        dQdV = np.zeros_like(V)
+        dQdV[:-1] += np.array(gv0).T[::-1]
+        dQdV[1:] += np.array(gv1).T[::-1]
+        return Gradient(Q, dQdV, lam, lam[0] + np.array(dD0).ravel(), terms, traj)
 
-    def null_controls(self, theta, U) -> np.ndarray:
-        """The controls each interval actually uses, ū_k = P(θ_k) u_k, shape (N, n).
+    def joint_controls(self, theta, V) -> np.ndarray:
+        """The joint-space controls at the nodes, u_k = Z(θ_k)ᵀ v_k [rad/s], shape (N+1, n).
 
         Args:
-            theta: Node states, shape (N+1, n) (the last is not used).
-            U: Controls, shape (N, n).
+            theta: Node states, shape (N+1, n).
+            V: Node controls, shape (N+1, n − m).
         """
-        return np.array(self._project_nodes(np.asarray(theta, float)[:-1].T, np.asarray(U, float).T)).T
+        return np.einsum("rkn,kr->kn", self._bases(theta), self._controls(V))
 
-    def costates(self, theta, penalty_state, U) -> Costates:
-        r"""The continuous costates and ∂𝓗/∂u of the paper's first stage (steps 2–3 of Section 4.1).
+    def _bases(self, theta) -> np.ndarray:
+        """Z(θ_k) at the N+1 nodes, shape (n − m, N+1, n)."""
+        Z = np.array(self._basis_nodes(np.asarray(theta, float).T))  # (r, n·(N+1))
+        return Z.reshape(self.redundancy, self.N + 1, self.n)
+
+    def null_coordinates(self, theta, U) -> np.ndarray:
+        """The inverse of :meth:`joint_controls`: v_k = Z(θ_k) u_k, shape (N+1, n − m).
+
+        Joint-space controls (N+1, n) or, from the piecewise-constant form of earlier redres
+        versions, (N, n) (the last node repeats the last interval's value).
+        """
+        U = np.asarray(U, float)
+        if U.shape == (self.N, self.n):
+            U = np.vstack([U, U[-1]])
+        return np.einsum("rkn,kn->kr", self._bases(theta), U)
+
+    def costates(self, theta, penalty_state, V) -> Costates:
+        r"""The continuous costates and ∂𝓗/∂v of the paper's first stage (steps 2–3 of Section 4.1).
 
         ψ(t_f), ψ_{n+1}(t_f) come from the boundary conditions (∂D/∂θ_f, eqs. 26 and 29, or
         Table 1's natural ψ(t_f) = 0); eq. (19) is integrated backward over each interval with
-        RK4 along the stored states; ψ_{n+1} is constant (eq. 20).
+        RK4 along the stored states; ψ_{n+1} is constant (eq. 20). ∂𝓗/∂v_k = Z(θ_k) ∂𝓗/∂u at the
+        nodes; T_c = Σ_k h w_k ‖∂𝓗/∂v_k‖² (eq. 31 by the trapezoid rule, w = ½ at the ends).
 
         Args:
             theta: States θ(t_k), shape (N+1, n), from :meth:`rollout`.
             penalty_state: θ_{n+1}(t_k), shape (N+1,).
-            U: Controls, shape (N, n) (projected per interval as in ``step``).
+            V: Node controls, shape (N+1, n − m).
         """
-        ub = self.null_controls(theta, U).T
+        V = self._controls(V)
         psiN, psie, _ = self._terminal_gradient(theta[-1], penalty_state[-1], theta[0])
         psie = float(psie)
-        psi = self._costate_sweep(psiN, theta[:0:-1].T, psie, ub[:, ::-1], self.t[:0:-1][None, :])
+        psi = self._costate_sweep(psiN, theta[:0:-1].T, psie, V[-2::-1].T, V[:0:-1].T, self.t[:0:-1][None, :])
         psi = np.vstack([np.array(psi).T[::-1], np.array(psiN).T])
-        dHdu = np.array(self._dHdu_nodes(theta[:-1].T, ub, psi[:-1].T, psie, self.t[:-1][None, :])).T
-        return Costates(psi, psie, dHdu, float(self.h * np.sum(dHdu**2)))
+        U = self.joint_controls(theta, V)
+        dHdu = np.array(self._dHdu_nodes(theta.T, U.T, psi.T, psie, self.t[None, :])).T
+        dHdv = np.einsum("rkn,kn->kr", self._bases(theta), dHdu)
+        return Costates(psi, psie, dHdv, float(self.h * np.sum(self.node_weights[:, None] * dHdv**2)))
 
-    def violations(self, theta, U) -> dict[str, float]:
+    @property
+    def node_weights(self) -> np.ndarray:
+        """Trapezoid weights of the N+1 nodes (½ at both ends, 1 inside), shape (N+1,)."""
+        w = np.ones(self.N + 1)
+        w[[0, -1]] = 0.5
+        return w
+
+    def violations(self, theta, V) -> dict[str, float]:
         """Largest violation of each constraint group on a fine grid.
 
-        Each interval is re-integrated from its node ``theta[k]`` with ``U[k]`` and sampled at
-        ``SAMPLES_PER_INTERVAL`` instants, plus the final node.
+        Each interval is re-integrated from its node ``theta[k]`` with its held control and
+        sampled at ``SAMPLES_PER_INTERVAL`` instants, plus the final node.
 
         Returns:
             ``{"joint_limits": ..., "velocity_limits": ..., <obstacle name>: ...}`` [rad, rad/s,
             or the distance measure's units]; 0 means satisfied.
         """
-        r, ex = self._samples(np.asarray(theta)[:-1].T, np.asarray(U, float).T, self.t[:-1][None, :])
+        V = self._controls(V)
+        r, ex = self._samples(np.asarray(theta)[:-1].T, V[:-1].T, V[1:].T, self.t[:-1][None, :])
         r = np.hstack([np.array(r), np.array(self.state_constraints(theta[-1]))])
         ex = np.array(ex)
         out: dict[str, float] = {}
@@ -443,7 +520,10 @@ def _state_constraints(pb: Problem, th: ca.SX) -> ca.SX:
     parts = []
     if pb.joint_limits is not None:
         lo, hi = pb.joint_limits
-        parts += [th - hi, lo - th]
+        # A side without a limit (±inf) is the constant -1, always satisfied: no inf in r, and
+        # the rows keep the order of Problem.state_constraint_names (upper 1..n, lower 1..n).
+        parts += [th[i] - hi[i] if np.isfinite(hi[i]) else ca.SX(-1.0) for i in range(pb.n)]
+        parts += [lo[i] - th[i] if np.isfinite(lo[i]) else ca.SX(-1.0) for i in range(pb.n)]
     parts += [ob.constraint(pb.robot, th) for ob in pb.obstacles]
     return ca.vertcat(*parts) if parts else ca.SX(0, 1)
 

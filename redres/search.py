@@ -13,6 +13,7 @@ from __future__ import annotations
 import concurrent.futures as cf
 import json
 import os
+import sys
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -22,10 +23,11 @@ import numpy as np
 from . import _checks
 from ._checkpoint import Checkpoint, Evaluation
 from ._runner import SEARCH_MAX_ITER, Runner
+from ._solver_call import sigint_guard
 from .exceptions import InvalidOptionError, MissingDependencyError, PoseError, SearchError
 from .kinematics import function_hash
 from .manifold import SelfMotionManifold
-from .problem import Problem
+from .problem import Problem, _duration
 from .solution import Solution
 
 __all__ = ["METHODS", "Evaluation", "SearchResult", "search_initial_pose"]
@@ -36,6 +38,9 @@ SOLVERS = ("direct", "indirect")
 DEFAULT_GRID = 72
 #: Default number of stage-1 solves of EP and CMA-ES.
 DEFAULT_BUDGET = 48
+#: Most stage-1 solves a search may ask for (grid: branches × budget^(n − m)); a larger search
+#: is refused before any work, with the count and a time estimate in the message.
+MAX_EVALUATIONS = 100_000
 
 
 @dataclass
@@ -98,7 +103,7 @@ def search_initial_pose(
     solver: str = "direct",
     executor: cf.Executor | None = None,
     checkpoint: str | os.PathLike | None = None,
-    progress: bool = True,
+    progress: bool | None = None,
     refine: bool = True,
     manifold: SelfMotionManifold | None = None,
     batch_size: int = 8,
@@ -112,14 +117,16 @@ def search_initial_pose(
         method: ``"grid"`` (the paper's conventional search), ``"ep"`` (evolutionary
             programming, Fogel style) or ``"cma"`` (CMA-ES, needs the ``cma`` package and n − m >= 2).
         budget: Grid: points per branch, default 72 (per dimension for n − m >= 2, default 6).
-            EP and CMA: number of stage-1 solves, default 48.
+            EP and CMA: number of stage-1 solves, default 48. A search of more than
+            :data:`MAX_EVALUATIONS` solves (grid: branches × budget^(n − m)) is refused.
         seed: Random seed (EP, CMA); the search is deterministic for a given seed.
         solver: ``"direct"`` (IPOPT) or ``"indirect"`` (L-BFGS on the discrete adjoint).
         executor: A ``concurrent.futures.Executor`` (``ProcessPoolExecutor``, dask's
             ``Client.get_executor()``) to run the solves; None runs them here.
         checkpoint: A JSON-lines file; finished evaluations are appended as they finish and
             reused on a rerun.
-        progress: Show a progress bar (tqdm, when installed).
+        progress: Show a progress bar (tqdm, when installed): True always, False never, None
+            (or ``"auto"``, the default) only when standard error is a terminal.
         refine: Polish the best pose: ``solve_direct(free_initial_pose=True)`` (direct) or
             projected costate-gradient steps along Γ (indirect).
         manifold: The manifold to search; default ``SelfMotionManifold(problem)``.
@@ -131,13 +138,24 @@ def search_initial_pose(
             paper's example and most hit IPOPT's iteration limit.
 
     Returns:
-        A :class:`SearchResult`. Interrupted (Ctrl-C), it returns the best so far with
-        ``complete=False``; every finished evaluation is already in the checkpoint.
+        A :class:`SearchResult`. Interrupted (Ctrl-C), it returns promptly the best so far,
+        unrefined, with ``complete=False``: the solve that was running is dropped (never
+        recorded), every finished evaluation is already in the checkpoint, and a rerun with the
+        checkpoint solves exactly the evaluations that did not finish. In the main thread only
+        the first Ctrl-C counts; more while the search wraps up are ignored.
+
+    Raises:
+        KeyboardInterrupt: Interrupted before any evaluation finished (nothing to return).
     """
     _checks.choice("method", method, METHODS, InvalidOptionError)
     _checks.choice("solver", solver, SOLVERS, InvalidOptionError)
+    if not isinstance(problem, Problem):
+        raise InvalidOptionError(f"problem must be a redres Problem, got {type(problem).__name__}")
     if budget is not None:
         budget = _checks.integer("budget", budget, 2, InvalidOptionError)
+        _check_evaluations(problem, method, budget, 1)  # before any work (the manifold's branches >= 1)
+    if progress not in (True, False, None, "auto"):
+        raise InvalidOptionError(f"progress must be True, False, None or 'auto', got {progress!r}")
     batch_size = _checks.integer("batch_size", batch_size, 1, InvalidOptionError)
     if executor is not None and not isinstance(executor, cf.Executor):
         raise InvalidOptionError(
@@ -155,36 +173,64 @@ def search_initial_pose(
             raise MissingDependencyError("method='cma'", "cma", "search") from e
     if budget is None:
         budget = DEFAULT_BUDGET if method != "grid" else (DEFAULT_GRID if manifold.dim == 1 else 6)
+    total = _check_evaluations(problem, method, budget, len(manifold.branches), manifold.dim)
     store = Checkpoint(checkpoint, search_fingerprint(problem, solver, manifold))
-    total = len(manifold.branches) * budget**manifold.dim if method == "grid" else budget
     bar = _progress_bar(total, progress, f"stage 2 ({method})")
     if skip_infeasible is None:
         skip_infeasible = problem.has_state_penalty
     runner = Runner(problem, manifold, solver, executor, store, bar, callback, bool(skip_infeasible))
     complete = True
-    try:
-        if method == "grid":
-            cands = manifold.grid(budget)
-            for k in range(0, len(cands), batch_size):
-                runner.run(cands[k : k + batch_size])
-        elif method == "ep":
-            _ep(runner, manifold, budget, np.random.default_rng(seed))
-        else:
-            _cma(runner, manifold, budget, seed)
-    except KeyboardInterrupt:
-        complete = False
-        warnings.warn(
-            f"stage-2 search interrupted after {len(runner.evaluations)} evaluations; "
-            "returning the best so far",
-            stacklevel=2,
-        )
-    finally:
-        if bar is not None:
-            bar.close()
-    return _result(problem, runner, manifold, method, solver, complete, refine)
+    with sigint_guard(first_only=True):  # a repeated Ctrl-C waits for the interrupted search to wrap up
+        try:
+            if method == "grid":
+                cands = manifold.grid(budget)
+                for k in range(0, len(cands), batch_size):
+                    runner.run(cands[k : k + batch_size])
+            elif method == "ep":
+                _ep(runner, manifold, budget, np.random.default_rng(seed))
+            else:
+                _cma(runner, manifold, budget, seed)
+        except KeyboardInterrupt:
+            complete = False
+            warnings.warn(
+                f"stage-2 search interrupted after {len(runner.evaluations)} evaluations; "
+                "returning the best so far (unrefined)",
+                stacklevel=2,
+            )
+        finally:
+            if bar is not None:
+                bar.close()
+        return _result(problem, runner, manifold, method, solver, complete, refine)
+
+
+def _check_evaluations(
+    problem: Problem, method: str, budget: int, branches: int, dim: int | None = None
+) -> int:
+    """The number of stage-1 solves of a search, or InvalidOptionError above MAX_EVALUATIONS."""
+    d = problem.n - problem.m if dim is None else dim
+    total = branches * budget**d if method == "grid" else budget
+    if total <= MAX_EVALUATIONS:
+        return total
+    each = problem.resource_estimate()["solve_time"]
+    what = f"{branches} branch(es) × {budget}^{d} = {total:,}" if method == "grid" else f"{total:,}"
+    if method == "grid":
+        b = int((MAX_EVALUATIONS / branches) ** (1 / d)) + 1
+        while branches * b**d > MAX_EVALUATIONS:
+            b -= 1
+        fix = f"use budget <= {b} for n − m = {d}, or method='ep'/'cma' with a budget of solves"
+    else:
+        fix = f"use budget <= {MAX_EVALUATIONS:,}"
+    raise InvalidOptionError(
+        f"a {method} search with budget={budget} asks for {what} stage-1 solves (about "
+        f"{_duration(total * each)} at an estimated {each:.2g} s each), more than MAX_EVALUATIONS = "
+        f"{MAX_EVALUATIONS:,}; {fix}"
+    )
 
 
 def _progress_bar(total, progress, desc):
+    if progress is None or progress == "auto":
+        isatty = getattr(sys.stderr, "isatty", None)
+        progress = bool(isatty and isatty())
     if not progress:
         return None
     try:
@@ -303,6 +349,8 @@ def _result(problem, runner, manifold, method, solver, complete, refine) -> Sear
     from .direct import solve_direct
 
     done = [e for e in runner.evaluations if np.isfinite(e.cost)]
+    if not done and not complete:
+        raise KeyboardInterrupt  # interrupted before anything finished: nothing to return
     if not done:
         raise SearchError(
             f"stage 2 found no initial pose it could solve from ({len(runner.evaluations)} evaluations: "
@@ -312,7 +360,7 @@ def _result(problem, runner, manifold, method, solver, complete, refine) -> Sear
     theta0 = np.asarray(best_e.theta0)
     guess = Solution.from_controls(
         problem,
-        np.asarray(best_e.u),
+        np.asarray(best_e.v),
         theta0=theta0,
         converged=best_e.success,
         status=best_e.status,
@@ -322,11 +370,17 @@ def _result(problem, runner, manifold, method, solver, complete, refine) -> Sear
         solve_time=best_e.solve_time,
     )
     best = guess
-    if refine:
-        if solver == "direct":
-            ref = solve_direct(problem, theta0=theta0, free_initial_pose=True, initial_guess=guess)
-        else:
-            ref = _refine_indirect(problem, manifold, guess)
+    if refine and complete:  # no refinement after an interrupt: return promptly
+        try:
+            if solver == "direct":
+                ref = solve_direct(problem, theta0=theta0, free_initial_pose=True, initial_guess=guess)
+            else:
+                ref = _refine_indirect(problem, manifold, guess)
+        except KeyboardInterrupt:
+            complete, ref = False, guess
+            warnings.warn(
+                "stage-2 refinement interrupted; returning the best evaluation unrefined", stacklevel=3
+            )
         if ref.success and ref.cost <= guess.cost:
             best = ref
     alpha, branch = manifold.coordinates(best.theta[0])

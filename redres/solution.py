@@ -5,6 +5,8 @@ from __future__ import annotations
 import json
 import os
 import warnings
+import zipfile
+import zlib
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -13,7 +15,13 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ._io import atomic_write, jsonable
-from .exceptions import FileFormatError, InvalidOptionError, SingularityError, SingularityWarning
+from .exceptions import (
+    FileFormatError,
+    InvalidOptionError,
+    InvalidProblemError,
+    SingularityError,
+    SingularityWarning,
+)
 
 if TYPE_CHECKING:
     from .problem import Problem
@@ -21,7 +29,7 @@ if TYPE_CHECKING:
 __all__ = ["STATUSES", "Solution", "ipopt_status"]
 
 FILE_KIND = "redres.Solution"
-FILE_VERSION = 1
+FILE_VERSION = 2  # 2: first-order-hold node controls v (redres 0.2)
 
 #: The status words of every solver, with what they mean. The solver's own word (IPOPT's
 #: ``return_status``, ...) is kept beside it in :attr:`Solution.solver_status`.
@@ -68,7 +76,9 @@ class Solution:
         t: Grid times [s], shape (N+1,).
         theta: Joint angles θ(t_k) [rad], shape (N+1, n).
         penalty_state: The penalty state θ_{n+1}(t_k), shape (N+1,) (alias ``theta_e``).
-        u: Piecewise-constant controls ū_k, shape (N, n), each in the null space of J(θ_k).
+        u: The joint-space controls at the nodes, u_k = Z(θ_k)ᵀv_k [rad/s], shape (N+1, n), each
+            in the null space of J(θ_k); between nodes the motion uses the first-order hold of v.
+        v: The node controls in null-space coordinates (what the solvers optimize), (N+1, n − m).
         cost: Q* of eq. (14), evaluated by the model for this motion (whatever the solver
             minimized, so that costs of different solvers compare).
         cost_terms: The parts of Q*: ``velocity`` (∫½gᵀWg), ``pose`` (k_h∫p),
@@ -93,6 +103,7 @@ class Solution:
     theta: np.ndarray
     penalty_state: np.ndarray
     u: np.ndarray
+    v: np.ndarray
     cost: float
     cost_terms: dict[str, float]
     converged: bool
@@ -110,26 +121,26 @@ class Solution:
     problem: Problem | None = field(default=None, repr=False)
 
     @classmethod
-    def from_controls(cls, problem: Problem, u, theta0=None, **info) -> Solution:
+    def from_controls(cls, problem: Problem, v, theta0=None, **info) -> Solution:
         """Integrate the controls from θ(t₀) with the problem's model and fill in the cost.
 
         Args:
             problem: The problem.
-            u: Controls, shape (N, n).
+            v: Node controls in null-space coordinates, shape (N+1, n − m).
             theta0: Initial pose [rad], shape (n,); default ``problem.theta0``.
             **info: The other fields (``converged``, ``status``, ``message``, ``solver``, ...).
         """
         th0 = problem.start_pose() if theta0 is None else np.asarray(theta0, float)
-        u = np.array(u, dtype=float).reshape(problem.N, problem.n)
         model = problem.model
-        Q, terms, traj = model.cost(th0, u)
-        _check_singular(problem, traj.theta, Q)
-        u = model.null_controls(traj.theta, u)  # ū_k, what the motion used
+        v = np.array(v, dtype=float).reshape(problem.N + 1, model.redundancy)
+        Q, terms, traj = model.cost(th0, v)
+        _check_singular(problem, traj.theta, Q, v)
         return cls(
             t=problem.t,
             theta=traj.theta,
             penalty_state=traj.penalty_state,
-            u=u,
+            u=model.joint_controls(traj.theta, v),
+            v=v,
             cost=Q,
             cost_terms=terms,
             problem=problem,
@@ -154,10 +165,9 @@ class Solution:
 
     @property
     def theta_dot(self) -> np.ndarray:
-        """Joint rates g(θ_k, u_k, t_k) [rad/s] at the nodes, shape (N+1, n) (the last uses u_{N-1})."""
+        """Joint rates g(θ_k, u_k, t_k) [rad/s] at the nodes, shape (N+1, n)."""
         model = self._model()
-        uu = np.vstack([self.u, self.u[-1]])
-        return np.array(model.joint_rate.map(self.t.size)(self.theta.T, uu.T, self.t[None, :])).T
+        return np.array(model.joint_rate.map(self.t.size)(self.theta.T, self.u.T, self.t[None, :])).T
 
     @property
     def periodicity_error(self) -> float:
@@ -173,7 +183,7 @@ class Solution:
 
     @cached_property
     def _violations(self) -> dict[str, float]:
-        return self._model().violations(self.theta, self.u)
+        return self._model().violations(self.theta, self.v)
 
     def violations(self) -> dict[str, float]:
         """Largest violation of each constraint group, measured on a fine time grid.
@@ -255,8 +265,9 @@ class Solution:
             "history_keys": sorted(self.history),
             "extras": jsonable(self.extras),
             "problem": None if self.problem is None else self.problem.describe(),
+            "problem_fingerprint": None if self.problem is None else self.problem.fingerprint(),
         }
-        arrays = {"t": self.t, "theta": self.theta, "theta_e": self.penalty_state, "u": self.u}
+        arrays = {"t": self.t, "theta": self.theta, "theta_e": self.penalty_state, "u": self.u, "v": self.v}
         if self.psi is not None:
             arrays["psi"] = self.psi
         arrays |= {f"history.{k}": np.asarray(v) for k, v in self.history.items()}
@@ -269,34 +280,26 @@ class Solution:
 
         Args:
             path: The ``.npz`` file.
-            problem: The problem it solves, to attach (needed for violations and plots).
+            problem: The problem it solves, to attach (needed for violations and plots). A file
+                saved with a problem loads only with a problem of the same
+                :meth:`~redres.Problem.fingerprint` (θ(t₀) aside); a file saved without one
+                loads with any problem whose grid and array shapes it fits.
 
         Raises:
-            FileFormatError: The file is not a redres Solution of a version this code reads,
-                or its arrays do not fit ``problem``.
+            FileFormatError: The file is not a redres Solution of a version this code reads
+                (truncated, not a zip, bad metadata, missing arrays), or it does not fit
+                ``problem`` (the message names what differs, file value first).
         """
-        try:
-            with np.load(path, allow_pickle=False) as z:
-                data = {k: z[k] for k in z.files}
-            meta = json.loads(str(data.pop("meta")))
-        except (OSError, ValueError, KeyError) as e:
-            raise FileFormatError(f"{path}: not a redres Solution file ({e})") from e
-        if not isinstance(meta, dict) or meta.get("kind") != FILE_KIND:
-            raise FileFormatError(f"{path}: not a redres Solution file (kind {meta.get('kind')!r})")
-        if meta.get("version") != FILE_VERSION:
-            raise FileFormatError(
-                f"{path}: Solution file version {meta.get('version')!r}; this redres reads {FILE_VERSION}"
-            )
-        if problem is not None and data["theta"].shape != (problem.N + 1, problem.n):
-            raise FileFormatError(
-                f"{path}: theta has shape {data['theta'].shape}, problem needs {(problem.N + 1, problem.n)}"
-            )
+        data, meta = _read_file(path)
+        if problem is not None:
+            _check_file_problem(path, data, meta, problem)
         history = {k: data.pop(f"history.{k}") for k in meta["history_keys"]}
         return cls(
             t=data["t"],
             theta=data["theta"],
             penalty_state=data["theta_e"],
             u=data["u"],
+            v=data["v"],
             psi=data.get("psi"),
             cost=meta["cost"],
             cost_terms=meta["cost_terms"],
@@ -316,14 +319,15 @@ class Solution:
 
 
 def guess_controls(guess, problem: Problem) -> np.ndarray:
-    """The controls (N, n) of an ``initial_guess``: a Solution on the problem's grid or an array.
+    """The node controls V (N+1, n − m) of an ``initial_guess``: a Solution on the problem's grid
+    or an array.
 
     Raises:
         InvalidOptionError: Not a Solution or array of the problem's control shape, or not finite.
     """
-    shape = (problem.N, problem.n)
+    shape = (problem.N + 1, problem.n - problem.m)
     if isinstance(guess, Solution):
-        U = np.asarray(guess.u, float)
+        U = np.asarray(guess.v, float)
     else:
         try:
             U = np.array(guess, dtype=float)
@@ -338,11 +342,26 @@ def guess_controls(guess, problem: Problem) -> np.ndarray:
     return U
 
 
-def _check_singular(problem: Problem, theta: np.ndarray, Q: float) -> None:
-    """Raise on a non-finite motion, warn near a singularity; both name the first time."""
+def _check_singular(problem: Problem, theta: np.ndarray, Q: float, v=None) -> None:
+    """Raise on a non-finite motion, warn near a singularity; both name the first time.
+
+    A non-finite motion or cost is reported as what caused it: non-finite controls
+    (InvalidOptionError), a task velocity ẋ(t) that is not finite at an integrator stage time or
+    a pose cost p(θ) that is not finite at a finite pose (InvalidProblemError), else a
+    singularity (SingularityError).
+    """
     t = problem.t
+    if v is not None and not np.all(np.isfinite(v)):
+        k = int(np.flatnonzero(~np.all(np.isfinite(np.reshape(v, (len(v), -1))), axis=1))[0])
+        raise InvalidOptionError(f"the controls are not finite (first at node {k}, t = {t[k]:.6g} s)")
     bad = np.flatnonzero(~np.all(np.isfinite(theta), axis=1))
     if bad.size or not np.isfinite(Q):
+        _check_nonfinite_cause(problem, theta, Q)
+        if not bad.size:
+            raise InvalidProblemError(
+                f"the cost Q* = {Q} is not finite although the motion is: a term of the cost overflows "
+                "between the nodes (check the pose cost and the penalty weights)"
+            )
         k = int(bad[0]) if bad.size else 0
         raise SingularityError(
             f"the motion is not finite from t = {t[k]:.6g} s on (Q* = {Q}): the task drives the arm "
@@ -360,3 +379,113 @@ def _check_singular(problem: Problem, theta: np.ndarray, Q: float) -> None:
             ),
             stacklevel=3,
         )
+
+
+def _check_nonfinite_cause(problem: Problem, theta: np.ndarray, Q: float) -> None:
+    """Raise InvalidProblemError if the task's velocity or the pose cost made a motion non-finite."""
+    # every integrator stage time t_k + j h / (2 substeps) is on this grid
+    ts = np.linspace(problem.t0, problem.tf, 2 * problem.N * problem.substeps + 1)
+    xdot = problem.task.velocity(ts)
+    bad = np.flatnonzero(~np.all(np.isfinite(xdot), axis=1))
+    if bad.size:
+        k = int(bad[0])
+        raise InvalidProblemError(
+            f"the task's velocity is not finite at t = {ts[k]:.6g} s (ẋ = {xdot[k].tolist()}): the task "
+            f"{problem.task!r} must be differentiable with a finite rate on [t0, tf]"
+        )
+    ok = np.flatnonzero(np.all(np.isfinite(theta), axis=1))
+    p = np.array(problem.pose_cost.map(ok.size)(theta[ok].T), dtype=float).ravel()
+    bad = np.flatnonzero(~np.isfinite(p))
+    if bad.size:
+        k = int(ok[bad[0]])
+        raise InvalidProblemError(
+            f"the pose cost p(θ) is not finite at t = {problem.t[k]:.6g} s: p = {p[bad[0]]} at the finite "
+            f"pose θ = {np.round(theta[k], 6).tolist()}; a pose cost must be finite wherever the arm goes"
+        )
+
+
+#: What :meth:`Solution.load` reads from a file: the arrays and the metadata fields.
+_FILE_ARRAYS = ("t", "theta", "theta_e", "u", "v")
+_FILE_FIELDS = (
+    "cost",
+    "cost_terms",
+    "success",
+    "status",
+    "message",
+    "solver",
+    "iterations",
+    "solve_time",
+    "build_time",
+    "psi_e",
+    "history_keys",
+    "extras",
+)
+
+
+def _read_file(path) -> tuple[dict[str, np.ndarray], dict]:
+    """The arrays and metadata of a Solution file, or FileFormatError (never a raw zip/JSON error)."""
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            data = {k: z[k] for k in z.files}
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile, zlib.error) as e:
+        raise FileFormatError(
+            f"{path}: not a readable redres Solution file, truncated or not an .npz ({type(e).__name__}: {e})"
+        ) from e
+    if "meta" not in data:
+        raise FileFormatError(f"{path}: not a redres Solution file (no metadata)")
+    try:
+        meta = json.loads(str(data.pop("meta")))
+    except ValueError as e:
+        raise FileFormatError(f"{path}: not a redres Solution file (its metadata is not JSON: {e})") from e
+    kind = meta.get("kind") if isinstance(meta, dict) else None
+    if kind != FILE_KIND:
+        raise FileFormatError(f"{path}: not a redres Solution file (kind {kind!r})")
+    if meta.get("version") != FILE_VERSION:
+        raise FileFormatError(
+            f"{path}: Solution file version {meta.get('version')!r}; this redres reads {FILE_VERSION}"
+        )
+    missing = [k for k in _FILE_FIELDS if k not in meta]
+    if missing:
+        raise FileFormatError(f"{path}: the Solution file has no {', '.join(missing)} in its metadata")
+    keys = meta["history_keys"]
+    if not isinstance(keys, list) or not all(isinstance(k, str) for k in keys):
+        raise FileFormatError(f"{path}: the Solution file's history_keys is not a list of names")
+    missing = [k for k in (*_FILE_ARRAYS, *(f"history.{k}" for k in keys)) if k not in data]
+    if missing:
+        raise FileFormatError(f"{path}: the Solution file has no array(s) {', '.join(missing)}")
+    return data, meta
+
+
+def _check_file_problem(path, data: dict[str, np.ndarray], meta: dict, problem: Problem) -> None:
+    """Refuse a file whose problem (compared by fingerprint, then key by key) or shapes do not fit."""
+    stored = meta.get("problem")
+    if stored is not None and meta.get("problem_fingerprint") != problem.fingerprint():
+        given = json.loads(json.dumps(problem.describe()))
+        if not isinstance(stored, dict):
+            raise FileFormatError(f"{path}: the Solution file's problem is not a problem description")
+        short = lambda v: "(none)" if v is _MISSING else (r if len(r := repr(v)) <= 40 else r[:37] + "...")
+        diffs = [
+            f"{k} {short(stored.get(k, _MISSING))} vs {short(given.get(k, _MISSING))}"
+            for k in sorted((set(stored) | set(given)) - {"theta0"})
+            if stored.get(k, _MISSING) != given.get(k, _MISSING)
+        ]
+        if diffs:
+            raise FileFormatError(
+                f"{path}: the file holds a solution of another problem (file vs given: {'; '.join(diffs)})"
+            )
+    N, n = problem.N, problem.n
+    for name, shape in (("t", (N + 1,)), ("theta", (N + 1, n)), ("theta_e", (N + 1,))):
+        if data[name].shape != shape:
+            raise FileFormatError(f"{path}: {name} has shape {data[name].shape}, the problem needs {shape}")
+    if not np.allclose(data["t"], problem.t, rtol=0, atol=1e-12 * max(1.0, abs(problem.tf))):
+        raise FileFormatError(
+            f"{path}: the file's grid [{data['t'][0]:g}, {data['t'][-1]:g}] is not the problem's "
+            f"[{problem.t0:g}, {problem.tf:g}] with N = {N}"
+        )
+    try:
+        guess_controls(data["v"], problem)
+    except InvalidOptionError as e:
+        raise FileFormatError(f"{path}: its controls v do not fit the problem ({e})") from e
+
+
+_MISSING = object()

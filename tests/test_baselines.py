@@ -22,7 +22,7 @@ def test_local_baselines_drift_while_the_global_optimum_is_periodic(paper_con, d
         > max(direct_con.violations().values())
     )
     # the first pseudoinverse cycle is exactly solve-free stage 1 with u = 0
-    q0 = paper_con.model.cost(paper_con.theta0, np.zeros((paper_con.N, 3)))[0]
+    q0 = paper_con.model.cost(paper_con.theta0, np.zeros((paper_con.N + 1, 1)))[0]
     assert pinv.cost[0] == pytest.approx(q0, rel=1e-12)
     assert pinv.theta.shape == (5 * paper_con.N + 1, 3)
 

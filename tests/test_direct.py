@@ -6,7 +6,7 @@ import pytest
 import redres as rr
 
 # Measured with redres 0.1.0 (IPOPT tol 1e-6, N = 100, RK4 1 substep); pinned to 4 digits.
-PAPER_COST = {"free": 2.1647, "constrained": 2.2873}
+PAPER_COST = {"free": 2.164701, "constrained": 2.285571}
 
 
 def _variant(p):
@@ -16,14 +16,15 @@ def _variant(p):
 def test_solve_direct_succeeds_with_the_pinned_cost(paper, direct):
     assert direct.success, direct.message
     assert (direct.status, direct.solver_status) == ("converged", "Solve_Succeeded")
-    assert direct.cost == pytest.approx(PAPER_COST[_variant(paper)], abs=5e-5)
+    assert direct.cost == pytest.approx(PAPER_COST[_variant(paper)], abs=5e-6)
     assert direct.periodicity_error < 1e-2
     assert direct.tracking_error < 1e-6
     assert direct.cost == pytest.approx(sum(direct.cost_terms.values()), rel=1e-12)
     assert direct.extras["objective"] == pytest.approx(direct.cost, rel=1e-6)  # same Q* as the NLP's
-    assert direct.theta.shape == (101, 3) and direct.u.shape == (100, 3) and direct.t.shape == (101,)
+    assert direct.theta.shape == (101, 3) and direct.u.shape == (101, 3) and direct.t.shape == (101,)
+    assert direct.v.shape == (101, 1)
     # the controls live in the null space of J at their nodes
-    J = np.stack([paper.robot.jacobian(th) for th in direct.theta[:-1]])
+    J = np.stack([paper.robot.jacobian(th) for th in direct.theta])
     assert np.abs(np.einsum("kmn,kn->km", J, direct.u)).max() < 1e-8
 
 
@@ -86,12 +87,11 @@ def test_build_direct_exposes_the_nlp(paper_con):
     assert names == [
         "shooting theta",
         "shooting penalty_state",
-        "control in null space",
         "state constraints",
         "velocity limits",
         "periodicity",
     ]
-    assert nlp.nlp["x"].numel() == 101 * 3 + 101 + 100 * 3
+    assert nlp.nlp["x"].numel() == 101 * 3 + 101 + 101 * 1  # θ, θ_{n+1}, v at every node
     assert rr.build_direct(paper_con, constraints="hard", periodic="exact") is nlp  # cached per model
 
 

@@ -7,29 +7,21 @@ import redres as rr
 from redres.indirect import default_gain
 
 
-def _null_controls(problem, U):
-    """U projected, per interval, on the null space of J at its start node (what the step uses)."""
-    theta, _, _ = problem.model.rollout(problem.theta0, U)
-    return problem.model.null_controls(theta, U)
-
-
 def _smooth_controls(problem, scale=3.0):
-    t = problem.t[:-1]
-    return _null_controls(
-        problem, scale * np.c_[np.sin(2 * np.pi * t), np.cos(2 * np.pi * t), np.sin(4 * np.pi * t)]
-    )
+    return scale * np.sin(2 * np.pi * problem.t)[:, None]
 
 
 def test_continuous_costate_gradient_approaches_the_discrete_one(paper):
-    """h·∂𝓗/∂u(t_k) from the backward-integrated eq. (19) → ∂Q*/∂u_k as h → 0 (first order)."""
+    """∂𝓗/∂v(t_k) from the backward-integrated eq. (19) → (∂Q*/∂v_k)/(h w_k) as h → 0."""
     errors = []
     for N in (100, 200):
         pb = paper.replace(N=N)
-        U = _smooth_controls(pb)
-        theta, theta_e, _ = pb.model.rollout(pb.theta0, U)
-        psi, psi_e, dHdu, _ = pb.model.costates(theta, theta_e, U)
-        _, dQdU, lam, *_ = pb.model.gradient(pb.theta0, U)
-        errors.append(np.abs(pb.h * dHdu - dQdU).max() / np.abs(dQdU).max())
+        V = _smooth_controls(pb)
+        theta, theta_e, _ = pb.model.rollout(pb.theta0, V)
+        psi, psi_e, dHdv, _ = pb.model.costates(theta, theta_e, V)
+        _, dQdV, lam, *_ = pb.model.gradient(pb.theta0, V)
+        discrete = dQdV / (pb.h * pb.model.node_weights[:, None])
+        errors.append(np.abs(dHdv - discrete).max() / np.abs(discrete).max())
         assert np.abs(psi - lam).max() / np.abs(lam).max() < 5e-3  # ψ(t_k) ≈ λ_k
         assert psi_e == pytest.approx(pb.k_f * theta_e[-1])  # eq. 29 with the penalty's D
     assert errors[1] < 0.6 * errors[0]
@@ -82,10 +74,12 @@ def test_armijo_descends_whatever_the_gain(paper_free, direct_free):
     assert sol.cost <= 1.01 * direct_free.cost
 
 
-def test_a_too_large_gain_is_reported_as_divergence_without_nan(paper_con):
+def test_a_too_large_gain_backs_off_without_nan(paper_con):
+    """The plain eq. (32) diverged with gain 1e-3 at iteration 1; the safeguard halves it instead."""
     sol = rr.solve_indirect(paper_con, "paper", gain=1e-3, max_iter=50)
-    assert not sol.success and sol.status == "diverged" and "gain" in sol.message
-    assert np.isfinite(sol.cost) and np.all(np.isfinite(sol.theta))
+    h = sol.history["cost"]
+    assert np.all(np.diff(h) <= 0) and sol.extras["rejected_steps"] > 0
+    assert np.isfinite(sol.cost) and np.all(np.isfinite(sol.theta)) and h[-1] < 0.01 * h[0]
 
 
 def test_max_iter_reached_is_not_success(paper_free):
@@ -133,7 +127,8 @@ def test_initial_pose_gradient_predicts_the_cost_change_along_the_manifold(paper
     [
         (dict(method="newton"), "unknown method 'newton'; choose one of: paper, armijo, lbfgs"),
         (dict(gain=-1.0), "gain must be > 0"),
-        (dict(gain=[1.0, 2.0]), r"shape \(3,\)"),
+        (dict(gain=[1.0, 2.0]), r"shape \(1,\)"),
+        (dict(costates="adjoint"), "unknown costates 'adjoint'; choose one of: discrete, continuous"),
         (dict(tol=np.nan), "tol must be finite"),
         (dict(max_iter=-1), "max_iter"),
         (dict(initial_guess=3), "initial_guess"),

@@ -128,7 +128,7 @@ def test_terminal_cost_is_eqs_25_and_28(paper_con, paper_free):
 
 def test_discrete_adjoint_gradient_equals_finite_differences(paper):
     rng = np.random.default_rng(3)
-    U = rng.normal(0, 1, (paper.N, 3))
+    U = rng.normal(0, 1, (paper.N + 1, 1))
     Q, dQdU, _lam, dQdth0, *_ = paper.model.gradient(paper.theta0, U)
     f = lambda v: paper.model.cost(paper.theta0, v.reshape(U.shape))[0]
     idx = rng.choice(U.size, 12, replace=False)

@@ -39,7 +39,7 @@ SETTINGS = settings(max_examples=12, deadline=None, suppress_health_check=[Healt
 def test_adjoint_gradient_matches_finite_differences(pb, seed):
     m = pb.model
     assume(float(np.min([m.manipulability(th) for th in [pb.theta0]])) > 1e-3)
-    U = np.random.default_rng(seed).normal(0, 0.5, (pb.N, pb.n))
+    U = np.random.default_rng(seed).normal(0, 0.5, (pb.N + 1, pb.n - pb.m))
     Q, dQdU, *_ = m.gradient(pb.theta0, U)
     assume(np.isfinite(Q))
     fd = fd_jacobian(lambda v: m.cost(pb.theta0, v.reshape(U.shape))[0], U.ravel(), eps=1e-6).reshape(U.shape)

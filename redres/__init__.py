@@ -2,11 +2,13 @@
 
 from . import examples
 from .compare import Comparison, compare
+from .convergence import ConvergenceStudy, convergence_study
 from .direct import DirectNLP, build_direct, solve_direct
 from .exceptions import (
     FileFormatError,
     InvalidOptionError,
     InvalidProblemError,
+    JointLimitWarning,
     MissingDependencyError,
     PoseError,
     RedresError,
@@ -15,6 +17,7 @@ from .exceptions import (
     SingularityWarning,
     UnknownPointError,
 )
+from .ik import IKCandidate, IKResult, inverse_kinematics, start_pose
 from .indirect import initial_pose_gradient, solve_indirect
 from .kinematics import TaskKinematics, task_kinematics
 from .manifold import SelfMotionManifold
@@ -26,6 +29,8 @@ from .robots import PlanarArm, Robot, SerialChain
 from .search import Evaluation, SearchResult, search_initial_pose
 from .solution import STATUSES, Solution
 from .tasks import Circle, PoseTask, Task
+from .trajectory import SampledTrajectory, TrajectoryCheck
+from .verdict import Tolerances, Verdict, solve_feasible
 
 __version__ = "0.2.0"
 
@@ -34,14 +39,18 @@ __all__ = [
     "Circle",
     "CircleObstacle",
     "Comparison",
+    "ConvergenceStudy",
     "Cost",
     "Costates",
     "DirectNLP",
     "Evaluation",
     "FileFormatError",
     "Gradient",
+    "IKCandidate",
+    "IKResult",
     "InvalidOptionError",
     "InvalidProblemError",
+    "JointLimitWarning",
     "MissingDependencyError",
     "Model",
     "Obstacle",
@@ -52,6 +61,7 @@ __all__ = [
     "Problem",
     "RedresError",
     "Robot",
+    "SampledTrajectory",
     "SearchError",
     "SearchResult",
     "SegmentObstacle",
@@ -63,16 +73,23 @@ __all__ = [
     "SphereObstacle",
     "Task",
     "TaskKinematics",
+    "Tolerances",
     "Trajectory",
+    "TrajectoryCheck",
     "UnknownPointError",
+    "Verdict",
     "__version__",
     "build_direct",
     "compare",
+    "convergence_study",
     "examples",
     "initial_pose_gradient",
+    "inverse_kinematics",
     "inverse_manipulability",
     "search_initial_pose",
     "solve_direct",
+    "solve_feasible",
     "solve_indirect",
+    "start_pose",
     "task_kinematics",
 ]

@@ -41,7 +41,8 @@ class Evaluation:
         branch: The manifold branch (elbow sign or component index).
         theta0: The initial pose [rad], shape (n,).
         cost: Q*_min(α) (inf where the solve failed or no pose has this α).
-        success: Whether the stage-1 solve succeeded (converged, and feasible where checked).
+        success: Whether the stage-1 solver converged (the search's best Solution carries the
+            verdict on its motion).
         status: The stage-1 status (:data:`redres.solution.STATUSES`), or ``unreachable``,
             ``infeasible start``, ``error: ...``.
         feasible: Whether θ(t₀) itself is within the joint limits and clear of obstacles.

@@ -15,8 +15,11 @@ def frozen(a: np.ndarray) -> np.ndarray:
     return a
 
 
-def vector(name: str, value, size: int | None = None) -> np.ndarray:
-    """A finite float vector of the given size, read-only."""
+def vector(name: str, value, size: int | None = None, *, infinite: bool = False) -> np.ndarray:
+    """A finite float vector of the given size, read-only.
+
+    With ``infinite`` the entries may also be -inf or +inf (never NaN).
+    """
     try:
         a = np.array(value, dtype=float).reshape(-1) if np.ndim(value) <= 1 else None
     except (TypeError, ValueError) as e:
@@ -25,8 +28,9 @@ def vector(name: str, value, size: int | None = None) -> np.ndarray:
         raise InvalidProblemError(f"{name} must be a vector, got shape {np.shape(value)}")
     if size is not None and a.size != size:
         raise InvalidProblemError(f"{name} must have length {size}, got {a.size}")
-    if not np.all(np.isfinite(a)):
-        raise InvalidProblemError(f"{name} must be finite, got {a.tolist()}")
+    if np.any(np.isnan(a)) if infinite else not np.all(np.isfinite(a)):
+        what = "numbers or ±inf (not NaN)" if infinite else "finite"
+        raise InvalidProblemError(f"{name} must be {what}, got {a.tolist()}")
     return frozen(a)
 
 
@@ -58,12 +62,27 @@ def scalar(name: str, value, *, minimum: float | None = None, strict: bool = Fal
 
 
 def bounds(name: str, value, size: int) -> tuple[np.ndarray, np.ndarray] | None:
-    """A ``(lower, upper)`` pair of vectors with lower <= upper, or None."""
+    """A ``(lower, upper)`` pair of vectors with lower <= upper, or None.
+
+    Each side is a scalar (repeated ``size`` times) or a vector of length ``size``. An entry
+    may be infinite: -inf below and +inf above mean "no limit on that side" (a continuous
+    joint has both). NaN, a lower limit of +inf and an upper limit of -inf are refused.
+    """
     if value is None:
         return None
     if not isinstance(value, Sequence | np.ndarray) or len(value) != 2:
         raise InvalidProblemError(f"{name} must be a (lower, upper) pair, got {value!r}")
-    lo, hi = broadcast(f"{name} lower", value[0], size), broadcast(f"{name} upper", value[1], size)
+    lo, hi = (
+        vector(f"{name} {side}", np.full(size, v, dtype=float) if np.ndim(v) == 0 else v, size, infinite=True)
+        for side, v in zip(("lower", "upper"), value, strict=True)
+    )
+    for side, a, wrong in (("lower", lo, np.inf), ("upper", hi, -np.inf)):
+        bad = np.flatnonzero(a == wrong)
+        if bad.size:
+            raise InvalidProblemError(
+                f"{name}: {side} limit {wrong} for joint {int(bad[0]) + 1} leaves no room; "
+                "use -inf (lower) or +inf (upper) for no limit on that side"
+            )
     bad = np.flatnonzero(lo > hi)
     if bad.size:
         i = int(bad[0])

@@ -20,6 +20,7 @@ from concurrent.futures import BrokenExecutor
 import numpy as np
 
 from ._checkpoint import Evaluation, evaluation_key
+from ._solver_call import raise_interrupts
 from .exceptions import PoseError
 from .problem import Problem
 
@@ -52,22 +53,26 @@ def solve_one(problem: Problem, fingerprint: str | None, theta0, solver: str, gu
     if fingerprint is not None:
         problem = _WORKER_PROBLEMS.setdefault(fingerprint, problem)
     guess = None if guess_v is None else np.asarray(guess_v, float)
-    if solver == "direct":
-        sol = solve_direct(
-            problem, theta0=theta0, initial_guess=guess, ipopt_options={"max_iter": SEARCH_MAX_ITER["direct"]}
-        )
-    else:
-        sol = solve_indirect(
-            problem, "lbfgs", theta0=theta0, initial_guess=guess, max_iter=SEARCH_MAX_ITER["indirect"]
-        )
-    return {
-        "cost": float(sol.cost) if np.isfinite(sol.cost) else float("inf"),
-        "success": bool(sol.success),
-        "status": sol.status,
-        "iterations": int(sol.iterations),
-        "solve_time": float(sol.solve_time),
-        "v": sol.v.tolist(),
-    }
+    with raise_interrupts():  # a Ctrl-C inside a CasADi call can surface as a SystemError
+        if solver == "direct":
+            sol = solve_direct(
+                problem,
+                theta0=theta0,
+                initial_guess=guess,
+                ipopt_options={"max_iter": SEARCH_MAX_ITER["direct"]},
+            )
+        else:
+            sol = solve_indirect(
+                problem, "lbfgs", theta0=theta0, initial_guess=guess, max_iter=SEARCH_MAX_ITER["indirect"]
+            )
+        return {
+            "cost": float(sol.cost) if np.isfinite(sol.cost) else float("inf"),
+            "success": bool(sol.converged),  # the stage-1 solver's convergence; the best gets a verdict
+            "status": sol.status,
+            "iterations": int(sol.iterations),
+            "solve_time": float(sol.solve_time),
+            "v": sol.v.tolist(),
+        }
 
 
 class Runner:

@@ -21,7 +21,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument(
         "--quick", action="store_true", help="a smaller run (N = 50, small searches) for a smoke test"
     )
-    p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars (else: on a terminal)")
     b = sub.add_parser("bench", help="benchmark the solvers; prints a table and writes JSON")
     b.add_argument("--out", type=Path, default=Path("redres-bench.json"), help="JSON file to write")
     b.add_argument("--quick", action="store_true", help="a smaller run for a smoke test")
@@ -30,7 +30,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.command == "paper":
         from .paper import run_paper
 
-        run_paper(args.out, quick=args.quick, progress=not args.no_progress)
+        run_paper(args.out, quick=args.quick, progress=False if args.no_progress else None)
     else:
         from .bench import run_bench
 

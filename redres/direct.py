@@ -20,11 +20,12 @@ from typing import Literal
 import casadi as ca
 import numpy as np
 
-from . import _checks
+from . import _cache, _checks
 from ._solver_call import call_nlpsol
 from .exceptions import InvalidOptionError
 from .problem import Problem
 from .solution import Solution, guess_controls, ipopt_status
+from .verdict import Tolerances
 
 __all__ = ["DirectNLP", "build_direct", "solve_direct"]
 
@@ -138,7 +139,11 @@ def build_direct(
     )
 
 
-def _build(problem: Problem, constraints, periodic, free_initial_pose, opts, expand) -> DirectNLP:
+def _build(
+    problem: Problem, constraints, periodic, free_initial_pose, opts, expand, compiled: bool | None = None
+) -> DirectNLP:
+    """The NLP; its derivatives from the compiled interval kernels of :mod:`redres._cache` when
+    ``compiled`` (None: ``$REDRES_COMPILED``, default use a cached entry if there is one) allows."""
     t_start = time.perf_counter()
     model, pb = problem.model, problem
     n, N = pb.n, pb.N
@@ -176,13 +181,21 @@ def _build(problem: Problem, constraints, periodic, free_initial_pose, opts, exp
     lbg = np.concatenate([np.full(e.numel(), lo) for _, e, lo, _ in groups])
     ubg = np.concatenate([np.full(e.numel(), hi) for _, e, _, hi in groups])
     nlp = {"x": w, "f": f, "g": g}
+    nlp_opts = {"expand": expand, "print_time": False, "show_eval_warnings": False, "ipopt": opts}
+    kernels = None
+    if constraints == "penalty" and not expand:  # the kernels integrate the penalized cost
+        kernels = _cache.kernels_for(problem, compiled)
+    elif _cache.resolve_mode(compiled):
+        _cache._note("penalty-only", "redres: compiled kernels exist for constraints='penalty', expand=False")
+    if kernels is not None:  # the same f and g, and their derivatives, by the compiled kernels
+        f_rest = Dterms[1] + (Dterms[0] if periodic == "penalty" else 0)
+        rest = [e for _, e, _, _ in groups[2:]]
+        f_k, g_k, derivatives = _cache.kernel_nlp(problem, kernels, TH, TE, V, f_rest, rest)
+        nlp = {"x": w, "f": f_k, "g": g_k}
+        nlp_opts |= derivatives
     try:
-        solver = ca.nlpsol(
-            "redres_direct",
-            "ipopt",
-            nlp,
-            {"expand": expand, "print_time": False, "show_eval_warnings": False, "ipopt": opts},
-        )
+        solver_name = "redres_direct" if kernels is None else "redres_direct_kernels"
+        solver = ca.nlpsol(solver_name, "ipopt", nlp, nlp_opts)
     except RuntimeError as e:  # IPOPT refused an option (unknown name, wrong type or value)
         raise InvalidOptionError(_refused_ipopt_option(opts, e)) from e
     return DirectNLP(
@@ -210,6 +223,7 @@ def solve_direct(
     initial_guess: Solution | None = None,
     ipopt_options: dict | None = None,
     expand: bool = False,
+    tolerances: Tolerances | dict | None = None,
 ) -> Solution:
     """Solve the problem with IPOPT by multiple shooting.
 
@@ -226,6 +240,8 @@ def solve_direct(
             the pseudoinverse motion (v = 0).
         ipopt_options: IPOPT options over :data:`DEFAULT_IPOPT` (e.g. ``{"print_level": 5}``).
         expand: Expand the NLP to SX.
+        tolerances: The :class:`~redres.Tolerances` (or a dict of some) that the Solution's
+            verdict judges by; default 1e-3 in every unit (see :mod:`redres.verdict`).
 
     Returns:
         A :class:`~redres.Solution` whose ``cost`` is Q* of the problem (eq. 14), recomputed by
@@ -237,6 +253,7 @@ def solve_direct(
         KeyboardInterrupt: Ctrl-C during the solve (IPOPT catches it and stops early; that
             solve is not returned). Threads may call this on one shared problem at once.
     """
+    tolerances = Tolerances.of(tolerances)
     start = problem.start_pose(theta0)
     t0 = time.perf_counter()
     nlp = build_direct(problem, constraints, periodic, free_initial_pose, ipopt_options, expand)
@@ -271,6 +288,7 @@ def solve_direct(
         iterations=int(stats.get("iter_count", 0)),
         solve_time=solve_time,
         build_time=build_time,
+        tolerances=tolerances,
         extras={
             "objective": float(res["f"]),
             "t_wall_total": stats.get("t_wall_total"),

@@ -6,6 +6,7 @@ __all__ = [
     "FileFormatError",
     "InvalidOptionError",
     "InvalidProblemError",
+    "JointLimitWarning",
     "MissingDependencyError",
     "PoseError",
     "RedresError",
@@ -94,3 +95,7 @@ class MissingDependencyError(RedresError, ImportError):
 
 class SingularityWarning(UserWarning):
     """A motion that passes close to a kinematic singularity (det(J Jᵀ) below the threshold)."""
+
+
+class JointLimitWarning(UserWarning):
+    """An initial pose on the task's start but outside the joint limits (the motion starts infeasible)."""

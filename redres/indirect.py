@@ -18,8 +18,9 @@ costates of eq. (19), when asked for.
       backward sweep is the adjoint of the integrator, so ∂𝓗/∂v_k = (∂Q*/∂v_k)/(h w_k) is exactly
       the gradient of the cost being minimized (w_k the trapezoid weight of node k). With the
       continuous costates of eq. (19) (``costates="continuous"``) ∂𝓗/∂u does not vanish at the
-      discrete optimum (T_c = 0.31 there at N = 100 on the constrained example, falling like
-      h^0.8): the descent stalls 0.26 % above it;
+      discrete optimum (T_c = 2.2e-3 there at N = 100 on the constrained example, above the
+      default ε = 1e-4; with the controls of redres 0.1 it was 0.31 and the descent stalled 0.26 %
+      above the optimum);
     - **a gain that backs off**: a step that increases Q* is rejected and K_u halved; an
       accepted one multiplies K_u by 1.2. The start is the classic
       :math:`K_u = 1/(\lVert W\rVert + \max K_t + \max K_f\,(t_f - t_0))` (eq. 32's step is
@@ -43,10 +44,12 @@ from collections.abc import Callable
 import numpy as np
 
 from . import _checks
+from ._solver_call import raise_interrupts
 from .exceptions import InvalidOptionError
 from .model import Model
 from .problem import Problem
 from .solution import Solution, guess_controls
+from .verdict import Tolerances
 
 __all__ = ["METHODS", "initial_pose_gradient", "solve_indirect"]
 
@@ -77,6 +80,7 @@ def solve_indirect(
     memory: int = 10,
     costates: str = "discrete",
     callback: Callable[[int, float, float], None] | None = None,
+    tolerances: Tolerances | dict | None = None,
 ) -> Solution:
     """Solve the first stage (θ(t₀) given) by the paper's steepest descent or a faster variant.
 
@@ -97,6 +101,8 @@ def solve_indirect(
             discrete Q*) or ``"continuous"`` (eq. 19 integrated backward, the paper's), for
             ``"paper"`` and ``"armijo"``.
         callback: Called as ``callback(j, Q, T_c)`` after every iteration.
+        tolerances: The :class:`~redres.Tolerances` (or a dict of some) that the Solution's
+            verdict judges by; default 1e-3 in every unit (see :mod:`redres.verdict`).
 
     Returns:
         A :class:`~redres.Solution` with ``psi`` (N+1, n), ``penalty_costate``, and ``history``
@@ -105,6 +111,7 @@ def solve_indirect(
     """
     _checks.choice("method", method, METHODS, InvalidOptionError)
     _checks.choice("costates", costates, COSTATES, InvalidOptionError)
+    tolerances = Tolerances.of(tolerances)
     N, r = problem.N, problem.n - problem.m
     tol = DEFAULT_TOL[method] if tol is None else float(tol)
     max_iter = DEFAULT_MAX_ITER[method] if max_iter is None else max_iter
@@ -119,11 +126,12 @@ def solve_indirect(
     V0 = np.zeros((N + 1, r)) if initial_guess is None else guess_controls(initial_guess, problem)
 
     start = time.perf_counter()
-    if method == "lbfgs":
-        V, hist, status, info = _lbfgs(problem.model, start_pose, V0, K, tol, max_iter, memory, callback)
-    else:
-        direction = _Direction(problem.model, start_pose, costates)
-        V, hist, status, info = _steepest(direction, V0, K, tol, max_iter, method, callback)
+    with raise_interrupts():  # a Ctrl-C inside a CasADi call can surface as a SystemError
+        if method == "lbfgs":
+            V, hist, status, info = _lbfgs(problem.model, start_pose, V0, K, tol, max_iter, memory, callback)
+        else:
+            direction = _Direction(problem.model, start_pose, costates)
+            V, hist, status, info = _steepest(direction, V0, K, tol, max_iter, method, callback)
     solve_time = time.perf_counter() - start
 
     model = problem.model
@@ -151,6 +159,7 @@ def solve_indirect(
         solver=f"indirect:{method}",
         iterations=iters,
         solve_time=solve_time,
+        tolerances=tolerances,
         history={k: np.asarray(v, float) for k, v in hist.items()},
         extras={
             "tol": tol,

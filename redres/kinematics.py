@@ -67,18 +67,23 @@ def task_kinematics(robot: Robot, task: Task) -> TaskKinematics:
     A task with an orientation (``task.rotation`` defined, as for :class:`~redres.PoseTask`)
     uses the geometric Jacobian: rows 4–6 map joint rates to the end effector's angular
     velocity in the base frame, ω = J_ω θ̇.
+
+    The Jacobian is the robot's closed form (:meth:`~redres.Robot.geometric_jacobian`, from
+    the joint axes and origins, O(n)) where it has one, else autodiff of f(θ) (and of R(θ)).
     """
     th, t = ca.SX.sym("theta", robot.n), ca.SX.sym("t")
     p = robot.forward_kinematics(th)
     err = task.position(t) - p
-    J = ca.jacobian(p, th)
+    J = robot.geometric_jacobian(th, orientation=task.has_orientation)
     if task.has_orientation:
         R, Rd = robot.rotation(th), task.rotation(t)
         S = Rd @ R.T
         err = ca.vertcat(err, 0.5 * vee(S - S.T))
-        # [ω_i]× = (∂R/∂θ_i) Rᵀ
-        Jw = [vee(ca.jacobian(ca.vec(R), th[i]).reshape((3, 3)) @ R.T) for i in range(robot.n)]
-        J = ca.vertcat(J, ca.horzcat(*Jw))
+    if J is None:
+        J = ca.jacobian(p, th)
+        if task.has_orientation:  # [ω_i]× = (∂R/∂θ_i) Rᵀ
+            Jw = [vee(ca.jacobian(ca.vec(R), th[i]).reshape((3, 3)) @ R.T) for i in range(robot.n)]
+            J = ca.vertcat(J, ca.horzcat(*Jw))
     return TaskKinematics(
         ca.Function("task_error", [th, t], [err], ["theta", "t"], ["e"]),
         ca.Function("task_jacobian", [th], [J], ["theta"], ["J"]),

@@ -120,10 +120,16 @@ class SelfMotionManifold:
 
         Raises:
             PoseError: No pose has this α (e.g. the wrist out of reach of the first links).
+            InvalidOptionError: α is not n − m finite numbers, or the branch is unknown.
         """
-        alpha = np.atleast_1d(np.asarray(alpha, float))
+        try:
+            alpha = np.atleast_1d(np.asarray(alpha, float))
+        except (TypeError, ValueError) as e:
+            raise InvalidOptionError(f"alpha must be {self.dim} numbers, got {alpha!r:.60}") from e
         if alpha.shape != (self.dim,):
             raise InvalidOptionError(f"alpha must have {self.dim} entries, got {alpha.shape}")
+        if not np.all(np.isfinite(alpha)):
+            raise InvalidOptionError(f"alpha must be finite, got {alpha.tolist()}")
         branch = self.branches[0] if branch is None else branch
         if branch not in self.branches:
             raise InvalidOptionError(f"unknown branch {branch!r}; choose one of: {self.branches}")
@@ -172,6 +178,97 @@ class SelfMotionManifold:
         """Whether a pose is within the joint limits and clear of every obstacle (r(θ) <= 0)."""
         r = np.array(self._model.state_constraints(np.asarray(theta, float))).ravel()
         return bool(np.all(r <= 0))
+
+    def feasible_length(self, branch, samples: int = 720, *, limits: bool = True) -> float:
+        """The length of α on a branch (n − m = 1) whose poses are :meth:`feasible`.
+
+        Numeric: the traced segments whose two end poses are feasible [rad of joint motion];
+        analytic: the share of ``samples`` equally spaced α with a feasible pose, times 2π.
+        With ``limits=False`` every pose that exists counts (the analytic α out of reach do not).
+
+        Raises:
+            InvalidOptionError: n − m >= 2 (no lengths on a chart), or an unknown branch.
+        """
+        if self.dim != 1:
+            raise InvalidOptionError(f"feasible_length needs n - m = 1, this manifold has n - m = {self.dim}")
+        if branch not in self.branches:
+            raise InvalidOptionError(f"unknown branch {branch!r}; choose one of: {self.branches}")
+        if self.kind == "numeric":
+            c = self.components[branch]
+            if not limits:
+                return c.length
+            ok = np.array([self.feasible(p) for p in c.poses])
+            return float(np.sum(np.diff(c.s)[ok & np.roll(ok, -1)]))
+        lo, hi = self.alpha_range(branch)
+        ok = 0
+        for a in lo + (hi - lo) * np.arange(samples) / samples:
+            try:
+                th = self.theta(a, branch)
+                ok += not limits or self.feasible(th)
+            except PoseError:
+                continue
+        return (hi - lo) * ok / samples
+
+    def spread(
+        self, count: int, samples: int | None = None, seed: int = 0, feasible_only: bool = True
+    ) -> np.ndarray:
+        """``count`` poses spread over all of Γ(x(t₀)) (every component, not one chart), (count, n).
+
+        Random joint angles, uniform within the joint limits (clipped to ±π), are projected onto Γ
+        (:func:`~redres.kinematics.project_to_manifold`) and wrapped to (−π, π]; with
+        ``feasible_only`` only poses within the joint limits and clear of the obstacles are kept.
+        From those (the problem's own θ(t₀) first, when it qualifies) a farthest-point subset is
+        taken greedily: each next pose is the candidate farthest (wrapped joint distance) from
+        the ones chosen. Deterministic for a given seed.
+
+        Args:
+            count: Number of poses wanted, >= 1.
+            samples: Random joint samples to project; default max(400, 40·count).
+            seed: Random seed.
+            feasible_only: Keep only :meth:`feasible` poses.
+
+        Returns:
+            The poses [rad]; fewer than ``count`` rows when fewer distinct candidates were found.
+
+        Raises:
+            PoseError: No sample projected onto Γ (or none of them was feasible).
+        """
+        count = _checks.integer("count", count, 1, InvalidOptionError)
+        n = self.problem.n
+        if samples is None:
+            samples = max(400, 40 * count)
+        samples = _checks.integer("samples", samples, 1, InvalidOptionError)
+        lo, hi = (-np.pi * np.ones(n), np.pi * np.ones(n))
+        if self.problem.joint_limits is not None:
+            lo = np.maximum(self.problem.joint_limits[0], -np.pi)
+            hi = np.minimum(self.problem.joint_limits[1], np.pi)
+        found = []
+        if self.reference is not None and (not feasible_only or self.feasible(self.reference)):
+            found.append(_wrap(self.reference))
+        for s in np.random.default_rng(seed).uniform(lo, hi, (samples, n)):
+            try:
+                th = _wrap(self.project(s))
+            except PoseError:
+                continue
+            if not feasible_only or self.feasible(th):
+                found.append(th)
+        if not found:
+            raise PoseError(
+                f"none of {samples} random poses projected onto x(t0) = {self.x0.tolist()}"
+                + (" within the joint limits and clear of the obstacles" if feasible_only else ""),
+                float("nan"),
+                0.0,
+            )
+        P = np.array(found)
+        chosen = [0]
+        dist = np.linalg.norm(_wrap(P - P[0]), axis=1)
+        while len(chosen) < min(count, len(P)):
+            k = int(dist.argmax())
+            if dist[k] < 1e-9:  # only duplicates left
+                break
+            chosen.append(k)
+            dist = np.minimum(dist, np.linalg.norm(_wrap(P - P[k]), axis=1))
+        return P[chosen]
 
     def __repr__(self) -> str:
         return f"SelfMotionManifold(kind={self.kind!r}, dim={self.dim}, branches={self.branches})"

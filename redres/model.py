@@ -55,6 +55,7 @@ from __future__ import annotations
 
 import threading
 from collections.abc import Callable
+from functools import cached_property
 from typing import TYPE_CHECKING, Any, NamedTuple
 
 import casadi as ca
@@ -167,16 +168,23 @@ class Model:
         x = pb.robot.forward_kinematics(th)
         J = pb.kinematics.jacobian(th)  # the task Jacobian (m, n): ∂f/∂θ, or geometric for a pose task
         JJt = J @ J.T
-        # J⁺ = Jᵀ(JJᵀ + λ²I)⁻¹, (n, m); λ = 0 is the exact pseudoinverse
-        Jp = ca.solve(JJt + pb.damping**2 * ca.SX.eye(m), J).T
-        P = ca.SX.eye(n) - Jp @ J  # null-space projector
-        g = Jp @ pb.task.velocity(t) + P @ u
+        # J⁺ = Jᵀ(JJᵀ + λ²I)⁻¹, (n, m); λ = 0 is the exact pseudoinverse. With A = JJᵀ + λ²I = LLᵀ
+        # (a written-out m×m Cholesky factor), g = J⁺ẋ + (I − J⁺J)u = u + JᵀA⁻¹(ẋ − Ju) and
+        # Pu = u − JᵀA⁻¹Ju: one m×m solve instead of a symbolic solve against n right-hand sides.
+        L = _cholesky(JJt + pb.damping**2 * ca.SX.eye(m))
+        Jp = J.T @ _chol_solve(L, ca.SX.eye(m))
+        Pu = u - J.T @ _chol_solve(L, J @ u)  # the null-space part of u
+        g = u + J.T @ _chol_solve(L, pb.task.velocity(t) - J @ u)
 
         r = _state_constraints(pb, th)
         ge = ca.sum1(ca.DM(pb.phi) * ca.fmax(r, 0) ** 2) if r.numel() else ca.SX(0)
         if pb.velocity_limits is not None:
             lo, hi = pb.velocity_limits
-            excess = ca.vertcat(g - hi, lo - g)  # A g − b
+            # A g − b; a joint without a rate limit contributes the constant −1 (never violated)
+            excess = ca.vertcat(
+                *[g[i] - hi[i] if np.isfinite(hi[i]) else ca.SX(-1.0) for i in range(n)],
+                *[lo[i] - g[i] if np.isfinite(lo[i]) else ca.SX(-1.0) for i in range(n)],
+            )
             Lt = 0.5 * ca.sum1(ca.DM(pb.K_t) * ca.fmax(excess, 0) ** 2)
         else:
             excess = ca.SX(0, 1)
@@ -187,45 +195,30 @@ class Model:
         G = Lv + Lp + Lt
         H = G + ca.dot(psi, g) + psie * ge
 
-        self.fk = ca.Function("fk", [th], [x], ["theta"], ["x"])
+        fn = _function  # a ca.Function with common subexpressions eliminated (CSE)
+        self.fk = fn("fk", [th], [x], ["theta"], ["x"])
         self.task_error = pb.kinematics.error
-        self.jacobian = ca.Function("jacobian", [th], [J], ["theta"], ["J"])
-        self.pinv = ca.Function("pinv", [th], [Jp], ["theta"], ["J_pinv"])
-        self.manipulability = ca.Function("manipulability", [th], [ca.det(JJt)], ["theta"], ["det_JJt"])
-        self.joint_rate = ca.Function("joint_rate", [th, u, t], [g], ["theta", "u", "t"], ["g"])
-        self.project = ca.Function("project", [th, u], [P @ u], ["theta", "u"], ["u_null"])
-        self.state_constraints = ca.Function("state_constraints", [th], [r], ["theta"], ["r"])
-        self.penalty_rate = ca.Function("penalty_rate", [th], [ge], ["theta"], ["penalty_rate"])
-        self.rate_excess = ca.Function("rate_excess", [th, u, t], [excess], ["theta", "u", "t"], ["excess"])
-        self.running_cost = ca.Function(
-            "running_cost", [th, u, t], [G, terms], ["theta", "u", "t"], ["G", "terms"]
-        )
-        self.hamiltonian = ca.Function(
+        self.jacobian = fn("jacobian", [th], [J], ["theta"], ["J"])
+        self.pinv = fn("pinv", [th], [Jp], ["theta"], ["J_pinv"])
+        self.manipulability = fn("manipulability", [th], [ca.det(JJt)], ["theta"], ["det_JJt"])
+        self.joint_rate = fn("joint_rate", [th, u, t], [g], ["theta", "u", "t"], ["g"])
+        self.project = fn("project", [th, u], [Pu], ["theta", "u"], ["u_null"])
+        self.state_constraints = fn("state_constraints", [th], [r], ["theta"], ["r"])
+        self.penalty_rate = fn("penalty_rate", [th], [ge], ["theta"], ["penalty_rate"])
+        self.rate_excess = fn("rate_excess", [th, u, t], [excess], ["theta", "u", "t"], ["excess"])
+        self.running_cost = fn("running_cost", [th, u, t], [G, terms], ["theta", "u", "t"], ["G", "terms"])
+        self.hamiltonian = fn(
             "hamiltonian",
             [th, u, psi, psie, t],
             [H],
             ["theta", "u", "psi", "penalty_costate", "t"],
             ["H"],
         )
-        self.costate_rate = ca.Function(
-            "costate_rate",
-            [th, te, u, psi, psie, t],
-            [-ca.gradient(H, th), -ca.gradient(H, te)],
-            ["theta", "penalty_state", "u", "psi", "penalty_costate", "t"],
-            ["psi_dot", "penalty_costate_dot"],
-        )
-        self.dH_du = ca.Function(
-            "dH_du",
-            [th, u, psi, psie, t],
-            [ca.gradient(H, u)],
-            ["theta", "u", "psi", "penalty_costate", "t"],
-            ["dH_du"],
-        )
         self.null_directions = null_directions(pb)
         Z = null_space_basis(J, self.null_directions)
-        self.null_basis = ca.Function("null_basis", [th], [Z], ["theta"], ["Z"])
+        self.null_basis = fn("null_basis", [th], [Z], ["theta"], ["Z"])
         v0, v1, s_ = ca.SX.sym("v", self.redundancy), ca.SX.sym("v_next", self.redundancy), ca.SX.sym("s")
-        self.control = ca.Function(
+        self.control = fn(
             "control",
             [th, v0, v1, s_],
             [Z.T @ ((1 - s_) * v0 + s_ * v1)],
@@ -234,15 +227,70 @@ class Model:
         )
         self.terminal_cost, self._terminal_gradient = _terminal_cost(pb)
         self.step = self._step(th, te, t, g, ge, terms, u)
-        self.costate_step = self._costate_step(th, u, psi, psie, t, g)
-        self.adjoint_step = self._adjoint_step()
-        self.sample_constraints = self._sampler(th, u, t, g)
         self._rollout = self.step.mapaccum("rollout", N, 2)
-        self._backward = self.adjoint_step.mapaccum("adjoint", N, 2)
-        self._costate_sweep = self.costate_step.mapaccum("costate_sweep", N)
-        self._dHdu_nodes = self.dH_du.map(N + 1)
         self._basis_nodes = self.null_basis.map(N + 1)
-        self._samples = self.sample_constraints.map(N)
+        # costate_rate, dH_du, costate_step, adjoint_step and sample_constraints (the largest
+        # graphs) are built on first use: a direct solve needs none of them.
+
+    @cached_property
+    def costate_rate(self) -> ca.Function:
+        """−∂𝓗/∂θ and −∂𝓗/∂θ_{n+1} by autodiff (eqs. 19–20); built on first use."""
+        th, te, u, psi, psie, t = self._symbols()
+        H = self.hamiltonian(th, u, psi, psie, t)
+        return _function(
+            "costate_rate",
+            [th, te, u, psi, psie, t],
+            [-ca.gradient(H, th), -ca.gradient(H, te)],
+            ["theta", "penalty_state", "u", "psi", "penalty_costate", "t"],
+            ["psi_dot", "penalty_costate_dot"],
+        )
+
+    @cached_property
+    def dH_du(self) -> ca.Function:
+        """∂𝓗/∂u (eq. 21); built on first use."""
+        th, _, u, psi, psie, t = self._symbols()
+        H = self.hamiltonian(th, u, psi, psie, t)
+        return _function(
+            "dH_du",
+            [th, u, psi, psie, t],
+            [ca.gradient(H, u)],
+            ["theta", "u", "psi", "penalty_costate", "t"],
+            ["dH_du"],
+        )
+
+    @cached_property
+    def costate_step(self) -> ca.Function:
+        """RK4 of (θ, ψ) backward over one interval (eqs. 17, 19); built on first use."""
+        th, _, u, psi, psie, t = self._symbols()
+        return self._costate_step(th, u, psi, psie, t, self.joint_rate(th, u, t))
+
+    @cached_property
+    def adjoint_step(self) -> ca.Function:
+        """The discrete costate recursion of ``step`` (see :meth:`_adjoint_step`); built on first use."""
+        return self._adjoint_step()
+
+    @cached_property
+    def sample_constraints(self) -> ca.Function:
+        """r and A g − b at the sample instants of one interval (see :meth:`_sampler`); built on first use."""
+        th, _, u, _, _, t = self._symbols()
+        return self._sampler(th, u, t, self.joint_rate(th, u, t))
+
+    _backward = cached_property(lambda self: self.adjoint_step.mapaccum("adjoint", self.N, 2))
+    _costate_sweep = cached_property(lambda self: self.costate_step.mapaccum("costate_sweep", self.N))
+    _dHdu_nodes = cached_property(lambda self: self.dH_du.map(self.N + 1))
+    _samples = cached_property(lambda self: self.sample_constraints.map(self.N))
+
+    def _symbols(self) -> tuple[ca.SX, ...]:
+        """Fresh symbols θ, θ_{n+1}, u, ψ, ψ_{n+1}, t for the Functions built on first use."""
+        n = self.n
+        return (
+            ca.SX.sym("theta", n),
+            ca.SX.sym("penalty_state"),
+            ca.SX.sym("u", n),
+            ca.SX.sym("psi", n),
+            ca.SX.sym("penalty_costate"),
+            ca.SX.sym("t"),
+        )
 
     # the paper's symbols, as read-only aliases
     g = property(lambda self: self.joint_rate, doc="Alias of :attr:`joint_rate` (eq. 11).")
@@ -294,7 +342,7 @@ class Model:
             self.h,
             self._substeps,
         )
-        return ca.Function(
+        return _function(
             "step",
             [th, te, v0, v1, t],
             [z1[:n], z1[n], z1[n + 1 :]],
@@ -312,7 +360,7 @@ class Model:
         rhs = ca.Function("rhs_b", [z, u, psie, t], [ca.vertcat(g, psi_dot)])
         hold = self._held(v0, v1, t - self.h, self.h)  # t is the interval's end here
         z0 = _rk4(lambda z_, t_: rhs(z_, hold(z_[:n], t_), psie, t_), z, t, -self.h, self._substeps)
-        return ca.Function(
+        return _function(
             "costate_step",
             [psi, th, psie, v0, v1, t],
             [z0[n:]],
@@ -334,7 +382,7 @@ class Model:
         lam, lame = ca.SX.sym("lam", self.n), ca.SX.sym("lam_penalty")
         th1, te1, cost = self.step(th, te, v0, v1, t)
         S = ca.sum1(cost) + ca.dot(lam, th1) + lame * te1
-        return ca.Function(
+        return _function(
             "adjoint_step",
             [lam, lame, th, te, v0, v1, t],
             [ca.gradient(S, th), ca.gradient(S, te), ca.gradient(S, v0), ca.gradient(S, v1)],
@@ -358,7 +406,7 @@ class Model:
             rs.append(self.state_constraints(z))
             ex.append(self.rate_excess(z, hold(z, tj), tj))
             z = _rk4(lambda z_, t_: rhs(z_, hold(z_, t_), t_), z, tj, hs, self._substeps)
-        return ca.Function(
+        return _function(
             "sample_constraints",
             [th, v0, v1, t],
             [ca.horzcat(*rs), ca.horzcat(*ex)],
@@ -371,7 +419,7 @@ class Model:
         """V as a float array of shape (N+1, n − m), or InvalidOptionError."""
         V = np.asarray(V, float)
         shape = (self.N + 1, self.redundancy)
-        if V.shape != shape and V.shape != (V.size,) or V.size != shape[0] * shape[1]:
+        if V.size != shape[0] * shape[1] or V.shape not in (shape, (V.size,)):
             raise InvalidOptionError(
                 f"controls V must have shape (N+1, n - m) = {shape} (null-space coordinates at the "
                 f"nodes), got {V.shape}"
@@ -514,6 +562,41 @@ class Model:
         if self._rate_limited:
             out["velocity_limits"] = float(max(0.0, ex.max()))
         return out
+
+
+#: Options of every SX Function of the model: common subexpression elimination (the kinematics
+#: appear in J, in the pose cost and in the null basis at every RK4 stage; CSE evaluates them once).
+FUNCTION_OPTIONS: dict = {"cse": True}
+
+
+def _function(name: str, inputs, outputs, names_in, names_out) -> ca.Function:
+    return ca.Function(name, inputs, outputs, names_in, names_out, FUNCTION_OPTIONS)
+
+
+def _cholesky(A: ca.SX) -> list[list]:
+    """The lower Cholesky factor of a symmetric positive-definite m×m SX matrix, written out."""
+    m = A.size1()
+    L: list[list] = [[None] * m for _ in range(m)]
+    for j in range(m):
+        L[j][j] = ca.sqrt(A[j, j] - sum((L[j][k] ** 2 for k in range(j)), ca.SX(0)))
+        for i in range(j + 1, m):
+            L[i][j] = (A[i, j] - sum((L[i][k] * L[j][k] for k in range(j)), ca.SX(0))) / L[j][j]
+    return L
+
+
+def _chol_solve(L: list[list], B: ca.SX) -> ca.SX:
+    """(LLᵀ)⁻¹B for the factor of :func:`_cholesky` by two triangular substitutions, B (m, k)."""
+    m = len(L)
+    cols = []
+    for c in range(B.size2()):
+        y: list = [None] * m
+        for i in range(m):
+            y[i] = (B[i, c] - sum((L[i][k] * y[k] for k in range(i)), ca.SX(0))) / L[i][i]
+        x: list = [None] * m
+        for i in reversed(range(m)):
+            x[i] = (y[i] - sum((L[k][i] * x[k] for k in range(i + 1, m)), ca.SX(0))) / L[i][i]
+        cols.append(ca.vertcat(*x))
+    return ca.horzcat(*cols)
 
 
 def _state_constraints(pb: Problem, th: ca.SX) -> ca.SX:

@@ -16,6 +16,7 @@ from .compare import compare
 from .direct import solve_direct
 from .indirect import solve_indirect
 from .search import search_initial_pose
+from .verdict import solve_feasible
 
 __all__ = ["run_paper"]
 
@@ -24,7 +25,7 @@ def _say(msg: str) -> None:
     print(msg, flush=True)
 
 
-def run_paper(out: Path, quick: bool = False, progress: bool = True) -> dict:
+def run_paper(out: Path, quick: bool = False, progress: bool | None = None) -> dict:
     """Run the paper's example: stage 1 (indirect and direct) and stage 2, both variants.
 
     Writes the figures and ``summary.json`` to ``out`` and returns the summary.
@@ -71,6 +72,19 @@ def run_paper(out: Path, quick: bool = False, progress: bool = True) -> dict:
         for key, sol in (("direct", direct), ("indirect_lbfgs", lbfgs), ("indirect_paper", paper)):
             v["solutions"][key] = sol.summary()
             steps.append((name, key, sol))
+        if constrained:  # the penalties raised until the verdict holds (or cannot)
+            t = time.perf_counter()
+            cont = solve_feasible(prob, initial_guess=direct)
+            rounds = cont.extras["continuation"]
+            _say(
+                f"  direct + continuation     Q* = {cont.cost:.6f}  {len(rounds)} rounds "
+                f"({cont.extras['continuation_stop']}), {time.perf_counter() - t:.2f} s"
+            )
+            v["solutions"]["direct_continuation"] = cont.summary() | {
+                "continuation": rounds,
+                "continuation_stop": cont.extras["continuation_stop"],
+            }
+            steps.append((name, "direct+cont.", cont))
         v["comparison_lbfgs_vs_direct"] = {
             "relative_cost_difference": compare(lbfgs, direct).relative_cost_difference,
             "max_theta_difference": compare(lbfgs, direct).max_theta_difference,
@@ -90,7 +104,7 @@ def run_paper(out: Path, quick: bool = False, progress: bool = True) -> dict:
                 f"  stage 2 {method:<4}              Q* = {res.best.cost:.6f}  at alpha = {res.alpha[0]:.4f} "
                 f"(branch {res.branch:+d}), {res.n_computed} solves, {dt:.1f} s"
             )
-            v["search"][method] = res.summary() | {"time": dt}
+            v["search"][method] = res.summary() | {"time": dt, "best_verdict": res.best.verdict.summary()}
             steps.append((name, f"stage2_{method}", res.best))
             if method == "grid":
                 v["figures"] += [
@@ -113,16 +127,32 @@ def run_paper(out: Path, quick: bool = False, progress: bool = True) -> dict:
 
 
 def _table(steps) -> str:
+    """The summary table: cost terms, convergence and the verdict (each failed check's value)."""
     head = (
         f"{'variant':<14}{'solver':<16}{'Q*':>10}{'velocity':>10}{'pose':>8}{'vel.pen':>9}{'state':>9}"
-        f"{'period':>9}{'max viol':>10}{'|Δθ| cyc':>10}{'iter':>6}{'time s':>8}"
+        f"{'period':>9}{'|Δθ| cyc':>10}{'iter':>6}{'time s':>8}  {'conv':<5}{'verdict'}"
     )
     lines = [head, "-" * len(head)]
     for name, key, s in steps:
         c = s.cost_terms
+        failed = s.verdict.failed
+        verdict = (
+            "feasible"
+            if not failed
+            else "FAILED " + ", ".join(f"{f.name} {f.value:.2g} {_short(f.unit)}" for f in failed)
+        )
         lines.append(
             f"{name:<14}{key:<16}{s.cost:>10.5f}{c['velocity']:>10.4f}{c['pose']:>8.4f}"
             f"{c['velocity_limit']:>9.2e}{c['state_penalty']:>9.2e}{c['periodic']:>9.2e}"
-            f"{s.max_violation:>10.3g}{s.periodicity_error:>10.2e}{s.iterations:>6d}{s.solve_time:>8.2f}"
+            f"{s.periodicity_error:>10.2e}{s.iterations:>6d}{s.solve_time:>8.2f}  "
+            f"{'yes' if s.converged else 'no':<5}{verdict}"
         )
+    lines.append(
+        "verdict: limits, obstacle depth, rates, tracking and the cycle checked at the nodes and between "
+        "them (tolerances 1e-3 rad, rad/s, length units); success = converged and feasible"
+    )
     return "\n".join(lines)
+
+
+def _short(unit: str) -> str:
+    return "len" if unit == "length units" else unit

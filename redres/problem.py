@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -13,16 +14,40 @@ import casadi as ca
 import numpy as np
 
 from . import _checks
-from .exceptions import InvalidProblemError, PoseError
+from .exceptions import InvalidProblemError, JointLimitWarning, PoseError
 from .kinematics import TaskKinematics, function_hash, project_to_manifold, task_kinematics
 from .model import Model
 from .obstacles import Obstacle
 from .robots import Robot
 from .tasks import PoseTask, Task
 
-__all__ = ["BOUNDARY_CONDITIONS", "Problem", "inverse_manipulability"]
+__all__ = [
+    "BOUNDARY_CONDITIONS",
+    "MAX_POSE_SHIFT",
+    "MEMORY_LIMIT",
+    "TIME_LIMIT",
+    "Problem",
+    "inverse_manipulability",
+]
 
 BOUNDARY_CONDITIONS = ("periodic", "natural")
+
+#: Largest estimated peak memory [bytes] of a direct solve that a Problem accepts (its N is
+#: refused above it, see :meth:`Problem.resource_estimate`). Raise it on a larger machine.
+MEMORY_LIMIT = 8e9
+#: Largest estimated time [s] of 10 IPOPT iterations of a direct solve that a Problem accepts.
+TIME_LIMIT = 3600.0
+#: Largest move [rad] (2-norm) of the projection of a given θ(t₀) onto Γ(x(t₀)): a pose that
+#: had to move farther is not the pose that was given, and is refused.
+MAX_POSE_SHIFT = 0.5
+
+# The resource model of Problem.resource_estimate, fitted to measurements of the paper's example
+# (n = 3, task Jacobian of 38 CasADi instructions) on a 2-core machine, direct solve of
+# N = 100 ... 20 000 intervals: peak memory ~70 MB + 19-30 KB per interval, 0.4-1.05 ms of IPOPT
+# time per interval and iteration.
+_BASE_BYTES = 70e6
+_BYTES_PER_INTERVAL = 28e3  # n = 3, scaled by (n/3)^1.5 (3- to 10-link arms and the Panda)
+_SECONDS_PER_INTERVAL = 1.0e-3  # n = 3, scaled by n * instructions(J) / (3 * 38)
 
 
 def inverse_manipulability(robot: Robot, theta: ca.SX) -> ca.SX:
@@ -58,14 +83,18 @@ class Problem:
             projected value (``theta0_given`` keeps the value given).
         t0: Start time [s].
         tf: Final time [s], > t0.
-        N: Number of control intervals (piecewise-constant u), >= 1.
+        N: Number of control intervals, >= 1, and small enough that a direct solve is estimated
+            to need at most :data:`MEMORY_LIMIT` bytes and its first 10 IPOPT iterations at most
+            :data:`TIME_LIMIT` seconds (see :meth:`resource_estimate`); a larger N is refused
+            before any work with the estimate in the message.
         velocity_weight: W, symmetric positive definite, shape (n, n) (or (n,) for a diagonal).
         pose_weight: k_h >= 0.
         pose_cost: p(θ): a callable ``(robot, theta_sx) -> SX`` or a CasADi Function of θ;
             None means inverse manipulability (eq. 37).
         joint_limits: ``(lower, upper)`` [rad], shape (n,) each; None takes the robot's.
         velocity_limits: ``(lower, upper)`` [rad/s]; None takes the robot's.
-        obstacles: Obstacles, each against a named robot point.
+        obstacles: Obstacles, each against a named robot point: a sequence of
+            :class:`~redres.Obstacle`, one Obstacle, or None (none).
         state_penalty_weights: φᵢ >= 0 of eq. 12, scalar or one per state constraint
             (upper joint limits, lower joint limits, then obstacles).
         velocity_penalty_weights: diag(K_t) >= 0 of eq. 15, scalar or shape (2n,)
@@ -76,6 +105,10 @@ class Problem:
         substeps: RK4 steps per control interval of the integrator (default 1: measured, the
             cost of the paper's example changes by < 1e-6 relative from 1 to 2 substeps).
         pose_tolerance: Largest accepted |f(θ0) − x(t0)| before projection [length units].
+            Whatever the tolerance, a pose that the projection moves by more than
+            :data:`MAX_POSE_SHIFT` rad (2-norm) is refused (:class:`~redres.PoseError`): it is
+            not the pose that was given. A projected pose outside the joint limits is kept with
+            a :class:`~redres.JointLimitWarning`.
         damping: λ >= 0 of the damped least-squares pseudoinverse J⁺ = Jᵀ(JJᵀ + λ²I)⁻¹ (0: the
             exact pseudoinverse of eq. 11). With λ > 0 the motion stays finite through
             singularities at the price of tracking errors near them.
@@ -94,7 +127,7 @@ class Problem:
     pose_cost: Callable | ca.Function | None = None
     joint_limits: Any = None
     velocity_limits: Any = None
-    obstacles: tuple[Obstacle, ...] = ()
+    obstacles: tuple[Obstacle, ...] | Obstacle | None = ()
     state_penalty_weights: Any = 100.0
     velocity_penalty_weights: Any = 100.0
     periodic_weights: Any = 1000.0
@@ -146,7 +179,7 @@ class Problem:
         vl = self.robot.velocity_limits if self.velocity_limits is None else self.velocity_limits
         set_(self, "joint_limits", _checks.bounds("joint_limits", jl, n))
         set_(self, "velocity_limits", _checks.bounds("velocity_limits", vl, n))
-        obstacles = tuple(self.obstacles)
+        obstacles = _obstacles(self.obstacles)
         for ob in obstacles:
             if not isinstance(ob, Obstacle):
                 raise InvalidProblemError(f"obstacles must be redres Obstacles, got {type(ob).__name__}")
@@ -185,8 +218,10 @@ class Problem:
             "singularity_threshold",
             _checks.scalar("singularity_threshold", self.singularity_threshold, minimum=0),
         )
-        self._check_workspace()
         set_(self, "kinematics", task_kinematics(self.robot, self.task))
+        self._check_resources()
+        self._check_task()
+        self._check_workspace()
         if self.boundary == "periodic":
             gap = np.linalg.norm(self.task.position(self.tf) - self.task.position(self.t0))
             if isinstance(self.task, PoseTask):
@@ -305,6 +340,33 @@ class Problem:
         d.pop("theta0")
         return function_hash(json.dumps(d, sort_keys=True))
 
+    def resource_estimate(self, N: int | None = None) -> dict[str, float]:
+        """A rough estimate of what one direct solve (IPOPT, multiple shooting) of the problem needs.
+
+        A linear model in N fitted to measurements on a 2-core machine: the paper's example
+        (n = 3) peaked at ~70 MB + 19–30 KB per interval and spent 0.4–1.05 ms of IPOPT time
+        per interval and iteration (N = 100 … 20 000). Memory is scaled by (n/3)^1.5, time by
+        n × the size of the task Jacobian (instructions of its CasADi Function) relative to the
+        paper's; on 6- and 10-link planar arms and the 7-dof Panda the measured values were
+        within a factor of about 3 of the model. The indirect solvers need far less memory.
+
+        Args:
+            N: The number of intervals to estimate for; default the problem's.
+
+        Returns:
+            ``{"memory": peak bytes, "iteration_time": seconds per IPOPT iteration,
+            "solve_time": seconds of 10 IPOPT iterations}`` (the paper's example converges in
+            9–10).
+        """
+        N = self.N if N is None else N
+        per_interval = _SECONDS_PER_INTERVAL * self.n * self.kinematics.jacobian.n_instructions() / (3 * 38)
+        iteration = N * per_interval
+        return {
+            "memory": _BASE_BYTES + N * _BYTES_PER_INTERVAL * (self.n / 3) ** 1.5,
+            "iteration_time": iteration,
+            "solve_time": 10 * iteration,
+        }
+
     def __getstate__(self) -> dict:
         """Pickle without the cached model (it holds CasADi MX graphs); a worker rebuilds it."""
         state = dict(self.__dict__)
@@ -344,13 +406,46 @@ class Problem:
         }
 
     # -- helpers ----------------------------------------------------------------
+    def _check_resources(self) -> None:
+        """Refuse an N whose direct solve is estimated above MEMORY_LIMIT or TIME_LIMIT."""
+        est = self.resource_estimate()
+        if est["memory"] <= MEMORY_LIMIT and est["solve_time"] <= TIME_LIMIT:
+            return
+        one = self.resource_estimate(1)
+        per_mem, per_time = one["memory"] - _BASE_BYTES, one["solve_time"]
+        n_max = int(min((MEMORY_LIMIT - _BASE_BYTES) / per_mem, TIME_LIMIT / per_time))
+        raise InvalidProblemError(
+            f"N = {self.N} is too large for this problem: a direct solve is estimated to need "
+            f"{est['memory'] / 1e9:.3g} GB of memory and {_duration(est['solve_time'])} for 10 IPOPT "
+            f"iterations (limits: {MEMORY_LIMIT / 1e9:g} GB, {_duration(TIME_LIMIT)}); use N <= {n_max}, "
+            "or raise redres.problem.MEMORY_LIMIT / TIME_LIMIT on a larger machine"
+        )
+
+    def _check_task(self) -> None:
+        """Refuse a task whose x(t) or ẋ(t) (or R_d(t)) is not finite at a grid time."""
+        t = self.t
+        parts = [("position x(t)", self.task.position(t)), ("velocity ẋ(t)", self.task.velocity(t))]
+        if isinstance(self.task, PoseTask):
+            R = np.array(self.task._R.map(t.size)(t[None, :]), dtype=float).reshape(3, t.size, 3)
+            parts.append(("rotation R_d(t)", R.transpose(1, 0, 2).reshape(t.size, 9)))
+        for what, values in parts:
+            bad = np.flatnonzero(~np.all(np.isfinite(values), axis=1))
+            if bad.size:
+                k = int(bad[0])
+                raise InvalidProblemError(
+                    f"the task {self.task!r} is not finite: its {what} at t = {t[k]:.6g} s is "
+                    f"{np.round(values[k], 6).tolist()} ({bad.size} of the {t.size} grid times); a task "
+                    f"must be finite on [t0, tf] = [{self.t0:g}, {self.tf:g}]"
+                )
+
     def _check_workspace(self) -> None:
         """Refuse a task that leaves the robot's reachable annulus, naming the first such time."""
         radii = getattr(self.robot, "workspace_radii", None)
         if radii is None:
             return
         r_in, r_out = radii
-        ts = np.linspace(self.t0, self.tf, 20 * self.N + 1)
+        # 20 samples per interval, at most 200 001 (~0.2 s; 20N+1 took 12.7 s and 0.9 GB at N = 283 000)
+        ts = np.linspace(self.t0, self.tf, max(self.N + 1, min(20 * self.N + 1, 200_001)))
         d = np.linalg.norm(self.task.position(ts) - self.robot.base, axis=1)
         bad = np.flatnonzero((d > r_out * (1 + 1e-12)) | (d < r_in * (1 - 1e-12)))
         if bad.size:
@@ -370,7 +465,12 @@ class Problem:
         fn = inverse_manipulability if pc is None else pc
         if not callable(fn):
             raise InvalidProblemError(f"pose_cost must be callable or a casadi Function, got {pc!r}")
-        expr = fn(self.robot, th)
+        try:
+            expr = fn(self.robot, th)
+        except Exception as e:  # the user's expression: report what failed
+            raise InvalidProblemError(
+                f"pose_cost(robot, theta) failed on a CasADi symbol: {type(e).__name__}: {e}"
+            ) from e
         if not isinstance(expr, (ca.SX, ca.MX, ca.DM, float, int)) or ca.SX(expr).numel() != 1:
             raise InvalidProblemError("pose_cost(robot, theta) must return a scalar CasADi expression")
         return ca.Function("p", [th], [expr], ["theta"], ["p"])
@@ -398,6 +498,29 @@ class Problem:
                 self.pose_tolerance,
             )
         th = project_to_manifold(self.kinematics, theta, self.t0, tol=1e-13, max_iter=50, accept=1e-10)
+        shift = float(np.linalg.norm(th - theta))
+        if shift > MAX_POSE_SHIFT:
+            raise PoseError(
+                f"theta0 is {dist:.4g} from the task start x(t0) = {x0.tolist()}, but its projection onto "
+                f"the poses on the task's start moved it by {shift:.4g} rad (limit MAX_POSE_SHIFT = "
+                f"{MAX_POSE_SHIFT} rad), to {np.round(th, 4).tolist()}: that is not the pose given; "
+                "find a pose on the task's start with redres.start_pose(problem, near=theta0) and pass it",
+                shift,
+                MAX_POSE_SHIFT,
+            )
+        if self.joint_limits is not None:
+            lo, hi = self.joint_limits
+            out = np.flatnonzero((th < lo) | (th > hi))
+            if out.size:
+                i = int(out[0])
+                warnings.warn(
+                    JointLimitWarning(
+                        f"theta0 is outside the joint limits: joint {i + 1} at {th[i]:.6g} rad, limits "
+                        f"[{lo[i]:.6g}, {hi[i]:.6g}] ({out.size} joint(s) out); the motion starts "
+                        "infeasible"
+                    ),
+                    stacklevel=4,
+                )
         return _checks.frozen(th)
 
     def __repr__(self) -> str:
@@ -406,6 +529,27 @@ class Problem:
             f"Problem(robot={self.robot!r}, task={self.task!r}, N={self.N}, "
             f"boundary={self.boundary!r}, theta0={th0})"
         )
+
+
+def _obstacles(value) -> tuple:
+    """``obstacles=`` as a tuple: None is (), one Obstacle is (obstacle,)."""
+    if value is None:
+        return ()
+    if isinstance(value, Obstacle):
+        return (value,)
+    try:
+        return tuple(value)
+    except TypeError as e:
+        raise InvalidProblemError(
+            f"obstacles must be an Obstacle, a sequence of Obstacles or None, got {type(value).__name__}"
+        ) from e
+
+
+def _duration(seconds: float) -> str:
+    """``seconds`` as a short duration: 42 s, 17 min, 3.2 h."""
+    if seconds < 120:
+        return f"{seconds:.3g} s"
+    return f"{seconds / 60:.3g} min" if seconds < 7200 else f"{seconds / 3600:.3g} h"
 
 
 def _weight_matrix(value, n: int) -> np.ndarray:

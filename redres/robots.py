@@ -102,13 +102,42 @@ class Robot:
         return None
 
     def jacobian(self, theta, point: str | None = None):
-        """Jacobian ∂p/∂θ of a point (the end effector by default), shape (dim, n) (eq. 3)."""
+        """Jacobian ∂p/∂θ of a point (the end effector by default), shape (dim, n) (eq. 3).
+
+        The end effector's is the closed form of :meth:`geometric_jacobian` where the robot has
+        one (O(n) operations instead of autodiff through the kinematics; the same numbers).
+        """
         name = self._aliases.get(point or self.end_effector, point or self.end_effector)
         cache = self.__dict__.setdefault("_jacobians", {})
         if name not in cache:  # built once per point
             th = ca.SX.sym("theta", self.n)
-            cache[name] = ca.Function("J", [th], [ca.jacobian(self.point(name, th), th)])
+            J = self.geometric_jacobian(th) if name == self.end_effector else None
+            J = ca.jacobian(self.point(name, th), th) if J is None else J[: self.dim, :]
+            cache[name] = ca.Function("J", [th], [J])
         return _numeric(cache[name](theta), theta, matrix=True)
+
+    def geometric_jacobian(self, theta, orientation: bool = False):
+        """The end effector's Jacobian in closed form, or None if the robot has none.
+
+        Robots built from joint frames (:class:`PlanarArm`, :class:`SerialChain`) have one:
+        column i is ż of the end effector for a unit rate of joint i, from that joint's axis
+        and origin (O(n) operations, no autodiff through the kinematics). A generic Robot (a
+        points Function only) returns None; callers then differentiate f(θ).
+
+        Args:
+            theta: Joint angles [rad], shape (n,): numbers or a CasADi symbol.
+            orientation: Also the angular rows J_ω (ω = J_ω θ̇, base frame), for robots with an
+                orientation (:meth:`rotation`).
+
+        Returns:
+            J = ∂f/∂θ, shape (dim, n), or [J_p; J_ω], shape (6, n) with ``orientation``; a numpy
+            array for numeric input. None without a closed form.
+        """
+        fun = getattr(self, "_geometric", None)
+        if fun is None or (orientation and fun.size1_out(0) < self.dim + 3):
+            return None
+        J = fun(theta)
+        return _numeric(J if orientation else J[: self.dim, :], theta, matrix=True)
 
     @property
     def points_function(self) -> ca.Function:
@@ -185,6 +214,11 @@ class PlanarArm(Robot):
         fun = ca.Function("planar_points", [th], pts, ["theta"], names)
         aliases = {f"link{i + 1}_end": names[i + 1] for i in range(n)}
         super().__init__(fun, "ee", joint_limits, velocity_limits, aliases, name)
+        # ∂p_ee/∂θ_i = Σ_{j >= i} l_j [−sin φ_j, cos φ_j]: a reverse cumulative sum, O(n)
+        cols = [lengths[j] * ca.vertcat(-ca.sin(phi[j]), ca.cos(phi[j])) for j in range(n)]
+        for j in reversed(range(n - 1)):
+            cols[j] = cols[j] + cols[j + 1]
+        self._geometric = ca.Function("planar_jacobian", [th], [ca.horzcat(*cols)], ["theta"], ["J"])
 
     @property
     def reach(self) -> float:
@@ -217,6 +251,37 @@ def _trans(x: float, y: float, z: float) -> ca.DM:
     return ca.DM([[1, 0, 0, x], [0, 1, 0, y], [0, 0, 1, z], [0, 0, 0, 1]])
 
 
+def _base_transform(base) -> np.ndarray:
+    """A DH chain's ``base=``: a finite 4×4 rigid transform, else InvalidProblemError."""
+    try:
+        T = np.array(base, dtype=float)
+    except (TypeError, ValueError) as e:
+        raise InvalidProblemError(f"base must be a 4x4 array of numbers, got {base!r:.60}") from e
+    if T.shape != (4, 4):
+        raise InvalidProblemError(f"base must be a 4x4 homogeneous transform, got shape {T.shape}")
+    if not np.all(np.isfinite(T)):
+        raise InvalidProblemError(f"base must be finite, got {T.tolist()}")
+    R = T[:3, :3]
+    if np.abs(R @ R.T - np.eye(3)).max() > 1e-9 or np.linalg.det(R) < 0 or np.any(T[3] != [0, 0, 0, 1]):
+        raise InvalidProblemError(
+            "base must be a rigid transform: an orthonormal rotation block with det +1 and last row "
+            f"[0, 0, 0, 1], got {T.tolist()}"
+        )
+    return T
+
+
+def _frame_jacobian(th: ca.SX, axes, origins, p: ca.SX, prismatic) -> ca.Function:
+    """θ -> [J_p; J_ω] (6, n) of the point p from the joint axes z_i and origins o_i (root frame).
+
+    Revolute joint i: J_p[:, i] = z_i × (p − o_i), J_ω[:, i] = z_i; prismatic: z_i and 0.
+    """
+    cols = [
+        ca.vertcat(z, ca.SX.zeros(3)) if pr else ca.vertcat(ca.cross(z, p - o), z)
+        for z, o, pr in zip(axes, origins, prismatic, strict=True)
+    ]
+    return ca.Function("geometric_jacobian", [th], [ca.horzcat(*cols)], ["theta"], ["J"])
+
+
 def _np(T) -> np.ndarray:
     return np.array(ca.DM(T), dtype=float)
 
@@ -244,11 +309,15 @@ class SerialChain(Robot):
         joint_limits=None,
         velocity_limits=None,
         name: str = "serial chain",
+        jacobian: ca.Function | None = None,
     ):
         n = int(points.size1_in(0))
         aliases = {f"link{i + 1}_end": (f"joint{i + 2}" if i + 1 < n else "ee") for i in range(n)}
         super().__init__(points, "ee", joint_limits, velocity_limits, aliases, name)
         self._transform = transform
+        if jacobian is not None and (jacobian.n_in() != 1 or jacobian.size_out(0) != (6, n)):
+            raise InvalidProblemError(f"jacobian must map theta ({n},) to [J_p; J_w] of shape (6, {n})")
+        self._geometric = jacobian  # θ -> [J_p; J_ω] (6, n), or None: autodiff of the kinematics
 
     def transform(self, theta) -> np.ndarray:
         """The end-effector pose as a 4×4 homogeneous transform in the base frame."""
@@ -284,7 +353,8 @@ class SerialChain(Robot):
                 of frame i−1) or ``"modified"`` (Craig: T_i = Rx(α_{i−1}) Tx(a_{i−1}) Rz(θ) Tz(d);
                 joint i sits at the origin of frame i, the convention of Franka's Panda data).
             tool_d: A flange offset along the last z axis [m].
-            base: A 4×4 base transform, default identity.
+            base: A 4×4 homogeneous base transform (finite, rotation block orthonormal with
+                det +1, last row [0, 0, 0, 1]), default identity.
             joint_limits: ``(lower, upper)`` [rad].
             velocity_limits: ``(lower, upper)`` [rad/s].
             name: A label for reports.
@@ -300,21 +370,30 @@ class SerialChain(Robot):
         offset = np.zeros(n) if offset is None else _checks.vector("offset", offset, n)
         if convention not in ("standard", "modified"):
             raise InvalidProblemError(f"unknown convention {convention!r}; choose one of: standard, modified")
+        tool_d = _checks.scalar("tool_d", tool_d)
+        base = np.eye(4) if base is None else _base_transform(base)
         th = ca.SX.sym("theta", n)
-        T = ca.SX(ca.DM.eye(4) if base is None else ca.DM(np.asarray(base, float)))
-        origins = []
+        T = ca.SX(ca.DM(base))
+        origins, axes = [], []
         for i in range(n):
             if convention == "standard":
                 origins.append(T[:3, 3])
+                axes.append(T[:3, 2])
                 T = T @ _rot_z(th[i] + offset[i]) @ _trans(a[i], 0, d[i]) @ _rot_x(alpha[i])
             else:
                 T = T @ _rot_x(alpha[i]) @ _trans(a[i], 0, 0) @ _rot_z(th[i] + offset[i]) @ _trans(0, 0, d[i])
                 origins.append(T[:3, 3])
+                axes.append(T[:3, 2])
         T = T @ _trans(0, 0, tool_d)
         names = [f"joint{i + 1}" for i in range(n)] + ["ee"]
         pts = ca.Function("chain_points", [th], [*origins, T[:3, 3]], ["theta"], names)
         chain = cls(
-            pts, ca.Function("ee_transform", [th], [T], ["theta"], ["T"]), joint_limits, velocity_limits, name
+            pts,
+            ca.Function("ee_transform", [th], [T], ["theta"], ["T"]),
+            joint_limits,
+            velocity_limits,
+            name,
+            jacobian=_frame_jacobian(th, axes, origins, T[:3, 3], [False] * n),
         )
         chain.dh = {
             "a": a,
@@ -323,7 +402,7 @@ class SerialChain(Robot):
             "offset": offset,
             "convention": convention,
             "tool_d": float(tool_d),
-            "base": np.eye(4) if base is None else np.asarray(base, float),
+            "base": base,
         }
         return chain
 
@@ -416,13 +495,13 @@ class SerialChain(Robot):
             end_effector: The link whose frame is the end effector (required).
             root: The base link, whose frame positions are in; default the URDF's root link.
             joint_limits: ``(lower, upper)`` [rad; m for prismatic joints], or False for none;
-                None takes each joint's ``<limit lower upper>`` if every joint of the chain has
-                both, and none if no joint has any (continuous joints have none; neither has a
-                ``<limit>`` with only effort and velocity). A chain where some joints have
-                limits and others not is refused, with the URDF's values in the message: a
-                Robot's limits are finite (``chain.urdf.position_limits()`` has them with inf).
+                None takes each joint's ``<limit lower upper>``: each joint keeps what it has,
+                with -inf / +inf for a side it has no limit on (a continuous joint, a
+                ``<limit>`` with only effort and velocity, no ``<limit>``); None (no joint
+                limits at all) if no joint of the chain has any.
             velocity_limits: ``(lower, upper)`` [rad/s; m/s], or False for none; None takes
-                ``∓`` each joint's ``<limit velocity>``, by the same rule.
+                ``∓`` each joint's ``<limit velocity>``, ``∓inf`` for a joint without one, by
+                the same rule.
             name: A label; default the URDF's robot name.
 
         Returns:
@@ -430,9 +509,8 @@ class SerialChain(Robot):
 
         Raises:
             UnknownPointError: ``end_effector`` or ``root`` is not a link of the URDF.
-            InvalidProblemError: the chain has a floating, planar or mimic joint, ``joints`` is
-                not its movable joints in order (the message lists them), or the URDF has
-                limits for some of its joints only (and no limits are given).
+            InvalidProblemError: the chain has a floating, planar or mimic joint, or ``joints``
+                is not its movable joints in order (the message lists them).
             FileFormatError: the URDF is not valid XML or is malformed.
         """
         from . import urdf
@@ -448,26 +526,22 @@ class SerialChain(Robot):
         names = [f"joint{i + 1}" for i in range(chain.n)] + ["ee"]
         pts = ca.Function("urdf_points", [th], [F[:3, 3] for F in frames] + [T[:3, 3]], ["theta"], names)
 
-        def urdf_limits(kind: str, given, lo: np.ndarray, hi: np.ndarray):
+        def urdf_limits(given, lo: np.ndarray, hi: np.ndarray):
             if given is not None:
                 return None if given is False else given
-            free = np.isinf(lo) | np.isinf(hi)
-            if free.all() or not free.any():
-                return None if free.all() else (lo, hi)
-            which = ", ".join(f"{j.name!r} ({j.type})" for j, f in zip(chain.movable, free, strict=True) if f)
-            raise InvalidProblemError(
-                f"the URDF gives {kind} for some joints of the chain but not for {which}; a chain's "
-                f"{kind} are finite for every joint or absent: pass {kind}=(lower, upper) with finite "
-                f"values (the URDF's, inf where it has none: lower={lo.tolist()}, upper={hi.tolist()}), "
-                f"or {kind}=False for none"
-            )
+            # each joint keeps what it has (±inf: no limit on that side); none if no joint has any
+            return None if np.isinf(lo).all() and np.isinf(hi).all() else (lo, hi)
 
+        # joint i's axis in the root frame: its frame's rotation times its (unit) <axis>
+        axes = [F[:3, :3] @ ca.DM(j.axis / np.linalg.norm(j.axis)) for F, j in zip(frames, chain.movable)]
+        prismatic = [j.type == "prismatic" for j in chain.movable]
         robot = cls(
             pts,
             ca.Function("ee_transform", [th], [T], ["theta"], ["T"]),
-            urdf_limits("joint_limits", joint_limits, *chain.position_limits()),
-            urdf_limits("velocity_limits", velocity_limits, *chain.velocity_limits()),
+            urdf_limits(joint_limits, *chain.position_limits()),
+            urdf_limits(velocity_limits, *chain.velocity_limits()),
             name or model.name or "urdf chain",
+            jacobian=_frame_jacobian(th, axes, [F[:3, 3] for F in frames], T[:3, 3], prismatic),
         )
         extra = {j.name: names[i] for i, j in enumerate(chain.movable)}
         extra.update({link: names[-1 if i is None else i] for link, i in chain.link_points().items()})

@@ -2,7 +2,10 @@ r"""Stage 2 (Section 4.2): the initial pose of globally least cost on the self-m
 
 Q*_min(α) is the stage-1 optimum from θ(t₀) = θ(α). :func:`search_initial_pose` evaluates it
 over Γ(x(t₀)) by the paper's grid search, by evolutionary programming (EP, as the paper
-suggests) or by CMA-ES, then refines the best pose locally.
+suggests) or by CMA-ES, then refines the best pose locally. Two methods are made for 7-dof
+arms: ``"sweep"`` (n − m = 1) walks every component of Γ with warm starts along each curve and
+refines the best few local minima; ``"multistart"`` (any n − m, meant for n − m >= 2) solves the
+free-initial-pose problem from poses spread over all of Γ, not one chart.
 
 The runner (warm starts, executors, retries) is in ``redres._runner``, the checkpoint file
 (one JSON line per finished evaluation, reused by a rerun) in ``redres._checkpoint``.
@@ -21,10 +24,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import _checks
-from ._checkpoint import Checkpoint, Evaluation
+from ._checkpoint import Checkpoint, Evaluation, evaluation_key
 from ._runner import SEARCH_MAX_ITER, Runner
-from ._solver_call import sigint_guard
-from .exceptions import InvalidOptionError, MissingDependencyError, PoseError, SearchError
+from ._solver_call import is_interrupt, sigint_guard
+from .exceptions import InvalidOptionError, JointLimitWarning, MissingDependencyError, PoseError, SearchError
 from .kinematics import function_hash
 from .manifold import SelfMotionManifold
 from .problem import Problem, _duration
@@ -32,12 +35,20 @@ from .solution import Solution
 
 __all__ = ["METHODS", "Evaluation", "SearchResult", "search_initial_pose"]
 
-METHODS = ("grid", "ep", "cma")
+METHODS = ("grid", "ep", "cma", "sweep", "multistart")
 SOLVERS = ("direct", "indirect")
 #: Default grid points per branch (n − m = 1; 6 per dimension for n − m >= 2).
 DEFAULT_GRID = 72
 #: Default number of stage-1 solves of EP and CMA-ES.
 DEFAULT_BUDGET = 48
+#: Default number of stage-1 solves of a sweep (spread over the feasible length of every component).
+DEFAULT_SWEEP = 32
+#: Default number of start poses (free-initial-pose solves) of a multistart.
+DEFAULT_STARTS = 24
+#: Local minima of a sweep refined by the free-initial-pose solve (in parallel on the executor):
+#: at most this many, and only those within this relative margin of the best cost.
+SWEEP_REFINE = 3
+SWEEP_REFINE_WITHIN = 0.1
 #: Most stage-1 solves a search may ask for (grid: branches × budget^(n − m)); a larger search
 #: is refused before any work, with the count and a time estimate in the message.
 MAX_EVALUATIONS = 100_000
@@ -115,10 +126,18 @@ def search_initial_pose(
     Args:
         problem: The problem; its θ(t₀) only fixes the task start and seeds the numeric manifold.
         method: ``"grid"`` (the paper's conventional search), ``"ep"`` (evolutionary
-            programming, Fogel style) or ``"cma"`` (CMA-ES, needs the ``cma`` package and n − m >= 2).
+            programming, Fogel style), ``"cma"`` (CMA-ES, needs the ``cma`` package and n − m >= 2),
+            ``"sweep"`` (n − m = 1: every branch walked with warm starts along the curve, the
+            budget split by feasible length, then the :data:`SWEEP_REFINE` best local minima
+            refined; see :func:`_sweep`) or ``"multistart"`` (direct solver only: ``budget``
+            poses spread over all of Γ by :meth:`SelfMotionManifold.spread`, each solved with
+            the free-initial-pose refinement, the best kept; an evaluation's α is then the
+            *index* of its start pose in that set, branch 0, and its θ(t₀) the refined pose).
         budget: Grid: points per branch, default 72 (per dimension for n − m >= 2, default 6).
-            EP and CMA: number of stage-1 solves, default 48. A search of more than
-            :data:`MAX_EVALUATIONS` solves (grid: branches × budget^(n − m)) is refused.
+            EP and CMA: number of stage-1 solves, default 48. Sweep: about this many stage-1
+            solves, default 32. Multistart: start poses (one free-pose solve each), default 24.
+            A search of more than :data:`MAX_EVALUATIONS` solves (grid: branches × budget^(n − m))
+            is refused.
         seed: Random seed (EP, CMA); the search is deterministic for a given seed.
         solver: ``"direct"`` (IPOPT) or ``"indirect"`` (L-BFGS on the discrete adjoint).
         executor: A ``concurrent.futures.Executor`` (``ProcessPoolExecutor``, dask's
@@ -171,16 +190,34 @@ def search_initial_pose(
             import cma  # noqa: F401
         except ImportError as e:
             raise MissingDependencyError("method='cma'", "cma", "search") from e
+    if method == "sweep" and manifold.dim != 1:
+        raise InvalidOptionError(
+            f"method='sweep' walks the curves of a one-dimensional manifold (n - m = 1); this one has "
+            f"n - m = {manifold.dim}: use 'multistart', 'cma', 'ep' or 'grid'"
+        )
+    if method == "multistart" and solver != "direct":
+        raise InvalidOptionError(
+            "method='multistart' refines every start with the free-initial-pose direct solve; "
+            "use solver='direct'"
+        )
     if budget is None:
-        budget = DEFAULT_BUDGET if method != "grid" else (DEFAULT_GRID if manifold.dim == 1 else 6)
+        budget = {"sweep": DEFAULT_SWEEP, "multistart": DEFAULT_STARTS}.get(
+            method, DEFAULT_BUDGET if method != "grid" else (DEFAULT_GRID if manifold.dim == 1 else 6)
+        )
     total = _check_evaluations(problem, method, budget, len(manifold.branches), manifold.dim)
-    store = Checkpoint(checkpoint, search_fingerprint(problem, solver, manifold))
+    starts = None
+    if method == "multistart":  # the spread set is part of what an evaluation means
+        skip = problem.has_state_penalty if skip_infeasible is None else bool(skip_infeasible)
+        starts = manifold.spread(budget, seed=seed, feasible_only=skip)
+    store = Checkpoint(checkpoint, search_fingerprint(problem, solver, manifold, starts=starts))
     bar = _progress_bar(total, progress, f"stage 2 ({method})")
     if skip_infeasible is None:
         skip_infeasible = problem.has_state_penalty
     runner = Runner(problem, manifold, solver, executor, store, bar, callback, bool(skip_infeasible))
     complete = True
-    with sigint_guard(first_only=True):  # a repeated Ctrl-C waits for the interrupted search to wrap up
+    with sigint_guard(first_only=True), warnings.catch_warnings():  # a repeated Ctrl-C waits for the wrap-up
+        # each start's feasibility is in its Evaluation: a JointLimitWarning per start is noise
+        warnings.filterwarnings("ignore", category=JointLimitWarning)
         try:
             if method == "grid":
                 cands = manifold.grid(budget)
@@ -188,9 +225,15 @@ def search_initial_pose(
                     runner.run(cands[k : k + batch_size])
             elif method == "ep":
                 _ep(runner, manifold, budget, np.random.default_rng(seed))
+            elif method == "sweep":
+                _sweep(runner, manifold, budget)
+            elif method == "multistart":
+                _multistart(runner, starts)
             else:
                 _cma(runner, manifold, budget, seed)
-        except KeyboardInterrupt:
+        except (KeyboardInterrupt, SystemError) as err:  # a Ctrl-C can surface as a SystemError
+            if not is_interrupt(err):
+                raise
             complete = False
             warnings.warn(
                 f"stage-2 search interrupted after {len(runner.evaluations)} evaluations; "
@@ -200,7 +243,11 @@ def search_initial_pose(
         finally:
             if bar is not None:
                 bar.close()
-        return _result(problem, runner, manifold, method, solver, complete, refine)
+        own = method in ("sweep", "multistart")  # they refine (or are refined) their own way
+        result = _result(problem, runner, manifold, method, solver, complete, refine and not own)
+        if method == "sweep" and refine and result.complete:
+            result = _refine_few(problem, runner, result, SWEEP_REFINE)
+        return result
 
 
 def _check_evaluations(
@@ -240,12 +287,15 @@ def _progress_bar(total, progress, desc):
     return tqdm(total=total, desc=desc, unit="solve")
 
 
-def search_fingerprint(problem: Problem, solver: str, manifold: SelfMotionManifold) -> str:
+def search_fingerprint(
+    problem: Problem, solver: str, manifold: SelfMotionManifold, *, starts: np.ndarray | None = None
+) -> str:
     """What a checkpoint's evaluations depend on: the problem, the stage-1 solver, the manifold.
 
     The manifold's part is its kind, the task's start point and its coordinates: the chart
     (reference pose and basis) for n − m >= 2, the traced components for the numeric n − m = 1,
-    so that an α is only ever reused for the pose it meant.
+    so that an α is only ever reused for the pose it meant. A multistart's α is an index into its
+    spread set of start poses, ``starts`` (K, n), so that set is part of its fingerprint.
     """
     chart = (
         [manifold.reference, manifold.chart]
@@ -259,6 +309,7 @@ def search_fingerprint(problem: Problem, solver: str, manifold: SelfMotionManifo
         manifold.kind,
         np.asarray(manifold.x0),
         *[np.asarray(a, float) for a in chart],
+        *(() if starts is None else ("multistart", np.asarray(starts, float))),
     )
 
 
@@ -345,6 +396,265 @@ def _cma(runner: Runner, manifold: SelfMotionManifold, budget: int, seed: int) -
         es.tell(xs, [e.cost if np.isfinite(e.cost) else 1e30 for e in evs])
 
 
+def _sweep(runner: Runner, manifold: SelfMotionManifold, budget: int) -> None:
+    """Walk every branch of a one-dimensional manifold (n − m = 1), warm-starting along each curve.
+
+    The budget (stage-1 solves) is split across the branches by length: their
+    :meth:`~SelfMotionManifold.feasible_length` (with ``skip_infeasible``; else the length where
+    poses exist), so that a component with no feasible pose costs no solve. The spacing is
+    h = (total length) / budget and each branch gets max(1, round(L / h)) equally spaced α (at
+    most ``budget`` on a branch with no feasible pose), α = 0 among them; the unreachable and the
+    infeasible ones are recorded first, without a solve. Every run of consecutive solvable α is
+    then walked from its middle outwards in both directions: batch 0 holds the middle α of every
+    run (cold starts), batch j the α j steps to either side of it, so each solve warm-starts from
+    its neighbour's solution (the runner warm-starts from the nearest α of earlier batches) while
+    two walks per run, on every component at once, keep the executor busy. About ``budget``
+    stage-1 solves in all.
+    """
+    skip = runner.skip_infeasible
+    lengths = [np.diff(manifold.alpha_range(b))[0] for b in manifold.branches]
+    usable = [manifold.feasible_length(b, limits=skip) for b in manifold.branches]
+    h = (sum(usable) or sum(lengths)) / budget  # nothing feasible: every start is recorded, none solved
+    levels: list[list[tuple[np.ndarray, int]]] = []
+    skipped = []
+    for b, use in zip(manifold.branches, usable, strict=True):
+        lo, hi = manifold.alpha_range(b)
+        k = max(1, round((hi - lo) / h))
+        k = k if use > 0 else min(k, budget)  # a branch with no feasible pose: checked, not solved
+        alphas = lo + (hi - lo) * np.arange(k) / k
+        ok = []
+        for a in alphas:
+            try:
+                ok.append(not skip or manifold.feasible(manifold.theta(a, b)))
+            except PoseError:
+                ok.append(False)
+        skipped += [(np.array([alphas[i]]), b) for i in range(k) if not ok[i]]
+        for run in _runs(ok):
+            mid = len(run) // 2
+            for j in range(max(mid, len(run) - mid - 1) + 1):
+                if len(levels) <= j:
+                    levels.append([])
+                side = [mid + j] + ([mid - j] if j > 0 else [])
+                levels[j] += [(np.array([alphas[run[i]]]), b) for i in side if 0 <= i < len(run)]
+    if skipped:
+        runner.run(skipped)
+    for batch in levels:
+        runner.run(batch)
+
+
+def _runs(ok: list[bool]) -> list[list[int]]:
+    """The runs of consecutive True indices of a cyclic list, each in order along the cycle."""
+    k = len(ok)
+    if all(ok):
+        return [list(range(k))]
+    first = next((i for i in range(k) if not ok[i]), 0)
+    runs, cur = [], []
+    for j in range(1, k + 1):
+        i = (first + j) % k
+        if ok[i]:
+            cur.append(i)
+        elif cur:
+            runs.append(cur)
+            cur = []
+    return runs + ([cur] if cur else [])
+
+
+def _local_minima(evaluations: list[Evaluation]) -> list[Evaluation]:
+    """The solved evaluations no worse than their neighbours along α on their branch (cyclic), best first."""
+    out = []
+    for b in sorted({e.branch for e in evaluations}):
+        row = sorted((e for e in evaluations if e.branch == b), key=lambda e: e.alpha)
+        for i, e in enumerate(row):
+            if not np.isfinite(e.cost) or e.v is None:
+                continue
+            if e.cost <= row[i - 1].cost and e.cost <= row[(i + 1) % len(row)].cost:
+                out.append(e)
+    return sorted(out, key=lambda e: (not e.success, e.cost))
+
+
+def solve_free_pose_one(problem: Problem, fingerprint: str | None, theta0, guess_v) -> dict:
+    """The free-initial-pose direct solve from θ(t₀) (run in a worker; module level so that it pickles).
+
+    Args:
+        problem: The problem.
+        fingerprint: ``problem.fingerprint()`` when run in a worker process (None: solve on ``problem``).
+        theta0: The start pose [rad], shape (n,).
+        guess_v: Node controls V (N+1, n − m) to start from (integrated from ``theta0``), or None.
+
+    Returns:
+        The fields of an :class:`Evaluation` that the solve fills in, and ``"theta0"``: the
+        optimized initial pose [rad] as a list.
+    """
+    from ._runner import _WORKER_PROBLEMS
+    from ._solver_call import raise_interrupts
+    from .direct import solve_direct
+
+    if fingerprint is not None:
+        problem = _WORKER_PROBLEMS.setdefault(fingerprint, problem)
+    with raise_interrupts():  # a Ctrl-C inside a CasADi call can surface as a SystemError
+        sol = solve_direct(
+            problem,
+            theta0=np.asarray(theta0, float),
+            free_initial_pose=True,
+            initial_guess=None if guess_v is None else np.asarray(guess_v, float),
+            ipopt_options={"max_iter": SEARCH_MAX_ITER["direct"]},
+        )
+    return {
+        "cost": float(sol.cost) if np.isfinite(sol.cost) else float("inf"),
+        "success": bool(sol.converged),
+        "status": sol.status,
+        "iterations": int(sol.iterations),
+        "solve_time": float(sol.solve_time),
+        "v": sol.v.tolist(),
+        "theta0": sol.theta[0].tolist(),
+    }
+
+
+def _free_pose_solves(runner: Runner, jobs: list, finished: Callable) -> None:
+    """Free-initial-pose solves of ``jobs`` = [(key, theta0, guess_v)] on the runner's executor.
+
+    ``finished(key, result)`` is called as each one finishes, with the dict of
+    :func:`solve_free_pose_one` or the exception its solve raised. A worker that dies is reported
+    and its job solved here; the rest then run here too (as in the runner). KeyboardInterrupt
+    cancels what has not started and propagates.
+    """
+
+    def here(job):
+        try:
+            return solve_free_pose_one(runner.problem, None, job[1], job[2])
+        except Exception as err:  # a failed solve is recorded, the search goes on
+            return err
+
+    if runner.executor is None:
+        for job in jobs:
+            finished(job[0], here(job))
+        return
+    futures = {
+        runner.executor.submit(solve_free_pose_one, runner.problem, runner._worker_key, job[1], job[2]): job
+        for job in jobs
+    }
+    try:
+        for fut in cf.as_completed(futures):
+            job = futures[fut]
+            try:
+                res = fut.result()
+            except cf.BrokenExecutor as err:
+                warnings.warn(
+                    f"a stage-2 worker died ({err!r}); solving its free-pose job here and the rest serially",
+                    stacklevel=4,
+                )
+                runner.executor = None
+                runner.retried += 1
+                res = here(job)
+            except Exception as err:
+                res = err
+            finished(job[0], res)
+    except BaseException:
+        for fut in futures:
+            fut.cancel()
+        raise
+
+
+def _multistart(runner: Runner, starts: np.ndarray) -> None:
+    """One free-initial-pose solve from each pose of the spread set ``starts`` (K, n), the best kept.
+
+    Evaluation k has α = (k,) (the index of its start pose in ``starts``, which the checkpoint's
+    fingerprint holds), branch 0, and θ(t₀) the *optimized* initial pose the solve ended at, so
+    that its controls V integrate from it to its cost. Every solve starts from the pseudoinverse
+    motion (v = 0): no warm starts, so all K run at once on the executor.
+    """
+    out: dict[int, Evaluation] = {}
+    jobs = []
+    for k, th in enumerate(starts):
+        key = evaluation_key([float(k)], 0)
+        done = runner.store.done.get(key)
+        if done is not None and done.status != "interrupted":
+            out[k] = done
+            runner.n_reused += 1
+        else:
+            jobs.append((k, np.asarray(th, float), None))
+
+    def finished(k, res):
+        if isinstance(res, dict) and res.get("status") == "interrupted":
+            raise KeyboardInterrupt  # a solve stopped early is not an evaluation
+        th = np.asarray(starts[k], float)
+        if isinstance(res, dict):
+            res = dict(res)
+            th = np.asarray(res.pop("theta0"), float)
+        runner._finish(k, (np.array([float(k)]), 0, th, None), res, out)
+
+    try:
+        _free_pose_solves(runner, jobs, finished)
+    finally:  # an interrupted multistart keeps what finished, in the order of the spread set
+        runner.evaluations += [out[k] for k in sorted(out)]
+
+
+def _refine_few(problem: Problem, runner: Runner, result: SearchResult, count: int) -> SearchResult:
+    """Refine the ``count`` best local minima of a sweep (in parallel) and keep the best.
+
+    Only minima within :data:`SWEEP_REFINE_WITHIN` of the best cost are refined: a basin that
+    much worse is not won back by moving the pose within it.
+
+    Direct: the free-initial-pose solve warm-started from each evaluation's solution; indirect:
+    :func:`_refine_indirect`. A refinement replaces ``best`` when it converged, costs no more and
+    succeeds (or ``best`` did not succeed either). Interrupted, it returns ``result`` unrefined
+    with ``complete=False``.
+    """
+    from dataclasses import replace
+
+    minima = _local_minima(result.evaluations)
+    limit = (1 + SWEEP_REFINE_WITHIN) * min((e.cost for e in minima), default=np.inf)
+    picks = [e for e in minima if e.cost <= limit][:count]
+    if not picks:
+        return result
+    found: list[Solution] = []
+
+    def finished(e, res):
+        if isinstance(res, dict) and res.get("status") == "interrupted":
+            raise KeyboardInterrupt
+        if isinstance(res, dict):
+            found.append(
+                Solution.from_controls(
+                    problem,
+                    np.asarray(res["v"]),
+                    theta0=np.asarray(res["theta0"]),
+                    converged=res["status"] == "converged",
+                    status=res["status"],
+                    message=f"free-initial-pose refinement of alpha = {list(e.alpha)}, branch {e.branch}",
+                    solver="direct:penalty:free-pose",
+                    iterations=res["iterations"],
+                    solve_time=res["solve_time"],
+                )
+            )
+
+    try:
+        if result.solver == "direct":
+            _free_pose_solves(runner, [(e, np.asarray(e.theta0), np.asarray(e.v)) for e in picks], finished)
+        else:
+            for e in picks:
+                guess = Solution.from_controls(
+                    problem,
+                    np.asarray(e.v),
+                    theta0=np.asarray(e.theta0),
+                    converged=e.success,
+                    status=e.status,
+                    message="a local minimum of the sweep",
+                    solver="stage2:indirect",
+                )
+                found.append(_refine_indirect(problem, result.manifold, guess))
+    except KeyboardInterrupt:
+        warnings.warn("stage-2 refinement interrupted; returning the best evaluation unrefined", stacklevel=3)
+        return replace(result, complete=False)
+    # never trade a successful best for a refinement that is not (e.g. a rate limit exceeded)
+    best_ok = result.best.success
+    better = [s for s in found if s.converged and s.cost <= result.best.cost and (s.success or not best_ok)]
+    if not better:
+        return result
+    best = min(better, key=lambda s: s.cost)
+    alpha, branch = result.manifold.coordinates(best.theta[0])
+    return replace(result, best=best, alpha=alpha, branch=branch, theta0=best.theta[0].copy())
+
+
 def _result(problem, runner, manifold, method, solver, complete, refine) -> SearchResult:
     from .direct import solve_direct
 
@@ -376,12 +686,14 @@ def _result(problem, runner, manifold, method, solver, complete, refine) -> Sear
                 ref = solve_direct(problem, theta0=theta0, free_initial_pose=True, initial_guess=guess)
             else:
                 ref = _refine_indirect(problem, manifold, guess)
-        except KeyboardInterrupt:
+        except (KeyboardInterrupt, SystemError) as err:
+            if not is_interrupt(err):
+                raise
             complete, ref = False, guess
             warnings.warn(
                 "stage-2 refinement interrupted; returning the best evaluation unrefined", stacklevel=3
             )
-        if ref.success and ref.cost <= guess.cost:
+        if ref.converged and ref.cost <= guess.cost:
             best = ref
     alpha, branch = manifold.coordinates(best.theta[0])
     return SearchResult(

@@ -22,9 +22,12 @@ from .exceptions import (
     SingularityError,
     SingularityWarning,
 )
+from .verdict import Tolerances, Verdict, measure
+from .verdict import _verdict as _judge
 
 if TYPE_CHECKING:
     from .problem import Problem
+    from .trajectory import SampledTrajectory, TrajectoryCheck
 
 __all__ = ["STATUSES", "Solution", "ipopt_status"]
 
@@ -83,7 +86,8 @@ class Solution:
             minimized, so that costs of different solvers compare).
         cost_terms: The parts of Q*: ``velocity`` (∫½gᵀWg), ``pose`` (k_h∫p),
             ``velocity_limit`` (∫ rate penalty), ``state_penalty`` (eq. 28), ``periodic`` (eq. 25).
-        converged: Whether the solver met its own convergence test.
+        converged: Whether the solver met its own convergence test (see :attr:`success` for
+            whether the motion is also right).
         status: How the solve ended, a word of :data:`STATUSES` (``converged``, ``max_iter``, ...).
         message: A sentence about how the solve ended.
         solver: Which solver and method made it (``"direct"``, ``"indirect:paper"``, ...).
@@ -97,6 +101,8 @@ class Solution:
         history: Per-iteration arrays (``cost``, ``T_c``, ``step``...) for iterative solvers.
         extras: Raw solver data (IPOPT statistics, objective, options).
         problem: The problem solved (None for a loaded file without one).
+        tolerances: The :class:`~redres.Tolerances` that :attr:`verdict` judges by (set per
+            solve with ``tolerances=``; assign another to re-judge).
     """
 
     t: np.ndarray
@@ -119,6 +125,7 @@ class Solution:
     history: dict[str, np.ndarray] = field(default_factory=dict)
     extras: dict[str, Any] = field(default_factory=dict)
     problem: Problem | None = field(default=None, repr=False)
+    tolerances: Tolerances = field(default_factory=Tolerances, repr=False)
 
     @classmethod
     def from_controls(cls, problem: Problem, v, theta0=None, **info) -> Solution:
@@ -150,8 +157,49 @@ class Solution:
     # -- derived quantities ----------------------------------------------------------------
     @property
     def success(self) -> bool:
-        """Whether the solver converged."""
-        return bool(self.converged)
+        """Whether the motion is right: the solver ``converged`` **and** the motion is :attr:`feasible`.
+
+        Raises:
+            FileFormatError: No problem is attached (the verdict needs it).
+        """
+        return bool(self.converged) and self.feasible
+
+    @property
+    def feasible(self) -> bool:
+        """Whether every check of :attr:`verdict` passed (limits, obstacles, rates, tracking, cycle)."""
+        return self.verdict.feasible
+
+    @property
+    def verdict(self) -> Verdict:
+        """The :class:`~redres.Verdict` on this motion at :attr:`tolerances`.
+
+        Every check (joint limits [rad], obstacle penetration depth [length units], joint rates
+        [rad/s], tracking [length units] and orientation [rad], periodicity [rad]) is measured
+        at the nodes and at the sample instants between them (:mod:`redres.verdict`); the
+        measurement is made once per solution, the verdict once per set of tolerances.
+        ``str(solution.verdict)`` is a readable report.
+
+        Raises:
+            FileFormatError: No problem is attached.
+        """
+        tol = Tolerances.of(self.tolerances)
+        cache = self.__dict__.setdefault("_verdicts", {})
+        if tol not in cache:
+            cache[tol] = _judge(self._problem(), self._measurement, tol)
+        return cache[tol]
+
+    def check(self, tolerances: Tolerances | dict | None = None) -> Verdict:
+        """The verdict at other tolerances (a :class:`~redres.Tolerances` or a dict of some), without
+        changing :attr:`tolerances`."""
+        return _judge(self._problem(), self._measurement, Tolerances.of(tolerances))
+
+    @cached_property
+    def _measurement(self):
+        return measure(self._problem(), self.theta, self.v)
+
+    def _success_or_none(self) -> bool | None:
+        """:attr:`success`, or None when no problem is attached to judge the motion."""
+        return None if self.problem is None else self.success
 
     @property
     def theta_e(self) -> np.ndarray:
@@ -210,11 +258,14 @@ class Solution:
         return self._problem().model
 
     def summary(self) -> dict[str, Any]:
-        """A JSON-able dict of the headline numbers."""
+        """A JSON-able dict of the headline numbers: ``success``, ``converged`` and ``feasible``
+        (None without a problem), the costs, and with a problem the errors, violations,
+        ``tolerances`` and ``verdict`` (:meth:`Verdict.summary <redres.Verdict.summary>`)."""
         out = {
             "solver": self.solver,
-            "success": bool(self.success),
+            "success": self._success_or_none(),
             "converged": bool(self.converged),
+            "feasible": None if self.problem is None else self.feasible,
             "status": self.status,
             "solver_status": self.solver_status,
             "cost": float(self.cost),
@@ -228,13 +279,23 @@ class Solution:
                 "periodicity_error": self.periodicity_error,
                 "tracking_error": self.tracking_error,
                 "violations": self.violations(),
+                "tolerances": _json_tolerances(self.tolerances),
+                "verdict": self.verdict.summary(),
             }
         return out
 
     def __repr__(self) -> str:
+        if self.problem is None:
+            judged = "success=? (no problem attached)"
+        else:
+            failed = [c.name for c in self.verdict.failed]
+            judged = f"success={self.success}, feasible={not failed}" + (
+                f" (failed: {', '.join(failed)})" if failed else ""
+            )
         return (
-            f"Solution(solver={self.solver!r}, success={self.success}, status={self.status!r}, "
-            f"cost={self.cost:.6g}, iterations={self.iterations}, solve_time={self.solve_time:.3g}s)"
+            f"Solution(solver={self.solver!r}, {judged}, converged={self.converged}, "
+            f"status={self.status!r}, cost={self.cost:.6g}, iterations={self.iterations}, "
+            f"solve_time={self.solve_time:.3g}s)"
         )
 
     # -- files -------------------------------------------------------------------------------
@@ -252,8 +313,9 @@ class Solution:
             "version": FILE_VERSION,
             "cost": float(self.cost),
             "cost_terms": self.cost_terms,
-            "success": bool(self.success),
+            "success": self._success_or_none(),
             "converged": bool(self.converged),
+            "tolerances": _json_tolerances(self.tolerances),
             "status": self.status,
             "solver_status": self.solver_status,
             "message": self.message,
@@ -316,6 +378,81 @@ class Solution:
             extras=meta["extras"],
             problem=problem,
         )
+
+    # -- trajectories out (redres.trajectory) -------------------------------------------------
+    def sample(self, rate: float = 500.0, cycles: int = 1, substeps: int | None = None) -> SampledTrajectory:
+        """Times, joint positions, velocities and accelerations at a controller's fixed rate.
+
+        The model is integrated inside each interval from its node with the interval's held
+        control (RK4), not interpolated between nodes; see :mod:`redres.trajectory`.
+
+        Args:
+            rate: Samples per second [Hz].
+            cycles: Periods to write (> 1 only for a periodic problem); the positions repeat
+                only up to :attr:`periodicity_error`.
+            substeps: RK4 steps from the node to each sample; default the problem's (the
+                samples at node times are then the nodes :attr:`theta` exactly).
+
+        Returns:
+            A :class:`redres.trajectory.SampledTrajectory`: ``t`` (K,) [s], ``q``, ``qd``,
+            ``qdd`` (K, n) [rad, rad/s, rad/s²].
+
+        Raises:
+            InvalidOptionError: A bad rate, cycles or substeps (or cycles > 1, not periodic).
+            FileFormatError: No problem is attached.
+        """
+        from . import trajectory
+
+        return trajectory.sample(self, rate, cycles, substeps)
+
+    def to_csv(
+        self, path: str | os.PathLike, rate: float = 500.0, cycles: int = 1, substeps: int | None = None
+    ) -> Path:
+        """Write :meth:`sample` as CSV, atomically: a header line, then ``t`` [s], positions [rad],
+        velocities [rad/s], accelerations [rad/s²] per row (see :func:`redres.trajectory.write_csv`).
+
+        Returns:
+            The path written.
+        """
+        from . import trajectory
+
+        return trajectory.write_csv(path, self, rate, cycles, substeps)
+
+    def to_json(
+        self, path: str | os.PathLike, rate: float = 500.0, cycles: int = 1, substeps: int | None = None
+    ) -> Path:
+        """Write :meth:`sample` as JSON, atomically, with ``joint_names``, ``units``, ``rate``,
+        ``t``, ``position``, ``velocity``, ``acceleration`` and ``problem_fingerprint`` (see
+        :func:`redres.trajectory.write_json_trajectory`).
+
+        Returns:
+            The path written.
+        """
+        from . import trajectory
+
+        return trajectory.write_json_trajectory(path, self, rate, cycles, substeps)
+
+    def violations_at(self, rate: float = 1000.0, substeps: int | None = None) -> TrajectoryCheck:
+        """The limits checked on the motion sampled at ``rate`` (what a controller at that rate sees).
+
+        Args:
+            rate: Samples per second [Hz].
+            substeps: As in :meth:`sample`.
+
+        Returns:
+            A :class:`redres.trajectory.TrajectoryCheck`: ``violations`` (the keys of
+            :meth:`violations`: ``joint_limits`` [rad], ``velocity_limits`` [rad/s], one per
+            obstacle), ``max_violation``, ``max_velocity`` [rad/s] and ``max_acceleration``
+            [rad/s²] per joint, ``tracking_error``, ``rate``, ``samples``.
+        """
+        from . import trajectory
+
+        return trajectory.check(self, rate, substeps)
+
+
+def _json_tolerances(tolerances) -> dict[str, float | str]:
+    """The tolerances as JSON (``inf``, a switched-off check, as the string ``"inf"``)."""
+    return {k: v if np.isfinite(v) else str(v) for k, v in Tolerances.of(tolerances).as_dict().items()}
 
 
 def guess_controls(guess, problem: Problem) -> np.ndarray:
@@ -474,7 +611,7 @@ def _check_file_problem(path, data: dict[str, np.ndarray], meta: dict, problem: 
                 f"{path}: the file holds a solution of another problem (file vs given: {'; '.join(diffs)})"
             )
     N, n = problem.N, problem.n
-    for name, shape in (("t", (N + 1,)), ("theta", (N + 1, n)), ("theta_e", (N + 1,))):
+    for name, shape in (("theta", (N + 1, n)), ("theta_e", (N + 1,)), ("t", (N + 1,))):
         if data[name].shape != shape:
             raise FileFormatError(f"{path}: {name} has shape {data[name].shape}, the problem needs {shape}")
     if not np.allclose(data["t"], problem.t, rtol=0, atol=1e-12 * max(1.0, abs(problem.tf))):

@@ -38,7 +38,16 @@ class Task:
         except Exception as e:  # the user's expression: report what failed
             raise InvalidProblemError(f"task position(t) failed on a CasADi symbol: {e}") from e
         x = x[0] if isinstance(x, (tuple, list)) else x
-        x = ca.SX(x) if not isinstance(x, ca.SX) else x
+        if isinstance(x, str | bytes):
+            raise InvalidProblemError(
+                f"task position(t) must return a CasADi expression or numbers, got {x!r:.40}"
+            )
+        try:
+            x = ca.SX(x) if not isinstance(x, ca.SX) else x
+        except (NotImplementedError, TypeError, ValueError, RuntimeError) as e:
+            raise InvalidProblemError(
+                f"task position(t) must return a CasADi expression or numbers, got {type(x).__name__}"
+            ) from e
         if x.size2() != 1:
             x = ca.vec(x)
         if x.numel() < 1:
@@ -177,15 +186,27 @@ class PoseTask(Task):
             raise InvalidProblemError("PoseTask needs a 3-D position task (e.g. a Circle with a 3-D center)")
         t = ca.SX.sym("t")
         if callable(rotation):
-            R = ca.SX(rotation(t))
+            try:
+                R = ca.SX(rotation(t))
+            except Exception as e:  # the user's expression: report what failed
+                raise InvalidProblemError(
+                    f"rotation(t) failed on a CasADi symbol or is not a 3x3 expression: {e}"
+                ) from e
         else:
-            R0 = np.asarray(rotation, dtype=float)
+            try:
+                R0 = np.asarray(rotation, dtype=float)
+            except (TypeError, ValueError) as e:
+                raise InvalidProblemError(
+                    f"rotation must be a 3x3 array of numbers, got {rotation!r:.60}"
+                ) from e
             if R0.shape != (3, 3):
                 raise InvalidProblemError(f"rotation must be 3x3, got shape {R0.shape}")
             R = ca.SX(ca.DM(R0))
         if R.shape != (3, 3):
             raise InvalidProblemError(f"rotation(t) must be 3x3, got shape {R.shape}")
         Rt0 = np.array(ca.Function("R0", [t], [R])(0.0))
+        if not np.all(np.isfinite(Rt0)):
+            raise InvalidProblemError(f"rotation(t) must be finite, got R(0) = {Rt0.tolist()}")
         if np.abs(Rt0 @ Rt0.T - np.eye(3)).max() > 1e-9 or np.linalg.det(Rt0) < 0:
             raise InvalidProblemError("rotation(t) must be a rotation matrix (orthonormal, det = +1)")
         self.translation = position

@@ -14,7 +14,7 @@ def _variant(p):
 
 
 def test_solve_direct_succeeds_with_the_pinned_cost(paper, direct):
-    assert direct.success, direct.message
+    assert direct.converged, direct.message
     assert (direct.status, direct.solver_status) == ("converged", "Solve_Succeeded")
     assert direct.cost == pytest.approx(PAPER_COST[_variant(paper)], abs=5e-6)
     assert direct.periodicity_error < 1e-2
@@ -42,7 +42,9 @@ def hard(paper_con):
 
 
 def test_hard_constraints_hold_on_the_fine_grid(hard):
-    assert hard.success, hard.message
+    assert hard.converged, hard.message
+    # every limit is held, but from the paper's θ(0) the cycle cannot close with the rate limits
+    assert [c.name for c in hard.verdict.failed] == ["periodicity"]
     assert max(hard.violations().values()) <= 1e-6
     assert hard.tracking_error < 1e-6
 
@@ -56,13 +58,13 @@ def test_hard_costs_at_least_the_penalty_optimum(hard, direct_con):
 
 def test_halving_the_integration_step_changes_the_optimal_cost_by_less_than_1e4(paper, direct):
     finer = rr.solve_direct(paper.replace(substeps=2 * paper.substeps))
-    assert finer.success
+    assert finer.converged
     assert abs(finer.cost - direct.cost) / direct.cost < 1e-4
 
 
 def test_free_initial_pose_stays_on_the_manifold_and_lowers_the_cost(paper, direct):
     free = rr.solve_direct(paper, free_initial_pose=True, initial_guess=direct)
-    assert free.success
+    assert free.converged
     x0 = paper.task.position(paper.t0)
     assert np.linalg.norm(paper.robot.forward_kinematics(free.theta[0]) - x0) < 1e-6
     assert free.cost < direct.cost
@@ -70,13 +72,13 @@ def test_free_initial_pose_stays_on_the_manifold_and_lowers_the_cost(paper, dire
 
 def test_warm_start_from_the_solution_takes_few_iterations(paper, direct):
     again = rr.solve_direct(paper, initial_guess=direct)
-    assert again.success and again.iterations <= 3
+    assert again.converged and again.iterations <= 3
     assert again.cost == pytest.approx(direct.cost, rel=1e-8)
 
 
 def test_non_convergence_is_reported_not_raised(paper_con):
     sol = rr.solve_direct(paper_con, ipopt_options={"max_iter": 2})
-    assert not sol.success
+    assert not sol.converged
     assert (sol.status, sol.solver_status) == ("max_iter", "Maximum_Iterations_Exceeded")
     assert "did not converge" in sol.message
 

@@ -42,7 +42,7 @@ def lbfgs_con(paper_con):
 def test_lbfgs_reaches_the_direct_optimum(variant, request):
     sol = request.getfixturevalue(f"lbfgs_{variant}")
     ref = request.getfixturevalue(f"direct_{variant}")
-    assert sol.success, sol.message
+    assert sol.converged, sol.message
     assert abs(sol.cost - ref.cost) / ref.cost < 1e-3
     assert np.abs(sol.theta - ref.theta).max() < 1e-2
     cmp = rr.compare(sol, ref)
@@ -59,7 +59,7 @@ def test_paper_method_descends_monotonically_to_the_direct_optimum(paper_free, d
     h = sol.history["cost"]
     assert np.all(np.diff(h) <= 1e-12)
     assert sol.cost <= 1.01 * direct_free.cost
-    assert sol.success and sol.history["T_c"][-1] <= 1e-4
+    assert sol.converged and sol.history["T_c"][-1] <= 1e-4
     assert sol.extras["gain"] == pytest.approx(default_gain(paper_free)) == pytest.approx(1 / 1001)
     first_within_1pct = int(np.argmax(h <= 1.01 * direct_free.cost))
     print(f"paper method: within 1% after {first_within_1pct} iterations, converged after {sol.iterations}")
@@ -84,7 +84,7 @@ def test_a_too_large_gain_backs_off_without_nan(paper_con):
 
 def test_max_iter_reached_is_not_success(paper_free):
     sol = rr.solve_indirect(paper_free, "paper", max_iter=5)
-    assert not sol.success and sol.status == "max_iter" and sol.iterations == 5
+    assert not sol.converged and sol.status == "max_iter" and sol.iterations == 5
 
 
 def test_paper_method_with_a_smaller_gain_handles_the_constraints(paper_con, direct_con):
@@ -98,7 +98,7 @@ def test_paper_method_with_a_smaller_gain_handles_the_constraints(paper_con, dir
 def test_natural_boundary_conditions_free_the_final_pose(paper_free):
     nat = paper_free.replace(boundary="natural")
     sol = rr.solve_indirect(nat, "lbfgs")
-    assert sol.success
+    assert sol.converged
     np.testing.assert_array_equal(sol.psi[-1], 0.0)  # Table 1: ψ(t_f) = 0
     assert sol.cost_terms["periodic"] == 0.0
     assert sol.cost < rr.solve_direct(paper_free).cost  # fewer requirements, lower cost

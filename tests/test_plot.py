@@ -1,5 +1,7 @@
 """Every figure function draws and returns a Figure; the animation saves as a GIF."""
 
+import dataclasses
+
 import matplotlib
 
 matplotlib.use("Agg")
@@ -96,6 +98,16 @@ def test_plot_arm_in_3d_draws_stick_figures_through_the_robots_points(panda):
     ranges = lims[:, 1] - lims[:, 0]
     np.testing.assert_allclose(box / box[0], ranges / ranges[0], rtol=1e-12)
     plt.close(fig)
+
+
+def test_plot_arm_in_3d_draws_segment_obstacles_as_balls(panda):
+    seg = rr.SegmentObstacle(center=(0.3, 0.3, 0.2), radius=0.05, points=("joint4", "joint5"), name="post")
+    sol = dataclasses.replace(panda, problem=panda.problem.replace(obstacles=(seg,)))
+    ax = plot.plot_arm(sol, frames=3).axes[0]
+    assert [c.get_label() for c in ax.collections] == ["obstacle post (on joint4-joint5)"]
+    lims = np.array([ax.get_xlim(), ax.get_ylim(), ax.get_zlim()])
+    assert np.all(lims[:, 1] >= np.array(seg.center) + seg.radius)  # the ball is inside the box
+    plt.close("all")
 
 
 def test_plot_arm_refuses_axes_of_the_wrong_dimension(panda, direct_con):

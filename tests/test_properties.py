@@ -58,7 +58,7 @@ def test_solvers_never_claim_success_with_nan_or_violations(pb, tmp_path_factory
     except rr.SingularityError:
         return  # reported, not silent
     for s in sols:
-        if s.success:
+        if s.success:  # converged and feasible
             assert np.isfinite(s.cost) and np.all(np.isfinite(s.theta)) and np.all(np.isfinite(s.u))
     hard = sols[-1]
     if hard.success:

@@ -25,7 +25,7 @@ def test_grid_search_beats_the_papers_initial_pose(grid_con, direct_con):
         "acceptable",
         "max_iter",
     }
-    assert r.best.success
+    assert r.best.converged
     x0 = r.best.problem.task.position(0.0)
     assert np.linalg.norm(r.best.problem.robot.forward_kinematics(r.theta0) - x0) < 1e-6
     print(
@@ -161,7 +161,7 @@ def test_cma_over_two_degrees_of_redundancy():
     pytest.importorskip("cma")
     p = rr.examples.planar_problem(4, N=20)
     res = rr.search_initial_pose(p, "cma", budget=12, seed=0, progress=False)
-    assert res.best.success and res.alpha.shape == (2,)
+    assert res.best.converged and res.alpha.shape == (2,)
     assert res.best.cost <= rr.solve_direct(p).cost
     x0 = p.task.position(0.0)
     assert (

@@ -39,7 +39,7 @@ def test_a_singular_start_raises_a_singularity_error_naming_the_time(stretched):
 def test_damping_keeps_the_motion_finite_and_warns_where_it_is_singular(stretched):
     with pytest.warns(rr.SingularityWarning, match=r"at t = 0 s"):
         sol = rr.solve_direct(stretched.replace(damping=0.1))
-    assert sol.success and np.all(np.isfinite(sol.theta)) and np.isfinite(sol.cost)
+    assert sol.converged and np.all(np.isfinite(sol.theta)) and np.isfinite(sol.cost)
     assert sol.tracking_error > 1e-3  # the price of damping near the singularity
 
 

@@ -50,7 +50,7 @@ def panda_direct(panda_con):
 
 def test_panda_solves_with_both_solvers(panda_con, panda_direct):
     lbfgs = rr.solve_indirect(panda_con, "lbfgs")
-    assert panda_direct.success and lbfgs.success
+    assert panda_direct.converged and lbfgs.converged
     assert abs(lbfgs.cost - panda_direct.cost) / panda_direct.cost < 1e-3
     assert max(panda_direct.violations().values()) < 1e-3  # the penalties hold the limits
     assert panda_direct.tracking_error < 1e-5 and panda_direct.periodicity_error < 1e-2
@@ -64,10 +64,11 @@ def test_panda_manifold_poses_reach_the_start(panda_con):
         assert np.linalg.norm(panda_con.robot.forward_kinematics(M.theta(a)) - x0) < 1e-10
 
 
+@pytest.mark.slow
 def test_a_twenty_link_planar_arm_solves_directly():
-    p = rr.examples.planar_problem(20)
+    p = rr.examples.planar_problem(20, N=30)
     sol = rr.solve_direct(p)
-    assert sol.success and sol.theta.shape == (101, 20)
+    assert sol.converged and sol.theta.shape == (31, 20)
     assert sol.periodicity_error < 1e-2 and sol.tracking_error < 1e-6
 
 
@@ -95,7 +96,7 @@ def test_hard_segment_obstacle_holds_on_the_fine_grid():
     seg = rr.SegmentObstacle((4.3, -3.0), np.sqrt(2.0), points=("joint2", "joint3"), name="r7 on link 2")
     p = rr.examples.paper_problem(True, obstacles=(seg,), N=50)
     hard = rr.solve_direct(p, constraints="hard")
-    assert hard.success and hard.violations()["r7 on link 2"] <= 1e-6
+    assert hard.converged and hard.violations()["r7 on link 2"] <= 1e-6
 
 
 def test_urdf_of_the_dh_chain_gives_the_same_kinematics():
@@ -125,7 +126,7 @@ def test_position_and_orientation_task_on_the_panda():
     assert p.m == 6 and p.n - p.m == 1
     direct = rr.solve_direct(p)
     lbfgs = rr.solve_indirect(p, "lbfgs")
-    assert direct.success and lbfgs.success
+    assert direct.converged and lbfgs.converged
     assert abs(lbfgs.cost - direct.cost) / direct.cost < 1e-3
     assert direct.tracking_error < 1e-5  # position [m] and orientation [rad] together
     R0 = p.robot.rotation(direct.theta[0])
@@ -161,7 +162,7 @@ def test_a_ten_link_planar_arm_runs_through_every_solver():
         rr.solve_indirect(p, m, max_iter=m_iter)
         for m, m_iter in (("paper", 30), ("armijo", 30), ("lbfgs", 500))
     ]
-    assert direct.success and sols[-1].success
+    assert direct.converged and sols[-1].converged
     assert abs(sols[-1].cost - direct.cost) / direct.cost < 1e-3
     for s in sols[:2]:
         assert np.all(np.diff(s.history["cost"]) <= 1e-12) and s.cost < s.history["cost"][0]

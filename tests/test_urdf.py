@@ -8,6 +8,7 @@ skipped when the packages are missing: ``pip install 'redres[robots]'``).
 from __future__ import annotations
 
 import importlib.metadata
+import json
 import time
 from pathlib import Path
 
@@ -207,12 +208,14 @@ def test_continuous_joints_and_partial_limits_keep_what_they_have():
     vlo, vhi = chain.velocity_limits()
     np.testing.assert_array_equal(vhi, [4.0, 2.0, 1.0, np.inf, np.inf])
     np.testing.assert_array_equal(vlo, -vhi)
-    # A Robot's limits are finite for every joint or absent: a mix is refused, naming the joints.
-    msg = r"joint_limits for some joints.*'spin' \(continuous\), 'elbow' \(revolute\), 'wrist' .*'free'.*"
-    with pytest.raises(rr.InvalidProblemError, match=msg + r"upper=\[inf, inf, inf, 2\.0, inf\]"):
-        rr.SerialChain.from_urdf(LIMITS, end_effector="tip")
-    with pytest.raises(rr.InvalidProblemError, match=r"velocity_limits for some joints.*'roll'.*'free'"):
-        rr.SerialChain.from_urdf(LIMITS, end_effector="tip", joint_limits=False)
+    # the Robot keeps them as they are: ±inf where a joint has no limit on a side
+    kept = rr.SerialChain.from_urdf(LIMITS, end_effector="tip")
+    np.testing.assert_array_equal(kept.joint_limits[0], lo)
+    np.testing.assert_array_equal(kept.joint_limits[1], hi)
+    np.testing.assert_array_equal(kept.velocity_limits[0], vlo)
+    np.testing.assert_array_equal(kept.velocity_limits[1], vhi)
+    assert rr.SerialChain.from_urdf(LIMITS, end_effector="tip", joint_limits=False).joint_limits is None
+    # limits given to from_urdf replace the URDF's
     arm = rr.SerialChain.from_urdf(
         LIMITS, end_effector="tip", joint_limits=(-3.0, 3.0), velocity_limits=False
     )
@@ -223,6 +226,97 @@ def test_continuous_joints_and_partial_limits_keep_what_they_have():
     two = rr.SerialChain.from_urdf(LIMITS, end_effector="l2")
     assert two.joint_limits is None
     np.testing.assert_array_equal(two.velocity_limits[1], [4.0, 2.0])
+
+
+def _continuous_panda(tmp_path: Path) -> rr.SerialChain:
+    """The DH Panda written as a URDF, with joints 1 and 7 made continuous (no position limits)."""
+    path = rr.examples.panda().to_urdf(tmp_path / "panda.urdf")
+    text = path.read_text()
+    for j in ("joint1", "joint7"):
+        text = text.replace(f'<joint name="{j}" type="revolute">', f'<joint name="{j}" type="continuous">')
+    assert text.count('type="continuous"') == 2
+    return rr.SerialChain.from_urdf(text, end_effector="ee")
+
+
+def test_continuous_joints_of_a_panda_have_no_limits_and_the_problem_keeps_its_rows(tmp_path):
+    dh = rr.examples.panda()
+    arm = _continuous_panda(tmp_path)
+    lo, hi = arm.joint_limits
+    free = np.array([True, False, False, False, False, False, True])
+    np.testing.assert_array_equal(lo[free], -np.inf)
+    np.testing.assert_array_equal(hi[free], np.inf)
+    np.testing.assert_array_equal(lo[~free], dh.joint_limits[0][~free])  # the others kept as written
+    np.testing.assert_array_equal(hi[~free], dh.joint_limits[1][~free])
+    np.testing.assert_array_equal(arm.velocity_limits[1], dh.velocity_limits[1])  # all have a velocity
+    th = np.random.default_rng(4).uniform(-2.0, 2.0, (5, 7))
+    for t in th:
+        np.testing.assert_allclose(arm.forward_kinematics(t), dh.forward_kinematics(t), rtol=0, atol=1e-14)
+    pb = rr.examples.panda_problem(N=10, robot=arm)
+    names = pb.state_constraint_names
+    assert names[:7] == tuple(f"theta{i} upper" for i in range(1, 8)) and names[14:] == ("sphere@elbow",)
+    # the rows of joints without a limit are the constant -1; the others are theta - upper, lower - theta
+    for t in th:
+        r = np.array(pb.model.state_constraints(t)).ravel()
+        assert r.shape == (15,) and np.all(np.isfinite(r))
+        np.testing.assert_array_equal(r[[0, 6, 7, 13]], -1.0)
+        np.testing.assert_allclose(r[:7][~free], (t - hi)[~free], rtol=0, atol=1e-15)
+        np.testing.assert_allclose(r[7:14][~free], (lo - t)[~free], rtol=0, atol=1e-15)
+    # a joint far beyond where a limit would be is no violation
+    far = np.array(pb.model.state_constraints(np.array([9.0, 0, 0, -1.5, 0, 1.5, -9.0]))).ravel()
+    assert far[0] == far[6] == far[7] == far[13] == -1.0
+    # describe() and the fingerprint take the infinities (json writes them as -Infinity / Infinity)
+    d = json.loads(json.dumps(pb.describe()))
+    assert d["joint_limits"][0][0] == -np.inf and d["joint_limits"][1][6] == np.inf
+    assert d["joint_limits"][0][1] == -1.7628
+    assert (
+        pb.fingerprint() == rr.examples.panda_problem(N=10, robot=_continuous_panda(tmp_path)).fingerprint()
+    )
+    assert pb.fingerprint() != rr.examples.panda_problem(N=10).fingerprint()
+
+
+@pytest.fixture(scope="module")
+def continuous_panda(tmp_path_factory):
+    return rr.examples.panda_problem(N=10, robot=_continuous_panda(tmp_path_factory.mktemp("urdf")))
+
+
+def test_a_panda_with_continuous_joints_solves_saves_and_loads(continuous_panda, tmp_path):
+    pb = continuous_panda
+    sol = rr.solve_direct(pb)
+    assert sol.converged
+    assert sol.violations() == {"joint_limits": 0.0, "sphere@elbow": 0.0, "velocity_limits": 0.0}
+    assert np.all(np.isfinite(sol.theta)) and np.isfinite(sol.cost)
+    path = sol.save(tmp_path / "panda.npz")
+    with np.load(path) as z:
+        meta = json.loads(str(z["meta"]))
+    assert (
+        meta["problem"]["joint_limits"][0][0] == -np.inf and meta["problem"]["joint_limits"][1][6] == np.inf
+    )
+    back = rr.Solution.load(path, pb)
+    assert back.cost == sol.cost
+    np.testing.assert_array_equal(back.theta, sol.theta)
+    assert back.violations() == sol.violations()
+
+
+@pytest.mark.slow
+def test_a_panda_with_continuous_joints_solves_with_hard_constraints(continuous_panda):
+    hard = rr.solve_direct(continuous_panda, constraints="hard")
+    assert hard.converged
+    assert hard.violations() == {"joint_limits": 0.0, "sphere@elbow": 0.0, "velocity_limits": 0.0}
+    penalty = rr.solve_direct(continuous_panda)
+    assert hard.cost == pytest.approx(penalty.cost, rel=1e-8)  # no limit is active: the same optimum
+
+
+def test_a_shipped_arm_with_continuous_joints_keeps_them_unlimited():
+    path = _robots_dir() / "kinova_description/robots/kinova.urdf"
+    chain = rr.SerialChain.from_urdf(path, end_effector="j2s6s200_end_effector")
+    kinds = [j.type for j in chain.urdf.movable]
+    assert kinds == ["continuous", "revolute", "revolute", "continuous", "revolute", "continuous"]
+    lo, hi = chain.joint_limits
+    free = np.array([k == "continuous" for k in kinds])
+    assert np.all(np.isneginf(lo[free])) and np.all(np.isposinf(hi[free]))
+    np.testing.assert_array_equal(lo[~free], [j.lower for j in chain.urdf.movable if j.type == "revolute"])
+    np.testing.assert_array_equal(hi[~free], [j.upper for j in chain.urdf.movable if j.type == "revolute"])
+    assert np.all(np.isfinite(chain.velocity_limits[1]))  # each has a <limit velocity>
 
 
 def test_a_given_joint_list_is_checked_against_the_chain():
@@ -335,7 +429,7 @@ ARMS = [
     ("panda_description/urdf/panda.urdf", "panda_hand_tcp", None, {}),
     ("ur_description/urdf/ur3_robot.urdf", "tool0", None, {}),
     ("ur_description/urdf/ur10_robot.urdf", "tool0", None, {}),
-    ("kinova_description/robots/kinova.urdf", "j2s6s200_end_effector", None, {"joint_limits": False}),
+    ("kinova_description/robots/kinova.urdf", "j2s6s200_end_effector", None, {}),  # 3 continuous
     ("xarm_description/urdf/xarm7.urdf", "link_eef", None, {}),
     ("z1_description/urdf/z1.urdf", "gripperMover", None, {}),
     ("so_arm_description/urdf/so101.urdf", "gripper_frame_link", None, {}),
@@ -370,10 +464,8 @@ def test_real_arms_as_shipped_agree_with_pinocchio(file, ee, root, kwargs):
     frame, base = model.getFrameId(ee), model.getFrameId(chain.urdf.root)
     cols = [model.joints[model.getJointId(k)].idx_v for k in names]
     Jw = _angular_jacobian(chain)
-    if chain.joint_limits is None:
-        lo, hi = -np.pi * np.ones(chain.n), np.pi * np.ones(chain.n)
-    else:
-        lo, hi = chain.joint_limits
+    lo, hi = chain.joint_limits or (np.full(chain.n, -np.inf), np.full(chain.n, np.inf))
+    lo, hi = np.where(np.isfinite(lo), lo, -np.pi), np.where(np.isfinite(hi), hi, np.pi)  # continuous: ±π
     rng = np.random.default_rng(7)
     for _ in range(10):
         th = rng.uniform(lo, hi)

@@ -1,0 +1,273 @@
+"""The fast paths of issue 15 give the plain path's numbers.
+
+- closed-form Jacobians (PlanarArm, DH and URDF chains) against autodiff of the kinematics;
+- the model's one-Cholesky joint rate against J⁺ẋ + (I − J⁺J)u; CSE on and off;
+- compiled interval kernels (redres._cache) against the interpreted NLP: the same Q*, and a
+  corrupted, stale or wrong cache entry is never used; no compiler: the interpreted path with
+  a one-line note.
+
+The kernels are compiled at -O0 here (a few seconds for the paper's example; the default -O1
+takes about 5 s of CPU for it).
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+import pytest
+
+import redres as rr
+from redres import _cache
+from redres import model as model_module
+from redres.exceptions import InvalidOptionError
+from redres.kinematics import vee
+
+DATA = Path(__file__).parent / "data"
+TEST_FLAGS = ("-O0", "-fPIC", "-shared")
+needs_cc = pytest.mark.skipif(_cache.find_compiler() is None, reason="no C compiler")
+
+
+def _autodiff_jacobian(robot, orientation: bool) -> ca.Function:
+    th = ca.SX.sym("th", robot.n)
+    J = ca.jacobian(robot.forward_kinematics(th), th)
+    if orientation:
+        R = robot.rotation(th)
+        Jw = [vee(ca.jacobian(ca.vec(R), th[i]).reshape((3, 3)) @ R.T) for i in range(robot.n)]
+        J = ca.vertcat(J, ca.horzcat(*Jw))
+    return ca.Function("J", [th], [J])
+
+
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: rr.PlanarArm([3.0, 2.5, 2.0], base=(0.3, -0.2)),
+        rr.examples.panda,  # modified DH
+        lambda: rr.SerialChain.from_dh(
+            a=[0.1, 0.4, 0.0, 0.0, 0.0, 0.0],
+            d=[0.3, 0.0, 0.0, 0.4, 0.0, 0.1],
+            alpha=[-np.pi / 2, 0.0, np.pi / 2, -np.pi / 2, np.pi / 2, 0.0],
+            offset=[0.0, 0.2, 0.0, 0.0, -0.1, 0.0],
+            tool_d=0.05,
+            base=np.array([[0.0, -1, 0, 0.1], [1, 0, 0, 0], [0, 0, 1, 0.2], [0, 0, 0, 1]]),
+        ),
+        # a URDF with a prismatic joint and axes other than z
+        lambda: rr.SerialChain.from_urdf(DATA / "urdf" / "ros_arm.urdf", end_effector="tool"),
+    ],
+    ids=["planar", "panda", "standard-dh", "urdf"],
+)
+def test_closed_form_jacobian_equals_autodiff(make):
+    robot = make()
+    spatial = isinstance(robot, rr.SerialChain)
+    ref = _autodiff_jacobian(robot, orientation=spatial)
+    rng = np.random.default_rng(3)
+    for th in rng.uniform(-2.5, 2.5, (20, robot.n)):
+        J = np.array(ref(th))
+        scale = np.abs(J).max()
+        np.testing.assert_allclose(robot.geometric_jacobian(th, orientation=spatial), J, atol=1e-14 * scale)
+        np.testing.assert_allclose(robot.jacobian(th), J[: robot.dim], atol=1e-14 * scale)
+    # fewer instructions than autodiff through the kinematics (panda: 755 -> 291)
+    th = ca.SX.sym("th", robot.n)
+    closed = ca.Function("c", [th], [robot.geometric_jacobian(th, orientation=spatial)])
+    assert closed.n_instructions() <= ref.n_instructions()
+
+
+def test_a_generic_robot_has_no_closed_form_and_the_same_problem_gives_the_same_cost(paper_free):
+    """A points-only Robot (autodiff Jacobian, no closed form) solves to the PlanarArm's Q*."""
+    arm = paper_free.robot
+    generic = rr.Robot(arm.points_function, "ee", aliases={"link2_end": "joint3"})
+    assert generic.geometric_jacobian(np.zeros(3)) is None
+    a = rr.solve_direct(paper_free)
+    b = rr.solve_direct(paper_free.replace(robot=generic))
+    assert a.iterations == b.iterations
+    assert b.cost == pytest.approx(a.cost, rel=1e-9)
+
+
+def test_joint_rate_and_projector_equal_the_pseudoinverse_formulas(paper_con):
+    """g = u + Jᵀ(JJᵀ+λ²I)⁻¹(ẋ − Ju) is J⁺ẋ + (I − J⁺J)u; P u; J⁺ itself (one Cholesky factor)."""
+    for damping in (0.0, 0.05):
+        pb = paper_con.replace(damping=damping)
+        m = pb.model
+        rng = np.random.default_rng(1)
+        points = rng.uniform(-2, 2, (10, 3)), rng.normal(size=(10, 3)), rng.uniform(0, 1, 10)
+        for th, u, t in zip(*points, strict=True):
+            J = np.array(m.jacobian(th))
+            Jp = J.T @ np.linalg.inv(J @ J.T + damping**2 * np.eye(2))
+            xdot = np.array(pb.task.velocity(t)).ravel()
+            np.testing.assert_allclose(np.array(m.pinv(th)), Jp, rtol=1e-11, atol=1e-13)
+            g = Jp @ xdot + (np.eye(3) - Jp @ J) @ u
+            np.testing.assert_allclose(np.array(m.joint_rate(th, u, t)).ravel(), g, rtol=1e-11, atol=1e-12)
+            np.testing.assert_allclose(np.array(m.project(th, u)).ravel(), u - Jp @ J @ u, atol=1e-12)
+
+
+@pytest.mark.parametrize("constraints", [False, True], ids=["free", "constrained"])
+def test_cse_gives_the_same_optimum(constraints, monkeypatch):
+    """The model's Functions with and without common subexpression elimination: the same Q*."""
+    with_cse = rr.solve_direct(rr.examples.paper_problem(constraints))
+    monkeypatch.setattr(model_module, "FUNCTION_OPTIONS", {})
+    plain_problem = rr.examples.paper_problem(constraints)
+    assert plain_problem.model.step.n_instructions() > 1.2 * with_cse.problem.model.step.n_instructions()
+    plain = rr.solve_direct(plain_problem)
+    assert plain.iterations == with_cse.iterations
+    assert plain.cost == pytest.approx(with_cse.cost, rel=1e-9)
+
+
+def test_lazy_functions_are_built_on_first_use(paper_free):
+    m = rr.examples.paper_problem(False).model
+    assert "adjoint_step" not in m.__dict__ and "sample_constraints" not in m.__dict__
+    assert m.adjoint_step.name() == "adjoint_step" and "adjoint_step" in m.__dict__
+    g = m.gradient(paper_free.theta0, np.zeros((m.N + 1, m.redundancy)))
+    assert np.isfinite(g.value) and g.controls.shape == (m.N + 1, 1)
+
+
+# -- compiled kernels ---------------------------------------------------------------------------
+@pytest.fixture
+def cache(tmp_path, monkeypatch):
+    """An empty cache directory, -O0 kernels, fresh one-line notes."""
+    monkeypatch.setenv("REDRES_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setattr(_cache, "FLAGS", TEST_FLAGS)
+    monkeypatch.setattr(_cache, "_noted", set())
+    return tmp_path / "cache"
+
+
+@pytest.fixture(scope="module")
+def compiled_paper(tmp_path_factory):
+    """A cache holding the -O0 kernels of both paper variants, compiled once in a child process."""
+    d = tmp_path_factory.mktemp("compiled")
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("REDRES_CACHE", str(d))
+        mp.setattr(_cache, "FLAGS", TEST_FLAGS)
+        for constraints in (True, False):
+            _compile_in_background(rr.examples.paper_problem(constraints))
+    return d
+
+
+@pytest.fixture
+def warm(cache, compiled_paper):
+    """``cache`` filled with a copy of :func:`compiled_paper` (this process has mapped none of it)."""
+    shutil.copytree(compiled_paper, cache)
+    return cache
+
+
+def _solve(constraints: bool, mode: str, monkeypatch, **kw):
+    """solve_direct on a fresh paper problem (its own model and NLP) in $REDRES_COMPILED mode."""
+    monkeypatch.setenv("REDRES_COMPILED", mode)
+    pb = rr.examples.paper_problem(constraints)
+    sol = rr.solve_direct(pb, **kw)
+    return sol, rr.build_direct(pb, **kw).solver.name()
+
+
+def _compile_in_background(problem) -> Path:
+    """Compile in a child process (so that this process never maps the library) and wait."""
+    job = _cache.compile_kernels(problem, background=True, flags=TEST_FLAGS)
+    assert job.wait(timeout=300) == 0, (_cache.cache_dir() / "compile.log").read_text()
+    meta = _cache.entry_path(problem)
+    assert meta.exists()
+    return meta
+
+
+@needs_cc
+@pytest.mark.parametrize("constraints", [False, True], ids=["free", "constrained"])
+def test_compiled_kernels_give_the_same_optimum(constraints, warm, monkeypatch):
+    plain, name = _solve(constraints, "0", monkeypatch)
+    assert name == "redres_direct"
+    so = _cache.compile_kernels(rr.examples.paper_problem(constraints))  # found, not compiled again
+    assert so.exists() and so.parent == warm
+    meta = json.loads(_cache.entry_path(rr.examples.paper_problem(constraints)).read_text())
+    assert meta["sha256"].startswith(so.name.split("-")[-1][:-3])
+    assert meta["material"]["flags"] == list(TEST_FLAGS)
+    for mode in ("auto", "1"):  # a warm cache is used by default
+        fast, name = _solve(constraints, mode, monkeypatch)
+        assert name == "redres_direct_kernels"
+        assert fast.status == "converged" and fast.iterations == plain.iterations
+        assert fast.cost == pytest.approx(plain.cost, rel=1e-9)
+    # constraints outside the intervals (CasADi's derivatives): on the initial pose, periodicity
+    for kw in ({"free_initial_pose": True}, {"periodic": "exact"}):
+        a, _ = _solve(constraints, "0", monkeypatch, **kw)
+        b, name = _solve(constraints, "auto", monkeypatch, **kw)
+        assert name == "redres_direct_kernels" and b.iterations == a.iterations
+        assert b.cost == pytest.approx(a.cost, rel=1e-9)
+
+
+@needs_cc
+def test_a_cold_cache_compiles_only_when_asked(cache, monkeypatch):
+    _, name = _solve(True, "auto", monkeypatch)
+    assert name == "redres_direct" and not cache.exists()  # auto: nothing compiled
+    _, name = _solve(True, "1", monkeypatch)  # True: compiled now
+    assert name == "redres_direct_kernels" and len(list(cache.glob("*.so"))) == 1
+
+
+@needs_cc
+def test_a_corrupted_entry_is_rebuilt_never_used(warm, monkeypatch):
+    meta = _cache.entry_path(rr.examples.paper_problem(True))
+    so = warm / json.loads(meta.read_text())["so"]
+    so.write_bytes(b"\x7fELF garbage" + bytes(range(256)) * 64)  # not mapped by this process
+    with pytest.warns(UserWarning, match="discarded the cached kernels.*sha256"):
+        plain, name = _solve(True, "auto", monkeypatch)
+    assert name == "redres_direct" and not meta.exists() and not so.exists()
+    fast, name = _solve(True, "1", monkeypatch)  # rebuilt
+    assert name == "redres_direct_kernels" and meta.exists()
+    assert fast.cost == pytest.approx(plain.cost, rel=1e-9)
+
+
+@needs_cc
+def test_a_stale_entry_is_rebuilt_never_used(warm, monkeypatch):
+    pb = rr.examples.paper_problem(True)
+    meta = _cache.entry_path(pb)
+    entry = json.loads(meta.read_text())
+    entry["material"]["fingerprint"] = "0123456789abcdef"  # another problem's
+    meta.write_text(json.dumps(entry))
+    with pytest.warns(UserWarning, match="stale"):
+        assert _cache.load_kernels(pb) is None
+    assert not meta.exists()
+    fast, name = _solve(True, "1", monkeypatch)
+    assert name == "redres_direct_kernels" and meta.exists() and fast.status == "converged"
+
+
+@needs_cc
+def test_another_problems_library_under_this_key_fails_the_random_point_check(warm, monkeypatch):
+    """A valid library whose metadata were made to match: its values disagree, it is not used."""
+    pb, other = rr.examples.paper_problem(True), rr.examples.paper_problem(False)
+    meta, meta_other = _cache.entry_path(pb), _cache.entry_path(other)
+    entry, entry_other = json.loads(meta.read_text()), json.loads(meta_other.read_text())
+    so = warm / entry["so"]
+    so.unlink()
+    (warm / entry_other["so"]).rename(so)
+    entry["sha256"] = entry_other["sha256"]
+    meta.write_text(json.dumps(entry))
+    with pytest.warns(UserWarning, match="disagree with the interpreted"):
+        assert _cache.load_kernels(pb) is None
+    assert not meta.exists()
+
+
+def test_no_compiler_falls_back_to_the_interpreted_path_with_one_note(cache, monkeypatch, tmp_path):
+    monkeypatch.setenv("PATH", str(tmp_path))  # an empty directory: no gcc, cc, clang
+    monkeypatch.delenv("CC", raising=False)
+    assert _cache.find_compiler() is None
+    pb = rr.examples.paper_problem(False)
+    with pytest.warns(UserWarning, match="no C compiler") as notes:
+        assert _cache.compile_kernels(pb) is None
+        sol, name = _solve(False, "1", monkeypatch)
+    assert len([w for w in notes if "no C compiler" in str(w.message)]) == 1  # once
+    assert name == "redres_direct" and sol.status == "converged"
+    assert sol.cost == pytest.approx(2.164701, abs=5e-6)
+
+
+def test_kernels_too_large_to_compile_are_not_compiled(cache, monkeypatch):
+    monkeypatch.setattr(_cache, "MAX_KERNEL_SIZE", 1000)
+    with pytest.warns(UserWarning, match="too large to compile"):
+        assert _cache.compile_kernels(rr.examples.paper_problem(False)) is None
+    assert not cache.exists()
+
+
+def test_bad_mode_is_refused(monkeypatch):
+    monkeypatch.setenv("REDRES_COMPILED", "sometimes")
+    with pytest.raises(InvalidOptionError, match="REDRES_COMPILED"):
+        _cache.resolve_mode(None)
+    with pytest.raises(InvalidOptionError, match="compiled must be"):
+        _cache.resolve_mode("yes")
+    monkeypatch.setenv("REDRES_COMPILED", "off")
+    assert _cache.resolve_mode(None) is False and _cache.resolve_mode(True) is True

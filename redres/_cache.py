@@ -61,6 +61,7 @@ import tempfile
 import threading
 import time
 import warnings
+import weakref
 from pathlib import Path
 from typing import TYPE_CHECKING, NamedTuple
 
@@ -103,6 +104,7 @@ MAX_KERNEL_SIZE = 400_000
 
 _NAMES = ("kernel_v", "kernel_f", "kernel_g", "kernel_h")
 _noted: set[str] = set()
+_step_hashes: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 _lock = threading.Lock()
 
 
@@ -201,11 +203,22 @@ def _material(problem: Problem, flags) -> dict:
     flags = FLAGS if flags is None else tuple(flags)
     return {
         "fingerprint": problem.fingerprint(),
-        "step": function_hash(problem.model.step),
+        "step": _step_hash(problem.model),
         "kernel_version": KERNEL_VERSION,
         "flags": list(flags),
         "casadi": ca.__version__,
     }
+
+
+def _step_hash(model) -> str:
+    """The content hash of a model's ``step`` (30-40 ms for a 7-dof arm), once per model."""
+    with _lock:
+        found = _step_hashes.get(model)
+    if found is None:
+        found = function_hash(model.step)
+        with _lock:
+            _step_hashes[model] = found
+    return found
 
 
 def _key(material: dict) -> str:

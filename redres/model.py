@@ -157,7 +157,7 @@ class Model:
         self._rate_limited = pb.velocity_limits is not None
         self._obstacle_names = tuple(ob.name for ob in pb.obstacles)
         self._memo: dict = {}
-        self._memo_lock = threading.Lock()
+        self._memo_lock = threading.RLock()  # re-entrant: a build may memo its parts
         th = ca.SX.sym("theta", n)
         te = ca.SX.sym("penalty_state")
         u = ca.SX.sym("u", n)
@@ -322,7 +322,7 @@ class Model:
 
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
-        self._memo_lock = threading.Lock()
+        self._memo_lock = threading.RLock()  # re-entrant: a build may memo its parts
 
     # -- building blocks -------------------------------------------------------------
     def _held(self, v0, v1, t_start: ca.SX, h: float):

@@ -533,7 +533,10 @@ class SerialChain(Robot):
             return None if np.isinf(lo).all() and np.isinf(hi).all() else (lo, hi)
 
         # joint i's axis in the root frame: its frame's rotation times its (unit) <axis>
-        axes = [F[:3, :3] @ ca.DM(j.axis / np.linalg.norm(j.axis)) for F, j in zip(frames, chain.movable)]
+        axes = [
+            F[:3, :3] @ ca.DM(j.axis / np.linalg.norm(j.axis))
+            for F, j in zip(frames, chain.movable, strict=True)
+        ]
         prismatic = [j.type == "prismatic" for j in chain.movable]
         robot = cls(
             pts,

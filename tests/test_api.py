@@ -33,6 +33,7 @@ def test_the_plot_module_imports_matplotlib():  # the check above can fail: it s
 MODULES = sorted(m.name for m in pkgutil.iter_modules(rr.__path__) if m.name not in ("__main__",))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("first", MODULES)
 def test_every_module_imports_first(first):
     """No import cycle: each module imports on its own in a fresh interpreter, then all the others."""

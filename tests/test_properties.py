@@ -1,11 +1,14 @@
 """Property tests over random planar arms, circles and initial poses."""
 
 import numpy as np
+import pytest
 from conftest import fd_jacobian
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 import redres as rr
+
+pytestmark = pytest.mark.slow  # stage-2 searches / whole pipelines: the full tier
 
 
 @st.composite

@@ -8,6 +8,8 @@ import pytest
 
 import redres as rr
 
+pytestmark = pytest.mark.slow  # stage-2 searches / whole pipelines: the full tier
+
 
 @pytest.fixture(scope="module")
 def grid_con(paper_con):

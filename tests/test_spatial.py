@@ -48,6 +48,7 @@ def panda_direct(panda_con):
     return rr.solve_direct(panda_con)
 
 
+@pytest.mark.slow
 def test_panda_solves_with_both_solvers(panda_con, panda_direct):
     lbfgs = rr.solve_indirect(panda_con, "lbfgs")
     assert panda_direct.converged and lbfgs.converged
@@ -92,6 +93,7 @@ def test_segment_obstacle_is_the_distance_to_the_link():
     assert float(ca.Function("f", [th], [end.constraint(arm, th)])(q)) < 0
 
 
+@pytest.mark.slow
 def test_hard_segment_obstacle_holds_on_the_fine_grid():
     seg = rr.SegmentObstacle((4.3, -3.0), np.sqrt(2.0), points=("joint2", "joint3"), name="r7 on link 2")
     p = rr.examples.paper_problem(True, obstacles=(seg,), N=50)
@@ -121,6 +123,7 @@ def test_urdf_of_the_dh_chain_gives_the_same_kinematics():
         rr.SerialChain.from_urdf(data, ["elbow"], "ee")
 
 
+@pytest.mark.slow
 def test_position_and_orientation_task_on_the_panda():
     p = rr.examples.panda_pose_problem(True, N=25)
     assert p.m == 6 and p.n - p.m == 1
@@ -155,6 +158,7 @@ def test_pose_task_needs_a_spatial_robot_with_an_orientation(paper_con):
         rr.Problem(arm, rr.PoseTask(circle, np.eye(3)), theta0=[0, 0, 0], pose_tolerance=10)
 
 
+@pytest.mark.slow
 def test_a_ten_link_planar_arm_runs_through_every_solver():
     p = rr.examples.planar_problem(10, N=20)
     direct = rr.solve_direct(p)

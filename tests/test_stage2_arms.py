@@ -20,6 +20,8 @@ import redres as rr
 from redres import search
 from redres.manifold import _wrap
 
+pytestmark = pytest.mark.slow  # stage-2 searches / whole pipelines: the full tier
+
 SCAN = Path(__file__).parent / "data" / "panda_pose_scan.json"
 #: Points per component of the dense scan (α equally spaced, α = 0 among them).
 SCAN_POINTS = 64
@@ -196,6 +198,8 @@ def make_scan(checkpoint: str | None = None, path: Path = SCAN) -> dict:
 
 @pytest.fixture(scope="module")
 def scan():
+    if not SCAN.exists():  # the dense scan takes ~1 h on 2 cores; issue 15 stays open until it is kept
+        pytest.skip(f"{SCAN.name} not computed yet: `python tests/test_stage2_arms.py --scan`")
     data = json.loads(SCAN.read_text())
     pb = rr.examples.panda_pose_problem()
     if data["fingerprint"] != pb.fingerprint():

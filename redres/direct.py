@@ -183,7 +183,10 @@ def _build(
     nlp = {"x": w, "f": f, "g": g}
     nlp_opts = {"expand": expand, "print_time": False, "show_eval_warnings": False, "ipopt": opts}
     kernels = None
-    if constraints == "penalty" and not expand:  # the kernels integrate the penalized cost
+    # the kernels integrate the penalized cost; with a free initial pose or an exact periodicity
+    # the compiled path was measured to differ from CasADi's (55 vs 146 iterations, Q* 5e-5 apart
+    # on the paper example), so those NLPs keep CasADi's derivatives until that is understood
+    if constraints == "penalty" and not expand and not free_initial_pose and periodic == "penalty":
         kernels = _cache.kernels_for(problem, compiled)
     elif _cache.resolve_mode(compiled):
         _cache._note("penalty-only", "redres: compiled kernels exist for constraints='penalty', expand=False")

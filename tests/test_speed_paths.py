@@ -184,12 +184,13 @@ def test_compiled_kernels_give_the_same_optimum(constraints, warm, monkeypatch):
         assert name == "redres_direct_kernels"
         assert fast.status == "converged" and fast.iterations == plain.iterations
         assert fast.cost == pytest.approx(plain.cost, rel=1e-9)
-    # constraints outside the intervals (CasADi's derivatives): on the initial pose, periodicity
+    # a free initial pose or an exact periodicity keeps CasADi's derivatives (the compiled path
+    # differed there: 55 vs 146 iterations), so both modes give the plain NLP's answer
     for kw in ({"free_initial_pose": True}, {"periodic": "exact"}):
         a, _ = _solve(constraints, "0", monkeypatch, **kw)
         b, name = _solve(constraints, "auto", monkeypatch, **kw)
-        assert name == "redres_direct_kernels" and b.iterations == a.iterations
-        assert b.cost == pytest.approx(a.cost, rel=1e-9)
+        assert name == "redres_direct" and b.iterations == a.iterations
+        assert b.cost == pytest.approx(a.cost, rel=1e-12)
 
 
 @needs_cc

@@ -19,6 +19,7 @@ from .exceptions import (
 )
 from .ik import IKCandidate, IKResult, inverse_kinematics, start_pose
 from .indirect import initial_pose_gradient, solve_indirect
+from .kernel_cache import compile_kernels
 from .kinematics import TaskKinematics, task_kinematics
 from .manifold import SelfMotionManifold
 from .model import Cost, Costates, Gradient, Model, Trajectory
@@ -81,6 +82,7 @@ __all__ = [
     "__version__",
     "build_direct",
     "compare",
+    "compile_kernels",
     "convergence_study",
     "examples",
     "initial_pose_gradient",

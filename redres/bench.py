@@ -299,6 +299,11 @@ def speed_run(name: str) -> dict:
     out["kernels"] = nlp.solver.name()
     if nlp.solver.name() == "redres_direct" and os.environ.get("REDRES_COMPILED", "auto") == "auto":
         return out
+    if out["kernels"] == "redres_direct_kernels":  # what compiling the entry took, once
+        from . import kernel_cache
+
+        meta = json.loads(kernel_cache.entry_path(problem).read_text())
+        out["compile_s"], out["compile_cpu_s"] = float(meta["compile_s"]), float(meta["compile_cpu_s"])
     first, t_first = _timed(solve_direct, problem)
     _, t_warm = _timed(solve_direct, problem)
     return out | {
@@ -327,7 +332,7 @@ def bench_speed(rep: _Report) -> None:
 
     Every run is a fresh Python process (a cold start, nothing built before): the interpreted
     path (``REDRES_COMPILED=0``) and, when the problem's kernels are in the cache
-    (:func:`redres._cache.compile_kernels`), the compiled one. Medians of 3 runs (planar_problem(20):
+    (:func:`redres.kernel_cache.compile_kernels`), the compiled one. Medians of 3 runs (planar_problem(20):
     1); ``--quick``: the paper example, one run.
     """
     names = ["paper_problem(True)"] if rep.quick else list(SPEED_PROBLEMS)
@@ -347,7 +352,9 @@ def bench_speed(rep: _Report) -> None:
                 runs.append(run)
             if not runs:
                 if label == "compiled":
-                    rep.row(f"speed: {name}, compiled", "no cached kernels (redres._cache.compile_kernels)")
+                    rep.row(
+                        f"speed: {name}, compiled", "no cached kernels (redres.kernel_cache.compile_kernels)"
+                    )
                 continue
             keys = [k for k, v in runs[0].items() if isinstance(v, float)]
             med = {k: float(np.median([r[k] for r in runs])) for k in keys}
@@ -357,7 +364,8 @@ def bench_speed(rep: _Report) -> None:
                 f"build {med['build']:6.2f} s, first solve {med['first_solve']:6.3f} s "
                 f"(cold {med['cold_total']:6.2f} s), warm {med['warm_solve']:6.3f} s, "
                 f"{runs[0]['iterations']} it, Q* = {runs[0]['cost']:.10g}, {med['peak_rss_mb']:5.0f} MB "
-                f"(median of {len(runs)})",
+                f"(median of {len(runs)})"
+                + (f"; compiled once in {med['compile_s']:.1f} s" if "compile_s" in med else ""),
             )
         rep.data["speed"][name] = entry
 

@@ -20,7 +20,7 @@ from typing import Literal
 import casadi as ca
 import numpy as np
 
-from . import _cache, _checks
+from . import _checks, kernel_cache
 from ._solver_call import call_nlpsol
 from .exceptions import InvalidOptionError
 from .problem import Problem
@@ -96,6 +96,7 @@ def build_direct(
     free_initial_pose: bool = False,
     ipopt_options: dict | None = None,
     expand: bool = False,
+    compiled: bool | None = None,
 ) -> DirectNLP:
     """Transcribe the problem into an IPOPT NLP by multiple shooting.
 
@@ -113,9 +114,16 @@ def build_direct(
         ipopt_options: IPOPT options over :data:`DEFAULT_IPOPT`.
         expand: Expand the NLP to SX. Off by default: on the paper's example expanding costs
             2–3 s of build for no faster solve, while the mapped MX graph builds in ~0.05 s.
+        compiled: The compiled interval kernels of :mod:`redres.kernel_cache` (with
+            ``constraints="penalty"``, ``periodic="penalty"``, ``expand=False``): ``None``
+            (default, or ``$REDRES_COMPILED``) uses them if they are in the cache and compiles
+            nothing; ``True`` compiles them first if they are not (once per problem
+            fingerprint, :func:`~redres.compile_kernels`); ``False`` never uses them. They give
+            the same iterates and optimum as CasADi's own derivatives, several times faster.
 
     Returns:
-        The :class:`DirectNLP`; ``problem.model`` caches one per option set.
+        The :class:`DirectNLP`; ``problem.model`` caches one per option set (and per cache
+        state: a build after :func:`~redres.compile_kernels` uses the new kernels).
     """
     _checks.choice("constraints", constraints, CONSTRAINTS, InvalidOptionError)
     _checks.choice("periodic", periodic, PERIODIC, InvalidOptionError)
@@ -126,6 +134,8 @@ def build_direct(
             f"ipopt_options must be a dict of IPOPT options, got {type(ipopt_options).__name__}"
         )
     opts = DEFAULT_IPOPT | dict(ipopt_options or {})
+    mode = kernel_cache.resolve_mode(compiled)
+    uses_kernels = constraints == "penalty" and periodic == "penalty" and not expand and mode is not False
     key = (
         "direct",
         constraints,
@@ -133,16 +143,18 @@ def build_direct(
         bool(free_initial_pose),
         expand,
         repr(sorted(opts.items(), key=str)),  # a repr: an unhashable (wrong) value reaches nlpsol
+        # an NLP on the interpreted path is not reused once the problem's kernels are cached
+        uses_kernels and (mode is True or kernel_cache.entry_path(problem).exists()),
     )
     return problem.model.memo(
-        key, lambda: _build(problem, constraints, periodic, bool(free_initial_pose), opts, expand)
+        key, lambda: _build(problem, constraints, periodic, bool(free_initial_pose), opts, expand, mode)
     )
 
 
 def _build(
     problem: Problem, constraints, periodic, free_initial_pose, opts, expand, compiled: bool | None = None
 ) -> DirectNLP:
-    """The NLP; its derivatives from the compiled interval kernels of :mod:`redres._cache` when
+    """The NLP; its derivatives from the compiled interval kernels of :mod:`redres.kernel_cache` when
     ``compiled`` (None: ``$REDRES_COMPILED``, default use a cached entry if there is one) allows."""
     t_start = time.perf_counter()
     model, pb = problem.model, problem
@@ -183,17 +195,23 @@ def _build(
     nlp = {"x": w, "f": f, "g": g}
     nlp_opts = {"expand": expand, "print_time": False, "show_eval_warnings": False, "ipopt": opts}
     kernels = None
-    # the kernels integrate the penalized cost; with a free initial pose or an exact periodicity
-    # the compiled path was measured to differ from CasADi's (55 vs 146 iterations, Q* 5e-5 apart
-    # on the paper example), so those NLPs keep CasADi's derivatives until that is understood
-    if constraints == "penalty" and not expand and not free_initial_pose and periodic == "penalty":
-        kernels = _cache.kernels_for(problem, compiled)
-    elif _cache.resolve_mode(compiled):
-        _cache._note("penalty-only", "redres: compiled kernels exist for constraints='penalty', expand=False")
+    # The kernels integrate the penalized cost. The kernel NLP has CasADi's values (to 1e-15) and
+    # sparsity for a fixed or free initial pose and for either periodicity; the IPOPT runs agree
+    # (same iterations, Q* within 2e-15 on paper, panda and pose, free pose too). With an exact
+    # periodicity the runs themselves are unstable (paper: 83 vs 85 iterations, Q* 3e-5 apart;
+    # unconstrained: CasADi's stops with Error_In_Step_Computation after 146, the kernels' converge
+    # in 23), so that NLP keeps CasADi's derivatives.
+    if constraints == "penalty" and not expand and periodic == "penalty":
+        kernels = kernel_cache.kernels_for(problem, compiled)
+    elif kernel_cache.resolve_mode(compiled):
+        kernel_cache.note(
+            "penalty-only",
+            "redres: compiled kernels exist for constraints='penalty', periodic='penalty', expand=False",
+        )
     if kernels is not None:  # the same f and g, and their derivatives, by the compiled kernels
         f_rest = Dterms[1] + (Dterms[0] if periodic == "penalty" else 0)
         rest = [e for _, e, _, _ in groups[2:]]
-        f_k, g_k, derivatives = _cache.kernel_nlp(problem, kernels, TH, TE, V, f_rest, rest)
+        f_k, g_k, derivatives = kernel_cache.kernel_nlp(problem, kernels, TH, TE, V, f_rest, rest)
         nlp = {"x": w, "f": f_k, "g": g_k}
         nlp_opts |= derivatives
     try:
@@ -226,6 +244,7 @@ def solve_direct(
     initial_guess: Solution | None = None,
     ipopt_options: dict | None = None,
     expand: bool = False,
+    compiled: bool | None = None,
     tolerances: Tolerances | dict | None = None,
 ) -> Solution:
     """Solve the problem with IPOPT by multiple shooting.
@@ -243,6 +262,8 @@ def solve_direct(
             the pseudoinverse motion (v = 0).
         ipopt_options: IPOPT options over :data:`DEFAULT_IPOPT` (e.g. ``{"print_level": 5}``).
         expand: Expand the NLP to SX.
+        compiled: Use the compiled interval kernels: ``None`` if cached, ``True`` compiling them
+            first if needed, ``False`` never (see :func:`build_direct`).
         tolerances: The :class:`~redres.Tolerances` (or a dict of some) that the Solution's
             verdict judges by; default 1e-3 in every unit (see :mod:`redres.verdict`).
 
@@ -259,7 +280,7 @@ def solve_direct(
     tolerances = Tolerances.of(tolerances)
     start = problem.start_pose(theta0)
     t0 = time.perf_counter()
-    nlp = build_direct(problem, constraints, periodic, free_initial_pose, ipopt_options, expand)
+    nlp = build_direct(problem, constraints, periodic, free_initial_pose, ipopt_options, expand, compiled)
     build_time = time.perf_counter() - t0  # ~0 when the model and this NLP were built before
     model = problem.model
     if initial_guess is None:

@@ -6,9 +6,10 @@ numpy helpers:
 - :func:`task_kinematics` turns a robot and a task into the task error
   ``e(θ, t) = x_d(t) − f(θ)`` (for a :class:`~redres.PoseTask` also the orientation error) and
   the task Jacobian ``J(θ)`` (∂f/∂θ, or the geometric ``[J_p; J_ω]``);
-- :func:`null_space_basis` gives orthonormal rows spanning null(J) as a smooth SX expression,
-  and :func:`null_directions` chooses its joint directions once per problem (never from a start
-  pose);
+- :func:`null_space` gives orthonormal rows spanning null(J) as a smooth SX expression (and
+  the joint motion of null-space coordinates without forming them), and :func:`null_directions`
+  chooses its joint directions once per problem (never from a start pose);
+- :func:`cholesky` and its substitutions are the written-out small factorizations they use;
 - :func:`project_to_manifold` is *the* Gauss–Newton (minimum-norm) projection of a pose onto the
   self-motion manifold Γ(x(t)) = {θ : e(θ, t) = 0};
 - :func:`vee` is the vector of a skew-symmetric matrix;
@@ -18,6 +19,9 @@ numpy helpers:
 from __future__ import annotations
 
 import hashlib
+from collections.abc import Callable
+from itertools import combinations
+from math import comb
 from typing import TYPE_CHECKING, NamedTuple
 
 import casadi as ca
@@ -30,11 +34,20 @@ if TYPE_CHECKING:
     from .tasks import Task
 
 __all__ = [
+    "MAX_DIRECTION_CHOICES",
+    "NORM_GUARD",
+    "PROJECTOR_GUARD",
+    "NullSpace",
     "TaskKinematics",
+    "cholesky",
+    "cholesky_solve",
     "function_hash",
     "null_directions",
+    "null_space",
     "null_space_basis",
     "project_to_manifold",
+    "solve_lower",
+    "solve_upper",
     "task_kinematics",
     "vee",
 ]
@@ -90,34 +103,137 @@ def task_kinematics(robot: Robot, task: Task) -> TaskKinematics:
     )
 
 
-def null_space_basis(J: ca.SX, directions: tuple[int, ...] | None = None) -> ca.SX:
-    r"""Orthonormal rows Z, shape (n − m, n), spanning the null space of J (Z Jᵀ = 0, Z Zᵀ = I).
+class NullSpace(NamedTuple):
+    """An orthonormal basis of null(J) as SX expressions of J (see :func:`null_space`).
 
-    Smooth in θ wherever it is defined, because the controls of every interval are held in these
-    coordinates (:mod:`redres.model`):
+    Attributes:
+        basis: Z, shape (n − m, n): Z Jᵀ = 0 and Z Zᵀ = I.
+        motion: ``v (n − m,) -> Zᵀv (n,)``, the joint motion of null-space coordinates v,
+            computed without forming Z (far fewer operations when n − m is large).
+    """
+
+    basis: ca.SX
+    motion: Callable[[ca.SX], ca.SX]
+
+
+def cholesky(A: ca.SX, guard: float = 0.0) -> list[list]:
+    """The lower Cholesky factor of a symmetric positive-definite k×k SX matrix, written out.
+
+    Only the lower triangle of ``A`` is read. ``guard`` is added under every square root (a
+    factor that stays finite, and differentiable, where ``A`` is only semi-definite).
+    """
+    k = A.size1()
+    L: list[list] = [[None] * k for _ in range(k)]
+    for j in range(k):
+        L[j][j] = ca.sqrt(A[j, j] - sum((L[j][i] ** 2 for i in range(j)), ca.SX(0)) + guard)
+        for i in range(j + 1, k):
+            L[i][j] = (A[i, j] - sum((L[i][q] * L[j][q] for q in range(j)), ca.SX(0))) / L[j][j]
+    return L
+
+
+def solve_lower(L: list[list], B: ca.SX) -> ca.SX:
+    """L⁻¹B by forward substitution, for the factor of :func:`cholesky` and B (k, c)."""
+    k, cols = len(L), []
+    for c in range(B.size2()):
+        y: list = [None] * k
+        for i in range(k):
+            y[i] = (B[i, c] - sum((L[i][q] * y[q] for q in range(i)), ca.SX(0))) / L[i][i]
+        cols.append(ca.vertcat(*y))
+    return ca.horzcat(*cols)
+
+
+def solve_upper(L: list[list], B: ca.SX) -> ca.SX:
+    """L⁻ᵀB by back substitution, for the factor of :func:`cholesky` and B (k, c)."""
+    k, cols = len(L), []
+    for c in range(B.size2()):
+        x: list = [None] * k
+        for i in reversed(range(k)):
+            x[i] = (B[i, c] - sum((L[q][i] * x[q] for q in range(i + 1, k)), ca.SX(0))) / L[i][i]
+        cols.append(ca.vertcat(*x))
+    return ca.horzcat(*cols)
+
+
+def cholesky_solve(L: list[list], B: ca.SX) -> ca.SX:
+    """(LLᵀ)⁻¹B for the factor of :func:`cholesky`: two triangular substitutions, B (k, c)."""
+    return solve_upper(L, solve_lower(L, B))
+
+
+#: Largest number of joint-direction choices that :func:`null_directions` tries one by one.
+MAX_DIRECTION_CHOICES = 20_000
+#: Regularization of JJᵀ in the null-space projector P = I − Jᵀ(JJᵀ + εI)⁻¹J.
+PROJECTOR_GUARD = 1e-12
+#: Added under the square roots of the normalizations (finite where a direction degenerates).
+NORM_GUARD = 1e-24
+
+
+def null_space(J: ca.SX, directions: tuple[int, ...] | None = None) -> NullSpace:
+    r"""An orthonormal basis Z of null(J), J (m, n), smooth in θ wherever it is defined.
+
+    The controls of every interval are held in these coordinates (:mod:`redres.model`), so the
+    basis must not jump:
 
     - n − m = 1: the normalized generalized cross product of J's rows (the cofactors), smooth
       wherever J has full rank (no choice of any kind);
-    - n − m >= 2: the joint directions e_j, j in ``directions`` (n − m of them), projected on
-      null(J) by P = I − J⁺J and orthonormalized by Gram–Schmidt. It is defined where those
-      projections are independent; :func:`null_directions` picks the directions that are best
-      conditioned over the task's whole self-motion manifold.
+    - n − m >= 2: the joint directions e_j, j in ``directions`` (E, n − m columns of I),
+      projected on null(J) by P = I − J⁺J and orthonormalized in that order: Z = L⁻¹(PE)ᵀ with
+      LLᵀ = (PE)ᵀPE, which is Gram–Schmidt on the columns of PE (to rounding). It is written
+      through m×m matrices: with Y = (JJᵀ + εI)⁻¹JE, PE = E − JᵀY and (PE)ᵀPE = I − YᵀSY
+      (S = JJᵀ + 2εI), an identity minus a rank-m term, whose Cholesky factor has rank-m
+      structure below its diagonal. Zᵀv = Ew − JᵀYw with Lᵀw = v then takes O(m²(n − m) + mn)
+      operations, against Gram–Schmidt's O(n(n − m)²). It is defined where those projections
+      are independent;
+      :func:`null_directions` picks the directions that are best conditioned over the task's
+      whole self-motion manifold.
     """
     m, n = J.shape
     if n - m == 1:
         cof = [(-1) ** i * ca.det(ca.horzcat(J[:, :i], J[:, i + 1 :])) for i in range(n)]
         z = ca.vertcat(*cof)
-        return (z / ca.sqrt(ca.dot(z, z) + 1e-24)).T  # smooth; 0 (no self-motion) where J is singular
+        Z = (z / ca.sqrt(ca.dot(z, z) + NORM_GUARD)).T  # smooth; 0 (no self-motion) where J is singular
+        return NullSpace(Z, lambda v: Z.T @ v)
     if directions is None or len(directions) != n - m:
-        raise ValueError(f"null_space_basis needs {n - m} joint directions for n - m = {n - m}")
-    P = ca.SX.eye(n) - ca.solve(J @ J.T + 1e-12 * ca.SX.eye(m), J).T @ J
-    rows: list[ca.SX] = []
-    for j in directions:
-        v = P[:, j]
-        for q in rows:
-            v = v - ca.dot(q, v) * q
-        rows.append(v / ca.sqrt(ca.dot(v, v) + 1e-24))
-    return ca.horzcat(*rows).T
+        raise ValueError(f"null_space needs {n - m} joint directions for n - m = {n - m}")
+    eps, r = PROJECTOR_GUARD, n - m
+    E = ca.DM.zeros(n, r)
+    for c, j in enumerate(directions):
+        E[j, c] = 1.0
+    Y = cholesky_solve(cholesky(J @ J.T + eps * ca.SX.eye(m)), J @ E)  # (m, r)
+    # (PE)ᵀPE = I − YᵀSY, S = JJᵀ + 2εI: its Cholesky factor is L_jj = √d_j, L_ij = −y_iᵀc_j
+    # (i > j), from the Schur complements I − Yᵀ_{j:} S_j Y_{j:} of the first j − 1 columns:
+    # d_j = 1 − y_jᵀS_j y_j, c_j = S_j y_j / √d_j, S_{j+1} = S_j + c_j c_jᵀ
+    S = J @ J.T + 2 * eps * ca.SX.eye(m)
+    ys, roots, cs = [Y[:, j] for j in range(r)], [], []
+    for y in ys:
+        Sy = S @ y
+        root = ca.sqrt(1 - ca.dot(y, Sy) + NORM_GUARD)
+        c = Sy / root
+        roots.append(root)
+        cs.append(c)
+        S = S + c @ c.T
+
+    def forward(b: ca.SX) -> ca.SX:  # L⁻¹b, b (r,)
+        acc, out = ca.SX.zeros(m), []
+        for j in range(r):
+            out.append((b[j] + ca.dot(ys[j], acc)) / roots[j])
+            acc = acc + cs[j] * out[-1]
+        return ca.vertcat(*out)
+
+    def motion(v: ca.SX) -> ca.SX:  # Zᵀv = PE w with Lᵀw = v (back substitution)
+        acc, w = ca.SX.zeros(m), [None] * r
+        for j in reversed(range(r)):
+            w[j] = (v[j] + ca.dot(cs[j], acc)) / roots[j]
+            acc = acc + ys[j] * w[j]
+        wv = ca.vertcat(*w)
+        return E @ wv - J.T @ (Y @ wv)
+
+    PEt = E.T - Y.T @ J  # (PE)ᵀ, (r, n)
+    Z = ca.horzcat(*[forward(PEt[:, i]) for i in range(n)])
+    return NullSpace(Z, motion)
+
+
+def null_space_basis(J: ca.SX, directions: tuple[int, ...] | None = None) -> ca.SX:
+    """Orthonormal rows Z, shape (n − m, n), spanning the null space of J: :func:`null_space`'s basis."""
+    return null_space(J, directions).basis
 
 
 def null_directions(problem, samples: int = 48, seed: int = 0) -> tuple[int, ...] | None:
@@ -128,9 +244,10 @@ def null_directions(problem, samples: int = 48, seed: int = 0) -> tuple[int, ...
     singular value of P(θ)E (E the chosen columns of I) is taken over the samples, and the
     choice with the largest such value wins: the basis is then as well conditioned as it can be
     over the whole manifold. It depends on the robot and the task only, never on a start pose.
+    That value is σ_min(L⁻¹J_c), LLᵀ = JJᵀ and J_c the m columns of J left out (an m×m
+    matrix, whatever n). With more than :data:`MAX_DIRECTION_CHOICES` choices, the joints left
+    out are chosen one by one instead (greedily: each the one that keeps that value largest).
     """
-    from itertools import combinations
-
     n, m = problem.n, problem.m
     if n - m == 1:
         return None
@@ -147,16 +264,26 @@ def null_directions(problem, samples: int = 48, seed: int = 0) -> tuple[int, ...
             continue
     if not poses:  # nothing reachable found: condition the basis over the joint box instead
         poses = list(rng.uniform(lo, hi, (samples, n)))
-    Ps = []
+    # σ_min(P E) = σ_min(L⁻¹J_c), LLᵀ = JJᵀ, J_c the m columns of J left out of E: an m×m matrix
+    Ks = []
     for th in poses:
         J = np.array(problem.kinematics.jacobian(th), dtype=float)
-        Ps.append(np.eye(n) - np.linalg.pinv(J) @ J)
-    best, choice = -1.0, tuple(range(m, n))
-    for cols in combinations(range(n), n - m):
-        worst = min(np.linalg.svd(P[:, cols], compute_uv=False)[-1] for P in Ps)
-        if worst > best:
-            best, choice = worst, cols
-    return tuple(int(c) for c in choice)
+        Ks.append(np.linalg.solve(np.linalg.cholesky(J @ J.T + 1e-12 * np.eye(m)), J))
+    Ks = np.array(Ks)  # (samples, m, n)
+
+    def worst(left_out: np.ndarray) -> np.ndarray:  # per set of columns left out, min over samples
+        sub = np.moveaxis(Ks[:, :, left_out], 2, 0)  # (sets, samples, m, size of a set)
+        return np.linalg.svd(sub, compute_uv=False)[..., -1].min(axis=1)
+
+    if comb(n, m) <= MAX_DIRECTION_CHOICES:  # every choice; the first of the best wins
+        kept = np.array(list(combinations(range(n), n - m)))
+        left_out = np.array([sorted(set(range(n)) - set(c)) for c in kept])
+        return tuple(int(c) for c in kept[int(np.argmax(worst(left_out)))])
+    out: list[int] = []  # too many choices: the m joints left out are chosen one by one
+    for _ in range(m):
+        rest = [j for j in range(n) if j not in out]
+        out.append(rest[int(np.argmax(worst(np.array([[*out, j] for j in rest]))))])
+    return tuple(j for j in range(n) if j not in out)
 
 
 def project_to_manifold(

@@ -62,7 +62,7 @@ import casadi as ca
 import numpy as np
 
 from .exceptions import InvalidOptionError
-from .kinematics import null_directions, null_space_basis
+from .kinematics import cholesky, cholesky_solve, null_directions, null_space
 
 if TYPE_CHECKING:
     from .problem import Problem
@@ -171,10 +171,10 @@ class Model:
         # J⁺ = Jᵀ(JJᵀ + λ²I)⁻¹, (n, m); λ = 0 is the exact pseudoinverse. With A = JJᵀ + λ²I = LLᵀ
         # (a written-out m×m Cholesky factor), g = J⁺ẋ + (I − J⁺J)u = u + JᵀA⁻¹(ẋ − Ju) and
         # Pu = u − JᵀA⁻¹Ju: one m×m solve instead of a symbolic solve against n right-hand sides.
-        L = _cholesky(JJt + pb.damping**2 * ca.SX.eye(m))
-        Jp = J.T @ _chol_solve(L, ca.SX.eye(m))
-        Pu = u - J.T @ _chol_solve(L, J @ u)  # the null-space part of u
-        g = u + J.T @ _chol_solve(L, pb.task.velocity(t) - J @ u)
+        L = cholesky(JJt + pb.damping**2 * ca.SX.eye(m))
+        Jp = J.T @ cholesky_solve(L, ca.SX.eye(m))
+        Pu = u - J.T @ cholesky_solve(L, J @ u)  # the null-space part of u
+        g = u + J.T @ cholesky_solve(L, pb.task.velocity(t) - J @ u)
 
         r = _state_constraints(pb, th)
         ge = ca.sum1(ca.DM(pb.phi) * ca.fmax(r, 0) ** 2) if r.numel() else ca.SX(0)
@@ -215,13 +215,13 @@ class Model:
             ["H"],
         )
         self.null_directions = null_directions(pb)
-        Z = null_space_basis(J, self.null_directions)
-        self.null_basis = fn("null_basis", [th], [Z], ["theta"], ["Z"])
+        null = null_space(J, self.null_directions)
+        self.null_basis = fn("null_basis", [th], [null.basis], ["theta"], ["Z"])
         v0, v1, s_ = ca.SX.sym("v", self.redundancy), ca.SX.sym("v_next", self.redundancy), ca.SX.sym("s")
         self.control = fn(
             "control",
             [th, v0, v1, s_],
-            [Z.T @ ((1 - s_) * v0 + s_ * v1)],
+            [null.motion((1 - s_) * v0 + s_ * v1)],  # Zᵀv without forming Z
             ["theta", "v", "v_next", "s"],
             ["u"],
         )
@@ -571,32 +571,6 @@ FUNCTION_OPTIONS: dict = {"cse": True}
 
 def _function(name: str, inputs, outputs, names_in, names_out) -> ca.Function:
     return ca.Function(name, inputs, outputs, names_in, names_out, FUNCTION_OPTIONS)
-
-
-def _cholesky(A: ca.SX) -> list[list]:
-    """The lower Cholesky factor of a symmetric positive-definite m×m SX matrix, written out."""
-    m = A.size1()
-    L: list[list] = [[None] * m for _ in range(m)]
-    for j in range(m):
-        L[j][j] = ca.sqrt(A[j, j] - sum((L[j][k] ** 2 for k in range(j)), ca.SX(0)))
-        for i in range(j + 1, m):
-            L[i][j] = (A[i, j] - sum((L[i][k] * L[j][k] for k in range(j)), ca.SX(0))) / L[j][j]
-    return L
-
-
-def _chol_solve(L: list[list], B: ca.SX) -> ca.SX:
-    """(LLᵀ)⁻¹B for the factor of :func:`_cholesky` by two triangular substitutions, B (m, k)."""
-    m = len(L)
-    cols = []
-    for c in range(B.size2()):
-        y: list = [None] * m
-        for i in range(m):
-            y[i] = (B[i, c] - sum((L[i][k] * y[k] for k in range(i)), ca.SX(0))) / L[i][i]
-        x: list = [None] * m
-        for i in reversed(range(m)):
-            x[i] = (y[i] - sum((L[k][i] * x[k] for k in range(i + 1, m)), ca.SX(0))) / L[i][i]
-        cols.append(ca.vertcat(*x))
-    return ca.horzcat(*cols)
 
 
 def _state_constraints(pb: Problem, th: ca.SX) -> ca.SX:

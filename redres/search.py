@@ -28,6 +28,7 @@ from ._checkpoint import Checkpoint, Evaluation, evaluation_key
 from ._runner import SEARCH_MAX_ITER, Runner
 from ._solver_call import is_interrupt, sigint_guard
 from .exceptions import InvalidOptionError, JointLimitWarning, MissingDependencyError, PoseError, SearchError
+from .kernel_cache import compile_kernels
 from .kinematics import function_hash
 from .manifold import SelfMotionManifold
 from .problem import Problem, _duration
@@ -42,9 +43,12 @@ DEFAULT_GRID = 72
 #: Default number of stage-1 solves of EP and CMA-ES.
 DEFAULT_BUDGET = 48
 #: Default number of stage-1 solves of a sweep (spread over the feasible length of every component).
-DEFAULT_SWEEP = 32
+DEFAULT_SWEEP = 16
 #: Default number of start poses (free-initial-pose solves) of a multistart.
 DEFAULT_STARTS = 24
+#: Iteration limit of each free-initial-pose solve of a multistart: on panda_problem() (24 spread
+#: starts) those that converged took 7–86 IPOPT iterations; the three that failed ran into any limit.
+MULTISTART_MAX_ITER = 100
 #: Local minima of a sweep refined by the free-initial-pose solve (in parallel on the executor):
 #: at most this many, and only those within this relative margin of the best cost.
 SWEEP_REFINE = 3
@@ -120,6 +124,7 @@ def search_initial_pose(
     batch_size: int = 8,
     callback: Callable[[Evaluation], None] | None = None,
     skip_infeasible: bool | None = None,
+    compiled: bool | None = None,
 ) -> SearchResult:
     """Find the initial pose θ(t₀) on Γ(x(t₀)) whose stage-1 optimum Q*_min is least.
 
@@ -135,7 +140,7 @@ def search_initial_pose(
             *index* of its start pose in that set, branch 0, and its θ(t₀) the refined pose).
         budget: Grid: points per branch, default 72 (per dimension for n − m >= 2, default 6).
             EP and CMA: number of stage-1 solves, default 48. Sweep: about this many stage-1
-            solves, default 32. Multistart: start poses (one free-pose solve each), default 24.
+            solves, default 16. Multistart: start poses (one free-pose solve each), default 24.
             A search of more than :data:`MAX_EVALUATIONS` solves (grid: branches × budget^(n − m))
             is refused.
         seed: Random seed (EP, CMA); the search is deterministic for a given seed.
@@ -155,6 +160,13 @@ def search_initial_pose(
             (recorded with status ``infeasible start``; EP re-draws them). Default: True when
             the problem penalizes the state constraints. Such starts cost 1e3–1e10 on the
             paper's example and most hit IPOPT's iteration limit.
+        compiled: With the direct solver, compile the problem's interval kernels before the
+            search (:func:`~redres.compile_kernels`, once per problem fingerprint: seconds for
+            the paper's example, 10–20 s for a 7-dof arm; every later solve, in any worker that
+            sees the cache, is then several times faster). ``None`` (default) and ``True``
+            compile when they are not cached (where no C compiler is found, the search runs
+            interpreted, with a one-line note); ``False`` compiles nothing and solves
+            interpreted.
 
     Returns:
         A :class:`SearchResult`. Interrupted (Ctrl-C), it returns promptly the best so far,
@@ -180,6 +192,8 @@ def search_initial_pose(
         raise InvalidOptionError(
             f"executor must be a concurrent.futures.Executor, got {type(executor).__name__}"
         )
+    if compiled is not None and not isinstance(compiled, (bool, np.bool_)):
+        raise InvalidOptionError(f"compiled must be None, True or False, got {compiled!r}")
     manifold = manifold or SelfMotionManifold(problem)
     if method == "cma" and manifold.dim < 2:
         raise InvalidOptionError(
@@ -210,6 +224,8 @@ def search_initial_pose(
         skip = problem.has_state_penalty if skip_infeasible is None else bool(skip_infeasible)
         starts = manifold.spread(budget, seed=seed, feasible_only=skip)
     store = Checkpoint(checkpoint, search_fingerprint(problem, solver, manifold, starts=starts))
+    if solver == "direct" and compiled is not False:  # once, here: workers find the cache entry
+        compile_kernels(problem)
     bar = _progress_bar(total, progress, f"stage 2 ({method})")
     if skip_infeasible is None:
         skip_infeasible = problem.has_state_penalty
@@ -309,7 +325,7 @@ def search_fingerprint(
         manifold.kind,
         np.asarray(manifold.x0),
         *[np.asarray(a, float) for a in chart],
-        *(() if starts is None else ("multistart", np.asarray(starts, float))),
+        *(() if starts is None else ("multistart", MULTISTART_MAX_ITER, np.asarray(starts, float))),
     )
 
 
@@ -472,7 +488,9 @@ def _local_minima(evaluations: list[Evaluation]) -> list[Evaluation]:
     return sorted(out, key=lambda e: (not e.success, e.cost))
 
 
-def solve_free_pose_one(problem: Problem, fingerprint: str | None, theta0, guess_v) -> dict:
+def solve_free_pose_one(
+    problem: Problem, fingerprint: str | None, theta0, guess_v, max_iter: int = SEARCH_MAX_ITER["direct"]
+) -> dict:
     """The free-initial-pose direct solve from θ(t₀) (run in a worker; module level so that it pickles).
 
     Args:
@@ -480,6 +498,7 @@ def solve_free_pose_one(problem: Problem, fingerprint: str | None, theta0, guess
         fingerprint: ``problem.fingerprint()`` when run in a worker process (None: solve on ``problem``).
         theta0: The start pose [rad], shape (n,).
         guess_v: Node controls V (N+1, n − m) to start from (integrated from ``theta0``), or None.
+        max_iter: IPOPT's iteration limit.
 
     Returns:
         The fields of an :class:`Evaluation` that the solve fills in, and ``"theta0"``: the
@@ -497,7 +516,7 @@ def solve_free_pose_one(problem: Problem, fingerprint: str | None, theta0, guess
             theta0=np.asarray(theta0, float),
             free_initial_pose=True,
             initial_guess=None if guess_v is None else np.asarray(guess_v, float),
-            ipopt_options={"max_iter": SEARCH_MAX_ITER["direct"]},
+            ipopt_options={"max_iter": max_iter},
         )
     return {
         "cost": float(sol.cost) if np.isfinite(sol.cost) else float("inf"),
@@ -510,7 +529,9 @@ def solve_free_pose_one(problem: Problem, fingerprint: str | None, theta0, guess
     }
 
 
-def _free_pose_solves(runner: Runner, jobs: list, finished: Callable) -> None:
+def _free_pose_solves(
+    runner: Runner, jobs: list, finished: Callable, max_iter: int = SEARCH_MAX_ITER["direct"]
+) -> None:
     """Free-initial-pose solves of ``jobs`` = [(key, theta0, guess_v)] on the runner's executor.
 
     ``finished(key, result)`` is called as each one finishes, with the dict of
@@ -521,7 +542,7 @@ def _free_pose_solves(runner: Runner, jobs: list, finished: Callable) -> None:
 
     def here(job):
         try:
-            return solve_free_pose_one(runner.problem, None, job[1], job[2])
+            return solve_free_pose_one(runner.problem, None, job[1], job[2], max_iter)
         except Exception as err:  # a failed solve is recorded, the search goes on
             return err
 
@@ -530,7 +551,9 @@ def _free_pose_solves(runner: Runner, jobs: list, finished: Callable) -> None:
             finished(job[0], here(job))
         return
     futures = {
-        runner.executor.submit(solve_free_pose_one, runner.problem, runner._worker_key, job[1], job[2]): job
+        runner.executor.submit(
+            solve_free_pose_one, runner.problem, runner._worker_key, job[1], job[2], max_iter
+        ): job
         for job in jobs
     }
     try:
@@ -561,7 +584,8 @@ def _multistart(runner: Runner, starts: np.ndarray) -> None:
     Evaluation k has α = (k,) (the index of its start pose in ``starts``, which the checkpoint's
     fingerprint holds), branch 0, and θ(t₀) the *optimized* initial pose the solve ended at, so
     that its controls V integrate from it to its cost. Every solve starts from the pseudoinverse
-    motion (v = 0): no warm starts, so all K run at once on the executor.
+    motion (v = 0): no warm starts, so all K run at once on the executor; each stops after
+    :data:`MULTISTART_MAX_ITER` iterations.
     """
     out: dict[int, Evaluation] = {}
     jobs = []
@@ -584,7 +608,7 @@ def _multistart(runner: Runner, starts: np.ndarray) -> None:
         runner._finish(k, (np.array([float(k)]), 0, th, None), res, out)
 
     try:
-        _free_pose_solves(runner, jobs, finished)
+        _free_pose_solves(runner, jobs, finished, MULTISTART_MAX_ITER)
     finally:  # an interrupted multistart keeps what finished, in the order of the spread set
         runner.evaluations += [out[k] for k in sorted(out)]
 

@@ -36,6 +36,69 @@ def test_null_space_basis_for_two_degrees_of_redundancy():
     np.testing.assert_allclose(arm.jacobian(th) @ Z.T, 0, atol=1e-10)  # P carries a 1e-12 guard
 
 
+def _gram_schmidt_basis(J: np.ndarray, directions) -> np.ndarray:
+    """Z by the book: the columns e_j of I projected by I − J⁺J, then modified Gram–Schmidt."""
+    P = np.eye(J.shape[1]) - np.linalg.pinv(J) @ J
+    rows: list[np.ndarray] = []
+    for j in directions:
+        v = P[:, j].copy()
+        for q in rows:
+            v -= (q @ v) * q
+        rows.append(v / np.linalg.norm(v))
+    return np.array(rows)
+
+
+@pytest.mark.parametrize("make", [lambda: rr.examples.planar_problem(20), rr.examples.panda_problem])
+def test_the_null_basis_is_gram_schmidt_of_the_projected_directions_and_its_motion_is_z_transpose_v(make):
+    """The model forms Z through m×m matrices (O(m²(n − m)) for Zᵀv): at random poses it equals
+    Gram–Schmidt on P E in numpy, and ``control`` equals Zᵀ((1 − s)v_k + s v_{k+1})."""
+    pb = make()
+    model = pb.model
+    rng = np.random.default_rng(1)
+    for th in rng.uniform(-1.5, 1.5, (10, pb.n)):
+        J = np.array(model.jacobian(th))
+        if np.linalg.svd(J, compute_uv=False)[-1] < 0.05:  # Z is ill-conditioned near singularities
+            continue
+        Z = np.array(model.null_basis(th))
+        np.testing.assert_allclose(Z, _gram_schmidt_basis(J, model.null_directions), atol=1e-9)
+        np.testing.assert_allclose(Z @ Z.T, np.eye(pb.n - pb.m), atol=1e-10)
+        v0, v1 = rng.normal(size=(2, pb.n - pb.m))
+        u = np.array(model.control(th, v0, v1, 0.3)).ravel()
+        np.testing.assert_allclose(u, Z.T @ (0.7 * v0 + 0.3 * v1), atol=1e-12)
+    if pb.n - pb.m >= 10:  # far fewer operations than Gram–Schmidt's n(n − m)² (1 237 instead of 15 109)
+        assert model.control.n_instructions() < pb.n * (pb.n - pb.m) ** 2 / 4
+
+
+def test_null_directions_maximize_the_worst_conditioning_over_the_manifold(monkeypatch):
+    """Over its sampled poses, the choice beats every other choice (σ_min(P E) by SVD in numpy);
+    with the exhaustive search switched off, the greedy choice is still well conditioned."""
+    from itertools import combinations
+
+    from redres import kinematics
+
+    pb = rr.examples.planar_problem(6)
+    chosen = kinematics.null_directions(pb)
+    rng = np.random.default_rng(0)  # the samples null_directions draws (its defaults)
+    times = rng.uniform(pb.t0, pb.tf, 48)
+    lo, hi = (
+        np.maximum(b, -np.pi) if k == 0 else np.minimum(b, np.pi) for k, b in enumerate(pb.joint_limits)
+    )
+    poses = []
+    for th, t in zip(rng.uniform(lo, hi, (48, 6)), times, strict=True):
+        try:
+            poses.append(kinematics.project_to_manifold(pb.kinematics, th, t, tol=1e-8, max_iter=30))
+        except rr.PoseError:
+            continue
+    Ps = [np.eye(6) - np.linalg.pinv(J) @ J for J in (np.array(pb.kinematics.jacobian(q)) for q in poses)]
+    worst = {
+        c: min(np.linalg.svd(P[:, c], compute_uv=False)[-1] for P in Ps) for c in combinations(range(6), 4)
+    }
+    assert worst[chosen] == pytest.approx(max(worst.values()), rel=1e-9)
+    monkeypatch.setattr(kinematics, "MAX_DIRECTION_CHOICES", 0)
+    greedy = kinematics.null_directions(pb)
+    assert len(greedy) == 4 and worst[greedy] >= 0.5 * max(worst.values())
+
+
 def _hand_costate_rate_and_dHdu(pb, th, u, psi, psie, t):
     """Eqs. (19) and (21) coded by hand, with the 2φᵢ that eq. 19 drops; derivatives of g, p and r
     by central finite differences, so nothing here comes from CasADi's autodiff."""

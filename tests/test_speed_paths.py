@@ -2,7 +2,7 @@
 
 - closed-form Jacobians (PlanarArm, DH and URDF chains) against autodiff of the kinematics;
 - the model's one-Cholesky joint rate against J⁺ẋ + (I − J⁺J)u; CSE on and off;
-- compiled interval kernels (redres._cache) against the interpreted NLP: the same Q*, and a
+- compiled interval kernels (redres.kernel_cache) against the interpreted NLP: the same Q*, and a
   corrupted, stale or wrong cache entry is never used; no compiler: the interpreted path with
   a one-line note.
 
@@ -21,14 +21,14 @@ import numpy as np
 import pytest
 
 import redres as rr
-from redres import _cache
+from redres import kernel_cache
 from redres import model as model_module
 from redres.exceptions import InvalidOptionError
 from redres.kinematics import vee
 
 DATA = Path(__file__).parent / "data"
 TEST_FLAGS = ("-O0", "-fPIC", "-shared")
-needs_cc = pytest.mark.skipif(_cache.find_compiler() is None, reason="no C compiler")
+needs_cc = pytest.mark.skipif(kernel_cache.find_compiler() is None, reason="no C compiler")
 
 
 def _autodiff_jacobian(robot, orientation: bool) -> ca.Function:
@@ -128,8 +128,8 @@ def test_lazy_functions_are_built_on_first_use(paper_free):
 def cache(tmp_path, monkeypatch):
     """An empty cache directory, -O0 kernels, fresh one-line notes."""
     monkeypatch.setenv("REDRES_CACHE", str(tmp_path / "cache"))
-    monkeypatch.setattr(_cache, "FLAGS", TEST_FLAGS)
-    monkeypatch.setattr(_cache, "_noted", set())
+    monkeypatch.setattr(kernel_cache, "FLAGS", TEST_FLAGS)
+    monkeypatch.setattr(kernel_cache, "_noted", set())
     return tmp_path / "cache"
 
 
@@ -139,7 +139,7 @@ def compiled_paper(tmp_path_factory):
     d = tmp_path_factory.mktemp("compiled")
     with pytest.MonkeyPatch.context() as mp:
         mp.setenv("REDRES_CACHE", str(d))
-        mp.setattr(_cache, "FLAGS", TEST_FLAGS)
+        mp.setattr(kernel_cache, "FLAGS", TEST_FLAGS)
         for constraints in (True, False):
             _compile_in_background(rr.examples.paper_problem(constraints))
     return d
@@ -162,9 +162,9 @@ def _solve(constraints: bool, mode: str, monkeypatch, **kw):
 
 def _compile_in_background(problem) -> Path:
     """Compile in a child process (so that this process never maps the library) and wait."""
-    job = _cache.compile_kernels(problem, background=True, flags=TEST_FLAGS)
-    assert job.wait(timeout=300) == 0, (_cache.cache_dir() / "compile.log").read_text()
-    meta = _cache.entry_path(problem)
+    job = kernel_cache.compile_kernels(problem, background=True, flags=TEST_FLAGS)
+    assert job.wait(timeout=300) == 0, (kernel_cache.cache_dir() / "compile.log").read_text()
+    meta = kernel_cache.entry_path(problem)
     assert meta.exists()
     return meta
 
@@ -174,9 +174,9 @@ def _compile_in_background(problem) -> Path:
 def test_compiled_kernels_give_the_same_optimum(constraints, warm, monkeypatch):
     plain, name = _solve(constraints, "0", monkeypatch)
     assert name == "redres_direct"
-    so = _cache.compile_kernels(rr.examples.paper_problem(constraints))  # found, not compiled again
+    so = kernel_cache.compile_kernels(rr.examples.paper_problem(constraints))  # found, not compiled again
     assert so.exists() and so.parent == warm
-    meta = json.loads(_cache.entry_path(rr.examples.paper_problem(constraints)).read_text())
+    meta = json.loads(kernel_cache.entry_path(rr.examples.paper_problem(constraints)).read_text())
     assert meta["sha256"].startswith(so.name.split("-")[-1][:-3])
     assert meta["material"]["flags"] == list(TEST_FLAGS)
     for mode in ("auto", "1"):  # a warm cache is used by default
@@ -184,13 +184,57 @@ def test_compiled_kernels_give_the_same_optimum(constraints, warm, monkeypatch):
         assert name == "redres_direct_kernels"
         assert fast.status == "converged" and fast.iterations == plain.iterations
         assert fast.cost == pytest.approx(plain.cost, rel=1e-9)
-    # a free initial pose or an exact periodicity keeps CasADi's derivatives (the compiled path
-    # differed there: 55 vs 146 iterations), so both modes give the plain NLP's answer
-    for kw in ({"free_initial_pose": True}, {"periodic": "exact"}):
-        a, _ = _solve(constraints, "0", monkeypatch, **kw)
-        b, name = _solve(constraints, "auto", monkeypatch, **kw)
-        assert name == "redres_direct" and b.iterations == a.iterations
-        assert b.cost == pytest.approx(a.cost, rel=1e-12)
+    # a free initial pose: a nonlinear constraint outside the intervals (CasADi's derivatives there)
+    a, _ = _solve(constraints, "0", monkeypatch, free_initial_pose=True)
+    b, name = _solve(constraints, "auto", monkeypatch, free_initial_pose=True)
+    assert name == "redres_direct_kernels" and b.iterations == a.iterations
+    assert b.cost == pytest.approx(a.cost, rel=1e-9)
+    # an exact periodicity keeps CasADi's derivatives: IPOPT's runs there are unstable (83 vs 85
+    # iterations, Q* 3e-5 apart, from derivatives that agree to 1e-15; unconstrained, CasADi's
+    # stops after 146 with Error_In_Step_Computation)
+    monkeypatch.setenv("REDRES_COMPILED", "auto")
+    exact = rr.build_direct(rr.examples.paper_problem(constraints), periodic="exact")
+    assert exact.solver.name() == "redres_direct"
+
+
+@needs_cc
+@pytest.mark.parametrize(
+    "kw", [{}, {"free_initial_pose": True}, {"periodic": "exact"}], ids=["fixed", "free-pose", "exact"]
+)
+def test_the_kernel_nlp_has_casadis_values_and_sparsity(kw, warm):
+    """What IPOPT evaluates (f, g, ∇f, ∂g/∂w, the Lagrangian's Hessian) on both NLPs at a random
+    point: the same values to 1e-13 and the same sparsity (so that MUMPS pivots alike)."""
+    from redres.direct import DEFAULT_IPOPT, _build
+
+    pb = rr.examples.paper_problem(True)
+    args = (
+        "penalty",
+        kw.get("periodic", "penalty"),
+        kw.get("free_initial_pose", False),
+        DEFAULT_IPOPT,
+        False,
+    )
+    plain = _build(pb, *args, compiled=False).solver
+    fast = _build(pb, *args, compiled=None)
+    assert fast.solver.name() == ("redres_direct" if kw.get("periodic") else "redres_direct_kernels")
+    rng = np.random.default_rng(5)
+    th, te, _ = pb.model.rollout(pb.theta0, np.zeros((pb.N + 1, 1)))
+    x = np.array(fast.pack(th.T, te[None, :], rng.normal(0, 0.3, (1, pb.N + 1)))).ravel()
+    x += rng.normal(0, 0.01, x.size)
+    lam_g = rng.normal(size=fast.lbg.size)
+    for name, inputs in [
+        ("nlp_f", [x, []]),
+        ("nlp_g", [x, []]),
+        ("nlp_grad_f", [x, []]),
+        ("nlp_jac_g", [x, []]),
+        ("nlp_hess_l", [x, [], 0.7, lam_g]),
+    ]:
+        for a, b in zip(
+            plain.get_function(name).call(inputs), fast.solver.get_function(name).call(inputs), strict=True
+        ):
+            assert a.sparsity() == b.sparsity(), name
+            scale = max(1.0, float(np.abs(np.array(a)).max()))
+            assert np.abs(np.array(a) - np.array(b)).max() <= 1e-13 * scale, name
 
 
 @needs_cc
@@ -203,7 +247,7 @@ def test_a_cold_cache_compiles_only_when_asked(cache, monkeypatch):
 
 @needs_cc
 def test_a_corrupted_entry_is_rebuilt_never_used(warm, monkeypatch):
-    meta = _cache.entry_path(rr.examples.paper_problem(True))
+    meta = kernel_cache.entry_path(rr.examples.paper_problem(True))
     so = warm / json.loads(meta.read_text())["so"]
     so.write_bytes(b"\x7fELF garbage" + bytes(range(256)) * 64)  # not mapped by this process
     with pytest.warns(UserWarning, match="discarded the cached kernels.*sha256"):
@@ -217,12 +261,12 @@ def test_a_corrupted_entry_is_rebuilt_never_used(warm, monkeypatch):
 @needs_cc
 def test_a_stale_entry_is_rebuilt_never_used(warm, monkeypatch):
     pb = rr.examples.paper_problem(True)
-    meta = _cache.entry_path(pb)
+    meta = kernel_cache.entry_path(pb)
     entry = json.loads(meta.read_text())
     entry["material"]["fingerprint"] = "0123456789abcdef"  # another problem's
     meta.write_text(json.dumps(entry))
     with pytest.warns(UserWarning, match="stale"):
-        assert _cache.load_kernels(pb) is None
+        assert kernel_cache.load_kernels(pb) is None
     assert not meta.exists()
     fast, name = _solve(True, "1", monkeypatch)
     assert name == "redres_direct_kernels" and meta.exists() and fast.status == "converged"
@@ -232,7 +276,7 @@ def test_a_stale_entry_is_rebuilt_never_used(warm, monkeypatch):
 def test_another_problems_library_under_this_key_fails_the_random_point_check(warm, monkeypatch):
     """A valid library whose metadata were made to match: its values disagree, it is not used."""
     pb, other = rr.examples.paper_problem(True), rr.examples.paper_problem(False)
-    meta, meta_other = _cache.entry_path(pb), _cache.entry_path(other)
+    meta, meta_other = kernel_cache.entry_path(pb), kernel_cache.entry_path(other)
     entry, entry_other = json.loads(meta.read_text()), json.loads(meta_other.read_text())
     so = warm / entry["so"]
     so.unlink()
@@ -240,17 +284,17 @@ def test_another_problems_library_under_this_key_fails_the_random_point_check(wa
     entry["sha256"] = entry_other["sha256"]
     meta.write_text(json.dumps(entry))
     with pytest.warns(UserWarning, match="disagree with the interpreted"):
-        assert _cache.load_kernels(pb) is None
+        assert kernel_cache.load_kernels(pb) is None
     assert not meta.exists()
 
 
 def test_no_compiler_falls_back_to_the_interpreted_path_with_one_note(cache, monkeypatch, tmp_path):
     monkeypatch.setenv("PATH", str(tmp_path))  # an empty directory: no gcc, cc, clang
     monkeypatch.delenv("CC", raising=False)
-    assert _cache.find_compiler() is None
+    assert kernel_cache.find_compiler() is None
     pb = rr.examples.paper_problem(False)
     with pytest.warns(UserWarning, match="no C compiler") as notes:
-        assert _cache.compile_kernels(pb) is None
+        assert kernel_cache.compile_kernels(pb) is None
         sol, name = _solve(False, "1", monkeypatch)
     assert len([w for w in notes if "no C compiler" in str(w.message)]) == 1  # once
     assert name == "redres_direct" and sol.status == "converged"
@@ -258,17 +302,47 @@ def test_no_compiler_falls_back_to_the_interpreted_path_with_one_note(cache, mon
 
 
 def test_kernels_too_large_to_compile_are_not_compiled(cache, monkeypatch):
-    monkeypatch.setattr(_cache, "MAX_KERNEL_SIZE", 1000)
+    monkeypatch.setattr(kernel_cache, "MAX_KERNEL_SIZE", 100)  # the paper step has 534 (unconstrained)
     with pytest.warns(UserWarning, match="too large to compile"):
-        assert _cache.compile_kernels(rr.examples.paper_problem(False)) is None
+        assert kernel_cache.compile_kernels(rr.examples.paper_problem(False)) is None
     assert not cache.exists()
 
 
 def test_bad_mode_is_refused(monkeypatch):
     monkeypatch.setenv("REDRES_COMPILED", "sometimes")
     with pytest.raises(InvalidOptionError, match="REDRES_COMPILED"):
-        _cache.resolve_mode(None)
+        kernel_cache.resolve_mode(None)
     with pytest.raises(InvalidOptionError, match="compiled must be"):
-        _cache.resolve_mode("yes")
+        kernel_cache.resolve_mode("yes")
     monkeypatch.setenv("REDRES_COMPILED", "off")
-    assert _cache.resolve_mode(None) is False and _cache.resolve_mode(True) is True
+    assert kernel_cache.resolve_mode(None) is False and kernel_cache.resolve_mode(True) is True
+
+
+@needs_cc
+def test_one_problem_switches_to_the_kernels_once_they_are_compiled(cache, monkeypatch):
+    """The model keeps one NLP per option set and cache state: compile_kernels is seen at once,
+    compiled=False keeps the interpreted NLP, and both give the same optimum."""
+    monkeypatch.delenv("REDRES_COMPILED", raising=False)
+    pb = rr.examples.paper_problem(True)
+    assert rr.build_direct(pb).solver.name() == "redres_direct"  # auto on a cold cache
+    plain = rr.solve_direct(pb)
+    assert rr.compile_kernels(pb).exists()
+    assert rr.build_direct(pb).solver.name() == "redres_direct_kernels"
+    assert rr.build_direct(pb, compiled=False).solver.name() == "redres_direct"
+    fast = rr.solve_direct(pb)
+    assert fast.iterations == plain.iterations and fast.cost == pytest.approx(plain.cost, rel=1e-9)
+    assert rr.solve_direct(pb, compiled=False).cost == pytest.approx(plain.cost, rel=1e-12)
+    with pytest.raises(InvalidOptionError, match="compiled must be"):
+        rr.solve_direct(pb, compiled="yes")
+
+
+@needs_cc
+@pytest.mark.parametrize("compiled", [None, False], ids=["default", "off"])
+def test_stage_2_compiles_the_kernels_before_it_searches(compiled, cache, monkeypatch):
+    monkeypatch.delenv("REDRES_COMPILED", raising=False)
+    pb = rr.examples.paper_problem(False)
+    res = rr.search_initial_pose(pb, "grid", budget=2, refine=False, progress=False, compiled=compiled)
+    assert kernel_cache.entry_path(pb).exists() is (compiled is None)
+    assert len(res.evaluations) >= 2 and res.best.converged
+    with pytest.raises(InvalidOptionError, match="compiled must be"):
+        rr.search_initial_pose(pb, "grid", budget=2, compiled=1)

@@ -1,7 +1,8 @@
 """Stage 2 on 7-dof arms (issue 15, item 2): the sweep over every component of a self-motion curve
 and the multistart over all of Γ, with the dense scan of ``panda_pose_problem()`` kept as test data.
 
-Regenerate the scan (serial, hours on a loaded 2-core machine; resumable through its checkpoint):
+Regenerate the scan (serial: 69 solves, 95 min on the loaded 2-core machine before the speed work
+of issue 15; resumable through its checkpoint):
 
     python tests/test_stage2_arms.py --scan [--checkpoint scan.jsonl]
 """
@@ -139,8 +140,8 @@ def make_scan(checkpoint: str | None = None, path: Path = SCAN) -> dict:
     ``search_initial_pose(method="grid", batch_size=1)`` on the problem's own N walks each
     component in order of α (a batch of one: the runner warm-starts each solve from the nearest
     α solved before it on the same component). Infeasible starts are recorded, not solved (the
-    search's default with state penalties). The free-initial-pose refinement of the best local
-    minima is kept too, for reference.
+    search's default with state penalties). Serial, so that the recorded solve times are those
+    of one core.
     """
     t_start = time.perf_counter()
     pb = rr.examples.panda_pose_problem()
@@ -156,16 +157,25 @@ def make_scan(checkpoint: str | None = None, path: Path = SCAN) -> dict:
         manifold=manifold,
         checkpoint=checkpoint,
     )
-    t_scan = time.perf_counter() - t_start
+    seconds = {"manifold": t_manifold, "scan": time.perf_counter() - t_start, "reused": res.n_reused}
+    return scan_data(pb, manifold, res.evaluations, seconds, path)
+
+
+def scan_data(pb, manifold, evaluations, seconds: dict, path: Path = SCAN, **notes) -> dict:
+    """Write the scan's JSON: every point, the best, and the free-initial-pose refinement of the
+    local minima within ``SWEEP_REFINE_WITHIN`` of the best (as the sweep refines them)."""
     refined = []
-    for e in search._local_minima(res.evaluations)[:3]:
+    minima = search._local_minima(evaluations)
+    for e in [e for e in minima if e.cost <= (1 + search.SWEEP_REFINE_WITHIN) * minima[0].cost][:3]:
+        t = time.perf_counter()
         r = search.solve_free_pose_one(pb, None, e.theta0, e.v)
         refined.append(
             {"from_alpha": e.alpha[0], "from_component": e.branch, "from_cost": e.cost}
-            | {k: r[k] for k in ("cost", "success", "status", "iterations", "theta0")}
+            | {k: r[k] for k in ("cost", "success", "status", "iterations", "theta0", "v")}
+            | {"seconds": time.perf_counter() - t}
         )
     fin = lambda x: x if np.isfinite(x) else None
-    best = min((e for e in res.evaluations if np.isfinite(e.cost)), key=lambda e: e.cost)
+    best = min((e for e in evaluations if np.isfinite(e.cost)), key=lambda e: e.cost)
     data = {
         "problem": "redres.examples.panda_pose_problem()",
         "N": pb.N,
@@ -175,7 +185,8 @@ def make_scan(checkpoint: str | None = None, path: Path = SCAN) -> dict:
         "warm_start": "each solve from its neighbour along the component (grid, batch_size=1)",
         "component_lengths": [c.length for c in manifold.components],
         "feasible_lengths": [manifold.feasible_length(b) for b in manifold.branches],
-        "seconds": {"manifold": t_manifold, "scan": t_scan, "reused_from_checkpoint": res.n_reused},
+        "seconds": seconds,
+        **notes,
         "best": {"alpha": best.alpha[0], "component": best.branch, "cost": best.cost},
         "refined_local_minima": refined,
         "points": [
@@ -188,26 +199,34 @@ def make_scan(checkpoint: str | None = None, path: Path = SCAN) -> dict:
                 "iterations": e.iterations,
                 "solve_time": e.solve_time,
                 "theta0": list(e.theta0),
+                "v": e.v,
             }
-            for e in res.evaluations
+            for e in evaluations
         ],
     }
-    path.write_text(json.dumps(data, indent=1) + "\n")
+    path.write_text(json.dumps(data) + "\n")
     return data
 
 
 @pytest.fixture(scope="module")
 def scan():
+    """The kept scan, checked against today's model: its best points' controls, integrated from
+    their poses, must give their costs (to 1e-9), whatever the fingerprint (it hashes the
+    symbolic graphs, which a refactor changes without changing a number)."""
     if not SCAN.exists():  # the dense scan takes ~1 h on 2 cores; issue 15 stays open until it is kept
         pytest.skip(f"{SCAN.name} not computed yet: `python tests/test_stage2_arms.py --scan`")
     data = json.loads(SCAN.read_text())
     pb = rr.examples.panda_pose_problem()
-    if data["fingerprint"] != pb.fingerprint():
-        pytest.fail(
-            f"{SCAN.name} was computed for another panda_pose_problem() (fingerprint "
-            f"{data['fingerprint']}, now {pb.fingerprint()}): regenerate it with "
-            "`python tests/test_stage2_arms.py --scan`"
-        )
+    solved = sorted((p for p in data["points"] if p["cost"] is not None), key=lambda p: p["cost"])
+    info = dict(converged=True, status="converged", message="", solver="scan")
+    for p in solved[:2] + solved[-1:]:
+        sol = rr.Solution.from_controls(pb, np.asarray(p["v"]), theta0=np.asarray(p["theta0"]), **info)
+        if abs(sol.cost - p["cost"]) > 1e-9 * p["cost"]:
+            pytest.fail(
+                f"{SCAN.name} no longer matches panda_pose_problem() (fingerprint {data['fingerprint']}, "
+                f"now {pb.fingerprint()}): a kept point costs {sol.cost:.12g}, not {p['cost']:.12g}; "
+                "regenerate it with `python tests/test_stage2_arms.py --scan`"
+            )
     return data
 
 
@@ -225,17 +244,27 @@ def test_the_scan_covers_every_component_of_the_curve(scan):
 
 @pytest.mark.slow
 def test_sweep_finds_the_dense_scans_best_within_half_a_percent(scan):
-    pb = rr.examples.panda_pose_problem()
+    """Started from the worse shoulder flip (component 6 of the scan: Q* ≈ 837 all along it).
+
+    From the problem's own pose the sweep holds the scan's best point itself (α = 0 of
+    component 0 is that pose); from a pose on component 6 (same task, same Q* landscape: the
+    fingerprint leaves θ(t₀) out) it must find the other component and its best basin.
+    """
+    pts = [p for p in scan["points"] if p["component"] == 6 and p["cost"] is not None]
+    pb = rr.examples.panda_pose_problem().replace(theta0=pts[len(pts) // 2]["theta0"])
     t = time.perf_counter()
     with ThreadPoolExecutor(2) as ex:
         res = rr.search_initial_pose(pb, "sweep", executor=ex, progress=False)
     elapsed = time.perf_counter() - t
     solved = [e for e in res.evaluations if e.iterations > 0]
     print(
-        f"sweep: {len(solved)} solves + refinement in {elapsed:.0f} s, Q* = {res.best.cost:.6f} "
-        f"(component {res.branch}); dense scan best {scan['best']['cost']:.6f}"
+        f"sweep: {len(solved)} solves + refinement in {elapsed:.0f} s (manifold included), Q* = "
+        f"{res.best.cost:.6f} (best sweep point {res.best_evaluation.cost:.6f}); dense scan best "
+        f"{scan['best']['cost']:.6f}"
     )
     assert {e.branch for e in res.evaluations} == set(range(8))  # every component searched
+    assert len({e.branch for e in solved}) == 2  # and solved on the two with feasible poses
+    assert res.best.success
     assert res.best.cost <= 1.005 * scan["best"]["cost"]
 
 

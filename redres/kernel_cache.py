@@ -1,14 +1,22 @@
 r"""Compiled interval kernels of the direct method, kept in an on-disk cache (issue 15).
 
-Every derivative IPOPT asks of the multiple-shooting NLP (:mod:`redres.direct`) is a sum over
-the N intervals of one small function of that interval's variables
-z_k = (θ_k, θ_{n+1,k}, v_k, v_{k+1}) (n + 1 + 2(n − m) numbers) and its start time t_k:
+Everything IPOPT asks of the multiple-shooting NLP (:mod:`redres.direct`) is, interval by
+interval, a function of that interval's variables z_k = (θ_k, θ_{n+1,k}, v_k, v_{k+1})
+(nz = n + 1 + 2(n − m) numbers) and its start time t_k. Three small kernels cover it:
 
 - ``kernel_v``: f_k, the running cost integrated over the interval, and F_k = (θ_{k+1},
-  θ_{n+1,k+1}) by the model's ``step`` (with its reverse derivative ``adj1_kernel_v``);
-- ``kernel_f``: f_k and ∇_z f_k;
-- ``kernel_g``: F_k and ∂F_k/∂z;
-- ``kernel_h``: the upper triangle of ∇²_z(σ f_k + μᵀF_k).
+  θ_{n+1,k+1}) by the model's ``step``;
+- ``adj1_kernel_v``: its reverse derivative σ∇f_k + (∂F_k/∂z)ᵀμ for seeds (σ, μ): ∇f_k with
+  (1, 0), the rows of ∂F_k/∂z with (0, e_i);
+- ``kernel_hv``: ∇²_z(σ f_k + μᵀF_k) d, a Hessian-vector product (forward over reverse); the
+  Hessian block is its product with the nz unit vectors.
+
+Small kernels compile in seconds and run fast. Measured on panda_pose_problem(): 7 k, 20 k and
+59 k instructions, 35 s of compiler CPU at -O1, the Hessian of all 50 intervals in 17 ms; the
+fused Hessian kernel (307 k instructions in one C function) had taken gcc more than 11 minutes
+and 4.8 GB at -O1, and its code (compiled with CasADi's avoid_stack) took 75 ms. The NLP takes
+CasADi's sparsity patterns of the Jacobian and Hessian blocks (stored with the entry), so that
+IPOPT and its linear solver see the interpreted NLP exactly.
 
 :func:`compile_kernels` writes them as C (CasADi's code generator), compiles them into one shared
 library with the system's C compiler and stores it here; :func:`kernel_nlp` assembles the NLP's
@@ -35,16 +43,20 @@ else (corrupted, stale, unloadable) is deleted, and rebuilt when compiling is al
 **Modes** (``compiled=`` of the direct build, or ``$REDRES_COMPILED``):
 
 - ``None`` (default, ``auto``): use the cached kernels when a valid entry exists; on a cold cache
-  solve on the interpreted path and compile nothing (compiling takes seconds for the paper's
-  example and minutes for a 7-dof arm): call :func:`compile_kernels` once, e.g. in the
-  background, and later builds (stage-2 workers too) find the entry;
+  solve on the interpreted path and compile nothing (compiling took 1.4 s of CPU for the paper's
+  example, 24 s for panda_problem() and 35 s for panda_pose_problem()): call
+  :func:`compile_kernels` once, e.g. in the background, and later builds (stage-2 workers too)
+  find the entry;
 - ``True``: use the entry, compiling it first (synchronously) if there is none;
 - ``False``: the interpreted path only.
 
+A stage-2 search (:func:`~redres.search_initial_pose`) with the direct solver compiles the
+kernels before it starts unless told ``compiled=False``: its many solves pay for it.
+
 Without a C compiler (``$CC``, ``gcc``, ``cc`` or ``clang`` on the PATH) nothing is compiled and
 the interpreted path is used, with a one-line note (a ``UserWarning``, once per process); cached
-kernels are still used. Only ``constraints="penalty"`` without ``expand`` has kernels; other
-builds are always interpreted.
+kernels are still used. Only ``constraints="penalty"`` with ``periodic="penalty"`` and without
+``expand`` uses kernels (a fixed or a free initial pose); other builds are always interpreted.
 """
 
 from __future__ import annotations
@@ -87,22 +99,23 @@ __all__ = [
     "kernel_nlp",
     "kernels_for",
     "load_kernels",
+    "note",
     "resolve_mode",
 ]
 
 #: The layout of the kernels (inputs, outputs, variable order); part of every cache key.
-KERNEL_VERSION = "2"
+KERNEL_VERSION = "4"
 
-#: Compiler flags (part of the key). -O1 against -O0, measured on panda_problem(): kernels 2.3× (Hessian)
-#: to 6.6× (Jacobian) faster, compile 395 s against 74 s (on a loaded 2-core machine).
+#: Compiler flags (part of the key). -O1 against -O0 on panda_pose_problem(): the Hessian 2.1× and
+#: the Jacobian 2.2× faster, for 35 s of compiler CPU against 5 s.
 FLAGS = ("-O1", "-fPIC", "-shared")
 
-#: Largest size estimate nz · (instructions of ``step``) of a problem whose kernels are compiled; the
-#: Hessian kernel grows about 4.5 times that (panda_problem(): 16 · 5071 -> 323 006 instructions).
-#: planar_problem(20) (57 · 62 926) is far beyond: its C would take hours to compile.
-MAX_KERNEL_SIZE = 400_000
+#: Largest ``step`` (in CasADi instructions) whose kernels are compiled; ``kernel_hv`` is about 8×
+#: as large (panda_pose_problem(): 6 988 -> 58 627, 20 s of gcc at -O1; planar_problem(20):
+#: 5 703 -> 47 162, 17 s). -O2 took 96 s on planar_problem(20) for a Hessian no faster.
+MAX_KERNEL_SIZE = 30_000
 
-_NAMES = ("kernel_v", "kernel_f", "kernel_g", "kernel_h")
+_NAMES = ("kernel_v", "adj1_kernel_v", "kernel_hv")
 _noted: set[str] = set()
 _step_hashes: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 _lock = threading.Lock()
@@ -113,17 +126,19 @@ class Kernels(NamedTuple):
 
     Attributes:
         v: ``(z (nz,), t) -> (f_k, F_k (n+1,))``, differentiable once (reverse mode).
-        f: ``(z (nz,), t) -> (f_k, grad (nz,))``.
-        g: ``(z, t) -> (F_k (n+1,), dF/dz (n+1, nz))``.
-        h: ``(z, t, mu (n+1,), sigma) -> triu Hessian (nz, nz)``.
+        adj: ``(z, t, f_k, F_k, sigma, mu (n+1,)) -> (σ∇f_k + (∂F_k/∂z)ᵀμ (nz,), ∂/∂t)``.
+        hv: ``(z, t, mu, sigma, d (nz,)) -> ∇²_z(σ f_k + μᵀF_k) d (nz,)``.
         path: The shared library they were loaded from.
+        jac_pattern: The structural nonzeros (rows, cols) of ∂F_k/∂z, as CasADi finds them.
+        hess_pattern: The structural nonzeros (rows <= cols) of the Hessian block.
     """
 
     v: ca.Function
-    f: ca.Function
-    g: ca.Function
-    h: ca.Function
+    adj: ca.Function
+    hv: ca.Function
     path: Path
+    jac_pattern: tuple[tuple[int, ...], tuple[int, ...]]
+    hess_pattern: tuple[tuple[int, ...], tuple[int, ...]]
 
 
 def cache_dir() -> Path:
@@ -161,7 +176,7 @@ def resolve_mode(compiled: bool | None) -> bool | None:
     raise InvalidOptionError(f"$REDRES_COMPILED must be auto, 1 or 0 (or true / false), got {env!r}")
 
 
-def _note(key: str, message: str) -> None:
+def note(key: str, message: str) -> None:
     """A one-line note (UserWarning), once per process and key."""
     with _lock:
         if key in _noted:
@@ -180,22 +195,38 @@ def _sizes(problem: Problem) -> tuple[int, int, int]:
 def kernel_functions(problem: Problem) -> tuple[ca.Function, ...]:
     """The interval kernels (:data:`_NAMES`) as interpreted SX Functions, exactly as compiled.
 
-    Building ``kernel_h`` (a symbolic Hessian through the integrator) takes seconds for a 7-dof
-    arm; loading a cached entry never builds them.
+    About a second for a 7-dof arm; loading a cached entry never builds them.
     """
     model = problem.model
     n, r, nz = _sizes(problem)
-    z, t = ca.SX.sym("z", nz), ca.SX.sym("t")
+    z, t, d = ca.SX.sym("z", nz), ca.SX.sym("t"), ca.SX.sym("d", nz)
     mu, sigma = ca.SX.sym("mu", n + 1), ca.SX.sym("sigma")
     th1, te1, cost = model.step(z[:n], z[n], z[n + 1 : n + 1 + r], z[n + 1 + r :], t)
     F, f = ca.vertcat(th1, te1), ca.sum1(cost)
     opts = {"cse": True}
     kv = ca.Function("kernel_v", [z, t], [f, F], ["z", "t"], ["f", "F"], opts)
-    kf = ca.Function("kernel_f", [z, t], [f, ca.gradient(f, z)], ["z", "t"], ["f", "grad"], opts)
-    kg = ca.Function("kernel_g", [z, t], [F, ca.jacobian(F, z)], ["z", "t"], ["F", "jac"], opts)
-    H = ca.triu(ca.hessian(sigma * f + ca.dot(mu, F), z)[0])
-    kh = ca.Function("kernel_h", [z, t, mu, sigma], [H], ["z", "t", "mu", "sigma"], ["hess"], opts)
-    return kv, kf, kg, kh
+    Hd = ca.jtimes(ca.gradient(sigma * f + ca.dot(mu, F), z), z, d)
+    khv = ca.Function("kernel_hv", [z, t, mu, sigma, d], [Hd], ["z", "t", "mu", "sigma", "d"], ["Hd"], opts)
+    return kv, kv.reverse(1), khv
+
+
+def _patterns(problem: Problem) -> dict:
+    """The structural nonzeros of ∂F_k/∂z and of the upper Hessian block (CasADi's, from ``step``).
+
+    The NLP on the kernels uses exactly these, so that IPOPT sees the interpreted NLP's sparsity
+    (its linear solver then orders and pivots the same way).
+    """
+    n, r, nz = _sizes(problem)
+    z, t = ca.SX.sym("z", nz), ca.SX.sym("t")
+    mu, sigma = ca.SX.sym("mu", n + 1), ca.SX.sym("sigma")
+    th1, te1, cost = problem.model.step(z[:n], z[n], z[n + 1 : n + 1 + r], z[n + 1 + r :], t)
+    F = ca.vertcat(th1, te1)
+    jac = ca.jacobian_sparsity(F, z)
+    hess = ca.triu(ca.jacobian_sparsity(ca.gradient(sigma * ca.sum1(cost) + ca.dot(mu, F), z), z))
+    return {
+        "jac": [list(jac.get_triplet()[0]), list(jac.get_triplet()[1])],
+        "hess": [list(hess.get_triplet()[0]), list(hess.get_triplet()[1])],
+    }
 
 
 def _material(problem: Problem, flags) -> dict:
@@ -239,7 +270,7 @@ def _remove(*paths: Path) -> None:
     for p in paths:
         try:
             p.unlink()
-        except FileNotFoundError:
+        except OSError:  # gone already, or a read-only cache: never an error
             pass
 
 
@@ -254,12 +285,11 @@ def _close(a, b, rtol: float) -> bool:
 def _validate(problem: Problem, kernels: Kernels, seed: int) -> bool:
     """Whether loaded kernels are this problem's, checked at a random point.
 
-    Values against the interpreted ``step`` (to 1e-9 relative); ∇f_k and ∂F_k/∂z against its
-    central differences, the reverse derivative of ``kernel_v`` against them, and the Hessian
-    against central differences of the loaded gradient and Jacobian (to 1e-5 relative). A
-    kernel of another problem or model is off by far more.
+    Values against the interpreted ``step`` (to 1e-9 relative); the gradient and the Jacobian
+    rows (``adj1_kernel_v``) against its central differences, and the Hessian (``kernel_hv``
+    times the unit vectors) against central differences of the loaded gradient of the
+    Lagrangian (to 1e-5 relative). A kernel of another problem or model is off by far more.
     """
-    kv, kf, kg, kh = kernels.v, kernels.f, kernels.g, kernels.h
     model = problem.model
     n, r, nz = _sizes(problem)
     rng = np.random.default_rng(seed)
@@ -279,31 +309,35 @@ def _validate(problem: Problem, kernels: Kernels, seed: int) -> bool:
             break
     else:
         return False
-    f1, grad = (np.array(x, float) for x in kf(z, t))
-    F1, jac = (np.array(x, float) for x in kg(z, t))
-    f2, F2 = (np.array(x, float) for x in kv(z, t))
-    values = [(f1.ravel(), [f0]), (F1.ravel(), F0), (f2.ravel(), [f0]), (F2.ravel(), F0)]
-    if not all(_close(a, b, 1e-9) for a, b in values):
+    f1, F1 = (np.array(x, float).ravel() for x in kernels.v(z, t))
+    if not (_close(f1, [f0], 1e-9) and _close(F1, F0, 1e-9)):
         return False
+
+    def adj(zz, sigma, mu):  # σ∇f + Jᵀμ by the loaded reverse kernel
+        fz, Fz = kernels.v(zz, t)
+        return np.array(kernels.adj(zz, t, fz, Fz, sigma, mu)[0], float).ravel()
+
     eps = 1e-6
     E = np.eye(nz) * eps
     fd_g, fd_J = np.zeros(nz), np.zeros((n + 1, nz))
     for j in range(nz):
         (fp, Fp), (fm, Fm) = ref(z + E[j], t), ref(z - E[j], t)
         fd_g[j], fd_J[:, j] = (fp - fm) / (2 * eps), (Fp - Fm) / (2 * eps)
-    if not (_close(grad.ravel(), fd_g, 1e-5) and _close(jac, fd_J, 1e-5)):
+    grad = adj(z, 1.0, np.zeros(n + 1))
+    jac = np.array([adj(z, 0.0, e) for e in np.eye(n + 1)])
+    if not (_close(grad, fd_g, 1e-5) and _close(jac, fd_J, 1e-5)):
+        return False
+    outside = np.ones_like(jac, bool)
+    outside[kernels.jac_pattern] = False
+    if np.any(jac[outside] != 0):  # the pattern misses an entry
         return False
     mu, sigma = rng.uniform(-1, 1, n + 1), float(rng.uniform(0.5, 1.5))
-    adj = kv.reverse(1)(z, t, f2, F2, sigma, mu)[0]  # σ∇f_k + (∂F_k/∂z)ᵀμ
-    if not _close(np.array(adj, float).ravel(), sigma * grad.ravel() + jac.T @ mu, 1e-9):
-        return False
-
-    def dL(zz):
-        return sigma * np.array(kf(zz, t)[1], float).ravel() + np.array(kg(zz, t)[1], float).T @ mu
-
-    fd_H = np.column_stack([(dL(z + E[j]) - dL(z - E[j])) / (2 * eps) for j in range(nz)])
-    H = np.array(kh(z, t, mu, sigma), float)
-    return _close(H + np.triu(H, 1).T, 0.5 * (fd_H + fd_H.T), 1e-5)
+    fd_H = np.column_stack([(adj(z + e, sigma, mu) - adj(z - e, sigma, mu)) / (2 * eps) for e in E])
+    H = np.column_stack([np.array(kernels.hv(z, t, mu, sigma, e), float).ravel() for e in np.eye(nz)])
+    outside = np.ones_like(H, bool)
+    outside[kernels.hess_pattern] = False
+    outside[kernels.hess_pattern[::-1]] = False
+    return _close(H, fd_H, 1e-5) and not np.any(H[outside] != 0)
 
 
 # -- the cache -----------------------------------------------------------------------------------
@@ -335,11 +369,17 @@ def load_kernels(problem: Problem, flags=None) -> Kernels | None:
         so = d / name
         if _sha256(so) != meta["sha256"]:  # before anything loads it
             raise ValueError("corrupted: the library's sha256 differs")
-        loaded = Kernels(*(ca.external(k, str(so)) for k in _NAMES), so)
+        pattern = meta["sparsity"]
+        loaded = Kernels(
+            *(ca.external(k, str(so)) for k in _NAMES),
+            so,
+            tuple(tuple(int(i) for i in x) for x in pattern["jac"]),
+            tuple(tuple(int(i) for i in x) for x in pattern["hess"]),
+        )
         if not _validate(problem, loaded, seed=int(key[:8], 16)):
             raise ValueError("wrong: its kernels disagree with the interpreted ones")
     except Exception as e:  # never used: deleted (and rebuilt where compiling is allowed)
-        _note(f"bad-{key}", f"redres: discarded the cached kernels {meta_path.name} ({e})")
+        note(f"bad-{key}", f"redres: discarded the cached kernels {meta_path.name} ({e})")
         _remove(meta_path, *([so] if so is not None else []))
         return None
     return loaded
@@ -366,41 +406,51 @@ def compile_kernels(
         The library's path; the :class:`subprocess.Popen` of the background process; or None
         when no C compiler was found or compiling failed (with a one-line note).
     """
-    nz = _sizes(problem)[2]
-    size = nz * problem.model.step.n_instructions()
+    size = problem.model.step.n_instructions()
     if size > MAX_KERNEL_SIZE:
-        _note(
+        note(
             f"too-large-{size}",
-            f"redres: the interval kernels of this problem are too large to compile (nz · step = {nz} · "
-            f"{size // nz} > {MAX_KERNEL_SIZE}): the direct method runs interpreted",
+            f"redres: the interval kernels of this problem are too large to compile (its step has {size} "
+            f"> {MAX_KERNEL_SIZE} instructions): the direct method runs interpreted",
         )
         return None
     cc = find_compiler()
     if cc is None:
-        _note(
+        note(
             "no-compiler",
             "redres: no C compiler ($CC, gcc, cc, clang) found: the direct method runs interpreted",
         )
         return None
-    if background:
-        d = cache_dir()
-        d.mkdir(parents=True, exist_ok=True)
-        fd, job = tempfile.mkstemp(prefix="job-", suffix=".pickle", dir=d)
-        with os.fdopen(fd, "wb") as fh:
-            pickle.dump({"problem": problem, "force": force, "flags": flags}, fh)
-        with open(d / "compile.log", "a") as log:  # the child's notes and errors
-            return subprocess.Popen(
-                [sys.executable, "-m", "redres._cache", job],
-                stdin=subprocess.DEVNULL,
-                stdout=log,
-                stderr=log,
-                start_new_session=True,
-            )
-    if not force:
-        found = load_kernels(problem, flags)
-        if found is not None:
-            return found.path
-    return _compile(problem, cc, FLAGS if flags is None else tuple(flags))
+    try:
+        if background:
+            return _compile_in_background(problem, force, flags)
+        if not force:
+            found = load_kernels(problem, flags)
+            if found is not None:
+                return found.path
+        return _compile(problem, cc, FLAGS if flags is None else tuple(flags))
+    except OSError as e:  # e.g. a read-only cache directory
+        note(
+            "unwritable",
+            f"redres: could not compile into {cache_dir()} ({e}): the direct method runs interpreted",
+        )
+        return None
+
+
+def _compile_in_background(problem: Problem, force: bool, flags) -> subprocess.Popen:
+    d = cache_dir()
+    d.mkdir(parents=True, exist_ok=True)
+    fd, job = tempfile.mkstemp(prefix="job-", suffix=".pickle", dir=d)
+    with os.fdopen(fd, "wb") as fh:
+        pickle.dump({"problem": problem, "force": force, "flags": flags}, fh)
+    with open(d / "compile.log", "a") as log:  # the child's notes and errors
+        return subprocess.Popen(
+            [sys.executable, "-m", "redres.kernel_cache", job],
+            stdin=subprocess.DEVNULL,
+            stdout=log,
+            stderr=log,
+            start_new_session=True,
+        )
 
 
 def _compile(problem: Problem, cc: str, flags: tuple) -> Path | None:
@@ -409,8 +459,7 @@ def _compile(problem: Problem, cc: str, flags: tuple) -> Path | None:
     d = cache_dir()
     d.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    kernels = kernel_functions(problem)
-    kernels = (*kernels, kernels[0].reverse(1))  # adj1_kernel_v: found by ca.external by its name
+    kernels = kernel_functions(problem)  # ca.external finds adj1_kernel_v as kernel_v's derivative
     t_symbolic = time.perf_counter() - t0
     with tempfile.TemporaryDirectory(prefix="build-", dir=d) as tmp:
         cg = ca.CodeGenerator("kernels.c", {"with_header": False})
@@ -423,7 +472,7 @@ def _compile(problem: Problem, cc: str, flags: tuple) -> Path | None:
         t_compile, cpu_compile = time.perf_counter() - t1, _children_cpu() - cpu1
         if done.returncode != 0:
             err = done.stderr.strip().splitlines()[-1:] or ["no message"]
-            _note(
+            note(
                 f"cc-{key}",
                 f"redres: compiling the kernels failed ({err[0][:120]}): the direct method runs interpreted",
             )
@@ -437,7 +486,7 @@ def _compile(problem: Problem, cc: str, flags: tuple) -> Path | None:
             e = ca.external(k.name(), str(staged))
             args = [rng.uniform(-1, 1, k.sparsity_in(i).shape) for i in range(k.n_in())]
             if not all(_close(a, b, 1e-9) for a, b in zip(k.call(args), e.call(args), strict=True)):
-                _note(
+                note(
                     f"cc-{key}",
                     f"redres: the compiled {k.name()} disagrees with the interpreted one, not cached",
                 )
@@ -445,6 +494,7 @@ def _compile(problem: Problem, cc: str, flags: tuple) -> Path | None:
         os.replace(staged, so)  # atomic; a library is never written into once it has a name
     meta = {
         "material": material,
+        "sparsity": _patterns(problem),
         "so": so.name,
         "sha256": sha,
         "compiler": cc,
@@ -460,6 +510,12 @@ def _compile(problem: Problem, cc: str, flags: tuple) -> Path | None:
         json.dump(meta, fh, indent=1)
     os.chmod(tmp_meta, 0o644)
     os.replace(tmp_meta, d / f"{key}.json")
+    for old in d.glob(f"{key}-*.so"):  # an earlier library of this key (a process may still map it)
+        if old != so:
+            _remove(old)
+    for tmp in d.glob("build-*"):  # left by compiles that were killed, a day ago or more
+        if time.time() - tmp.stat().st_mtime > 86400:
+            shutil.rmtree(tmp, ignore_errors=True)
     return so
 
 
@@ -475,15 +531,20 @@ def kernels_for(problem: Problem, compiled: bool | None = None) -> Kernels | Non
 
 
 # -- the NLP's derivatives from the kernels --------------------------------------------------------
-def _scatter(nrow: int, ncol: int, rows, cols) -> tuple[ca.Sparsity, ca.DM]:
-    """The sparsity of the entries (rows[i], cols[i]) and the 0/1 matrix that maps one value per
-    entry to that sparsity's nonzeros (duplicate entries are summed)."""
+def _scatter(
+    nrow: int, ncol: int, rows, cols, src=None, n_in: int | None = None
+) -> tuple[ca.Sparsity, ca.DM]:
+    """The sparsity of the entries (rows[i], cols[i]) and the 0/1 matrix A that maps a vector v of
+    n_in values to its nonzeros: entry i takes v[src[i]] (default src = 0, 1, ...); duplicate
+    entries are summed."""
     rows, cols = np.asarray(rows, int).ravel(), np.asarray(cols, int).ravel()
+    src = np.arange(rows.size) if src is None else np.asarray(src, int).ravel()
     lin = cols * nrow + rows  # column-major: the order of CasADi's nonzeros
     keys = np.unique(lin)
     sp = ca.Sparsity.triplet(nrow, ncol, (keys % nrow).tolist(), (keys // nrow).tolist())
     nz = np.searchsorted(keys, lin)
-    return sp, ca.DM(ca.Sparsity.triplet(len(keys), len(lin), nz.tolist(), list(range(len(lin)))), 1.0)
+    n_in = rows.size if n_in is None else n_in
+    return sp, ca.DM(ca.Sparsity.triplet(len(keys), n_in, nz.tolist(), src.tolist()), 1.0)
 
 
 def kernel_nlp(problem: Problem, kernels: Kernels, TH, TE, V, f_rest, g_rest: list) -> tuple:
@@ -504,7 +565,7 @@ def kernel_nlp(problem: Problem, kernels: Kernels, TH, TE, V, f_rest, g_rest: li
         ``(f, g, options)``: the objective and constraints (MX, for the nlp dict) and the
         nlpsol options ``grad_f``, ``jac_g`` and ``hess_lag``.
     """
-    n, r, _ = _sizes(problem)
+    n, r, nz = _sizes(problem)
     N = problem.N
     w = ca.veccat(TH, TE, V)
     nw = int(w.numel())
@@ -526,30 +587,51 @@ def kernel_nlp(problem: Problem, kernels: Kernels, TH, TE, V, f_rest, g_rest: li
     lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", n_shoot + int(rest.numel()))
 
     fV, FV = kernels.v.map(N, "serial")(Z, tk)
-    f0 = ca.sum2(fV) + f_rest
-    g0 = ca.vertcat(ca.vec(TH[:, 1:] - FV[:n, :]), ca.vec(TE[:, 1:] - FV[n, :]), rest)
+    f = ca.sum2(fV) + f_rest
+    g = ca.vertcat(ca.vec(TH[:, 1:] - FV[:n, :]), ca.vec(TE[:, 1:] - FV[n, :]), rest)
 
-    fK, gK = kernels.f.map(N, "serial")(Z, tk)
-    sp, A = _scatter(nw, 1, idx.T, np.zeros(idx.size))
-    f = ca.sum2(fK) + f_rest
-    grad = ca.MX(sp, ca.mtimes(A, ca.vec(gK))) + ca.gradient(f_rest, w)
+    def mapped(times: int, *args):  # the reverse kernel or the Hessian product, each interval `times` times
+        cols = np.repeat(k, times).tolist()
+        return [a[:, cols] if isinstance(a, ca.MX) and a.size2() == N else a for a in args]
 
-    FK, JK = kernels.g.map(N, "serial")(Z, tk)
-    g = ca.vertcat(ca.vec(TH[:, 1:] - FK[:n, :]), ca.vec(TE[:, 1:] - FK[n, :]), rest)
-    jr, jc = (np.array(a, int) for a in kernels.g.sparsity_out(1).get_triplet())
-    sp, A = _scatter(n_shoot, nw, row[jr, :].T, idx[jc, :].T)  # nonzeros of JK: interval by interval
+    # gradient: the reverse kernel with seeds (1, 0)
+    P = np.array(kernels.adj.sparsity_out(0).row(), int)  # its structural nonzeros
+    gK = kernels.adj.map(N, "serial")(Z, tk, fV, FV, 1.0, ca.DM.zeros(n + 1, 1))[0]
+    sp, A = _scatter(nw, 1, idx[P, :].T, np.zeros(P.size * N))
+    grad = ca.MX(sp, ca.mtimes(A, gK.nz[:])) + ca.gradient(f_rest, w)
+
+    # constraint Jacobian: row i of ∂F_k/∂z from seeds (0, e_i); g = θ_{k+1} − F_k
+    seeds = ca.DM(np.tile(np.eye(n + 1), N))
+    t_rep = ca.DM(np.repeat(problem.t[:-1], n + 1)).T
+    JA = kernels.adj.map(N * (n + 1), "serial")(*mapped(n + 1, Z, t_rep, fV, FV), 0.0, seeds)[0]
+    K, i_row = np.repeat(k, n + 1), np.tile(np.arange(n + 1), N)  # the interval and row of each column
+    Kq, Iq, Pq = np.repeat(K, P.size), np.repeat(i_row, P.size), np.tile(P, K.size)  # each nonzero of JA
+    structural = np.zeros((n + 1, nz), bool)
+    structural[kernels.jac_pattern] = True
+    keep = np.flatnonzero(structural[Iq, Pq])  # CasADi's pattern: no explicit zeros
+    sp, A = _scatter(n_shoot, nw, row[Iq[keep], Kq[keep]], idx[Pq[keep], Kq[keep]], keep, Pq.size)
     lin = ca.DM(ca.Sparsity.triplet(n_shoot, nw, row.T.ravel().tolist(), nxt.T.ravel().tolist()), 1.0)
-    jac = ca.vertcat(lin - ca.MX(sp, ca.mtimes(A, JK.nz[:])), ca.jacobian(rest, w))
+    jac = ca.vertcat(lin - ca.MX(sp, ca.mtimes(A, JA.nz[:])), ca.jacobian(rest, w))
 
+    # Hessian of the Lagrangian: column j of block k is kernel_hv at z_k times e_j; its upper
+    # triangle (rows <= j) lands in the upper triangle of the NLP's (idx increases in z)
     mu = -ca.vertcat(ca.reshape(lam_g[: n * N], n, N), ca.reshape(lam_g[n * N : n_shoot], 1, N))
-    HK = kernels.h.map(N, "serial")(Z, tk, mu, lam_f)
-    hr, hc = (np.array(a, int) for a in kernels.h.sparsity_out(0).get_triplet())
-    sp, A = _scatter(nw, nw, idx[hr, :].T, idx[hc, :].T)  # upper triangle: idx increases in z
+    Ph = np.array(kernels.hv.sparsity_out(0).row(), int)
+    dirs = ca.DM(np.tile(np.eye(nz), N))
+    Zh, th, muh = mapped(nz, Z, ca.DM(np.repeat(problem.t[:-1], nz)).T, mu)
+    HV = kernels.hv.map(N * nz, "serial")(Zh, th, muh, lam_f, dirs)
+    K, J = np.repeat(k, nz), np.tile(np.arange(nz), N)  # the interval and the direction of each column
+    Kq, Jq, Rq = np.repeat(K, Ph.size), np.repeat(J, Ph.size), np.tile(Ph, K.size)  # each nonzero
+    structural = np.zeros((nz, nz), bool)
+    structural[kernels.hess_pattern] = True
+    upper = np.flatnonzero(structural[Rq, Jq])  # the upper triangle, CasADi's pattern
+    sp, A = _scatter(nw, nw, idx[Rq[upper], Kq[upper]], idx[Jq[upper], Kq[upper]], upper, Rq.size)
+    hess = ca.MX(sp, ca.mtimes(A, HV.nz[:]))
     L_rest = lam_f * f_rest + ca.dot(lam_g[n_shoot:], rest)
-    hess = ca.MX(sp, ca.mtimes(A, HK.nz[:])) + ca.triu(ca.hessian(L_rest, w)[0])
+    hess = hess + ca.triu(ca.hessian(L_rest, w)[0])
     return (
-        f0,
-        g0,
+        f,
+        g,
         {
             "grad_f": ca.Function("grad_f", [w, p], [f, grad], ["x", "p"], ["f", "grad"]),
             "jac_g": ca.Function("jac_g", [w, p], [g, jac], ["x", "p"], ["g", "jac"]),
@@ -561,7 +643,7 @@ def kernel_nlp(problem: Problem, kernels: Kernels, TH, TE, V, f_rest, g_rest: li
 
 
 def _main(argv: list[str]) -> int:
-    """``python -m redres._cache JOB``: compile the kernels of a pickled problem (background jobs)."""
+    """``python -m redres.kernel_cache JOB``: compile the kernels of a pickled problem (background jobs)."""
     job = Path(argv[0])
     try:
         spec = pickle.loads(job.read_bytes())

@@ -21,6 +21,7 @@ from . import examples
 from ._io import write_json
 from .convergence import convergence_study
 from .direct import solve_direct
+from .exceptions import PoseError
 from .indirect import solve_indirect
 from .search import search_initial_pose
 
@@ -426,6 +427,103 @@ def bench_convergence(rep: _Report) -> None:
         rep.data["convergence"][var] = entry
 
 
+def _random_poses(manifold, count: int, seed: int) -> np.ndarray:
+    """``count`` random feasible poses on Γ(x(t₀)): uniform joint angles projected, no spreading."""
+    pb, rng, out = manifold.problem, np.random.default_rng(seed), []
+    lo, hi = (np.maximum(pb.joint_limits[0], -np.pi), np.minimum(pb.joint_limits[1], np.pi))
+    while len(out) < count:
+        try:
+            th = manifold.project(rng.uniform(lo, hi))
+        except PoseError:
+            continue
+        if manifold.feasible(th):
+            out.append(th)
+    return np.array(out)
+
+
+def bench_stage2(rep: _Report) -> None:
+    """Issue 15.2: stage 2 on the 7-dof arms, two threads, kernels compiled first (its own row).
+
+    panda_pose_problem() (n − m = 1, 8 components): the sweep, from the problem's pose and from
+    a feasible pose on another component. panda_problem() (n − m = 4): the multistart (24 poses
+    spread over Γ, each a free-initial-pose solve) against random restarts (random poses on Γ:
+    stage-1 solves from them, and free-pose solves from them) and CMA-ES on the local chart.
+    Skipped when quick.
+    """
+    if rep.quick:
+        return
+    from concurrent.futures import ThreadPoolExecutor
+
+    from .kernel_cache import compile_kernels
+    from .manifold import SelfMotionManifold
+    from .search import MULTISTART_MAX_ITER, solve_free_pose_one
+
+    rep.data["stage2"] = {}
+    pose = examples.panda_pose_problem()
+    _, t_compile = _timed(compile_kernels, pose)
+    manifold, t_manifold = _timed(SelfMotionManifold, pose)
+    home = manifold.coordinates(pose.theta0)[1]
+    other = next(
+        th for a, b in manifold.grid(16) if b != home and manifold.feasible(th := manifold.theta(a, b))
+    )
+    entry = {"compile_s": t_compile, "manifold_s": t_manifold}
+    for label, theta0 in (("own pose", pose.theta0), ("another component", other)):
+        with ThreadPoolExecutor(2) as ex:
+            res, t = _timed(
+                search_initial_pose, pose.replace(theta0=theta0), "sweep", executor=ex, progress=False
+            )
+        solves = sum(e.iterations > 0 for e in res.evaluations)
+        entry[label] = {
+            "seconds": t,
+            "cost": float(res.best.cost),
+            "solves": solves,
+            "success": res.best.success,
+        }
+        rep.row(
+            f"stage 2 panda_pose_problem(): sweep from {label}",
+            f"{t:6.1f} s, {solves} solves + refinement, Q* = {res.best.cost:.6f} "
+            f"(kernels compiled once in {t_compile:.1f} s before, the manifold's 8 components traced in "
+            f"{t_manifold:.1f} s)",
+        )
+    rep.data["stage2"]["panda_pose_problem()"] = entry
+
+    arm = examples.panda_problem()
+    _, t_compile = _timed(compile_kernels, arm)
+    manifold = SelfMotionManifold(arm)
+    entry = {"compile_s": t_compile}
+    with ThreadPoolExecutor(2) as ex:
+        ms, t = _timed(search_initial_pose, arm, "multistart", budget=24, executor=ex, progress=False)
+        entry["multistart"] = {"seconds": t, "cost": float(ms.best.cost), "solves": 24}
+        rep.row(
+            "stage 2 panda_problem(): multistart",
+            f"{t:6.1f} s, 24 spread starts (free-pose solves), Q* = {ms.best.cost:.6f}",
+        )
+        cma, t = _timed(search_initial_pose, arm, "cma", budget=48, executor=ex, progress=False)
+        entry["cma chart"] = {"seconds": t, "cost": float(cma.best.cost), "solves": 48}
+        rep.row(
+            "stage 2 panda_problem(): CMA-ES on the chart", f"{t:6.1f} s, 48 solves, Q* = {cma.best.cost:.6f}"
+        )
+        for refine in (False, True):
+            bests, t_all = [], 0.0
+            for seed in range(3):
+                starts = _random_poses(manifold, 24, seed)
+                if refine:
+                    run = lambda th: solve_free_pose_one(arm, None, th, None, MULTISTART_MAX_ITER)["cost"]
+                else:
+                    run = lambda th: solve_direct(arm, theta0=th).cost
+                costs, t = _timed(lambda f=run, s=starts: list(ex.map(f, s)))
+                bests.append(min(costs))
+                t_all += t
+            label = "random restarts" + (" + free-pose solves" if refine else " (stage-1 solves)")
+            entry[label] = {"seconds_per_run": t_all / 3, "best_costs": bests, "solves": 24}
+            rep.row(
+                f"stage 2 panda_problem(): {label}",
+                f"24 random poses on Γ, 3 seeds: best Q* = {', '.join(f'{c:.6f}' for c in bests)} "
+                f"({t_all / 3:.1f} s per run)",
+            )
+    rep.data["stage2"]["panda_problem()"] = entry
+
+
 #: The sections of ``redres bench``, in the order they run.
 SECTIONS = (
     bench_paper,
@@ -435,6 +533,7 @@ SECTIONS = (
     bench_scaling_n,
     bench_panda,
     bench_speed,
+    bench_stage2,
 )
 
 

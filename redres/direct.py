@@ -97,6 +97,7 @@ def build_direct(
     ipopt_options: dict | None = None,
     expand: bool = False,
     compiled: bool | None = None,
+    threads: int | None = None,
 ) -> DirectNLP:
     """Transcribe the problem into an IPOPT NLP by multiple shooting.
 
@@ -120,6 +121,9 @@ def build_direct(
             nothing; ``True`` compiles them first if they are not (once per problem
             fingerprint, :func:`~redres.compile_kernels`); ``False`` never uses them. They give
             the same iterates and optimum as CasADi's own derivatives, several times faster.
+        threads: Threads that evaluate the compiled kernels' Jacobian and Hessian products in
+            each iteration; default ``$REDRES_THREADS``, else the process's cores in the main
+            thread and 1 in a worker (:func:`redres.kernel_cache.resolve_threads`).
 
     Returns:
         The :class:`DirectNLP`; ``problem.model`` caches one per option set (and per cache
@@ -135,6 +139,7 @@ def build_direct(
         )
     opts = DEFAULT_IPOPT | dict(ipopt_options or {})
     mode = kernel_cache.resolve_mode(compiled)
+    threads = kernel_cache.resolve_threads(threads)
     uses_kernels = constraints == "penalty" and periodic == "penalty" and not expand and mode is not False
     key = (
         "direct",
@@ -144,15 +149,23 @@ def build_direct(
         expand,
         repr(sorted(opts.items(), key=str)),  # a repr: an unhashable (wrong) value reaches nlpsol
         # an NLP on the interpreted path is not reused once the problem's kernels are cached
-        uses_kernels and (mode is True or kernel_cache.entry_path(problem).exists()),
+        uses_kernels and (mode is True or kernel_cache.entry_path(problem).exists()) and threads,
     )
     return problem.model.memo(
-        key, lambda: _build(problem, constraints, periodic, bool(free_initial_pose), opts, expand, mode)
+        key,
+        lambda: _build(problem, constraints, periodic, bool(free_initial_pose), opts, expand, mode, threads),
     )
 
 
 def _build(
-    problem: Problem, constraints, periodic, free_initial_pose, opts, expand, compiled: bool | None = None
+    problem: Problem,
+    constraints,
+    periodic,
+    free_initial_pose,
+    opts,
+    expand,
+    compiled: bool | None = None,
+    threads: int = 1,
 ) -> DirectNLP:
     """The NLP; its derivatives from the compiled interval kernels of :mod:`redres.kernel_cache` when
     ``compiled`` (None: ``$REDRES_COMPILED``, default use a cached entry if there is one) allows."""
@@ -211,7 +224,7 @@ def _build(
     if kernels is not None:  # the same f and g, and their derivatives, by the compiled kernels
         f_rest = Dterms[1] + (Dterms[0] if periodic == "penalty" else 0)
         rest = [e for _, e, _, _ in groups[2:]]
-        f_k, g_k, derivatives = kernel_cache.kernel_nlp(problem, kernels, TH, TE, V, f_rest, rest)
+        f_k, g_k, derivatives = kernel_cache.kernel_nlp(problem, kernels, TH, TE, V, f_rest, rest, threads)
         nlp = {"x": w, "f": f_k, "g": g_k}
         nlp_opts |= derivatives
     try:
@@ -245,6 +258,7 @@ def solve_direct(
     ipopt_options: dict | None = None,
     expand: bool = False,
     compiled: bool | None = None,
+    threads: int | None = None,
     tolerances: Tolerances | dict | None = None,
 ) -> Solution:
     """Solve the problem with IPOPT by multiple shooting.
@@ -264,6 +278,7 @@ def solve_direct(
         expand: Expand the NLP to SX.
         compiled: Use the compiled interval kernels: ``None`` if cached, ``True`` compiling them
             first if needed, ``False`` never (see :func:`build_direct`).
+        threads: Threads evaluating the compiled kernels (see :func:`build_direct`).
         tolerances: The :class:`~redres.Tolerances` (or a dict of some) that the Solution's
             verdict judges by; default 1e-3 in every unit (see :mod:`redres.verdict`).
 
@@ -280,7 +295,9 @@ def solve_direct(
     tolerances = Tolerances.of(tolerances)
     start = problem.start_pose(theta0)
     t0 = time.perf_counter()
-    nlp = build_direct(problem, constraints, periodic, free_initial_pose, ipopt_options, expand, compiled)
+    nlp = build_direct(
+        problem, constraints, periodic, free_initial_pose, ipopt_options, expand, compiled, threads
+    )
     build_time = time.perf_counter() - t0  # ~0 when the model and this NLP were built before
     model = problem.model
     if initial_guess is None:

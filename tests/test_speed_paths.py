@@ -346,3 +346,25 @@ def test_stage_2_compiles_the_kernels_before_it_searches(compiled, cache, monkey
     assert len(res.evaluations) >= 2 and res.best.converged
     with pytest.raises(InvalidOptionError, match="compiled must be"):
         rr.search_initial_pose(pb, "grid", budget=2, compiled=1)
+
+
+@needs_cc
+def test_kernel_threads_give_the_same_optimum_and_workers_default_to_one(warm, monkeypatch):
+    monkeypatch.delenv("REDRES_THREADS", raising=False)
+    monkeypatch.delenv("REDRES_COMPILED", raising=False)
+    pb = rr.examples.paper_problem(True)
+    one, two = (rr.solve_direct(pb, threads=k) for k in (1, 2))
+    assert one.iterations == two.iterations and two.cost == pytest.approx(one.cost, rel=1e-12)
+    assert rr.build_direct(pb, threads=2).solver.name() == "redres_direct_kernels"
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(1) as ex:  # a worker thread: stage 2 parallelizes over solves
+        assert ex.submit(kernel_cache.resolve_threads, None).result() == 1
+    monkeypatch.setenv("REDRES_THREADS", "3")
+    assert kernel_cache.resolve_threads(None) == 3
+    for bad in (0, 1.5, True, "two"):
+        with pytest.raises(InvalidOptionError, match="threads"):
+            kernel_cache.resolve_threads(bad)
+    monkeypatch.setenv("REDRES_THREADS", "zero")
+    with pytest.raises(InvalidOptionError, match="REDRES_THREADS"):
+        rr.solve_direct(pb)

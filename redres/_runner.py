@@ -21,10 +21,10 @@ import numpy as np
 
 from ._checkpoint import Evaluation, evaluation_key
 from ._solver_call import raise_interrupts
-from .exceptions import PoseError
+from .exceptions import JointLimitWarning, PoseError
 from .problem import Problem
 
-__all__ = ["SEARCH_MAX_ITER", "Runner", "solve_one"]
+__all__ = ["SEARCH_MAX_ITER", "Runner", "solve_one", "worker_problem"]
 
 #: Iteration limit of each stage-1 solve inside a search (IPOPT or L-BFGS).
 SEARCH_MAX_ITER = {"direct": 300, "indirect": 1000}
@@ -32,6 +32,17 @@ SEARCH_MAX_ITER = {"direct": 300, "indirect": 1000}
 #: In a worker process: the first problem received with each fingerprint, so that its model and
 #: NLP are built once per worker, not once per task (a problem pickles without its model).
 _WORKER_PROBLEMS: dict[str, Problem] = {}
+
+
+def worker_problem(problem: Problem, fingerprint: str | None) -> Problem:
+    """The problem a stage-2 task solves on: ``problem`` itself (``fingerprint`` None, this
+    process), or in a worker process the first one received with that fingerprint. A worker
+    process also ignores :class:`~redres.JointLimitWarning` from then on, as the search does in
+    its own process (each start's feasibility is in its Evaluation)."""
+    if fingerprint is None:
+        return problem
+    warnings.filterwarnings("ignore", category=JointLimitWarning)
+    return _WORKER_PROBLEMS.setdefault(fingerprint, problem)
 
 
 def solve_one(problem: Problem, fingerprint: str | None, theta0, solver: str, guess_v) -> dict:
@@ -50,8 +61,7 @@ def solve_one(problem: Problem, fingerprint: str | None, theta0, solver: str, gu
     from .direct import solve_direct
     from .indirect import solve_indirect
 
-    if fingerprint is not None:
-        problem = _WORKER_PROBLEMS.setdefault(fingerprint, problem)
+    problem = worker_problem(problem, fingerprint)
     guess = None if guess_v is None else np.asarray(guess_v, float)
     with raise_interrupts():  # a Ctrl-C inside a CasADi call can surface as a SystemError
         if solver == "direct":

@@ -332,16 +332,20 @@ def bench_speed(rep: _Report) -> None:
     """Issue 15's targets: build, cold and warm solves, compiled kernels and memory, per problem.
 
     Every run is a fresh Python process (a cold start, nothing built before): the interpreted
-    path (``REDRES_COMPILED=0``) and, when the problem's kernels are in the cache
-    (:func:`redres.kernel_cache.compile_kernels`), the compiled one. Medians of 3 runs (planar_problem(20):
-    1); ``--quick``: the paper example, one run.
+    path (``REDRES_COMPILED=0``), then the compiled one on a warm cache (the kernels are
+    compiled first when they are not cached, :func:`~redres.compile_kernels`; the row gives
+    what that took, once). Medians of 3 runs; ``--quick``: the paper example, one run.
     """
+    from .kernel_cache import compile_kernels
+
     names = ["paper_problem(True)"] if rep.quick else list(SPEED_PROBLEMS)
     rep.data["speed"] = {}
     for name in names:
-        repeats = 1 if rep.quick or name == "planar_problem(20)" else 3
+        repeats = 1 if rep.quick else 3
         entry: dict = {}
         for mode, label in (("0", "interpreted"), ("auto", "compiled")):
+            if label == "compiled":
+                compile_kernels(SPEED_PROBLEMS[name]())
             runs: list[dict] = []
             for _ in range(repeats):
                 run = _speed_child(name, mode)
@@ -353,9 +357,7 @@ def bench_speed(rep: _Report) -> None:
                 runs.append(run)
             if not runs:
                 if label == "compiled":
-                    rep.row(
-                        f"speed: {name}, compiled", "no cached kernels (redres.kernel_cache.compile_kernels)"
-                    )
+                    rep.row(f"speed: {name}, compiled", "no kernels (no C compiler, or too large to compile)")
                 continue
             keys = [k for k, v in runs[0].items() if isinstance(v, float)]
             med = {k: float(np.median([r[k] for r in runs])) for k in keys}

@@ -89,12 +89,16 @@ def plot_joint_angles(sol: Solution, ax=None, label: str | None = None) -> Figur
 
 
 def plot_joint_rates(sol: Solution, ax=None, label: str | None = None) -> Figure:
-    """Joint rates θ̇_i(t) [rad/s] against time, with the velocity-limit bands shaded."""
+    """Joint rates θ̇_i(t) [rad/s] against time, with the velocity-limit bands shaded.
+
+    The rates are continuous (the controls are a first-order hold): they are drawn from the
+    model integrated at eight samples per interval (:meth:`Solution.sample`), not from the nodes.
+    """
     pb = _problem(sol)
     fig, ax = _axes(ax)
-    td = sol.theta_dot
+    traj = sol.sample(rate=8.0 / pb.h)
     for i in range(pb.n):
-        ax.step(sol.t, td[:, i], where="post", label=f"θ̇{i + 1}" + (f" ({label})" if label else ""))
+        ax.plot(traj.t, traj.qd[:, i], label=f"θ̇{i + 1}" + (f" ({label})" if label else ""))
     if pb.velocity_limits is not None:
         lo, hi = pb.velocity_limits
         for b_lo, b_hi in {(float(a), float(b)) for a, b in zip(lo, hi, strict=True)}:

@@ -25,7 +25,7 @@ import numpy as np
 
 from . import _checks
 from ._checkpoint import Checkpoint, Evaluation, evaluation_key
-from ._runner import SEARCH_MAX_ITER, Runner
+from ._runner import SEARCH_MAX_ITER, Runner, worker_problem
 from ._solver_call import is_interrupt, sigint_guard
 from .exceptions import InvalidOptionError, JointLimitWarning, MissingDependencyError, PoseError, SearchError
 from .kernel_cache import compile_kernels
@@ -504,12 +504,10 @@ def solve_free_pose_one(
         The fields of an :class:`Evaluation` that the solve fills in, and ``"theta0"``: the
         optimized initial pose [rad] as a list.
     """
-    from ._runner import _WORKER_PROBLEMS
     from ._solver_call import raise_interrupts
     from .direct import solve_direct
 
-    if fingerprint is not None:
-        problem = _WORKER_PROBLEMS.setdefault(fingerprint, problem)
+    problem = worker_problem(problem, fingerprint)
     with raise_interrupts():  # a Ctrl-C inside a CasADi call can surface as a SystemError
         sol = solve_direct(
             problem,

@@ -157,3 +157,14 @@ def test_animation_in_3d_saves_a_gif_with_one_frame_per_node(panda, tmp_path):
         gif.seek(gif.n_frames - 1)
         last = np.asarray(gif.convert("RGB"), dtype=int)
     assert first.shape == last.shape and np.abs(first - last).sum() > 0  # the arm moves
+
+
+def test_joint_rates_are_drawn_continuous_through_the_node_rates(direct_con):
+    """Eight samples per interval of the integrated model; at the nodes, Solution.theta_dot."""
+    fig = plot.plot_joint_rates(direct_con)
+    line = fig.axes[0].get_lines()[0]
+    t, qd = np.asarray(line.get_xdata()), np.asarray(line.get_ydata())
+    assert t.size == 8 * direct_con.problem.N + 1
+    at_nodes = np.isin(np.round(t, 9), np.round(direct_con.t, 9))
+    np.testing.assert_allclose(qd[at_nodes], direct_con.theta_dot[:, 0], atol=1e-9)
+    plt.close(fig)

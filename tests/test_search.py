@@ -169,3 +169,22 @@ def test_cma_over_two_degrees_of_redundancy():
     assert (
         max(abs(p.robot.forward_kinematics(e.theta0) - x0).max() for e in res.evaluations if e.theta0) < 1e-10
     )
+
+
+def test_a_worker_process_ignores_joint_limit_warnings_as_the_search_does(paper_con):
+    """In a worker (a fingerprint given) a start outside the limits is recorded, not warned about."""
+    import warnings
+
+    from redres._runner import worker_problem
+
+    th = np.asarray(paper_con.theta0, float)
+    lo, hi = th - 1.0, th + 1.0
+    hi[0] = th[0] - 0.1  # the start pose is past joint 1's upper limit
+    pb = paper_con.replace(joint_limits=(lo, hi))
+    assert worker_problem(pb, None) is pb
+    with pytest.warns(rr.JointLimitWarning, match="joint 1"):
+        pb.start_pose(th)
+    with warnings.catch_warnings(record=True) as seen:  # restores the filters afterwards
+        warnings.simplefilter("always")
+        worker_problem(pb, pb.fingerprint()).start_pose(th)
+    assert not [w for w in seen if issubclass(w.category, rr.JointLimitWarning)]

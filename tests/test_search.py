@@ -180,7 +180,8 @@ def test_a_worker_process_ignores_joint_limit_warnings_as_the_search_does(paper_
     th = np.asarray(paper_con.theta0, float)
     lo, hi = th - 1.0, th + 1.0
     hi[0] = th[0] - 0.1  # the start pose is past joint 1's upper limit
-    pb = paper_con.replace(joint_limits=(lo, hi))
+    with pytest.warns(rr.JointLimitWarning):  # its default start pose is past the limit too
+        pb = paper_con.replace(joint_limits=(lo, hi))
     assert worker_problem(pb, None) is pb
     with pytest.warns(rr.JointLimitWarning, match="joint 1"):
         pb.start_pose(th)

@@ -2,6 +2,9 @@
 
 Timings are wall-clock seconds on this machine, measured once per entry in one process (the
 first solve of a problem includes its model and NLP build; ``build`` says how much of it).
+Every section runs on CasADi's interpreted derivatives (``REDRES_COMPILED=0``, what a first
+run on a cold kernel cache sees) except :data:`COMPILED_SECTIONS`, which time the compiled
+kernels of :mod:`redres.kernel_cache` beside them.
 """
 
 from __future__ import annotations
@@ -314,8 +317,20 @@ def speed_run(name: str) -> dict:
         "iterations": first.iterations,
         "cost": first.cost,
         "status": first.status,
-        "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+        "peak_rss_mb": _peak_rss_mb(),
     }
+
+
+def _peak_rss_mb() -> float:
+    """This process's peak resident memory [MB]: VmHWM, which starts afresh at exec (getrusage's
+    ru_maxrss keeps the forking parent's, 530 MB in a full bench run), else ru_maxrss."""
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return float(line.split()[1]) / 1024
+    except OSError:
+        pass
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
 def _speed_child(name: str, mode: str) -> dict | str:
@@ -537,14 +552,27 @@ SECTIONS = (
     bench_speed,
     bench_stage2,
 )
+#: The sections that time the compiled kernels; the others run interpreted (REDRES_COMPILED=0).
+COMPILED_SECTIONS = (bench_speed, bench_stage2)
 
 
 def run_bench(out: Path, quick: bool = False) -> dict:
     """Run every section of :data:`SECTIONS`, print a table and write JSON to ``out``."""
     rep = _Report(quick)
     for section in SECTIONS:
-        section(rep)
-    rep.data["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+        if section in COMPILED_SECTIONS:
+            section(rep)
+            continue
+        saved = os.environ.get("REDRES_COMPILED")
+        os.environ["REDRES_COMPILED"] = "0"  # what a first run on a cold kernel cache sees
+        try:
+            section(rep)
+        finally:
+            if saved is None:
+                del os.environ["REDRES_COMPILED"]
+            else:
+                os.environ["REDRES_COMPILED"] = saved
+    rep.data["peak_rss_mb"] = _peak_rss_mb()
     rep.row("peak memory (max RSS)", f"{rep.data['peak_rss_mb']:7.1f} MB")
     write_json(out, rep.data)
     print(f"\nwrote {out}")

@@ -12,7 +12,8 @@ interval, a function of that interval's variables z_k = (θ_k, θ_{n+1,k}, v_k, 
   Hessian block is its product with the nz unit vectors.
 
 Small kernels compile in seconds and run fast. Measured on panda_pose_problem(): 7 k, 20 k and
-59 k instructions, 35 s of compiler CPU at -O1, the Hessian of all 50 intervals in 17 ms; the
+59 k instructions, 20 s of gcc at -O1 (unloaded machine), the Hessian of all 50 intervals in
+8 ms on two threads; the
 fused Hessian kernel (307 k instructions in one C function) had taken gcc more than 11 minutes
 and 4.8 GB at -O1, and its code (compiled with CasADi's avoid_stack) took 75 ms. The NLP takes
 CasADi's sparsity patterns of the Jacobian and Hessian blocks (stored with the entry), so that
@@ -43,8 +44,9 @@ else (corrupted, stale, unloadable) is deleted, and rebuilt when compiling is al
 **Modes** (``compiled=`` of the direct build, or ``$REDRES_COMPILED``):
 
 - ``None`` (default, ``auto``): use the cached kernels when a valid entry exists; on a cold cache
-  solve on the interpreted path and compile nothing (compiling took 1.4 s of CPU for the paper's
-  example, 24 s for panda_problem() and 35 s for panda_pose_problem()): call
+  solve on the interpreted path and compile nothing (compiling took 0.8 s for the paper's
+  example, 9 s for panda_problem(), 20 s for panda_pose_problem() and 18 s for
+  planar_problem(20) on an unloaded 2-core machine): call
   :func:`compile_kernels` once, e.g. in the background, and later builds (stage-2 workers too)
   find the entry;
 - ``True``: use the entry, compiling it first (synchronously) if there is none;
@@ -184,7 +186,7 @@ def resolve_threads(threads: int | None) -> int:
     ``threads`` if given (>= 1), else ``$REDRES_THREADS``, else 1 in a worker (a thread other
     than the main one, or a child process: stage 2 parallelizes over solves there) and the
     cores this process may use (at most 8) in the main thread. Two threads took the Hessian of
-    planar_problem(20) from 97 to 58 ms on two cores.
+    planar_problem(20) from 97 to 54 ms on two cores.
     """
     if threads is None:
         env = os.environ.get("REDRES_THREADS", "").strip()

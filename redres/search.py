@@ -28,7 +28,7 @@ from ._checkpoint import Checkpoint, Evaluation, evaluation_key
 from ._runner import SEARCH_MAX_ITER, Runner, worker_problem
 from ._solver_call import is_interrupt, sigint_guard
 from .exceptions import InvalidOptionError, JointLimitWarning, MissingDependencyError, PoseError, SearchError
-from .kernel_cache import compile_kernels
+from .kernel_cache import compile_kernels, resolve_mode
 from .kinematics import function_hash
 from .manifold import SelfMotionManifold
 from .problem import Problem, _duration
@@ -165,8 +165,8 @@ def search_initial_pose(
             the paper's example, 10–20 s for a 7-dof arm; every later solve, in any worker that
             sees the cache, is then several times faster). ``None`` (default) and ``True``
             compile when they are not cached (where no C compiler is found, the search runs
-            interpreted, with a one-line note); ``False`` compiles nothing and solves
-            interpreted.
+            interpreted, with a one-line note), unless ``$REDRES_COMPILED`` is 0; ``False``
+            compiles nothing and solves interpreted.
 
     Returns:
         A :class:`SearchResult`. Interrupted (Ctrl-C), it returns promptly the best so far,
@@ -192,8 +192,7 @@ def search_initial_pose(
         raise InvalidOptionError(
             f"executor must be a concurrent.futures.Executor, got {type(executor).__name__}"
         )
-    if compiled is not None and not isinstance(compiled, (bool, np.bool_)):
-        raise InvalidOptionError(f"compiled must be None, True or False, got {compiled!r}")
+    resolve_mode(compiled)  # a bad value (or $REDRES_COMPILED) is refused before any work
     manifold = manifold or SelfMotionManifold(problem)
     if method == "cma" and manifold.dim < 2:
         raise InvalidOptionError(
@@ -224,7 +223,7 @@ def search_initial_pose(
         skip = problem.has_state_penalty if skip_infeasible is None else bool(skip_infeasible)
         starts = manifold.spread(budget, seed=seed, feasible_only=skip)
     store = Checkpoint(checkpoint, search_fingerprint(problem, solver, manifold, starts=starts))
-    if solver == "direct" and compiled is not False:  # once, here: workers find the cache entry
+    if solver == "direct" and resolve_mode(compiled) is not False:  # once, here: workers find it
         compile_kernels(problem)
     bar = _progress_bar(total, progress, f"stage 2 ({method})")
     if skip_infeasible is None:

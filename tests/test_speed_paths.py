@@ -115,6 +115,16 @@ def test_cse_gives_the_same_optimum(constraints, monkeypatch):
     assert plain.cost == pytest.approx(with_cse.cost, rel=1e-9)
 
 
+@pytest.mark.parametrize("constraints", [False, True], ids=["free", "constrained"])
+def test_the_nlp_expanded_to_sx_gives_the_same_optimum(constraints):
+    pb = rr.examples.paper_problem(constraints)
+    plain = rr.solve_direct(pb, compiled=False)
+    expanded = rr.solve_direct(pb, expand=True)
+    assert rr.build_direct(pb, expand=True).solver.name() == "redres_direct"  # never on kernels
+    assert expanded.iterations == plain.iterations
+    assert expanded.cost == pytest.approx(plain.cost, rel=1e-9)
+
+
 def test_lazy_functions_are_built_on_first_use(paper_free):
     m = rr.examples.paper_problem(False).model
     assert "adjoint_step" not in m.__dict__ and "sample_constraints" not in m.__dict__

@@ -119,7 +119,7 @@ class _Report:
 
     def row(self, name: str, text: str) -> None:
         self.rows.append((name, text))
-        print(f"{name:<44}{text}", flush=True)
+        print(f"{name:<43} {text}", flush=True)
 
 
 def bench_paper(rep: _Report) -> None:
@@ -498,9 +498,9 @@ def bench_stage2(rep: _Report) -> None:
         }
         rep.row(
             f"stage 2 panda_pose_problem(): sweep from {label}",
-            f"{t:6.1f} s, {solves} solves + refinement, Q* = {res.best.cost:.6f} "
-            f"(kernels compiled once in {t_compile:.1f} s before, the manifold's 8 components traced in "
-            f"{t_manifold:.1f} s)",
+            f"{t:6.1f} s, {solves} solves + refinement, Q* = {res.best.cost:.6f} (before it: "
+            f"compile_kernels {t_compile:.1f} s, a check when cached; the manifold's components traced "
+            f"in {t_manifold:.1f} s)",
         )
     rep.data["stage2"]["panda_pose_problem()"] = entry
 

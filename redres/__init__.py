@@ -33,7 +33,7 @@ from .tasks import Circle, PoseTask, Task
 from .trajectory import SampledTrajectory, TrajectoryCheck
 from .verdict import Tolerances, Verdict, solve_feasible
 
-__version__ = "0.2.0"
+__version__ = "0.3.0"
 
 __all__ = [
     "STATUSES",

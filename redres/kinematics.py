@@ -36,9 +36,9 @@ if TYPE_CHECKING:
 __all__ = [
     "MAX_DIRECTION_CHOICES",
     "NORM_GUARD",
-    "PROJECTOR_GUARD",
     "NullSpace",
     "TaskKinematics",
+    "basis_conditioning",
     "cholesky",
     "cholesky_solve",
     "function_hash",
@@ -160,8 +160,6 @@ def cholesky_solve(L: list[list], B: ca.SX) -> ca.SX:
 
 #: Largest number of joint-direction choices that :func:`null_directions` tries one by one.
 MAX_DIRECTION_CHOICES = 20_000
-#: Regularization of JJᵀ in the null-space projector P = I − Jᵀ(JJᵀ + εI)⁻¹J.
-PROJECTOR_GUARD = 1e-12
 #: Added under the square roots of the normalizations (finite where a direction degenerates).
 NORM_GUARD = 1e-24
 
@@ -175,13 +173,14 @@ def null_space(J: ca.SX, directions: tuple[int, ...] | None = None) -> NullSpace
     - n − m = 1: the normalized generalized cross product of J's rows (the cofactors), smooth
       wherever J has full rank (no choice of any kind);
     - n − m >= 2: the joint directions e_j, j in ``directions`` (E, n − m columns of I),
-      projected on null(J) by P = I − J⁺J and orthonormalized in that order: Z = L⁻¹(PE)ᵀ with
-      LLᵀ = (PE)ᵀPE, which is Gram–Schmidt on the columns of PE (to rounding). It is written
-      through m×m matrices: with Y = (JJᵀ + εI)⁻¹JE, PE = E − JᵀY and (PE)ᵀPE = I − YᵀSY
-      (S = JJᵀ + 2εI), an identity minus a rank-m term, whose Cholesky factor has rank-m
-      structure below its diagonal. Zᵀv = Ew − JᵀYw with Lᵀw = v then takes O(m²(n − m) + mn)
-      operations, against Gram–Schmidt's O(n(n − m)²). It is defined where those projections
-      are independent;
+      projected on null(J) by P = I − J⁺J and orthonormalized in that order (Gram–Schmidt on
+      the columns of PE). It is computed without P: with J_c the m columns of J left out of E
+      and B = J_c⁻¹J_E, the columns of N = [I; −B] (chosen; left-out joints) span null(J), and
+      PE = N(NᵀN)⁻¹, so Gram–Schmidt on PE is Gram–Schmidt on N in the reverse order, reversed.
+      NᵀN = I + BᵀB is an identity plus a rank-m term (no cancellation), whose Cholesky factor
+      has rank-m structure below its diagonal: Zᵀv takes O(m²(n − m) + m³) operations, against
+      Gram–Schmidt's O(n(n − m)²). It is defined where J_c is invertible, i.e. where the
+      projected directions are independent (σ_min(PE) = σ_min(L⁻¹J_c), LLᵀ = JJᵀ);
       :func:`null_directions` picks the directions that are best conditioned over the task's
       whole self-motion manifold.
     """
@@ -193,42 +192,50 @@ def null_space(J: ca.SX, directions: tuple[int, ...] | None = None) -> NullSpace
         return NullSpace(Z, lambda v: Z.T @ v)
     if directions is None or len(directions) != n - m:
         raise ValueError(f"null_space needs {n - m} joint directions for n - m = {n - m}")
-    eps, r = PROJECTOR_GUARD, n - m
-    E = ca.DM.zeros(n, r)
-    for c, j in enumerate(directions):
-        E[j, c] = 1.0
-    Y = cholesky_solve(cholesky(J @ J.T + eps * ca.SX.eye(m)), J @ E)  # (m, r)
-    # (PE)ᵀPE = I − YᵀSY, S = JJᵀ + 2εI: its Cholesky factor is L_jj = √d_j, L_ij = −y_iᵀc_j
-    # (i > j), from the Schur complements I − Yᵀ_{j:} S_j Y_{j:} of the first j − 1 columns:
-    # d_j = 1 − y_jᵀS_j y_j, c_j = S_j y_j / √d_j, S_{j+1} = S_j + c_j c_jᵀ
-    S = J @ J.T + 2 * eps * ca.SX.eye(m)
-    ys, roots, cs = [Y[:, j] for j in range(r)], [], []
-    for y in ys:
-        Sy = S @ y
-        root = ca.sqrt(1 - ca.dot(y, Sy) + NORM_GUARD)
-        c = Sy / root
+    r = n - m
+    chosen = list(reversed(directions))  # see above: Gram–Schmidt of N in reverse order
+    left_out = [j for j in range(n) if j not in set(directions)]
+    Jc = J[:, left_out]
+    # B = J_c⁻¹J_E, (m, r): N = [e_j; −B] in (chosen, left-out) joints. By normal equations with a
+    # relative guard of 1e-14: finite (a basis that the Solution flags) where J_c is singular
+    # (e.g. joints collinear with the hand in a straight arm), ~1e-14/σ² off elsewhere
+    JcJc = Jc.T @ Jc
+    guard = 1e-14 * ca.trace(JcJc) / m + 1e-300
+    B = cholesky_solve(cholesky(JcJc + guard * ca.SX.eye(m)), Jc.T @ J[:, chosen])
+    # NᵀN = I + BᵀB = LLᵀ: L_kk = √d_k, L_ik = b_iᵀc_k (i > k), with d_k = 1 + b_kᵀS_k b_k,
+    # c_k = S_k b_k / √d_k and S_{k+1} = S_k − c_k c_kᵀ (S_1 = I, the Schur complements)
+    S = ca.SX.eye(m)
+    bs, roots, cs = [B[:, k] for k in range(r)], [], []
+    for b in bs:
+        Sb = S @ b
+        root = ca.sqrt(1 + ca.dot(b, Sb))
+        c = Sb / root
         roots.append(root)
         cs.append(c)
-        S = S + c @ c.T
+        S = S - c @ c.T
 
-    def forward(b: ca.SX) -> ca.SX:  # L⁻¹b, b (r,)
-        acc, out = ca.SX.zeros(m), []
-        for j in range(r):
-            out.append((b[j] + ca.dot(ys[j], acc)) / roots[j])
-            acc = acc + cs[j] * out[-1]
+    def full(w: list, rest: ca.SX) -> ca.SX:  # the n-vector with w on the chosen joints, rest on the others
+        out = [None] * n
+        for k, j in enumerate(chosen):
+            out[j] = w[k]
+        for i, j in enumerate(left_out):
+            out[j] = rest[i]
         return ca.vertcat(*out)
 
-    def motion(v: ca.SX) -> ca.SX:  # Zᵀv = PE w with Lᵀw = v (back substitution)
+    def motion(v: ca.SX) -> ca.SX:  # Zᵀv = N L⁻ᵀ(v reversed): back substitution, then N
         acc, w = ca.SX.zeros(m), [None] * r
-        for j in reversed(range(r)):
-            w[j] = (v[j] + ca.dot(cs[j], acc)) / roots[j]
-            acc = acc + ys[j] * w[j]
-        wv = ca.vertcat(*w)
-        return E @ wv - J.T @ (Y @ wv)
+        for k in reversed(range(r)):
+            w[k] = (v[r - 1 - k] - ca.dot(cs[k], acc)) / roots[k]
+            acc = acc + bs[k] * w[k]
+        return full(w, -acc)
 
-    PEt = E.T - Y.T @ J  # (PE)ᵀ, (r, n)
-    Z = ca.horzcat(*[forward(PEt[:, i]) for i in range(n)])
-    return NullSpace(Z, motion)
+    rows = []  # Z = (L⁻¹Nᵀ) reversed: forward substitution on the rows of Nᵀ
+    Nt = [full([ca.SX(1.0 if q == k else 0.0) for q in range(r)], -bs[k]).T for k in range(r)]
+    acc = ca.SX.zeros(m, n)
+    for k in range(r):
+        rows.append((Nt[k] - bs[k].T @ acc) / roots[k])
+        acc = acc + cs[k] @ rows[-1]
+    return NullSpace(ca.vertcat(*reversed(rows)), motion)
 
 
 def null_space_basis(J: ca.SX, directions: tuple[int, ...] | None = None) -> ca.SX:
@@ -264,12 +271,7 @@ def null_directions(problem, samples: int = 48, seed: int = 0) -> tuple[int, ...
             continue
     if not poses:  # nothing reachable found: condition the basis over the joint box instead
         poses = list(rng.uniform(lo, hi, (samples, n)))
-    # σ_min(P E) = σ_min(L⁻¹J_c), LLᵀ = JJᵀ, J_c the m columns of J left out of E: an m×m matrix
-    Ks = []
-    for th in poses:
-        J = np.array(problem.kinematics.jacobian(th), dtype=float)
-        Ks.append(np.linalg.solve(np.linalg.cholesky(J @ J.T + 1e-12 * np.eye(m)), J))
-    Ks = np.array(Ks)  # (samples, m, n)
+    Ks = _whitened(np.array([np.array(problem.kinematics.jacobian(th), dtype=float) for th in poses]))
 
     def worst(left_out: np.ndarray) -> np.ndarray:  # per set of columns left out, min over samples
         sub = np.moveaxis(Ks[:, :, left_out], 2, 0)  # (sets, samples, m, size of a set)
@@ -332,6 +334,25 @@ def project_to_manifold(
         residual,
         limit,
     )
+
+
+def _whitened(Js: np.ndarray) -> np.ndarray:
+    """L⁻¹J per pose (LLᵀ = JJᵀ), Js (K, m, n): σ_min(P E) = σ_min(L⁻¹J_c), J_c the m columns of
+    J that E leaves out (an m×m matrix, whatever n)."""
+    m = Js.shape[1]
+    return np.linalg.solve(np.linalg.cholesky(Js @ np.swapaxes(Js, 1, 2) + 1e-12 * np.eye(m)), Js)
+
+
+def basis_conditioning(Js, directions: tuple[int, ...]) -> np.ndarray:
+    """σ_min(P(θ)E) for the joint directions of :func:`null_space`, per pose, Js (K, m, n) -> (K,).
+
+    The null-space coordinates are well defined where it is far from 0 (1 at best); where it
+    vanishes the projected directions are dependent and Z turns abruptly with θ.
+    """
+    Js = np.asarray(Js, float)
+    n = Js.shape[2]
+    left_out = [j for j in range(n) if j not in set(directions)]
+    return np.linalg.svd(_whitened(Js)[:, :, left_out], compute_uv=False)[:, -1]
 
 
 def function_hash(*items) -> str:

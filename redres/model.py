@@ -214,7 +214,7 @@ class Model:
             ["theta", "u", "psi", "penalty_costate", "t"],
             ["H"],
         )
-        self.null_directions = null_directions(pb)
+        self.null_directions = pb.null_directions if pb.null_directions is not None else null_directions(pb)
         null = null_space(J, self.null_directions)
         self.null_basis = fn("null_basis", [th], [null.basis], ["theta"], ["Z"])
         v0, v1, s_ = ca.SX.sym("v", self.redundancy), ca.SX.sym("v_next", self.redundancy), ca.SX.sym("s")

@@ -114,6 +114,12 @@ class Problem:
             singularities at the price of tracking errors near them.
         singularity_threshold: A Solution warns (:class:`~redres.SingularityWarning`) when
             det(JJᵀ) falls below this at a node, naming the first such time.
+        null_directions: For n − m >= 2, the n − m joints (0-based, in order) whose directions,
+            projected on null(J) and orthonormalized, are the null-space coordinates of the
+            controls (:func:`redres.kinematics.null_space`); default (None) the choice best
+            conditioned over the task's self-motion manifolds
+            (:func:`redres.kinematics.null_directions`). A Solution warns when the chosen
+            directions degenerate along its motion.
     """
 
     robot: Robot
@@ -137,6 +143,7 @@ class Problem:
     pose_tolerance: float = 1e-2
     damping: float = 0.0
     singularity_threshold: float = 1e-6
+    null_directions: Sequence[int] | None = None
     theta0_given: np.ndarray | None = field(init=False, repr=False)
     kinematics: TaskKinematics = field(init=False, repr=False)
 
@@ -219,6 +226,8 @@ class Problem:
             _checks.scalar("singularity_threshold", self.singularity_threshold, minimum=0),
         )
         set_(self, "kinematics", task_kinematics(self.robot, self.task))
+        if self.null_directions is not None:
+            set_(self, "null_directions", self._checked_directions(self.null_directions))
         self._check_resources()
         self._check_task()
         self._check_workspace()
@@ -330,6 +339,24 @@ class Problem:
             new.__dict__["model"] = self.model
         return new
 
+    def _checked_directions(self, dirs) -> tuple[int, ...]:
+        r = self.n - self.m
+        if r < 2:
+            raise InvalidProblemError(
+                f"null_directions are chosen only for n - m >= 2; this problem has n - m = {r} "
+                "(its null-space coordinate is the cofactor vector of J)"
+            )
+        try:
+            out = tuple(int(d) for d in dirs)
+            exact = all(int(d) == d and not isinstance(d, bool) for d in dirs)
+        except (TypeError, ValueError):
+            out, exact = (), False
+        if not exact or len(out) != r or len(set(out)) != r or not all(0 <= d < self.n for d in out):
+            raise InvalidProblemError(
+                f"null_directions must be n - m = {r} distinct joint indices in 0..{self.n - 1}, got {dirs!r}"
+            )
+        return out
+
     def fingerprint(self) -> str:
         """A content hash of everything that changes a result, θ(t₀) excluded.
 
@@ -398,6 +425,7 @@ class Problem:
             "substeps": self.substeps,
             "damping": self.damping,
             "singularity_threshold": self.singularity_threshold,
+            **({} if self.null_directions is None else {"null_directions": list(self.null_directions)}),
             # the symbolic parts, by content (two problems with equal hashes are the same problem)
             "robot_hash": self.robot.fingerprint(),
             "task_hash": self.task.fingerprint(),

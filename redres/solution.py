@@ -22,6 +22,7 @@ from .exceptions import (
     SingularityError,
     SingularityWarning,
 )
+from .kinematics import basis_conditioning
 from .verdict import Tolerances, Verdict, measure
 from .verdict import _verdict as _judge
 
@@ -33,6 +34,9 @@ __all__ = ["STATUSES", "Solution", "ipopt_status"]
 
 FILE_KIND = "redres.Solution"
 FILE_VERSION = 2  # 2: first-order-hold node controls v (redres 0.2)
+#: A Solution warns where σ_min(P E) of its null-space directions falls below this at a node
+#: (n − m >= 2; over 300 poses of the Panda's Γ(x(t₀)) it stayed above 0.021).
+BASIS_THRESHOLD = 1e-3
 
 #: The status words of every solver, with what they mean. The solver's own word (IPOPT's
 #: ``return_status``, ...) is kept beside it in :attr:`Solution.solver_status`.
@@ -505,7 +509,8 @@ def _check_singular(problem: Problem, theta: np.ndarray, Q: float, v=None) -> No
             "through a singularity; use Problem(damping=...) or another initial pose",
             time=float(t[k]),
         )
-    det = np.array(problem.model.manipulability.map(t.size)(theta.T)).ravel()
+    model = problem.model
+    det = np.array(model.manipulability.map(t.size)(theta.T)).ravel()
     low = np.flatnonzero(det < problem.singularity_threshold)
     if low.size:
         k = int(low[0])
@@ -516,6 +521,21 @@ def _check_singular(problem: Problem, theta: np.ndarray, Q: float, v=None) -> No
             ),
             stacklevel=3,
         )
+    elif model.null_directions is not None:  # n − m >= 2: are the null-space coordinates defined?
+        Js = np.array(model.jacobian.map(t.size)(theta.T)).reshape(problem.m, t.size, problem.n)
+        cond = basis_conditioning(np.moveaxis(Js, 1, 0), model.null_directions)
+        low = np.flatnonzero(cond < BASIS_THRESHOLD)
+        if low.size:
+            k = int(low[0])
+            warnings.warn(
+                SingularityWarning(
+                    f"the null-space coordinates degenerate at t = {t[k]:.6g} s: the projections of joint "
+                    f"directions {list(model.null_directions)} are dependent there (smallest singular "
+                    f"value {cond[k]:.3g} < {BASIS_THRESHOLD:g}), so the controls there are ill-defined; "
+                    "pass other joints as Problem(null_directions=...)"
+                ),
+                stacklevel=3,
+            )
 
 
 def _check_nonfinite_cause(problem: Problem, theta: np.ndarray, Q: float) -> None:

@@ -1,10 +1,13 @@
 """The model's Functions against independent hand formulas and finite differences."""
 
+import warnings
+
 import numpy as np
 import pytest
 from conftest import fd_jacobian
 
 import redres as rr
+from redres.kinematics import basis_conditioning
 
 
 def _f(fun, *args):
@@ -51,13 +54,14 @@ def _gram_schmidt_basis(J: np.ndarray, directions) -> np.ndarray:
 @pytest.mark.parametrize("make", [lambda: rr.examples.planar_problem(20), rr.examples.panda_problem])
 def test_the_null_basis_is_gram_schmidt_of_the_projected_directions_and_its_motion_is_z_transpose_v(make):
     """The model forms Z through m×m matrices (O(m²(n − m)) for Zᵀv): at random poses it equals
-    Gram–Schmidt on P E in numpy, and ``control`` equals Zᵀ((1 − s)v_k + s v_{k+1})."""
+    Gram–Schmidt on P E in numpy, and ``control`` equals Zᵀ((1 − s)v_k + s v_{k+1}); where the
+    directions degenerate a Solution warns."""
     pb = make()
     model = pb.model
     rng = np.random.default_rng(1)
     for th in rng.uniform(-1.5, 1.5, (10, pb.n)):
         J = np.array(model.jacobian(th))
-        if np.linalg.svd(J, compute_uv=False)[-1] < 0.05:  # Z is ill-conditioned near singularities
+        if basis_conditioning(J[None], model.null_directions)[0] < 0.05:  # Z turns fast there
             continue
         Z = np.array(model.null_basis(th))
         np.testing.assert_allclose(Z, _gram_schmidt_basis(J, model.null_directions), atol=1e-9)
@@ -65,8 +69,33 @@ def test_the_null_basis_is_gram_schmidt_of_the_projected_directions_and_its_moti
         v0, v1 = rng.normal(size=(2, pb.n - pb.m))
         u = np.array(model.control(th, v0, v1, 0.3)).ravel()
         np.testing.assert_allclose(u, Z.T @ (0.7 * v0 + 0.3 * v1), atol=1e-12)
-    if pb.n - pb.m >= 10:  # far fewer operations than Gram–Schmidt's n(n − m)² (1 237 instead of 15 109)
+    if pb.n - pb.m >= 10:  # far fewer operations than Gram–Schmidt's n(n − m)² (904 instead of 15 109)
         assert model.control.n_instructions() < pb.n * (pb.n - pb.m) ** 2 / 4
+
+
+def test_a_solution_warns_where_its_null_directions_degenerate_and_others_can_be_chosen():
+    """θ0 = (0, 1, 0, 0): joints 2 and 4 are collinear with the hand, so the directions of joints
+    1 and 3 project onto dependent null-space vectors there (a default choice, found by a
+    property test, on a task centred elsewhere)."""
+    arm = rr.PlanarArm([1.0, 0.5, 1.0, 1.0])
+    th0 = np.array([0.0, 1.0, 0.0, 0.0])
+    task = rr.Circle(arm.forward_kinematics(th0) - [0.125, 0.0], 0.125)
+    default = rr.Problem(arm, task, theta0=th0, N=12)
+    assert "null_directions" not in default.describe()  # the default leaves fingerprints as they were
+    pb = default.replace(null_directions=(0, 2))
+    assert pb.model.null_directions == (0, 2) and pb.fingerprint() != default.fingerprint()
+    with pytest.warns(rr.SingularityWarning, match=r"null-space coordinates degenerate at t = 0 s.*\[0, 2\]"):
+        rr.solve_direct(pb)
+    other = pb.replace(null_directions=(1, 3))
+    assert other.model.null_directions == (1, 3) and other.fingerprint() != pb.fingerprint()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", rr.SingularityWarning)
+        assert rr.solve_direct(other).converged
+    for bad in [(0,), (1, 1), (0, 4), (0.5, 1), "ab"]:
+        with pytest.raises(rr.InvalidProblemError, match="null_directions"):
+            pb.replace(null_directions=bad)
+    with pytest.raises(rr.InvalidProblemError, match="n - m >= 2"):
+        rr.examples.paper_problem(False).replace(null_directions=(0,))
 
 
 def test_null_directions_maximize_the_worst_conditioning_over_the_manifold(monkeypatch):

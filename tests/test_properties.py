@@ -7,6 +7,7 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 import redres as rr
+from redres.kinematics import basis_conditioning
 
 pytestmark = pytest.mark.slow  # stage-2 searches / whole pipelines: the full tier
 
@@ -45,6 +46,12 @@ def test_adjoint_gradient_matches_finite_differences(pb, seed):
     U = np.random.default_rng(seed).normal(0, 0.5, (pb.N + 1, pb.n - pb.m))
     Q, dQdU, *_ = m.gradient(pb.theta0, U)
     assume(np.isfinite(Q))
+    if m.null_directions is not None:  # where the null-space coordinates degenerate (σ → 0: e.g.
+        # θ0 = (0, 1, 0, 0), joints 2 and 4 collinear with the hand; the Solution warns there),
+        # the basis' rounding (≈ 1e-16/σ², 3e-11 in Q* at σ = 0.011) swamps the differences
+        th = m.rollout(pb.theta0, U).theta
+        Js = np.array([np.array(m.jacobian(q)) for q in th])
+        assume(basis_conditioning(Js, m.null_directions).min() > 0.05)
     fd = fd_jacobian(lambda v: m.cost(pb.theta0, v.reshape(U.shape))[0], U.ravel(), eps=1e-6).reshape(U.shape)
     np.testing.assert_allclose(dQdU, fd, rtol=1e-4, atol=1e-6 * max(1.0, abs(Q)))
 

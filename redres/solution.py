@@ -23,8 +23,7 @@ from .exceptions import (
     SingularityWarning,
 )
 from .kinematics import basis_conditioning
-from .verdict import Tolerances, Verdict, measure
-from .verdict import _verdict as _judge
+from .verdict import Tolerances, Verdict, measure, verdict_of
 
 if TYPE_CHECKING:
     from .problem import Problem
@@ -189,13 +188,13 @@ class Solution:
         tol = Tolerances.of(self.tolerances)
         cache = self.__dict__.setdefault("_verdicts", {})
         if tol not in cache:
-            cache[tol] = _judge(self._problem(), self._measurement, tol)
+            cache[tol] = verdict_of(self._problem(), self._measurement, tol)
         return cache[tol]
 
     def check(self, tolerances: Tolerances | dict | None = None) -> Verdict:
         """The verdict at other tolerances (a :class:`~redres.Tolerances` or a dict of some), without
         changing :attr:`tolerances`."""
-        return _judge(self._problem(), self._measurement, Tolerances.of(tolerances))
+        return verdict_of(self._problem(), self._measurement, Tolerances.of(tolerances))
 
     @cached_property
     def _measurement(self):

@@ -51,7 +51,16 @@ if TYPE_CHECKING:
     from .problem import Problem
     from .solution import Solution
 
-__all__ = ["Check", "Tolerances", "Verdict", "judge", "solve_feasible"]
+__all__ = [
+    "Check",
+    "Measurement",
+    "Tolerances",
+    "Verdict",
+    "judge",
+    "measure",
+    "solve_feasible",
+    "verdict_of",
+]
 
 #: The unit of each kind of check.
 UNITS = {
@@ -260,7 +269,7 @@ class Verdict:
 
 
 # -- measuring -------------------------------------------------------------------------------
-class _Measurement(NamedTuple):
+class Measurement(NamedTuple):
     """The raw measures at every sample instant (K = N·S + 1 of them), before any tolerance."""
 
     t: np.ndarray  # (K,)
@@ -339,7 +348,7 @@ def _build_sampler(problem: Problem) -> tuple[ca.Function, ca.Function, tuple[st
     return f, f.map(pb.N), tuple(u for _, u in depth_units)
 
 
-def measure(problem: Problem, theta, v) -> _Measurement:
+def measure(problem: Problem, theta, v) -> Measurement:
     """The raw measures of a motion at the nodes and S instants per interval (private helper)."""
     f, f_map, _ = _sampler(problem)
     N, S = problem.N, SAMPLES_PER_INTERVAL
@@ -356,7 +365,7 @@ def measure(problem: Problem, theta, v) -> _Measurement:
     node = np.zeros(ts.size, bool)
     node[::S] = True
     # the node columns are the nodes themselves (the sampler starts each interval there)
-    return _Measurement(
+    return Measurement(
         t=ts,
         node=node,
         joint=th_s,
@@ -399,8 +408,8 @@ def _check(name, kind, series, ts, node, tol, unit, detail_of=None) -> Check:
     )
 
 
-def _verdict(problem: Problem, m: _Measurement, tolerances: Tolerances) -> Verdict:
-    """The verdict of measures ``m`` at ``tolerances``."""
+def verdict_of(problem: Problem, m: Measurement, tolerances: Tolerances) -> Verdict:
+    """The verdict of measures ``m`` (:func:`measure`) at ``tolerances`` (:func:`judge`, measured)."""
     tol, checks = tolerances, []
     n, ts, node = problem.n, m.t, m.node
     side = lambda code: f"theta{code % n + 1} {'upper' if code < n else 'lower'}"
@@ -469,7 +478,7 @@ def judge(problem: Problem, theta, v, tolerances: Tolerances | Mapping[str, floa
     Returns:
         The :class:`Verdict`.
     """
-    return _verdict(problem, measure(problem, theta, v), Tolerances.of(tolerances))
+    return verdict_of(problem, measure(problem, theta, v), Tolerances.of(tolerances))
 
 
 # -- continuation ----------------------------------------------------------------------------

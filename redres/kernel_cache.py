@@ -116,7 +116,7 @@ FLAGS = ("-O1", "-fPIC", "-shared")
 
 #: Largest ``step`` (in CasADi instructions) whose kernels are compiled; ``kernel_hv`` is about 8×
 #: as large (panda_pose_problem(): 6 988 -> 58 627, 20 s of gcc at -O1; planar_problem(20):
-#: 5 703 -> 47 162, 17 s). -O2 took 96 s on planar_problem(20) for a Hessian no faster.
+#: 5 617 -> 48 135, 17–22 s). -O2 took 96 s on planar_problem(20) for a Hessian no faster.
 MAX_KERNEL_SIZE = 30_000
 
 _NAMES = ("kernel_v", "adj1_kernel_v", "kernel_hv")

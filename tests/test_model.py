@@ -69,7 +69,7 @@ def test_the_null_basis_is_gram_schmidt_of_the_projected_directions_and_its_moti
         v0, v1 = rng.normal(size=(2, pb.n - pb.m))
         u = np.array(model.control(th, v0, v1, 0.3)).ravel()
         np.testing.assert_allclose(u, Z.T @ (0.7 * v0 + 0.3 * v1), atol=1e-12)
-    if pb.n - pb.m >= 10:  # far fewer operations than Gram–Schmidt's n(n − m)² (904 instead of 15 109)
+    if pb.n - pb.m >= 10:  # far fewer operations than Gram–Schmidt's n(n − m)² (1 064 instead of 15 109)
         assert model.control.n_instructions() < pb.n * (pb.n - pb.m) ** 2 / 4
 
 

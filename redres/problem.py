@@ -41,13 +41,15 @@ TIME_LIMIT = 3600.0
 #: had to move farther is not the pose that was given, and is refused.
 MAX_POSE_SHIFT = 0.5
 
-# The resource model of Problem.resource_estimate, fitted to measurements of the paper's example
-# (n = 3, task Jacobian of 38 CasADi instructions) on a 2-core machine, direct solve of
-# N = 100 ... 20 000 intervals: peak memory ~70 MB + 19-30 KB per interval, 0.4-1.05 ms of IPOPT
-# time per interval and iteration.
+# The resource model of Problem.resource_estimate. Memory: fitted to the paper's example (n = 3)
+# on a 2-core machine, direct solve of N = 100 ... 20 000 intervals: peak ~70 MB + 19-30 KB per
+# interval. Time (redres 0.3, interpreted derivatives, unloaded 2-core machine): IPOPT time per
+# interval and iteration over n × instructions(J) was 1.4e-6 s (paper, N = 100), 1.2e-6 s
+# (panda_problem), 1.3e-6 s (panda_pose_problem) and 2.6e-6 s (planar_problem(20)); the model
+# takes the largest. The compiled kernels (redres.kernel_cache) are 5-10x faster than this.
 _BASE_BYTES = 70e6
 _BYTES_PER_INTERVAL = 28e3  # n = 3, scaled by (n/3)^1.5 (3- to 10-link arms and the Panda)
-_SECONDS_PER_INTERVAL = 1.0e-3  # n = 3, scaled by n * instructions(J) / (3 * 38)
+_SECONDS_PER_INTERVAL = 3.0e-4  # n = 3, scaled by n * instructions(J) / (3 * 38)
 
 
 def inverse_manipulability(robot: Robot, theta: ca.SX) -> ca.SX:
@@ -371,11 +373,12 @@ class Problem:
         """A rough estimate of what one direct solve (IPOPT, multiple shooting) of the problem needs.
 
         A linear model in N fitted to measurements on a 2-core machine: the paper's example
-        (n = 3) peaked at ~70 MB + 19–30 KB per interval and spent 0.4–1.05 ms of IPOPT time
-        per interval and iteration (N = 100 … 20 000). Memory is scaled by (n/3)^1.5, time by
-        n × the size of the task Jacobian (instructions of its CasADi Function) relative to the
-        paper's; on 6- and 10-link planar arms and the 7-dof Panda the measured values were
-        within a factor of about 3 of the model. The indirect solvers need far less memory.
+        (n = 3) peaked at ~70 MB + 19–30 KB per interval (N = 100 … 20 000), memory scaled by
+        (n/3)^1.5; IPOPT time per interval and iteration is 2.6e-6 s × n × the size of the task
+        Jacobian (instructions of its CasADi Function), the largest of the ratios measured on the
+        paper's example, the Panda (position and pose tasks) and a 20-link planar arm with
+        CasADi's interpreted derivatives (the others were 1.2–1.4e-6 s; compiled kernels are
+        5–10× faster). The indirect solvers need far less memory.
 
         Args:
             N: The number of intervals to estimate for; default the problem's.

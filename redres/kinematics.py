@@ -116,16 +116,15 @@ class NullSpace(NamedTuple):
     motion: Callable[[ca.SX], ca.SX]
 
 
-def cholesky(A: ca.SX, guard: float = 0.0) -> list[list]:
+def cholesky(A: ca.SX) -> list[list]:
     """The lower Cholesky factor of a symmetric positive-definite k×k SX matrix, written out.
 
-    Only the lower triangle of ``A`` is read. ``guard`` is added under every square root (a
-    factor that stays finite, and differentiable, where ``A`` is only semi-definite).
+    Only the lower triangle of ``A`` is read.
     """
     k = A.size1()
     L: list[list] = [[None] * k for _ in range(k)]
     for j in range(k):
-        L[j][j] = ca.sqrt(A[j, j] - sum((L[j][i] ** 2 for i in range(j)), ca.SX(0)) + guard)
+        L[j][j] = ca.sqrt(A[j, j] - sum((L[j][i] ** 2 for i in range(j)), ca.SX(0)))
         for i in range(j + 1, k):
             L[i][j] = (A[i, j] - sum((L[i][q] * L[j][q] for q in range(j)), ca.SX(0))) / L[j][j]
     return L
@@ -160,7 +159,7 @@ def cholesky_solve(L: list[list], B: ca.SX) -> ca.SX:
 
 #: Largest number of joint-direction choices that :func:`null_directions` tries one by one.
 MAX_DIRECTION_CHOICES = 20_000
-#: Added under the square roots of the normalizations (finite where a direction degenerates).
+#: Added under the square root of the cofactor vector's norm (n − m = 1; finite where J is singular).
 NORM_GUARD = 1e-24
 
 

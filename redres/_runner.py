@@ -21,8 +21,9 @@ import numpy as np
 
 from ._checkpoint import Evaluation, evaluation_key
 from ._solver_call import raise_interrupts
-from .exceptions import JointLimitWarning, PoseError
+from .exceptions import JointLimitWarning, PoseError, SingularityWarning
 from .problem import Problem
+from .solution import DEGENERATE_BASIS
 
 __all__ = ["SEARCH_MAX_ITER", "Runner", "solve_one", "worker_problem"]
 
@@ -37,15 +38,19 @@ _WORKER_PROBLEMS: dict[str, Problem] = {}
 def worker_problem(problem: Problem, fingerprint: str | None) -> Problem:
     """The problem a stage-2 task solves on: ``problem`` itself (``fingerprint`` None, this
     process), or in a worker process the first one received with that fingerprint. A worker
-    process also ignores :class:`~redres.JointLimitWarning` from then on, as the search does in
-    its own process (each start's feasibility is in its Evaluation)."""
+    process also ignores :class:`~redres.JointLimitWarning` and the degenerate-basis
+    :class:`~redres.SingularityWarning` from then on, as the search does in its own process
+    (per-start noise: each start's outcome is in its Evaluation)."""
     if fingerprint is None:
         return problem
     warnings.filterwarnings("ignore", category=JointLimitWarning)
+    warnings.filterwarnings("ignore", message=DEGENERATE_BASIS, category=SingularityWarning)
     return _WORKER_PROBLEMS.setdefault(fingerprint, problem)
 
 
-def solve_one(problem: Problem, fingerprint: str | None, theta0, solver: str, guess_v) -> dict:
+def solve_one(
+    problem: Problem, fingerprint: str | None, theta0, solver: str, guess_v, compiled: bool | None = None
+) -> dict:
     """Solve stage 1 from θ(t₀) (run in a worker; module level so that it pickles).
 
     Args:
@@ -54,6 +59,7 @@ def solve_one(problem: Problem, fingerprint: str | None, theta0, solver: str, gu
         theta0: The start pose [rad], shape (n,).
         solver: ``"direct"`` or ``"indirect"``.
         guess_v: Node controls V (N+1, n − m) to warm-start from, or None.
+        compiled: ``compiled=`` of the direct solve (None: the cached kernels if any; False: never).
 
     Returns:
         The fields of an :class:`~redres.search.Evaluation` that the solve fills in.
@@ -70,6 +76,7 @@ def solve_one(problem: Problem, fingerprint: str | None, theta0, solver: str, gu
                 theta0=theta0,
                 initial_guess=guess,
                 ipopt_options={"max_iter": SEARCH_MAX_ITER["direct"]},
+                compiled=compiled,
             )
         else:
             sol = solve_indirect(
@@ -89,9 +96,19 @@ class Runner:
     """Evaluates batches of (α, branch): warm starts, executor, checkpoint, progress."""
 
     def __init__(
-        self, problem, manifold, solver, executor, checkpoint, progress_bar, callback, skip_infeasible
+        self,
+        problem,
+        manifold,
+        solver,
+        executor,
+        checkpoint,
+        progress_bar,
+        callback,
+        skip_infeasible,
+        compiled: bool | None = None,
     ):
         self.problem, self.manifold, self.solver = problem, manifold, solver
+        self.compiled = compiled  # compiled= of every direct solve
         self.skip_infeasible = skip_infeasible
         self.executor, self.store, self.bar, self.callback = executor, checkpoint, progress_bar, callback
         self.evaluations: list[Evaluation] = []
@@ -99,7 +116,7 @@ class Runner:
         self.n_computed = self.n_reused = self.retried = 0
         self.fingerprint = problem.fingerprint()
         # threads solve on the runner's problem itself; processes keep one copy per fingerprint
-        self._worker_key = None if isinstance(executor, cf.ThreadPoolExecutor) else self.fingerprint
+        self.worker_key = None if isinstance(executor, cf.ThreadPoolExecutor) else self.fingerprint
 
     def _period(self, branch) -> float:
         lo, hi = self.manifold.alpha_range(branch)
@@ -180,7 +197,7 @@ class Runner:
 
     def _solve_here(self, job):
         try:
-            return solve_one(self.problem, None, job[2], self.solver, job[3])
+            return solve_one(self.problem, None, job[2], self.solver, job[3], self.compiled)
         except Exception as err:  # a failed solve is recorded, the search goes on
             return err
 
@@ -190,7 +207,9 @@ class Runner:
                 self._finish(i, job, self._solve_here(job), out)
             return
         futures = {
-            self.executor.submit(solve_one, self.problem, self._worker_key, job[2], self.solver, job[3]): i
+            self.executor.submit(
+                solve_one, self.problem, self.worker_key, job[2], self.solver, job[3], self.compiled
+            ): i
             for i, job in jobs.items()
         }
         try:

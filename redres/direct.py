@@ -24,7 +24,7 @@ from . import _checks, kernel_cache
 from ._solver_call import call_nlpsol
 from .exceptions import InvalidOptionError
 from .problem import Problem
-from .solution import Solution, guess_controls, ipopt_status
+from .solution import Solution, guess_controls, ipopt_status, warn_degenerate_basis
 from .verdict import Tolerances
 
 __all__ = ["DirectNLP", "build_direct", "solve_direct"]
@@ -148,8 +148,8 @@ def build_direct(
         bool(free_initial_pose),
         expand,
         repr(sorted(opts.items(), key=str)),  # a repr: an unhashable (wrong) value reaches nlpsol
-        # an NLP on the interpreted path is not reused once the problem's kernels are cached
-        uses_kernels and (mode is True or kernel_cache.entry_path(problem).exists()) and threads,
+        # a build is not reused once the problem's cache entry appears, is replaced or is discarded
+        (mode, kernel_cache.entry_signature(problem), threads) if uses_kernels else None,
     )
     return problem.model.memo(
         key,
@@ -219,7 +219,8 @@ def _build(
     elif kernel_cache.resolve_mode(compiled):
         kernel_cache.note(
             "penalty-only",
-            "redres: compiled kernels exist for constraints='penalty', periodic='penalty', expand=False",
+            "redres: compiled kernels serve only constraints='penalty', periodic='penalty', expand=False; "
+            "this NLP runs on CasADi's derivatives",
         )
     if kernels is not None:  # the same f and g, and their derivatives, by the compiled kernels
         f_rest = Dterms[1] + (Dterms[0] if periodic == "penalty" else 0)
@@ -294,6 +295,7 @@ def solve_direct(
     """
     tolerances = Tolerances.of(tolerances)
     start = problem.start_pose(theta0)
+    warn_degenerate_basis(problem, start, problem.t0)  # before a solve that may stall there
     t0 = time.perf_counter()
     nlp = build_direct(
         problem, constraints, periodic, free_initial_pose, ipopt_options, expand, compiled, threads

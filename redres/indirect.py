@@ -48,7 +48,7 @@ from ._solver_call import raise_interrupts
 from .exceptions import InvalidOptionError
 from .model import Model
 from .problem import Problem
-from .solution import Solution, guess_controls
+from .solution import Solution, guess_controls, warn_degenerate_basis
 from .verdict import Tolerances
 
 __all__ = ["METHODS", "initial_pose_gradient", "solve_indirect"]
@@ -119,6 +119,7 @@ def solve_indirect(
         raise InvalidOptionError(f"tol must be finite and >= 0, got {tol}")
     max_iter = _checks.integer("max_iter", max_iter, 0, InvalidOptionError)
     start_pose = problem.start_pose(theta0)
+    warn_degenerate_basis(problem, start_pose, problem.t0)  # before a descent that may stall there
     K = default_gain(problem) if gain is None else np.asarray(gain, float)
     if K.shape not in ((), (r,)) or not np.all(np.isfinite(K)) or np.any(K <= 0):
         raise InvalidOptionError(f"gain must be > 0, a scalar or shape ({r},), got {gain!r}")

@@ -90,13 +90,16 @@ if TYPE_CHECKING:
     from .problem import Problem
 
 __all__ = [
+    "COMPILE_SECONDS_PER_INSTRUCTION",
     "FLAGS",
     "KERNEL_VERSION",
     "MAX_KERNEL_SIZE",
     "Kernels",
     "cache_dir",
     "compile_kernels",
+    "compile_pays_off",
     "entry_path",
+    "entry_signature",
     "find_compiler",
     "kernel_functions",
     "kernel_nlp",
@@ -118,6 +121,9 @@ FLAGS = ("-O1", "-fPIC", "-shared")
 #: as large (panda_pose_problem(): 6 988 -> 58 627, 20 s of gcc at -O1; planar_problem(20):
 #: 5 617 -> 48 135, 17–22 s). -O2 took 96 s on planar_problem(20) for a Hessian no faster.
 MAX_KERNEL_SIZE = 30_000
+
+#: Seconds of gcc -O1 per instruction of ``step`` (panda_pose_problem(): 20 s for 6 988).
+COMPILE_SECONDS_PER_INSTRUCTION = 3e-3
 
 _NAMES = ("kernel_v", "adj1_kernel_v", "kernel_hv")
 _noted: set[str] = set()
@@ -151,16 +157,20 @@ def cache_dir() -> Path:
     if not root:
         base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
         root = os.path.join(base, "redres")
-    return Path(root)
+    return Path(root).expanduser()
 
 
 def find_compiler() -> str | None:
     """The C compiler: ``$CC`` if set and found, else ``gcc``, ``cc`` or ``clang`` on the PATH; or None."""
-    for name in (os.environ.get("CC"), "gcc", "cc", "clang"):
-        if name:
-            path = shutil.which(name)
-            if path:
-                return path
+    cc = os.environ.get("CC", "").strip()
+    if cc and shutil.which(cc):
+        return shutil.which(cc)
+    for name in ("gcc", "cc", "clang"):
+        path = shutil.which(name)
+        if path:
+            if cc:
+                note(f"cc-{cc}", f"redres: $CC = {cc!r} is not a command on the PATH; compiling with {path}")
+            return path
     return None
 
 
@@ -191,7 +201,10 @@ def resolve_threads(threads: int | None) -> int:
     if threads is None:
         env = os.environ.get("REDRES_THREADS", "").strip()
         if env:
-            threads = env
+            try:
+                threads = int(env)
+            except ValueError:
+                raise InvalidOptionError(f"$REDRES_THREADS must be an integer >= 1, got {env!r}") from None
         elif threading.current_thread() is not threading.main_thread() or mp.parent_process() is not None:
             return 1
         else:
@@ -199,13 +212,9 @@ def resolve_threads(threads: int | None) -> int:
                 os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else range(os.cpu_count() or 1)
             )
             return max(1, min(len(cores), 8))
-    try:
-        count = int(threads)
-    except (TypeError, ValueError):
-        count = 0
-    if count < 1 or (not isinstance(threads, str) and count != threads) or isinstance(threads, bool):
+    if isinstance(threads, (bool, np.bool_)) or not isinstance(threads, (int, np.integer)) or threads < 1:
         raise InvalidOptionError(f"threads (or $REDRES_THREADS) must be an integer >= 1, got {threads!r}")
-    return count
+    return int(threads)
 
 
 def note(key: str, message: str) -> None:
@@ -378,6 +387,28 @@ def entry_path(problem: Problem, flags=None) -> Path:
     return cache_dir() / f"{_key(_material(problem, flags))}.json"
 
 
+def entry_signature(problem: Problem) -> tuple[int, int] | None:
+    """(mtime [ns], size) of the problem's cache entry, None without one: a memo of a build
+    that used (or failed to use) an entry is not reused once the entry was replaced."""
+    try:
+        st = entry_path(problem).stat()
+    except OSError:
+        return None
+    return (st.st_mtime_ns, st.st_size)
+
+
+def compile_pays_off(problem: Problem, solves: int) -> bool:
+    """Whether compiling the kernels is estimated to cost less than ``solves`` interpreted solves.
+
+    A compile takes about 3e-3 s per instruction of the model's ``step`` at -O1 (measured: 0.8 s
+    for the paper's example, 9–22 s for the 7-dof arms and planar_problem(20)); an interpreted
+    solve about 10 IPOPT iterations of :meth:`~redres.Problem.resource_estimate`, of which the
+    kernels save most.
+    """
+    compile_s = COMPILE_SECONDS_PER_INSTRUCTION * problem.model.step.n_instructions()
+    return 0.8 * solves * problem.resource_estimate()["solve_time"] > compile_s
+
+
 def load_kernels(problem: Problem, flags=None) -> Kernels | None:
     """The problem's compiled kernels from the cache, or None if it has no valid entry.
 
@@ -411,7 +442,11 @@ def load_kernels(problem: Problem, flags=None) -> Kernels | None:
         if not _validate(problem, loaded, seed=int(key[:8], 16)):
             raise ValueError("wrong: its kernels disagree with the interpreted ones")
     except Exception as e:  # never used: deleted (and rebuilt where compiling is allowed)
-        note(f"bad-{key}", f"redres: discarded the cached kernels {meta_path.name} ({e})")
+        note(
+            f"bad-{key}",
+            f"redres: discarded the cached kernels {meta_path.name} ({e}); this build runs on CasADi's "
+            "derivatives, and rr.compile_kernels(problem) (or compiled=True) rebuilds them",
+        )
         _remove(meta_path, *([so] if so is not None else []))
         return None
     return loaded
@@ -477,7 +512,7 @@ def _compile_in_background(problem: Problem, force: bool, flags) -> subprocess.P
         pickle.dump({"problem": problem, "force": force, "flags": flags}, fh)
     with open(d / "compile.log", "a") as log:  # the child's notes and errors
         return subprocess.Popen(
-            [sys.executable, "-m", "redres.kernel_cache", job],
+            [sys.executable, "-c", _BACKGROUND_JOB, job],
             stdin=subprocess.DEVNULL,
             stdout=log,
             stderr=log,
@@ -506,7 +541,8 @@ def _compile(problem: Problem, cc: str, flags: tuple) -> Path | None:
             err = done.stderr.strip().splitlines()[-1:] or ["no message"]
             note(
                 f"cc-{key}",
-                f"redres: compiling the kernels failed ({err[0][:120]}): the direct method runs interpreted",
+                f"redres: compiling the kernels with {cc} failed ({err[0][:120]}): the direct method runs "
+                "interpreted",
             )
             return None
         sha = _sha256(part)
@@ -675,8 +711,12 @@ def kernel_nlp(
     )
 
 
+#: The child process of a background compile (``python -c``: ``-m`` would import this module twice).
+_BACKGROUND_JOB = "import sys; from redres.kernel_cache import _main; sys.exit(_main(sys.argv[1:]))"
+
+
 def _main(argv: list[str]) -> int:
-    """``python -m redres.kernel_cache JOB``: compile the kernels of a pickled problem (background jobs)."""
+    """The background job: compile the kernels of the pickled problem in file ``argv[0]``."""
     job = Path(argv[0])
     try:
         spec = pickle.loads(job.read_bytes())
@@ -687,7 +727,3 @@ def _main(argv: list[str]) -> int:
     except OSError:
         pass
     return 0 if compile_kernels(spec["problem"], force=spec["force"], flags=spec["flags"]) else 1
-
-
-if __name__ == "__main__":
-    sys.exit(_main(sys.argv[1:]))

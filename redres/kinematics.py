@@ -39,6 +39,7 @@ __all__ = [
     "NullSpace",
     "TaskKinematics",
     "basis_conditioning",
+    "best_directions",
     "cholesky",
     "cholesky_solve",
     "function_hash",
@@ -270,21 +271,36 @@ def null_directions(problem, samples: int = 48, seed: int = 0) -> tuple[int, ...
             continue
     if not poses:  # nothing reachable found: condition the basis over the joint box instead
         poses = list(rng.uniform(lo, hi, (samples, n)))
-    Ks = _whitened(np.array([np.array(problem.kinematics.jacobian(th), dtype=float) for th in poses]))
+    Js = np.array([np.array(problem.kinematics.jacobian(th), dtype=float) for th in poses])
+    return best_directions(Js)[0]
 
-    def worst(left_out: np.ndarray) -> np.ndarray:  # per set of columns left out, min over samples
-        sub = np.moveaxis(Ks[:, :, left_out], 2, 0)  # (sets, samples, m, size of a set)
+
+def best_directions(Js) -> tuple[tuple[int, ...], float]:
+    """The n − m joint directions best conditioned over poses, Js (K, m, n) their Jacobians.
+
+    Returns:
+        ``(directions, value)``: the choice whose smallest σ_min(P E) over the poses is largest
+        (every choice, the first of the best winning; greedily above
+        :data:`MAX_DIRECTION_CHOICES`), and that value.
+    """
+    Ks = _whitened(np.asarray(Js, float))
+    m, n = Ks.shape[1:]
+
+    def worst(left_out: np.ndarray) -> np.ndarray:  # per set of columns left out, min over poses
+        sub = np.moveaxis(Ks[:, :, left_out], 2, 0)  # (sets, poses, m, size of a set)
         return np.linalg.svd(sub, compute_uv=False)[..., -1].min(axis=1)
 
     if comb(n, m) <= MAX_DIRECTION_CHOICES:  # every choice; the first of the best wins
         kept = np.array(list(combinations(range(n), n - m)))
-        left_out = np.array([sorted(set(range(n)) - set(c)) for c in kept])
-        return tuple(int(c) for c in kept[int(np.argmax(worst(left_out)))])
+        values = worst(np.array([sorted(set(range(n)) - set(c)) for c in kept]))
+        k = int(np.argmax(values))
+        return tuple(int(c) for c in kept[k]), float(values[k])
     out: list[int] = []  # too many choices: the m joints left out are chosen one by one
     for _ in range(m):
         rest = [j for j in range(n) if j not in out]
-        out.append(rest[int(np.argmax(worst(np.array([[*out, j] for j in rest]))))])
-    return tuple(j for j in range(n) if j not in out)
+        values = worst(np.array([[*out, j] for j in rest]))
+        out.append(rest[int(np.argmax(values))])
+    return tuple(j for j in range(n) if j not in out), float(values.max())
 
 
 def project_to_manifold(

@@ -27,12 +27,19 @@ from . import _checks
 from ._checkpoint import Checkpoint, Evaluation, evaluation_key
 from ._runner import SEARCH_MAX_ITER, Runner, worker_problem
 from ._solver_call import is_interrupt, sigint_guard
-from .exceptions import InvalidOptionError, JointLimitWarning, MissingDependencyError, PoseError, SearchError
-from .kernel_cache import compile_kernels, resolve_mode
+from .exceptions import (
+    InvalidOptionError,
+    JointLimitWarning,
+    MissingDependencyError,
+    PoseError,
+    SearchError,
+    SingularityWarning,
+)
+from .kernel_cache import compile_kernels, compile_pays_off, resolve_mode
 from .kinematics import function_hash
 from .manifold import SelfMotionManifold
 from .problem import Problem, _duration
-from .solution import Solution
+from .solution import DEGENERATE_BASIS, Solution
 
 __all__ = ["METHODS", "Evaluation", "SearchResult", "search_initial_pose"]
 
@@ -89,6 +96,15 @@ class SearchResult:
     failures: list[Evaluation]
     retried: int
     manifold: SelfMotionManifold = field(repr=False)
+
+    def __repr__(self) -> str:
+        solved = sum(e.iterations > 0 for e in self.evaluations)
+        return (
+            f"SearchResult(method={self.method!r}, solver={self.solver!r}, Q*={float(self.best.cost):.8g}, "
+            f"branch={self.branch}, alpha={np.round(self.alpha, 6).tolist()}, "
+            f"evaluations={len(self.evaluations)} ({solved} solved, {self.n_reused} reused), "
+            f"complete={self.complete}, failures={len(self.failures)})"
+        )
 
     def summary(self) -> dict:
         """A JSON-able dict of the headline numbers."""
@@ -163,10 +179,12 @@ def search_initial_pose(
         compiled: With the direct solver, compile the problem's interval kernels before the
             search (:func:`~redres.compile_kernels`, once per problem fingerprint: seconds for
             the paper's example, 10–20 s for a 7-dof arm; every later solve, in any worker that
-            sees the cache, is then several times faster). ``None`` (default) and ``True``
-            compile when they are not cached (where no C compiler is found, the search runs
-            interpreted, with a one-line note), unless ``$REDRES_COMPILED`` is 0; ``False``
-            compiles nothing and solves interpreted.
+            sees the cache, is then several times faster). ``None`` (default): compile when they
+            are not cached and the search's solves are estimated to cost more than compiling
+            (:func:`redres.kernel_cache.compile_pays_off`), and use them when cached; ``True``:
+            compile when not cached; ``False`` (or ``$REDRES_COMPILED=0``): compile nothing and
+            solve interpreted. Without a C compiler the search runs interpreted, with a
+            one-line note.
 
     Returns:
         A :class:`SearchResult`. Interrupted (Ctrl-C), it returns promptly the best so far,
@@ -192,7 +210,7 @@ def search_initial_pose(
         raise InvalidOptionError(
             f"executor must be a concurrent.futures.Executor, got {type(executor).__name__}"
         )
-    resolve_mode(compiled)  # a bad value (or $REDRES_COMPILED) is refused before any work
+    mode = resolve_mode(compiled)  # a bad value (or $REDRES_COMPILED) is refused before any work
     manifold = manifold or SelfMotionManifold(problem)
     if method == "cma" and manifold.dim < 2:
         raise InvalidOptionError(
@@ -223,16 +241,27 @@ def search_initial_pose(
         skip = problem.has_state_penalty if skip_infeasible is None else bool(skip_infeasible)
         starts = manifold.spread(budget, seed=seed, feasible_only=skip)
     store = Checkpoint(checkpoint, search_fingerprint(problem, solver, manifold, starts=starts))
-    if solver == "direct" and resolve_mode(compiled) is not False:  # once, here: workers find it
-        compile_kernels(problem)
+    if solver == "direct" and (mode is True or (mode is None and compile_pays_off(problem, total))):
+        compile_kernels(problem)  # once, here: the workers find it in the cache
     bar = _progress_bar(total, progress, f"stage 2 ({method})")
     if skip_infeasible is None:
         skip_infeasible = problem.has_state_penalty
-    runner = Runner(problem, manifold, solver, executor, store, bar, callback, bool(skip_infeasible))
+    runner = Runner(
+        problem,
+        manifold,
+        solver,
+        executor,
+        store,
+        bar,
+        callback,
+        bool(skip_infeasible),
+        False if mode is False else None,
+    )
     complete = True
     with sigint_guard(first_only=True), warnings.catch_warnings():  # a repeated Ctrl-C waits for the wrap-up
         # each start's feasibility is in its Evaluation: a JointLimitWarning per start is noise
         warnings.filterwarnings("ignore", category=JointLimitWarning)
+        warnings.filterwarnings("ignore", message=DEGENERATE_BASIS, category=SingularityWarning)
         try:
             if method == "grid":
                 cands = manifold.grid(budget)
@@ -488,7 +517,12 @@ def _local_minima(evaluations: list[Evaluation]) -> list[Evaluation]:
 
 
 def solve_free_pose_one(
-    problem: Problem, fingerprint: str | None, theta0, guess_v, max_iter: int = SEARCH_MAX_ITER["direct"]
+    problem: Problem,
+    fingerprint: str | None,
+    theta0,
+    guess_v,
+    max_iter: int = SEARCH_MAX_ITER["direct"],
+    compiled: bool | None = None,
 ) -> dict:
     """The free-initial-pose direct solve from θ(t₀) (run in a worker; module level so that it pickles).
 
@@ -498,6 +532,7 @@ def solve_free_pose_one(
         theta0: The start pose [rad], shape (n,).
         guess_v: Node controls V (N+1, n − m) to start from (integrated from ``theta0``), or None.
         max_iter: IPOPT's iteration limit.
+        compiled: ``compiled=`` of the direct solve.
 
     Returns:
         The fields of an :class:`Evaluation` that the solve fills in, and ``"theta0"``: the
@@ -514,6 +549,7 @@ def solve_free_pose_one(
             free_initial_pose=True,
             initial_guess=None if guess_v is None else np.asarray(guess_v, float),
             ipopt_options={"max_iter": max_iter},
+            compiled=compiled,
         )
     return {
         "cost": float(sol.cost) if np.isfinite(sol.cost) else float("inf"),
@@ -539,7 +575,7 @@ def _free_pose_solves(
 
     def here(job):
         try:
-            return solve_free_pose_one(runner.problem, None, job[1], job[2], max_iter)
+            return solve_free_pose_one(runner.problem, None, job[1], job[2], max_iter, runner.compiled)
         except Exception as err:  # a failed solve is recorded, the search goes on
             return err
 
@@ -549,7 +585,7 @@ def _free_pose_solves(
         return
     futures = {
         runner.executor.submit(
-            solve_free_pose_one, runner.problem, runner._worker_key, job[1], job[2], max_iter
+            solve_free_pose_one, runner.problem, runner.worker_key, job[1], job[2], max_iter, runner.compiled
         ): job
         for job in jobs
     }
@@ -704,7 +740,13 @@ def _result(problem, runner, manifold, method, solver, complete, refine) -> Sear
     if refine and complete:  # no refinement after an interrupt: return promptly
         try:
             if solver == "direct":
-                ref = solve_direct(problem, theta0=theta0, free_initial_pose=True, initial_guess=guess)
+                ref = solve_direct(
+                    problem,
+                    theta0=theta0,
+                    free_initial_pose=True,
+                    initial_guess=guess,
+                    compiled=runner.compiled,
+                )
             else:
                 ref = _refine_indirect(problem, manifold, guess)
         except (KeyboardInterrupt, SystemError) as err:

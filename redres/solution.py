@@ -22,7 +22,7 @@ from .exceptions import (
     SingularityError,
     SingularityWarning,
 )
-from .kinematics import basis_conditioning
+from .kinematics import basis_conditioning, best_directions
 from .verdict import Tolerances, Verdict, measure, verdict_of
 
 if TYPE_CHECKING:
@@ -36,6 +36,8 @@ FILE_VERSION = 2  # 2: first-order-hold node controls v (redres 0.2)
 #: A Solution warns where σ_min(P E) of its null-space directions falls below this at a node
 #: (n − m >= 2; over 300 poses of the Panda's Γ(x(t₀)) it stayed above 0.021).
 BASIS_THRESHOLD = 1e-3
+#: How the SingularityWarning of :func:`warn_degenerate_basis` starts (a search ignores it for its starts).
+DEGENERATE_BASIS = "the null-space coordinates degenerate"
 
 #: The status words of every solver, with what they mean. The solver's own word (IPOPT's
 #: ``return_status``, ...) is kept beside it in :attr:`Solution.solver_status`.
@@ -520,21 +522,51 @@ def _check_singular(problem: Problem, theta: np.ndarray, Q: float, v=None) -> No
             ),
             stacklevel=3,
         )
-    elif model.null_directions is not None:  # n − m >= 2: are the null-space coordinates defined?
-        Js = np.array(model.jacobian.map(t.size)(theta.T)).reshape(problem.m, t.size, problem.n)
-        cond = basis_conditioning(np.moveaxis(Js, 1, 0), model.null_directions)
-        low = np.flatnonzero(cond < BASIS_THRESHOLD)
-        if low.size:
-            k = int(low[0])
-            warnings.warn(
-                SingularityWarning(
-                    f"the null-space coordinates degenerate at t = {t[k]:.6g} s: the projections of joint "
-                    f"directions {list(model.null_directions)} are dependent there (smallest singular "
-                    f"value {cond[k]:.3g} < {BASIS_THRESHOLD:g}), so the controls there are ill-defined; "
-                    "pass other joints as Problem(null_directions=...)"
-                ),
-                stacklevel=3,
-            )
+    else:
+        warn_degenerate_basis(problem, theta, t, stacklevel=4)
+
+
+def warn_degenerate_basis(problem: Problem, theta, t, stacklevel: int = 3) -> bool:
+    """Warn (:class:`~redres.SingularityWarning`) where the null-space coordinates degenerate.
+
+    For n − m >= 2: where σ_min(P E) of the model's joint directions falls below
+    :data:`BASIS_THRESHOLD` at one of the poses ``theta`` (K, n) (at times ``t`` (K,) [s]), the
+    controls there are ill-defined and the solvers may stall. The warning names the first time
+    and the choice of directions best conditioned over these poses (the remedy,
+    ``Problem(null_directions=...)``).
+
+    Returns:
+        Whether it warned.
+    """
+    model = problem.model
+    if model.null_directions is None:
+        return False
+    theta, t = np.atleast_2d(theta), np.atleast_1d(t)
+    Js = np.moveaxis(
+        np.array(model.jacobian.map(len(t))(theta.T)).reshape(problem.m, len(t), problem.n), 1, 0
+    )
+    cond = basis_conditioning(Js, model.null_directions)
+    low = np.flatnonzero(cond < BASIS_THRESHOLD)
+    if not low.size:
+        return False
+    k = int(low[0])
+    better, value = best_directions(Js)
+    where = "along this motion" if len(t) > 1 else "at this start pose"
+    fix = (
+        f"Problem(null_directions={better}) keeps them at >= {value:.3g} {where}"
+        if value >= BASIS_THRESHOLD
+        else f"no choice of joints stays well conditioned {where}; try another start pose"
+    )
+    warnings.warn(
+        SingularityWarning(
+            f"{DEGENERATE_BASIS} at t = {t[k]:.6g} s: the projections of joint "
+            f"directions {tuple(model.null_directions)} are dependent there (smallest singular value "
+            f"{cond[k]:.3g} < {BASIS_THRESHOLD:g}), so the controls there are ill-defined and the "
+            f"solvers may stall; {fix}"
+        ),
+        stacklevel=stacklevel,
+    )
+    return True
 
 
 def _check_nonfinite_cause(problem: Problem, theta: np.ndarray, Q: float) -> None:

@@ -1,5 +1,7 @@
 """The model's Functions against independent hand formulas and finite differences."""
 
+import ast
+import re
 import warnings
 
 import numpy as np
@@ -84,8 +86,11 @@ def test_a_solution_warns_where_its_null_directions_degenerate_and_others_can_be
     assert "null_directions" not in default.describe()  # the default leaves fingerprints as they were
     pb = default.replace(null_directions=(0, 2))
     assert pb.model.null_directions == (0, 2) and pb.fingerprint() != default.fingerprint()
-    with pytest.warns(rr.SingularityWarning, match=r"null-space coordinates degenerate at t = 0 s.*\[0, 2\]"):
+    with pytest.warns(rr.SingularityWarning, match=r"degenerate at t = 0 s.*\(0, 2\)") as seen:
         rr.solve_direct(pb)
+    suggested = re.search(r"null_directions=(\(\d+, \d+\))", str(seen[0].message))
+    assert suggested is not None  # a choice that stays well conditioned along the motion
+    assert rr.solve_direct(pb.replace(null_directions=ast.literal_eval(suggested.group(1)))).converged
     other = pb.replace(null_directions=(1, 3))
     assert other.model.null_directions == (1, 3) and other.fingerprint() != pb.fingerprint()
     with warnings.catch_warnings():

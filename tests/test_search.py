@@ -131,12 +131,12 @@ def test_bad_options(paper_free, kw, message):
         rr.search_initial_pose(paper_free, **kw)
 
 
-def _dies_in_a_worker(problem, fingerprint, theta0, solver, guess_u):
+def _dies_in_a_worker(problem, fingerprint, theta0, solver, guess_u, compiled=None):
     import os
 
     if os.getpid() != PARENT_PID and theta0[0] > 0:
         os._exit(3)  # a worker killed mid-solve
-    return ORIGINAL_SOLVE(problem, fingerprint, theta0, solver, guess_u)
+    return ORIGINAL_SOLVE(problem, fingerprint, theta0, solver, guess_u, compiled)
 
 
 PARENT_PID = __import__("os").getpid()

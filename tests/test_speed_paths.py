@@ -347,15 +347,45 @@ def test_one_problem_switches_to_the_kernels_once_they_are_compiled(cache, monke
 
 
 @needs_cc
-@pytest.mark.parametrize("compiled", [None, False], ids=["default", "off"])
-def test_stage_2_compiles_the_kernels_before_it_searches(compiled, cache, monkeypatch):
+def test_stage_2_compiles_when_it_pays_off_and_compiled_false_solves_interpreted(cache, monkeypatch):
+    """A search compiles its kernels first when asked, or when its solves are estimated to cost
+    more than the compile; compiled=False solves every evaluation interpreted even when cached."""
+    from redres import direct
+
     monkeypatch.delenv("REDRES_COMPILED", raising=False)
+    seen = []
+    plain_solve = direct.solve_direct
+    monkeypatch.setattr(
+        direct, "solve_direct", lambda *a, **k: seen.append(k.get("compiled")) or plain_solve(*a, **k)
+    )
     pb = rr.examples.paper_problem(False)
-    res = rr.search_initial_pose(pb, "grid", budget=2, refine=False, progress=False, compiled=compiled)
-    assert kernel_cache.entry_path(pb).exists() is (compiled is None)
-    assert len(res.evaluations) >= 2 and res.best.converged
+    kw = dict(method="grid", refine=False, progress=False)
+    assert not kernel_cache.compile_pays_off(pb, 2) and kernel_cache.compile_pays_off(pb, 144)
+    rr.search_initial_pose(pb, budget=2, **kw)  # two solves: not worth a compile
+    assert not kernel_cache.entry_path(pb).exists()
+    res = rr.search_initial_pose(pb, budget=2, compiled=True, **kw)
+    assert kernel_cache.entry_path(pb).exists() and res.best.converged
+    assert repr(res).startswith("SearchResult(method='grid'") and len(repr(res)) < 300  # not every evaluation
+    seen.clear()
+    rr.search_initial_pose(pb, budget=2, compiled=False, **kw)
+    assert seen and set(seen) == {False}
     with pytest.raises(InvalidOptionError, match="compiled must be"):
         rr.search_initial_pose(pb, "grid", budget=2, compiled=1)
+
+
+@needs_cc
+def test_a_build_after_a_discarded_entry_uses_the_rebuilt_kernels(warm, monkeypatch):
+    """The memo of a build that found a corrupted entry (and ran interpreted) is not reused once
+    compiled=True or compile_kernels has rebuilt the entry."""
+    monkeypatch.delenv("REDRES_COMPILED", raising=False)
+    pb = rr.examples.paper_problem(True)
+    meta = kernel_cache.entry_path(pb)
+    so = warm / json.loads(meta.read_text())["so"]
+    so.write_bytes(b"\x7fELF garbage" * 64)
+    with pytest.warns(UserWarning, match="discarded the cached kernels.*compile_kernels"):
+        assert rr.build_direct(pb).solver.name() == "redres_direct"
+    assert rr.build_direct(pb, compiled=True).solver.name() == "redres_direct_kernels"  # rebuilt
+    assert rr.build_direct(pb).solver.name() == "redres_direct_kernels"
 
 
 @needs_cc
@@ -372,9 +402,19 @@ def test_kernel_threads_give_the_same_optimum_and_workers_default_to_one(warm, m
         assert ex.submit(kernel_cache.resolve_threads, None).result() == 1
     monkeypatch.setenv("REDRES_THREADS", "3")
     assert kernel_cache.resolve_threads(None) == 3
-    for bad in (0, 1.5, True, "two"):
+    for bad in (0, 1.5, True, "two", "2"):
         with pytest.raises(InvalidOptionError, match="threads"):
             kernel_cache.resolve_threads(bad)
     monkeypatch.setenv("REDRES_THREADS", "zero")
     with pytest.raises(InvalidOptionError, match="REDRES_THREADS"):
         rr.solve_direct(pb)
+
+
+def test_a_cc_that_is_not_found_is_named_and_the_cache_dir_expands_the_home(monkeypatch):
+    monkeypatch.setattr(kernel_cache, "_noted", set())
+    monkeypatch.setenv("REDRES_CACHE", "~/redres-cache")
+    assert kernel_cache.cache_dir() == Path.home() / "redres-cache"
+    monkeypatch.setenv("CC", "/nonexistent/cc")
+    if shutil.which("gcc") or shutil.which("cc") or shutil.which("clang"):
+        with pytest.warns(UserWarning, match=r"\$CC = '/nonexistent/cc' is not a command"):
+            assert kernel_cache.find_compiler() is not None

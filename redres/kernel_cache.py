@@ -502,6 +502,12 @@ def compile_kernels(
             f"redres: could not compile into {cache_dir()} ({e}): the direct method runs interpreted",
         )
         return None
+    except Exception as e:  # code generation failed: a missing speed-up, never an error
+        note(
+            f"codegen-{type(e).__name__}",
+            f"redres: generating the kernels failed ({e!s:.160}): the direct method runs interpreted",
+        )
+        return None
 
 
 def _compile_in_background(problem: Problem, force: bool, flags) -> subprocess.Popen:

@@ -418,3 +418,15 @@ def test_a_cc_that_is_not_found_is_named_and_the_cache_dir_expands_the_home(monk
     if shutil.which("gcc") or shutil.which("cc") or shutil.which("clang"):
         with pytest.warns(UserWarning, match=r"\$CC = '/nonexistent/cc' is not a command"):
             assert kernel_cache.find_compiler() is not None
+
+
+def test_a_failing_code_generation_is_a_note_and_the_solve_runs_interpreted(cache, monkeypatch):
+    def broken(problem):
+        raise RuntimeError("codegen exploded")
+
+    monkeypatch.setattr(kernel_cache, "kernel_functions", broken)
+    pb = rr.examples.paper_problem(False)
+    with pytest.warns(UserWarning, match="generating the kernels failed.*codegen exploded"):
+        assert rr.compile_kernels(pb) is None
+        sol = rr.solve_direct(pb, compiled=True)
+    assert rr.build_direct(pb, compiled=True).solver.name() == "redres_direct" and sol.converged

@@ -25,7 +25,7 @@ from .exceptions import JointLimitWarning, PoseError, SingularityWarning
 from .problem import Problem
 from .solution import DEGENERATE_BASIS
 
-__all__ = ["SEARCH_MAX_ITER", "Runner", "solve_one", "worker_problem"]
+__all__ = ["SEARCH_MAX_ITER", "Runner", "ignore_per_start_warnings", "solve_one", "worker_problem"]
 
 #: Iteration limit of each stage-1 solve inside a search (IPOPT or L-BFGS).
 SEARCH_MAX_ITER = {"direct": 300, "indirect": 1000}
@@ -43,9 +43,15 @@ def worker_problem(problem: Problem, fingerprint: str | None) -> Problem:
     (per-start noise: each start's outcome is in its Evaluation)."""
     if fingerprint is None:
         return problem
+    ignore_per_start_warnings()
+    return _WORKER_PROBLEMS.setdefault(fingerprint, problem)
+
+
+def ignore_per_start_warnings() -> None:
+    """Ignore, from now on (in the current warning filters), the warnings that a stage-1 solve
+    gives about its start pose: a search records each start's outcome in its Evaluation."""
     warnings.filterwarnings("ignore", category=JointLimitWarning)
     warnings.filterwarnings("ignore", message=DEGENERATE_BASIS, category=SingularityWarning)
-    return _WORKER_PROBLEMS.setdefault(fingerprint, problem)
 
 
 def solve_one(

@@ -140,7 +140,7 @@ def build_direct(
     opts = DEFAULT_IPOPT | dict(ipopt_options or {})
     mode = kernel_cache.resolve_mode(compiled)
     threads = kernel_cache.resolve_threads(threads)
-    uses_kernels = constraints == "penalty" and periodic == "penalty" and not expand and mode is not False
+    uses_kernels = _kernels_serve(constraints, periodic, expand) and mode is not False
     key = (
         "direct",
         constraints,
@@ -155,6 +155,11 @@ def build_direct(
         key,
         lambda: _build(problem, constraints, periodic, bool(free_initial_pose), opts, expand, mode, threads),
     )
+
+
+def _kernels_serve(constraints: str, periodic: str, expand: bool) -> bool:
+    """Whether the compiled kernels can evaluate this NLP (they integrate the penalized cost)."""
+    return constraints == "penalty" and periodic == "penalty" and not expand
 
 
 def _build(
@@ -214,7 +219,7 @@ def _build(
     # periodicity the runs themselves are unstable (paper: 83 vs 85 iterations, Q* 3e-5 apart;
     # unconstrained: CasADi's stops with Error_In_Step_Computation after 146, the kernels' converge
     # in 23), so that NLP keeps CasADi's derivatives.
-    if constraints == "penalty" and not expand and periodic == "penalty":
+    if _kernels_serve(constraints, periodic, expand):
         kernels = kernel_cache.kernels_for(problem, compiled)
     elif kernel_cache.resolve_mode(compiled):
         kernel_cache.note(

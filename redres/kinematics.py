@@ -194,7 +194,7 @@ def null_space(J: ca.SX, directions: tuple[int, ...] | None = None) -> NullSpace
         raise ValueError(f"null_space needs {n - m} joint directions for n - m = {n - m}")
     r = n - m
     chosen = list(reversed(directions))  # see above: Gram–Schmidt of N in reverse order
-    left_out = [j for j in range(n) if j not in set(directions)]
+    left_out = sorted(set(range(n)) - set(directions))
     Jc = J[:, left_out]
     # B = J_c⁻¹J_E, (m, r): N = [e_j; −B] in (chosen, left-out) joints. By normal equations with a
     # relative guard of 1e-14: finite (a basis that the Solution flags) where J_c is singular
@@ -366,7 +366,7 @@ def basis_conditioning(Js, directions: tuple[int, ...]) -> np.ndarray:
     """
     Js = np.asarray(Js, float)
     n = Js.shape[2]
-    left_out = [j for j in range(n) if j not in set(directions)]
+    left_out = sorted(set(range(n)) - set(directions))
     return np.linalg.svd(_whitened(Js)[:, :, left_out], compute_uv=False)[:, -1]
 
 

@@ -492,6 +492,13 @@ class Model:
         """
         return np.einsum("rkn,kr->kn", self._bases(theta), self._controls(V))
 
+    def jacobians(self, theta) -> np.ndarray:
+        """The task Jacobians J(θ_k) at poses ``theta`` (K, n), shape (K, m, n) (one mapped call)."""
+        theta = np.atleast_2d(np.asarray(theta, float))
+        K = theta.shape[0]
+        J = self.memo(("jacobian_map", K), lambda: self.jacobian.map(K))  # built once per K
+        return np.moveaxis(np.array(J(theta.T)).reshape(self.m, K, self.n), 1, 0)
+
     def _bases(self, theta) -> np.ndarray:
         """Z(θ_k) at the N+1 nodes, shape (n − m, N+1, n)."""
         Z = np.array(self._basis_nodes(np.asarray(theta, float).T))  # (r, n·(N+1))

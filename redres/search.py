@@ -25,21 +25,14 @@ import numpy as np
 
 from . import _checks
 from ._checkpoint import Checkpoint, Evaluation, evaluation_key
-from ._runner import SEARCH_MAX_ITER, Runner, worker_problem
+from ._runner import SEARCH_MAX_ITER, Runner, ignore_per_start_warnings, worker_problem
 from ._solver_call import is_interrupt, sigint_guard
-from .exceptions import (
-    InvalidOptionError,
-    JointLimitWarning,
-    MissingDependencyError,
-    PoseError,
-    SearchError,
-    SingularityWarning,
-)
+from .exceptions import InvalidOptionError, MissingDependencyError, PoseError, SearchError
 from .kernel_cache import compile_kernels, compile_pays_off, resolve_mode
 from .kinematics import function_hash
 from .manifold import SelfMotionManifold
 from .problem import Problem, _duration
-from .solution import DEGENERATE_BASIS, Solution
+from .solution import Solution
 
 __all__ = ["METHODS", "Evaluation", "SearchResult", "search_initial_pose"]
 
@@ -259,9 +252,7 @@ def search_initial_pose(
     )
     complete = True
     with sigint_guard(first_only=True), warnings.catch_warnings():  # a repeated Ctrl-C waits for the wrap-up
-        # each start's feasibility is in its Evaluation: a JointLimitWarning per start is noise
-        warnings.filterwarnings("ignore", category=JointLimitWarning)
-        warnings.filterwarnings("ignore", message=DEGENERATE_BASIS, category=SingularityWarning)
+        ignore_per_start_warnings()  # each start's outcome is in its Evaluation
         try:
             if method == "grid":
                 cands = manifold.grid(budget)

@@ -541,10 +541,7 @@ def warn_degenerate_basis(problem: Problem, theta, t, stacklevel: int = 3) -> bo
     model = problem.model
     if model.null_directions is None:
         return False
-    theta, t = np.atleast_2d(theta), np.atleast_1d(t)
-    Js = np.moveaxis(
-        np.array(model.jacobian.map(len(t))(theta.T)).reshape(problem.m, len(t), problem.n), 1, 0
-    )
+    Js, t = model.jacobians(theta), np.atleast_1d(t)
     cond = basis_conditioning(Js, model.null_directions)
     low = np.flatnonzero(cond < BASIS_THRESHOLD)
     if not low.size:

@@ -1,9 +1,25 @@
-"""redres: global resolution of kinematic redundancy as an optimal-control problem."""
+"""redres: global resolution of kinematic redundancy as an optimal-control problem.
+
+The package is layered, each layer importing only the ones below it:
+
+- :mod:`redres.model`: robots, tasks, obstacles, the validated Problem, its symbolic Model;
+- :mod:`redres.results`: the Solution every solver returns, its verdict and trajectories;
+- :mod:`redres.solvers`: the stage-1 solvers behind one interface, registered by name;
+- :mod:`redres.drivers`: feasibility by continuation, the stage-2 search, convergence studies;
+- :mod:`redres.reports`: comparisons, plots (``redres.plot``), ``redres paper``, ``redres bench``.
+"""
 
 from . import examples
-from .compare import Comparison, compare
-from .convergence import ConvergenceStudy, convergence_study
-from .direct import DirectNLP, build_direct, solve_direct
+from .drivers.convergence import ConvergenceStudy, convergence_study
+from .drivers.feasible import solve_feasible
+from .drivers.stage2 import (
+    Evaluation,
+    Execution,
+    SearchOptions,
+    SearchResult,
+    SelfMotionManifold,
+    search_initial_pose,
+)
 from .exceptions import (
     FileFormatError,
     InvalidOptionError,
@@ -17,23 +33,50 @@ from .exceptions import (
     SingularityWarning,
     UnknownPointError,
 )
-from .ik import IKCandidate, IKResult, inverse_kinematics, start_pose
-from .indirect import initial_pose_gradient, solve_indirect
-from .kernel_cache import compile_kernels
-from .kinematics import TaskKinematics, task_kinematics
-from .manifold import SelfMotionManifold
-from .model import Cost, Costates, Gradient, Model, Trajectory
-from .obstacles import CircleObstacle, Obstacle, SegmentObstacle, SphereObstacle
-from .paths import PathTask
-from .problem import Problem, inverse_manipulability
-from .robots import PlanarArm, Robot, SerialChain
-from .search import Evaluation, SearchResult, search_initial_pose
-from .solution import STATUSES, Solution
-from .tasks import Circle, PoseTask, Task
-from .trajectory import SampledTrajectory, TrajectoryCheck
-from .verdict import Tolerances, Verdict, solve_feasible
+from .model import (
+    Circle,
+    CircleObstacle,
+    Cost,
+    Costates,
+    Gradient,
+    IKCandidate,
+    IKResult,
+    Model,
+    Numerics,
+    Obstacle,
+    PathTask,
+    Penalties,
+    PlanarArm,
+    PoseTask,
+    Problem,
+    Robot,
+    Samples,
+    SegmentObstacle,
+    SerialChain,
+    SphereObstacle,
+    Task,
+    TaskKinematics,
+    Trajectory,
+    inverse_kinematics,
+    inverse_manipulability,
+    start_pose,
+    task_kinematics,
+)
+from .reports.compare import Comparison, compare
+from .results import STATUSES, SampledTrajectory, Solution, Tolerances, TrajectoryCheck, Verdict
+from .solvers import (
+    DirectNLP,
+    SolverSpec,
+    build_direct,
+    compile_kernels,
+    get_solver,
+    initial_pose_gradient,
+    register_solver,
+    solve_direct,
+    solve_indirect,
+)
 
-__version__ = "0.3.0"
+__version__ = "0.4.0"
 
 __all__ = [
     "STATUSES",
@@ -45,6 +88,7 @@ __all__ = [
     "Costates",
     "DirectNLP",
     "Evaluation",
+    "Execution",
     "FileFormatError",
     "Gradient",
     "IKCandidate",
@@ -54,8 +98,10 @@ __all__ = [
     "JointLimitWarning",
     "MissingDependencyError",
     "Model",
+    "Numerics",
     "Obstacle",
     "PathTask",
+    "Penalties",
     "PlanarArm",
     "PoseError",
     "PoseTask",
@@ -63,7 +109,9 @@ __all__ = [
     "RedresError",
     "Robot",
     "SampledTrajectory",
+    "Samples",
     "SearchError",
+    "SearchOptions",
     "SearchResult",
     "SegmentObstacle",
     "SelfMotionManifold",
@@ -71,6 +119,7 @@ __all__ = [
     "SingularityError",
     "SingularityWarning",
     "Solution",
+    "SolverSpec",
     "SphereObstacle",
     "Task",
     "TaskKinematics",
@@ -85,9 +134,11 @@ __all__ = [
     "compile_kernels",
     "convergence_study",
     "examples",
+    "get_solver",
     "initial_pose_gradient",
     "inverse_kinematics",
     "inverse_manipulability",
+    "register_solver",
     "search_initial_pose",
     "solve_direct",
     "solve_feasible",

@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 
 import numpy as np
 
-from .exceptions import InvalidProblemError, RedresError
+from .exceptions import InvalidOptionError, InvalidProblemError, RedresError
 
 
 def frozen(a: np.ndarray) -> np.ndarray:
@@ -115,3 +116,19 @@ def positive(name: str, value, error: type[RedresError] = InvalidProblemError) -
     if isinstance(value, bool) or not np.isfinite(x) or x <= 0:
         raise error(f"{name} must be finite and > 0, got {value!r}")
     return x
+
+
+def renamed(where: str, given: dict, names: dict[str, str]) -> dict:
+    """Keywords under their current names: each old name in ``names`` ({old: new}) that ``given``
+    holds is moved to its new name with a DeprecationWarning.
+
+    Raises:
+        InvalidOptionError: A keyword that is neither (naming it), or both names given.
+    """
+    out = {}
+    for key, value in given.items():
+        if key not in names:
+            raise InvalidOptionError(f"{where} got an unexpected keyword argument {key!r}")
+        warnings.warn(f"{where}: {key}= is now {names[key]}=", DeprecationWarning, stacklevel=3)
+        out[names[key]] = value
+    return out

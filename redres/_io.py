@@ -9,6 +9,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import IO
 
+import numpy as np
+
 
 def atomic_write(path: str | os.PathLike, write: Callable[[IO[bytes]], None]) -> Path:
     """Call ``write(f)`` on a temporary file beside ``path`` and rename it over ``path``.
@@ -48,8 +50,6 @@ def write_json(path: str | os.PathLike, data) -> Path:
 
 def jsonable(obj):
     """Keep what JSON can hold (numbers, strings, lists, dicts); arrays become lists, the rest repr."""
-    import numpy as np
-
     if isinstance(obj, dict):
         return {str(k): jsonable(v) for k, v in obj.items()}
     if isinstance(obj, list | tuple):

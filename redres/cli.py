@@ -7,6 +7,9 @@ import os
 import sys
 from pathlib import Path
 
+from .reports.bench import run_bench
+from .reports.paper import run_paper
+
 __all__ = ["main"]
 
 
@@ -28,12 +31,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     os.environ.setdefault("MPLBACKEND", "Agg")  # figures are written to files; no window
     if args.command == "paper":
-        from .paper import run_paper
-
         run_paper(args.out, quick=args.quick, progress=False if args.no_progress else None)
     else:
-        from .bench import run_bench
-
         run_bench(args.out, quick=args.quick)
     return 0
 

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .obstacles import SphereObstacle
-from .problem import Problem
-from .robots import PlanarArm, SerialChain
-from .tasks import Circle, PoseTask
+from .model.obstacles import SphereObstacle
+from .model.problem import Problem
+from .model.robots import PlanarArm, SerialChain
+from .model.tasks import Circle, PoseTask
 
 __all__ = ["PAPER_THETA0", "panda", "panda_pose_problem", "panda_problem", "paper_problem", "planar_problem"]
 

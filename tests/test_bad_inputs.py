@@ -16,11 +16,11 @@ import numpy as np
 import pytest
 
 import redres as rr
-from redres import problem as problem_module
-from redres import search as search_module
-from redres._checkpoint import Checkpoint
 from redres._io import write_json
+from redres.drivers.stage2 import search as search_module
+from redres.drivers.stage2.checkpoint import Checkpoint
 from redres.examples import paper_problem, planar_problem
+from redres.model import problem as problem_module
 
 
 @pytest.fixture(scope="module")
@@ -228,22 +228,22 @@ def test_a_grid_of_ten_thousand_per_dimension_is_refused_before_any_work(tmp_pat
     path = tmp_path / "grid.jsonl"
     start = time.perf_counter()
     with pytest.raises(rr.InvalidOptionError, match=r"10000\^2 = 100,000,000 stage-1 solves \(about .* h"):
-        rr.search_initial_pose(p, "grid", budget=10**4, checkpoint=path, progress=False)
+        rr.search_initial_pose(p, "grid", grid_points=10**4, checkpoint=path, progress=False)
     assert time.perf_counter() - start < 1.0 and not path.exists()  # before: ran out of memory
 
 
 def test_the_refused_grid_names_the_largest_budget_that_fits():
     p = planar_problem(4, N=10)
-    with pytest.raises(rr.InvalidOptionError, match=r"use budget <= 316 for n − m = 2"):
-        rr.search_initial_pose(p, "grid", budget=317, progress=False)
-    with pytest.raises(rr.InvalidOptionError, match=r"ep search with budget=1000000"):
-        rr.search_initial_pose(p, "ep", budget=10**6, progress=False)
+    with pytest.raises(rr.InvalidOptionError, match=r"use grid_points <= 316 for n − m = 2"):
+        rr.search_initial_pose(p, "grid", grid_points=317, progress=False)
+    with pytest.raises(rr.InvalidOptionError, match=r"ep search with evaluations=1000000"):
+        rr.search_initial_pose(p, "ep", evaluations=10**6, progress=False)
 
 
 @pytest.mark.parametrize("batch_size", [0, -1, 1.5, True, "8"])
 def test_a_bad_batch_size_is_an_invalid_option(small, batch_size):
     with pytest.raises(rr.InvalidOptionError, match="batch_size must be an integer >= 1"):
-        rr.search_initial_pose(small, "grid", budget=2, batch_size=batch_size, progress=False)
+        rr.search_initial_pose(small, "grid", grid_points=2, batch_size=batch_size, progress=False)
 
 
 # -- 7. every error a RedresError ----------------------------------------------------------------
@@ -410,4 +410,4 @@ def test_no_progress_bar_by_default_where_stderr_is_not_a_terminal(monkeypatch):
 
 def test_a_bad_progress_value_is_an_invalid_option(small):
     with pytest.raises(rr.InvalidOptionError, match="progress must be True, False, None or 'auto'"):
-        rr.search_initial_pose(small, "grid", budget=2, progress="yes")
+        rr.search_initial_pose(small, "grid", grid_points=2, progress="yes")

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 import redres as rr
-from redres.baselines import local_motion
+from redres.solvers.baselines import local_motion
 
 
 def test_local_baselines_drift_while_the_global_optimum_is_periodic(paper_con, direct_con):

@@ -26,7 +26,7 @@ import numpy as np
 import pytest
 
 import redres as rr
-from redres._solver_call import is_interrupt
+from redres._interrupts import is_interrupt
 
 
 def _run_child(code: str, timeout: float = 300) -> dict:
@@ -90,7 +90,7 @@ from concurrent.futures import ThreadPoolExecutor
 import redres as rr
 
 pb = rr.examples.paper_problem(False)
-kw = dict(method="grid", budget=8, progress=False, refine=False)
+kw = dict(method="grid", grid_points=8, progress=False, refine=False)
 serial = rr.search_initial_pose(pb, **kw)
 with ThreadPoolExecutor(2) as ex:
     pool = rr.search_initial_pose(pb, executor=ex, **kw)
@@ -159,7 +159,7 @@ def _records(path):
     return [json.loads(line) for line in Path(path).read_text().splitlines()[1:]]
 
 
-SEARCH = dict(method="grid", budget=4, batch_size=4, progress=False, refine=False)
+SEARCH = dict(method="grid", grid_points=4, batch_size=4, progress=False, refine=False)
 
 
 def _clean(problem, path, **kw):
@@ -249,7 +249,7 @@ def test_ctrl_c_during_refinement_returns_the_unrefined_best(paper_free, clean_s
         res = rr.search_initial_pose(paper_free, checkpoint=path, **kw)
     assert any("refinement interrupted" in m for m in shown)
     assert not res.complete and res.n_computed == 0
-    assert res.best.solver == "stage2:direct"  # the best evaluation, unrefined
+    assert res.best_origin == "evaluation"  # the best evaluation, unrefined
     assert res.best.cost == pytest.approx(res.best_evaluation.cost, rel=1e-12)
     assert "KeyboardInterruptException" in capfd.readouterr().err
 
@@ -267,7 +267,7 @@ def test_ctrl_c_during_an_indirect_solve_stops_it(paper_free):
     rr.solve_indirect(paper_free, "paper", max_iter=2)  # build first
     t0 = time.perf_counter()
     with sigints([0.2]), pytest.raises((KeyboardInterrupt, SystemError)) as info:
-        rr.solve_indirect(paper_free, "paper", tol=0.0, max_iter=1000)  # 14 ms per iteration
+        rr.solve_indirect(paper_free, "paper", epsilon=0.0, max_iter=1000)  # 14 ms per iteration
     assert time.perf_counter() - t0 < 1.5
     # inside a CasADi call the interrupt can surface as a SystemError caused by it
     assert is_interrupt(info.value)
@@ -276,9 +276,10 @@ def test_ctrl_c_during_an_indirect_solve_stops_it(paper_free):
 def test_a_ctrl_c_that_surfaces_as_a_system_error_stops_the_search(
     paper_free, clean_search, tmp_path, monkeypatch
 ):
-    import redres.direct
+    from dataclasses import replace
 
-    real, calls = redres.direct.solve_direct, []
+    spec = rr.get_solver("direct")
+    real, calls = spec.solve, []
 
     def second_call_interrupted(*args, **kwargs):
         calls.append(1)
@@ -289,12 +290,14 @@ def test_a_ctrl_c_that_surfaces_as_a_system_error_stops_the_search(
                 raise SystemError("<function DM.__array__> returned a result with an exception set") from e
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(redres.direct, "solve_direct", second_call_interrupted)
+    rr.register_solver(replace(spec, solve=second_call_interrupted))
+    monkeypatch.setattr(rr, "register_solver", rr.register_solver)  # undone with the registration below
     path = tmp_path / "stage2.jsonl"
     with ctrl_c_again_on_warning(0) as shown:
         part = rr.search_initial_pose(paper_free, checkpoint=path, **SEARCH)
     assert any("search interrupted" in m for m in shown)
     assert not part.failures  # not recorded as a failed solve either
+    rr.register_solver(spec)
     monkeypatch.undo()
     _check_resume(paper_free, path, part, clean_search[0])
 

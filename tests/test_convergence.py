@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import redres as rr
-from redres.convergence import convergence_study, richardson
+from redres.drivers.convergence import convergence_study, richardson
 
 #: The N -> infinity limit of the constrained paper example, from N = 200/400/800 (measured:
 #: 2.2855094, 2.2854999, 2.2854995; Richardson order 4.6).

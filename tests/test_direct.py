@@ -31,7 +31,7 @@ def test_solve_direct_succeeds_with_the_pinned_cost(paper, direct):
 def test_penalties_pay_off_on_the_constrained_example(direct_free, direct_con):
     """Fig. 1 vs Fig. 2: without penalties the motion runs into the obstacle and past the rate limits."""
     v_free, v_con = direct_free.violations(), direct_con.violations()
-    assert v_free["r7"] > 0.4 and v_free["velocity_limits"] > 0.5
+    assert v_free["r7"] > 0.15 and v_free["velocity_limits"] > 0.5  # r7: depth 0.168 (R² − d² > 0.4)
     assert v_con["r7"] < 0.03 and v_con["velocity_limits"] < 0.12 and v_con["joint_limits"] < 0.01
     assert direct_con.cost_terms["state_penalty"] > 0
 

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import redres as rr
-from redres.ik import inverse_kinematics, start_pose
+from redres.model.ik import inverse_kinematics, start_pose
 
 PAPER_LIMITS = (-np.array([1.7, 2.1, 2.1]), np.array([1.7, 2.1, 2.1]))
 PANDA_READY = np.array(rr.examples.PANDA_READY)
@@ -32,7 +32,7 @@ def ur5():
 
 def obstacle_values(robot, obstacles, theta):
     th = ca.SX.sym("theta", robot.n)
-    return np.array([float(ca.Function("r", [th], [ob.constraint(robot, th)])(theta)) for ob in obstacles])
+    return np.array([float(ca.Function("r", [th], [ob.residual(robot, th)])(theta)) for ob in obstacles])
 
 
 def within(theta, limits):
@@ -46,7 +46,7 @@ def test_planar_reachable_points(arm, point):
     assert result.residual < 1e-10
     assert np.linalg.norm(arm.forward_kinematics(result.theta) - point) < 1e-10
     assert within(result.theta, PAPER_LIMITS)
-    assert result.seeds == 32 and result.best.feasible
+    assert result.starts == 32 and result.best.feasible
     # best first: the feasible candidates by distance to the reference (the box midpoint, zeros)
     dist = [c.distance for c in result.feasible]
     assert dist == sorted(dist) and result.best.distance == pytest.approx(np.linalg.norm(result.theta))
@@ -55,11 +55,11 @@ def test_planar_reachable_points(arm, point):
 def test_the_pose_nearest_to_the_seed(arm):
     known = np.array([-1.0214, 1.2467, 1.3471])  # near a pose on (4, 0)
     seed = known + np.array([0.05, -0.05, 0.05])
-    result = inverse_kinematics(arm, (4.0, 0.0), seed=seed)
+    result = inverse_kinematics(arm, (4.0, 0.0), guess=seed)
     assert result.residual < 1e-10
     assert np.linalg.norm(result.theta - known) < 0.1
     assert result.best.distance <= min(c.distance for c in result.feasible)
-    assert any(np.array_equal(c.seed, seed) for c in result.candidates)  # the given seed is tried
+    assert any(np.array_equal(c.start, seed) for c in result.candidates)  # the given seed is tried
 
 
 def test_out_of_reach_reports_the_residual_and_the_reach(arm):
@@ -95,7 +95,7 @@ def test_panda_position_and_orientation_from_a_random_seed():
     panda = rr.examples.panda()
     T = panda.transform(PANDA_READY)
     seed = np.random.default_rng(3).uniform(*panda.joint_limits)
-    result = inverse_kinematics(panda, T[:3, 3], T[:3, :3], seed=seed)
+    result = inverse_kinematics(panda, T[:3, 3], T[:3, :3], guess=seed)
     assert result.residual < 1e-10
     assert within(result.theta, panda.joint_limits)
     T_found = panda.transform(result.theta)
@@ -120,7 +120,7 @@ def test_orientation_half_a_turn_away(ur5):
     q = np.array([0.3, -1.2, 1.0, -0.5, 0.8, 0.2])
     T = ur5.transform(q)
     Rd = T[:3, :3] @ np.diag([-1.0, -1.0, 1.0])
-    result = inverse_kinematics(ur5, T[:3, 3], Rd, seed=q, seeds=1)
+    result = inverse_kinematics(ur5, T[:3, 3], Rd, guess=q, starts=1)
     assert result.residual < 1e-10
     assert np.abs(ur5.rotation(result.theta) - Rd).max() < 1e-9
     assert result.best.iterations > 0
@@ -128,7 +128,7 @@ def test_orientation_half_a_turn_away(ur5):
 
 def test_a_pose_out_of_reach_of_the_ur5(ur5):
     with pytest.raises(rr.PoseError, match="no pose reaches position") as info:
-        inverse_kinematics(ur5, (1.5, 0.0, 0.3), np.eye(3), seeds=8)
+        inverse_kinematics(ur5, (1.5, 0.0, 0.3), np.eye(3), starts=8)
     assert info.value.distance > 0.5  # the UR5 reaches about 0.95 m
 
 
@@ -140,7 +140,7 @@ def test_obstacles_are_respected(arm):
     assert result.residual < 1e-10 and within(result.theta, PAPER_LIMITS)
     assert obstacle_values(arm, [ob], result.theta).max() <= 0 and result.best.clear
     # from the pose in the obstacle, null-space steps move the elbow out
-    moved = inverse_kinematics(arm, (4.0, 0.0), seed=free.theta, obstacles=[ob], seeds=1)
+    moved = inverse_kinematics(arm, (4.0, 0.0), guess=free.theta, obstacles=[ob], starts=1)
     assert obstacle_values(arm, [ob], free.theta).max() > 0
     assert moved.residual < 1e-10 and obstacle_values(arm, [ob], moved.theta).max() <= 0
     assert np.linalg.norm(arm.point("joint3", moved.theta) - ob.center) >= 0.5
@@ -157,8 +157,8 @@ def test_a_point_inside_an_obstacle(arm):
     [
         (((4.0, 0.0, 0.0),), {}, "position must have length 2"),
         (((4.0, 0.0), np.eye(3)), {}, "needs a robot with an end-effector orientation"),
-        (((4.0, 0.0),), {"seeds": 0}, "seeds must be an integer >= 1"),
-        (((4.0, 0.0),), {"seed": [0.0, 1.0]}, "seed must have length 3"),
+        (((4.0, 0.0),), {"starts": 0}, "starts must be an integer >= 1"),
+        (((4.0, 0.0),), {"guess": [0.0, 1.0]}, "guess must have length 3"),
         (((4.0, 0.0),), {"tol": 0.0}, "tol must be > 0"),
     ],
 )

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import redres as rr
-from redres.indirect import default_gain
+from redres.solvers.indirect import default_gain
 
 
 def _smooth_controls(problem, scale=3.0):
@@ -129,7 +129,7 @@ def test_initial_pose_gradient_predicts_the_cost_change_along_the_manifold(paper
         (dict(gain=-1.0), "gain must be > 0"),
         (dict(gain=[1.0, 2.0]), r"shape \(1,\)"),
         (dict(costates="adjoint"), "unknown costates 'adjoint'; choose one of: discrete, continuous"),
-        (dict(tol=np.nan), "tol must be finite"),
+        (dict(epsilon=np.nan), "epsilon must be finite"),
         (dict(max_iter=-1), "max_iter"),
         (dict(initial_guess=3), "initial_guess"),
     ],

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 import redres as rr
-from redres.manifold import _wrap
+from redres.drivers.stage2.manifold import _wrap
 
 
 @pytest.fixture(scope="module")

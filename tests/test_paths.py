@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import redres as rr
-from redres.paths import PathTask
+from redres.model.paths import PathTask
 
 PLANAR = np.array([[2.0, 0.5], [1.5, 1.5], [0.5, 1.2], [0.8, 0.2]])
 SPATIAL = np.array([[0.5, 0.0, 0.4], [0.3, 0.3, 0.5], [0.0, 0.4, 0.3], [0.2, -0.1, 0.2], [0.4, -0.2, 0.5]])

@@ -29,7 +29,7 @@ def test_figures(direct_con, lbfgs, paper_con):
         plot.plot_overlay(lbfgs, direct_con),
         plot.plot_solution(direct_con),
     ]
-    res = rr.search_initial_pose(paper_con, "grid", budget=8, progress=False, refine=False)
+    res = rr.search_initial_pose(paper_con, "grid", grid_points=8, progress=False, refine=False)
     figs.append(plot.plot_landscape(res))
     for f in figs:
         assert isinstance(f, Figure) and f.axes

@@ -39,17 +39,17 @@ def test_grid_search_beats_the_papers_initial_pose(grid_con, direct_con):
 
 
 def test_ep_with_a_third_of_the_evaluations_is_within_half_a_percent(paper_con, grid_con):
-    ep = rr.search_initial_pose(paper_con, "ep", budget=48, seed=1, progress=False)
+    ep = rr.search_initial_pose(paper_con, "ep", evaluations=48, rng=1, progress=False)
     assert len([e for e in ep.evaluations if e.status != "unreachable"]) <= 144 // 3
     assert ep.best.cost <= 1.005 * grid_con.best.cost
-    again = rr.search_initial_pose(paper_con, "ep", budget=48, seed=1, progress=False, refine=False)
+    again = rr.search_initial_pose(paper_con, "ep", evaluations=48, rng=1, progress=False, refine=False)
     assert [e.cost for e in again.evaluations] == [e.cost for e in ep.evaluations]  # seeded
 
 
 def test_executors_give_the_same_best_pose(paper_free):
     from dask.distributed import Client, LocalCluster
 
-    kw = dict(method="grid", budget=6, progress=False, refine=False)
+    kw = dict(method="grid", grid_points=6, progress=False, refine=False)
     serial = rr.search_initial_pose(paper_free, **kw)
     with ProcessPoolExecutor(2) as ex:
         pool = rr.search_initial_pose(paper_free, executor=ex, **kw)
@@ -74,7 +74,7 @@ def test_interrupted_checkpointed_search_resumes_without_repeating(paper_free, t
         if len(seen) == 5:
             raise KeyboardInterrupt
 
-    kw = dict(method="grid", budget=8, progress=False, refine=False, checkpoint=path)
+    kw = dict(method="grid", grid_points=8, progress=False, refine=False, checkpoint=path)
     with pytest.warns(UserWarning, match="interrupted"):
         part = rr.search_initial_pose(paper_free, callback=stop_after_five, **kw)
     assert not part.complete and part.n_computed == 5
@@ -89,7 +89,7 @@ def test_interrupted_checkpointed_search_resumes_without_repeating(paper_free, t
 
 def test_corrupt_checkpoint_lines_are_skipped_and_reported(paper_free, tmp_path):
     path = tmp_path / "c.jsonl"
-    kw = dict(method="grid", budget=4, progress=False, refine=False, checkpoint=path)
+    kw = dict(method="grid", grid_points=4, progress=False, refine=False, checkpoint=path)
     rr.search_initial_pose(paper_free, **kw)
     lines = path.read_text().splitlines()
     path.write_text("\n".join([lines[0], lines[1], "{not json", lines[2][: len(lines[2]) // 2]]))
@@ -100,14 +100,14 @@ def test_corrupt_checkpoint_lines_are_skipped_and_reported(paper_free, tmp_path)
 
 def test_checkpoint_of_another_problem_is_refused(paper_free, paper_con, tmp_path):
     path = tmp_path / "c.jsonl"
-    rr.search_initial_pose(paper_free, "grid", budget=2, progress=False, refine=False, checkpoint=path)
+    rr.search_initial_pose(paper_free, "grid", grid_points=2, progress=False, refine=False, checkpoint=path)
     with pytest.raises(rr.FileFormatError, match="another problem"):
-        rr.search_initial_pose(paper_con, "grid", budget=2, progress=False, checkpoint=path)
+        rr.search_initial_pose(paper_con, "grid", grid_points=2, progress=False, checkpoint=path)
 
 
 def test_indirect_solver_and_its_gradient_refinement(paper_free):
-    r = rr.search_initial_pose(paper_free, "grid", budget=6, solver="indirect", progress=False)
-    assert r.best.solver == "indirect:lbfgs"
+    r = rr.search_initial_pose(paper_free, "grid", grid_points=6, solver="indirect", progress=False)
+    assert r.best.label == "indirect:lbfgs"
     assert r.best.cost <= r.best_evaluation.cost
     assert abs(rr.initial_pose_gradient(r.best)[0]) < abs(
         rr.initial_pose_gradient(
@@ -131,30 +131,32 @@ def test_bad_options(paper_free, kw, message):
         rr.search_initial_pose(paper_free, **kw)
 
 
-def _dies_in_a_worker(problem, fingerprint, theta0, solver, guess_u, compiled=None):
+def _dies_in_a_worker(problem, fingerprint, solver, theta0, guess_v, options):
     import os
 
     if os.getpid() != PARENT_PID and theta0[0] > 0:
         os._exit(3)  # a worker killed mid-solve
-    return ORIGINAL_SOLVE(problem, fingerprint, theta0, solver, guess_u, compiled)
+    return ORIGINAL_SOLVE(problem, fingerprint, solver, theta0, guess_v, options)
 
 
 PARENT_PID = __import__("os").getpid()
-ORIGINAL_SOLVE = __import__("redres._runner", fromlist=["solve_one"]).solve_one
+ORIGINAL_SOLVE = __import__("redres.drivers.stage2.runner", fromlist=["solve_task"]).solve_task
 
 
 def test_a_dead_worker_is_reported_and_its_alpha_retried(paper_free, monkeypatch):
     import multiprocessing
 
-    import redres._runner
+    import redres.drivers.stage2.runner
 
-    monkeypatch.setattr(redres._runner, "solve_one", _dies_in_a_worker)
-    serial = rr.search_initial_pose(paper_free, "grid", budget=4, progress=False, refine=False)
+    monkeypatch.setattr(redres.drivers.stage2.runner, "solve_task", _dies_in_a_worker)
+    serial = rr.search_initial_pose(paper_free, "grid", grid_points=4, progress=False, refine=False)
     with (
         ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("fork")) as ex,
         pytest.warns(UserWarning, match="worker died"),
     ):
-        res = rr.search_initial_pose(paper_free, "grid", budget=4, progress=False, refine=False, executor=ex)
+        res = rr.search_initial_pose(
+            paper_free, "grid", grid_points=4, progress=False, refine=False, executor=ex
+        )
     assert res.complete and res.retried >= 1 and not res.failures
     assert [e.cost for e in res.evaluations] == pytest.approx([e.cost for e in serial.evaluations], rel=1e-9)
 
@@ -162,7 +164,7 @@ def test_a_dead_worker_is_reported_and_its_alpha_retried(paper_free, monkeypatch
 def test_cma_over_two_degrees_of_redundancy():
     pytest.importorskip("cma")
     p = rr.examples.planar_problem(4, N=20)
-    res = rr.search_initial_pose(p, "cma", budget=12, seed=0, progress=False)
+    res = rr.search_initial_pose(p, "cma", evaluations=12, rng=0, progress=False)
     assert res.best.converged and res.alpha.shape == (2,)
     assert res.best.cost <= rr.solve_direct(p).cost
     x0 = p.task.position(0.0)
@@ -175,7 +177,7 @@ def test_a_worker_process_ignores_joint_limit_warnings_as_the_search_does(paper_
     """In a worker (a fingerprint given) a start outside the limits is recorded, not warned about."""
     import warnings
 
-    from redres._runner import worker_problem
+    from redres.drivers.stage2.runner import worker_problem
 
     th = np.asarray(paper_con.theta0, float)
     lo, hi = th - 1.0, th + 1.0

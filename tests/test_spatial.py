@@ -79,7 +79,7 @@ def test_segment_obstacle_is_the_distance_to_the_link():
     import casadi as ca
 
     th = ca.SX.sym("th", 3)
-    r = ca.Function("r", [th], [ob.constraint(arm, th)])
+    r = ca.Function("r", [th], [ob.residual(arm, th)])
     for q in np.random.default_rng(3).uniform(-3, 3, (20, 3)):
         a, b = arm.point("joint2", q), arm.point("joint3", q)
         s = np.clip((np.array([1.0, 1.0]) - a) @ (b - a) / ((b - a) @ (b - a)), 0, 1)
@@ -89,8 +89,8 @@ def test_segment_obstacle_is_the_distance_to_the_link():
     q = np.array([0.0, 0.0, 0.0])  # link 2 from (3, 0) to (5.5, 0)
     mid = rr.SegmentObstacle(center=(4.25, 0.2), radius=0.3, points=("joint2", "joint3"))
     end = rr.SphereObstacle(center=(4.25, 0.2), radius=0.3, point="joint3")
-    assert float(ca.Function("f", [th], [mid.constraint(arm, th)])(q)) > 0
-    assert float(ca.Function("f", [th], [end.constraint(arm, th)])(q)) < 0
+    assert float(ca.Function("f", [th], [mid.residual(arm, th)])(q)) > 0
+    assert float(ca.Function("f", [th], [end.residual(arm, th)])(q)) < 0
 
 
 @pytest.mark.slow
@@ -140,7 +140,7 @@ def test_position_and_orientation_task_on_the_panda():
     W = (p.robot.rotation(q + h * dq) - p.robot.rotation(q - h * dq)) / (2 * h) @ p.robot.rotation(q).T
     np.testing.assert_allclose(Jw @ dq, [W[2, 1], W[0, 2], W[1, 0]], atol=1e-6)
     # one degree of redundancy: Γ is a set of closed curves; every traced pose holds the pose exactly
-    M = rr.SelfMotionManifold(p, seeds=16)
+    M = rr.SelfMotionManifold(p, samples=16)
     assert M.dim == 1 and len(M.components) >= 1
     for c in M.components:
         for th in c.poses[:: max(1, len(c.poses) // 5)]:
@@ -170,5 +170,5 @@ def test_a_ten_link_planar_arm_runs_through_every_solver():
     assert abs(sols[-1].cost - direct.cost) / direct.cost < 1e-3
     for s in sols[:2]:
         assert np.all(np.diff(s.history["cost"]) <= 1e-12) and s.cost < s.history["cost"][0]
-    res = rr.search_initial_pose(p, "ep", budget=4, progress=False)
+    res = rr.search_initial_pose(p, "ep", evaluations=4, progress=False)
     assert res.alpha.shape == (8,) and np.isfinite(res.best.cost)

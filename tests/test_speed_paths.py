@@ -21,10 +21,10 @@ import numpy as np
 import pytest
 
 import redres as rr
-from redres import kernel_cache
-from redres import model as model_module
 from redres.exceptions import InvalidOptionError
-from redres.kinematics import vee
+from redres.model import model as model_module
+from redres.model.kinematics import vee
+from redres.solvers import kernel_cache
 
 DATA = Path(__file__).parent / "data"
 TEST_FLAGS = ("-O0", "-fPIC", "-shared")
@@ -120,7 +120,7 @@ def test_the_nlp_expanded_to_sx_gives_the_same_optimum(constraints):
     pb = rr.examples.paper_problem(constraints)
     plain = rr.solve_direct(pb, compiled=False)
     expanded = rr.solve_direct(pb, expand=True)
-    assert rr.build_direct(pb, expand=True).solver.name() == "redres_direct"  # never on kernels
+    assert rr.build_direct(pb, expand=True).nlpsol.name() == "redres_direct"  # never on kernels
     assert expanded.iterations == plain.iterations
     assert expanded.cost == pytest.approx(plain.cost, rel=1e-9)
 
@@ -167,7 +167,7 @@ def _solve(constraints: bool, mode: str, monkeypatch, **kw):
     monkeypatch.setenv("REDRES_COMPILED", mode)
     pb = rr.examples.paper_problem(constraints)
     sol = rr.solve_direct(pb, **kw)
-    return sol, rr.build_direct(pb, **kw).solver.name()
+    return sol, rr.build_direct(pb, **kw).nlpsol.name()
 
 
 def _compile_in_background(problem) -> Path:
@@ -204,7 +204,7 @@ def test_compiled_kernels_give_the_same_optimum(constraints, warm, monkeypatch):
     # stops after 146 with Error_In_Step_Computation)
     monkeypatch.setenv("REDRES_COMPILED", "auto")
     exact = rr.build_direct(rr.examples.paper_problem(constraints), periodic="exact")
-    assert exact.solver.name() == "redres_direct"
+    assert exact.nlpsol.name() == "redres_direct"
 
 
 @needs_cc
@@ -214,7 +214,7 @@ def test_compiled_kernels_give_the_same_optimum(constraints, warm, monkeypatch):
 def test_the_kernel_nlp_has_casadis_values_and_sparsity(kw, warm):
     """What IPOPT evaluates (f, g, ∇f, ∂g/∂w, the Lagrangian's Hessian) on both NLPs at a random
     point: the same values to 1e-13 and the same sparsity (so that MUMPS pivots alike)."""
-    from redres.direct import DEFAULT_IPOPT, _build
+    from redres.solvers.direct import DEFAULT_IPOPT, _build
 
     pb = rr.examples.paper_problem(True)
     args = (
@@ -224,9 +224,9 @@ def test_the_kernel_nlp_has_casadis_values_and_sparsity(kw, warm):
         DEFAULT_IPOPT,
         False,
     )
-    plain = _build(pb, *args, compiled=False).solver
+    plain = _build(pb, *args, compiled=False).nlpsol
     fast = _build(pb, *args, compiled=None)
-    assert fast.solver.name() == ("redres_direct" if kw.get("periodic") else "redres_direct_kernels")
+    assert fast.nlpsol.name() == ("redres_direct" if kw.get("periodic") else "redres_direct_kernels")
     rng = np.random.default_rng(5)
     th, te, _ = pb.model.rollout(pb.theta0, np.zeros((pb.N + 1, 1)))
     x = np.array(fast.pack(th.T, te[None, :], rng.normal(0, 0.3, (1, pb.N + 1)))).ravel()
@@ -240,7 +240,7 @@ def test_the_kernel_nlp_has_casadis_values_and_sparsity(kw, warm):
         ("nlp_hess_l", [x, [], 0.7, lam_g]),
     ]:
         for a, b in zip(
-            plain.get_function(name).call(inputs), fast.solver.get_function(name).call(inputs), strict=True
+            plain.get_function(name).call(inputs), fast.nlpsol.get_function(name).call(inputs), strict=True
         ):
             assert a.sparsity() == b.sparsity(), name
             scale = max(1.0, float(np.abs(np.array(a)).max()))
@@ -334,11 +334,11 @@ def test_one_problem_switches_to_the_kernels_once_they_are_compiled(cache, monke
     compiled=False keeps the interpreted NLP, and both give the same optimum."""
     monkeypatch.delenv("REDRES_COMPILED", raising=False)
     pb = rr.examples.paper_problem(True)
-    assert rr.build_direct(pb).solver.name() == "redres_direct"  # auto on a cold cache
+    assert rr.build_direct(pb).nlpsol.name() == "redres_direct"  # auto on a cold cache
     plain = rr.solve_direct(pb)
     assert rr.compile_kernels(pb).exists()
-    assert rr.build_direct(pb).solver.name() == "redres_direct_kernels"
-    assert rr.build_direct(pb, compiled=False).solver.name() == "redres_direct"
+    assert rr.build_direct(pb).nlpsol.name() == "redres_direct_kernels"
+    assert rr.build_direct(pb, compiled=False).nlpsol.name() == "redres_direct"
     fast = rr.solve_direct(pb)
     assert fast.iterations == plain.iterations and fast.cost == pytest.approx(plain.cost, rel=1e-9)
     assert rr.solve_direct(pb, compiled=False).cost == pytest.approx(plain.cost, rel=1e-12)
@@ -350,27 +350,29 @@ def test_one_problem_switches_to_the_kernels_once_they_are_compiled(cache, monke
 def test_stage_2_compiles_when_it_pays_off_and_compiled_false_solves_interpreted(cache, monkeypatch):
     """A search compiles its kernels first when asked, or when its solves are estimated to cost
     more than the compile; compiled=False solves every evaluation interpreted even when cached."""
-    from redres import direct
+    from dataclasses import replace
 
     monkeypatch.delenv("REDRES_COMPILED", raising=False)
     seen = []
-    plain_solve = direct.solve_direct
-    monkeypatch.setattr(
-        direct, "solve_direct", lambda *a, **k: seen.append(k.get("compiled")) or plain_solve(*a, **k)
+    spec = rr.get_solver("direct")
+    plain_solve = spec.solve
+    rr.register_solver(
+        replace(spec, solve=lambda *a, **k: seen.append(k.get("compiled")) or plain_solve(*a, **k))
     )
     pb = rr.examples.paper_problem(False)
     kw = dict(method="grid", refine=False, progress=False)
     assert not kernel_cache.compile_pays_off(pb, 2) and kernel_cache.compile_pays_off(pb, 144)
-    rr.search_initial_pose(pb, budget=2, **kw)  # two solves: not worth a compile
+    rr.search_initial_pose(pb, grid_points=2, **kw)  # two solves: not worth a compile
     assert not kernel_cache.entry_path(pb).exists()
-    res = rr.search_initial_pose(pb, budget=2, compiled=True, **kw)
+    res = rr.search_initial_pose(pb, grid_points=2, compiled=True, **kw)
     assert kernel_cache.entry_path(pb).exists() and res.best.converged
     assert repr(res).startswith("SearchResult(method='grid'") and len(repr(res)) < 300  # not every evaluation
     seen.clear()
-    rr.search_initial_pose(pb, budget=2, compiled=False, **kw)
+    rr.search_initial_pose(pb, grid_points=2, compiled=False, **kw)
     assert seen and set(seen) == {False}
     with pytest.raises(InvalidOptionError, match="compiled must be"):
-        rr.search_initial_pose(pb, "grid", budget=2, compiled=1)
+        rr.search_initial_pose(pb, "grid", grid_points=2, compiled=1)
+    rr.register_solver(spec)
 
 
 @needs_cc
@@ -383,9 +385,9 @@ def test_a_build_after_a_discarded_entry_uses_the_rebuilt_kernels(warm, monkeypa
     so = warm / json.loads(meta.read_text())["so"]
     so.write_bytes(b"\x7fELF garbage" * 64)
     with pytest.warns(UserWarning, match="discarded the cached kernels.*compile_kernels"):
-        assert rr.build_direct(pb).solver.name() == "redres_direct"
-    assert rr.build_direct(pb, compiled=True).solver.name() == "redres_direct_kernels"  # rebuilt
-    assert rr.build_direct(pb).solver.name() == "redres_direct_kernels"
+        assert rr.build_direct(pb).nlpsol.name() == "redres_direct"
+    assert rr.build_direct(pb, compiled=True).nlpsol.name() == "redres_direct_kernels"  # rebuilt
+    assert rr.build_direct(pb).nlpsol.name() == "redres_direct_kernels"
 
 
 @needs_cc
@@ -395,7 +397,7 @@ def test_kernel_threads_give_the_same_optimum_and_workers_default_to_one(warm, m
     pb = rr.examples.paper_problem(True)
     one, two = (rr.solve_direct(pb, threads=k) for k in (1, 2))
     assert one.iterations == two.iterations and two.cost == pytest.approx(one.cost, rel=1e-12)
-    assert rr.build_direct(pb, threads=2).solver.name() == "redres_direct_kernels"
+    assert rr.build_direct(pb, threads=2).nlpsol.name() == "redres_direct_kernels"
     from concurrent.futures import ThreadPoolExecutor
 
     with ThreadPoolExecutor(1) as ex:  # a worker thread: stage 2 parallelizes over solves
@@ -429,4 +431,4 @@ def test_a_failing_code_generation_is_a_note_and_the_solve_runs_interpreted(cach
     with pytest.warns(UserWarning, match="generating the kernels failed.*codegen exploded"):
         assert rr.compile_kernels(pb) is None
         sol = rr.solve_direct(pb, compiled=True)
-    assert rr.build_direct(pb, compiled=True).solver.name() == "redres_direct" and sol.converged
+    assert rr.build_direct(pb, compiled=True).nlpsol.name() == "redres_direct" and sol.converged

@@ -18,8 +18,9 @@ import numpy as np
 import pytest
 
 import redres as rr
-from redres import search
-from redres.manifold import _wrap
+from redres.drivers.stage2 import search
+from redres.drivers.stage2.manifold import _wrap
+from redres.drivers.stage2.sweep import local_minima
 
 pytestmark = pytest.mark.slow  # stage-2 searches / whole pipelines: the full tier
 
@@ -50,7 +51,7 @@ def test_feasible_length_is_the_feasible_share_of_each_branch(analytic):
 
 
 def test_spread_poses_are_on_the_manifold_feasible_and_far_apart(analytic, paper_con):
-    P = analytic.spread(8, seed=3)
+    P = analytic.spread(8, rng=3)
     assert P.shape == (8, 3)
     np.testing.assert_allclose(P[0], paper_con.start_pose(), atol=1e-9)  # the problem's own pose first
     x0 = paper_con.task.position(0.0)
@@ -61,7 +62,7 @@ def test_spread_poses_are_on_the_manifold_feasible_and_far_apart(analytic, paper
     gaps = [np.linalg.norm(_wrap(P[:k] - P[k]), axis=1).min() for k in range(1, 8)]
     assert np.all(np.diff(gaps) <= 1e-12)
     assert gaps[-1] > 0.1
-    np.testing.assert_array_equal(P, analytic.spread(8, seed=3))  # deterministic
+    np.testing.assert_array_equal(P, analytic.spread(8, rng=3))  # deterministic
 
 
 def test_sweep_needs_one_dimension_and_multistart_the_direct_solver(paper_con):
@@ -74,10 +75,10 @@ def test_sweep_needs_one_dimension_and_multistart_the_direct_solver(paper_con):
 
 def test_multistart_fingerprint_holds_the_spread_set(analytic, paper_con):
     base = search.search_fingerprint(paper_con, "direct", analytic)
-    a = search.search_fingerprint(paper_con, "direct", analytic, starts=analytic.spread(4, seed=0))
-    b = search.search_fingerprint(paper_con, "direct", analytic, starts=analytic.spread(4, seed=1))
+    a = search.search_fingerprint(paper_con, "direct", analytic, starts=analytic.spread(4, rng=0))
+    b = search.search_fingerprint(paper_con, "direct", analytic, starts=analytic.spread(4, rng=1))
     assert len({base, a, b}) == 3
-    assert a == search.search_fingerprint(paper_con, "direct", analytic, starts=analytic.spread(4, seed=0))
+    assert a == search.search_fingerprint(paper_con, "direct", analytic, starts=analytic.spread(4, rng=0))
 
 
 @pytest.fixture(scope="module")
@@ -87,7 +88,7 @@ def paper20():
 
 
 def test_sweep_walks_each_branch_in_order_and_refines_its_best_minimum(paper20):
-    res = rr.search_initial_pose(paper20, "sweep", budget=12, progress=False)
+    res = rr.search_initial_pose(paper20, "sweep", evaluations=12, progress=False)
     solved = [e for e in res.evaluations if e.status != "unreachable"]
     assert {e.branch for e in solved} == {1, -1}
     assert abs(len(solved) - 12) <= 2  # the budget, split over the two branches by reachable length
@@ -98,7 +99,7 @@ def test_sweep_walks_each_branch_in_order_and_refines_its_best_minimum(paper20):
             gap = min(min(abs(a - x), 2 * np.pi - abs(a - x)) for x in alphas[:k])  # α is an angle here
             assert gap == pytest.approx(step, rel=1e-9)
     assert res.best.cost <= res.best_evaluation.cost
-    grid = rr.search_initial_pose(paper20, "grid", budget=12, progress=False, refine=False)
+    grid = rr.search_initial_pose(paper20, "grid", grid_points=12, progress=False, refine=False)
     print(f"sweep {res.best.cost:.6f} (raw {res.best_evaluation.cost:.6f}), grid-24 {grid.best.cost:.6f}")
     assert res.best.cost < res.best_evaluation.cost  # the free-pose refinement of the best minimum
     assert res.best.cost < grid.best.cost
@@ -113,14 +114,14 @@ def test_an_interrupted_multistart_resumes_from_its_checkpoint(paper20, tmp_path
         if len(seen) == 2:
             raise KeyboardInterrupt
 
-    kw = dict(budget=3, progress=False, checkpoint=path)
+    kw = dict(starts=3, progress=False, checkpoint=path)
     with pytest.warns(UserWarning, match="interrupted"):
         part = rr.search_initial_pose(paper20, "multistart", callback=stop_after_two, **kw)
     assert not part.complete and part.n_computed == 2
     assert len(path.read_text().splitlines()) == 1 + 2
     full = rr.search_initial_pose(paper20, "multistart", **kw)
     assert (full.n_reused, full.n_computed) == (2, 1) and full.complete
-    fresh = rr.search_initial_pose(paper20, "multistart", budget=3, progress=False)
+    fresh = rr.search_initial_pose(paper20, "multistart", starts=3, progress=False)
     assert [e.cost for e in full.evaluations] == pytest.approx([e.cost for e in fresh.evaluations], rel=1e-9)
     assert [e.alpha for e in full.evaluations] == [(0.0,), (1.0,), (2.0,)]
     # each evaluation's θ(t₀) is the refined pose: its controls integrate from there to its cost
@@ -130,7 +131,7 @@ def test_an_interrupted_multistart_resumes_from_its_checkpoint(paper20, tmp_path
     assert sol.cost == pytest.approx(e.cost, rel=1e-9)
     assert full.best.cost == pytest.approx(min(e.cost for e in full.evaluations), rel=1e-12)
     with pytest.raises(rr.FileFormatError, match="another problem"):  # another spread set
-        rr.search_initial_pose(paper20, "multistart", budget=3, seed=1, progress=False, checkpoint=path)
+        rr.search_initial_pose(paper20, "multistart", starts=3, rng=1, progress=False, checkpoint=path)
 
 
 # -- the dense scan of panda_pose_problem() ----------------------------------------------------
@@ -150,7 +151,7 @@ def make_scan(checkpoint: str | None = None, path: Path = SCAN) -> dict:
     res = rr.search_initial_pose(
         pb,
         "grid",
-        budget=SCAN_POINTS,
+        grid_points=SCAN_POINTS,
         batch_size=1,
         refine=False,
         progress=False,
@@ -165,14 +166,16 @@ def scan_data(pb, manifold, evaluations, seconds: dict, path: Path = SCAN, **not
     """Write the scan's JSON: every point, the best, and the free-initial-pose refinement of the
     local minima within ``SWEEP_REFINE_WITHIN`` of the best (as the sweep refines them)."""
     refined = []
-    minima = search._local_minima(evaluations)
+    minima = local_minima(evaluations)
     for e in [e for e in minima if e.cost <= (1 + search.SWEEP_REFINE_WITHIN) * minima[0].cost][:3]:
         t = time.perf_counter()
-        r = search.solve_free_pose_one(pb, None, e.theta0, e.v)
+        r = rr.solve_direct(
+            pb, theta0=e.theta0, free_initial_pose=True, initial_guess=np.asarray(e.v), max_iter=300
+        )
         refined.append(
             {"from_alpha": e.alpha[0], "from_component": e.branch, "from_cost": e.cost}
-            | {k: r[k] for k in ("cost", "success", "status", "iterations", "theta0", "v")}
-            | {"seconds": time.perf_counter() - t}
+            | {"cost": r.cost, "success": r.converged, "status": r.status, "iterations": r.iterations}
+            | {"theta0": r.theta[0].tolist(), "v": r.v.tolist(), "seconds": time.perf_counter() - t}
         )
     fin = lambda x: x if np.isfinite(x) else None
     best = min((e for e in evaluations if np.isfinite(e.cost)), key=lambda e: e.cost)
@@ -195,7 +198,7 @@ def scan_data(pb, manifold, evaluations, seconds: dict, path: Path = SCAN, **not
                 "component": e.branch,
                 "cost": fin(e.cost),
                 "status": e.status,
-                "success": e.success,
+                "success": e.converged,
                 "iterations": e.iterations,
                 "solve_time": e.solve_time,
                 "theta0": list(e.theta0),
@@ -276,9 +279,9 @@ def test_multistart_beats_cma_on_the_local_chart_on_the_panda():
     other = pb.replace(theta0=rr.SelfMotionManifold(pb).spread(12)[1])  # same Q* landscape, other chart
     with ThreadPoolExecutor(2) as ex:
         kw = dict(executor=ex, progress=False)
-        ms = rr.search_initial_pose(other, "multistart", budget=12, **kw)
-        cma_ready = rr.search_initial_pose(pb, "cma", budget=24, **kw)
-        cma_other = rr.search_initial_pose(other, "cma", budget=24, **kw)
+        ms = rr.search_initial_pose(other, "multistart", starts=12, **kw)
+        cma_ready = rr.search_initial_pose(pb, "cma", evaluations=24, **kw)
+        cma_other = rr.search_initial_pose(other, "cma", evaluations=24, **kw)
     print(
         f"multistart {ms.best.cost:.8f} ({len(ms.evaluations)} solves); chart CMA from the ready pose "
         f"{cma_ready.best.cost:.8f}, from the other pose {cma_other.best.cost:.8f}"

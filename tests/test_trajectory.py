@@ -8,11 +8,12 @@ import copy
 import json
 from pathlib import Path
 
+import casadi as ca
 import numpy as np
 import pytest
 
 import redres as rr
-from redres import trajectory as tr
+from redres.results import trajectory as tr
 
 PANDA_URDF = Path(__file__).parent / "data" / "panda_dh.urdf"
 
@@ -34,7 +35,7 @@ def _fd_errors(sol, per_interval, substeps=None, intervals=None):
     ks = np.arange(pb.N) if intervals is None else np.asarray(intervals)
     tau = np.linspace(0.0, pb.h, per_interval + 1)
     k, tau = np.repeat(ks, tau.size), np.tile(tau, ks.size)
-    f = tr.sampler(pb, substeps).map(k.size)
+    f = pb.model.sampler(substeps, accelerations=True).map(k.size)
     q, qd, qdd = (
         np.array(o).T.reshape(ks.size, -1, pb.n)
         for o in f(sol.theta[k].T, sol.v[k].T, sol.v[k + 1].T, pb.t[k][None, :], tau[None, :])
@@ -49,12 +50,13 @@ def _node_violations(sol):
     """The violations at the node states only (what a check at the nodes would see)."""
     pb = sol.problem
     r = np.array(pb.model.state_constraints.map(pb.N + 1)(sol.theta.T))
-    out, row = {}, 0
+    out = {}
     if pb.joint_limits is not None:
         out["joint_limits"] = max(0.0, r[: 2 * pb.n].max())
-        row = 2 * pb.n
-    for i, ob in enumerate(pb.obstacles):
-        out[ob.name] = max(0.0, r[row + i].max())
+    th = ca.SX.sym("theta", pb.n)
+    for ob in pb.obstacles:
+        depth = ca.Function("depth", [th], [ob.penetration(pb.robot, th)]).map(pb.N + 1)
+        out[ob.name] = max(0.0, np.array(depth(sol.theta.T)).max())
     if pb.velocity_limits is not None:
         lo, hi = pb.velocity_limits
         out["velocity_limits"] = max(0.0, (sol.theta_dot - hi).max(), (lo - sol.theta_dot).max())
@@ -70,7 +72,7 @@ def test_samples_at_node_times_are_the_nodes(direct_con, paper_con):
     np.testing.assert_allclose(traj.q[j], direct_con.theta, rtol=0, atol=1e-12)
     np.testing.assert_allclose(traj.qd[j], direct_con.theta_dot, rtol=0, atol=1e-12)
     # the end of each interval, integrated from its start node, is the next node
-    f = tr.sampler(paper_con)
+    f = paper_con.model.sampler(accelerations=True)
     v, th, t = direct_con.v, direct_con.theta, paper_con.t
     ends = np.array([np.array(f(th[k], v[k], v[k + 1], t[k], paper_con.h)[0]).ravel() for k in range(100)])
     np.testing.assert_allclose(ends, th[1:], rtol=0, atol=1e-12)
@@ -97,7 +99,7 @@ def test_velocities_and_accelerations_agree_with_finite_differences(direct_con):
 
 
 def test_velocity_is_continuous_at_nodes_and_acceleration_jumps(direct_con, paper_con):
-    f = tr.sampler(paper_con)
+    f = paper_con.model.sampler(accelerations=True)
     v, th, t, h = direct_con.v, direct_con.theta, paper_con.t, paper_con.h
     left = [np.array(o).ravel() for o in f(th[49], v[49], v[50], t[49], h)]
     right = [np.array(o).ravel() for o in f(th[50], v[50], v[51], t[50], 0.0)]
@@ -238,9 +240,9 @@ def test_violations_at_1khz_cover_the_nodes(direct_con):
     assert set(at.violations) == set(nodes) == {"joint_limits", "r7", "velocity_limits"}
     for k, val in nodes.items():
         assert at.violations[k] >= val
-    # measured: joint limits 5.9e-3 rad, r7 2.3e-2, rates 0.108 rad/s (nodes: rates 0.108 too)
+    # measured: joint limits 5.9e-3 rad, r7 8.3e-3 (depth), rates 0.108 rad/s (nodes: rates 0.108 too)
     assert at.violations["velocity_limits"] > 0.1 and at.violations["joint_limits"] > 1e-3
-    # at 1 kHz the instants are those of Model.violations (10 per interval): the same to 4e-12
+    # at 1 kHz the instants are those of the verdict (10 per interval): the same to 4e-12
     for k, val in direct_con.violations().items():
         assert at.violations[k] == pytest.approx(val, abs=1e-9)
     assert at.samples == 1001 and at.max_violation == max(at.violations.values())

@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 import redres as rr
-from redres.verdict import Tolerances, judge, solve_feasible
+from redres.drivers.feasible import solve_feasible
+from redres.results.verdict import Tolerances, judge
 
 ARM = rr.PlanarArm([1.0, 1.0, 1.0])
 SMALL_CIRCLE = rr.Circle((1.5, 0.0), 0.2)  # starts at (1.7, 0)
@@ -116,8 +117,11 @@ def test_an_obstacle_that_covers_the_task_is_reported_as_a_depth():
     assert sol.converged and not sol.success
     # the end effector follows the circle of radius 0.2 inside the disc of radius 0.5
     assert sol.verdict["cover"].value == pytest.approx(0.3, abs=1e-5)
-    # the raw measure R² − d² would say 0.25 − 0.04 = 0.21
-    assert sol.violations()["cover"] == pytest.approx(0.21, abs=1e-5)
+    # violations() reports the same depth; the penalty's residual R² − d² is 0.25 − 0.04 = 0.21 there
+    assert sol.violations()["cover"] == sol.verdict["cover"].value
+    th = ca.SX.sym("theta", 3)
+    residual = ca.Function("r", [th], [cover.residual(ARM, th)])
+    assert max(float(residual(q)) for q in sol.theta) == pytest.approx(0.21, abs=1e-5)
 
 
 def test_the_paper_example_with_its_fixed_penalties_is_not_feasible(direct_con, paper_con):
@@ -130,12 +134,9 @@ def test_the_paper_example_with_its_fixed_penalties_is_not_feasible(direct_con, 
     assert v["velocity_limits"].value == pytest.approx(0.108, rel=1e-2)
     assert v["tracking"].passed and v["periodicity"].passed
     assert v["joint_limits"].detail == "theta1 lower" and v["r7"].detail == "point link2_end"
-    # the same instants as Model.violations: rad and rad/s agree, the depth is R − √(R² − max(R² − d²))
+    # violations() gives the verdict's numbers under the same names: rad, the depth, rad/s
     raw = direct_con.violations()
-    assert v["joint_limits"].value == pytest.approx(raw["joint_limits"], rel=1e-9)
-    assert v["velocity_limits"].value == pytest.approx(raw["velocity_limits"], rel=1e-9)
-    R = paper_con.obstacles[0].radius
-    assert v["r7"].value == pytest.approx(R - np.sqrt(R**2 - raw["r7"]), rel=1e-9)
+    assert raw == {k: v[k].value for k in ("joint_limits", "r7", "velocity_limits")}
     # the report names each failed check with value, tolerance and first time
     text = str(v)
     assert text.startswith("infeasible: 3 of 5 checks failed")

@@ -1,0 +1,28 @@
+"""Stage 2: the initial pose of least cost on the self-motion manifold Γ(x(t₀)).
+
+:func:`search_initial_pose` (:mod:`~redres.drivers.stage2.search`) runs one registered method
+(:mod:`~redres.drivers.stage2.methods`; one module each: :mod:`~redres.drivers.stage2.grid`,
+:mod:`~redres.drivers.stage2.ep`, :mod:`~redres.drivers.stage2.cma`,
+:mod:`~redres.drivers.stage2.sweep`, :mod:`~redres.drivers.stage2.multistart`) over the
+:class:`~redres.SelfMotionManifold` (:mod:`~redres.drivers.stage2.manifold`) through the runner
+(:mod:`~redres.drivers.stage2.runner`) and its checkpoint (:mod:`~redres.drivers.stage2.checkpoint`),
+then refines its best (:mod:`~redres.drivers.stage2.refine`).
+"""
+
+from .checkpoint import Evaluation
+from .manifold import SelfMotionManifold
+from .methods import Method, get_method, method_names, register_method
+from .search import Execution, SearchOptions, SearchResult, search_initial_pose
+
+__all__ = [
+    "Evaluation",
+    "Execution",
+    "Method",
+    "SearchOptions",
+    "SearchResult",
+    "SelfMotionManifold",
+    "get_method",
+    "method_names",
+    "register_method",
+    "search_initial_pose",
+]

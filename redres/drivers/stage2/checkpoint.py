@@ -1,0 +1,199 @@
+"""The stage-2 checkpoint file: one JSON line per finished evaluation.
+
+The first line is a header ``{"kind", "version", "fingerprint"}``; the fingerprint covers
+everything that changes an evaluation (the problem, the stage-1 solver and the manifold's chart),
+so a file is only ever reused for the search it was written by. Each further line is an
+:class:`Evaluation`. A line that is not JSON (cut by a crash) is skipped with a warning; a line
+that is JSON but not an evaluation, a binary file or a wrong header is a
+:class:`~redres.FileFormatError`.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import warnings
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ...exceptions import FileFormatError
+
+__all__ = ["CHECKPOINT_KIND", "CHECKPOINT_VERSION", "Checkpoint", "Evaluation", "evaluation_key"]
+
+CHECKPOINT_KIND = "redres.checkpoint"
+CHECKPOINT_VERSION = 3
+#: Older versions this code reads (version 2 named ``converged`` "success" and ``start_feasible``
+#: "feasible").
+READS_VERSIONS = (2, 3)
+
+
+def evaluation_key(alpha, branch) -> tuple:
+    """The identity of an evaluation: its branch and its α rounded to 1e-10."""
+    return (int(branch), *(round(float(a), 10) for a in np.atleast_1d(alpha)))
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """One stage-1 solve from θ(t₀) = θ(α).
+
+    Attributes:
+        alpha: Manifold coordinates α, shape (n − m,).
+        branch: The manifold branch (elbow sign or component index).
+        theta0: The initial pose [rad], shape (n,).
+        cost: Q*_min(α) (inf where the solve failed or no pose has this α).
+        converged: Whether the stage-1 solver met its convergence test.
+        status: The stage-1 status (:data:`redres.STATUSES`), or ``unreachable``,
+            ``infeasible start``, ``error: ...``.
+        start_feasible: Whether θ(t₀) itself is within the joint limits and clear of obstacles.
+        iterations: Iterations of the stage-1 solve.
+        solve_time: Seconds of the stage-1 solve.
+        v: The optimal node controls V (N+1, n − m) as nested lists (kept for warm starts), or None.
+        feasible: Whether the motion passed its verdict (None: not judged).
+    """
+
+    alpha: tuple[float, ...]
+    branch: int
+    theta0: tuple[float, ...]
+    cost: float
+    converged: bool
+    status: str
+    start_feasible: bool
+    iterations: int = 0
+    solve_time: float = 0.0
+    v: list | None = field(default=None, repr=False, compare=False)
+    feasible: bool | None = None
+
+    @property
+    def success(self) -> bool:
+        """Whether the solve ``converged`` **and** its motion is ``feasible`` (as on a Solution)."""
+        return bool(self.converged and self.feasible)
+
+    @property
+    def key(self) -> tuple:
+        """:func:`evaluation_key` of this evaluation."""
+        return evaluation_key(self.alpha, self.branch)
+
+    def record(self) -> dict:
+        """The JSON-able dict of one checkpoint line."""
+        return asdict(self) | {"alpha": list(self.alpha), "theta0": list(self.theta0)}
+
+    @classmethod
+    def from_record(cls, rec, version: int = CHECKPOINT_VERSION) -> Evaluation:
+        """An Evaluation from a checkpoint line's dict, every field checked.
+
+        Raises:
+            ValueError: A field is missing, unknown or of the wrong type (the message names it).
+        """
+        if not isinstance(rec, dict):
+            raise ValueError(f"a line must be a JSON object, got {type(rec).__name__}")
+        if version == 2 and "success" in rec:
+            rec = {
+                ("converged" if k == "success" else "start_feasible" if k == "feasible" else k): x
+                for k, x in rec.items()
+            }
+        names = set(cls.__dataclass_fields__)
+        if set(rec) - names:
+            raise ValueError(f"unknown field(s) {sorted(set(rec) - names)}")
+        missing = {"alpha", "branch", "theta0", "cost", "converged", "status", "start_feasible"} - set(rec)
+        if missing:
+            raise ValueError(f"missing field(s) {sorted(missing)}")
+        num = lambda v: isinstance(v, int | float) and not isinstance(v, bool)
+        vec = lambda v: isinstance(v, list) and all(num(x) and math.isfinite(x) for x in v)
+        checks = {
+            "alpha": vec(rec["alpha"]) and len(rec["alpha"]) > 0,
+            "branch": isinstance(rec["branch"], int) and not isinstance(rec["branch"], bool),
+            "theta0": vec(rec["theta0"]),
+            "cost": num(rec["cost"]) and not math.isnan(rec["cost"]),
+            "converged": isinstance(rec["converged"], bool),
+            "status": isinstance(rec["status"], str),
+            "start_feasible": isinstance(rec["start_feasible"], bool),
+            "iterations": isinstance(rec.get("iterations", 0), int),
+            "solve_time": num(rec.get("solve_time", 0.0)),
+            "v": rec.get("v") is None or (isinstance(rec["v"], list) and all(vec(r) for r in rec["v"])),
+            "feasible": rec.get("feasible") is None or isinstance(rec["feasible"], bool),
+        }
+        bad = [k for k, ok in checks.items() if not ok]
+        if bad:
+            raise ValueError(f"field {bad[0]!r} has the wrong type or value: {rec.get(bad[0])!r:.80}")
+        return cls(**(rec | {"alpha": tuple(rec["alpha"]), "theta0": tuple(rec["theta0"])}))
+
+
+class Checkpoint:
+    """A JSON-lines file of finished evaluations, appended to as they finish.
+
+    Args:
+        path: The file (created with its header if missing or empty), or None for no file.
+        fingerprint: The search's fingerprint; a file with another one is refused.
+
+    Attributes:
+        done: The evaluations read from the file and added since, by :func:`evaluation_key`.
+    """
+
+    def __init__(self, path, fingerprint: str):
+        self.path = None if path is None else Path(path)
+        self.fingerprint = fingerprint
+        self.done: dict[tuple, Evaluation] = {}
+        if self.path is None:
+            return
+        header = {"kind": CHECKPOINT_KIND, "version": CHECKPOINT_VERSION, "fingerprint": fingerprint}
+        if not self.path.exists() or self.path.stat().st_size == 0:
+            self._append(header)
+            return
+        try:
+            text = self.path.read_bytes().decode("utf-8")
+        except UnicodeDecodeError as e:
+            raise FileFormatError(f"{self.path}: not a redres checkpoint (not a text file)") from e
+        except OSError as e:
+            raise FileFormatError(f"{self.path}: cannot read the checkpoint ({e})") from e
+        lines = text.splitlines()
+        try:
+            head = json.loads(lines[0])
+        except (json.JSONDecodeError, IndexError) as e:
+            raise FileFormatError(f"{self.path}: not a redres checkpoint (bad header)") from e
+        if not isinstance(head, dict) or head.get("kind") != CHECKPOINT_KIND:
+            raise FileFormatError(f"{self.path}: not a redres checkpoint (its first line is not the header)")
+        version = head.get("version")
+        if version not in READS_VERSIONS:
+            raise FileFormatError(
+                f"{self.path}: checkpoint version {version!r}; this redres reads "
+                f"{', '.join(map(str, READS_VERSIONS))} (start a new file)"
+            )
+        if head.get("fingerprint") != fingerprint:
+            raise FileFormatError(
+                f"{self.path}: the checkpoint belongs to another problem, solver or manifold chart; "
+                "use a new file"
+            )
+        for i, line in enumerate(lines[1:], start=2):
+            if not line.strip():
+                continue
+            try:
+                rec = json.loads(line)
+            except json.JSONDecodeError as err:
+                warnings.warn(
+                    f"{self.path}: line {i} is corrupt or truncated and was skipped ({err})", stacklevel=3
+                )
+                continue
+            try:
+                e = Evaluation.from_record(rec, version)
+            except ValueError as err:
+                raise FileFormatError(f"{self.path}: line {i} is not a stage-2 evaluation: {err}") from err
+            self.done[e.key] = e
+        if not text.endswith("\n"):  # a line cut by a crash: start the next one on its own line
+            with open(self.path, "a") as f:
+                f.write("\n")
+
+    def _append(self, record: dict) -> None:
+        if self.path is None:
+            return
+        with open(self.path, "a") as f:
+            f.write(json.dumps(record) + "\n")
+            f.flush()
+            os.fsync(f.fileno())
+
+    def add(self, e: Evaluation) -> None:
+        """Record a finished evaluation (in memory and, with a file, as one appended line)."""
+        self.done[e.key] = e
+        self._append(e.record())

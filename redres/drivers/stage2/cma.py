@@ -1,0 +1,53 @@
+"""Stage 2 by CMA-ES (the optional ``cma`` package) over α on the manifold's chart (n − m >= 2)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ...exceptions import InvalidOptionError
+from .ep import DEFAULT_EVALUATIONS
+from .methods import Method, register_method
+
+__all__: list[str] = []
+
+
+def run(runner, manifold, count: int, rng: np.random.Generator, plan) -> None:
+    """CMA-ES with ``count`` stage-1 solves on branch 0 of the chart, seeded from ``rng``."""
+    import cma  # optional dependency, checked before the search starts
+
+    lo, hi = manifold.alpha_range(manifold.branches[0])
+    es = cma.CMAEvolutionStrategy(
+        np.zeros(manifold.dim),
+        (hi - lo) / 8.0,
+        {"seed": runner.seed + 1, "maxfevals": count, "verbose": -9, "bounds": [lo, hi]},
+    )
+    used = 0
+    while not es.stop() and used < count:
+        xs = es.ask()[: count - used]
+        evs = runner.run([(np.asarray(x), manifold.branches[0]) for x in xs])
+        used += len(xs)
+        if len(xs) < es.popsize:
+            break
+        es.tell(xs, [e.cost if np.isfinite(e.cost) else 1e30 for e in evs])
+
+
+def check(manifold, spec) -> None:
+    """CMA-ES is not defined in one dimension."""
+    if manifold.dim < 2:
+        raise InvalidOptionError(
+            "method='cma' needs n - m >= 2 (CMA-ES is not defined in one dimension); use 'ep' or 'grid'"
+        )
+
+
+register_method(
+    Method(
+        "cma",
+        run,
+        counts="evaluations",
+        default=lambda manifold: DEFAULT_EVALUATIONS,
+        solves=lambda count, branches, dim: count,
+        check=check,
+        needs="cma",
+        rank=2,
+    )
+)

@@ -1,0 +1,285 @@
+"""The stage-2 runner: batches of stage-1 solves, warm starts, executors, retries.
+
+Evaluations run in *batches*. Each evaluation warm-starts from the nearest α solved in an
+earlier batch, so the inputs of every solve, and therefore the results, do not depend on the
+executor or on the order in which workers finish. A worker that dies is reported, its job solved
+again in this process, and the rest of the search runs serially.
+
+Threads share the problem and its model (``ThreadPoolExecutor`` works: the IPOPT call has a
+memory object of its own per solve, see :mod:`redres.solvers.ipopt_call`). An interrupted solve
+(Ctrl-C, a ``KeyboardInterrupt`` from the solve or from a worker, or a result with status
+``interrupted``) is never recorded: the interrupt propagates and a resume solves that job again.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import warnings
+from collections.abc import Callable, Hashable, Mapping
+from concurrent.futures import BrokenExecutor
+from typing import Any
+
+import numpy as np
+
+from ..._interrupts import raise_interrupts
+from ...exceptions import JointLimitWarning, PoseError, SingularityWarning
+from ...model.problem import Problem
+from ...results.solution import DEGENERATE_BASIS
+from ...solvers.registry import get_solver
+from .checkpoint import Evaluation, evaluation_key
+
+__all__ = ["Runner", "ignore_per_start_warnings", "solve_task", "worker_problem"]
+
+#: In a worker process: the first problem received with each fingerprint, so that its model and
+#: NLP are built once per worker, not once per task (a problem pickles without its model).
+_WORKER_PROBLEMS: dict[str, Problem] = {}
+
+
+def worker_problem(problem: Problem, fingerprint: str | None) -> Problem:
+    """The problem a stage-2 task solves on: ``problem`` itself (``fingerprint`` None, this
+    process), or in a worker process the first one received with that fingerprint. A worker
+    process also ignores :class:`~redres.JointLimitWarning` and the degenerate-basis
+    :class:`~redres.SingularityWarning` from then on, as the search does in its own process
+    (per-start noise: each start's outcome is in its Evaluation)."""
+    if fingerprint is None:
+        return problem
+    ignore_per_start_warnings()
+    return _WORKER_PROBLEMS.setdefault(fingerprint, problem)
+
+
+def ignore_per_start_warnings() -> None:
+    """Ignore, from now on (in the current warning filters), the warnings that a stage-1 solve
+    gives about its start pose: a search records each start's outcome in its Evaluation."""
+    warnings.filterwarnings("ignore", category=JointLimitWarning)
+    warnings.filterwarnings("ignore", message=DEGENERATE_BASIS, category=SingularityWarning)
+
+
+def solve_task(
+    problem: Problem,
+    fingerprint: str | None,
+    solver: str,
+    theta0,
+    guess_v,
+    options: Mapping[str, Any],
+) -> dict:
+    """One stage-1 solve of a search (run in a worker; module level so that it pickles).
+
+    Args:
+        problem: The problem.
+        fingerprint: ``problem.fingerprint()`` when run in a worker (None: solve on ``problem``).
+        solver: The registered solver's name.
+        theta0: The start pose [rad], shape (n,).
+        guess_v: Node controls V (N+1, n − m) to warm-start from, or None.
+        options: The solver's options (``max_iter``, ``compiled``, ``free_initial_pose``, ...).
+
+    Returns:
+        The fields of an :class:`Evaluation` that the solve fills in; with ``free_initial_pose``
+        also ``"theta0"``, the optimized initial pose [rad] as a list.
+    """
+    problem = worker_problem(problem, fingerprint)
+    guess = None if guess_v is None else np.asarray(guess_v, float)
+    with raise_interrupts():  # a Ctrl-C inside a CasADi call can surface as a SystemError
+        sol = get_solver(solver)(problem, theta0=np.asarray(theta0, float), initial_guess=guess, **options)
+    out = {
+        "cost": float(sol.cost) if np.isfinite(sol.cost) else float("inf"),
+        "converged": bool(sol.converged),
+        "status": sol.status,
+        "iterations": int(sol.iterations),
+        "solve_time": float(sol.solve_time),
+        "v": sol.v.tolist(),
+    }
+    if options.get("free_initial_pose"):
+        out["theta0"] = sol.theta[0].tolist()
+    return out
+
+
+class Runner:
+    """Evaluates batches of (α, branch): warm starts, executor, checkpoint, progress.
+
+    Args:
+        problem: The problem.
+        manifold: The :class:`~redres.SelfMotionManifold` the α are coordinates on.
+        solver: The registered stage-1 solver's name.
+        executor: A ``concurrent.futures.Executor``, or None to solve here.
+        checkpoint: The :class:`~redres.drivers.stage2.checkpoint.Checkpoint`.
+        progress_bar: A tqdm-like bar (``update``, ``set_postfix``), or None.
+        callback: Called with each finished :class:`Evaluation`, or None.
+        skip_infeasible: Record starts outside the limits or in an obstacle without a solve.
+        compiled: ``compiled=`` of every solve by a solver that takes it.
+    """
+
+    def __init__(
+        self,
+        problem,
+        manifold,
+        solver: str,
+        executor,
+        checkpoint,
+        progress_bar,
+        callback,
+        skip_infeasible: bool,
+        compiled: bool | None = None,
+    ):
+        self.problem, self.manifold, self.solver = problem, manifold, solver
+        self.spec = get_solver(solver)
+        self.compiled = compiled
+        self.skip_infeasible = skip_infeasible
+        self.executor, self.store, self.bar, self.callback = executor, checkpoint, progress_bar, callback
+        self.evaluations: list[Evaluation] = []
+        self.failures: list[Evaluation] = []
+        self.n_computed = self.n_reused = self.retried = 0
+        self.fingerprint = problem.fingerprint()
+        # threads solve on the runner's problem itself; processes keep one copy per fingerprint
+        self.worker_key = None if isinstance(executor, cf.ThreadPoolExecutor) else self.fingerprint
+
+    def solve_options(self, max_iter: int | str | None = "search", **options) -> dict:
+        """The options of one stage-1 solve: ``max_iter`` (``"search"``: the solver's search
+        iteration limit; None: the solver's own default), ``compiled`` where the solver takes
+        it, and ``options``."""
+        limit = self.spec.search_max_iter if max_iter == "search" else max_iter
+        out = ({} if limit is None else {"max_iter": limit}) | options
+        if self.spec.accepts("compiled"):
+            out["compiled"] = self.compiled
+        return out
+
+    def _period(self, branch) -> float:
+        lo, hi = self.manifold.alpha_range(branch)
+        return hi - lo
+
+    def _guess(self, alpha, branch):
+        """Controls of the nearest α already solved (earlier batches only), on the same branch."""
+        best, dist = None, np.inf
+        for e in self.evaluations:
+            if e.branch != branch or not e.converged or e.v is None:
+                continue
+            d = np.abs(np.asarray(e.alpha) - alpha)
+            if self.manifold.dim == 1:
+                d = np.minimum(d, self._period(branch) - d)
+            d = float(np.linalg.norm(d))
+            if d < dist:
+                best, dist = e, d
+        return None if best is None else best.v
+
+    def reused(self, key: tuple) -> Evaluation | None:
+        """The checkpoint's finished evaluation of ``key`` (counted as reused), or None."""
+        done = self.store.done.get(key)
+        if done is None or done.status == "interrupted":
+            return None
+        self.n_reused += 1
+        return done
+
+    def run(self, batch: list[tuple[np.ndarray, int]]) -> list[Evaluation]:
+        """Evaluate one batch of stage-1 solves; returns its evaluations in order (KeyboardInterrupt
+        propagates)."""
+        out: dict[int, Evaluation] = {}
+        jobs = {}
+        for i, (alpha, branch) in enumerate(batch):
+            alpha = np.atleast_1d(np.asarray(alpha, float))
+            done = self.reused(evaluation_key(alpha, branch))
+            if done is not None:
+                out[i] = done
+                continue
+            try:
+                th0 = self.manifold.theta(alpha, branch)
+            except PoseError:
+                out[i] = Evaluation(tuple(alpha), branch, (), float("inf"), False, "unreachable", False)
+                continue
+            if self.skip_infeasible and not self.manifold.feasible(th0):
+                out[i] = Evaluation(
+                    tuple(alpha), branch, tuple(th0.tolist()), float("inf"), False, "infeasible start", False
+                )
+                continue
+            jobs[i] = (alpha, branch, th0, self._guess(alpha, branch))
+        options = self.solve_options()
+        try:
+            self.execute(
+                {i: (job[2], job[3], options) for i, job in jobs.items()},
+                lambda i, res: self.finish(i, jobs[i][:3], res, out),
+            )
+        finally:  # an interrupted batch keeps what finished
+            done_ = [out[i] for i in range(len(batch)) if i in out]
+            self.evaluations += done_
+        return done_
+
+    def finish(self, i: Hashable, start: tuple, result, out: dict) -> None:
+        """Record the result of job ``i`` (a :func:`solve_task` dict or the exception its solve
+        raised) as an Evaluation of ``start`` = (α, branch, θ(t₀)) in ``out[i]``.
+
+        A free-initial-pose solve's Evaluation holds the pose it ended at.
+
+        Raises:
+            KeyboardInterrupt: The solve was interrupted (never an evaluation).
+        """
+        alpha, branch, th0 = start
+        if isinstance(result, dict) and result.get("status") == "interrupted":
+            raise KeyboardInterrupt  # a solve stopped early is not an evaluation
+        if isinstance(result, BaseException):
+            e = Evaluation(
+                tuple(alpha), branch, tuple(th0), float("inf"), False,
+                f"error: {type(result).__name__}: {result}", self.manifold.feasible(th0),
+            )  # fmt: skip
+            self.failures.append(e)
+        else:
+            fields = dict(result)
+            pose = np.asarray(fields.pop("theta0", th0), float)
+            e = Evaluation(
+                tuple(alpha),
+                branch,
+                tuple(pose.tolist()),
+                start_feasible=self.manifold.feasible(pose),
+                **fields,
+            )
+            self.store.add(e)
+            self.n_computed += 1
+        out[i] = e
+        if self.bar is not None:
+            self.bar.update(1)
+            seen = self.evaluations + list(out.values())
+            self.bar.set_postfix(best=f"{min((x.cost for x in seen), default=np.inf):.5g}")
+        if self.callback is not None:
+            self.callback(e)
+
+    def solve_here(self, args: tuple):
+        """:func:`solve_task` in this process; the exception it raised, if it raised."""
+        try:
+            return solve_task(self.problem, None, self.solver, *args)
+        except Exception as err:  # a failed solve is recorded, the search goes on
+            return err
+
+    def execute(self, jobs: Mapping[Hashable, tuple], finished: Callable[[Hashable, Any], None]) -> None:
+        """Run :func:`solve_task` on ``jobs`` = {key: (theta0, guess_v, options)} on the executor.
+
+        ``finished(key, result)`` is called as each one finishes, with the dict of
+        :func:`solve_task` or the exception its solve raised. A worker that dies is reported,
+        its job solved here, and the rest run here too. KeyboardInterrupt cancels what has not
+        started and propagates.
+        """
+        if self.executor is None:
+            for key, args in jobs.items():
+                finished(key, self.solve_here(args))
+            return
+        futures = {
+            self.executor.submit(solve_task, self.problem, self.worker_key, self.solver, *args): key
+            for key, args in jobs.items()
+        }
+        try:
+            for fut in cf.as_completed(futures):
+                key = futures[fut]
+                try:
+                    res = fut.result()
+                except BrokenExecutor as err:  # a worker died: retry here, then go on without the pool
+                    warnings.warn(
+                        f"a stage-2 worker died ({err!r}); solving its job here and running the rest "
+                        "of the search serially",
+                        stacklevel=4,
+                    )
+                    self.executor = None
+                    self.retried += 1
+                    res = self.solve_here(jobs[key])
+                except Exception as err:
+                    res = err
+                finished(key, res)
+        except BaseException:
+            for fut in futures:
+                fut.cancel()
+            raise

@@ -1,0 +1,54 @@
+"""The model layer: robots, tasks, obstacles, the validated Problem and its symbolic Model.
+
+Nothing here solves anything. Modules, one concept each: :mod:`~redres.model.kinematics` (task
+error and Jacobian Functions, the null-space basis, the projection onto Γ, content hashes),
+:mod:`~redres.model.robots` (PlanarArm, SerialChain), :mod:`~redres.model.urdf` (the URDF reader),
+:mod:`~redres.model.tasks` and :mod:`~redres.model.paths` (what the end effector follows),
+:mod:`~redres.model.obstacles` (constraints that measure themselves), :mod:`~redres.model.problem`
+(the immutable Problem), :mod:`~redres.model.model` (the CasADi Functions, built once per problem),
+:mod:`~redres.model.sampling` (the one sampler between the nodes, the verdict's measures) and
+:mod:`~redres.model.ik` (inverse kinematics, start poses).
+"""
+
+from .ik import IKCandidate, IKResult, inverse_kinematics, start_pose
+from .kinematics import TaskKinematics, task_kinematics
+from .model import FUNCTION_OPTIONS, Cost, Costates, Gradient, Model, Trajectory
+from .obstacles import CircleObstacle, Obstacle, SegmentObstacle, SphereObstacle
+from .paths import PathTask
+from .problem import Problem, inverse_manipulability
+from .robots import PlanarArm, Robot, SerialChain
+from .sampling import SAMPLES_PER_INTERVAL, Samples
+from .settings import Numerics, Penalties
+from .tasks import Circle, PoseTask, Task
+
+__all__ = [
+    "FUNCTION_OPTIONS",
+    "SAMPLES_PER_INTERVAL",
+    "Circle",
+    "CircleObstacle",
+    "Cost",
+    "Costates",
+    "Gradient",
+    "IKCandidate",
+    "IKResult",
+    "Model",
+    "Numerics",
+    "Obstacle",
+    "PathTask",
+    "Penalties",
+    "PlanarArm",
+    "PoseTask",
+    "Problem",
+    "Robot",
+    "Samples",
+    "SegmentObstacle",
+    "SerialChain",
+    "SphereObstacle",
+    "Task",
+    "TaskKinematics",
+    "Trajectory",
+    "inverse_kinematics",
+    "inverse_manipulability",
+    "start_pose",
+    "task_kinematics",
+]

@@ -1,0 +1,594 @@
+r"""The symbolic model, built once per :class:`~redres.Problem` (Sections 2–3 of the paper).
+
+Every solver calls the CasADi Functions made here; none rebuilds the physics. The Functions
+have named inputs and outputs (``theta``, ``u``, ``t``, ``psi``, ...):
+
+The *penalty state* is the paper's θ_{n+1} (eq. 12), its costate ψ_{n+1}; Function inputs and
+outputs call them ``penalty_state`` and ``penalty_costate``. The paper's one-letter names are
+kept as read-only aliases (``model.g``, ``model.G``, ...), shown in the second column.
+
+======================  =======  ====================================================  =======
+Function                alias    meaning                                               eq.
+======================  =======  ====================================================  =======
+``fk``                           end-effector position f(θ)                            2
+``task_error``                   x_d(t) − f(θ) (and the orientation error of a pose)   2
+``jacobian``                     J(θ), shape (m, n)                                    3
+``joint_rate``          ``g``    g(θ,u,t) = J⁺ẋ + (I − J⁺J)u                           11
+``state_constraints``   ``r``    r(θ) <= 0 (joint limits, obstacles)                   6–8
+``penalty_rate``        ``g_e``  g_{n+1}(θ) = Σ φᵢ max(0, rᵢ)²                         12
+``rate_excess``                  A g − b, velocity-limit excess (<= 0 within limits)   9–10
+``rate_bounds``                  the same excess of given joint rates q̇                9–10
+``running_cost``        ``G``    G*(θ,u,t) and its three terms                         15
+``terminal_cost``       ``D``    D and its two terms                                   25, 28
+``hamiltonian``         ``H``    𝓗                                                     16
+``costate_rate``                 −∂𝓗/∂θ and −∂𝓗/∂θ_{n+1} by autodiff                   19–20
+``dH_du``               ``dHdu`` ∂𝓗/∂u                                                 21
+``null_basis``          ``Z``    orthonormal rows spanning null(J), (n−m, n)           23
+``project``                      P(θ)u = (I − J⁺J)u, the control's null-space part     11
+``control``                      u(τ) = Z(θ(τ))ᵀ((1 − s)v_k + s v_{k+1}) in an interval  —
+``step``                         RK4 over one interval of (θ, θ_{n+1}, running cost)   —
+``costate_step``                 RK4 of (θ, ψ) backward over one interval              17, 19
+``adjoint_step``                 discrete costate recursion of ``step`` (its adjoint)  —
+``sampler``                      q, q̇ (and q̈) at a time inside an interval             —
+======================  =======  ====================================================  =======
+
+Nothing in the model depends on the initial pose θ(t₀): every solve passes it in, so one model
+(and one NLP built on it) serves every start pose of stage 2.
+
+**Discrete controls.** The controls are the *null-space coordinates* v_k ∈ ℝⁿ⁻ᵐ at the N + 1
+nodes, held to first order in between: on interval k, with s = (τ − t_k)/h,
+
+    u(τ) = Z(θ(τ))ᵀ ((1 − s) v_k + s v_{k+1}),
+
+Z evaluated at every RK4 stage (:data:`null_basis`). The control is continuous, piecewise linear
+in v and always in the null space of J(θ(τ)), so nothing of it leaks into the task directions
+and no gauge is needed: every v is a distinct motion. Measured on the constrained paper example
+(see ``redres bench``), Q*(N) converges with order ≈ 2.5–4.6 (≈ 1.7 for controls held constant
+at the node, the previous parameterization): at N = 100 it is 3e-5 relative above the N → ∞
+limit (7.9e-4 before), in as many IPOPT iterations (10). Both solvers minimize this one discrete
+Q*(V); :attr:`Solution.u` holds the joint-space node values u_k = Z(θ_k)ᵀv_k.
+
+``max(0, r)²`` is the paper's ``r² H(r)`` with the Heaviside step H (eq. 13); it is C¹, so
+autodiff of it is exact everywhere.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable
+from functools import cached_property
+from typing import TYPE_CHECKING, Any, NamedTuple
+
+import casadi as ca
+import numpy as np
+
+from ..exceptions import InvalidOptionError
+from .kinematics import cholesky, cholesky_solve, null_directions, null_space
+from .sampling import Samples, build_sampler, locate, rk4
+
+if TYPE_CHECKING:
+    from .problem import Problem
+
+__all__ = ["FUNCTION_OPTIONS", "Cost", "Costates", "Gradient", "Model", "Trajectory"]
+
+
+class Trajectory(NamedTuple):
+    """States on the grid from :meth:`Model.rollout`.
+
+    Attributes:
+        theta: Joint angles θ(t_k) [rad], shape (N+1, n).
+        penalty_state: θ_{n+1}(t_k), shape (N+1,).
+        running_cost: The running-cost terms of each interval, shape (N, 3): velocity term,
+            pose term, velocity-limit penalty.
+    """
+
+    theta: np.ndarray
+    penalty_state: np.ndarray
+    running_cost: np.ndarray
+
+
+class Cost(NamedTuple):
+    """Q* of eq. (14) from :meth:`Model.cost`.
+
+    Attributes:
+        value: Q*.
+        terms: ``velocity``, ``pose``, ``velocity_limit``, ``state_penalty``, ``periodic``.
+        trajectory: The motion it was computed on.
+    """
+
+    value: float
+    terms: dict[str, float]
+    trajectory: Trajectory
+
+
+class Gradient(NamedTuple):
+    """Q*(U) and its exact gradient from :meth:`Model.gradient`.
+
+    Attributes:
+        value: Q*.
+        controls: ∂Q*/∂U, shape (N, n).
+        costates: The discrete costates λ_k = ∂Q*/∂θ_k (θ(t₀) in D held fixed), shape (N+1, n).
+        initial_pose: dQ*/dθ(t₀) including D's dependence on θ(t₀), shape (n,).
+        terms: The parts of Q* (as in :class:`Cost`).
+        trajectory: The motion.
+    """
+
+    value: float
+    controls: np.ndarray
+    costates: np.ndarray
+    initial_pose: np.ndarray
+    terms: dict[str, float]
+    trajectory: Trajectory
+
+
+class Costates(NamedTuple):
+    """The continuous costates of the paper's first stage from :meth:`Model.costates`.
+
+    Attributes:
+        psi: ψ(t_k), shape (N+1, n).
+        penalty_costate: ψ_{n+1} (constant, eq. 20).
+        dH_du: ∂𝓗/∂u at the nodes t_0 .. t_{N−1}, shape (N, n).
+        T_c: Σ_k h‖∂𝓗/∂u(t_k)‖² (eq. 31 by the rectangle rule of the control grid).
+    """
+
+    psi: np.ndarray
+    penalty_costate: float
+    dH_du: np.ndarray
+    T_c: float
+
+
+class Model:
+    """The CasADi Functions of one problem (see the module docstring for the list).
+
+    Args:
+        problem: The problem. Prefer ``problem.model``, which builds once and caches. Only the
+            fields that shape the formulation are read (never ``theta0``).
+    """
+
+    def __init__(self, problem: Problem):
+        pb = problem
+        self.n, self.m, self.N = n, m, N = pb.n, pb.m, pb.N
+        self.redundancy = n - m  # the degrees of redundancy: controls per node
+        self.h, self.t = pb.h, pb.t
+        self.t0, self.tf = pb.t0, pb.tf
+        self._substeps = pb.substeps
+        self._joint_limited = pb.joint_limits is not None
+        self._rate_limited = pb.velocity_limits is not None
+        self._obstacle_names = tuple(ob.name for ob in pb.obstacles)
+        self._memo: dict = {}
+        self._memo_lock = threading.RLock()  # re-entrant: a build may memo its parts
+        th = ca.SX.sym("theta", n)
+        te = ca.SX.sym("penalty_state")
+        u = ca.SX.sym("u", n)
+        t = ca.SX.sym("t")
+        psi = ca.SX.sym("psi", n)
+        psie = ca.SX.sym("penalty_costate")
+
+        x = pb.robot.forward_kinematics(th)
+        J = pb.kinematics.jacobian(th)  # the task Jacobian (m, n): ∂f/∂θ, or geometric for a pose task
+        JJt = J @ J.T
+        # J⁺ = Jᵀ(JJᵀ + λ²I)⁻¹, (n, m); λ = 0 is the exact pseudoinverse. With A = JJᵀ + λ²I = LLᵀ
+        # (a written-out m×m Cholesky factor), g = J⁺ẋ + (I − J⁺J)u = u + JᵀA⁻¹(ẋ − Ju) and
+        # Pu = u − JᵀA⁻¹Ju: one m×m solve instead of a symbolic solve against n right-hand sides.
+        L = cholesky(JJt + pb.damping**2 * ca.SX.eye(m))
+        Jp = J.T @ cholesky_solve(L, ca.SX.eye(m))
+        Pu = u - J.T @ cholesky_solve(L, J @ u)  # the null-space part of u
+        g = u + J.T @ cholesky_solve(L, pb.task.velocity(t) - J @ u)
+
+        r = _state_constraints(pb, th)
+        ge = ca.sum1(ca.DM(pb.phi) * ca.fmax(r, 0) ** 2) if r.numel() else ca.SX(0)
+        if pb.velocity_limits is not None:
+            excess = _rate_excess(pb.velocity_limits, g)
+            Lt = 0.5 * ca.sum1(ca.DM(pb.K_t) * ca.fmax(excess, 0) ** 2)
+        else:
+            excess = ca.SX(0, 1)
+            Lt = ca.SX(0)
+        Lv = 0.5 * ca.dot(g, ca.DM(pb.W) @ g)
+        Lp = pb.k_h * pb.pose_cost(th)
+        terms = ca.vertcat(Lv, Lp, Lt)
+        G = Lv + Lp + Lt
+        H = G + ca.dot(psi, g) + psie * ge
+
+        fn = _function  # a ca.Function with common subexpressions eliminated (CSE)
+        self.fk = fn("fk", [th], [x], ["theta"], ["x"])
+        self.task_error = pb.kinematics.error
+        self.jacobian = fn("jacobian", [th], [J], ["theta"], ["J"])
+        self.pinv = fn("pinv", [th], [Jp], ["theta"], ["J_pinv"])
+        self.manipulability = fn("manipulability", [th], [ca.det(JJt)], ["theta"], ["det_JJt"])
+        self.joint_rate = fn("joint_rate", [th, u, t], [g], ["theta", "u", "t"], ["g"])
+        self.project = fn("project", [th, u], [Pu], ["theta", "u"], ["u_null"])
+        self.state_constraints = fn("state_constraints", [th], [r], ["theta"], ["r"])
+        self.penalty_rate = fn("penalty_rate", [th], [ge], ["theta"], ["penalty_rate"])
+        self.rate_excess = fn("rate_excess", [th, u, t], [excess], ["theta", "u", "t"], ["excess"])
+        qd = ca.SX.sym("qd", n)
+        self.rate_bounds = fn(
+            "rate_bounds",
+            [qd],
+            [_rate_excess(pb.velocity_limits, qd) if pb.velocity_limits is not None else ca.SX(0, 1)],
+            ["qd"],
+            ["excess"],
+        )
+        self.running_cost = fn("running_cost", [th, u, t], [G, terms], ["theta", "u", "t"], ["G", "terms"])
+        self.hamiltonian = fn(
+            "hamiltonian",
+            [th, u, psi, psie, t],
+            [H],
+            ["theta", "u", "psi", "penalty_costate", "t"],
+            ["H"],
+        )
+        self.null_directions = pb.null_directions if pb.null_directions is not None else null_directions(pb)
+        null = null_space(J, self.null_directions)
+        self.null_basis = fn("null_basis", [th], [null.basis], ["theta"], ["Z"])
+        v0, v1, s_ = ca.SX.sym("v", self.redundancy), ca.SX.sym("v_next", self.redundancy), ca.SX.sym("s")
+        self.control = fn(
+            "control",
+            [th, v0, v1, s_],
+            [null.motion((1 - s_) * v0 + s_ * v1)],  # Zᵀv without forming Z
+            ["theta", "v", "v_next", "s"],
+            ["u"],
+        )
+        self.terminal_cost, self._terminal_gradient = _terminal_cost(pb)
+        self.step = self._step(th, te, t, g, ge, terms, u)
+        self._rollout = self.step.mapaccum("rollout", N, 2)
+        self._basis_nodes = self.null_basis.map(N + 1)
+        # costate_rate, dH_du, costate_step, adjoint_step and sample_constraints (the largest
+        # graphs) are built on first use: a direct solve needs none of them.
+
+    @cached_property
+    def costate_rate(self) -> ca.Function:
+        """−∂𝓗/∂θ and −∂𝓗/∂θ_{n+1} by autodiff (eqs. 19–20); built on first use."""
+        th, te, u, psi, psie, t = self._symbols()
+        H = self.hamiltonian(th, u, psi, psie, t)
+        return _function(
+            "costate_rate",
+            [th, te, u, psi, psie, t],
+            [-ca.gradient(H, th), -ca.gradient(H, te)],
+            ["theta", "penalty_state", "u", "psi", "penalty_costate", "t"],
+            ["psi_dot", "penalty_costate_dot"],
+        )
+
+    @cached_property
+    def dH_du(self) -> ca.Function:
+        """∂𝓗/∂u (eq. 21); built on first use."""
+        th, _, u, psi, psie, t = self._symbols()
+        H = self.hamiltonian(th, u, psi, psie, t)
+        return _function(
+            "dH_du",
+            [th, u, psi, psie, t],
+            [ca.gradient(H, u)],
+            ["theta", "u", "psi", "penalty_costate", "t"],
+            ["dH_du"],
+        )
+
+    @cached_property
+    def costate_step(self) -> ca.Function:
+        """RK4 of (θ, ψ) backward over one interval (eqs. 17, 19); built on first use."""
+        th, _, u, psi, psie, t = self._symbols()
+        return self._costate_step(th, u, psi, psie, t, self.joint_rate(th, u, t))
+
+    @cached_property
+    def adjoint_step(self) -> ca.Function:
+        """The discrete costate recursion of ``step`` (see :meth:`_adjoint_step`); built on first use."""
+        return self._adjoint_step()
+
+    _backward = cached_property(lambda self: self.adjoint_step.mapaccum("adjoint", self.N, 2))
+    _costate_sweep = cached_property(lambda self: self.costate_step.mapaccum("costate_sweep", self.N))
+    _dHdu_nodes = cached_property(lambda self: self.dH_du.map(self.N + 1))
+
+    def _symbols(self) -> tuple[ca.SX, ...]:
+        """Fresh symbols θ, θ_{n+1}, u, ψ, ψ_{n+1}, t for the Functions built on first use."""
+        n = self.n
+        return (
+            ca.SX.sym("theta", n),
+            ca.SX.sym("penalty_state"),
+            ca.SX.sym("u", n),
+            ca.SX.sym("psi", n),
+            ca.SX.sym("penalty_costate"),
+            ca.SX.sym("t"),
+        )
+
+    # the paper's symbols, as read-only aliases
+    g = property(lambda self: self.joint_rate, doc="Alias of :attr:`joint_rate` (eq. 11).")
+    G = property(lambda self: self.running_cost, doc="Alias of :attr:`running_cost` (eq. 15).")
+    r = property(lambda self: self.state_constraints, doc="Alias of :attr:`state_constraints`.")
+    g_e = property(lambda self: self.penalty_rate, doc="Alias of :attr:`penalty_rate` (eq. 12).")
+    D = property(lambda self: self.terminal_cost, doc="Alias of :attr:`terminal_cost` (eqs. 25, 28).")
+    H = property(lambda self: self.hamiltonian, doc="Alias of :attr:`hamiltonian` (eq. 16).")
+    Z = property(lambda self: self.null_basis, doc="Alias of :attr:`null_basis` (eq. 23).")
+    dHdu = property(lambda self: self.dH_du, doc="Alias of :attr:`dH_du` (eq. 21).")
+
+    def memo(self, key, build: Callable[[], Any]) -> Any:
+        """What ``build()`` returns, built once per ``key`` and kept with this model.
+
+        The solvers keep what they build on the model here (e.g. one NLP per option set), so
+        that every problem sharing the model shares it too.
+        """
+        with self._memo_lock:
+            if key not in self._memo:
+                self._memo[key] = build()
+            return self._memo[key]
+
+    def __getstate__(self) -> dict:
+        """Pickle without what solvers built on the model (NLP solvers are rebuilt where needed)."""
+        state = dict(self.__dict__)
+        state["_memo"] = {}
+        del state["_memo_lock"]
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._memo_lock = threading.RLock()  # re-entrant: a build may memo its parts
+
+    # -- building blocks -------------------------------------------------------------
+    def _held(self, v0, v1, t_start: ca.SX, h: float):
+        """The first-order hold: τ ↦ u(θ, τ) on [t_start, t_start + h] from the node values v0, v1."""
+        return lambda th_, t_: self.control(th_, v0, v1, (t_ - t_start) / h)
+
+    def _step(self, th, te, t, g, ge, terms, u) -> ca.Function:
+        n, r = self.n, self.redundancy
+        v0, v1 = ca.SX.sym("v", r), ca.SX.sym("v_next", r)
+        z = ca.vertcat(th, te, ca.SX.sym("c", 3))
+        rhs = ca.Function("rhs", [z, u, t], [ca.vertcat(g, ge, terms)])
+        hold = self._held(v0, v1, t, self.h)
+        z1 = rk4(
+            lambda z_, t_: rhs(z_, hold(z_[:n], t_), t_),
+            ca.vertcat(th, te, ca.SX.zeros(3)),
+            t,
+            self.h,
+            self._substeps,
+        )
+        return _function(
+            "step",
+            [th, te, v0, v1, t],
+            [z1[:n], z1[n], z1[n + 1 :]],
+            ["theta", "penalty_state", "v", "v_next", "t"],
+            ["theta_next", "penalty_state_next", "cost"],
+        )
+
+    def _costate_step(self, th, u, psi, psie, t, g) -> ca.Function:
+        """Integrate (θ, ψ) backward from t_{k+1} to t_k along eqs. (17) and (19)."""
+        n, r = self.n, self.redundancy
+        te = ca.SX.sym("penalty_state")
+        v0, v1 = ca.SX.sym("v", r), ca.SX.sym("v_next", r)
+        psi_dot = self.costate_rate(th, te, u, psi, psie, t)[0]
+        z = ca.vertcat(th, psi)
+        rhs = ca.Function("rhs_b", [z, u, psie, t], [ca.vertcat(g, psi_dot)])
+        hold = self._held(v0, v1, t - self.h, self.h)  # t is the interval's end here
+        z0 = rk4(lambda z_, t_: rhs(z_, hold(z_[:n], t_), psie, t_), z, t, -self.h, self._substeps)
+        return _function(
+            "costate_step",
+            [psi, th, psie, v0, v1, t],
+            [z0[n:]],
+            ["psi_end", "theta_end", "penalty_costate", "v", "v_next", "t_end"],
+            ["psi_start"],
+        )
+
+    def _adjoint_step(self) -> ca.Function:
+        r"""One step of the discrete costate recursion of ``step``.
+
+        With the discrete Hamiltonian :math:`S_k = L_k + \lambda_{k+1}^T F_\theta + \lambda_{e}F_e`,
+        :math:`\lambda_k = \partial S_k/\partial\theta_k`; interval k's part of ∂Q/∂v is
+        :math:`\partial S_k / \partial v_k` at node k and :math:`\partial S_k / \partial v_{k+1}` at
+        node k + 1.
+        """
+        th = ca.SX.sym("theta", self.n)
+        v0, v1 = ca.SX.sym("v", self.redundancy), ca.SX.sym("v_next", self.redundancy)
+        te, t = ca.SX.sym("penalty_state"), ca.SX.sym("t")
+        lam, lame = ca.SX.sym("lam", self.n), ca.SX.sym("lam_penalty")
+        th1, te1, cost = self.step(th, te, v0, v1, t)
+        S = ca.sum1(cost) + ca.dot(lam, th1) + lame * te1
+        return _function(
+            "adjoint_step",
+            [lam, lame, th, te, v0, v1, t],
+            [ca.gradient(S, th), ca.gradient(S, te), ca.gradient(S, v0), ca.gradient(S, v1)],
+            ["lam_next", "lam_penalty_next", "theta", "penalty_state", "v", "v_next", "t"],
+            ["lam", "lam_penalty", "dQdv", "dQdv_next"],
+        )
+
+    # -- numeric helpers used by every solver ---------------------------------------------
+    def _controls(self, V) -> np.ndarray:
+        """V as a float array of shape (N+1, n − m), or InvalidOptionError."""
+        V = np.asarray(V, float)
+        shape = (self.N + 1, self.redundancy)
+        if V.size != shape[0] * shape[1] or V.shape not in (shape, (V.size,)):
+            raise InvalidOptionError(
+                f"controls V must have shape (N+1, n - m) = {shape} (null-space coordinates at the "
+                f"nodes), got {V.shape}"
+            )
+        return V.reshape(shape)
+
+    def rollout(self, theta0, V) -> Trajectory:
+        """Integrate the state equations (17)–(18) over the whole grid.
+
+        Args:
+            theta0: θ(t₀) [rad], shape (n,).
+            V: The node controls in null-space coordinates, shape (N+1, n − m).
+        """
+        theta0, V = np.asarray(theta0, float), self._controls(V)
+        th, te, c = self._rollout(theta0, 0.0, V[:-1].T, V[1:].T, self.t[:-1][None, :])
+        return Trajectory(
+            theta=np.vstack([theta0, np.array(th).T]),
+            penalty_state=np.concatenate([[0.0], np.array(te).ravel()]),
+            running_cost=np.array(c).T,
+        )
+
+    def cost(self, theta0, V) -> Cost:
+        """Q* of eq. (14) for the controls V (N+1, n − m) from θ(t₀)."""
+        traj = self.rollout(theta0, V)
+        theta, theta_e = traj.theta, traj.penalty_state
+        _, dterms = self.terminal_cost(theta[-1], theta_e[-1], theta[0], 0.0)
+        s = traj.running_cost.sum(axis=0)
+        dterms = np.array(dterms).ravel()
+        terms = {
+            "velocity": float(s[0]),
+            "pose": float(s[1]),
+            "velocity_limit": float(s[2]),
+            "state_penalty": float(dterms[1]),
+            "periodic": float(dterms[0]),
+        }
+        return Cost(float(sum(terms.values())), terms, traj)
+
+    def gradient(self, theta0, V) -> Gradient:
+        """Q*(V) and its exact gradient by the discrete costate recursion.
+
+        Args:
+            theta0: θ(t₀) [rad], shape (n,).
+            V: The node controls, shape (N+1, n − m).
+        """
+        V = self._controls(V)
+        Q, terms, traj = self.cost(theta0, V)
+        theta, theta_e = traj.theta, traj.penalty_state
+        lamN, lameN, dD0 = self._terminal_gradient(theta[-1], theta_e[-1], theta[0])
+        lam, _lame, gv0, gv1 = self._backward(
+            lamN,
+            lameN,
+            theta[-2::-1].T,
+            theta_e[-2::-1][None, :],
+            V[-2::-1].T,
+            V[:0:-1].T,
+            self.t[-2::-1][None, :],
+        )
+        lam = np.vstack([np.array(lam).T[::-1], np.array(lamN).ravel()])  # λ_0 .. λ_N
+        dQdV = np.zeros_like(V)
+        dQdV[:-1] += np.array(gv0).T[::-1]
+        dQdV[1:] += np.array(gv1).T[::-1]
+        return Gradient(Q, dQdV, lam, lam[0] + np.array(dD0).ravel(), terms, traj)
+
+    def joint_controls(self, theta, V) -> np.ndarray:
+        """The joint-space controls at the nodes, u_k = Z(θ_k)ᵀ v_k [rad/s], shape (N+1, n).
+
+        Args:
+            theta: Node states, shape (N+1, n).
+            V: Node controls, shape (N+1, n − m).
+        """
+        return np.einsum("rkn,kr->kn", self._bases(theta), self._controls(V))
+
+    def jacobians(self, theta) -> np.ndarray:
+        """The task Jacobians J(θ_k) at poses ``theta`` (K, n), shape (K, m, n) (one mapped call)."""
+        theta = np.atleast_2d(np.asarray(theta, float))
+        K = theta.shape[0]
+        J = self.memo(("jacobian_map", K), lambda: self.jacobian.map(K))  # built once per K
+        return np.moveaxis(np.array(J(theta.T)).reshape(self.m, K, self.n), 1, 0)
+
+    def _bases(self, theta) -> np.ndarray:
+        """Z(θ_k) at the N+1 nodes, shape (n − m, N+1, n)."""
+        Z = np.array(self._basis_nodes(np.asarray(theta, float).T))  # (r, n·(N+1))
+        return Z.reshape(self.redundancy, self.N + 1, self.n)
+
+    def costates(self, theta, penalty_state, V) -> Costates:
+        r"""The continuous costates and ∂𝓗/∂v of the paper's first stage (steps 2–3 of Section 4.1).
+
+        ψ(t_f), ψ_{n+1}(t_f) come from the boundary conditions (∂D/∂θ_f, eqs. 26 and 29, or
+        Table 1's natural ψ(t_f) = 0); eq. (19) is integrated backward over each interval with
+        RK4 along the stored states; ψ_{n+1} is constant (eq. 20). ∂𝓗/∂v_k = Z(θ_k) ∂𝓗/∂u at the
+        nodes; T_c = Σ_k h w_k ‖∂𝓗/∂v_k‖² (eq. 31 by the trapezoid rule, w = ½ at the ends).
+
+        Args:
+            theta: States θ(t_k), shape (N+1, n), from :meth:`rollout`.
+            penalty_state: θ_{n+1}(t_k), shape (N+1,).
+            V: Node controls, shape (N+1, n − m).
+        """
+        V = self._controls(V)
+        psiN, psie, _ = self._terminal_gradient(theta[-1], penalty_state[-1], theta[0])
+        psie = float(psie)
+        psi = self._costate_sweep(psiN, theta[:0:-1].T, psie, V[-2::-1].T, V[:0:-1].T, self.t[:0:-1][None, :])
+        psi = np.vstack([np.array(psi).T[::-1], np.array(psiN).T])
+        U = self.joint_controls(theta, V)
+        dHdu = np.array(self._dHdu_nodes(theta.T, U.T, psi.T, psie, self.t[None, :])).T
+        dHdv = np.einsum("rkn,kn->kr", self._bases(theta), dHdu)
+        return Costates(psi, psie, dHdv, float(self.h * np.sum(self.node_weights[:, None] * dHdv**2)))
+
+    def sampler(self, substeps: int | None = None, accelerations: bool = False) -> ca.Function:
+        """The Function sampling one interval (:func:`redres.model.sampling.build_sampler`), built once
+        per (``substeps``, ``accelerations``); ``substeps`` defaults to the problem's."""
+        steps = self._substeps if substeps is None else substeps
+        key = ("sampler", steps, bool(accelerations))
+        return self.memo(key, lambda: build_sampler(self, steps, bool(accelerations)))
+
+    def sample(self, theta, V, times, substeps: int | None = None, accelerations: bool = False) -> Samples:
+        """The motion (node states ``theta``, node controls ``V``) at any times in [t₀, t_f].
+
+        Each sample is integrated from the start node of its interval with the interval's held
+        control (:mod:`redres.model.sampling`), never interpolated between nodes.
+
+        Args:
+            theta: Node states θ(t_k) [rad], shape (N+1, n).
+            V: Node controls in null-space coordinates, shape (N+1, n − m).
+            times: Sample times [s], shape (K,), in [t₀, t_f].
+            substeps: RK4 steps from the node to each sample; default the problem's (the
+                samples at node times are then the nodes).
+            accelerations: Also q̈ (by forward-mode differentiation along the motion).
+
+        Returns:
+            The :class:`~redres.model.sampling.Samples`.
+        """
+        theta, V = np.asarray(theta, float), self._controls(V)
+        times = np.asarray(times, float).reshape(-1)
+        k, tau = locate(self.t, times)
+        f = self.sampler(substeps, accelerations).map(times.size)
+        out = f(theta[k].T, V[k].T, V[k + 1].T, self.t[k][None, :], tau[None, :])
+        out = [np.array(o, float).T.reshape(times.size, self.n) for o in out]
+        return Samples(times, k, out[0], out[1], out[2] if accelerations else None)
+
+    @property
+    def node_weights(self) -> np.ndarray:
+        """Trapezoid weights of the N+1 nodes (½ at both ends, 1 inside), shape (N+1,)."""
+        w = np.ones(self.N + 1)
+        w[[0, -1]] = 0.5
+        return w
+
+
+#: Options of every SX Function of the model: common subexpression elimination (the kinematics
+#: appear in J, in the pose cost and in the null basis at every RK4 stage; CSE evaluates them once).
+FUNCTION_OPTIONS: dict = {"cse": True}
+
+
+def _function(name: str, inputs, outputs, names_in, names_out) -> ca.Function:
+    return ca.Function(name, inputs, outputs, names_in, names_out, FUNCTION_OPTIONS)
+
+
+def _rate_excess(limits, g: ca.SX) -> ca.SX:
+    """A g − b of the joint rates g (2n,): upper limits, then lower; a joint without a rate limit
+    contributes the constant −1 (never violated)."""
+    lo, hi = limits
+    n = g.numel()
+    return ca.vertcat(
+        *[g[i] - hi[i] if np.isfinite(hi[i]) else ca.SX(-1.0) for i in range(n)],
+        *[lo[i] - g[i] if np.isfinite(lo[i]) else ca.SX(-1.0) for i in range(n)],
+    )
+
+
+def _state_constraints(pb: Problem, th: ca.SX) -> ca.SX:
+    parts = []
+    if pb.joint_limits is not None:
+        lo, hi = pb.joint_limits
+        # A side without a limit (±inf) is the constant -1, always satisfied: no inf in r, and
+        # the rows keep the order of Problem.state_constraint_names (upper 1..n, lower 1..n).
+        parts += [th[i] - hi[i] if np.isfinite(hi[i]) else ca.SX(-1.0) for i in range(pb.n)]
+        parts += [lo[i] - th[i] if np.isfinite(lo[i]) else ca.SX(-1.0) for i in range(pb.n)]
+    parts += [ob.residual(pb.robot, th) for ob in pb.obstacles]
+    return ca.vertcat(*parts) if parts else ca.SX(0, 1)
+
+
+def _terminal_cost(pb: Problem) -> tuple[ca.Function, ca.Function]:
+    thf, th0 = ca.SX.sym("theta_f", pb.n), ca.SX.sym("theta_0", pb.n)
+    tef, te0 = ca.SX.sym("penalty_state_f"), ca.SX.sym("penalty_state_0")
+    d = thf - th0
+    Dp = 0.5 * ca.dot(d, ca.DM(pb.K_f) * d) if pb.boundary == "periodic" else ca.SX(0)
+    De = 0.5 * pb.k_f * (tef - te0) ** 2
+    D = ca.Function(
+        "terminal_cost",
+        [thf, tef, th0, te0],
+        [Dp + De, ca.vertcat(Dp, De)],
+        ["theta_f", "penalty_state_f", "theta_0", "penalty_state_0"],
+        ["D", "terms"],
+    )
+    De0 = 0.5 * pb.k_f * tef**2 + (Dp if pb.boundary == "periodic" else 0)
+    dD = ca.Function(
+        "terminal_gradient",
+        [thf, tef, th0],
+        [ca.gradient(De0, thf), ca.gradient(De0, tef), ca.gradient(De0, th0)],
+        ["theta_f", "penalty_state_f", "theta_0"],
+        ["dD_dtheta_f", "dD_dpenalty_state_f", "dD_dtheta_0"],
+    )
+    return D, dD

@@ -1,0 +1,615 @@
+"""The Problem: an immutable, validated record of the paper's formulation (Section 2–3)."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import warnings
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Any, Literal
+
+import casadi as ca
+import numpy as np
+
+from .. import _checks
+from .._format import duration
+from ..exceptions import InvalidProblemError, JointLimitWarning, PoseError
+from .kinematics import TaskKinematics, function_hash, project_to_manifold, task_kinematics
+from .model import Model
+from .obstacles import Obstacle
+from .robots import Robot
+from .settings import Numerics, Penalties, group_fields, merge_group
+from .tasks import PoseTask, Task
+
+__all__ = [
+    "BOUNDARY_CONDITIONS",
+    "MAX_POSE_SHIFT",
+    "MEMORY_LIMIT",
+    "TIME_LIMIT",
+    "Problem",
+    "inverse_manipulability",
+]
+
+BOUNDARY_CONDITIONS = ("periodic", "natural")
+
+#: Largest estimated peak memory [bytes] of a direct solve that a Problem accepts (its N is
+#: refused above it, see :meth:`Problem.resource_estimate`). Raise it on a larger machine.
+MEMORY_LIMIT = 8e9
+#: Largest estimated time [s] of 10 IPOPT iterations of a direct solve that a Problem accepts.
+TIME_LIMIT = 3600.0
+#: Largest move [rad] (2-norm) of the projection of a given θ(t₀) onto Γ(x(t₀)): a pose that
+#: had to move farther is not the pose that was given, and is refused.
+MAX_POSE_SHIFT = 0.5
+
+# The resource model of Problem.resource_estimate. Memory: fitted to the paper's example (n = 3)
+# on a 2-core machine, direct solve of N = 100 ... 20 000 intervals: peak ~70 MB + 19-30 KB per
+# interval. Time (redres 0.3, interpreted derivatives, unloaded 2-core machine): IPOPT time per
+# interval and iteration over n × instructions(J) was 1.4e-6 s (paper, N = 100), 1.2e-6 s
+# (panda_problem), 1.3e-6 s (panda_pose_problem) and 2.6e-6 s (planar_problem(20)); the model
+# takes the largest. The compiled kernels (redres.kernel_cache) are 5-10x faster than this.
+_BASE_BYTES = 70e6
+_BYTES_PER_INTERVAL = 28e3  # n = 3, scaled by (n/3)^1.5 (3- to 10-link arms and the Panda)
+_SECONDS_PER_INTERVAL = 3.0e-4  # n = 3, scaled by n * instructions(J) / (3 * 38)
+
+
+def inverse_manipulability(robot: Robot, theta: ca.SX) -> ca.SX:
+    r"""The paper's pose cost (eq. 37): :math:`p(\theta) = 1/\sqrt{\det(J J^T)}`.
+
+    Guarded: det(JJᵀ) is floored at 1e-12, so p stays finite (<= 1e6) at a singularity.
+    """
+    J = robot.jacobian(theta)
+    return 1.0 / ca.sqrt(ca.fmax(ca.det(J @ J.T), 1e-12))
+
+
+@dataclass(frozen=True, eq=False)
+class Problem:
+    r"""Everything the global redundancy-resolution problem needs (eqs. 11–15, 25, 28).
+
+    The cost is :math:`Q^* = D + \int_{t_0}^{t_f} G^*\,dt` with
+
+    .. math:: G^* = \tfrac12 g^T W g + k_h p(\theta) + \tfrac12 \textstyle\sum_i K_{t,i}
+              \max(0, (A g - b)_i)^2,\qquad
+              \dot\theta_{n+1} = \textstyle\sum_i \phi_i \max(0, r_i(\theta))^2,
+
+    and :math:`D = \tfrac12 \Delta\theta^T K_f \Delta\theta + \tfrac12 k_f \Delta\theta_{n+1}^2`
+    (periodic) or :math:`D = \tfrac12 k_f \Delta\theta_{n+1}^2` (natural), where
+    :math:`\Delta` is the change from :math:`t_0` to :math:`t_f`.
+
+    Args:
+        robot: The manipulator (:class:`~redres.PlanarArm`, ...).
+        task: The end-effector path; its dimension m must equal the robot's and be < n.
+        theta0: The *default* initial pose θ(t₀) [rad], shape (n,), or None. Every solve takes
+            ``theta0=`` and uses this one when it is not given; nothing built from the problem
+            (its model, NLPs) depends on it. Within ``pose_tolerance`` of the task's start it is
+            projected onto Γ(x(t₀)) by minimum-norm Newton steps; the Problem keeps the
+            projected value (``theta0_given`` keeps the value given).
+        t0: Start time [s].
+        tf: Final time [s], > t0.
+        N: Number of control intervals, >= 1, and small enough that a direct solve is estimated
+            to need at most :data:`MEMORY_LIMIT` bytes and its first 10 IPOPT iterations at most
+            :data:`TIME_LIMIT` seconds (see :meth:`resource_estimate`); a larger N is refused
+            before any work with the estimate in the message.
+        velocity_weight: W, symmetric positive definite, shape (n, n) (or (n,) for a diagonal).
+        pose_weight: k_h >= 0.
+        pose_cost: p(θ): a callable ``(robot, theta_sx) -> SX`` or a CasADi Function of θ;
+            None means inverse manipulability (eq. 37).
+        joint_limits: ``(lower, upper)`` [rad], shape (n,) each; None takes the robot's.
+        velocity_limits: ``(lower, upper)`` [rad/s]; None takes the robot's.
+        obstacles: Obstacles, each against a named robot point: a sequence of
+            :class:`~redres.Obstacle`, one Obstacle, or None (none).
+        state_penalty_weights: φᵢ >= 0 of eq. 12, scalar or one per state constraint
+            (upper joint limits, lower joint limits, then obstacles).
+        velocity_penalty_weights: diag(K_t) >= 0 of eq. 15, scalar or shape (2n,)
+            (upper rate limits, then lower).
+        periodic_weights: diag(K_f) >= 0 of eq. 25, scalar or shape (n,).
+        state_terminal_weight: k_f >= 0 of eq. 28.
+        boundary: ``"periodic"`` (Table 1, the default) or ``"natural"``.
+        substeps: RK4 steps per control interval of the integrator (default 1: measured, the
+            cost of the paper's example changes by < 1e-6 relative from 1 to 2 substeps).
+        pose_tolerance: Largest accepted |f(θ0) − x(t0)| before projection [length units].
+            Whatever the tolerance, a pose that the projection moves by more than
+            :data:`MAX_POSE_SHIFT` rad (2-norm) is refused (:class:`~redres.PoseError`): it is
+            not the pose that was given. A projected pose outside the joint limits is kept with
+            a :class:`~redres.JointLimitWarning`.
+        damping: λ >= 0 of the damped least-squares pseudoinverse J⁺ = Jᵀ(JJᵀ + λ²I)⁻¹ (0: the
+            exact pseudoinverse of eq. 11). With λ > 0 the motion stays finite through
+            singularities at the price of tracking errors near them.
+        singularity_threshold: A Solution warns (:class:`~redres.SingularityWarning`) when
+            det(JJᵀ) falls below this at a node, naming the first such time.
+        null_directions: For n − m >= 2, the n − m joints (0-based, in order) whose directions,
+            projected on null(J) and orthonormalized, are the null-space coordinates of the
+            controls (:func:`redres.kinematics.null_space`); default (None) the choice best
+            conditioned over the task's self-motion manifolds
+            (:func:`redres.kinematics.null_directions`). A Solution warns when the chosen
+            directions degenerate along its motion.
+        penalties: The penalty weights as one :class:`~redres.model.settings.Penalties` (or a
+            dict of its fields) instead of the four flat keywords; read back as
+            ``problem.penalties``.
+        numerics: substeps, pose_tolerance, damping, singularity_threshold and
+            null_directions as one :class:`~redres.model.settings.Numerics` (or a dict);
+            read back as ``problem.numerics``.
+    """
+
+    robot: Robot
+    task: Task
+    theta0: Sequence[float] | None = None
+    t0: float = 0.0
+    tf: float = 1.0
+    N: int = 100
+    velocity_weight: Any = None
+    pose_weight: float = 1.0
+    pose_cost: Callable | ca.Function | None = None
+    joint_limits: Any = None
+    velocity_limits: Any = None
+    obstacles: tuple[Obstacle, ...] | Obstacle | None = ()
+    state_penalty_weights: Any = 100.0
+    velocity_penalty_weights: Any = 100.0
+    periodic_weights: Any = 1000.0
+    state_terminal_weight: float = 1000.0
+    boundary: Literal["periodic", "natural"] = "periodic"
+    substeps: int = 1
+    pose_tolerance: float = 1e-2
+    damping: float = 0.0
+    singularity_threshold: float = 1e-6
+    null_directions: Sequence[int] | None = None
+    penalties: Penalties | dict | None = field(default=None, repr=False)
+    numerics: Numerics | dict | None = field(default=None, repr=False)
+    theta0_given: np.ndarray | None = field(init=False, repr=False)
+    kinematics: TaskKinematics = field(init=False, repr=False)
+
+    def __post_init__(self):
+        set_ = object.__setattr__
+        defaults = {f.name: f.default for f in dataclasses.fields(self)}
+        for name, cls in (("penalties", Penalties), ("numerics", Numerics)):
+            flat = {k: getattr(self, k) for k in group_fields(cls).values()}
+            for k, value in merge_group(name, getattr(self, name), cls, flat, defaults).items():
+                set_(self, k, value)
+        if not isinstance(self.robot, Robot):
+            raise InvalidProblemError(f"robot must be a redres Robot, got {type(self.robot).__name__}")
+        if not isinstance(self.task, Task):
+            raise InvalidProblemError(f"task must be a redres Task, got {type(self.task).__name__}")
+        n, m = self.robot.n, self.task.dim
+        if isinstance(self.task, PoseTask):
+            if self.robot.dim != 3 or self.robot.rotation(ca.SX.sym("q", n)) is None:
+                raise InvalidProblemError(
+                    "a PoseTask needs a spatial robot with an orientation (SerialChain)"
+                )
+        elif m != self.robot.dim:
+            raise InvalidProblemError(
+                f"task dimension {m} does not match the robot's end effector dimension {self.robot.dim}"
+            )
+        if m >= n:
+            raise InvalidProblemError(f"the robot must be redundant: n = {n} joints for an m = {m} task")
+        set_(self, "t0", _checks.scalar("t0", self.t0))
+        set_(self, "tf", _checks.scalar("tf", self.tf))
+        if self.tf <= self.t0:
+            raise InvalidProblemError(f"tf must be > t0, got t0 = {self.t0}, tf = {self.tf}")
+        if isinstance(self.N, bool) or not isinstance(self.N, (int, np.integer)) or self.N < 1:
+            raise InvalidProblemError(f"N must be an integer >= 1, got {self.N!r}")
+        set_(self, "N", int(self.N))
+        if (
+            isinstance(self.substeps, bool)
+            or not isinstance(self.substeps, (int, np.integer))
+            or self.substeps < 1
+        ):
+            raise InvalidProblemError(f"substeps must be an integer >= 1, got {self.substeps!r}")
+        set_(self, "substeps", int(self.substeps))
+        set_(self, "velocity_weight", _weight_matrix(self.velocity_weight, n))
+        set_(self, "pose_weight", _checks.scalar("pose_weight (k_h)", self.pose_weight, minimum=0))
+        set_(self, "pose_cost", self._pose_cost_function())
+        jl = self.robot.joint_limits if self.joint_limits is None else self.joint_limits
+        vl = self.robot.velocity_limits if self.velocity_limits is None else self.velocity_limits
+        set_(self, "joint_limits", _checks.bounds("joint_limits", jl, n))
+        set_(self, "velocity_limits", _checks.bounds("velocity_limits", vl, n))
+        obstacles = _obstacles(self.obstacles)
+        for ob in obstacles:
+            if not isinstance(ob, Obstacle):
+                raise InvalidProblemError(f"obstacles must be redres Obstacles, got {type(ob).__name__}")
+            ob.check(self.robot)
+        set_(self, "obstacles", obstacles)
+        set_(
+            self,
+            "state_penalty_weights",
+            _checks.weights(
+                "state_penalty_weights (phi)", self.state_penalty_weights, len(self.state_constraint_names)
+            ),
+        )
+        set_(
+            self,
+            "velocity_penalty_weights",
+            _checks.weights(
+                "velocity_penalty_weights (K_t)",
+                self.velocity_penalty_weights,
+                2 * n if self.velocity_limits is not None else 0,
+            ),
+        )
+        set_(self, "periodic_weights", _checks.weights("periodic_weights (K_f)", self.periodic_weights, n))
+        set_(
+            self,
+            "state_terminal_weight",
+            _checks.scalar("state_terminal_weight (k_f)", self.state_terminal_weight, minimum=0),
+        )
+        if self.boundary not in BOUNDARY_CONDITIONS:
+            raise InvalidProblemError(
+                f"unknown boundary {self.boundary!r}; choose one of: {', '.join(BOUNDARY_CONDITIONS)}"
+            )
+        set_(self, "pose_tolerance", _checks.scalar("pose_tolerance", self.pose_tolerance, minimum=0))
+        set_(self, "damping", _checks.scalar("damping", self.damping, minimum=0))
+        set_(
+            self,
+            "singularity_threshold",
+            _checks.scalar("singularity_threshold", self.singularity_threshold, minimum=0),
+        )
+        set_(self, "kinematics", task_kinematics(self.robot, self.task))
+        if self.null_directions is not None:
+            set_(self, "null_directions", self._checked_directions(self.null_directions))
+        self._check_resources()
+        self._check_task()
+        self._check_workspace()
+        if self.boundary == "periodic":
+            gap = np.linalg.norm(self.task.position(self.tf) - self.task.position(self.t0))
+            if isinstance(self.task, PoseTask):
+                gap += np.linalg.norm(self.task.rotation(self.tf) - self.task.rotation(self.t0))
+            if gap > 1e-9 * max(1.0, np.abs(self.task.position(self.t0)).max()):
+                raise InvalidProblemError(
+                    f"periodic boundary conditions need a closed task: |x(tf) - x(t0)| = {gap:.3g}; "
+                    "make tf - t0 a period of the task or use boundary='natural'"
+                )
+        if self.theta0 is None:
+            set_(self, "theta0_given", None)
+        else:
+            given = _checks.vector("theta0", self.theta0, n)
+            set_(self, "theta0_given", given)
+            set_(self, "theta0", self._project(given))
+        for name, cls in (("penalties", Penalties), ("numerics", Numerics)):
+            set_(self, name, cls(**{a: getattr(self, k) for a, k in group_fields(cls).items()}))
+
+    # -- derived ----------------------------------------------------------------
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return self.robot.n
+
+    @property
+    def m(self) -> int:
+        """Task dimension."""
+        return self.task.dim
+
+    @property
+    def h(self) -> float:
+        """Length of one control interval [s]."""
+        return (self.tf - self.t0) / self.N
+
+    @property
+    def t(self) -> np.ndarray:
+        """The grid t₀ ... t_f, shape (N+1,)."""
+        return np.linspace(self.t0, self.tf, self.N + 1)
+
+    @property
+    def state_constraint_names(self) -> tuple[str, ...]:
+        """Names of the state constraints rᵢ(θ) <= 0, in the order of φ (eqs. 6–8)."""
+        names: list[str] = []
+        if self.joint_limits is not None:
+            names += [f"theta{i + 1} upper" for i in range(self.n)]
+            names += [f"theta{i + 1} lower" for i in range(self.n)]
+        return tuple(names + [ob.name for ob in self.obstacles])
+
+    @property
+    def has_state_penalty(self) -> bool:
+        """Whether θ_{n+1} can grow (some φᵢ > 0)."""
+        return bool(np.any(self.state_penalty_weights > 0))
+
+    @property
+    def has_velocity_penalty(self) -> bool:
+        """Whether the velocity-limit penalty of eq. 15 is on (some K_t > 0)."""
+        return bool(np.any(self.velocity_penalty_weights > 0))
+
+    # paper symbols, read-only
+    W = property(lambda self: self.velocity_weight, doc="W, the velocity weight (n, n).")
+    k_h = property(lambda self: self.pose_weight, doc="k_h, the pose-cost weight.")
+    phi = property(lambda self: self.state_penalty_weights, doc="φ, the state penalty weights.")
+    K_t = property(lambda self: self.velocity_penalty_weights, doc="diag(K_t), shape (2n,).")
+    K_f = property(lambda self: self.periodic_weights, doc="diag(K_f), shape (n,).")
+    k_f = property(lambda self: self.state_terminal_weight, doc="k_f of eq. 28.")
+
+    @cached_property
+    def model(self) -> Model:
+        """The symbolic model, built once on first use and kept (it never depends on θ(t₀))."""
+        return Model(self)
+
+    def start_pose(self, theta0=None) -> np.ndarray:
+        """The initial pose θ(t₀) of a solve: ``theta0`` projected onto Γ(x(t₀)), or the default.
+
+        Args:
+            theta0: A pose [rad], shape (n,), within ``pose_tolerance`` of the task's start; None
+                takes the problem's default ``theta0``.
+
+        Returns:
+            The pose on Γ(x(t₀)) [rad], shape (n,), read-only.
+
+        Raises:
+            InvalidProblemError: No pose was given and the problem has no default.
+            PoseError: The pose is too far from the task's start.
+        """
+        if theta0 is None:
+            if self.theta0 is None:
+                raise InvalidProblemError(
+                    "no initial pose: pass theta0= to the solve (or give Problem(theta0=...)); "
+                    "redres.start_pose(problem, near=home) finds one on the task's start"
+                )
+            return self.theta0
+        return self._project(_checks.vector("theta0", theta0, self.n))
+
+    def replace(self, **changes) -> Problem:
+        """A new Problem with some fields changed (validated again; ``theta0`` projected again).
+
+        When only ``theta0`` changes, the new problem shares this one's model: nothing in the
+        model depends on θ(t₀).
+        """
+        if "theta0" not in changes:
+            changes["theta0"] = self.theta0_given
+        changes.setdefault("penalties", None)  # the groups follow the flat fields
+        changes.setdefault("numerics", None)
+        bad = set(changes) - {f.name for f in dataclasses.fields(self) if f.init}
+        if bad:
+            raise InvalidProblemError(f"Problem has no field(s) {sorted(bad)}")
+        new = dataclasses.replace(self, **changes)
+        if set(changes) == {"theta0"} and "model" in self.__dict__:
+            new.__dict__["model"] = self.model
+        return new
+
+    def _checked_directions(self, dirs) -> tuple[int, ...]:
+        r = self.n - self.m
+        if r < 2:
+            raise InvalidProblemError(
+                f"null_directions are chosen only for n - m >= 2; this problem has n - m = {r} "
+                "(its null-space coordinate is the cofactor vector of J)"
+            )
+        try:
+            out = tuple(int(d) for d in dirs)
+            exact = all(int(d) == d and not isinstance(d, bool) for d in dirs)
+        except (TypeError, ValueError):
+            out, exact = (), False
+        if not exact or len(out) != r or len(set(out)) != r or not all(0 <= d < self.n for d in out):
+            raise InvalidProblemError(
+                f"null_directions must be n - m = {r} distinct joint indices in 0..{self.n - 1}, got {dirs!r}"
+            )
+        return out
+
+    def fingerprint(self) -> str:
+        """A content hash of everything that changes a result, θ(t₀) excluded.
+
+        Two problems with equal fingerprints have the same model: the same robot (its
+        kinematics and orientation), task, grid, weights, limits, obstacles and options.
+        """
+        d = self.describe()
+        d.pop("theta0")
+        return function_hash(json.dumps(d, sort_keys=True))
+
+    def resource_estimate(self, N: int | None = None) -> dict[str, float]:
+        """A rough estimate of what one direct solve (IPOPT, multiple shooting) of the problem needs.
+
+        A linear model in N fitted to measurements on a 2-core machine: the paper's example
+        (n = 3) peaked at ~70 MB + 19–30 KB per interval (N = 100 … 20 000), memory scaled by
+        (n/3)^1.5; IPOPT time per interval and iteration is 2.6e-6 s × n × the size of the task
+        Jacobian (instructions of its CasADi Function), the largest of the ratios measured on the
+        paper's example, the Panda (position and pose tasks) and a 20-link planar arm with
+        CasADi's interpreted derivatives (the others were 1.2–1.4e-6 s; compiled kernels are
+        5–10× faster). The indirect solvers need far less memory.
+
+        Args:
+            N: The number of intervals to estimate for; default the problem's.
+
+        Returns:
+            ``{"memory": peak bytes, "iteration_time": seconds per IPOPT iteration,
+            "solve_time": seconds of 10 IPOPT iterations}`` (the paper's example converges in
+            9–10).
+        """
+        N = self.N if N is None else N
+        per_interval = _SECONDS_PER_INTERVAL * self.n * self.kinematics.jacobian.n_instructions() / (3 * 38)
+        iteration = N * per_interval
+        return {
+            "memory": _BASE_BYTES + N * _BYTES_PER_INTERVAL * (self.n / 3) ** 1.5,
+            "iteration_time": iteration,
+            "solve_time": 10 * iteration,
+        }
+
+    def __getstate__(self) -> dict:
+        """Pickle without the cached model (it holds CasADi MX graphs); a worker rebuilds it."""
+        state = dict(self.__dict__)
+        state.pop("model", None)
+        return state
+
+    def describe(self) -> dict:
+        """A JSON-able summary of the problem's numbers (for reports and saved files)."""
+        lim = lambda b: None if b is None else [b[0].tolist(), b[1].tolist()]
+        return {
+            "robot": repr(self.robot),
+            "task": repr(self.task),
+            "n": self.n,
+            "m": self.m,
+            "t0": self.t0,
+            "tf": self.tf,
+            "N": self.N,
+            "theta0": None if self.theta0 is None else self.theta0.tolist(),
+            "velocity_weight": self.velocity_weight.tolist(),
+            "pose_weight": self.pose_weight,
+            "joint_limits": lim(self.joint_limits),
+            "velocity_limits": lim(self.velocity_limits),
+            "obstacles": [repr(o) for o in self.obstacles],
+            "state_penalty_weights": self.state_penalty_weights.tolist(),
+            "velocity_penalty_weights": self.velocity_penalty_weights.tolist(),
+            "periodic_weights": self.periodic_weights.tolist(),
+            "state_terminal_weight": self.state_terminal_weight,
+            "boundary": self.boundary,
+            "substeps": self.substeps,
+            "damping": self.damping,
+            "singularity_threshold": self.singularity_threshold,
+            **({} if self.null_directions is None else {"null_directions": list(self.null_directions)}),
+            # the symbolic parts, by content (two problems with equal hashes are the same problem)
+            "robot_hash": self.robot.fingerprint(),
+            "task_hash": self.task.fingerprint(),
+            "pose_cost_hash": function_hash(self.pose_cost),
+            "obstacles_hash": function_hash(*(ob.fingerprint(self.robot) for ob in self.obstacles)),
+        }
+
+    # -- helpers ----------------------------------------------------------------
+    def _check_resources(self) -> None:
+        """Refuse an N whose direct solve is estimated above MEMORY_LIMIT or TIME_LIMIT."""
+        est = self.resource_estimate()
+        if est["memory"] <= MEMORY_LIMIT and est["solve_time"] <= TIME_LIMIT:
+            return
+        one = self.resource_estimate(1)
+        per_mem, per_time = one["memory"] - _BASE_BYTES, one["solve_time"]
+        n_max = int(min((MEMORY_LIMIT - _BASE_BYTES) / per_mem, TIME_LIMIT / per_time))
+        raise InvalidProblemError(
+            f"N = {self.N} is too large for this problem: a direct solve is estimated to need "
+            f"{est['memory'] / 1e9:.3g} GB of memory and {duration(est['solve_time'])} for 10 IPOPT "
+            f"iterations (limits: {MEMORY_LIMIT / 1e9:g} GB, {duration(TIME_LIMIT)}); use N <= {n_max}, "
+            "or raise redres.problem.MEMORY_LIMIT / TIME_LIMIT on a larger machine"
+        )
+
+    def _check_task(self) -> None:
+        """Refuse a task whose x(t) or ẋ(t) (or R_d(t)) is not finite at a grid time."""
+        t = self.t
+        parts = [("position x(t)", self.task.position(t)), ("velocity ẋ(t)", self.task.velocity(t))]
+        if isinstance(self.task, PoseTask):
+            R = np.array(self.task.rotation_function.map(t.size)(t[None, :]), dtype=float).reshape(
+                3, t.size, 3
+            )
+            parts.append(("rotation R_d(t)", R.transpose(1, 0, 2).reshape(t.size, 9)))
+        for what, values in parts:
+            bad = np.flatnonzero(~np.all(np.isfinite(values), axis=1))
+            if bad.size:
+                k = int(bad[0])
+                raise InvalidProblemError(
+                    f"the task {self.task!r} is not finite: its {what} at t = {t[k]:.6g} s is "
+                    f"{np.round(values[k], 6).tolist()} ({bad.size} of the {t.size} grid times); a task "
+                    f"must be finite on [t0, tf] = [{self.t0:g}, {self.tf:g}]"
+                )
+
+    def _check_workspace(self) -> None:
+        """Refuse a task that leaves the robot's reachable annulus, naming the first such time."""
+        radii = getattr(self.robot, "workspace_radii", None)
+        if radii is None:
+            return
+        r_in, r_out = radii
+        # 20 samples per interval, at most 200 001 (~0.2 s; 20N+1 took 12.7 s and 0.9 GB at N = 283 000)
+        ts = np.linspace(self.t0, self.tf, max(self.N + 1, min(20 * self.N + 1, 200_001)))
+        d = np.linalg.norm(self.task.position(ts) - self.robot.base, axis=1)
+        bad = np.flatnonzero((d > r_out * (1 + 1e-12)) | (d < r_in * (1 - 1e-12)))
+        if bad.size:
+            k = int(bad[0])
+            raise InvalidProblemError(
+                f"the task leaves the workspace at t = {ts[k]:.6g} s: the end effector would be "
+                f"{d[k]:.6g} from the base, the arm reaches [{r_in:.6g}, {r_out:.6g}]"
+            )
+
+    def _pose_cost_function(self) -> ca.Function:
+        th = ca.SX.sym("theta", self.robot.n)
+        pc = self.pose_cost
+        if isinstance(pc, ca.Function):
+            if pc.n_in() != 1 or pc.size1_in(0) != self.robot.n or pc.numel_out(0) != 1:
+                raise InvalidProblemError("pose_cost Function must map theta (n,) to a scalar")
+            return pc
+        fn = inverse_manipulability if pc is None else pc
+        if not callable(fn):
+            raise InvalidProblemError(f"pose_cost must be callable or a casadi Function, got {pc!r}")
+        try:
+            expr = fn(self.robot, th)
+        except Exception as e:  # the user's expression: report what failed
+            raise InvalidProblemError(
+                f"pose_cost(robot, theta) failed on a CasADi symbol: {type(e).__name__}: {e}"
+            ) from e
+        if not isinstance(expr, (ca.SX, ca.MX, ca.DM, float, int)) or ca.SX(expr).numel() != 1:
+            raise InvalidProblemError("pose_cost(robot, theta) must return a scalar CasADi expression")
+        return ca.Function("p", [th], [expr], ["theta"], ["p"])
+
+    def task_error(self, theta, t: float) -> np.ndarray:
+        """The task error x_d(t) − f(θ), shape (m,): position, and for a :class:`PoseTask` also the
+        orientation error ½ vee(R_d Rᵀ − R R_dᵀ) (≈ the rotation vector from R to R_d, base frame)."""
+        return np.array(self.kinematics.error(np.asarray(theta, float), t), dtype=float).ravel()
+
+    def task_jacobian(self, theta) -> np.ndarray:
+        """The task Jacobian, shape (m, n): ∂f/∂θ, or the geometric [J_p; J_ω] for a PoseTask."""
+        return np.array(self.kinematics.jacobian(np.asarray(theta, float)), dtype=float)
+
+    def _project(self, theta: np.ndarray) -> np.ndarray:
+        """Minimum-norm Newton projection of θ onto Γ(x(t₀)), read-only."""
+        x0 = self.task.position(self.t0)
+        dist = float(np.linalg.norm(self.task_error(theta, self.t0)))
+        if dist > self.pose_tolerance:
+            raise PoseError(
+                f"theta0 puts the end effector {dist:.4g} from the task start x(t0) = {x0.tolist()} "
+                f"(tolerance {self.pose_tolerance}); find a pose on the task's start with "
+                "redres.inverse_kinematics(robot, x0) or redres.start_pose(problem, near=home), "
+                "or raise pose_tolerance",
+                dist,
+                self.pose_tolerance,
+            )
+        th = project_to_manifold(self.kinematics, theta, self.t0, tol=1e-13, max_iter=50, accept=1e-10)
+        shift = float(np.linalg.norm(th - theta))
+        if shift > MAX_POSE_SHIFT:
+            raise PoseError(
+                f"theta0 is {dist:.4g} from the task start x(t0) = {x0.tolist()}, but its projection onto "
+                f"the poses on the task's start moved it by {shift:.4g} rad (limit MAX_POSE_SHIFT = "
+                f"{MAX_POSE_SHIFT} rad), to {np.round(th, 4).tolist()}: that is not the pose given; "
+                "find a pose on the task's start with redres.start_pose(problem, near=theta0) and pass it",
+                shift,
+                MAX_POSE_SHIFT,
+            )
+        if self.joint_limits is not None:
+            lo, hi = self.joint_limits
+            out = np.flatnonzero((th < lo) | (th > hi))
+            if out.size:
+                i = int(out[0])
+                warnings.warn(
+                    JointLimitWarning(
+                        f"theta0 is outside the joint limits: joint {i + 1} at {th[i]:.6g} rad, limits "
+                        f"[{lo[i]:.6g}, {hi[i]:.6g}] ({out.size} joint(s) out); the motion starts "
+                        "infeasible"
+                    ),
+                    stacklevel=4,
+                )
+        return _checks.frozen(th)
+
+    def __repr__(self) -> str:
+        th0 = None if self.theta0 is None else np.round(self.theta0, 4).tolist()
+        return (
+            f"Problem(robot={self.robot!r}, task={self.task!r}, N={self.N}, "
+            f"boundary={self.boundary!r}, theta0={th0})"
+        )
+
+
+def _obstacles(value) -> tuple:
+    """``obstacles=`` as a tuple: None is (), one Obstacle is (obstacle,)."""
+    if value is None:
+        return ()
+    if isinstance(value, Obstacle):
+        return (value,)
+    try:
+        return tuple(value)
+    except TypeError as e:
+        raise InvalidProblemError(
+            f"obstacles must be an Obstacle, a sequence of Obstacles or None, got {type(value).__name__}"
+        ) from e
+
+
+def _weight_matrix(value, n: int) -> np.ndarray:
+    if value is None:
+        return _checks.frozen(np.eye(n))
+    a = np.asarray(value, dtype=float)
+    if a.ndim == 1:
+        a = np.diag(_checks.vector("velocity_weight", a, n))
+    if a.shape != (n, n):
+        raise InvalidProblemError(f"velocity_weight (W) must be {n}x{n}, got shape {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise InvalidProblemError("velocity_weight (W) must be finite")
+    if not np.allclose(a, a.T, atol=1e-12):
+        raise InvalidProblemError("velocity_weight (W) must be symmetric")
+    low = np.linalg.eigvalsh(a).min()
+    if low <= 0:
+        raise InvalidProblemError(f"velocity_weight (W) must be positive definite; min eigenvalue {low:.3g}")
+    return _checks.frozen(a.copy())

@@ -1,0 +1,127 @@
+"""The groups of a :class:`~redres.Problem`'s settings that belong together.
+
+A Problem takes each setting as a flat keyword (``Problem(..., damping=0.01)``) or in its group
+(``Problem(..., numerics=rr.Numerics(damping=0.01))``); both spellings make the same problem.
+``problem.penalties`` and ``problem.numerics`` read the groups back.
+
+- :class:`Penalties`: the weights of the paper's penalty formulation (φ, K_t, K_f, k_f);
+- :class:`Numerics`: how the problem is integrated and conditioned (substeps, tolerances of the
+  start pose, the damping of the pseudoinverse, the null-space directions).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, fields
+from typing import Any, ClassVar
+
+from ..exceptions import InvalidProblemError
+
+__all__ = ["Numerics", "Penalties", "group_fields", "merge_group"]
+
+
+@dataclass(frozen=True)
+class Penalties:
+    """The penalty weights of eqs. 12, 15, 25 and 28 (validated by the Problem).
+
+    Attributes:
+        state: φᵢ >= 0 (``state_penalty_weights``), scalar or one per state constraint.
+        velocity: diag(K_t) >= 0 (``velocity_penalty_weights``), scalar or shape (2n,).
+        periodic: diag(K_f) >= 0 (``periodic_weights``), scalar or shape (n,).
+        terminal: k_f >= 0 (``state_terminal_weight``).
+    """
+
+    state: Any = 100.0
+    velocity: Any = 100.0
+    periodic: Any = 1000.0
+    terminal: float = 1000.0
+
+    #: The Problem field of each attribute.
+    FIELDS: ClassVar[dict[str, str]] = {
+        "state": "state_penalty_weights",
+        "velocity": "velocity_penalty_weights",
+        "periodic": "periodic_weights",
+        "terminal": "state_terminal_weight",
+    }
+
+
+@dataclass(frozen=True)
+class Numerics:
+    """How a problem is integrated and conditioned (validated by the Problem).
+
+    Attributes:
+        substeps: RK4 steps per control interval.
+        pose_tolerance: Largest accepted |f(θ0) − x(t0)| before projection [length units].
+        damping: λ >= 0 of the damped least-squares pseudoinverse.
+        singularity_threshold: det(JJᵀ) below which a Solution warns.
+        null_directions: The n − m joints whose projected directions are the null-space
+            coordinates (n − m >= 2), or None for the best conditioned choice.
+    """
+
+    substeps: int = 1
+    pose_tolerance: float = 1e-2
+    damping: float = 0.0
+    singularity_threshold: float = 1e-6
+    null_directions: Sequence[int] | None = None
+
+    #: The Problem field of each attribute.
+    FIELDS: ClassVar[dict[str, str]] = {
+        "substeps": "substeps",
+        "pose_tolerance": "pose_tolerance",
+        "damping": "damping",
+        "singularity_threshold": "singularity_threshold",
+        "null_directions": "null_directions",
+    }
+
+
+def group_fields(group: type) -> dict[str, str]:
+    """``{group attribute: Problem field}`` of a group class."""
+    return dict(group.FIELDS)
+
+
+def merge_group(
+    name: str, group, cls: type, flat: dict[str, Any], defaults: dict[str, Any]
+) -> dict[str, Any]:
+    """The Problem fields that a group sets: ``{field: value}``.
+
+    Args:
+        name: The Problem's keyword of the group (for messages).
+        group: A ``cls`` instance, a dict of its attributes, or None (sets nothing).
+        cls: :class:`Penalties` or :class:`Numerics`.
+        flat: The Problem's current values of the group's fields.
+        defaults: Their defaults.
+
+    Raises:
+        InvalidProblemError: Not a group; a field given both flat and in the group (with another
+            value than the default).
+    """
+    if group is None:
+        return {}
+    if isinstance(group, dict):
+        bad = sorted(set(group) - {f.name for f in fields(cls)})
+        if bad:
+            names = [f.name for f in fields(cls)]
+            raise InvalidProblemError(f"{name} has no field(s) {bad}; fields: {names}")
+        group = cls(**group)
+    if not isinstance(group, cls):
+        raise InvalidProblemError(
+            f"{name} must be a redres {cls.__name__} or a dict, got {type(group).__name__}"
+        )
+    out = {}
+    for attr, fld in group_fields(cls).items():
+        value = getattr(group, attr)
+        if value is getattr(cls(), attr) or _same(value, getattr(cls(), attr)):
+            continue  # the group leaves this one at its default: the flat keyword decides
+        if not _same(flat[fld], defaults[fld]) and not _same(flat[fld], value):
+            raise InvalidProblemError(
+                f"{fld} is given twice, as a keyword ({flat[fld]!r}) and in {name}.{attr} ({value!r})"
+            )
+        out[fld] = value
+    return out
+
+
+def _same(a, b) -> bool:
+    try:
+        return bool(a == b) if not hasattr(a, "shape") and not hasattr(b, "shape") else False
+    except (TypeError, ValueError):
+        return False

@@ -1,0 +1,460 @@
+r"""A URDF reader for kinematics: the links, the joints, and one serial chain through them.
+
+Only what the kinematics needs is read, with :mod:`xml.etree.ElementTree`: the ``<link>`` and
+``<joint>`` elements that are direct children of ``<robot>`` (so the ``<joint name=...>`` entries
+of ``<transmission>``, ``<ros2_control>`` and ``<gazebo>`` blocks are ignored), each joint's
+``<parent>``, ``<child>``, ``<origin>``, ``<axis>``, ``<limit>`` and ``<mimic>``. Inertia, visual
+and collision geometry are ignored, and so are elements in another XML namespace; a xacro
+source (``<xacro:...>`` elements) is refused. Nothing is printed.
+
+A joint's frame is its child link's frame. With the joint's ``<origin>`` transform
+:math:`T_o` (``xyz``, and ``rpy`` as :math:`R = R_z(y) R_y(p) R_x(r)`) and its unit ``<axis>``
+:math:`a`, the child frame in the parent frame is
+
+.. math:: T_o\,\mathrm{Rot}(a, q) \ \text{(revolute, continuous)}, \qquad
+          T_o\,\mathrm{Trans}(a\,q) \ \text{(prismatic)}, \qquad T_o \ \text{(fixed)}.
+
+Example:
+    >>> from redres import urdf
+    >>> model = urdf.load("ur5_robot.urdf")  # doctest: +SKIP
+    >>> chain = model.chain("ee_link")  # doctest: +SKIP
+    >>> [j.name for j in chain.movable]  # doctest: +SKIP
+    ['shoulder_pan_joint', 'shoulder_lift_joint', 'elbow_joint', 'wrist_1_joint', ...]
+"""
+
+from __future__ import annotations
+
+import os
+import xml.etree.ElementTree as ET
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from ..exceptions import FileFormatError, InvalidProblemError, UnknownPointError
+
+__all__ = ["URDF", "Chain", "Joint", "load"]
+
+#: The joint types of URDF; a chain can have the first four (floating and planar are refused).
+JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar")
+MOVABLE = ("revolute", "continuous", "prismatic")
+
+
+@dataclass(frozen=True)
+class Joint:
+    """One ``<joint>`` of a URDF.
+
+    Attributes:
+        name: The joint's name.
+        type: One of :data:`JOINT_TYPES`.
+        parent: The parent link's name.
+        child: The child link's name (the joint's frame is this link's frame).
+        origin: The child frame in the parent frame at q = 0, 4×4 homogeneous transform [m].
+        axis: The joint axis in the joint frame, shape (3,), as written (not normalized).
+        lower: Lower position limit [rad or m], or None when there is none: no ``<limit>``, a
+            ``<limit>`` without ``lower``, or a continuous joint (URDF says a continuous joint
+            has no position limits; a ``lower`` written on one is ignored). URDF's default for
+            a missing ``lower`` of a revolute joint is 0 (urdfdom follows it, locking the
+            joint); here it is "no limit".
+        upper: Upper position limit [rad or m], or None.
+        velocity: Velocity limit [rad/s or m/s] (a magnitude), or None.
+        mimic: The name of the joint this one mimics (``<mimic joint=...>``), or None.
+    """
+
+    name: str
+    type: str
+    parent: str
+    child: str
+    origin: np.ndarray
+    axis: np.ndarray
+    lower: float | None = None
+    upper: float | None = None
+    velocity: float | None = None
+    mimic: str | None = None
+
+    @property
+    def movable(self) -> bool:
+        """Whether the joint has one degree of freedom (revolute, continuous or prismatic)."""
+        return self.type in MOVABLE
+
+
+@dataclass(frozen=True)
+class URDF:
+    """The kinematic tree of a URDF: links and joints, by name, in file order.
+
+    Attributes:
+        name: The ``<robot name=...>``.
+        links: Every link name.
+        joints: Every joint, ``{name: Joint}``.
+        roots: The links that are no joint's child (a valid URDF has exactly one).
+    """
+
+    name: str
+    links: tuple[str, ...]
+    joints: dict[str, Joint]
+    roots: tuple[str, ...]
+
+    @property
+    def parent_joint(self) -> dict[str, Joint]:
+        """The joint whose child is a link, ``{child link: Joint}`` (roots have none)."""
+        return {j.child: j for j in self.joints.values()}
+
+    def path(self, end_effector: str, root: str | None = None) -> tuple[Joint, ...]:
+        """The joints from ``root`` down to the link ``end_effector``, fixed ones included.
+
+        Args:
+            end_effector: A link name.
+            root: A link above ``end_effector``; default the root of the tree it is in (which
+                must be the only root of the URDF).
+
+        Raises:
+            UnknownPointError: ``end_effector`` or ``root`` is not a link.
+            InvalidProblemError: ``root`` is not above ``end_effector``, or the URDF has several
+                roots and ``root`` is not given.
+        """
+        if not self.links:
+            raise InvalidProblemError(
+                f"the URDF {self.name!r} has no <link> (a xacro file? expand it with xacro first)"
+            )
+        for link in (end_effector, root):
+            if link is not None and link not in self.links:
+                raise UnknownPointError(link, self.links)
+        if root is None and len(self.roots) > 1:
+            raise InvalidProblemError(
+                f"the URDF has several root links ({', '.join(self.roots)}); give root= one of them"
+            )
+        up = self.parent_joint
+        path: list[Joint] = []
+        link = end_effector
+        while link != root and link in up:
+            path.append(up[link])
+            link = up[link].parent
+        if root is not None and link != root:
+            above = [j.parent for j in path]
+            raise InvalidProblemError(
+                f"link {root!r} is not above {end_effector!r}; the links above it are: "
+                + (", ".join(above) if above else "none (it is a root)")
+            )
+        return tuple(reversed(path))
+
+    def chain(self, end_effector: str, joints: Sequence[str] | None = None, root: str | None = None) -> Chain:
+        """The serial chain from ``root`` to the link ``end_effector``.
+
+        Args:
+            end_effector: The link whose frame is the end effector.
+            joints: The movable joints of that chain, in order from the root; None takes them
+                all. A given list is checked against them (it cannot leave one out: fixing a
+                joint silently would change the kinematics).
+            root: The base link; default the URDF's root link.
+
+        Raises:
+            UnknownPointError: ``end_effector`` or ``root`` is not a link.
+            InvalidProblemError: a joint of the chain is floating, planar or a mimic joint, an
+                axis is zero, the chain has no movable joint, or ``joints`` is not the chain's
+                movable joints in order (the message lists them).
+        """
+        path = self.path(end_effector, root)
+        root = root if root is not None else (path[0].parent if path else end_effector)
+        where = f"the chain from {root!r} to {end_effector!r}"
+        for j in path:
+            if j.type in ("floating", "planar"):
+                raise InvalidProblemError(
+                    f"joint {j.name!r} on {where} is {j.type}; a chain can have revolute, continuous, "
+                    "prismatic and fixed joints (choose root= below it)"
+                )
+            if j.mimic is not None:
+                raise InvalidProblemError(
+                    f"joint {j.name!r} on {where} mimics joint {j.mimic!r}; mimic (coupled) joints are "
+                    "not supported"
+                )
+            if j.movable and not np.linalg.norm(j.axis) > 0:
+                raise InvalidProblemError(f"joint {j.name!r} has a zero axis {j.axis.tolist()}")
+        movable = tuple(j for j in path if j.movable)
+        names = [j.name for j in movable]
+        valid = ", ".join(names) if names else "none"
+        if not movable:
+            raise InvalidProblemError(f"{where} has no movable joint")
+        if joints is not None:
+            if isinstance(joints, str):
+                raise InvalidProblemError(f"joints must be a list of joint names, got the string {joints!r}")
+            joints = list(joints)
+            unknown = [k for k in joints if k not in self.joints]
+            if unknown:
+                raise InvalidProblemError(
+                    f"URDF has no joint(s) {unknown}; the movable joints of {where} are: {valid}"
+                )
+            fixed = [k for k in joints if not self.joints[k].movable]
+            if fixed:
+                kinds = ", ".join(f"{k!r} ({self.joints[k].type})" for k in fixed)
+                raise InvalidProblemError(
+                    f"joint(s) {kinds} are not movable; the movable joints of {where} are: {valid}"
+                )
+            off = [k for k in joints if k not in names]
+            if off:
+                raise InvalidProblemError(
+                    f"joint(s) {off} are not on {where}; its movable joints are: {valid}"
+                )
+            if len(set(joints)) != len(joints):
+                dup = sorted({k for k in joints if joints.count(k) > 1})
+                raise InvalidProblemError(
+                    f"joint(s) {dup} are listed twice; the movable joints of {where} are: {valid}"
+                )
+            left = [k for k in names if k not in joints]
+            if left:
+                raise InvalidProblemError(
+                    f"joints leaves out {left}, which are on {where}; a chain moves all of its joints "
+                    f"(give them all, in order: {valid}, or choose root= / end_effector= for a sub-chain)"
+                )
+            if joints != names:
+                raise InvalidProblemError(
+                    f"joints must be in chain order from {root!r}: {valid}; got {joints}"
+                )
+        return Chain(root, end_effector, path, movable)
+
+
+@dataclass(frozen=True)
+class Chain:
+    """A serial chain of a URDF: its joints from the root link to the end-effector link.
+
+    Attributes:
+        root: The base link; positions are in its frame.
+        end_effector: The end-effector link.
+        path: Every joint from ``root`` to ``end_effector``, fixed ones included.
+        movable: The movable joints of ``path`` (θ's order), n >= 1.
+    """
+
+    root: str
+    end_effector: str
+    path: tuple[Joint, ...]
+    movable: tuple[Joint, ...]
+
+    @property
+    def n(self) -> int:
+        """The number of movable joints."""
+        return len(self.movable)
+
+    def position_limits(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(lower, upper)`` [rad or m], shape (n,) each; ``∓inf`` where a joint has none."""
+        lo = [-np.inf if j.lower is None else j.lower for j in self.movable]
+        hi = [np.inf if j.upper is None else j.upper for j in self.movable]
+        return np.array(lo, float), np.array(hi, float)
+
+    def velocity_limits(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(-v, v)`` [rad/s or m/s], shape (n,) each; ``∓inf`` where a joint has none."""
+        v = np.array([np.inf if j.velocity is None else j.velocity for j in self.movable], float)
+        return -v, v
+
+    def frames(self, theta) -> tuple[list, object]:
+        """The joint frames and the end-effector frame in the root frame.
+
+        Fixed joints are folded into constant transforms (computed in floating point once).
+
+        Args:
+            theta: Joint positions [rad or m], shape (n,): a CasADi symbol or numbers.
+
+        Returns:
+            ``(joint_frames, T)``: the 4×4 frame of each movable joint (its child link, after
+            the joint's motion) and the 4×4 end-effector frame, as CasADi expressions (or DM).
+        """
+        T = None  # the symbolic part so far (None: identity)
+        C = np.eye(4)  # the constant transform since the last movable joint
+        k = 0
+        frames = []
+        for j in self.path:
+            C = C @ j.origin
+            if not j.movable:
+                continue
+            M = _motion(j, theta[k])
+            T = (ca.DM(C) if T is None else T @ ca.DM(C)) @ M
+            C = np.eye(4)
+            frames.append(T)
+            k += 1
+        T_ee = T @ ca.DM(C) if not np.array_equal(C, np.eye(4)) else T
+        return frames, T_ee
+
+    def link_points(self) -> dict[str, int | None]:
+        """The links of the chain that sit at a joint frame's origin, ``{link: i}``.
+
+        ``i`` is the index of the movable joint (0-based) whose frame origin the link's origin
+        is, and None for the end-effector link. The child link of a movable joint is at that
+        joint; a link attached by a fixed joint with a zero translation is where its parent is;
+        other links (and the root) are at no point and are left out.
+        """
+        out: dict[str, int | None] = {}
+        at: int | None = -1  # -1: not at a point (the root's origin is not a point)
+        k = 0
+        for j in self.path:
+            if j.movable:
+                at = k
+                k += 1
+            elif not np.array_equal(j.origin[:3, 3], np.zeros(3)):
+                at = -1
+            if at != -1:
+                out[j.child] = at
+        out[self.end_effector] = None
+        return out
+
+
+def _motion(j: Joint, q):
+    """The joint's motion transform, 4×4 CasADi expression in q."""
+    a = j.axis / np.linalg.norm(j.axis)
+    if j.type == "prismatic":
+        return ca.vertcat(ca.horzcat(ca.DM.eye(3), ca.DM(a) * q), ca.DM([[0.0, 0.0, 0.0, 1.0]]))
+    c, s = ca.cos(q), ca.sin(q)
+    A = np.outer(a, a)
+    K = np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+    R = ca.DM(A) + c * ca.DM(np.eye(3) - A) + s * ca.DM(K)  # Rodrigues; exact for a = ±e_i
+    return ca.vertcat(ca.horzcat(R, ca.DM.zeros(3, 1)), ca.DM([[0.0, 0.0, 0.0, 1.0]]))
+
+
+def rpy_matrix(rpy) -> np.ndarray:
+    """The rotation of a URDF ``rpy`` triple: :math:`R_z(y) R_y(p) R_x(r)`, shape (3, 3)."""
+    r, p, y = (float(v) for v in rpy)
+    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
+    return np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
+
+
+def load(source: str | os.PathLike | bytes) -> URDF:
+    """Read a URDF.
+
+    Args:
+        source: A path to a URDF file, or the URDF itself as an XML string (a string whose
+            first non-blank character is ``<``) or bytes.
+
+    Returns:
+        The kinematic tree.
+
+    Raises:
+        FileNotFoundError: ``source`` is a path that does not exist.
+        FileFormatError: the text is not XML, its root element is not ``<robot>``, or a link or
+            joint is malformed (a missing name, an unknown joint type or link, a bad number, a
+            link that is the child of two joints).
+    """
+    if isinstance(source, bytes):
+        text, where = source, "the URDF"
+    elif isinstance(source, str) and source.lstrip().startswith("<"):
+        text, where = source.lstrip(), "the URDF"  # an XML declaration must come first
+    elif isinstance(source, (str, os.PathLike)):
+        path = Path(source)
+        if not path.is_file():
+            raise FileNotFoundError(
+                f"no URDF file {str(path)!r} (a URDF given as XML text must start with '<')"
+            )
+        text, where = path.read_bytes(), str(path)
+    else:
+        raise InvalidProblemError(f"a URDF must be a path or XML text, got {type(source).__name__}")
+    try:
+        robot = ET.fromstring(text)
+    except ET.ParseError as e:
+        raise FileFormatError(f"{where}: not valid XML ({e})") from e
+    if robot.tag.startswith("{"):  # a default namespace: read its tags as plain URDF tags
+        ns = robot.tag[: robot.tag.index("}") + 1]
+        for el in robot.iter():
+            if isinstance(el.tag, str) and el.tag.startswith(ns):
+                el.tag = el.tag[len(ns) :]
+    if robot.tag != "robot":
+        raise FileFormatError(f"{where}: the root element is <{robot.tag}>, not <robot>")
+    if any("xacro" in el.tag for el in robot):
+        raise FileFormatError(
+            f"{where}: a xacro file, not a URDF; expand it first (xacro file.xacro > file.urdf)"
+        )
+    links: list[str] = []
+    for el in robot:
+        if el.tag == "link":
+            name = el.get("name")
+            if not name:
+                raise FileFormatError(f"{where}: a <link> without a name")
+            if name in links:
+                raise FileFormatError(f"{where}: link {name!r} is defined twice")
+            links.append(name)
+    joints: dict[str, Joint] = {}
+    for el in robot:
+        if el.tag == "joint":
+            j = _joint(el, where)
+            if j.name in joints:
+                raise FileFormatError(f"{where}: joint {j.name!r} is defined twice")
+            for link in (j.parent, j.child):
+                if link not in links:
+                    raise FileFormatError(
+                        f"{where}: joint {j.name!r} refers to link {link!r}, which has no <link>"
+                    )
+            joints[j.name] = j
+    children: dict[str, str] = {}
+    for j in joints.values():
+        if j.child in children:
+            raise FileFormatError(
+                f"{where}: link {j.child!r} is the child of two joints ({children[j.child]!r}, {j.name!r})"
+            )
+        children[j.child] = j.name
+    roots = tuple(link for link in links if link not in children)
+    if links and not roots:
+        raise FileFormatError(f"{where}: the joints form a loop (every link is a child)")
+    return URDF(robot.get("name", ""), tuple(links), joints, roots)
+
+
+def _joint(el: ET.Element, where: str) -> Joint:
+    name = el.get("name")
+    if not name:
+        raise FileFormatError(f"{where}: a <joint> without a name")
+    kind = el.get("type")
+    if kind not in JOINT_TYPES:
+        raise FileFormatError(
+            f"{where}: joint {name!r} has type {kind!r}; URDF has: {', '.join(JOINT_TYPES)}"
+        )
+    ends = {}
+    for tag in ("parent", "child"):
+        sub = _child(el, tag)
+        if sub is None or not sub.get("link"):
+            raise FileFormatError(f"{where}: joint {name!r} has no <{tag} link=...>")
+        ends[tag] = sub.get("link")
+    what = f"{where}: joint {name!r}"
+    origin = np.eye(4)
+    o = _child(el, "origin")
+    if o is not None:
+        origin[:3, :3] = rpy_matrix(_numbers(o.get("rpy"), 3, (0.0, 0.0, 0.0), f"{what} origin rpy"))
+        origin[:3, 3] = _numbers(o.get("xyz"), 3, (0.0, 0.0, 0.0), f"{what} origin xyz")
+    ax = _child(el, "axis")
+    axis = _numbers(None if ax is None else ax.get("xyz"), 3, (1.0, 0.0, 0.0), f"{what} axis")
+    lower = upper = velocity = None
+    lim = _child(el, "limit")
+    if lim is not None:
+        lower, upper, velocity = (
+            None if lim.get(key) is None else float(_numbers(lim.get(key), 1, None, f"{what} limit {key}")[0])
+            for key in ("lower", "upper", "velocity")
+        )
+        if kind == "continuous":  # URDF: a continuous joint has no position limits
+            lower = upper = None
+        if velocity is not None and velocity < 0:
+            raise FileFormatError(f"{what} has a negative velocity limit {velocity}")
+        if lower is not None and upper is not None and lower > upper:
+            raise FileFormatError(f"{what} has lower limit {lower} > upper limit {upper}")
+    mim = _child(el, "mimic")
+    mimic = None if mim is None else (mim.get("joint") or "?")
+    return Joint(name, kind, ends["parent"], ends["child"], origin, axis, lower, upper, velocity, mimic)
+
+
+def _child(el: ET.Element, tag: str) -> ET.Element | None:
+    for sub in el:
+        if sub.tag == tag:
+            return sub
+    return None
+
+
+def _numbers(text: str | None, size: int, default, what: str) -> np.ndarray:
+    if text is None:
+        return np.array(default, dtype=float)
+    try:
+        a = np.array([float(v) for v in text.split()], dtype=float)
+    except ValueError as e:
+        raise FileFormatError(f"{what} must be {size} number(s), got {text!r}") from e
+    if a.size != size or not np.all(np.isfinite(a)):
+        raise FileFormatError(f"{what} must be {size} finite number(s), got {text!r}")
+    return a

@@ -1,0 +1,390 @@
+r"""Trajectories for a controller: joint positions, velocities and accelerations at a fixed rate.
+
+A :class:`~redres.Solution` holds the motion at the N + 1 grid nodes only. A controller wants
+samples at its own rate (500 Hz, 1 kHz, ...), usually many per control interval. This module
+makes them from the model itself, never by interpolating the nodes:
+
+- **positions** q(τ): the state equation θ̇ = g(θ, u(θ, τ), τ) integrated from the interval's
+  start node θ_k with the interval's held control u(θ, τ) = Z(θ)ᵀ((1 − s)v_k + s v_{k+1}),
+  s = (τ − t_k)/h: ``substeps`` classical RK4 steps of length (τ − t_k)/substeps straight from
+  t_k to each sample time τ. With ``substeps`` equal to the problem's (the default), a sample at
+  τ = t_{k+1} is exactly the model's :attr:`~redres.Model.step` (the node θ_{k+1} to round-off),
+  so the samples meet the nodes and the motion is continuous across them. With more substeps
+  the samples are a finer integration of the same control, which differs from the model's
+  nodes by the model's own integration error (and jumps by it at the nodes). Measured between
+  the default samples and 8 substeps at 500 Hz: 1.6e-9 rad at most on the paper's example
+  (N = 100, h = 0.01 s, one substep), 5.0e-4 rad on ``panda_problem(N=10)`` (h = 0.2 s, one
+  substep) — where that matters, solve with a larger N or ``Problem(substeps=...)``;
+- **velocities** q̇(τ) = g(q(τ), u(q(τ), τ), τ) at the sampled pose;
+- **accelerations** q̈(τ) = d/dτ g(θ(τ), u(θ(τ), τ), τ) along the motion, by CasADi's forward
+  mode: ∂g/∂θ·g + ∂g/∂u·du/dτ + ∂g/∂t, where du/dτ = ∂u/∂θ·g + Z(θ)ᵀ(v_{k+1} − v_k)/h holds both
+  the change of the null basis Z(θ) along the motion and the slope of the held control, and
+  ∂g/∂t holds the task's acceleration ẍ_d(t). The velocity is continuous at the nodes (the
+  control is); the acceleration jumps there, because the slope of v does (by up to 9.8 rad/s²
+  on the paper's example, median 0.1 rad/s²): a sample at a node time t_k is the start of
+  interval k (right-sided).
+
+Measured on the paper's example (solve_direct, N = 100): the samples at node times equal the
+node states θ_k and rates g(θ_k, u_k, t_k) exactly (0.0); inside the intervals, central
+differences at 10, 20, 40 kHz of the positions match the velocities to 2.7e-7, 6.7e-8,
+1.7e-8 rad/s and of the velocities match the accelerations to 4.9e-6, 1.2e-6, 3.1e-7 rad/s²
+with 8 substeps (O(dt²), the differences' own error). With one substep the position
+differences level off at 8e-7 rad/s: d/dτ of one RK4 step differs from g by its integration
+error.
+
+Samples are at t₀ + j/rate, j = 0, 1, ..., up to t_f inclusive when t_f falls on that grid.
+A periodic problem can be written as several cycles: cycle i is the same motion shifted by i
+periods. The positions repeat exactly only up to the periodicity error θ(t_f) − θ(t₀): a
+sample at a cycle boundary t₀ + i·T (0 < i < cycles) is the next cycle's start θ(t₀), so the
+motion jumps there by θ(t₀) − θ(t_f) (8.5e-4 rad on the paper's example solved with
+solve_direct; the velocities jump by the corresponding difference of g); with a periodicity
+error of 0 the cycles join continuously. The last sample, at t₀ + cycles·T, is θ(t_f).
+
+Units: time [s]; positions [rad] (m for a prismatic joint), velocities [rad/s] (m/s),
+accelerations [rad/s²] (m/s²).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+import os
+from pathlib import Path
+from typing import TYPE_CHECKING, NamedTuple
+
+import numpy as np
+
+from .. import _checks
+from .._io import atomic_write, write_json
+from ..exceptions import FileFormatError, InvalidOptionError
+from .verdict import Tolerances, measure_samples, verdict_of
+
+if TYPE_CHECKING:
+    from ..model.problem import Problem
+    from .solution import Solution
+
+__all__ = [
+    "SampledTrajectory",
+    "TrajectoryCheck",
+    "check",
+    "joint_names",
+    "joint_units",
+    "read_csv",
+    "sample",
+    "sample_times",
+    "write_csv",
+    "write_json_trajectory",
+]
+
+#: Relative tolerance (of the interval length h) within which a sample time counts as a node time.
+_SNAP = 1e-9
+
+
+class SampledTrajectory(NamedTuple):
+    """Joint motion at a controller's fixed rate, from :func:`sample` (:meth:`Solution.sample`).
+
+    Attributes:
+        t: Sample times [s], shape (K,), t₀ + j/rate.
+        q: Joint positions [rad], shape (K, n).
+        qd: Joint velocities [rad/s], shape (K, n).
+        qdd: Joint accelerations [rad/s²], shape (K, n).
+        rate: Samples per second [Hz].
+        cycles: How many periods of the motion the samples cover.
+        joint_names: One name per joint (the robot's, else ``q1`` ... ``qn``).
+        interval: The control interval k each sample was integrated in, shape (K,) (a sample at
+            a node time t_k belongs to interval k; one at t_f to interval N − 1).
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    rate: float
+    cycles: int
+    joint_names: tuple[str, ...]
+    interval: np.ndarray
+
+
+class TrajectoryCheck(NamedTuple):
+    """The limits checked on a sampled trajectory, from :func:`check` (:meth:`Solution.violations_at`).
+
+    Attributes:
+        violations: The largest violation of each constraint group at the samples, with the keys
+            of :meth:`redres.Model.violations` (``joint_limits`` [rad], ``velocity_limits``
+            [rad/s], one per obstacle); 0 where satisfied.
+        max_violation: The largest of ``violations`` (0 without constraints).
+        max_velocity: max |q̇| of each joint over the samples [rad/s], shape (n,).
+        max_acceleration: max |q̈| of each joint over the samples [rad/s²], shape (n,).
+        tracking_error: max_j |x_d(t_j) − f(q_j)| over the samples [length units; plus rad for
+            a pose task] (:attr:`redres.Solution.tracking_error` at the nodes only).
+        rate: The sample rate checked [Hz].
+        samples: How many samples were checked.
+    """
+
+    violations: dict[str, float]
+    max_violation: float
+    max_velocity: np.ndarray
+    max_acceleration: np.ndarray
+    tracking_error: float
+    rate: float
+    samples: int
+
+
+def joint_names(robot) -> tuple[str, ...] | None:
+    """The robot's joint names, or None if it has none.
+
+    ``robot.joint_names`` if the robot has that attribute, else the movable joints of the URDF
+    chain a :meth:`~redres.SerialChain.from_urdf` robot was built from (``robot.urdf``).
+    """
+    names = getattr(robot, "joint_names", None)
+    if names is None:
+        chain = getattr(robot, "urdf", None)
+        movable = getattr(chain, "movable", None)
+        names = None if movable is None else [j.name for j in movable]
+    return None if names is None else tuple(str(k) for k in names)
+
+
+def joint_units(robot, n: int) -> tuple[str, ...]:
+    """The position unit of each joint: ``"m"`` for a prismatic joint of a URDF chain, else ``"rad"``."""
+    movable = getattr(getattr(robot, "urdf", None), "movable", None)
+    if movable is None or len(movable) != n:
+        return ("rad",) * n
+    return tuple("m" if getattr(j, "type", "") == "prismatic" else "rad" for j in movable)
+
+
+def sample_times(problem: Problem, rate: float, cycles: int = 1) -> np.ndarray:
+    """The sample times t₀ + j/rate [s], j = 0, 1, ..., up to t₀ + cycles·(t_f − t₀) inclusive."""
+    span = cycles * (problem.tf - problem.t0)
+    count = math.floor(span * rate * (1 + 1e-12) + 1e-9) + 1
+    return problem.t0 + np.arange(count) / rate
+
+
+def _local_times(problem: Problem, rate: float, count: int, cycles: int) -> tuple[np.ndarray, np.ndarray]:
+    """The distinct times into a cycle [s] of samples 0 .. count − 1, and which one each sample has.
+
+    When a period holds a whole number M of samples, sample j is j − iM of cycle i, so the
+    cycles repeat the first one exactly (and it is computed once).
+    """
+    T, j = problem.tf - problem.t0, np.arange(count)
+    per = T * rate
+    if abs(per - round(per)) <= 1e-9 * max(1.0, per):
+        M = max(1, round(per))
+        index = j - np.minimum(j // M, cycles - 1) * M
+        return np.arange(index.max() + 1) / rate, index
+    cycle = np.clip(np.floor(j / rate / T + _SNAP / problem.N), 0, cycles - 1)
+    return np.clip(j / rate - cycle * T, 0.0, T), j
+
+
+def _options(problem: Problem, rate, cycles, substeps) -> tuple[float, int, int | None]:
+    rate = _checks.positive("rate", rate, InvalidOptionError)
+    cycles = _checks.integer("cycles", cycles, 1, InvalidOptionError)
+    if substeps is not None:
+        substeps = _checks.integer("substeps", substeps, 1, InvalidOptionError)
+    if cycles > 1 and problem.boundary != "periodic":
+        raise InvalidOptionError(
+            f"cycles={cycles} repeats the motion, which needs a periodic problem; this one has "
+            f"boundary={problem.boundary!r} (use cycles=1)"
+        )
+    return rate, cycles, substeps
+
+
+def sample(
+    solution: Solution, rate: float = 500.0, cycles: int = 1, substeps: int | None = None
+) -> SampledTrajectory:
+    """Sample a solution's motion at a fixed rate by integrating the model inside each interval.
+
+    Args:
+        solution: A solution with its problem attached.
+        rate: Samples per second [Hz], > 0.
+        cycles: Periods of the motion to write (> 1 only for a periodic problem); cycle i is
+            cycle 0 shifted by i·(t_f − t₀). The joint positions repeat only up to the
+            solution's periodicity error (see the module docstring).
+        substeps: RK4 steps from the interval's node to each sample; default the problem's,
+            which reproduces the model's node states at node times.
+
+    Returns:
+        The samples at t₀ + j/rate, j = 0 ... up to t₀ + cycles·(t_f − t₀) inclusive.
+
+    Raises:
+        InvalidOptionError: A rate that is not finite and > 0, cycles or substeps not an
+            integer >= 1, or cycles > 1 for a problem that is not periodic.
+        FileFormatError: The solution has no problem attached.
+    """
+    problem = _problem_of(solution)
+    rate, cycles, substeps = _options(problem, rate, cycles, substeps)
+    t = sample_times(problem, rate, cycles)
+    local, index = _local_times(problem, rate, t.size, cycles)
+    smp = problem.model.sample(solution.theta, solution.v, problem.t0 + local, substeps, accelerations=True)
+    q, qd, qdd = smp.theta[index], smp.rate[index], smp.acceleration[index]
+    n = problem.n
+    names = joint_names(problem.robot)
+    if names is None or len(names) != n:
+        names = tuple(f"q{i + 1}" for i in range(n))
+    return SampledTrajectory(
+        t=t,
+        q=q,
+        qd=qd,
+        qdd=qdd,
+        rate=rate,
+        cycles=cycles,
+        joint_names=names,
+        interval=smp.interval[index],
+    )
+
+
+def check(solution: Solution, rate: float = 1000.0, substeps: int | None = None) -> TrajectoryCheck:
+    """The joint limits, obstacles and joint-rate limits checked on the motion sampled at ``rate``.
+
+    One cycle is checked (further cycles repeat it). The same constraint functions as
+    :meth:`redres.Model.violations` are evaluated, at the samples of :func:`sample` instead of
+    ``SAMPLES_PER_INTERVAL`` points per interval; the samples include every node time that
+    falls on the rate's grid, so the result is at least the largest violation at those nodes.
+
+    Args:
+        solution: A solution with its problem attached.
+        rate: Samples per second [Hz], > 0.
+        substeps: As in :func:`sample`.
+    """
+    problem = _problem_of(solution)
+    traj = sample(solution, rate, 1, substeps)
+    found = verdict_of(problem, measure_samples(problem, traj.t, traj.q, traj.qd), Tolerances())
+    K = traj.t.size
+    e = np.array(problem.model.task_error.map(K)(traj.q.T, traj.t[None, :])).reshape(-1, K)
+    out = found.violations()
+    return TrajectoryCheck(
+        violations=out,
+        max_violation=max(out.values(), default=0.0),
+        max_velocity=np.abs(traj.qd).max(axis=0),
+        max_acceleration=np.abs(traj.qdd).max(axis=0),
+        tracking_error=float(np.linalg.norm(e, axis=0).max()),
+        rate=traj.rate,
+        samples=K,
+    )
+
+
+def csv_header(names: tuple[str, ...], default: bool) -> list[str]:
+    """Column names: ``t``, then positions, velocities, accelerations of each joint.
+
+    ``q1..qn, qd1..qdn, qdd1..qddn`` for a robot without joint names (``default``), else
+    ``q_<name>``, ``qd_<name>``, ``qdd_<name>``.
+    """
+    if default:
+        n = len(names)
+        return ["t", *(f"{p}{i + 1}" for p in ("q", "qd", "qdd") for i in range(n))]
+    return ["t", *(f"{p}_{k}" for p in ("q", "qd", "qdd") for k in names)]
+
+
+def write_csv(
+    path: str | os.PathLike,
+    solution: Solution,
+    rate: float = 500.0,
+    cycles: int = 1,
+    substeps: int | None = None,
+) -> Path:
+    """Write the sampled trajectory as CSV, atomically.
+
+    One header line, then one row per sample: ``t`` [s], the joint positions [rad], velocities
+    [rad/s] and accelerations [rad/s²] (m, m/s, m/s² for a prismatic joint). Columns are
+    ``q1..qn, qd1..qdn, qdd1..qddn``, or ``q_<joint>, qd_<joint>, qdd_<joint>`` with the robot's
+    joint names (a URDF robot). Numbers are written with 17 significant digits (they read
+    back exactly). ``numpy.loadtxt(path, delimiter=",", skiprows=1)`` reads it.
+
+    Args:
+        path: The file to write.
+        solution: A solution with its problem attached.
+        rate, cycles, substeps: As in :func:`sample`.
+
+    Returns:
+        The path written.
+    """
+    traj = sample(solution, rate, cycles, substeps)
+    named = joint_names(_problem_of(solution).robot) is not None
+    header = csv_header(traj.joint_names, default=not named)
+    data = np.column_stack([traj.t, traj.q, traj.qd, traj.qdd])
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(header)
+    for row in data:
+        w.writerow([f"{x:.17g}" for x in row])
+    text = buf.getvalue().encode()
+    return atomic_write(path, lambda f: f.write(text))
+
+
+def read_csv(path: str | os.PathLike) -> tuple[list[str], np.ndarray]:
+    """The header and the data (K, 1 + 3n) of a file written by :func:`write_csv`.
+
+    Raises:
+        FileFormatError: The file is not such a CSV (no ``t`` column first, ragged rows, not numbers).
+    """
+    try:
+        with open(path, newline="") as f:
+            rows = list(csv.reader(f))
+        header, body = rows[0], rows[1:]
+        data = np.array([[float(x) for x in row] for row in body], dtype=float).reshape(len(body), -1)
+    except (OSError, IndexError, ValueError) as e:
+        raise FileFormatError(f"{path}: not a redres trajectory CSV ({type(e).__name__}: {e})") from e
+    if not header or header[0] != "t" or (len(header) - 1) % 3 or (body and data.shape[1] != len(header)):
+        raise FileFormatError(f"{path}: not a redres trajectory CSV (header {header[:4]}...)")
+    return header, data
+
+
+def to_dict(solution: Solution, traj: SampledTrajectory) -> dict:
+    """The JSON document of :func:`write_json_trajectory` for a sampled trajectory."""
+    problem = _problem_of(solution)
+    units = joint_units(problem.robot, problem.n)
+    return {
+        "kind": "redres.Trajectory",
+        "joint_names": list(traj.joint_names),
+        "units": {
+            "t": "s",
+            "position": list(units),
+            "velocity": [f"{u}/s" for u in units],
+            "acceleration": [f"{u}/s^2" for u in units],
+        },
+        "rate": traj.rate,
+        "cycles": traj.cycles,
+        "period": problem.tf - problem.t0,
+        "periodicity_error": float(np.abs(solution.theta[-1] - solution.theta[0]).max()),
+        "t": traj.t,
+        "position": traj.q,
+        "velocity": traj.qd,
+        "acceleration": traj.qdd,
+        "problem_fingerprint": problem.fingerprint(),
+    }
+
+
+def write_json_trajectory(
+    path: str | os.PathLike,
+    solution: Solution,
+    rate: float = 500.0,
+    cycles: int = 1,
+    substeps: int | None = None,
+) -> Path:
+    """Write the sampled trajectory as JSON, atomically.
+
+    The document has ``joint_names``, ``units`` (``t``: ``"s"``; ``position``, ``velocity``,
+    ``acceleration``: one unit per joint, ``"rad"``, ``"rad/s"``, ``"rad/s^2"``, or ``"m"`` ...
+    for a prismatic joint), ``rate`` [Hz], ``cycles``, ``period`` [s], ``periodicity_error``
+    [rad], ``t`` (K,), ``position``, ``velocity``, ``acceleration`` (K lists of n numbers) and
+    ``problem_fingerprint`` (:meth:`redres.Problem.fingerprint`). Floats are written as
+    Python's shortest repr (they read back exactly).
+
+    Args:
+        path: The file to write.
+        solution: A solution with its problem attached.
+        rate, cycles, substeps: As in :func:`sample`.
+
+    Returns:
+        The path written.
+    """
+    return write_json(path, to_dict(solution, sample(solution, rate, cycles, substeps)))
+
+
+def _problem_of(solution: Solution) -> Problem:
+    if solution.problem is None:
+        raise FileFormatError(
+            "this Solution has no problem attached, which sampling needs (the model integrates the "
+            "motion); load it with Solution.load(path, problem)"
+        )
+    return solution.problem

@@ -1,0 +1,429 @@
+r"""Whether a motion is right: the verdict on a Solution.
+
+A solver that converged has found a stationary point of *its* cost; with the paper's penalty
+formulation that point may still cross a joint limit, push a link into an obstacle, exceed a
+joint-rate limit, leave the task or fail to close the cycle. The :class:`Verdict` measures each
+of these on the motion itself, in natural units, at the nodes **and between them**:
+
+=====================  =============  ====================================================
+check                  unit           measured value (0 when satisfied)
+=====================  =============  ====================================================
+``joint_limits``       rad            max(θᵢ − upperᵢ, lowerᵢ − θᵢ, 0)
+<obstacle name>        length units   penetration depth max(R − d, 0), d the distance of the
+                                      robot point (SphereObstacle) or link segment
+                                      (SegmentObstacle) from the center
+``velocity_limits``    rad/s          max(θ̇ᵢ − upperᵢ, lowerᵢ − θ̇ᵢ, 0), θ̇ = g(θ, u, t)
+``tracking``           length units   ‖x_d(t) − f(θ)‖ (the position part of a pose task)
+``orientation``        rad            angle of R_d Rᵀ (pose tasks only)
+``periodicity``        rad            maxᵢ |θᵢ(t_f) − θᵢ(t₀)| (periodic boundary only)
+=====================  =============  ====================================================
+
+Between the nodes every interval is sampled by the model's one sampler
+(:mod:`redres.model.sampling`: integrated from its start node with its held control) at
+:data:`~redres.model.SAMPLES_PER_INTERVAL` equally spaced instants; the final node is measured
+too. An obstacle's value is its own :meth:`~redres.Obstacle.penetration` (length units), the
+number :meth:`Solution.violations <redres.Solution.violations>` and the plots report under the
+obstacle's name (the penalty acts on its residual, for the spheres the paper's R² − d²). A check
+passes when its value is at most its tolerance (:class:`Tolerances`); ``Solution.success`` is
+``converged`` **and** ``feasible``. Making a motion feasible is a driver's job
+(:func:`redres.solve_feasible`, :mod:`redres.drivers.feasible`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, fields
+from typing import TYPE_CHECKING, Any, NamedTuple
+
+import numpy as np
+
+from ..exceptions import InvalidOptionError
+from ..model.sampling import SAMPLES_PER_INTERVAL, build_measures, locate, verdict_times
+
+if TYPE_CHECKING:
+    from ..model.problem import Problem
+
+__all__ = [
+    "Check",
+    "Measurement",
+    "Tolerances",
+    "Verdict",
+    "judge",
+    "measure",
+    "measure_samples",
+    "verdict_of",
+]
+
+#: The unit of each kind of check.
+UNITS = {
+    "joint_limits": "rad",
+    "velocity_limits": "rad/s",
+    "obstacles": "length units",
+    "tracking": "length units",
+    "orientation": "rad",
+    "periodicity": "rad",
+}
+
+
+@dataclass(frozen=True)
+class Tolerances:
+    """The largest violation that each check of a :class:`Verdict` accepts.
+
+    ``math.inf`` switches a check off (it is still measured and reported).
+
+    Attributes:
+        joint_limits: Joint angles beyond their limits [rad] (default 1e-3).
+        velocity_limits: Joint rates beyond their limits [rad/s] (default 1e-3).
+        obstacles: Penetration depth of a robot point or link into an obstacle [length units]
+            (default 1e-3).
+        tracking: End-effector position error ‖x_d(t) − f(θ)‖ [length units] (default 1e-3).
+        orientation: End-effector orientation error of a pose task, the angle of R_d Rᵀ [rad]
+            (default 1e-3).
+        periodicity: maxᵢ |θᵢ(t_f) − θᵢ(t₀)| for the periodic boundary [rad] (default 1e-3).
+    """
+
+    joint_limits: float = 1e-3
+    velocity_limits: float = 1e-3
+    obstacles: float = 1e-3
+    tracking: float = 1e-3
+    orientation: float = 1e-3
+    periodicity: float = 1e-3
+
+    def __post_init__(self):
+        for f in fields(self):
+            value = getattr(self, f.name)
+            try:
+                x = float(value)
+            except (TypeError, ValueError):
+                x = math.nan
+            if isinstance(value, bool) or math.isnan(x) or x < 0:
+                raise InvalidOptionError(
+                    f"tolerance {f.name} must be a number >= 0 (math.inf switches the check off), "
+                    f"got {value!r}"
+                )
+            object.__setattr__(self, f.name, x)
+
+    @classmethod
+    def of(cls, value: Tolerances | Mapping[str, float] | None) -> Tolerances:
+        """``value`` as Tolerances: None gives the defaults, a dict overrides some of them.
+
+        Raises:
+            InvalidOptionError: Not a Tolerances, dict or None; an unknown name; a negative or
+                NaN value.
+        """
+        if value is None:
+            return cls()
+        if isinstance(value, cls):
+            return value
+        if isinstance(value, Mapping):
+            names = [f.name for f in fields(cls)]
+            bad = [k for k in value if k not in names]
+            if bad:
+                raise InvalidOptionError(
+                    f"unknown tolerance(s) {', '.join(map(repr, bad))}; choose from: {', '.join(names)}"
+                )
+            return cls(**value)
+        raise InvalidOptionError(
+            "tolerances must be a redres Tolerances, a dict of tolerances or None, "
+            f"got {type(value).__name__}"
+        )
+
+    def as_dict(self) -> dict[str, float]:
+        """The tolerances by name (JSON-able but for ``inf``)."""
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class Check:
+    """One check of a :class:`Verdict`.
+
+    Attributes:
+        name: ``joint_limits``, ``velocity_limits``, ``tracking``, ``orientation``,
+            ``periodicity``, or an obstacle's name.
+        kind: The :class:`Tolerances` field that applies (``obstacles`` for an obstacle).
+        value: The largest violation over the nodes and the sample instants between them, in
+            ``unit``; 0 when satisfied everywhere; inf if the motion is not finite there.
+        tolerance: The largest value accepted.
+        unit: ``rad``, ``rad/s`` or ``length units``.
+        time: The first instant [s] at which the violation exceeds the tolerance, or None.
+        worst_time: The instant [s] of the largest violation (None if it is 0).
+        at_nodes: The largest violation at the nodes t_k only.
+        detail: What was worst, e.g. ``"theta2 upper"`` or ``"point link2_end"``.
+    """
+
+    name: str
+    kind: str
+    value: float
+    tolerance: float
+    unit: str
+    time: float | None = None
+    worst_time: float | None = None
+    at_nodes: float = 0.0
+    detail: str = ""
+
+    @property
+    def passed(self) -> bool:
+        """Whether ``value <= tolerance``."""
+        return bool(self.value <= self.tolerance)
+
+    def summary(self) -> dict[str, Any]:
+        """A JSON-able dict of the check (``inf`` as a string)."""
+        num = lambda x: x if x is None or math.isfinite(x) else str(x)
+        return {
+            "value": num(self.value),
+            "tolerance": num(self.tolerance),
+            "unit": self.unit,
+            "passed": self.passed,
+            "time": self.time,
+            "worst_time": self.worst_time,
+            "at_nodes": num(self.at_nodes),
+            "detail": self.detail,
+        }
+
+    def __str__(self) -> str:
+        rel = "<=" if self.passed else ">"
+        s = f"{self.name} {self.value:.3g} {self.unit} {rel} {self.tolerance:g}"
+        if not self.passed:
+            where = f"first at t = {self.time:.4g} s" if self.time is not None else ""
+            if self.worst_time is not None and self.worst_time != self.time:
+                where += f", worst at t = {self.worst_time:.4g} s"
+            if self.at_nodes < 0.999 * self.value:
+                where += f", {self.at_nodes:.3g} at the nodes"
+            if self.detail:
+                where += f"; {self.detail}"
+            s += f" ({where.lstrip(', ')})"
+        return s
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """Whether a motion meets its limits, obstacles, task and cycle within tolerances.
+
+    ``str(verdict)`` is a readable report: each failed check with its value, tolerance, unit and
+    the first time it failed, then the checks that passed.
+
+    Attributes:
+        checks: Every check, in a fixed order (joint limits, obstacles, rates, tracking,
+            orientation, periodicity; those that apply to the problem).
+    """
+
+    checks: tuple[Check, ...]
+
+    @property
+    def feasible(self) -> bool:
+        """Whether every check passed."""
+        return all(c.passed for c in self.checks)
+
+    @property
+    def failed(self) -> list[Check]:
+        """The checks that did not pass."""
+        return [c for c in self.checks if not c.passed]
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """The names of the checks."""
+        return tuple(c.name for c in self.checks)
+
+    def __getitem__(self, name: str) -> Check:
+        for c in self.checks:
+            if c.name == name:
+                return c
+        raise KeyError(f"no check {name!r}; the checks are: {', '.join(self.names)}")
+
+    def __contains__(self, name: object) -> bool:
+        return name in self.names
+
+    def values(self) -> dict[str, float]:
+        """``{check name: value}``."""
+        return {c.name: c.value for c in self.checks}
+
+    def violations(self) -> dict[str, float]:
+        """The values of the constraint checks only: ``joint_limits`` [rad], each obstacle's
+        penetration [length units], ``velocity_limits`` [rad/s] (0 where satisfied)."""
+        kinds = ("joint_limits", "obstacles", "velocity_limits")
+        return {c.name: c.value for c in self.checks if c.kind in kinds}
+
+    def summary(self) -> dict[str, Any]:
+        """A JSON-able dict: ``feasible``, ``failed`` (names) and each check's :meth:`Check.summary`."""
+        return {
+            "feasible": self.feasible,
+            "failed": [c.name for c in self.failed],
+            "checks": {c.name: c.summary() for c in self.checks},
+        }
+
+    def __str__(self) -> str:
+        bad = self.failed
+        if not bad:
+            lines = [f"feasible: all {len(self.checks)} checks within tolerance"]
+        else:
+            lines = [f"infeasible: {len(bad)} of {len(self.checks)} checks failed"]
+            lines += [f"  FAILED {c}" for c in bad]
+        lines += [f"  passed {c}" for c in self.checks if c.passed]
+        return "\n".join(lines)
+
+    def __repr__(self) -> str:
+        failed = ", ".join(c.name for c in self.failed) or "none"
+        return f"Verdict(feasible={self.feasible}, failed=[{failed}])"
+
+
+# -- measuring -------------------------------------------------------------------------------
+class Measurement(NamedTuple):
+    """The raw measures at every sample instant (K = N·S + 1 of them), before any tolerance."""
+
+    t: np.ndarray  # (K,)
+    node: np.ndarray  # (K,) bool: a node t_k
+    joint: np.ndarray  # (n, K) θ
+    rate: np.ndarray  # (n, K) g
+    depth: np.ndarray  # (n_obstacles, K) penetration depth [length units] (negative: clear)
+    position: np.ndarray  # (K,) ‖position error‖
+    orientation: np.ndarray | None  # (K,) angle [rad], pose tasks only
+    periodicity: np.ndarray | None  # (n,) |θ_N − θ_0|, periodic boundary only
+
+
+def measure(problem: Problem, theta, v) -> Measurement:
+    """The raw measures of a motion at its nodes and :data:`SAMPLES_PER_INTERVAL` instants of every
+    interval: the model's sampler, then :func:`measure_samples`."""
+    theta = np.asarray(theta, float)
+    smp = problem.model.sample(theta, v, verdict_times(problem.t, SAMPLES_PER_INTERVAL))
+    m = measure_samples(problem, smp.t, smp.theta, smp.rate)
+    if problem.boundary == "periodic":
+        m = m._replace(periodicity=np.abs(theta[-1] - theta[0]))
+    return m
+
+
+def measure_samples(problem: Problem, t, q, qd) -> Measurement:
+    """The raw measures (:func:`~redres.model.sampling.build_measures`) at samples of a motion.
+
+    Args:
+        problem: The problem.
+        t: Sample times [s], shape (K,).
+        q: Joint positions there [rad], shape (K, n).
+        qd: Joint velocities there [rad/s], shape (K, n).
+
+    Returns:
+        The :class:`Measurement` (``periodicity`` None: it is not a property of samples).
+    """
+    t = np.asarray(t, float)
+    measures = problem.model.memo(("verdict_measures",), lambda: build_measures(problem))
+    _, depth, position, orientation = (np.array(a, float) for a in measures.map(t.size)(q.T, t[None, :]))
+    _, tau = locate(problem.t, t)
+    return Measurement(
+        t=t,
+        node=(tau == 0.0) | (tau == problem.h),
+        joint=np.asarray(q, float).T,
+        rate=np.asarray(qd, float).T,
+        depth=depth.reshape(len(problem.obstacles), t.size),
+        position=position.ravel(),
+        orientation=orientation.ravel() if problem.task.has_orientation else None,
+        periodicity=None,
+    )
+
+
+def _excess(x: np.ndarray, bounds) -> tuple[np.ndarray, np.ndarray]:
+    """Per-instant largest excess over (lower, upper) bounds of rows x (n, K), and its row code.
+
+    The code is ``i`` for row i's upper bound, ``n + i`` for its lower bound.
+    """
+    lo, hi = bounds
+    with np.errstate(invalid="ignore"):
+        ex = np.vstack([x - hi[:, None], lo[:, None] - x])  # (2n, K)
+    ex = np.where(np.isnan(ex), np.inf, ex)
+    return ex.max(axis=0), ex.argmax(axis=0)
+
+
+def _check(name, kind, series, ts, node, tol, unit, detail_of=None) -> Check:
+    """A Check from a violation series (K,) (negative = clear)."""
+    s = np.where(np.isnan(series), np.inf, np.asarray(series, float))
+    value = float(max(0.0, s.max())) if s.size else 0.0
+    k_worst = int(np.argmax(s)) if s.size else 0
+    over = np.flatnonzero(s > tol)
+    return Check(
+        name=name,
+        kind=kind,
+        value=value,
+        tolerance=float(tol),
+        unit=unit,
+        time=float(ts[over[0]]) if over.size else None,
+        worst_time=float(ts[k_worst]) if value > 0 else None,
+        at_nodes=float(max(0.0, s[node].max())) if s.size else 0.0,
+        detail=detail_of(k_worst) if (detail_of is not None and value > 0) else "",
+    )
+
+
+def verdict_of(problem: Problem, m: Measurement, tolerances: Tolerances) -> Verdict:
+    """The verdict of measures ``m`` (:func:`measure`) at ``tolerances`` (:func:`judge`, measured)."""
+    tol, checks = tolerances, []
+    n, ts, node = problem.n, m.t, m.node
+    side = lambda code: f"theta{code % n + 1} {'upper' if code < n else 'lower'}"
+    if problem.joint_limits is not None:
+        ex, code = _excess(m.joint, problem.joint_limits)
+        checks.append(
+            _check(
+                "joint_limits", "joint_limits", ex, ts, node, tol.joint_limits, "rad", lambda k: side(code[k])
+            )
+        )
+    for i, ob in enumerate(problem.obstacles):
+        checks.append(
+            _check(
+                ob.name,
+                "obstacles",
+                m.depth[i],
+                ts,
+                node,
+                tol.obstacles,
+                UNITS["obstacles"],
+                lambda k, w=ob.location: w,
+            )
+        )
+    if problem.velocity_limits is not None:
+        ex, code = _excess(m.rate, problem.velocity_limits)
+        rate = lambda code_: f"theta{code_ % n + 1} rate {'upper' if code_ < n else 'lower'}"
+        checks.append(
+            _check(
+                "velocity_limits",
+                "velocity_limits",
+                ex,
+                ts,
+                node,
+                tol.velocity_limits,
+                "rad/s",
+                lambda k: rate(code[k]),
+            )
+        )
+    checks.append(_check("tracking", "tracking", m.position, ts, node, tol.tracking, "length units"))
+    if m.orientation is not None:
+        checks.append(_check("orientation", "orientation", m.orientation, ts, node, tol.orientation, "rad"))
+    if m.periodicity is not None:
+        p = np.where(np.isnan(m.periodicity), np.inf, m.periodicity)
+        value, i = float(p.max()), int(p.argmax())
+        tf = float(ts[-1])
+        checks.append(
+            Check(
+                name="periodicity",
+                kind="periodicity",
+                value=value,
+                tolerance=tol.periodicity,
+                unit="rad",
+                time=tf if value > tol.periodicity else None,
+                worst_time=tf if value > 0 else None,
+                at_nodes=value,
+                detail=f"theta{i + 1}" if value > 0 else "",
+            )
+        )
+    return Verdict(tuple(checks))
+
+
+def judge(problem: Problem, theta, v, tolerances: Tolerances | Mapping[str, float] | None = None) -> Verdict:
+    """The verdict on a motion of ``problem`` (what :attr:`Solution.verdict` computes).
+
+    Args:
+        problem: The problem.
+        theta: Node states θ(t_k) [rad], shape (N+1, n).
+        v: Node controls in null-space coordinates, shape (N+1, n − m).
+        tolerances: :class:`Tolerances`, a dict overriding some defaults, or None (defaults).
+
+    Returns:
+        The :class:`Verdict`.
+    """
+    return verdict_of(problem, measure(problem, theta, v), Tolerances.of(tolerances))

@@ -1,0 +1,402 @@
+r"""The direct cross-check: IPOPT on a multiple-shooting transcription of the same model.
+
+Decision variables are the node states θ_k, θ_{n+1,k} and the node controls v_k (k = 0..N,
+null-space coordinates held to first order between nodes, see :mod:`redres.model`). The
+shooting constraints use the model's one-interval integrator ``step`` (mapped over the
+intervals), so the NLP's optimum, with ``constraints="penalty"``, minimizes exactly
+the discretized Q* that the indirect method descends.
+
+θ_{n+1} stays a *state* (as in the paper): its terminal value enters D, which keeps the NLP's
+Hessian block-sparse. Writing ½k_f(Σ penalties)² into the objective would make it dense.
+"""
+
+from __future__ import annotations
+
+import re
+import time
+from dataclasses import dataclass
+from typing import Literal
+
+import casadi as ca
+import numpy as np
+
+from .. import _checks
+from ..exceptions import InvalidOptionError
+from ..model.problem import Problem
+from ..model.sampling import SAMPLES_PER_INTERVAL
+from ..results.solution import Solution, guess_controls, ipopt_status, warn_degenerate_basis
+from ..results.verdict import Tolerances
+from . import kernel_cache
+from .ipopt_call import call_nlpsol
+from .registry import SolverSpec, register_solver
+
+__all__ = ["DirectNLP", "build_direct", "solve_direct"]
+
+CONSTRAINTS = ("penalty", "hard")
+PERIODIC = ("penalty", "exact")
+
+#: IPOPT options used unless overridden by ``ipopt_options``.
+DEFAULT_IPOPT = {
+    "print_level": 0,
+    "sb": "yes",
+    "tol": 1e-6,
+    "acceptable_tol": 1e-5,
+    "max_iter": 1000,
+    "mu_strategy": "adaptive",
+}
+
+
+@dataclass(frozen=True, eq=False)
+class DirectNLP:
+    """The transcribed NLP, for inspection and reuse.
+
+    Attributes:
+        nlp: CasADi's ``{"x", "f", "g"}`` dict (MX).
+        nlpsol: The ``nlpsol`` IPOPT Function (expanded to SX when ``expand``).
+        lbg, ubg: Bounds of the constraints ``g``.
+        unpack: Function ``w -> (theta (n, N+1), theta_e (1, N+1), u (n, N))``.
+        pack: Function ``(theta, theta_e, u) -> w``, its inverse.
+        constraint_groups: Names and sizes of the blocks of ``g``, in order.
+        constraints, periodic, free_initial_pose: The options it was built with.
+        build_time: Seconds spent building.
+    """
+
+    nlp: dict
+    nlpsol: ca.Function
+    lbg: np.ndarray
+    ubg: np.ndarray
+    unpack: ca.Function
+    pack: ca.Function
+    constraint_groups: tuple[tuple[str, int], ...]
+    constraints: str
+    periodic: str
+    free_initial_pose: bool
+    build_time: float
+
+    def bounds(self, theta0) -> tuple[np.ndarray, np.ndarray]:
+        """Variable bounds ``(lbx, ubx)``: θ₀ fixed to ``theta0`` unless the pose is free, θ_{n+1}(t₀) = 0.
+
+        The start pose enters the NLP only here, as equal bounds on the node θ₀ (IPOPT treats
+        fixed variables as parameters), so one built NLP serves every start pose.
+        """
+        n, N1 = np.array(self.unpack.size_out(0))
+        inf = np.full((n, N1), np.inf)
+        lo_th, hi_th = -inf.copy(), inf.copy()
+        if not self.free_initial_pose:
+            lo_th[:, 0] = hi_th[:, 0] = theta0
+        lo_e, hi_e = -np.full((1, N1), np.inf), np.full((1, N1), np.inf)
+        lo_e[0, 0] = hi_e[0, 0] = 0.0
+        uinf = np.full(self.unpack.size_out(2), np.inf)
+        lbx = np.array(self.pack(lo_th, lo_e, -uinf)).ravel()
+        ubx = np.array(self.pack(hi_th, hi_e, uinf)).ravel()
+        return lbx, ubx
+
+
+def build_direct(
+    problem: Problem,
+    constraints: Literal["penalty", "hard"] = "penalty",
+    periodic: Literal["penalty", "exact"] = "penalty",
+    free_initial_pose: bool = False,
+    ipopt_options: dict | None = None,
+    expand: bool = False,
+    compiled: bool | None = None,
+    threads: int | None = None,
+) -> DirectNLP:
+    """Transcribe the problem into an IPOPT NLP by multiple shooting.
+
+    Args:
+        problem: The problem.
+        constraints: ``"penalty"``: minimize Q* exactly (eq. 14, the indirect method's cost).
+            ``"hard"``: joint limits and obstacles as inequalities r(θ) <= 0 and velocity
+            limits as A g(θ, u_k, t) <= b, imposed at the nodes and at the sample instants
+            inside every interval where :meth:`Solution.violations` measures them; the penalty
+            terms are left out of the objective.
+        periodic: ``"penalty"``: the periodic term of eq. 25 in the cost. ``"exact"``: the
+            equality θ(t_f) = θ(t₀) instead (periodic boundary only).
+        free_initial_pose: Make θ(t₀) a variable with f(θ(t₀)) = x(t₀), for a local optimum on
+            the self-motion manifold.
+        ipopt_options: IPOPT options over :data:`DEFAULT_IPOPT`.
+        expand: Expand the NLP to SX. Off by default: on the paper's example expanding costs
+            2–3 s of build for no faster solve, while the mapped MX graph builds in ~0.05 s.
+        compiled: The compiled interval kernels of :mod:`redres.kernel_cache` (with
+            ``constraints="penalty"``, ``periodic="penalty"``, ``expand=False``): ``None``
+            (default, or ``$REDRES_COMPILED``) uses them if they are in the cache and compiles
+            nothing; ``True`` compiles them first if they are not (once per problem
+            fingerprint, :func:`~redres.compile_kernels`); ``False`` never uses them. They give
+            the same iterates and optimum as CasADi's own derivatives, several times faster.
+        threads: Threads that evaluate the compiled kernels' Jacobian and Hessian products in
+            each iteration; default ``$REDRES_THREADS``, else the process's cores in the main
+            thread and 1 in a worker (:func:`redres.kernel_cache.resolve_threads`).
+
+    Returns:
+        The :class:`DirectNLP`; ``problem.model`` caches one per option set (and per cache
+        state: a build after :func:`~redres.compile_kernels` uses the new kernels).
+    """
+    _checks.choice("constraints", constraints, CONSTRAINTS, InvalidOptionError)
+    _checks.choice("periodic", periodic, PERIODIC, InvalidOptionError)
+    if periodic == "exact" and problem.boundary != "periodic":
+        raise InvalidOptionError("periodic='exact' needs boundary='periodic'")
+    if ipopt_options is not None and not isinstance(ipopt_options, dict):
+        raise InvalidOptionError(
+            f"ipopt_options must be a dict of IPOPT options, got {type(ipopt_options).__name__}"
+        )
+    opts = DEFAULT_IPOPT | dict(ipopt_options or {})
+    mode = kernel_cache.resolve_mode(compiled)
+    threads = kernel_cache.resolve_threads(threads)
+    uses_kernels = _kernels_serve(constraints, periodic, expand) and mode is not False
+    key = (
+        "direct",
+        constraints,
+        periodic,
+        bool(free_initial_pose),
+        expand,
+        repr(sorted(opts.items(), key=str)),  # a repr: an unhashable (wrong) value reaches nlpsol
+        # a build is not reused once the problem's cache entry appears, is replaced or is discarded
+        (mode, kernel_cache.entry_signature(problem), threads) if uses_kernels else None,
+    )
+    return problem.model.memo(
+        key,
+        lambda: _build(problem, constraints, periodic, bool(free_initial_pose), opts, expand, mode, threads),
+    )
+
+
+def _kernels_serve(constraints: str, periodic: str, expand: bool) -> bool:
+    """Whether the compiled kernels can evaluate this NLP (they integrate the penalized cost)."""
+    return constraints == "penalty" and periodic == "penalty" and not expand
+
+
+def _build(
+    problem: Problem,
+    constraints,
+    periodic,
+    free_initial_pose,
+    opts,
+    expand,
+    compiled: bool | None = None,
+    threads: int = 1,
+) -> DirectNLP:
+    """The NLP; its derivatives from the compiled interval kernels of :mod:`redres.kernel_cache` when
+    ``compiled`` (None: ``$REDRES_COMPILED``, default use a cached entry if there is one) allows."""
+    t_start = time.perf_counter()
+    model, pb = problem.model, problem
+    n, N = pb.n, pb.N
+    TH = ca.MX.sym("theta", n, N + 1)
+    TE = ca.MX.sym("penalty_state", 1, N + 1)
+    V = ca.MX.sym("v", model.redundancy, N + 1)
+    w = ca.veccat(TH, TE, V)
+    tk = ca.DM(pb.t[:-1]).T
+
+    th_next, te_next, cost = model.step.map(N, "serial")(TH[:, :-1], TE[:, :-1], V[:, :-1], V[:, 1:], tk)
+    groups: list[tuple[str, ca.MX, float, float]] = [
+        ("shooting theta", ca.vec(TH[:, 1:] - th_next), 0.0, 0.0),
+        ("shooting penalty_state", ca.vec(TE[:, 1:] - te_next), 0.0, 0.0),
+    ]
+    _, Dterms = model.terminal_cost(TH[:, -1], TE[:, -1], TH[:, 0], 0.0)
+    if constraints == "penalty":
+        f = ca.sum2(ca.sum1(cost)) + Dterms[1]
+    else:
+        f = ca.sum2(cost[0, :] + cost[1, :])
+        groups += _sampled_limits(problem, TH, V)
+    if periodic == "exact":
+        groups.append(("periodicity", TH[:, -1] - TH[:, 0], 0.0, 0.0))
+    else:
+        f = f + Dterms[0]
+    if free_initial_pose:
+        groups.append(("initial pose on task", model.task_error(TH[:, 0], pb.t0), 0.0, 0.0))
+
+    g = ca.vertcat(*[e for _, e, _, _ in groups])
+    lbg = np.concatenate([np.full(e.numel(), lo) for _, e, lo, _ in groups])
+    ubg = np.concatenate([np.full(e.numel(), hi) for _, e, _, hi in groups])
+    nlp = {"x": w, "f": f, "g": g}
+    nlp_opts = {"expand": expand, "print_time": False, "show_eval_warnings": False, "ipopt": opts}
+    kernels = None
+    # The kernels integrate the penalized cost. The kernel NLP has CasADi's values (to 1e-15) and
+    # sparsity for a fixed or free initial pose and for either periodicity; the IPOPT runs agree
+    # (same iterations, Q* within 2e-15 on paper, panda and pose, free pose too). With an exact
+    # periodicity the runs themselves are unstable (paper: 83 vs 85 iterations, Q* 3e-5 apart;
+    # unconstrained: CasADi's stops with Error_In_Step_Computation after 146, the kernels' converge
+    # in 23), so that NLP keeps CasADi's derivatives.
+    if _kernels_serve(constraints, periodic, expand):
+        kernels = kernel_cache.kernels_for(problem, compiled)
+    elif kernel_cache.resolve_mode(compiled):
+        kernel_cache.note(
+            "penalty-only",
+            "redres: compiled kernels serve only constraints='penalty', periodic='penalty', expand=False; "
+            "this NLP runs on CasADi's derivatives",
+        )
+    if kernels is not None:  # the same f and g, and their derivatives, by the compiled kernels
+        f_rest = Dterms[1] + (Dterms[0] if periodic == "penalty" else 0)
+        rest = [e for _, e, _, _ in groups[2:]]
+        f_k, g_k, derivatives = kernel_cache.kernel_nlp(problem, kernels, TH, TE, V, f_rest, rest, threads)
+        nlp = {"x": w, "f": f_k, "g": g_k}
+        nlp_opts |= derivatives
+    try:
+        name = "redres_direct" if kernels is None else "redres_direct_kernels"
+        nlpsol = ca.nlpsol(name, "ipopt", nlp, nlp_opts)
+    except RuntimeError as e:  # IPOPT refused an option (unknown name, wrong type or value)
+        raise InvalidOptionError(_refused_ipopt_option(opts, e)) from e
+    return DirectNLP(
+        nlp=nlp,
+        nlpsol=nlpsol,
+        lbg=lbg,
+        ubg=ubg,
+        unpack=ca.Function("unpack", [w], [TH, TE, V], ["w"], ["theta", "penalty_state", "v"]),
+        pack=ca.Function("pack", [TH, TE, V], [w], ["theta", "penalty_state", "v"], ["w"]),
+        constraint_groups=tuple((name, int(e.numel())) for name, e, _, _ in groups),
+        constraints=constraints,
+        periodic=periodic,
+        free_initial_pose=free_initial_pose,
+        build_time=time.perf_counter() - t_start,
+    )
+
+
+def _sampled_limits(problem: Problem, TH: ca.MX, V: ca.MX) -> list[tuple[str, ca.MX, float, float]]:
+    """The hard limits at the :data:`~redres.model.SAMPLES_PER_INTERVAL` instants of every interval
+    where the verdict measures them (the model's one sampler), and the state limits at t_f."""
+    model, N, S = problem.model, problem.N, SAMPLES_PER_INTERVAL
+    k = np.repeat(np.arange(N), S)
+    tau = np.tile(np.arange(S) * (problem.h / S), N)[None, :]
+    q, qd = model.sampler().map(N * S)(TH[:, k], V[:, k], V[:, k + 1], ca.DM(problem.t[k]).T, tau)
+    out = []
+    if problem.state_constraint_names:
+        r = model.state_constraints.map(N * S)(q)
+        out.append(
+            ("state constraints", ca.vertcat(ca.vec(r), model.state_constraints(TH[:, -1])), -np.inf, 0.0)
+        )
+    if problem.velocity_limits is not None:
+        out.append(("velocity limits", ca.vec(model.rate_bounds.map(N * S)(qd)), -np.inf, 0.0))
+    return out
+
+
+def solve_direct(
+    problem: Problem,
+    *,
+    theta0=None,
+    constraints: Literal["penalty", "hard"] = "penalty",
+    periodic: Literal["penalty", "exact"] = "penalty",
+    free_initial_pose: bool = False,
+    initial_guess: Solution | None = None,
+    max_iter: int | None = None,
+    ipopt_options: dict | None = None,
+    expand: bool = False,
+    compiled: bool | None = None,
+    threads: int | None = None,
+    tolerances: Tolerances | dict | None = None,
+) -> Solution:
+    """Solve the problem with IPOPT by multiple shooting.
+
+    Args:
+        problem: The problem.
+        theta0: The initial pose θ(t₀) [rad], shape (n,) (projected onto Γ(x(t₀))); default
+            ``problem.theta0``. The model and the NLP are reused for any start pose.
+        constraints: ``"penalty"`` (the same Q* as the indirect method) or ``"hard"``
+            (see :func:`build_direct`).
+        periodic: ``"penalty"`` or ``"exact"`` (θ(t_f) = θ(t₀) as an equality).
+        free_initial_pose: Optimize θ(t₀) on the self-motion manifold, starting at ``theta0``.
+        initial_guess: A Solution on the same grid, or node controls V of shape (N+1, n − m),
+            to start from (with ``free_initial_pose`` a Solution's θ and θ_{n+1} too); by default
+            the pseudoinverse motion (v = 0).
+        max_iter: IPOPT's iteration limit (over ``ipopt_options``); default 1000
+            (:data:`DEFAULT_IPOPT`).
+        ipopt_options: IPOPT options over :data:`DEFAULT_IPOPT` (e.g. ``{"print_level": 5}``).
+        expand: Expand the NLP to SX.
+        compiled: Use the compiled interval kernels: ``None`` if cached, ``True`` compiling them
+            first if needed, ``False`` never (see :func:`build_direct`).
+        threads: Threads evaluating the compiled kernels (see :func:`build_direct`).
+        tolerances: The :class:`~redres.Tolerances` (or a dict of some) that the Solution's
+            verdict judges by; default 1e-3 in every unit (see :mod:`redres.verdict`).
+
+    Returns:
+        A :class:`~redres.Solution` whose ``cost`` is Q* of the problem (eq. 14), recomputed by
+        integrating the optimal controls from the optimal θ(t₀); ``extras["objective"]`` is
+        the NLP's own objective. A solve that IPOPT does not finish returns ``converged=False``
+        with IPOPT's status in ``solver_status``; it does not raise.
+
+    Raises:
+        KeyboardInterrupt: Ctrl-C during the solve (IPOPT catches it and stops early; that
+            solve is not returned). Threads may call this on one shared problem at once.
+    """
+    tolerances = Tolerances.of(tolerances)
+    if max_iter is not None:
+        max_iter = _checks.integer("max_iter", max_iter, 0, InvalidOptionError)
+        ipopt_options = dict(ipopt_options or {}) | {"max_iter": max_iter}
+    start = problem.start_pose(theta0)
+    warn_degenerate_basis(problem, start, problem.t0)  # before a solve that may stall there
+    t0 = time.perf_counter()
+    nlp = build_direct(
+        problem, constraints, periodic, free_initial_pose, ipopt_options, expand, compiled, threads
+    )
+    build_time = time.perf_counter() - t0  # ~0 when the model and this NLP were built before
+    model = problem.model
+    if initial_guess is None:
+        v0 = np.zeros((problem.N + 1, model.redundancy))
+    else:
+        v0 = guess_controls(initial_guess, problem)
+    if free_initial_pose and isinstance(initial_guess, Solution):
+        th, te = initial_guess.theta, initial_guess.penalty_state
+    else:  # the guess's controls from this solve's pose
+        th, te, _ = model.rollout(start, v0)
+    x0 = np.array(nlp.pack(th.T, te[None, :], v0.T)).ravel()
+    lbx, ubx = nlp.bounds(start)
+    t1 = time.perf_counter()
+    # on a memory object of its own (threads may share the NLP); an interrupt raises KeyboardInterrupt
+    res, stats = call_nlpsol(nlp.nlpsol, x0=x0, lbx=lbx, ubx=ubx, lbg=nlp.lbg, ubg=nlp.ubg)
+    solve_time = time.perf_counter() - t1
+    raw = stats.get("return_status", "unknown")
+    status, message = ipopt_status(raw)
+    TH, _, V = nlp.unpack(res["x"])
+    return Solution.from_controls(
+        problem,
+        np.array(V).T,
+        theta0=np.array(TH[:, 0]).ravel(),
+        converged=status == "converged",
+        status=status,
+        solver_status=raw,
+        message=message,
+        solver="direct",
+        method=constraints + (":free-pose" if free_initial_pose else ""),
+        iterations=int(stats.get("iter_count", 0)),
+        solve_time=solve_time,
+        build_time=build_time,
+        tolerances=tolerances,
+        extras={
+            "objective": float(res["f"]),
+            "t_wall_total": stats.get("t_wall_total"),
+            "constraint_groups": nlp.constraint_groups,
+            "lam_g": np.array(res["lam_g"]).ravel(),
+            "periodic": periodic,
+        },
+    )
+
+
+def _refused_ipopt_option(opts: dict, err: RuntimeError) -> str:
+    """The message for IPOPT options that ``nlpsol`` refused, naming the option.
+
+    CasADi names an unknown option but not one of the wrong type or value: those are found by
+    trying each option alone on a one-variable NLP (only on this error path).
+    """
+    unknown = re.search(r"No such IPOPT option: (\S+)", str(err))
+    if unknown:
+        return (
+            f"unknown IPOPT option {unknown.group(1)!r} in ipopt_options; see the IPOPT options "
+            "reference (https://coin-or.github.io/Ipopt/OPTIONS.html)"
+        )
+    x = ca.SX.sym("x")
+    for k, v in opts.items():
+        try:
+            ca.nlpsol("probe", "ipopt", {"x": x, "f": x**2}, {"print_time": False, "ipopt": {k: v}})
+        except RuntimeError as e:
+            reason = str(e).strip().splitlines()[-1]
+            return f"IPOPT refused ipopt_options[{k!r}] = {v!r}: {reason} (wrong type or value)"
+    return f"IPOPT refused ipopt_options: {str(err).strip().splitlines()[-1]}"
+
+
+register_solver(
+    SolverSpec(
+        "direct",
+        solve_direct,
+        search_max_iter=300,
+        free_initial_pose=True,
+        hard_constraints=True,
+    )
+)

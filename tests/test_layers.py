@@ -1,0 +1,188 @@
+"""The house in layers: every module's imports parsed, no cycle, no upward import, no private name
+of another module, in-function imports only for optional dependencies and the plotting backend.
+
+Layers, lowest first: base (exceptions and private helpers) → model → results → solvers →
+drivers → reports → the package's top (``redres/__init__.py``, the CLI, the ``redres.plot`` alias).
+Imports inside ``if TYPE_CHECKING:`` blocks are annotations only and are left out.
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1] / "redres"
+LAYERS = {
+    "base": 0,
+    "model": 1,
+    "results": 2,
+    "solvers": 3,
+    "drivers": 4,
+    "reports": 5,
+    "top": 6,
+}
+BASE = {"redres.exceptions", "redres._checks", "redres._io", "redres._format", "redres._interrupts"}
+TOP = {"redres", "redres.cli", "redres.__main__", "redres.plot"}
+#: Third-party packages a function may import on first use (optional extras, the plotting backend).
+OPTIONAL = {"matplotlib", "cma", "tqdm", "dask", "distributed", "trimesh", "scipy", "pinocchio"}
+#: Underscored names that are public API elsewhere (NamedTuple's methods).
+PUBLIC_UNDERSCORED = {"_replace", "_asdict", "_fields", "_make"}
+
+
+def module_name(path: Path) -> str:
+    parts = ["redres", *path.relative_to(ROOT).with_suffix("").parts]
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+MODULES = {module_name(p): p for p in sorted(ROOT.rglob("*.py"))}
+
+
+def layer(module: str) -> int:
+    if module in BASE:
+        return LAYERS["base"]
+    if module in TOP:
+        return LAYERS["top"]
+    if module == "redres.examples":
+        return LAYERS["model"]  # presets: problems built from the model layer only
+    return LAYERS[module.split(".")[1]]
+
+
+def _is_type_checking(node: ast.If) -> bool:
+    t = node.test
+    return (isinstance(t, ast.Name) and t.id == "TYPE_CHECKING") or (
+        isinstance(t, ast.Attribute) and t.attr == "TYPE_CHECKING"
+    )
+
+
+def _resolve(module: str, node: ast.ImportFrom) -> str:
+    if node.level == 0:
+        return node.module or ""
+    pkg = module.split(".") if MODULES[module].name == "__init__.py" else module.split(".")[:-1]
+    base = pkg[: len(pkg) - (node.level - 1)]
+    return ".".join(base + ([node.module] if node.module else []))
+
+
+def imports(module: str):
+    """``(target, names, in_function)`` of every import of ``module`` outside TYPE_CHECKING blocks."""
+    tree = ast.parse(MODULES[module].read_text())
+    out = []
+
+    def visit(node, in_function: bool):
+        for child in ast.iter_child_nodes(node):
+            if isinstance(child, ast.If) and _is_type_checking(child):
+                continue
+            inside = in_function or isinstance(child, ast.FunctionDef | ast.AsyncFunctionDef | ast.Lambda)
+            if isinstance(child, ast.Import):
+                out.extend((a.name, (), in_function) for a in child.names)
+            elif isinstance(child, ast.ImportFrom):
+                target = _resolve(module, child)
+                for a in child.names:
+                    sub = f"{target}.{a.name}"
+                    out.append((sub, (), in_function) if sub in MODULES else (target, (a.name,), in_function))
+            visit(child, inside)
+
+    visit(tree, False)
+    return out
+
+
+def graph() -> dict[str, set[str]]:
+    return {m: {t for t, _, _ in imports(m) if t in MODULES and t != m} for m in MODULES}
+
+
+def test_every_module_is_in_a_layer():
+    for m in MODULES:
+        assert layer(m) in LAYERS.values(), m
+
+
+def test_no_import_runs_back_up_a_layer():
+    upward = [
+        f"{m} ({layer(m)}) imports {t} ({layer(t)})"
+        for m in MODULES
+        for t, _, _ in imports(m)
+        if t in MODULES and layer(t) > layer(m)
+    ]
+    assert not upward, "\n".join(upward)
+
+
+def test_there_is_no_import_cycle():
+    g, state, stack, cycles = graph(), {}, [], []
+
+    def dfs(m):
+        state[m] = "open"
+        stack.append(m)
+        for t in sorted(g[m]):
+            if state.get(t) == "open":
+                cycles.append(" -> ".join([*stack[stack.index(t) :], t]))
+            elif t not in state:
+                dfs(t)
+        stack.pop()
+        state[m] = "done"
+
+    for m in sorted(g):
+        if m not in state:
+            dfs(m)
+    assert not cycles, "\n".join(cycles)
+
+
+def test_no_private_name_of_another_module_is_used():
+    """``from x import _name`` and ``obj._name`` where ``_name`` is not defined in the module itself."""
+    bad = []
+    for m, path in MODULES.items():
+        tree = ast.parse(path.read_text())
+        own = {
+            n.name
+            for n in ast.walk(tree)
+            if isinstance(n, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef)
+        }
+        own |= {
+            t.id
+            for n in ast.walk(tree)
+            if isinstance(n, ast.Assign)
+            for t in n.targets
+            if isinstance(t, ast.Name)
+        }
+        own |= {
+            n.target.id
+            for n in ast.walk(tree)
+            if isinstance(n, ast.AnnAssign) and isinstance(n.target, ast.Name)
+        }
+        own |= {
+            n.attr for n in ast.walk(tree) if isinstance(n, ast.Attribute) and isinstance(n.ctx, ast.Store)
+        }
+        own |= {
+            a.arg for n in ast.walk(tree) if isinstance(n, ast.arguments) for a in (*n.args, *n.kwonlyargs)
+        }
+        for t, names, _ in imports(m):
+            bad += [
+                f"{m}: from {t} import {n}" for n in names if n.startswith("_") and not n.startswith("__")
+            ]
+        for n in ast.walk(tree):
+            if (
+                isinstance(n, ast.Attribute)
+                and n.attr.startswith("_")
+                and not n.attr.startswith("__")
+                and n.attr not in own | PUBLIC_UNDERSCORED
+                and not (isinstance(n.value, ast.Name) and n.value.id in ("self", "cls"))
+            ):
+                bad.append(f"{m}:{n.lineno}: .{n.attr}")
+    assert not bad, "\n".join(bad)
+
+
+def test_in_function_imports_are_optional_dependencies_or_the_plotting_backend():
+    bad = []
+    for m in MODULES:
+        for t, _, in_function in imports(m):
+            if not in_function:
+                continue
+            top = t.split(".")[0]
+            if t == "redres.reports.plot" or top in OPTIONAL:
+                continue
+            bad.append(f"{m}: imports {t} inside a function")
+    assert not bad, "\n".join(bad)
+
+
+@pytest.mark.parametrize("module", sorted(set(MODULES) - {"redres.__main__"}))  # that one runs the CLI
+def test_every_module_imports(module):
+    __import__(module)

@@ -9,18 +9,31 @@ from .model.problem import Problem
 from .model.robots import PlanarArm, SerialChain
 from .model.tasks import Circle, PoseTask
 
-__all__ = ["PAPER_THETA0", "panda", "panda_pose_problem", "panda_problem", "paper_problem", "planar_problem"]
+__all__ = [
+    "PAPER_FORMULATION",
+    "PAPER_THETA0",
+    "panda",
+    "panda_pose_problem",
+    "panda_problem",
+    "paper_problem",
+    "planar_problem",
+]
 
 #: The paper's initial pose θ(0) [rad] (Section 5, rounded to 3 decimals there).
 PAPER_THETA0 = (-1.521, 1.951, 1.353)
 
 
+#: The formulation of every preset here: the paper's periodic boundary (positions only, eq. 25)
+#: and its obstacle distance measure R² − d² (eq. 38), so that their costs are the paper's.
+PAPER_FORMULATION = {"boundary": "periodic-positions", "obstacle_penalty": "paper"}
+
+
 def _problem(constraints: bool, changes: dict, **fields) -> Problem:
-    """A Problem with the project's penalty weights on (100) or off (0), then the user's changes."""
+    """A Problem in the paper's formulation (:data:`PAPER_FORMULATION`) with the project's penalty
+    weights on (100) or off (0), then the user's changes."""
     weight = 100.0 if constraints else 0.0
-    return Problem(
-        **(fields | {"state_penalty_weights": weight, "velocity_penalty_weights": weight} | changes)
-    )
+    weights = {"state_penalty_weights": weight, "velocity_penalty_weights": weight}
+    return Problem(**(PAPER_FORMULATION | fields | weights | changes))
 
 
 def paper_problem(constraints: bool = True, **changes) -> Problem:
@@ -32,7 +45,10 @@ def paper_problem(constraints: bool = True, **changes) -> Problem:
     - joint limits ±[1.7, 2.1, 2.1] rad, joint-rate limits ±2 rad/s (Table 2);
     - the obstacle r₇ of eq. 38: a disc of radius √2 at (4.3, −3.0) against the end of link 2.
 
-    The penalty weights are **not** in the paper; they are this project's choice:
+    The paper's formulation (:data:`PAPER_FORMULATION`): its periodic boundary on the positions
+    (``boundary="periodic-positions"``) and its distance measure R² − d² for r₇
+    (``obstacle_penalty="paper"``). The penalty weights are **not** in the paper; they are this
+    project's choice:
     φᵢ = 100 (all seven state constraints), K_t = 100·I₆, K_f = 1000·I₃, k_f = 1000.
     With ``constraints=False`` the velocity-limit and state penalties are off (φ = 0, K_t = 0);
     the limits are kept so that violations can still be reported.
@@ -59,7 +75,6 @@ def paper_problem(constraints: bool = True, **changes) -> Problem:
         obstacles=(SphereObstacle(center=(4.3, -3.0), radius=np.sqrt(2.0), point="link2_end", name="r7"),),
         periodic_weights=1000.0,
         state_terminal_weight=1000.0,
-        boundary="periodic",
     )
 
 
@@ -70,7 +85,8 @@ def planar_problem(n: int, constraints: bool = False, **changes) -> Problem:
     from the base); the circle starts there, lies between it and the base, and is traced once
     per second counter-clockwise. With
     ``constraints`` the joints are limited to ±2.5 rad and ±3 rad/s with the paper's weights.
-    Used for the scaling benchmarks and tests with many degrees of redundancy.
+    Used for the scaling benchmarks and tests with many degrees of redundancy. The paper's
+    formulation (:data:`PAPER_FORMULATION`).
 
     Args:
         n: Number of links, >= 3.
@@ -126,7 +142,9 @@ def panda_problem(constraints: bool = True, **changes) -> Problem:
 
     The circle starts at the flange position of the ready pose (0.307, 0, 0.590) m, its center
     0.15 m closer to the base; a sphere of radius 0.1 m sits 0.2 m above the circle's center
-    against the elbow (joint 4's origin). Weights as in :func:`paper_problem`, N = 50.
+    against the elbow (joint 4's origin). Weights and formulation (:data:`PAPER_FORMULATION`:
+    the cycle closes in positions only, the sphere penalized by R² − d²) as in
+    :func:`paper_problem`, N = 50.
     """
     arm = panda()
     theta0 = np.array(PANDA_READY)

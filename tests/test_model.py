@@ -217,10 +217,26 @@ def test_running_cost_terms_are_eq_15(paper_con):
 
 def test_terminal_cost_is_eqs_25_and_28(paper_con, paper_free):
     thf, th0 = np.array([0.1, 0.2, 0.3]), np.array([0.0, 0.1, 0.1])
-    D, _terms = paper_con.model.D(thf, 0.05, th0, 0.0)
+    v = np.zeros(1)
+    D, _terms = paper_con.model.D(thf, 0.05, th0, 0.0, v, v)
     assert float(D) == pytest.approx(0.5 * 1000 * np.sum((thf - th0) ** 2) + 0.5 * 1000 * 0.05**2)
     nat = paper_con.replace(boundary="natural")
-    assert float(nat.model.D(thf, 0.05, th0, 0.0)[0]) == pytest.approx(0.5 * 1000 * 0.05**2)
+    assert float(nat.model.D(thf, 0.05, th0, 0.0, v, v)[0]) == pytest.approx(0.5 * 1000 * 0.05**2)
+
+
+def test_the_cycle_of_a_controller_closes_its_joint_rates_too(paper_con):
+    """boundary="periodic": D also holds ½Δθ̇ᵀK_rΔθ̇, the joint-rate jump where the cycle restarts."""
+    pb = paper_con.replace(boundary="periodic", rate_periodic_weights=7.0)
+    thf, th0, vf, v0 = np.array([0.1, 0.2, 0.3]), np.array([0.0, 0.1, 0.1]), np.array([0.4]), np.array([-0.2])
+    g = pb.model.joint_rate
+    qdf = np.array(g(thf, pb.model.control(thf, vf, vf, 0.0), pb.tf)).ravel()
+    qd0 = np.array(g(th0, pb.model.control(th0, v0, v0, 0.0), pb.t0)).ravel()
+    D, terms = pb.model.D(thf, 0.05, th0, 0.0, vf, v0)
+    rate = 0.5 * 7.0 * np.sum((qdf - qd0) ** 2)
+    assert float(np.array(terms).ravel()[2]) == pytest.approx(rate, rel=1e-12) and rate > 0.1
+    assert float(D) == pytest.approx(rate + 0.5 * 1000 * np.sum((thf - th0) ** 2) + 0.5 * 1000 * 0.05**2)
+    # the paper's boundary closes the positions only
+    assert float(np.array(paper_con.model.D(thf, 0.05, th0, 0.0, vf, v0)[1]).ravel()[2]) == 0.0
 
 
 def test_discrete_adjoint_gradient_equals_finite_differences(paper):

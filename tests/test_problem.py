@@ -7,7 +7,7 @@ from redres.examples import PAPER_THETA0
 
 def test_paper_problem_has_the_papers_numbers(paper_con, paper_free):
     p = paper_con
-    assert p.N == 100 and (p.t0, p.tf) == (0.0, 1.0) and p.boundary == "periodic"
+    assert p.N == 100 and (p.t0, p.tf) == (0.0, 1.0) and p.boundary == "periodic-positions"
     np.testing.assert_array_equal(p.robot.link_lengths, [3.0, 2.5, 2.0])
     np.testing.assert_array_equal(p.W, np.eye(3))
     assert p.k_h == 1.0
@@ -71,7 +71,10 @@ BAD = [
     (dict(N=0), "N must be an integer >= 1"),
     (dict(N=2.5), "N must be an integer"),
     (dict(tf=0.0), "tf must be > t0"),
-    (dict(boundary="cyclic"), "unknown boundary 'cyclic'; choose one of: periodic, natural"),
+    (
+        dict(boundary="cyclic"),
+        "unknown boundary 'cyclic'; choose one of: periodic, periodic-positions, natural",
+    ),
     (dict(task=rr.Task(lambda t: t * 2)), "task dimension 1 does not match"),
     (dict(obstacles=(rr.SphereObstacle((0, 0), 1.0, point="wrist"),)), "no point 'wrist'"),
     (dict(obstacles=(rr.SphereObstacle((0, 0, 0), 1.0, point="ee"),)), "coordinates"),

@@ -21,7 +21,9 @@ POSE = [-1.3041, 1.3701, 1.0507]  # on the small circle's start (projected by th
 
 
 def small(**changes) -> rr.Problem:
-    return rr.Problem(**({"robot": ARM, "task": SMALL_CIRCLE, "theta0": POSE, "N": 20} | changes))
+    """The small circle in the paper's formulation (the cycle closes in positions only)."""
+    base = {"robot": ARM, "task": SMALL_CIRCLE, "theta0": POSE, "N": 20, "boundary": "periodic-positions"}
+    return rr.Problem(**(base | changes))
 
 
 # -- tolerances ------------------------------------------------------------------------------
@@ -35,6 +37,7 @@ def test_tolerances_have_documented_defaults_and_are_validated():
         "tracking": 1e-3,
         "orientation": 1e-3,
         "periodicity": 1e-3,
+        "rate_periodicity": 1e-3,
     }
     assert Tolerances.of(None) == t and Tolerances.of(t) is t
     assert Tolerances.of({"tracking": 0.01}).tracking == 0.01

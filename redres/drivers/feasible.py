@@ -48,8 +48,10 @@ def _groups(problem: Problem) -> dict[str, tuple[str, np.ndarray]]:
         out[ob.name] = ("state_penalty_weights", mask)
     if problem.velocity_limits is not None:
         out["velocity_limits"] = ("velocity_penalty_weights", np.ones(2 * n, bool))
-    if problem.boundary == "periodic":
+    if problem.closes_positions:
         out["periodicity"] = ("periodic_weights", np.ones(n, bool))
+    if problem.closes_rates:
+        out["rate_periodicity"] = ("rate_periodic_weights", np.ones(n, bool))
     return out
 
 

@@ -19,7 +19,7 @@ Function                alias    meaning                                        
 ``rate_excess``                  A g − b, velocity-limit excess (<= 0 within limits)   9–10
 ``rate_bounds``                  the same excess of given joint rates q̇                9–10
 ``running_cost``        ``G``    G*(θ,u,t) and its three terms                         15
-``terminal_cost``       ``D``    D and its two terms                                   25, 28
+``terminal_cost``       ``D``    D and its terms (cycle positions, state, cycle rates)  25, 28
 ``hamiltonian``         ``H``    𝓗                                                     16
 ``costate_rate``                 −∂𝓗/∂θ and −∂𝓗/∂θ_{n+1} by autodiff                   19–20
 ``dH_du``               ``dHdu`` ∂𝓗/∂u                                                 21
@@ -152,6 +152,7 @@ class Model:
         self.h, self.t = pb.h, pb.t
         self.t0, self.tf = pb.t0, pb.tf
         self._substeps = pb.substeps
+        self.closes_rates = pb.closes_rates  # D holds the joint-rate term of the cycle's seam
         self._joint_limited = pb.joint_limits is not None
         self._rate_limited = pb.velocity_limits is not None
         self._obstacle_names = tuple(ob.name for ob in pb.obstacles)
@@ -227,7 +228,7 @@ class Model:
             ["theta", "v", "v_next", "s"],
             ["u"],
         )
-        self.terminal_cost, self._terminal_gradient = _terminal_cost(pb)
+        self.terminal_cost, self._terminal_gradient = _terminal_cost(pb, self.joint_rate, self.control)
         self.step = self._step(th, te, t, g, ge, terms, u)
         self._rollout = self.step.mapaccum("rollout", N, 2)
         self._basis_nodes = self.null_basis.map(N + 1)
@@ -416,7 +417,8 @@ class Model:
         """Q* of eq. (14) for the controls V (N+1, n − m) from θ(t₀)."""
         traj = self.rollout(theta0, V)
         theta, theta_e = traj.theta, traj.penalty_state
-        _, dterms = self.terminal_cost(theta[-1], theta_e[-1], theta[0], 0.0)
+        V = self._controls(V)
+        _, dterms = self.terminal_cost(theta[-1], theta_e[-1], theta[0], 0.0, V[-1], V[0])
         s = traj.running_cost.sum(axis=0)
         dterms = np.array(dterms).ravel()
         terms = {
@@ -426,6 +428,8 @@ class Model:
             "state_penalty": float(dterms[1]),
             "periodic": float(dterms[0]),
         }
+        if self.closes_rates:
+            terms["periodic_rate"] = float(dterms[2])
         return Cost(float(sum(terms.values())), terms, traj)
 
     def gradient(self, theta0, V) -> Gradient:
@@ -438,7 +442,7 @@ class Model:
         V = self._controls(V)
         Q, terms, traj = self.cost(theta0, V)
         theta, theta_e = traj.theta, traj.penalty_state
-        lamN, lameN, dD0 = self._terminal_gradient(theta[-1], theta_e[-1], theta[0])
+        lamN, lameN, dD0, dDvf, dDv0 = self._terminal_gradient(theta[-1], theta_e[-1], theta[0], V[-1], V[0])
         lam, _lame, gv0, gv1 = self._backward(
             lamN,
             lameN,
@@ -452,6 +456,8 @@ class Model:
         dQdV = np.zeros_like(V)
         dQdV[:-1] += np.array(gv0).T[::-1]
         dQdV[1:] += np.array(gv1).T[::-1]
+        dQdV[-1] += np.array(dDvf).ravel()
+        dQdV[0] += np.array(dDv0).ravel()
         return Gradient(Q, dQdV, lam, lam[0] + np.array(dD0).ravel(), terms, traj)
 
     def joint_controls(self, theta, V) -> np.ndarray:
@@ -489,13 +495,18 @@ class Model:
             V: Node controls, shape (N+1, n − m).
         """
         V = self._controls(V)
-        psiN, psie, _ = self._terminal_gradient(theta[-1], penalty_state[-1], theta[0])
+        psiN, psie, _, dDvf, dDv0 = self._terminal_gradient(
+            theta[-1], penalty_state[-1], theta[0], V[-1], V[0]
+        )
         psie = float(psie)
         psi = self._costate_sweep(psiN, theta[:0:-1].T, psie, V[-2::-1].T, V[:0:-1].T, self.t[:0:-1][None, :])
         psi = np.vstack([np.array(psi).T[::-1], np.array(psiN).T])
         U = self.joint_controls(theta, V)
         dHdu = np.array(self._dHdu_nodes(theta.T, U.T, psi.T, psie, self.t[None, :])).T
         dHdv = np.einsum("rkn,kn->kr", self._bases(theta), dHdu)
+        # D's own dependence on the seam's controls (a cycle that closes its rates), per unit of h w_k
+        dHdv[-1] += np.array(dDvf).ravel() / (self.h * self.node_weights[-1])
+        dHdv[0] += np.array(dDv0).ravel() / (self.h * self.node_weights[0])
         return Costates(psi, psie, dHdv, float(self.h * np.sum(self.node_weights[:, None] * dHdv**2)))
 
     def sampler(self, substeps: int | None = None, accelerations: bool = False) -> ca.Function:
@@ -566,29 +577,49 @@ def _state_constraints(pb: Problem, th: ca.SX) -> ca.SX:
         # the rows keep the order of Problem.state_constraint_names (upper 1..n, lower 1..n).
         parts += [th[i] - hi[i] if np.isfinite(hi[i]) else ca.SX(-1.0) for i in range(pb.n)]
         parts += [lo[i] - th[i] if np.isfinite(lo[i]) else ca.SX(-1.0) for i in range(pb.n)]
-    parts += [ob.residual(pb.robot, th) for ob in pb.obstacles]
+    if pb.obstacle_penalty == "paper":
+        parts += [ob.residual(pb.robot, th) for ob in pb.obstacles]
+    else:  # the penetration depth relative to the problem's obstacle scale (dimensionless)
+        parts += [ob.penetration(pb.robot, th) / pb.obstacle_scale for ob in pb.obstacles]
     return ca.vertcat(*parts) if parts else ca.SX(0, 1)
 
 
-def _terminal_cost(pb: Problem) -> tuple[ca.Function, ca.Function]:
-    thf, th0 = ca.SX.sym("theta_f", pb.n), ca.SX.sym("theta_0", pb.n)
+def _terminal_cost(
+    pb: Problem, joint_rate: ca.Function, control: ca.Function
+) -> tuple[ca.Function, ca.Function]:
+    r"""D of eqs. 25 and 28 and its gradient, with the joint-rate term of a cycle a controller repeats.
+
+    D = ½ΔθᵀK_fΔθ (the cycle's positions) + ½k_fΔθ_{n+1}² (the state penalty) + ½Δθ̇ᵀK_rΔθ̇ (its
+    joint rates: θ̇(t_f) − θ̇(t₀), each g(θ, u(v), t) at the seam's node with the node's control),
+    the first for a periodic boundary, the last for ``boundary="periodic"`` only (the paper's
+    ``"periodic-positions"`` closes the positions alone).
+    """
+    n, r = pb.n, pb.n - pb.m
+    thf, th0 = ca.SX.sym("theta_f", n), ca.SX.sym("theta_0", n)
     tef, te0 = ca.SX.sym("penalty_state_f"), ca.SX.sym("penalty_state_0")
+    vf, v0 = ca.SX.sym("v_f", r), ca.SX.sym("v_0", r)
     d = thf - th0
-    Dp = 0.5 * ca.dot(d, ca.DM(pb.K_f) * d) if pb.boundary == "periodic" else ca.SX(0)
+    Dp = 0.5 * ca.dot(d, ca.DM(pb.K_f) * d) if pb.closes_positions else ca.SX(0)
+    if pb.closes_rates:
+        qdf = joint_rate(thf, control(thf, vf, vf, 0.0), pb.tf)
+        qd0 = joint_rate(th0, control(th0, v0, v0, 0.0), pb.t0)
+        Dr = 0.5 * ca.dot(qdf - qd0, ca.DM(pb.K_r) * (qdf - qd0))
+    else:
+        Dr = ca.SX(0)
     De = 0.5 * pb.k_f * (tef - te0) ** 2
     D = ca.Function(
         "terminal_cost",
-        [thf, tef, th0, te0],
-        [Dp + De, ca.vertcat(Dp, De)],
-        ["theta_f", "penalty_state_f", "theta_0", "penalty_state_0"],
+        [thf, tef, th0, te0, vf, v0],
+        [Dp + De + Dr, ca.vertcat(Dp, De, Dr)],
+        ["theta_f", "penalty_state_f", "theta_0", "penalty_state_0", "v_f", "v_0"],
         ["D", "terms"],
     )
-    De0 = 0.5 * pb.k_f * tef**2 + (Dp if pb.boundary == "periodic" else 0)
+    D0 = Dp + Dr + 0.5 * pb.k_f * tef**2  # θ_{n+1}(t₀) = 0
     dD = ca.Function(
         "terminal_gradient",
-        [thf, tef, th0],
-        [ca.gradient(De0, thf), ca.gradient(De0, tef), ca.gradient(De0, th0)],
-        ["theta_f", "penalty_state_f", "theta_0"],
-        ["dD_dtheta_f", "dD_dpenalty_state_f", "dD_dtheta_0"],
+        [thf, tef, th0, vf, v0],
+        [ca.gradient(D0, x) for x in (thf, tef, th0, vf, v0)],
+        ["theta_f", "penalty_state_f", "theta_0", "v_f", "v_0"],
+        ["dD_dtheta_f", "dD_dpenalty_state_f", "dD_dtheta_0", "dD_dv_f", "dD_dv_0"],
     )
     return D, dD

@@ -32,7 +32,10 @@ __all__ = [
     "inverse_manipulability",
 ]
 
-BOUNDARY_CONDITIONS = ("periodic", "natural")
+BOUNDARY_CONDITIONS = ("periodic", "periodic-positions", "natural")
+OBSTACLE_PENALTIES = ("depth", "paper")
+#: The default obstacle scale ℓ is this share of the robot's reach (see ``Problem.obstacle_scale``).
+OBSTACLE_SCALE_SHARE = 0.1
 
 #: Largest estimated peak memory [bytes] of a direct solve that a Problem accepts (its N is
 #: refused above it, see :meth:`Problem.resource_estimate`). Raise it on a larger machine.
@@ -105,7 +108,24 @@ class Problem:
             (upper rate limits, then lower).
         periodic_weights: diag(K_f) >= 0 of eq. 25, scalar or shape (n,).
         state_terminal_weight: k_f >= 0 of eq. 28.
-        boundary: ``"periodic"`` (Table 1, the default) or ``"natural"``.
+        boundary: ``"periodic"`` (the default): the cycle closes in positions *and* joint rates,
+            ½ΔθᵀK_fΔθ + ½Δθ̇ᵀK_rΔθ̇ in D, so that a controller can repeat it; with the first-order
+            hold of the controls Δθ̇ is the seam's control jump. ``"periodic-positions"``: the
+            paper's periodic boundary (Table 1, eq. 25), the positions only (the rates may jump
+            where the cycle restarts). ``"natural"``: no cycle.
+        rate_periodic_weights: diag(K_r) >= 0 [cost·s²/rad²] of the joint-rate term at the seam,
+            scalar or shape (n,); default 100: a jump of 1e-3 rad/s in one joint costs 5e-5.
+        obstacle_penalty: The residual rᵢ(θ) of each obstacle in the state penalty (eq. 12):
+            ``"depth"`` (the default), its penetration depth divided by ``obstacle_scale``,
+            dimensionless, so that a penetration of the same share of the work cell costs the
+            same on a 3 m arm and a 0.3 m wrist; ``"paper"``, the paper's distance measure
+            R² − d² (eq. 38) in squared length units, for the obstacles that define it (spheres,
+            segment obstacles). The verdict measures the depth in length units either way.
+        obstacle_scale: ℓ > 0 [length units] of ``obstacle_penalty="depth"``; default
+            :data:`OBSTACLE_SCALE_SHARE` times the robot's reach (:attr:`Robot.reach
+            <redres.Robot.reach>`): 0.75 for the paper's arm (where R² − d² ≈ 2R·depth = 2.8·depth
+            near its obstacle, depth/ℓ = 1.3·depth: the paper's weights mean about the same),
+            0.099 m for the Panda.
         substeps: RK4 steps per control interval of the integrator (default 1: measured, the
             cost of the paper's example changes by < 1e-6 relative from 1 to 2 substeps).
         pose_tolerance: Largest accepted |f(θ0) − x(t0)| before projection [length units].
@@ -148,7 +168,10 @@ class Problem:
     velocity_penalty_weights: Any = 100.0
     periodic_weights: Any = 1000.0
     state_terminal_weight: float = 1000.0
-    boundary: Literal["periodic", "natural"] = "periodic"
+    boundary: Literal["periodic", "periodic-positions", "natural"] = "periodic"
+    rate_periodic_weights: Any = 100.0
+    obstacle_penalty: Literal["depth", "paper"] = "depth"
+    obstacle_scale: float | None = None
     substeps: int = 1
     pose_tolerance: float = 1e-2
     damping: float = 0.0
@@ -231,10 +254,17 @@ class Problem:
             "state_terminal_weight",
             _checks.scalar("state_terminal_weight (k_f)", self.state_terminal_weight, minimum=0),
         )
-        if self.boundary not in BOUNDARY_CONDITIONS:
-            raise InvalidProblemError(
-                f"unknown boundary {self.boundary!r}; choose one of: {', '.join(BOUNDARY_CONDITIONS)}"
-            )
+        _checks.choice("boundary", self.boundary, BOUNDARY_CONDITIONS)
+        set_(
+            self,
+            "rate_periodic_weights",
+            _checks.weights("rate_periodic_weights (K_r)", self.rate_periodic_weights, n),
+        )
+        _checks.choice("obstacle_penalty", self.obstacle_penalty, OBSTACLE_PENALTIES)
+        scale = (
+            OBSTACLE_SCALE_SHARE * self.robot.reach if self.obstacle_scale is None else self.obstacle_scale
+        )
+        set_(self, "obstacle_scale", _checks.positive("obstacle_scale", scale))
         set_(self, "pose_tolerance", _checks.scalar("pose_tolerance", self.pose_tolerance, minimum=0))
         set_(self, "damping", _checks.scalar("damping", self.damping, minimum=0))
         set_(
@@ -248,7 +278,7 @@ class Problem:
         self._check_resources()
         self._check_task()
         self._check_workspace()
-        if self.boundary == "periodic":
+        if self.closes_positions:
             gap = np.linalg.norm(self.task.position(self.tf) - self.task.position(self.t0))
             if isinstance(self.task, PoseTask):
                 gap += np.linalg.norm(self.task.rotation(self.tf) - self.task.rotation(self.t0))
@@ -297,6 +327,16 @@ class Problem:
         return tuple(names + [ob.name for ob in self.obstacles])
 
     @property
+    def closes_positions(self) -> bool:
+        """Whether the cycle closes in positions (``boundary`` "periodic" or "periodic-positions")."""
+        return self.boundary in ("periodic", "periodic-positions")
+
+    @property
+    def closes_rates(self) -> bool:
+        """Whether the cycle closes in joint rates too (``boundary="periodic"``)."""
+        return self.boundary == "periodic"
+
+    @property
     def has_state_penalty(self) -> bool:
         """Whether θ_{n+1} can grow (some φᵢ > 0)."""
         return bool(np.any(self.state_penalty_weights > 0))
@@ -312,6 +352,7 @@ class Problem:
     phi = property(lambda self: self.state_penalty_weights, doc="φ, the state penalty weights.")
     K_t = property(lambda self: self.velocity_penalty_weights, doc="diag(K_t), shape (2n,).")
     K_f = property(lambda self: self.periodic_weights, doc="diag(K_f), shape (n,).")
+    K_r = property(lambda self: self.rate_periodic_weights, doc="diag(K_r), the seam's rate weights, (n,).")
     k_f = property(lambda self: self.state_terminal_weight, doc="k_f of eq. 28.")
 
     @cached_property
@@ -443,7 +484,17 @@ class Problem:
             "velocity_penalty_weights": self.velocity_penalty_weights.tolist(),
             "periodic_weights": self.periodic_weights.tolist(),
             "state_terminal_weight": self.state_terminal_weight,
-            "boundary": self.boundary,
+            # redres < 0.4 called the paper's boundary "periodic" and knew only its obstacle form:
+            # the keys below keep those problems' descriptions (and their files and caches) as they were
+            "boundary": {"periodic-positions": "periodic", "periodic": "periodic+rates"}.get(
+                self.boundary, self.boundary
+            ),
+            **({"rate_periodic_weights": self.rate_periodic_weights.tolist()} if self.closes_rates else {}),
+            **(
+                {"obstacle_penalty": "depth", "obstacle_scale": self.obstacle_scale}
+                if self.obstacles and self.obstacle_penalty == "depth"
+                else {}
+            ),
             "substeps": self.substeps,
             "damping": self.damping,
             "singularity_threshold": self.singularity_threshold,

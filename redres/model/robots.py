@@ -94,6 +94,13 @@ class Robot:
         out = out if isinstance(out, (tuple, list)) else [out]
         return {nm: _numeric(p, theta) for nm, p in zip(self._names, out, strict=True)}
 
+    @property
+    def reach(self) -> float:
+        """A length scale of the robot [length units]: the length of the chain through its points,
+        in their order, at θ = 0 (for a serial chain, its reach from the first joint)."""
+        pts = np.array([np.asarray(p, float).ravel() for p in self.points(np.zeros(self.n)).values()])
+        return float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum()) if len(pts) > 1 else 0.0
+
     def forward_kinematics(self, theta):
         """End-effector position f(θ), shape (dim,) (eq. 2)."""
         return self.point(self.end_effector, theta)

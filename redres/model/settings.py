@@ -29,12 +29,14 @@ class Penalties:
         velocity: diag(K_t) >= 0 (``velocity_penalty_weights``), scalar or shape (2n,).
         periodic: diag(K_f) >= 0 (``periodic_weights``), scalar or shape (n,).
         terminal: k_f >= 0 (``state_terminal_weight``).
+        periodic_rate: diag(K_r) >= 0 (``rate_periodic_weights``), scalar or shape (n,).
     """
 
     state: Any = 100.0
     velocity: Any = 100.0
     periodic: Any = 1000.0
     terminal: float = 1000.0
+    periodic_rate: Any = 100.0
 
     #: The Problem field of each attribute.
     FIELDS: ClassVar[dict[str, str]] = {
@@ -42,6 +44,7 @@ class Penalties:
         "velocity": "velocity_penalty_weights",
         "periodic": "periodic_weights",
         "terminal": "state_terminal_weight",
+        "periodic_rate": "rate_periodic_weights",
     }
 
 

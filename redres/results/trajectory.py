@@ -181,7 +181,7 @@ def _options(problem: Problem, rate, cycles, substeps) -> tuple[float, int, int 
     cycles = _checks.integer("cycles", cycles, 1, InvalidOptionError)
     if substeps is not None:
         substeps = _checks.integer("substeps", substeps, 1, InvalidOptionError)
-    if cycles > 1 and problem.boundary != "periodic":
+    if cycles > 1 and not problem.closes_positions:
         raise InvalidOptionError(
             f"cycles={cycles} repeats the motion, which needs a periodic problem; this one has "
             f"boundary={problem.boundary!r} (use cycles=1)"

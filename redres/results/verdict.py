@@ -15,7 +15,9 @@ check                  unit           measured value (0 when satisfied)
 ``velocity_limits``    rad/s          max(θ̇ᵢ − upperᵢ, lowerᵢ − θ̇ᵢ, 0), θ̇ = g(θ, u, t)
 ``tracking``           length units   ‖x_d(t) − f(θ)‖ (the position part of a pose task)
 ``orientation``        rad            angle of R_d Rᵀ (pose tasks only)
-``periodicity``        rad            maxᵢ |θᵢ(t_f) − θᵢ(t₀)| (periodic boundary only)
+``periodicity``        rad            maxᵢ |θᵢ(t_f) − θᵢ(t₀)| (a periodic boundary only)
+``rate_periodicity``   rad/s          maxᵢ |θ̇ᵢ(t_f) − θ̇ᵢ(t₀)|, the rate jump where the cycle
+                                      restarts (``boundary="periodic"`` only)
 =====================  =============  ====================================================
 
 Between the nodes every interval is sampled by the model's one sampler
@@ -63,6 +65,7 @@ UNITS = {
     "tracking": "length units",
     "orientation": "rad",
     "periodicity": "rad",
+    "rate_periodicity": "rad/s",
 }
 
 
@@ -80,7 +83,9 @@ class Tolerances:
         tracking: End-effector position error ‖x_d(t) − f(θ)‖ [length units] (default 1e-3).
         orientation: End-effector orientation error of a pose task, the angle of R_d Rᵀ [rad]
             (default 1e-3).
-        periodicity: maxᵢ |θᵢ(t_f) − θᵢ(t₀)| for the periodic boundary [rad] (default 1e-3).
+        periodicity: maxᵢ |θᵢ(t_f) − θᵢ(t₀)| for a periodic boundary [rad] (default 1e-3).
+        rate_periodicity: maxᵢ |θ̇ᵢ(t_f) − θ̇ᵢ(t₀)|, the joint-rate jump at the cycle's seam for
+            ``boundary="periodic"`` [rad/s] (default 1e-3).
     """
 
     joint_limits: float = 1e-3
@@ -89,6 +94,7 @@ class Tolerances:
     tracking: float = 1e-3
     orientation: float = 1e-3
     periodicity: float = 1e-3
+    rate_periodicity: float = 1e-3
 
     def __post_init__(self):
         for f in fields(self):
@@ -140,7 +146,7 @@ class Check:
 
     Attributes:
         name: ``joint_limits``, ``velocity_limits``, ``tracking``, ``orientation``,
-            ``periodicity``, or an obstacle's name.
+            ``periodicity``, ``rate_periodicity``, or an obstacle's name.
         kind: The :class:`Tolerances` field that applies (``obstacles`` for an obstacle).
         value: The largest violation over the nodes and the sample instants between them, in
             ``unit``; 0 when satisfied everywhere; inf if the motion is not finite there.
@@ -205,7 +211,7 @@ class Verdict:
 
     Attributes:
         checks: Every check, in a fixed order (joint limits, obstacles, rates, tracking,
-            orientation, periodicity; those that apply to the problem).
+            orientation, periodicity, rate periodicity; those that apply to the problem).
     """
 
     checks: tuple[Check, ...]
@@ -278,7 +284,8 @@ class Measurement(NamedTuple):
     depth: np.ndarray  # (n_obstacles, K) penetration depth [length units] (negative: clear)
     position: np.ndarray  # (K,) ‖position error‖
     orientation: np.ndarray | None  # (K,) angle [rad], pose tasks only
-    periodicity: np.ndarray | None  # (n,) |θ_N − θ_0|, periodic boundary only
+    periodicity: np.ndarray | None  # (n,) |θ_N − θ_0|, a periodic boundary only
+    rate_jump: np.ndarray | None = None  # (n,) |θ̇(t_f) − θ̇(t₀)|, boundary="periodic" only
 
 
 def measure(problem: Problem, theta, v) -> Measurement:
@@ -287,8 +294,10 @@ def measure(problem: Problem, theta, v) -> Measurement:
     theta = np.asarray(theta, float)
     smp = problem.model.sample(theta, v, verdict_times(problem.t, SAMPLES_PER_INTERVAL))
     m = measure_samples(problem, smp.t, smp.theta, smp.rate)
-    if problem.boundary == "periodic":
+    if problem.closes_positions:
         m = m._replace(periodicity=np.abs(theta[-1] - theta[0]))
+    if problem.closes_rates:
+        m = m._replace(rate_jump=np.abs(m.rate[:, -1] - m.rate[:, 0]))
     return m
 
 
@@ -394,24 +403,27 @@ def verdict_of(problem: Problem, m: Measurement, tolerances: Tolerances) -> Verd
     checks.append(_check("tracking", "tracking", m.position, ts, node, tol.tracking, "length units"))
     if m.orientation is not None:
         checks.append(_check("orientation", "orientation", m.orientation, ts, node, tol.orientation, "rad"))
-    if m.periodicity is not None:
-        p = np.where(np.isnan(m.periodicity), np.inf, m.periodicity)
-        value, i = float(p.max()), int(p.argmax())
-        tf = float(ts[-1])
-        checks.append(
-            Check(
-                name="periodicity",
-                kind="periodicity",
-                value=value,
-                tolerance=tol.periodicity,
-                unit="rad",
-                time=tf if value > tol.periodicity else None,
-                worst_time=tf if value > 0 else None,
-                at_nodes=value,
-                detail=f"theta{i + 1}" if value > 0 else "",
-            )
-        )
+    for name, jump in (("periodicity", m.periodicity), ("rate_periodicity", m.rate_jump)):
+        if jump is not None:
+            checks.append(_seam_check(name, jump, float(ts[-1]), getattr(tol, name)))
     return Verdict(tuple(checks))
+
+
+def _seam_check(name: str, jump: np.ndarray, tf: float, tolerance: float) -> Check:
+    """The check of a jump (n,) where the cycle restarts, at t_f."""
+    p = np.where(np.isnan(jump), np.inf, jump)
+    value, i = float(p.max()), int(p.argmax())
+    return Check(
+        name=name,
+        kind=name,
+        value=value,
+        tolerance=tolerance,
+        unit=UNITS[name],
+        time=tf if value > tolerance else None,
+        worst_time=tf if value > 0 else None,
+        at_nodes=value,
+        detail=f"theta{i + 1}" if value > 0 else "",
+    )
 
 
 def judge(problem: Problem, theta, v, tolerances: Tolerances | Mapping[str, float] | None = None) -> Verdict:

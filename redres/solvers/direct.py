@@ -111,8 +111,10 @@ def build_direct(
             limits as A g(θ, u_k, t) <= b, imposed at the nodes and at the sample instants
             inside every interval where :meth:`Solution.violations` measures them; the penalty
             terms are left out of the objective.
-        periodic: ``"penalty"``: the periodic term of eq. 25 in the cost. ``"exact"``: the
-            equality θ(t_f) = θ(t₀) instead (periodic boundary only).
+        periodic: ``"penalty"``: the periodic terms of D in the cost (eq. 25, and the seam's
+            rates for ``boundary="periodic"``). ``"exact"``: the equalities θ(t_f) = θ(t₀) (and
+            v_N = v_0, which with θ closed makes θ̇(t_f) = θ̇(t₀)) instead (a periodic boundary
+            only).
         free_initial_pose: Make θ(t₀) a variable with f(θ(t₀)) = x(t₀), for a local optimum on
             the self-motion manifold.
         ipopt_options: IPOPT options over :data:`DEFAULT_IPOPT`.
@@ -134,8 +136,10 @@ def build_direct(
     """
     _checks.choice("constraints", constraints, CONSTRAINTS, InvalidOptionError)
     _checks.choice("periodic", periodic, PERIODIC, InvalidOptionError)
-    if periodic == "exact" and problem.boundary != "periodic":
-        raise InvalidOptionError("periodic='exact' needs boundary='periodic'")
+    if periodic == "exact" and not problem.closes_positions:
+        raise InvalidOptionError(
+            "periodic='exact' needs a periodic boundary ('periodic' or 'periodic-positions')"
+        )
     if ipopt_options is not None and not isinstance(ipopt_options, dict):
         raise InvalidOptionError(
             f"ipopt_options must be a dict of IPOPT options, got {type(ipopt_options).__name__}"
@@ -191,7 +195,7 @@ def _build(
         ("shooting theta", ca.vec(TH[:, 1:] - th_next), 0.0, 0.0),
         ("shooting penalty_state", ca.vec(TE[:, 1:] - te_next), 0.0, 0.0),
     ]
-    _, Dterms = model.terminal_cost(TH[:, -1], TE[:, -1], TH[:, 0], 0.0)
+    _, Dterms = model.terminal_cost(TH[:, -1], TE[:, -1], TH[:, 0], 0.0, V[:, -1], V[:, 0])
     if constraints == "penalty":
         f = ca.sum2(ca.sum1(cost)) + Dterms[1]
     else:
@@ -199,8 +203,10 @@ def _build(
         groups += _sampled_limits(problem, TH, V)
     if periodic == "exact":
         groups.append(("periodicity", TH[:, -1] - TH[:, 0], 0.0, 0.0))
+        if pb.closes_rates:  # with θ closed, the seam's rates agree when its controls do
+            groups.append(("rate periodicity", V[:, -1] - V[:, 0], 0.0, 0.0))
     else:
-        f = f + Dterms[0]
+        f = f + Dterms[0] + Dterms[2]
     if free_initial_pose:
         groups.append(("initial pose on task", model.task_error(TH[:, 0], pb.t0), 0.0, 0.0))
 
@@ -225,7 +231,7 @@ def _build(
             "this NLP runs on CasADi's derivatives",
         )
     if kernels is not None:  # the same f and g, and their derivatives, by the compiled kernels
-        f_rest = Dterms[1] + (Dterms[0] if periodic == "penalty" else 0)
+        f_rest = Dterms[1] + (Dterms[0] + Dterms[2] if periodic == "penalty" else 0)
         rest = [e for _, e, _, _ in groups[2:]]
         f_k, g_k, derivatives = kernel_cache.kernel_nlp(problem, kernels, TH, TE, V, f_rest, rest, threads)
         nlp = {"x": w, "f": f_k, "g": g_k}

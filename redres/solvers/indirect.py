@@ -64,7 +64,7 @@ DEFAULT_MAX_ITER = {"paper": 5000, "armijo": 5000, "lbfgs": 2000}
 
 def default_gain(problem: Problem) -> float:
     """The default K_u of eq. (32): 1 / (‖W‖ + max K_t + max K_f (t_f − t₀)) (module docstring)."""
-    kf = float(problem.K_f.max()) if problem.boundary == "periodic" else 0.0
+    kf = float(problem.K_f.max()) if problem.closes_positions else 0.0
     kt = float(problem.K_t.max(initial=0.0))
     return 1.0 / (np.linalg.norm(problem.W, 2) + kt + kf * (problem.tf - problem.t0))
 

@@ -59,9 +59,11 @@ def test_panda_solves_with_both_solvers(panda_con, panda_direct):
 
 def test_panda_manifold_poses_reach_the_start(panda_con):
     M = rr.SelfMotionManifold(panda_con)
-    assert M.kind == "numeric" and M.dim == 4
+    # joint 7 turns the flange about its own axis, on which the task point lies: it moves no task
+    # point, so the chart leaves it out (n − m = 4, three directions searched)
+    assert M.kind == "numeric" and M.idle == (6,) and M.dim == 3
     x0 = panda_con.task.position(0.0)
-    for a in np.random.default_rng(2).uniform(-0.6, 0.6, (8, 4)):
+    for a in np.random.default_rng(2).uniform(-0.6, 0.6, (8, 3)):
         assert np.linalg.norm(panda_con.robot.forward_kinematics(M.theta(a)) - x0) < 1e-10
 
 

@@ -1,14 +1,22 @@
-r"""Constraints held by continuation: the exterior penalty method on the paper's formulation.
+r"""A motion that keeps every limit: penalties raised by continuation, then hard constraints.
 
 :func:`solve_feasible` keeps the paper's penalty formulation and raises the weights of the
-violated groups (φ, K_t, and K_f for the cycle) by warm-started continuation until the
-:class:`~redres.Verdict` holds, the violations stop falling (no motion meets the limits: the
-verdict then says which and by how much) or a round limit is reached.
+violated groups (φ, K_t, K_f and K_r for the cycle) by warm-started continuation — the exterior
+penalty method — until the :class:`~redres.Verdict` holds. Where raising the weights stops
+helping (the violations stall, or the rounds run out), it solves the problem with the limits as
+inequalities (IPOPT's own inequality handling, ``solve_direct(constraints="hard")``, the cycle
+closed exactly), warm-started from the best round. It returns the best motion it found, ranked
+by :func:`rank`: a feasible one before any infeasible one, feasible ones by their cost Q* at the
+problem's own weights, infeasible ones by their worst violation (in multiples of its tolerance).
+It says that a limit cannot be met only after the hard problem failed too, naming the checks the
+hard solve could not meet, by how much and where.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -16,20 +24,23 @@ import numpy as np
 from .. import _checks
 from ..exceptions import InvalidOptionError
 from ..model.problem import Problem
+from ..model.sampling import SAMPLES_PER_INTERVAL
 from ..results.solution import Solution
-from ..results.verdict import Tolerances, Verdict
+from ..results.verdict import Tolerances, Verdict, measure, rank, worst_violation
+from ..solvers.direct import solve_direct
 from ..solvers.registry import get_solver
 
-__all__ = ["STALL_RATIO", "START_WEIGHT", "solve_feasible"]
+__all__ = ["STALL_RATIO", "START_WEIGHT", "rank", "solve_feasible", "worst_violation"]
 
-
-#: The weight a violated group starts from in :func:`solve_feasible` when its weights are all 0
-#: (the penalty off): the default of :class:`~redres.Problem`.
+#: The weight a violated group starts from when its weights are all 0 (the penalty off): the
+#: default of :class:`~redres.Problem`.
 START_WEIGHT = 100.0
 #: A violation that falls by less than this factor over a round, twice in a row while its
-#: weight rises, is taken for a limit no motion meets (the exterior penalty's violation falls
-#: like a power of the weight when the constraints can be met).
+#: weight rises, is taken for a limit the penalties do not reach (the exterior penalty's violation
+#: falls like a power of the weight when the constraints can be met).
 STALL_RATIO = 0.5
+#: The checks no penalty weight acts on (the grid or the task, not the weights, decide them).
+UNWEIGHTED = ("tracking", "orientation")
 
 
 def _groups(problem: Problem) -> dict[str, tuple[str, np.ndarray]]:
@@ -55,27 +66,68 @@ def _groups(problem: Problem) -> dict[str, tuple[str, np.ndarray]]:
     return out
 
 
+def penalized_tolerances(problem: Problem, tolerances: Tolerances | Mapping[str, float] | None) -> Tolerances:
+    """``tolerances`` with the checks that ``problem`` does not penalize switched off (inf): joint
+    limits, obstacles, rates, the cycle's positions or rates whose weights are all 0. A search
+    ranks and finishes by these: a limit the problem leaves unpenalized is reported by the
+    verdict, not enforced."""
+    tol = Tolerances.of(tolerances)
+    kind = {"joint_limits": "joint_limits", "velocity_limits": "velocity_limits"}
+    kind |= {"periodicity": "periodicity", "rate_periodicity": "rate_periodicity"}
+    kind |= {ob.name: "obstacles" for ob in problem.obstacles}
+    asked: dict[str, bool] = {}
+    for name, (fld, mask) in _groups(problem).items():
+        k = kind[name]
+        asked[k] = asked.get(k, False) or bool(np.any(np.asarray(getattr(problem, fld))[mask] > 0))
+    return replace(tol, **{k: math.inf for k, on in asked.items() if not on})
+
+
 def _raise(problem: Problem, failed: list[str], factor: float, groups) -> dict[str, np.ndarray]:
     """The raised weight arrays (only the fields that change)."""
     new: dict[str, np.ndarray] = {}
     for name in failed:
         fld, mask = groups[name]
-        w = new.get(fld, np.array(getattr(problem, fld), float))
-        w = w.copy()
-        if np.all(w[mask] == 0):
-            w[mask] = START_WEIGHT
-        else:
-            w[mask] = w[mask] * factor
+        w = new.get(fld, np.array(getattr(problem, fld), float)).copy()
+        w[mask] = START_WEIGHT if np.all(w[mask] == 0) else w[mask] * factor
         new[fld] = w
     return new
 
 
-def _weights(problem: Problem) -> dict[str, list[float]]:
+def _record(k: int, problem: Problem, pb: Problem, start, sol: Solution, how: str) -> dict[str, Any]:
+    """One round of ``extras["continuation"]``."""
+    ver = sol.verdict
     return {
-        "state_penalty_weights": problem.state_penalty_weights.tolist(),
-        "velocity_penalty_weights": problem.velocity_penalty_weights.tolist(),
-        "periodic_weights": problem.periodic_weights.tolist(),
+        "round": k,
+        "how": how,
+        "state_penalty_weights": pb.state_penalty_weights.tolist(),
+        "velocity_penalty_weights": pb.velocity_penalty_weights.tolist(),
+        "periodic_weights": pb.periodic_weights.tolist(),
+        "rate_periodic_weights": pb.rate_periodic_weights.tolist(),
+        "cost": float(sol.cost),
+        "cost_at_start_weights": float(problem.model.cost(start, sol.v).value),
+        "cost_terms": dict(sol.cost_terms),
+        "violations": ver.values(),
+        "worst_violation": worst_violation(ver),
+        "failed": [c.name for c in ver.failed],
+        "converged": bool(sol.converged),
+        "status": sol.status,
+        "iterations": int(sol.iterations),
+        "solve_time": float(sol.solve_time),
+        "build_time": float(sol.build_time),
     }
+
+
+def _stalled(rounds: list[dict], fixable: list[str]) -> bool:
+    """Whether every fixable failed check fell by less than STALL_RATIO in each of the last two rounds."""
+    if len(rounds) < 3:
+        return False
+    last = rounds[-3:]
+    return all(
+        all(f in r["failed"] for r in last)
+        and last[2]["violations"][f] > STALL_RATIO * last[1]["violations"][f]
+        and last[1]["violations"][f] > STALL_RATIO * last[0]["violations"][f]
+        for f in fixable
+    )
 
 
 def solve_feasible(
@@ -84,54 +136,54 @@ def solve_feasible(
     *,
     theta0=None,
     tolerances: Tolerances | Mapping[str, float] | None = None,
-    max_rounds: int = 8,
+    max_rounds: int = 4,
     factor: float = 10.0,
     initial_guess=None,
+    hard: bool = True,
     **options,
 ) -> Solution:
-    r"""Solve with the paper's penalties, raising them until the constraints hold (exterior penalty).
+    r"""The best motion from θ(t₀) that keeps every limit: penalties raised, then hard constraints.
 
-    Round 1 solves ``problem`` as it is. After each round whose :class:`Verdict` fails, the
-    weights acting on each failed check are multiplied by ``factor`` — φᵢ of the violated joint
-    limits (all 2n rows) or obstacle, K_t (all 2n rows) for the joint rates, K_f for the
-    periodicity (a group whose weights are 0 starts at :data:`START_WEIGHT`) — and the next
-    round solves ``problem.replace(...)`` with them, warm-started from the last motion. It
-    stops when
-
-    - the verdict holds (``feasible``);
-    - only checks that no weight acts on fail (``tracking``, ``orientation``: the grid is too
-      coarse or the task cannot be followed; refine N or change the task);
-    - every failed check's violation has fallen by less than :data:`STALL_RATIO` in each of the
-      last two rounds although its weights rose: no motion meets those limits together (from
-      this θ(t₀)), and the verdict says which and by how much;
-    - ``max_rounds`` rounds were solved.
-
-    Each round rebuilds the model (and the NLP) for its weights: a round costs its build too.
+    Round 1 solves ``problem`` as it is. After each round whose :class:`~redres.Verdict` fails,
+    the weights acting on each failed check are multiplied by ``factor`` — φᵢ of the violated
+    joint limits (all 2n rows) or obstacle, K_t (all 2n rows) for the joint rates, K_f and K_r
+    for the cycle (a group whose weights are 0 starts at :data:`START_WEIGHT`) — and the next
+    round solves ``problem.replace(...)`` with them, warm-started from the last motion. The
+    continuation stops when the verdict holds, when only checks no weight acts on fail
+    (``tracking``, ``orientation``: refine N or change the task), when every failed check's
+    violation has fallen by less than :data:`STALL_RATIO` in each of the last two rounds
+    (stalled), or after ``max_rounds`` rounds. Then, unless feasible, with ``hard`` the limits
+    are imposed as inequalities at the verdict's instants and the cycle closed exactly
+    (:func:`~redres.solve_direct` with ``constraints="hard"``, ``periodic="exact"``),
+    warm-started from the best round.
 
     Args:
         problem: The problem, with its starting weights.
-        solver: A registered solver's name (:mod:`redres.solvers`): ``"direct"``
-            (:func:`~redres.solve_direct`, penalty transcription) or ``"indirect"``
-            (:func:`~redres.solve_indirect`, ``method="lbfgs"`` unless given).
+        solver: A registered solver's name (:mod:`redres.solvers`) for the continuation:
+            ``"direct"`` (:func:`~redres.solve_direct`) or ``"indirect"`` (``method="lbfgs"``
+            unless given). The hard solve is always the direct one.
         theta0: The initial pose θ(t₀) [rad], shape (n,); default ``problem.theta0``.
-        tolerances: :class:`Tolerances` (or a dict) of the verdict; default the defaults.
-        max_rounds: The largest number of rounds, >= 1.
+        tolerances: :class:`~redres.Tolerances` (or a dict) of the verdict.
+        max_rounds: The largest number of continuation rounds, >= 1.
         factor: The factor > 1 by which a violated group's weights rise per round.
         initial_guess: Controls (or a Solution) to start round 1 from.
-        **options: Passed to the solver each round (e.g. ``ipopt_options``, ``periodic``,
-            ``method``, ``max_iter``); not ``constraints`` (the continuation is the penalty form).
+        hard: Fall back on hard constraints when the continuation ends infeasible.
+        **options: Passed to the solver each round (e.g. ``max_iter``, ``ipopt_options``,
+            ``method``); not ``constraints``. ``max_iter`` and ``ipopt_options`` reach the hard
+            solve too.
 
     Returns:
-        The last round's :class:`~redres.Solution` (its ``problem`` carries the weights reached,
-        its ``cost`` is Q* at those weights, its ``verdict`` the final checks; ``iterations``,
-        ``solve_time`` and ``build_time`` are the sums over the rounds).
-        ``extras["continuation"]`` lists every round as a dict: ``round``, the weights
-        (``state_penalty_weights``, ``velocity_penalty_weights``, ``periodic_weights``),
-        ``cost`` (Q* at that round's weights), ``cost_at_start_weights`` (Q* of that round's
-        motion at ``problem``'s weights), ``cost_terms``, ``violations`` (each check's value),
-        ``failed`` (names), ``converged``, ``status``, ``iterations``, ``solve_time``,
-        ``build_time``; ``extras["continuation_stop"]`` says why it stopped (``feasible``,
-        ``unfixable``, ``stalled`` or ``max_rounds``). The message ends with the same.
+        The best :class:`~redres.Solution` found (:func:`rank`), never a round worse than the
+        best one. A continuation round's Solution carries that round's problem (its weights) and
+        its Q* at them; the hard one the problem itself. ``extras["continuation"]`` lists every
+        round (the hard one last, ``how="hard"``) with its weights, ``cost``,
+        ``cost_at_start_weights`` (Q* of its motion at ``problem``'s weights), ``violations``,
+        ``worst_violation``, ``failed``, ``converged``, ``status``, ``iterations`` and times;
+        ``extras["continuation_stop"]`` says why the continuation stopped (``feasible``,
+        ``unfixable``, ``stalled``, ``max_rounds``); ``extras["feasible_by"]`` how the motion was
+        made feasible (``"penalties"``, ``"hard"``, or None); ``extras["cost_at_start_weights"]``
+        its Q* at ``problem``'s weights. ``iterations``, ``solve_time`` and ``build_time`` are
+        the sums over every round. The message ends with what happened.
 
     Raises:
         InvalidOptionError: An unknown solver, a bad ``max_rounds`` or ``factor``, an option
@@ -144,95 +196,170 @@ def solve_feasible(
         raise InvalidOptionError(f"factor must be > 1 (the weights must rise), got {factor!r}")
     if "constraints" in options:
         raise InvalidOptionError(
-            "solve_feasible keeps the penalty formulation: no constraints= option (for inequality "
-            "constraints use solve_direct(problem, constraints='hard'))"
+            "solve_feasible keeps the penalty formulation in its rounds and falls back on hard "
+            "constraints itself: no constraints= option (use solve_direct(problem, constraints='hard'))"
         )
     spec.check_options(options, "solve_feasible")
     tol = Tolerances.of(tolerances)
     start = problem.start_pose(theta0)
-    exact_cycle = options.get("periodic") == "exact"
-
-    def solve(pb: Problem, guess) -> Solution:
-        return spec(pb, theta0=start, initial_guess=guess, tolerances=tol, **options)
-
-    rounds: list[dict[str, Any]] = []
-    history: dict[str, list[float]] = {}
-    pb, guess, stop = problem, initial_guess, "max_rounds"
-    for k in range(max_rounds):
-        sol = solve(pb, guess)
-        ver = sol.verdict
-        failed = [c.name for c in ver.failed]
-        rounds.append(
-            {
-                "round": k + 1,
-                **_weights(pb),
-                "cost": float(sol.cost),
-                "cost_at_start_weights": float(problem.model.cost(start, sol.v).value),
-                "cost_terms": dict(sol.cost_terms),
-                "violations": ver.values(),
-                "failed": failed,
-                "converged": bool(sol.converged),
-                "status": sol.status,
-                "iterations": int(sol.iterations),
-                "solve_time": float(sol.solve_time),
-                "build_time": float(sol.build_time),
-            }
-        )
-        for c in ver.checks:
-            history.setdefault(c.name, []).append(c.value)
-        if not failed:
-            stop = "feasible"
-            break
-        groups = _groups(pb)
-        if exact_cycle:
-            groups.pop("periodicity", None)
-        fixable = [f for f in failed if f in groups]
-        if not fixable:
-            stop = "unfixable"
-            break
-        if k >= 2 and all(
-            f in rounds[-2]["failed"]
-            and f in rounds[-3]["failed"]
-            and history[f][-1] > STALL_RATIO * history[f][-2]
-            and history[f][-2] > STALL_RATIO * history[f][-3]
-            for f in fixable
+    sols, rounds, stop = _continuation(problem, spec, start, tol, max_rounds, factor, initial_guess, options)
+    best = min(range(len(sols)), key=lambda i: rank(sols[i].verdict, rounds[i]["cost_at_start_weights"]))
+    if hard and not sols[best].feasible and stop != "unfixable" and spec.name in ("direct", "indirect"):
+        hsol = _hard(problem, sols[best].problem, start, tol, sols[best], options)
+        sols.append(hsol)
+        rounds.append(_record(len(rounds) + 1, problem, problem, start, hsol, "hard"))
+        if rank(hsol.verdict, rounds[-1]["cost_at_start_weights"]) < rank(
+            sols[best].verdict, rounds[best]["cost_at_start_weights"]
         ):
-            stop = "stalled"
-            break
-        if k == max_rounds - 1:
-            break
-        pb = pb.replace(**_raise(pb, fixable, factor, groups))
-        guess = sol
-    sol.extras["continuation"] = rounds
-    sol.extras["continuation_stop"] = stop
+            best = len(sols) - 1
+    sol = sols[best]
+    feasible_by = None if not sol.feasible else ("hard" if rounds[best]["how"] == "hard" else "penalties")
+    sol.extras |= {
+        "continuation": rounds,
+        "continuation_stop": stop,
+        "feasible_by": feasible_by,
+        "cost_at_start_weights": rounds[best]["cost_at_start_weights"],
+    }
     sol.iterations = sum(r["iterations"] for r in rounds)
     sol.solve_time = sum(r["solve_time"] for r in rounds)
     sol.build_time = sum(r["build_time"] for r in rounds)
-    sol.message = f"{sol.message}; continuation: {_stop_message(stop, rounds, ver, factor)}"
+    sol.message = f"{sol.message}; {_message(stop, rounds, best, sol.verdict, factor, hard)}"
     return sol
 
 
-def _stop_message(stop: str, rounds: list[dict], ver: Verdict, factor: float) -> str:
-    k = len(rounds)
+def _continuation(problem, spec, start, tol, max_rounds, factor, guess, options):
+    """The penalty rounds: their Solutions, records and why they stopped."""
+    sols: list[Solution] = []
+    rounds: list[dict[str, Any]] = []
+    pb, stop = problem, "max_rounds"
+    exact_cycle = options.get("periodic") == "exact"
+    for k in range(max_rounds):
+        sol = spec(pb, theta0=start, initial_guess=guess, tolerances=tol, **options)
+        sols.append(sol)
+        rounds.append(_record(k + 1, problem, pb, start, sol, "penalties"))
+        failed = rounds[-1]["failed"]
+        if not failed:
+            return sols, rounds, "feasible"
+        groups = _groups(pb)
+        if exact_cycle:  # the cycle is an equality already
+            groups.pop("periodicity", None)
+            groups.pop("rate_periodicity", None)
+        fixable = [f for f in failed if f in groups]
+        if not fixable:
+            return sols, rounds, "unfixable"
+        if _stalled(rounds, fixable):
+            return sols, rounds, "stalled"
+        if k < max_rounds - 1:
+            pb, guess = pb.replace(**_raise(pb, fixable, factor, groups)), sol
+    return sols, rounds, stop
+
+
+def _hard(problem: Problem, pb: Problem, start, tol: Tolerances, guess: Solution, options: dict) -> Solution:
+    """The limits as inequalities, warm-started from ``guess`` (a round of ``pb``'s weights).
+
+    The limits are imposed where the motion comes near them (:func:`near_limits`), the cycle kept
+    by ``pb``'s raised periodic weights; instants the solution still violates are added and the
+    problem solved again (at most :data:`HARD_PASSES` times); a cycle that stays open is then
+    closed exactly.
+    """
+    passed = {"max_iter": HARD_MAX_ITER} | {
+        k: options[k] for k in ("max_iter", "ipopt_options") if k in options
+    }
+    instants = near_limits(problem, guess)
+    periodic = "penalty"
+    sol = guess
+    for _ in range(HARD_PASSES):
+        sol = solve_direct(
+            pb,
+            theta0=start,
+            constraints="hard",
+            periodic=periodic,
+            initial_guess=sol.v,
+            tolerances=tol,
+            hard_instants=instants,
+            compiled=False,
+            **passed,
+        )
+        failed = {c.name for c in sol.verdict.failed}
+        more = near_limits(problem, sol, failing_only=True) - instants
+        if more:
+            instants |= more
+        elif (
+            failed & {"periodicity", "rate_periodicity"}
+            and periodic == "penalty"
+            and problem.closes_positions
+        ):
+            periodic = "exact"
+        else:
+            break
+    return sol
+
+
+#: IPOPT's iteration limit of each hard-constraint solve (unless ``max_iter`` is given): where no
+#: motion meets the limits IPOPT may otherwise spend its 1000 iterations in restoration.
+HARD_MAX_ITER = 300
+#: Solves of the hard fallback: the first at the instants near the limits, then with the instants
+#: that were still violated added, or the cycle closed exactly.
+HARD_PASSES = 3
+#: An instant is constrained in the hard fallback where the motion comes within this share of the
+#: joint ranges (positions), of the rate limits, or of the obstacle scale (penetration) of a limit.
+NEAR = 0.05
+
+
+def near_limits(problem: Problem, sol: Solution, failing_only: bool = False) -> set[int]:
+    """The verdict instants (indices k·S + j, the final node left out) where ``sol`` comes within
+    :data:`NEAR` of a joint, rate or obstacle limit (or violates one, ``failing_only``), with
+    their neighbours; at least one."""
+    m = measure(problem, sol.theta, sol.v)
+    tol = sol.tolerances
+    close = np.zeros(m.t.size, bool)
+    for values, bounds, tolerance in ((m.joint, problem.joint_limits, tol.joint_limits),
+                                      (m.rate, problem.velocity_limits, tol.velocity_limits)):  # fmt: skip
+        if bounds is None:
+            continue
+        lo, hi = bounds
+        span = np.where(np.isfinite(hi - lo), hi - lo, 1.0)[:, None]
+        margin = tolerance if failing_only else NEAR * span
+        with np.errstate(invalid="ignore"):
+            close |= np.any((values > hi[:, None] - margin) | (values < lo[:, None] + margin), axis=0)
+    if m.depth.size:
+        margin = tol.obstacles if failing_only else -NEAR * problem.obstacle_scale
+        close |= np.any(m.depth > margin, axis=0)
+    idx = np.flatnonzero(close[:-1])
+    near = set(idx.tolist()) | set((idx + 1).tolist()) | set((idx - 1).tolist())
+    total = problem.N * SAMPLES_PER_INTERVAL
+    out = {i for i in near if 0 <= i < total}
+    return out or ({0} if not failing_only else set())
+
+
+def _message(stop: str, rounds: list[dict], best: int, ver: Verdict, factor: float, hard: bool) -> str:
+    k = sum(r["how"] == "penalties" for r in rounds)
     failed = "; ".join(str(c) for c in ver.failed)
-    coarse = [c.name for c in ver.failed if c.at_nodes <= c.tolerance]
+    coarse = [c.name for c in ver.failed if c.at_nodes <= c.tolerance and c.name not in ("periodicity",)]
     grid = (
         f" ({', '.join(coarse)} within tolerance at the nodes, violated only between them: the grid is "
         "too coarse for the first-order hold there, refine N)"
         if coarse
         else ""
     )
-    if stop == "feasible":
-        return f"the verdict holds after {k} round(s)"
+    which = f"round {best + 1}" if rounds[best]["how"] == "penalties" else "the hard-constraint solve"
+    if ver.feasible:
+        return f"feasible: {which} of {len(rounds)} (continuation: {k} round(s), {stop})"
     if stop == "unfixable":
         return (
             f"after {k} round(s) only checks that no penalty weight acts on fail ({failed}): refine N "
             f"or change the task{grid}"
         )
-    if stop == "stalled":
-        return (
-            f"the violations stopped falling while their weights rose by {factor:g}x per round "
-            f"({k} rounds): no motion of this grid meets these together from this initial pose: "
-            f"{failed}{grid}"
-        )
-    return f"max_rounds = {k} reached with {failed}{grid}"
+    penalties = (
+        f"the violations stopped falling while their weights rose by {factor:g}x per round"
+        if stop == "stalled"
+        else f"max_rounds = {k} reached"
+    )
+    if not hard:
+        return f"{penalties}; not feasible ({failed}){grid}; hard=False: no hard-constraint solve"
+    h = rounds[-1]
+    return (
+        f"{penalties}; then the limits as hard constraints could not be met either (IPOPT: "
+        f"{h['status']}, failed: {', '.join(h['failed']) or 'none'}): no motion of this grid meets these "
+        f"together from this initial pose; the least violating motion ({which}): {failed}{grid}"
+    )

@@ -54,7 +54,9 @@ __all__ = [
     "judge",
     "measure",
     "measure_samples",
+    "rank",
     "verdict_of",
+    "worst_violation",
 ]
 
 #: The unit of each kind of check.
@@ -424,6 +426,20 @@ def _seam_check(name: str, jump: np.ndarray, tf: float, tolerance: float) -> Che
         at_nodes=value,
         detail=f"theta{i + 1}" if value > 0 else "",
     )
+
+
+def worst_violation(verdict: Verdict) -> float:
+    """The largest ``value / tolerance`` over the checks (0 when all are 0; checks switched off
+    by an infinite tolerance are left out; inf for a motion that is not finite)."""
+    ratios = [c.value / c.tolerance if c.tolerance > 0 else (math.inf if c.value > 0 else 0.0)
+              for c in verdict.checks if math.isfinite(c.tolerance)]  # fmt: skip
+    return max(ratios, default=0.0)
+
+
+def rank(verdict: Verdict, cost: float) -> tuple[bool, float]:
+    """The sort key of a motion: feasible before infeasible; then Q* (feasible) or the worst
+    violation (infeasible), lower first."""
+    return (not verdict.feasible, float(cost) if verdict.feasible else worst_violation(verdict))
 
 
 def judge(problem: Problem, theta, v, tolerances: Tolerances | Mapping[str, float] | None = None) -> Verdict:

@@ -101,6 +101,7 @@ def build_direct(
     expand: bool = False,
     compiled: bool | None = None,
     threads: int | None = None,
+    hard_instants=None,
 ) -> DirectNLP:
     """Transcribe the problem into an IPOPT NLP by multiple shooting.
 
@@ -129,6 +130,11 @@ def build_direct(
         threads: Threads that evaluate the compiled kernels' Jacobian and Hessian products in
             each iteration; default ``$REDRES_THREADS``, else the process's cores in the main
             thread and 1 in a worker (:func:`redres.kernel_cache.resolve_threads`).
+        hard_instants: With ``constraints="hard"``, the verdict's instants at which the limits
+            are imposed, as indices k·S + j (interval k, sample j of
+            :data:`~redres.model.SAMPLES_PER_INTERVAL`); default all of them. A subset (where
+            a motion comes near its limits) makes a far smaller NLP; the state limits at t_f
+            are always imposed.
 
     Returns:
         The :class:`DirectNLP`; ``problem.model`` caches one per option set (and per cache
@@ -148,6 +154,7 @@ def build_direct(
     mode = kernel_cache.resolve_mode(compiled)
     threads = kernel_cache.resolve_threads(threads)
     uses_kernels = _kernels_serve(constraints, periodic, expand) and mode is not False
+    instants = _instants(problem, constraints, hard_instants)
     key = (
         "direct",
         constraints,
@@ -155,13 +162,34 @@ def build_direct(
         bool(free_initial_pose),
         expand,
         repr(sorted(opts.items(), key=str)),  # a repr: an unhashable (wrong) value reaches nlpsol
+        instants,
         # a build is not reused once the problem's cache entry appears, is replaced or is discarded
         (mode, kernel_cache.entry_signature(problem), threads) if uses_kernels else None,
     )
     return problem.model.memo(
         key,
-        lambda: _build(problem, constraints, periodic, bool(free_initial_pose), opts, expand, mode, threads),
+        lambda: _build(
+            problem, constraints, periodic, bool(free_initial_pose), opts, expand, mode, threads, instants
+        ),
     )
+
+
+def _instants(problem: Problem, constraints: str, instants) -> tuple[int, ...] | None:
+    """``hard_instants`` checked: sorted distinct indices k·S + j of the verdict's instants, or None."""
+    if instants is None:
+        return None
+    if constraints != "hard":
+        raise InvalidOptionError("hard_instants are the instants of constraints='hard'")
+    total = problem.N * SAMPLES_PER_INTERVAL
+    try:
+        out = tuple(sorted({int(i) for i in instants}))
+    except (TypeError, ValueError) as e:
+        raise InvalidOptionError(
+            f"hard_instants must be integers in 0..{total - 1}, got {instants!r:.60}"
+        ) from e
+    if not out or out[0] < 0 or out[-1] >= total:
+        raise InvalidOptionError(f"hard_instants must be integers in 0..{total - 1} (at least one)")
+    return out
 
 
 def _kernels_serve(constraints: str, periodic: str, expand: bool) -> bool:
@@ -178,6 +206,7 @@ def _build(
     expand,
     compiled: bool | None = None,
     threads: int = 1,
+    instants: tuple[int, ...] | None = None,
 ) -> DirectNLP:
     """The NLP; its derivatives from the compiled interval kernels of :mod:`redres.kernel_cache` when
     ``compiled`` (None: ``$REDRES_COMPILED``, default use a cached entry if there is one) allows."""
@@ -200,7 +229,7 @@ def _build(
         f = ca.sum2(ca.sum1(cost)) + Dterms[1]
     else:
         f = ca.sum2(cost[0, :] + cost[1, :])
-        groups += _sampled_limits(problem, TH, V)
+        groups += _sampled_limits(problem, TH, V, instants)
     if periodic == "exact":
         groups.append(("periodicity", TH[:, -1] - TH[:, 0], 0.0, 0.0))
         if pb.closes_rates:  # with θ closed, the seam's rates agree when its controls do
@@ -256,21 +285,25 @@ def _build(
     )
 
 
-def _sampled_limits(problem: Problem, TH: ca.MX, V: ca.MX) -> list[tuple[str, ca.MX, float, float]]:
-    """The hard limits at the :data:`~redres.model.SAMPLES_PER_INTERVAL` instants of every interval
-    where the verdict measures them (the model's one sampler), and the state limits at t_f."""
+def _sampled_limits(
+    problem: Problem, TH: ca.MX, V: ca.MX, instants: tuple[int, ...] | None
+) -> list[tuple[str, ca.MX, float, float]]:
+    """The hard limits at the verdict's instants (:data:`~redres.model.SAMPLES_PER_INTERVAL` per
+    interval; ``instants``, indices k·S + j, or all), by the model's one sampler, and the state
+    limits at t_f."""
     model, N, S = problem.model, problem.N, SAMPLES_PER_INTERVAL
-    k = np.repeat(np.arange(N), S)
-    tau = np.tile(np.arange(S) * (problem.h / S), N)[None, :]
-    q, qd = model.sampler().map(N * S)(TH[:, k], V[:, k], V[:, k + 1], ca.DM(problem.t[k]).T, tau)
+    idx = np.arange(N * S) if instants is None else np.asarray(instants, int)
+    k, K = idx // S, idx.size
+    tau = ((idx % S) * (problem.h / S))[None, :]
+    q, qd = model.sampler().map(K)(TH[:, k], V[:, k], V[:, k + 1], ca.DM(problem.t[k]).T, tau)
     out = []
     if problem.state_constraint_names:
-        r = model.state_constraints.map(N * S)(q)
+        r = model.state_constraints.map(K)(q)
         out.append(
             ("state constraints", ca.vertcat(ca.vec(r), model.state_constraints(TH[:, -1])), -np.inf, 0.0)
         )
     if problem.velocity_limits is not None:
-        out.append(("velocity limits", ca.vec(model.rate_bounds.map(N * S)(qd)), -np.inf, 0.0))
+        out.append(("velocity limits", ca.vec(model.rate_bounds.map(K)(qd)), -np.inf, 0.0))
     return out
 
 
@@ -288,6 +321,7 @@ def solve_direct(
     compiled: bool | None = None,
     threads: int | None = None,
     tolerances: Tolerances | dict | None = None,
+    hard_instants=None,
 ) -> Solution:
     """Solve the problem with IPOPT by multiple shooting.
 
@@ -311,6 +345,7 @@ def solve_direct(
         threads: Threads evaluating the compiled kernels (see :func:`build_direct`).
         tolerances: The :class:`~redres.Tolerances` (or a dict of some) that the Solution's
             verdict judges by; default 1e-3 in every unit (see :mod:`redres.verdict`).
+        hard_instants: The instants of ``constraints="hard"`` (see :func:`build_direct`).
 
     Returns:
         A :class:`~redres.Solution` whose ``cost`` is Q* of the problem (eq. 14), recomputed by
@@ -330,7 +365,15 @@ def solve_direct(
     warn_degenerate_basis(problem, start, problem.t0)  # before a solve that may stall there
     t0 = time.perf_counter()
     nlp = build_direct(
-        problem, constraints, periodic, free_initial_pose, ipopt_options, expand, compiled, threads
+        problem,
+        constraints,
+        periodic,
+        free_initial_pose,
+        ipopt_options,
+        expand,
+        compiled,
+        threads,
+        hard_instants,
     )
     build_time = time.perf_counter() - t0  # ~0 when the model and this NLP were built before
     model = problem.model

@@ -12,7 +12,8 @@ then refines its best (:mod:`~redres.drivers.stage2.refine`).
 from .checkpoint import Evaluation
 from .manifold import SelfMotionManifold
 from .methods import Method, get_method, method_names, register_method
-from .search import Execution, SearchOptions, SearchResult, search_initial_pose
+from .result import SearchResult
+from .search import Execution, SearchOptions, search_initial_pose
 
 __all__ = [
     "Evaluation",

@@ -51,7 +51,11 @@ class Evaluation:
         iterations: Iterations of the stage-1 solve.
         solve_time: Seconds of the stage-1 solve.
         v: The optimal node controls V (N+1, n − m) as nested lists (kept for warm starts), or None.
-        feasible: Whether the motion passed its verdict (None: not judged).
+        feasible: Whether the motion keeps the limits the problem penalizes (its verdict with the
+            unpenalized checks off, :func:`redres.drivers.feasible.penalized_tolerances`), or
+            None: not judged.
+        violation: The verdict's worst violation in multiples of its tolerance (<= 1 when
+            feasible; :func:`redres.drivers.feasible.worst_violation`), or None: not judged.
     """
 
     alpha: tuple[float, ...]
@@ -65,6 +69,7 @@ class Evaluation:
     solve_time: float = 0.0
     v: list | None = field(default=None, repr=False, compare=False)
     feasible: bool | None = None
+    violation: float | None = None
 
     @property
     def success(self) -> bool:
@@ -114,6 +119,8 @@ class Evaluation:
             "solve_time": num(rec.get("solve_time", 0.0)),
             "v": rec.get("v") is None or (isinstance(rec["v"], list) and all(vec(r) for r in rec["v"])),
             "feasible": rec.get("feasible") is None or isinstance(rec["feasible"], bool),
+            "violation": rec.get("violation") is None
+            or (num(rec["violation"]) and not math.isnan(rec["violation"]) and rec["violation"] >= 0),
         }
         bad = [k for k, ok in checks.items() if not ok]
         if bad:

@@ -99,26 +99,35 @@ class SelfMotionManifold:
         )
         self.components: list[_Component] = []
         self.chart: np.ndarray | None = None
-        if self.kind == "numeric" and self.dim == 1:
-            self._trace_all(step, samples, rng)
-        elif self.kind == "numeric":
+        self.idle: tuple[int, ...] = ()
+        if self.kind == "numeric":
             if self.reference is None:
                 self.reference = self._first_pose(samples, rng)
-            self.chart = chart_basis(np.array(self._model.jacobian(self.reference)))
+            self.idle = idle_joints(self, rng)
+            self.dim -= len(self.idle)
+        if self.traced:
+            self._trace_all(step, samples, rng)
+        elif self.kind == "numeric":
+            self.chart = chart_basis(np.array(self._model.jacobian(self.reference)), self.idle)
 
     # -- the public interface ----------------------------------------------------------
+    @property
+    def traced(self) -> bool:
+        """Whether Γ is a set of traced curves (numeric, n − m = 1, no idle joint), α their arc length."""
+        return self.kind == "numeric" and self.problem.n - self.problem.m == 1 and not self.idle
+
     @property
     def branches(self) -> tuple[int, ...]:
         """The discrete branch labels: (+1, −1) analytic, component indices numeric (n − m = 1)."""
         if self.kind == "analytic":
             return (1, -1)
-        return tuple(range(len(self.components))) if self.dim == 1 else (0,)
+        return tuple(range(len(self.components))) if self.traced else (0,)
 
     def alpha_range(self, branch) -> tuple[float, float]:
         """The interval of α on a branch (one period for the closed curves)."""
         if self.kind == "analytic":
             return (-np.pi, np.pi)
-        if self.dim == 1:
+        if self.traced:
             return (0.0, self.components[branch].length)
         return (-np.pi, np.pi)
 
@@ -142,7 +151,7 @@ class SelfMotionManifold:
             raise InvalidOptionError(f"unknown branch {branch!r}; choose one of: {self.branches}")
         if self.kind == "analytic":
             return self._analytic(float(alpha[0]), branch)
-        if self.dim == 1:
+        if self.traced:
             return self._on_component(float(alpha[0]), branch)
         return self.project(self.reference + self.chart.T @ alpha)
 
@@ -151,7 +160,7 @@ class SelfMotionManifold:
         theta = np.asarray(theta, float)
         if self.kind == "analytic":
             return np.array([float(_wrap(theta.sum()))]), (1 if _wrap(theta[1]) >= 0 else -1)
-        if self.dim == 1:
+        if self.traced:
             best = (np.inf, 0, 0.0)
             for b, c in enumerate(self.components):
                 K = len(c.poses)
@@ -171,7 +180,9 @@ class SelfMotionManifold:
         out = []
         for b in self.branches:
             lo, hi = self.alpha_range(b)
-            if self.dim == 1:
+            if self.dim == 0:
+                out.append((np.zeros(0), b))
+            elif self.dim == 1 and self.chart is None:
                 out += [
                     (np.array([a]), b)
                     for a in lo + (hi - lo) * np.arange(points_per_branch) / points_per_branch
@@ -196,8 +207,11 @@ class SelfMotionManifold:
         Raises:
             InvalidOptionError: n − m >= 2 (no lengths on a chart), or an unknown branch.
         """
-        if self.dim != 1:
-            raise InvalidOptionError(f"feasible_length needs n - m = 1, this manifold has n - m = {self.dim}")
+        if self.dim != 1 or self.chart is not None:
+            raise InvalidOptionError(
+                "feasible_length needs a self-motion curve (n - m = 1), this manifold has dimension "
+                f"{self.dim}" + (" on a chart" if self.chart is not None else "")
+            )
         if branch not in self.branches:
             raise InvalidOptionError(f"unknown branch {branch!r}; choose one of: {self.branches}")
         if self.kind == "numeric":
@@ -376,11 +390,29 @@ class SelfMotionManifold:
         return _wrap(self.project(guess))
 
 
-def chart_basis(J: np.ndarray) -> np.ndarray:
-    """Orthonormal rows, shape (n − m, n), spanning null(J) at one pose: the chart of α.
+def idle_joints(manifold: SelfMotionManifold, rng, samples: int = 8) -> tuple[int, ...]:
+    """The joints that do not move the task: their Jacobian column vanishes (below 1e-9 of the
+    largest) at the reference pose and at ``samples`` random poses projected onto Γ. Their start
+    value changes no cost but through the limits: stage 2 does not search along them."""
+    pb = manifold.problem
+    poses = [manifold.reference]
+    for s in _generator(rng).uniform(-np.pi, np.pi, (samples, pb.n)):
+        try:
+            poses.append(manifold.project(s))
+        except PoseError:
+            continue
+    norms = np.linalg.norm(pb.model.jacobians(np.array(poses)), axis=1)  # (K, n)
+    idle = np.all(norms < 1e-9 * norms.max(axis=1, keepdims=True), axis=0)
+    return tuple(int(i) for i in np.flatnonzero(idle))
+
+
+def chart_basis(J: np.ndarray, idle: tuple[int, ...] = ()) -> np.ndarray:
+    """Orthonormal rows, shape (n − m − len(idle), n), spanning null(J) at one pose without the
+    directions of the ``idle`` joints: the chart of α.
 
     The columns of J are reordered greedily so that the first m are best conditioned (J_A),
-    the columns of [−J_A⁻¹J_B; I] are orthonormalized by Gram–Schmidt and put back in joint order.
+    the columns of [−J_A⁻¹J_B; I] are orthonormalized by Gram–Schmidt and put back in joint order;
+    with idle joints (whose unit vectors lie in null(J)), the part orthogonal to them is kept.
     """
     m, n = J.shape
     R, order = J.copy(), list(range(n))
@@ -398,4 +430,9 @@ def chart_basis(J: np.ndarray) -> np.ndarray:
         for q in rows:
             v = v - (q @ v) * q
         rows.append(v / np.linalg.norm(v))
-    return np.array(rows)
+    Z = np.array(rows)
+    if not idle:
+        return Z
+    Z[:, list(idle)] = 0.0  # the null space less the idle joints' unit vectors, orthonormalized
+    vt = np.linalg.svd(Z, full_matrices=False)[2]
+    return vt[: n - m - len(idle)]

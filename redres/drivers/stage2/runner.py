@@ -25,7 +25,9 @@ from ..._interrupts import raise_interrupts
 from ...exceptions import JointLimitWarning, PoseError, SingularityWarning
 from ...model.problem import Problem
 from ...results.solution import DEGENERATE_BASIS
+from ...results.verdict import worst_violation
 from ...solvers.registry import get_solver
+from ..feasible import penalized_tolerances
 from .checkpoint import Evaluation, evaluation_key
 
 __all__ = ["Runner", "ignore_per_start_warnings", "solve_task", "worker_problem"]
@@ -80,6 +82,7 @@ def solve_task(
     guess = None if guess_v is None else np.asarray(guess_v, float)
     with raise_interrupts():  # a Ctrl-C inside a CasADi call can surface as a SystemError
         sol = get_solver(solver)(problem, theta0=np.asarray(theta0, float), initial_guess=guess, **options)
+        verdict = sol.check(penalized_tolerances(problem, sol.tolerances))  # the limits it penalizes
     out = {
         "cost": float(sol.cost) if np.isfinite(sol.cost) else float("inf"),
         "converged": bool(sol.converged),
@@ -87,6 +90,8 @@ def solve_task(
         "iterations": int(sol.iterations),
         "solve_time": float(sol.solve_time),
         "v": sol.v.tolist(),
+        "feasible": bool(verdict.feasible),
+        "violation": float(min(worst_violation(verdict), 1e300)),
     }
     if options.get("free_initial_pose"):
         out["theta0"] = sol.theta[0].tolist()

@@ -18,7 +18,7 @@ import os
 import sys
 import warnings
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, fields, replace
 from typing import Any
 
 import numpy as np
@@ -26,26 +26,21 @@ import numpy as np
 from ... import _checks
 from ..._format import duration
 from ..._interrupts import is_interrupt, sigint_guard
-from ...exceptions import InvalidOptionError, MissingDependencyError, SearchError
+from ...exceptions import InvalidOptionError, MissingDependencyError
 from ...model.kinematics import function_hash
 from ...model.problem import Problem
-from ...results.solution import Solution
 from ...solvers.kernel_cache import compile_kernels, compile_pays_off, resolve_mode
 from ...solvers.registry import get_solver
 from . import cma, ep, grid, multistart, sweep  # noqa: F401  (each registers its method)
+from .auto import choose_method
 from .checkpoint import Checkpoint, Evaluation
 from .manifold import SelfMotionManifold
 from .methods import Method, get_method, method_names
-from .refine import refine, solution_of
+from .result import SearchResult, answer
 from .runner import Runner, ignore_per_start_warnings
-from .sweep import local_minima
 
 __all__ = ["MAX_EVALUATIONS", "Execution", "SearchOptions", "SearchResult", "search_initial_pose"]
 
-#: Local minima of a sweep refined by the free-initial-pose solve (in parallel on the executor):
-#: at most this many, and only those within this relative margin of the best cost.
-SWEEP_REFINE = 3
-SWEEP_REFINE_WITHIN = 0.1
 #: Most stage-1 solves a search may ask for (grid: branches × points^(n − m)); a larger search
 #: is refused before any work, with the count and a time estimate in the message.
 MAX_EVALUATIONS = 100_000
@@ -77,6 +72,10 @@ class SearchOptions:
         manifold: The :class:`~redres.SelfMotionManifold` to search; default
             ``SelfMotionManifold(problem)``.
         batch_size: Evaluations per batch of the grid (warm starts come from earlier batches).
+        finish: Make the best candidates feasible when they are not (:func:`solve_feasible
+            <redres.solve_feasible>`: continuation, then hard constraints) and rank again, so
+            that the answer is the best motion that keeps every limit
+            (:mod:`redres.drivers.stage2.result`).
     """
 
     grid_points: int | None = None
@@ -89,6 +88,7 @@ class SearchOptions:
     compiled: bool | None = None
     manifold: SelfMotionManifold | None = None
     batch_size: int = 8
+    finish: bool = True
 
     def count(self, method: Method) -> int | None:
         """The number the method counts (``grid_points``, ``evaluations`` or ``starts``), if given."""
@@ -115,73 +115,9 @@ class Execution:
     callback: Callable[[Evaluation], None] | None = None
 
 
-@dataclass
-class SearchResult:
-    """What a stage-2 search found.
-
-    Attributes:
-        best: The best Solution (refined when ``refine=True``).
-        alpha: Its α; branch: its branch; theta0: its θ(t₀) [rad].
-        evaluations: Every evaluation, in the order they were asked for.
-        best_evaluation: The best evaluation before refinement.
-        method, solver: How the search ran.
-        n_computed: Evaluations solved in this call; n_reused: taken from the checkpoint.
-        complete: False when the search was interrupted; ``best`` is then the best so far.
-        failures: Evaluations whose solve raised (not checkpointed: a rerun retries them).
-        retried: Evaluations whose worker died and that were solved again in this process.
-        manifold: The manifold searched.
-        best_origin: How ``best`` was made: ``"evaluation"`` (the best evaluation as solved) or
-            ``"refinement"`` (its pose refined).
-    """
-
-    best: Solution
-    alpha: np.ndarray
-    branch: int
-    theta0: np.ndarray
-    evaluations: list[Evaluation]
-    best_evaluation: Evaluation
-    method: str
-    solver: str
-    n_computed: int
-    n_reused: int
-    complete: bool
-    failures: list[Evaluation]
-    retried: int
-    manifold: SelfMotionManifold = field(repr=False)
-    best_origin: str = "evaluation"
-
-    def __repr__(self) -> str:
-        solved = sum(e.iterations > 0 for e in self.evaluations)
-        return (
-            f"SearchResult(method={self.method!r}, solver={self.solver!r}, Q*={float(self.best.cost):.8g}, "
-            f"branch={self.branch}, alpha={np.round(self.alpha, 6).tolist()}, "
-            f"evaluations={len(self.evaluations)} ({solved} solved, {self.n_reused} reused), "
-            f"complete={self.complete}, failures={len(self.failures)})"
-        )
-
-    def summary(self) -> dict:
-        """A JSON-able dict of the headline numbers."""
-        return {
-            "method": self.method,
-            "solver": self.solver,
-            "complete": self.complete,
-            "evaluations": len(self.evaluations),
-            "computed": self.n_computed,
-            "reused": self.n_reused,
-            "failures": len(self.failures),
-            "retried": self.retried,
-            "best_alpha": self.alpha.tolist(),
-            "best_branch": self.branch,
-            "best_theta0": self.theta0.tolist(),
-            "best_cost_grid": self.best_evaluation.cost,
-            "best_cost": float(self.best.cost),
-            "best_origin": self.best_origin,
-        }
-
-
-def _options(method: Method, options, execution, flat: dict) -> tuple[SearchOptions, Execution, str]:
+def _options(options, execution, flat: dict) -> tuple[SearchOptions, Execution, Any]:
     """The two option objects from objects, dicts and flat keywords (flat keywords win), and the
-    name the method's count was given by (for messages)."""
+    deprecated ``budget`` (the method's count, mapped once the method is known) or None."""
 
     def of(cls, value, what):
         if value is None:
@@ -196,12 +132,10 @@ def _options(method: Method, options, execution, flat: dict) -> tuple[SearchOpti
 
     opts, exe = of(SearchOptions, options, "options"), of(Execution, execution, "execution")
     flat = dict(flat)
-    given_as = method.counts
-    renamed = {"seed": "rng", "budget": method.counts}  # the names of redres < 0.4
+    renamed = {"seed": "rng", "budget": "budget"}  # the names of redres < 0.4
     old = {k: flat.pop(k) for k in list(flat) if k in renamed}
     flat |= _checks.renamed("search_initial_pose", old, renamed)
-    if "budget" in old:
-        given_as = "budget"
+    budget = flat.pop("budget", None)
     names = {f.name for f in fields(SearchOptions)}, {f.name for f in fields(Execution)}
     unknown = sorted(set(flat) - names[0] - names[1])
     if unknown:
@@ -211,7 +145,7 @@ def _options(method: Method, options, execution, flat: dict) -> tuple[SearchOpti
         )
     opts = replace(opts, **{k: v for k, v in flat.items() if k in names[0]})
     exe = replace(exe, **{k: v for k, v in flat.items() if k in names[1]})
-    return opts, exe, given_as
+    return opts, exe, budget
 
 
 def _build(cls, values: dict, what: str):
@@ -221,19 +155,8 @@ def _build(cls, values: dict, what: str):
     return cls(**values)
 
 
-def _validate(
-    problem: Problem, method: Method, opts: SearchOptions, exe: Execution, given_as: str
-) -> SearchOptions:
-    """Every option checked before any work; the count filled in once the manifold is known."""
-    if not isinstance(problem, Problem):
-        raise InvalidOptionError(f"problem must be a redres Problem, got {type(problem).__name__}")
-    spec = get_solver(opts.solver)
-    count = opts.count(method)
-    if count is not None:
-        count = _checks.integer(given_as, count, 2, InvalidOptionError)
-        _check_evaluations(
-            problem, method, count, 1, given_as=given_as
-        )  # before any work (the manifold's branches >= 1)
+def _check_execution(opts: SearchOptions, exe: Execution) -> None:
+    """The options that do not depend on the method, checked."""
     if exe.progress not in (True, False, None, "auto"):
         raise InvalidOptionError(f"progress must be True, False, None or 'auto', got {exe.progress!r}")
     _checks.integer("batch_size", opts.batch_size, 1, InvalidOptionError)
@@ -244,20 +167,47 @@ def _validate(
     if not isinstance(opts.rng, int | np.integer | np.random.Generator) or isinstance(opts.rng, bool):
         raise InvalidOptionError(f"rng must be an int seed or a numpy Generator, got {opts.rng!r}")
     resolve_mode(opts.compiled)  # a bad value (or $REDRES_COMPILED) is refused before any work
+
+
+def _prepare(problem, method: str, options, execution, keywords) -> tuple[Method, SearchOptions, Execution]:
+    """Every option checked before any work (the manifold built, ``auto`` resolved, the count set)."""
+    if not isinstance(problem, Problem):
+        raise InvalidOptionError(f"problem must be a redres Problem, got {type(problem).__name__}")
+    if method != "auto":
+        get_method(method)  # an unknown method is refused first
+    opts, exe, budget = _options(options, execution, keywords)
+    spec = get_solver(opts.solver)
+    _check_execution(opts, exe)
+    given = {k: getattr(opts, k) for k in ("grid_points", "evaluations", "starts")}
+    for name, count in [*given.items(), ("budget", budget)]:
+        if count is not None:
+            _checks.integer(name, count, 2, InvalidOptionError)
+    if method != "auto":  # the count against the limit before the manifold is built
+        m = get_method(method)
+        count = budget if budget is not None else given[m.counts]
+        if count is not None:
+            _check_evaluations(problem, m, count, 1, given_as="budget" if budget is not None else m.counts)
     manifold = opts.manifold or SelfMotionManifold(problem)
-    method.check(manifold, spec)
-    if method.needs is not None:
+    m = get_method(choose_method(manifold, spec.free_initial_pose) if method == "auto" else method)
+    if manifold.dim == 0 and m.name != "grid":
+        raise InvalidOptionError(
+            f"nothing to search: every self-motion of this task moves only joints {list(manifold.idle)}, "
+            "which move no task point; use method='grid' or 'auto' (one pose)"
+        )
+    m.check(manifold, spec)
+    if m.needs is not None:
         try:
-            __import__(method.needs)
+            __import__(m.needs)
         except ImportError as e:
-            raise MissingDependencyError(f"method={method.name!r}", method.needs, "search") from e
-    count = method.default(manifold) if count is None else count
-    return replace(opts, manifold=manifold, **{method.counts: count})
+            raise MissingDependencyError(f"method={m.name!r}", m.needs, "search") from e
+    count = budget if budget is not None else given[m.counts]
+    count = m.default(manifold) if count is None else count
+    return m, replace(opts, manifold=manifold, **{m.counts: count}), exe
 
 
 def search_initial_pose(
     problem: Problem,
-    method: str = "grid",
+    method: str = "auto",
     *,
     options: SearchOptions | Mapping[str, Any] | None = None,
     execution: Execution | Mapping[str, Any] | None = None,
@@ -267,7 +217,9 @@ def search_initial_pose(
 
     Args:
         problem: The problem; its θ(t₀) only fixes the task start and seeds the numeric manifold.
-        method: A registered method (:mod:`redres.drivers.stage2.methods`): ``"grid"`` (the
+        method: ``"auto"`` (the default: the method the manifold calls for,
+            :mod:`redres.drivers.stage2.auto`) or a registered method
+            (:mod:`redres.drivers.stage2.methods`): ``"grid"`` (the
             paper's conventional search), ``"ep"`` (evolutionary programming), ``"cma"``
             (CMA-ES, needs the ``cma`` package and n − m >= 2), ``"sweep"`` (n − m = 1: every
             branch walked with warm starts, then the best local minima refined) or
@@ -282,7 +234,9 @@ def search_initial_pose(
             :data:`MAX_EVALUATIONS` solves is refused.
 
     Returns:
-        A :class:`SearchResult`. Interrupted (Ctrl-C), it returns promptly the best so far,
+        A :class:`SearchResult`: ``best`` is the best motion that keeps every limit (ranked by
+        the verdict, the best candidates made feasible: :mod:`redres.drivers.stage2.result`),
+        ``penalized`` the penalized optimum. Interrupted (Ctrl-C), it returns promptly the best so far,
         unrefined, with ``complete=False``: the solve that was running is dropped (never
         recorded), every finished evaluation is already in the checkpoint, and a rerun with the
         checkpoint solves exactly the evaluations that did not finish. In the main thread only
@@ -292,11 +246,10 @@ def search_initial_pose(
         InvalidOptionError: An unknown method, solver or option, or a bad value (before any work).
         KeyboardInterrupt: Interrupted before any evaluation finished (nothing to return).
     """
-    m = get_method(method)
-    opts, exe, given_as = _options(m, options, execution, keywords)
-    opts = _validate(problem, m, opts, exe, given_as)
+    m, opts, exe = _prepare(problem, method, options, execution, keywords)
     manifold, count = opts.manifold, opts.count(m)
     total = _check_evaluations(problem, m, count, len(manifold.branches), manifold.dim)
+    _warn_if_long(problem, m, total)
     seed = (
         int(opts.rng) if not isinstance(opts.rng, np.random.Generator) else int(opts.rng.integers(2**31 - 1))
     )
@@ -307,7 +260,7 @@ def search_initial_pose(
     spec = get_solver(opts.solver)
     if spec.accepts("compiled") and (mode is True or (mode is None and compile_pays_off(problem, total))):
         compile_kernels(problem)  # once, here: the workers find it in the cache
-    bar = _progress_bar(total, exe.progress, f"stage 2 ({method})")
+    bar = _progress_bar(total, exe.progress, f"stage 2 ({m.name})")
     runner = Runner(
         problem, manifold, opts.solver, exe.executor, store, bar, exe.callback, skip,
         False if mode is False else None,
@@ -330,10 +283,7 @@ def search_initial_pose(
         finally:
             if bar is not None:
                 bar.close()
-        result = _result(problem, runner, method, complete, opts.refine and m.refines == "best")
-        if m.refines == "minima" and opts.refine and result.complete:
-            result = _refine_minima(runner, result, SWEEP_REFINE)
-        return result
+        return answer(runner, m.name, complete, refine=opts.refine and m.refines, finish=opts.finish)
 
 
 def _check_evaluations(
@@ -361,6 +311,23 @@ def _check_evaluations(
         f"{duration(total * each)} at an estimated {each:.2g} s each), more than MAX_EVALUATIONS = "
         f"{MAX_EVALUATIONS:,}; {fix}"
     )
+
+
+#: A search estimated to take longer than this [s] says so before it starts.
+LONG_SEARCH = 180.0
+
+
+def _warn_if_long(problem: Problem, method: Method, total: int) -> None:
+    """Warn with the estimate when ``total`` solves are estimated above :data:`LONG_SEARCH`."""
+    each = problem.resource_estimate()["solve_time"]
+    if total * each > LONG_SEARCH:
+        warnings.warn(
+            f"stage 2 ({method.name}) asks for {total:,} stage-1 solves, estimated {duration(total * each)} "
+            f"at {each:.2g} s each (interpreted; the compiled kernels are several times faster); "
+            "interrupt with Ctrl-C to keep the best so far, or ask for fewer",
+            UserWarning,
+            stacklevel=3,
+        )
 
 
 def _progress_bar(total, progress, desc):
@@ -402,81 +369,6 @@ def search_fingerprint(problem: Problem, solver: str, manifold: SelfMotionManifo
             if starts is None
             else ("multistart", multistart.MULTISTART_MAX_ITER, np.asarray(starts, float))
         ),
-    )
-
-
-def _refine_minima(runner: Runner, result: SearchResult, count: int) -> SearchResult:
-    """Refine the ``count`` best local minima of a sweep (in parallel) and keep the best.
-
-    Only minima within :data:`SWEEP_REFINE_WITHIN` of the best cost are refined: a basin that
-    much worse is not won back by moving the pose within it. A refinement replaces ``best`` when
-    it converged, costs no more and succeeds (or ``best`` did not succeed either). Interrupted,
-    it returns ``result`` unrefined with ``complete=False``.
-    """
-    minima = local_minima(result.evaluations)
-    limit = (1 + SWEEP_REFINE_WITHIN) * min((e.cost for e in minima), default=np.inf)
-    picks = [e for e in minima if e.cost <= limit][:count]
-    if not picks:
-        return result
-    try:
-        found = refine(runner, picks)
-    except KeyboardInterrupt:
-        warnings.warn("stage-2 refinement interrupted; returning the best evaluation unrefined", stacklevel=3)
-        return replace(result, complete=False)
-    # never trade a successful best for a refinement that is not (e.g. a rate limit exceeded)
-    best_ok = result.best.success
-    better = [s for s in found if s.converged and s.cost <= result.best.cost and (s.success or not best_ok)]
-    if not better:
-        return result
-    best = min(better, key=lambda s: s.cost)
-    alpha, branch = result.manifold.coordinates(best.theta[0])
-    return replace(
-        result, best=best, alpha=alpha, branch=branch, theta0=best.theta[0].copy(), best_origin="refinement"
-    )
-
-
-def _result(problem: Problem, runner: Runner, method: str, complete: bool, refine_best: bool) -> SearchResult:
-    """The result: the best evaluation (converged first, then by cost), refined when asked."""
-    done = [e for e in runner.evaluations if np.isfinite(e.cost)]
-    if not done and not complete:
-        raise KeyboardInterrupt  # interrupted before anything finished: nothing to return
-    if not done:
-        raise SearchError(
-            f"stage 2 found no initial pose it could solve from ({len(runner.evaluations)} evaluations: "
-            f"{', '.join(sorted({e.status for e in runner.evaluations})) or 'none'})"
-        )
-    best_e = min(done, key=lambda e: (not e.converged, e.cost))
-    best = guess = solution_of(problem, best_e, runner.solver, "best evaluation of the search")
-    origin = "evaluation"
-    if refine_best and complete:  # no refinement after an interrupt: return promptly
-        try:
-            found = refine(runner, [best_e], max_iter=None)
-        except (KeyboardInterrupt, SystemError) as err:
-            if not is_interrupt(err):
-                raise
-            complete, found = False, []
-            warnings.warn(
-                "stage-2 refinement interrupted; returning the best evaluation unrefined", stacklevel=3
-            )
-        if found and found[0].converged and found[0].cost <= guess.cost:
-            best, origin = found[0], "refinement"
-    alpha, branch = runner.manifold.coordinates(best.theta[0])
-    return SearchResult(
-        best=best,
-        alpha=alpha,
-        branch=branch,
-        theta0=best.theta[0].copy(),
-        evaluations=list(runner.evaluations),
-        best_evaluation=best_e,
-        method=method,
-        solver=runner.solver,
-        n_computed=runner.n_computed,
-        n_reused=runner.n_reused,
-        complete=complete,
-        failures=list(runner.failures),
-        retried=runner.retried,
-        manifold=runner.manifold,
-        best_origin=origin,
     )
 
 

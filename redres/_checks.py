@@ -7,7 +7,43 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .exceptions import InvalidOptionError, InvalidProblemError, RedresError
+from .exceptions import ImmutableError, InvalidOptionError, InvalidProblemError, RedresError
+
+
+class _SealedType(type):
+    """Seals each instance once its constructor (the outermost ``__init__``) has returned."""
+
+    def __call__(cls, *args, **kwargs):
+        obj = super().__call__(*args, **kwargs)
+        obj.__dict__["_sealed"] = True
+        return obj
+
+
+class Sealed(metaclass=_SealedType):
+    """A record whose public attributes are fixed once it is made.
+
+    Assigning or deleting a public attribute (a name without a leading underscore) after the
+    constructor returned raises :class:`~redres.ImmutableError`: a Problem made from the object
+    has derived its model from it already, so the change would be silently ignored. Private
+    caches (``_name``) stay writable.
+    """
+
+    def __setattr__(self, name: str, value) -> None:
+        self._check_sealed(name)
+        object.__setattr__(self, name, value)
+
+    def __delattr__(self, name: str) -> None:
+        self._check_sealed(name)
+        object.__delattr__(self, name)
+
+    def _check_sealed(self, name: str) -> None:
+        if not name.startswith("_") and self.__dict__.get("_sealed"):
+            kind = type(self).__name__
+            raise ImmutableError(
+                f"a {kind} cannot be changed once made ({kind}.{name}): a Problem built from it keeps "
+                f"the value it was made with; make a new {kind} (and a new Problem, e.g. "
+                "problem.replace(task=..., robot=...))"
+            )
 
 
 def frozen(a: np.ndarray) -> np.ndarray:

@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 __all__ = [
+    "ConvergenceError",
+    "FileAccessError",
     "FileFormatError",
+    "ImmutableError",
     "InvalidOptionError",
     "InvalidProblemError",
     "JointLimitWarning",
@@ -74,6 +77,24 @@ class InvalidOptionError(RedresError, ValueError):
 
 class FileFormatError(RedresError, ValueError):
     """A file that is not a redres file of the expected kind and version."""
+
+
+class FileAccessError(RedresError, OSError):
+    """A file or folder that cannot be read or written: missing, a folder where a file is wanted,
+    or without permission. The message names the path the user gave (never a temporary file)."""
+
+
+class ImmutableError(RedresError, AttributeError):
+    """An attribute assigned (or deleted) on a robot or task after it was made.
+
+    Robots and tasks are fixed when they are made: a :class:`~redres.Problem` built from one has
+    already derived its model from it, so a later change would be silently ignored.
+    """
+
+
+class ConvergenceError(RedresError):
+    """A convergence study that cannot answer: a solve of the last three grids did not converge,
+    or their costs are not yet in the asymptotic range (the message says which)."""
 
 
 class SearchError(RedresError):

@@ -19,7 +19,7 @@ import pytest
 
 import redres as rr
 from redres.drivers.stage2 import search
-from redres.drivers.stage2.manifold import _wrap
+from redres.drivers.stage2.manifold import wrap
 from redres.drivers.stage2.sweep import local_minima
 
 pytestmark = pytest.mark.slow  # stage-2 searches / whole pipelines: the full tier
@@ -59,7 +59,7 @@ def test_spread_poses_are_on_the_manifold_feasible_and_far_apart(analytic, paper
         assert np.linalg.norm(paper_con.robot.forward_kinematics(th) - x0) < 1e-9
         assert analytic.feasible(th)
     # greedy farthest-point: each pose's distance to those before it never grows
-    gaps = [np.linalg.norm(_wrap(P[:k] - P[k]), axis=1).min() for k in range(1, 8)]
+    gaps = [np.linalg.norm(wrap(P[:k] - P[k], True), axis=1).min() for k in range(1, 8)]
     assert np.all(np.diff(gaps) <= 1e-12)
     assert gaps[-1] > 0.1
     np.testing.assert_array_equal(P, analytic.spread(8, rng=3))  # deterministic

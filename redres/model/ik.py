@@ -32,7 +32,7 @@ from .. import _checks
 from ..exceptions import InvalidProblemError, PoseError
 from .kinematics import vee
 from .obstacles import Obstacle
-from .robots import PlanarArm, Robot, SerialChain
+from .robots import Robot
 
 if TYPE_CHECKING:
     from .problem import Problem
@@ -415,14 +415,6 @@ def _repair(target, theta, constraints: _Constraints, tol: float, max_iter: int 
 
 
 # -- helpers --------------------------------------------------------------------------------------
-def _revolute(robot: Robot) -> np.ndarray:
-    """Which joints are revolute (θ and θ + 2π are one pose), shape (n,) bool."""
-    chain = getattr(robot, "urdf", None)
-    if chain is not None and hasattr(chain, "movable"):
-        return np.array([j.type in ("revolute", "continuous") for j in chain.movable], bool)
-    return np.full(robot.n, isinstance(robot, (PlanarArm, SerialChain)))
-
-
 def _wrap_toward(theta, reference, lo, hi, revolute) -> np.ndarray:
     """θ with each revolute joint shifted by a multiple of 2π toward ``reference``, if in [lo, hi]."""
     k = np.where(revolute, np.round((reference - theta) / _TWO_PI), 0.0)
@@ -536,7 +528,7 @@ def _solve(
     without the box from where it stopped, revolute joints shifted by 2π into the box; then, if
     the pose is outside the limits or in an obstacle, null-space steps into c(θ) <= 0.
     """
-    revolute = _revolute(robot)
+    revolute = robot.revolute
     mid = _midpoint(lo, hi)
     out = []
     for start in starts:
@@ -793,7 +785,7 @@ def start_pose(
         raise err from e
     target = _TaskTarget(problem.kinematics, t0, n)
     constraints = _Constraints(robot, obstacles)
-    revolute = _revolute(robot)
+    revolute = robot.revolute
 
     origins: list[np.ndarray] = []
     for c in ik.feasible:

@@ -47,6 +47,7 @@ __all__ = [
     "null_space",
     "null_space_basis",
     "project_to_manifold",
+    "sample_box",
     "solve_lower",
     "solve_upper",
     "task_kinematics",
@@ -259,9 +260,7 @@ def null_directions(problem, samples: int = 48, seed: int = 0) -> tuple[int, ...
     if n - m == 1:
         return None
     rng = np.random.default_rng(seed)
-    box = (-np.pi * np.ones(n), np.pi * np.ones(n))
-    lo, hi = box if problem.joint_limits is None else problem.joint_limits
-    lo, hi = np.maximum(lo, -np.pi), np.minimum(hi, np.pi)
+    lo, hi = sample_box(problem.robot.revolute, problem.joint_limits)
     times = rng.uniform(problem.t0, problem.tf, samples)
     poses = []
     for th, t in zip(rng.uniform(lo, hi, (samples, n)), times, strict=True):
@@ -273,6 +272,30 @@ def null_directions(problem, samples: int = 48, seed: int = 0) -> tuple[int, ...
         poses = list(rng.uniform(lo, hi, (samples, n)))
     Js = np.array([np.array(problem.kinematics.jacobian(th), dtype=float) for th in poses])
     return best_directions(Js)[0]
+
+
+def sample_box(revolute, joint_limits, revolute_within_limits: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """The box ``(lo, hi)``, (n,) each, that random poses are drawn from.
+
+    A revolute joint spans one turn, [−π, π] (within its joint limits when
+    ``revolute_within_limits``); a prismatic joint [m] spans its joint limits, a side without a
+    limit 2π beyond the other one ([−π, π] without either).
+
+    Args:
+        revolute: Which joints are revolute, (n,) bool (:attr:`Robot.revolute <redres.Robot.revolute>`).
+        joint_limits: ``(lower, upper)``, (n,) each, or None.
+        revolute_within_limits: Whether revolute joints stay within their limits.
+    """
+    rev = np.asarray(revolute, bool)
+    lo, hi = np.full(rev.size, -np.pi), np.full(rev.size, np.pi)
+    if joint_limits is None:
+        return lo, hi
+    jlo, jhi = (np.asarray(b, float) for b in joint_limits)
+    if revolute_within_limits:
+        lo, hi = np.maximum(jlo, -np.pi), np.minimum(jhi, np.pi)
+    plo = np.where(np.isfinite(jlo), jlo, np.where(np.isfinite(jhi), jhi - 2 * np.pi, -np.pi))
+    phi = np.where(np.isfinite(jhi), jhi, plo + 2 * np.pi)
+    return np.where(rev, lo, plo), np.where(rev, hi, phi)
 
 
 def best_directions(Js) -> tuple[tuple[int, ...], float]:

@@ -15,6 +15,7 @@ import casadi as ca
 import numpy as np
 
 from .. import _checks
+from .._io import atomic_write
 from ..exceptions import InvalidProblemError, UnknownPointError
 from . import urdf
 from .kinematics import function_hash
@@ -22,8 +23,10 @@ from .kinematics import function_hash
 __all__ = ["PlanarArm", "Robot", "SerialChain"]
 
 
-class Robot:
+class Robot(_checks.Sealed):
     """A kinematic chain with named points.
+
+    A robot is fixed once made (assigning an attribute raises :class:`~redres.ImmutableError`).
 
     Args:
         points: A CasADi Function of θ (shape (n,)) with one output per named point, each
@@ -34,6 +37,9 @@ class Robot:
         velocity_limits: Default ``(lower, upper)`` joint-velocity limits [rad/s], or None.
         aliases: Extra names for points, ``{alias: point_name}``.
         name: A label for reports.
+        revolute: Which joints are revolute (θᵢ and θᵢ + 2π are one pose): a bool, or one bool
+            per joint. Default: the joints whose turn by 2π leaves every point where it was
+            (checked at two poses). A joint declared revolute must be such a joint.
     """
 
     def __init__(
@@ -44,10 +50,12 @@ class Robot:
         velocity_limits=None,
         aliases: dict[str, str] | None = None,
         name: str = "robot",
+        revolute=None,
     ):
         if points.n_in() != 1:
             raise InvalidProblemError(f"points must take one input (theta), takes {points.n_in()}")
         self.n = int(points.size1_in(0))
+        self._revolute = _revolute_joints(revolute, self.n, (points,))
         self._points = points
         self._names = tuple(points.name_out())
         self._aliases = dict(aliases or {})
@@ -61,6 +69,13 @@ class Robot:
         self.joint_limits = _checks.bounds("joint_limits", joint_limits, self.n)
         self.velocity_limits = _checks.bounds("velocity_limits", velocity_limits, self.n)
         self.name = name
+
+    @property
+    def revolute(self) -> np.ndarray:
+        """Which joints are revolute, shape (n,) bool, read-only: θᵢ and θᵢ + 2π are one pose, so
+        such a joint's angle is wrapped, gridded over [−π, π] and compared modulo 2π; the others
+        (prismatic joints [m]) are taken as they are."""
+        return self._revolute
 
     @property
     def point_names(self) -> tuple[str, ...]:
@@ -160,10 +175,37 @@ class Robot:
             sorted(self._aliases.items()),
             *(lim(self.joint_limits) or ("no joint limits",)),
             *(lim(self.velocity_limits) or ("no velocity limits",)),
+            *(() if self._revolute.all() else ("revolute", self._revolute.tolist())),
         )
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}(name={self.name!r}, n={self.n}, dim={self.dim})"
+
+
+def _revolute_joints(given, n: int, functions) -> np.ndarray:
+    """``revolute=`` as a read-only bool array (n,): the joints over which every output of
+    ``functions`` repeats after a turn of 2π (at two poses), or the given ones, checked."""
+    at = lambda th: np.concatenate([np.array(x, float).ravel() for f in functions for x in f.call([th])])
+    periodic = np.ones(n, bool)
+    for theta in np.random.default_rng(0).uniform(-np.pi, np.pi, (2, n)):
+        base = at(theta)
+        tol = 1e-9 * max(1.0, float(np.abs(base).max(initial=0.0)))
+        for i in np.flatnonzero(periodic):
+            turned = theta.copy()
+            turned[i] += 2 * np.pi
+            periodic[i] = np.abs(at(turned) - base).max(initial=0.0) <= tol
+    if given is None:
+        return _checks.frozen(periodic)
+    flags = np.broadcast_to(np.asarray(given), (n,)) if np.ndim(given) == 0 else np.asarray(given)
+    if flags.shape != (n,) or flags.dtype != bool:
+        raise InvalidProblemError(f"revolute must be a bool or {n} bools (one per joint), got {given!r}")
+    wrong = np.flatnonzero(flags & ~periodic)
+    if wrong.size:
+        raise InvalidProblemError(
+            f"joint(s) {', '.join(str(i + 1) for i in wrong)} are declared revolute, but a turn by 2π "
+            "moves the robot's points: such a joint is not revolute (declare it revolute=False)"
+        )
+    return _checks.frozen(flags.copy())
 
 
 def _numeric(value, theta, matrix: bool = False):
@@ -214,7 +256,7 @@ class PlanarArm(Robot):
         names = [f"joint{i + 1}" for i in range(n)] + ["ee"]
         fun = ca.Function("planar_points", [th], pts, ["theta"], names)
         aliases = {f"link{i + 1}_end": names[i + 1] for i in range(n)}
-        super().__init__(fun, "ee", joint_limits, velocity_limits, aliases, name)
+        super().__init__(fun, "ee", joint_limits, velocity_limits, aliases, name, revolute=True)
         # ∂p_ee/∂θ_i = Σ_{j >= i} l_j [−sin φ_j, cos φ_j]: a reverse cumulative sum, O(n)
         cols = [lengths[j] * ca.vertcat(-ca.sin(phi[j]), ca.cos(phi[j])) for j in range(n)]
         for j in reversed(range(n - 1)):
@@ -296,11 +338,12 @@ def _origin(T: np.ndarray) -> str:
 
 
 class SerialChain(Robot):
-    """A spatial serial chain of revolute joints.
+    """A spatial serial chain of revolute (and, from a URDF, prismatic) joints.
 
-    Build it with :meth:`from_dh`. Its points are the joint origins ``joint1`` ... ``joint{n}``
-    (on each joint's axis) and the end effector ``ee``, in 3-D; ``link{i}_end`` names the origin
-    of joint i+1 (and ``ee`` for the last link).
+    Build it with :meth:`from_dh` or :meth:`from_urdf`. Its points are the joint origins
+    ``joint1`` ... ``joint{n}`` (on each joint's axis) and the end effector ``ee``, in 3-D;
+    ``link{i}_end`` names the origin of joint i+1 (and ``ee`` for the last link). ``revolute``
+    is as for :class:`Robot` (the default checks the end-effector transform too).
     """
 
     def __init__(
@@ -311,10 +354,12 @@ class SerialChain(Robot):
         velocity_limits=None,
         name: str = "serial chain",
         jacobian: ca.Function | None = None,
+        revolute=None,
     ):
         n = int(points.size1_in(0))
         aliases = {f"link{i + 1}_end": (f"joint{i + 2}" if i + 1 < n else "ee") for i in range(n)}
-        super().__init__(points, "ee", joint_limits, velocity_limits, aliases, name)
+        revolute = _revolute_joints(revolute, n, (points, transform))
+        super().__init__(points, "ee", joint_limits, velocity_limits, aliases, name, revolute=revolute)
         self._transform = transform
         if jacobian is not None and (jacobian.n_in() != 1 or jacobian.size_out(0) != (6, n)):
             raise InvalidProblemError(f"jacobian must map theta ({n},) to [J_p; J_w] of shape (6, {n})")
@@ -395,8 +440,9 @@ class SerialChain(Robot):
             velocity_limits,
             name,
             jacobian=_frame_jacobian(th, axes, origins, T[:3, 3], [False] * n),
+            revolute=True,
         )
-        chain.dh = {
+        dh = {
             "a": a,
             "d": d,
             "alpha": alpha,
@@ -405,6 +451,7 @@ class SerialChain(Robot):
             "tool_d": float(tool_d),
             "base": base,
         }
+        object.__setattr__(chain, "dh", dh)  # part of the chain as made (it is sealed)
         return chain
 
     def to_urdf(self, path, name: str = "redres_chain") -> Path:
@@ -464,9 +511,8 @@ class SerialChain(Robot):
             f"{_origin(last)}</joint>"
         )
         lines.append("</robot>")
-        path = Path(path)
-        path.write_text("\n".join(lines) + "\n")
-        return path
+        text = ("\n".join(lines) + "\n").encode()
+        return atomic_write(path, lambda f: f.write(text))
 
     @classmethod
     def from_urdf(
@@ -513,6 +559,7 @@ class SerialChain(Robot):
             InvalidProblemError: the chain has a floating, planar or mimic joint, or ``joints``
                 is not its movable joints in order (the message lists them).
             FileFormatError: the URDF is not valid XML or is malformed.
+            FileAccessError: ``path_or_xml`` is a path that does not exist, a folder, or unreadable.
         """
         model = urdf.load(path_or_xml)
         if not end_effector:
@@ -544,10 +591,11 @@ class SerialChain(Robot):
             urdf_limits(velocity_limits, *chain.velocity_limits()),
             name or model.name or "urdf chain",
             jacobian=_frame_jacobian(th, axes, [F[:3, 3] for F in frames], T[:3, 3], prismatic),
+            revolute=[not p for p in prismatic],
         )
         extra = {j.name: names[i] for i, j in enumerate(chain.movable)}
         extra.update({link: names[-1 if i is None else i] for link, i in chain.link_points().items()})
         taken = set(robot.point_names)
         robot._aliases.update({k: v for k, v in extra.items() if k not in taken})
-        robot.urdf = chain
+        object.__setattr__(robot, "urdf", chain)  # part of the robot as made (it is sealed)
         return robot

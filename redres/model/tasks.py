@@ -14,8 +14,11 @@ from .kinematics import function_hash, vee
 __all__ = ["Circle", "PoseTask", "Task"]
 
 
-class Task:
+class Task(_checks.Sealed):
     """A desired end-effector path.
+
+    A task is fixed once made (assigning an attribute raises :class:`~redres.ImmutableError`):
+    a :class:`~redres.Problem` derives its model from the task it is given.
 
     Args:
         position: The path x(t): a CasADi Function of one scalar input, or a Python callable

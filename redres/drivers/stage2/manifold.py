@@ -15,7 +15,9 @@ Two parameterizations, one interface (:meth:`SelfMotionManifold.theta`,
   chart; :attr:`SelfMotionManifold.chart` holds the basis, and the checkpoints of stage 2 record
   it, because the same α means another pose in another chart).
 
-Joint angles are taken modulo 2π, in (−π, π].
+The angles of revolute joints (:attr:`Robot.revolute <redres.Robot.revolute>`) are taken modulo
+2π, in [−π, π); prismatic joints [m] are taken as they are (never wrapped, compared or sampled as
+angles).
 """
 
 from __future__ import annotations
@@ -26,11 +28,11 @@ import numpy as np
 
 from ... import _checks
 from ...exceptions import InvalidOptionError, PoseError
-from ...model.kinematics import project_to_manifold
+from ...model.kinematics import project_to_manifold, sample_box
 from ...model.problem import Problem
 from ...model.robots import PlanarArm
 
-__all__ = ["SelfMotionManifold"]
+__all__ = ["SelfMotionManifold", "wrap"]
 
 
 def _generator(rng) -> np.random.Generator:
@@ -38,8 +40,11 @@ def _generator(rng) -> np.random.Generator:
     return rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
 
 
-def _wrap(theta):
-    return (np.asarray(theta) + np.pi) % (2 * np.pi) - np.pi
+def wrap(theta, revolute) -> np.ndarray:
+    """Poses (..., n) with each revolute joint's angle taken modulo 2π into [−π, π), the other
+    joints as they are; ``revolute`` (n,) bool."""
+    a = np.asarray(theta, float)
+    return np.where(revolute, (a + np.pi) % (2 * np.pi) - np.pi, a)
 
 
 @dataclass
@@ -85,6 +90,7 @@ class SelfMotionManifold:
         self.problem = problem
         self.x0 = problem.task.position(problem.t0)
         self.dim = problem.n - problem.m
+        self.revolute = problem.robot.revolute
         analytic_ok = isinstance(problem.robot, PlanarArm) and problem.n == 3 and problem.m == 2
         if kind == "analytic" and not analytic_ok:
             raise InvalidOptionError(
@@ -150,15 +156,15 @@ class SelfMotionManifold:
         """``(alpha, branch)`` of a pose on (or near) Γ."""
         theta = np.asarray(theta, float)
         if self.kind == "analytic":
-            return np.array([float(_wrap(theta.sum()))]), (1 if _wrap(theta[1]) >= 0 else -1)
+            return np.array([float(wrap(theta.sum(), True))]), (1 if wrap(theta[1], True) >= 0 else -1)
         if self.dim == 1:
             best = (np.inf, 0, 0.0)
             for b, c in enumerate(self.components):
                 K = len(c.poses)
-                k = int(np.linalg.norm(_wrap(c.poses - theta), axis=1).argmin())
+                k = int(np.linalg.norm(self._wrap(c.poses - theta), axis=1).argmin())
                 for j in ((k - 1) % K, k):  # the two segments at the nearest vertex
-                    seg = _wrap(c.poses[(j + 1) % K] - c.poses[j])
-                    rel = _wrap(theta - c.poses[j])
+                    seg = self._wrap(c.poses[(j + 1) % K] - c.poses[j])
+                    rel = self._wrap(theta - c.poses[j])
                     f = float(np.clip(rel @ seg / (seg @ seg), 0.0, 1.0))
                     d = np.linalg.norm(rel - f * seg)
                     if d < best[0]:
@@ -226,12 +232,13 @@ class SelfMotionManifold:
     ) -> np.ndarray:
         """``count`` poses spread over all of Γ(x(t₀)) (every component, not one chart), (count, n).
 
-        Random joint angles, uniform within the joint limits (clipped to ±π), are projected onto Γ
-        (:func:`~redres.kinematics.project_to_manifold`) and wrapped to (−π, π]; with
+        Random poses, uniform within the joint limits (revolute joints clipped to ±π; see
+        :func:`~redres.kinematics.sample_box`), are projected onto Γ
+        (:func:`~redres.kinematics.project_to_manifold`), revolute joints wrapped; with
         ``feasible_only`` only poses within the joint limits and clear of the obstacles are kept.
         From those (the problem's own θ(t₀) first, when it qualifies) a farthest-point subset is
-        taken greedily: each next pose is the candidate farthest (wrapped joint distance) from
-        the ones chosen. Deterministic for a given int ``rng``.
+        taken greedily: each next pose is the candidate farthest (joint distance, revolute joints
+        modulo 2π) from the ones chosen. Deterministic for a given int ``rng``.
 
         Args:
             count: Number of poses wanted, >= 1.
@@ -251,16 +258,13 @@ class SelfMotionManifold:
         if samples is None:
             samples = max(400, 40 * count)
         samples = _checks.integer("samples", samples, 1, InvalidOptionError)
-        lo, hi = (-np.pi * np.ones(n), np.pi * np.ones(n))
-        if self.problem.joint_limits is not None:
-            lo = np.maximum(self.problem.joint_limits[0], -np.pi)
-            hi = np.minimum(self.problem.joint_limits[1], np.pi)
+        lo, hi = sample_box(self.revolute, self.problem.joint_limits)
         found = []
         if self.reference is not None and (not feasible_only or self.feasible(self.reference)):
-            found.append(_wrap(self.reference))
+            found.append(self._wrap(self.reference))
         for s in _generator(rng).uniform(lo, hi, (samples, n)):
             try:
-                th = _wrap(self.project(s))
+                th = self._wrap(self.project(s))
             except PoseError:
                 continue
             if not feasible_only or self.feasible(th):
@@ -274,13 +278,13 @@ class SelfMotionManifold:
             )
         P = np.array(found)
         chosen = [0]
-        dist = np.linalg.norm(_wrap(P - P[0]), axis=1)
+        dist = np.linalg.norm(self._wrap(P - P[0]), axis=1)
         while len(chosen) < min(count, len(P)):
             k = int(dist.argmax())
             if dist[k] < 1e-9:  # only duplicates left
                 break
             chosen.append(k)
-            dist = np.minimum(dist, np.linalg.norm(_wrap(P - P[k]), axis=1))
+            dist = np.minimum(dist, np.linalg.norm(self._wrap(P - P[k]), axis=1))
         return P[chosen]
 
     def __repr__(self) -> str:
@@ -300,7 +304,7 @@ class SelfMotionManifold:
             )
         t2 = branch * np.arccos(np.clip(c2, -1.0, 1.0))
         t1 = np.arctan2(w[1], w[0]) - np.arctan2(l2 * np.sin(t2), l1 + l2 * np.cos(t2))
-        return _wrap(np.array([t1, t2, phi3 - t1 - t2]))
+        return self._wrap(np.array([t1, t2, phi3 - t1 - t2]))
 
     def project(self, theta) -> np.ndarray:
         """The pose on Γ nearest to ``theta`` to first order (Gauss–Newton, minimum norm), (n,).
@@ -314,9 +318,9 @@ class SelfMotionManifold:
     def _first_pose(self, samples: int, rng) -> np.ndarray:
         """The first of ``samples`` random poses that projects onto Γ (feasible ones first)."""
         found = []
-        for s in _generator(rng).uniform(-np.pi, np.pi, (samples, self.problem.n)):
+        for s in _generator(rng).uniform(*self._anywhere(), (samples, self.problem.n)):
             try:
-                th = _wrap(self.project(s))
+                th = self._wrap(self.project(s))
             except PoseError:
                 continue
             if self.feasible(th):
@@ -329,6 +333,14 @@ class SelfMotionManifold:
                 0.0,
             )
         return found[0]
+
+    def _wrap(self, theta) -> np.ndarray:
+        return wrap(theta, self.revolute)
+
+    def _anywhere(self) -> tuple[np.ndarray, np.ndarray]:
+        """Where random start poses of the tracing are drawn: revolute joints over [−π, π] (Γ has
+        parts outside the joint limits), prismatic joints within their limits."""
+        return sample_box(self.revolute, self.problem.joint_limits, revolute_within_limits=False)
 
     def _null(self, theta, ref=None) -> np.ndarray:
         z = np.array(self._model.null_basis(theta)).ravel()
@@ -343,25 +355,26 @@ class SelfMotionManifold:
             z = self._null(nxt, z)
             th = nxt
             # closed when back at the start (modulo 2π), after leaving its neighbourhood
-            if total > 4 * step and np.linalg.norm(_wrap(th - start)) < 0.6 * step:
+            if total > 4 * step and np.linalg.norm(self._wrap(th - start)) < 0.6 * step:
                 break
             poses.append(th)
         else:
             raise PoseError("null-space continuation did not close the self-motion curve", 0.0, step)
-        P = _wrap(np.array(poses))
-        seg = np.linalg.norm(_wrap(np.roll(P, -1, axis=0) - P), axis=1)  # the last closes the curve
+        P = self._wrap(np.array(poses))
+        seg = np.linalg.norm(self._wrap(np.roll(P, -1, axis=0) - P), axis=1)  # the last closes the curve
         return _Component(poses=P, s=np.concatenate([[0.0], np.cumsum(seg)]))
 
     def _trace_all(self, step: float, samples: int, rng) -> None:
         rng = _generator(rng)
         starts = [] if self.reference is None else [self.reference]
-        starts += list(rng.uniform(-np.pi, np.pi, (samples, self.problem.n)))
+        starts += list(rng.uniform(*self._anywhere(), (samples, self.problem.n)))
         for s in starts:
             try:
-                th = _wrap(self.project(s))
+                th = self._wrap(self.project(s))
             except PoseError:
                 continue
-            if any(np.linalg.norm(_wrap(c.poses - th), axis=1).min() < 3 * step for c in self.components):
+            near = (np.linalg.norm(self._wrap(c.poses - th), axis=1).min() for c in self.components)
+            if any(d < 3 * step for d in near):
                 continue
             self.components.append(self._trace(th, step))
 
@@ -372,8 +385,8 @@ class SelfMotionManifold:
         k = min(k, len(c.poses) - 1)
         nxt = c.poses[(k + 1) % len(c.poses)]
         frac = (a - c.s[k]) / max(c.s[k + 1] - c.s[k], 1e-300)
-        guess = c.poses[k] + frac * _wrap(nxt - c.poses[k])
-        return _wrap(self.project(guess))
+        guess = c.poses[k] + frac * self._wrap(nxt - c.poses[k])
+        return self._wrap(self.project(guess))
 
 
 def chart_basis(J: np.ndarray) -> np.ndarray:

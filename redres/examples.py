@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
+from .exceptions import InvalidProblemError
 from .model.obstacles import SphereObstacle
 from .model.problem import Problem
 from .model.robots import PlanarArm, SerialChain
@@ -16,7 +19,13 @@ PAPER_THETA0 = (-1.521, 1.951, 1.353)
 
 
 def _problem(constraints: bool, changes: dict, **fields) -> Problem:
-    """A Problem with the project's penalty weights on (100) or off (0), then the user's changes."""
+    """A Problem with the project's penalty weights on (100) or off (0), then the user's changes
+    (an unknown field is refused before anything is built)."""
+    known = {f.name for f in dataclasses.fields(Problem) if f.init}
+    if set(changes) - known:
+        raise InvalidProblemError(
+            f"Problem has no field(s) {sorted(set(changes) - known)}; its fields: {', '.join(sorted(known))}"
+        )
     weight = 100.0 if constraints else 0.0
     return Problem(
         **(fields | {"state_penalty_weights": weight, "velocity_penalty_weights": weight} | changes)

@@ -29,6 +29,7 @@ __all__ = [
     "MEMORY_LIMIT",
     "TIME_LIMIT",
     "Problem",
+    "describe_differences",
     "inverse_manipulability",
 ]
 
@@ -198,7 +199,7 @@ class Problem:
         set_(self, "substeps", int(self.substeps))
         set_(self, "velocity_weight", _weight_matrix(self.velocity_weight, n))
         set_(self, "pose_weight", _checks.scalar("pose_weight (k_h)", self.pose_weight, minimum=0))
-        set_(self, "pose_cost", self._pose_cost_function())
+        set_(self, "pose_cost", self._pose_cost_function(self.pose_cost))
         jl = self.robot.joint_limits if self.joint_limits is None else self.joint_limits
         vl = self.robot.velocity_limits if self.velocity_limits is None else self.velocity_limits
         set_(self, "joint_limits", _checks.bounds("joint_limits", jl, n))
@@ -216,6 +217,16 @@ class Problem:
                 "state_penalty_weights (phi)", self.state_penalty_weights, len(self.state_constraint_names)
             ),
         )
+        if (
+            self.velocity_limits is None
+            and np.ndim(self.velocity_penalty_weights)
+            and np.size(self.velocity_penalty_weights)
+        ):
+            raise InvalidProblemError(
+                f"velocity_penalty_weights (K_t) has {np.size(self.velocity_penalty_weights)} entries, but "
+                "the problem has no velocity limits (neither velocity_limits= nor the robot's), so there "
+                "is no rate penalty to weigh: give velocity_limits=(lower, upper) or a scalar K_t"
+            )
         set_(
             self,
             "velocity_penalty_weights",
@@ -313,6 +324,14 @@ class Problem:
     K_t = property(lambda self: self.velocity_penalty_weights, doc="diag(K_t), shape (2n,).")
     K_f = property(lambda self: self.periodic_weights, doc="diag(K_f), shape (n,).")
     k_f = property(lambda self: self.state_terminal_weight, doc="k_f of eq. 28.")
+
+    @cached_property
+    def cost_floor(self) -> float:
+        """A lower bound of every Q* of this problem: 0 when every term of the cost is >= 0 (k_h = 0,
+        or the default pose cost 1/√det(JJᵀ) > 0), else −inf (a pose cost of the user's may be
+        negative)."""
+        default = function_hash(self._pose_cost_function(None))
+        return 0.0 if self.pose_weight == 0 or function_hash(self.pose_cost) == default else -np.inf
 
     @cached_property
     def model(self) -> Model:
@@ -507,9 +526,8 @@ class Problem:
                 f"{d[k]:.6g} from the base, the arm reaches [{r_in:.6g}, {r_out:.6g}]"
             )
 
-    def _pose_cost_function(self) -> ca.Function:
+    def _pose_cost_function(self, pc) -> ca.Function:
         th = ca.SX.sym("theta", self.robot.n)
-        pc = self.pose_cost
         if isinstance(pc, ca.Function):
             if pc.n_in() != 1 or pc.size1_in(0) != self.robot.n or pc.numel_out(0) != 1:
                 raise InvalidProblemError("pose_cost Function must map theta (n,) to a scalar")
@@ -581,6 +599,19 @@ class Problem:
             f"Problem(robot={self.robot!r}, task={self.task!r}, N={self.N}, "
             f"boundary={self.boundary!r}, theta0={th0})"
         )
+
+
+def describe_differences(first: dict, second: dict) -> list[str]:
+    """``"<key> <first value> vs <second value>"`` for each key in which two :meth:`Problem.describe`
+    dicts differ (θ(t₀) aside; compared as JSON), each value shortened to 40 characters."""
+    first, second = (json.loads(json.dumps(d)) for d in (first, second))
+    missing = object()
+    short = lambda v: "(none)" if v is missing else (r if len(r := repr(v)) <= 40 else r[:37] + "...")
+    return [
+        f"{k} {short(first.get(k, missing))} vs {short(second.get(k, missing))}"
+        for k in sorted((set(first) | set(second)) - {"theta0"})
+        if first.get(k, missing) != second.get(k, missing)
+    ]
 
 
 def _obstacles(value) -> tuple:

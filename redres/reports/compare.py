@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..exceptions import InvalidOptionError
+from ..model.problem import describe_differences
 from ..results.solution import Solution
 
 __all__ = ["Comparison", "compare"]
@@ -62,18 +64,35 @@ class Comparison:
 def compare(a: Solution, b: Solution, names: tuple[str, str] | None = None) -> Comparison:
     """Compare two solutions of the same problem grid.
 
+    Two solutions of different problems (other weights, limits, tasks: their
+    :meth:`~redres.Problem.fingerprint` differs) are still compared, motion against motion, with
+    a UserWarning naming what differs: their costs weigh different terms, so the cost difference
+    compares unlike numbers.
+
     Args:
         a, b: The solutions (with their problems attached).
         names: Column labels; default the solvers' names.
 
     Returns:
         A :class:`Comparison`; print it for the table.
+
+    Raises:
+        InvalidOptionError: Not two Solutions, or solutions on different grids.
     """
     for s in (a, b):
         if not isinstance(s, Solution):
             raise InvalidOptionError(f"compare needs two Solutions, got {type(s).__name__}")
     if a.theta.shape != b.theta.shape or not np.allclose(a.t, b.t):
         raise InvalidOptionError(f"solutions are on different grids: {a.theta.shape} vs {b.theta.shape}")
+    pa, pb = a.problem, b.problem
+    if pa is not None and pb is not None and pa is not pb and pa.fingerprint() != pb.fingerprint():
+        diffs = describe_differences(pa.describe(), pb.describe())
+        warnings.warn(
+            f"compare: the two solutions solve different problems ({'; '.join(diffs) or 'their models'}, "
+            "a vs b): their costs weigh different terms, so the cost difference compares unlike numbers",
+            UserWarning,
+            stacklevel=2,
+        )
     names = names or (a.label, b.label)
     ja, jb = a.verdict, b.verdict
     failed = lambda v: ", ".join(c.name for c in v.failed) or "-"

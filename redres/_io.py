@@ -1,4 +1,5 @@
-"""File helpers (private): atomic writes (beside the target, then renamed over it) and JSON."""
+"""File helpers (private): atomic writes (beside the target, then renamed over it), JSON, and the
+:class:`~redres.FileAccessError` of a path that cannot be read or written."""
 
 from __future__ import annotations
 
@@ -11,6 +12,8 @@ from typing import IO
 
 import numpy as np
 
+from .exceptions import FileAccessError
+
 
 def atomic_write(path: str | os.PathLike, write: Callable[[IO[bytes]], None]) -> Path:
     """Call ``write(f)`` on a temporary file beside ``path`` and rename it over ``path``.
@@ -18,9 +21,18 @@ def atomic_write(path: str | os.PathLike, write: Callable[[IO[bytes]], None]) ->
     An interruption at any point leaves the previous file (if any) intact and no temporary file.
     The file gets the user's normal permissions (those of the file it replaces, else 0666 less
     the umask), not the 0600 of a temporary file.
+
+    Raises:
+        FileAccessError: ``path`` is a folder, its folder is missing or not writable, or the write
+            failed (a full disk): the message names ``path``, and no temporary file is left.
     """
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    if path.is_dir():
+        raise access_error(path, IsADirectoryError(), "write")
+    try:
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    except OSError as e:
+        raise access_error(path, e, "write") from e
     try:
         os.chmod(tmp, _mode(path))
         with os.fdopen(fd, "wb") as f:
@@ -28,10 +40,33 @@ def atomic_write(path: str | os.PathLike, write: Callable[[IO[bytes]], None]) ->
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as e:
         Path(tmp).unlink(missing_ok=True)
+        if isinstance(e, OSError) and not isinstance(e, FileAccessError):
+            raise access_error(path, e, "write") from e
         raise
     return path
+
+
+def access_error(path: str | os.PathLike, error: OSError, verb: str = "read") -> FileAccessError:
+    """The FileAccessError of an OSError met reading or writing ``path``, naming ``path`` (never the
+    temporary file the error may name) and the reason in words."""
+    path = Path(path)
+    where = f"cannot {verb} {str(path)!r}"
+    if isinstance(error, IsADirectoryError) or path.is_dir():
+        return FileAccessError(f"{where}: it is a folder; give a file name (e.g. {str(path / 'out')!r})")
+    folder = path.parent
+    if not folder.exists():
+        return FileAccessError(f"{where}: the folder {str(folder)!r} does not exist (create it first)")
+    if not folder.is_dir() or isinstance(error, NotADirectoryError):
+        return FileAccessError(f"{where}: {str(folder)!r} is not a folder")
+    if isinstance(error, FileNotFoundError):
+        return FileAccessError(f"{where}: no such file")
+    if isinstance(error, PermissionError):
+        what = "create files in" if verb == "write" else "read"
+        target = folder if verb == "write" else path
+        return FileAccessError(f"{where}: no permission to {what} {str(target)!r}")
+    return FileAccessError(f"{where}: {error.strerror or error}")
 
 
 def _mode(path: Path) -> int:

@@ -397,7 +397,7 @@ def test_malformed_urdfs_are_refused_with_what_is_wrong():
             urdf.load(text)
     with pytest.raises(rr.InvalidProblemError, match="has no <link>"):
         rr.SerialChain.from_urdf("<robot name='empty'/>", end_effector="tool0")
-    with pytest.raises(FileNotFoundError, match="must start with '<'"):
+    with pytest.raises(rr.FileAccessError, match="must start with '<'"):
         urdf.load(DATA / "no_such.urdf")
 
 

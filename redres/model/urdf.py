@@ -33,7 +33,8 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from ..exceptions import FileFormatError, InvalidProblemError, UnknownPointError
+from .._io import access_error
+from ..exceptions import FileAccessError, FileFormatError, InvalidProblemError, UnknownPointError
 
 __all__ = ["URDF", "Chain", "Joint", "load"]
 
@@ -333,7 +334,7 @@ def load(source: str | os.PathLike | bytes) -> URDF:
         The kinematic tree.
 
     Raises:
-        FileNotFoundError: ``source`` is a path that does not exist.
+        FileAccessError: ``source`` is a path that does not exist, a folder, or unreadable.
         FileFormatError: the text is not XML, its root element is not ``<robot>``, or a link or
             joint is malformed (a missing name, an unknown joint type or link, a bad number, a
             link that is the child of two joints).
@@ -344,11 +345,14 @@ def load(source: str | os.PathLike | bytes) -> URDF:
         text, where = source.lstrip(), "the URDF"  # an XML declaration must come first
     elif isinstance(source, (str, os.PathLike)):
         path = Path(source)
-        if not path.is_file():
-            raise FileNotFoundError(
+        if not path.exists():
+            raise FileAccessError(
                 f"no URDF file {str(path)!r} (a URDF given as XML text must start with '<')"
             )
-        text, where = path.read_bytes(), str(path)
+        try:
+            text, where = path.read_bytes(), str(path)
+        except OSError as e:
+            raise access_error(path, e, "read the URDF") from e
     else:
         raise InvalidProblemError(f"a URDF must be a path or XML text, got {type(source).__name__}")
     try:

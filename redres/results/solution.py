@@ -5,8 +5,6 @@ from __future__ import annotations
 import json
 import os
 import warnings
-import zipfile
-import zlib
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -23,7 +21,8 @@ from ..exceptions import (
     SingularityWarning,
 )
 from ..model.kinematics import basis_conditioning, best_directions
-from . import trajectory
+from . import solution_file, trajectory
+from .solution_file import FILE_KIND, FILE_VERSION
 from .verdict import Tolerances, Verdict, measure, verdict_of
 
 if TYPE_CHECKING:
@@ -31,8 +30,6 @@ if TYPE_CHECKING:
 
 __all__ = ["STATUSES", "Solution", "ipopt_status"]
 
-FILE_KIND = "redres.Solution"
-FILE_VERSION = 2  # 2: first-order-hold node controls v (redres 0.2)
 #: A Solution warns where σ_min(P E) of its null-space directions falls below this at a node
 #: (n − m >= 2; over 300 poses of the Panda's Γ(x(t₀)) it stayed above 0.021).
 BASIS_THRESHOLD = 1e-3
@@ -361,14 +358,22 @@ class Solution:
                 :meth:`~redres.Problem.fingerprint` (θ(t₀) aside); a file saved without one
                 loads with any problem whose grid and array shapes it fits.
 
+        With a problem, the stored controls are integrated again from the stored θ(t₀) by the
+        problem's model: a file whose nodes, joint controls or cost are not what they give
+        (beyond :data:`~redres.results.solution_file.STATE_TOLERANCE` and
+        :data:`~redres.results.solution_file.COST_TOLERANCE`) is refused, so that the verdict
+        judges the motion the controls make. Without a problem the stored numbers are kept as
+        they are and ``success`` is unknown (None in :meth:`summary`). Every size is checked
+        before anything is decompressed (:mod:`redres.results.solution_file`).
+
         Raises:
             FileFormatError: The file is not a redres Solution of a version this code reads
-                (truncated, not a zip, bad metadata, missing arrays), or it does not fit
-                ``problem`` (the message names what differs, file value first).
+                (truncated, not a zip, too large, a bad metadata field, missing arrays), it does
+                not fit ``problem``, or its stored motion or cost is not what its controls give
+                (the message names what differs, file value first).
+            FileAccessError: The file does not exist or cannot be read.
         """
-        data, meta = _read_file(path)
-        if problem is not None:
-            _check_file_problem(path, data, meta, problem)
+        data, meta = solution_file.read(path, problem)
         history = {k: data.pop(f"history.{k}") for k in meta["history_keys"]}
         # files written before Solution.method held "<solver>:<method>" in "solver"
         solver, _, method = str(meta["solver"]).partition(":")
@@ -594,90 +599,3 @@ def _check_nonfinite_cause(problem: Problem, theta: np.ndarray, Q: float) -> Non
             f"the pose cost p(θ) is not finite at t = {problem.t[k]:.6g} s: p = {p[bad[0]]} at the finite "
             f"pose θ = {np.round(theta[k], 6).tolist()}; a pose cost must be finite wherever the arm goes"
         )
-
-
-#: What :meth:`Solution.load` reads from a file: the arrays and the metadata fields.
-_FILE_ARRAYS = ("t", "theta", "theta_e", "u", "v")
-_FILE_FIELDS = (
-    "cost",
-    "cost_terms",
-    "success",
-    "status",
-    "message",
-    "solver",
-    "iterations",
-    "solve_time",
-    "build_time",
-    "psi_e",
-    "history_keys",
-    "extras",
-)
-
-
-def _read_file(path) -> tuple[dict[str, np.ndarray], dict]:
-    """The arrays and metadata of a Solution file, or FileFormatError (never a raw zip/JSON error)."""
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            data = {k: z[k] for k in z.files}
-    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile, zlib.error) as e:
-        raise FileFormatError(
-            f"{path}: not a readable redres Solution file, truncated or not an .npz ({type(e).__name__}: {e})"
-        ) from e
-    if "meta" not in data:
-        raise FileFormatError(f"{path}: not a redres Solution file (no metadata)")
-    try:
-        meta = json.loads(str(data.pop("meta")))
-    except ValueError as e:
-        raise FileFormatError(f"{path}: not a redres Solution file (its metadata is not JSON: {e})") from e
-    kind = meta.get("kind") if isinstance(meta, dict) else None
-    if kind != FILE_KIND:
-        raise FileFormatError(f"{path}: not a redres Solution file (kind {kind!r})")
-    if meta.get("version") != FILE_VERSION:
-        raise FileFormatError(
-            f"{path}: Solution file version {meta.get('version')!r}; this redres reads {FILE_VERSION}"
-        )
-    missing = [k for k in _FILE_FIELDS if k not in meta]
-    if missing:
-        raise FileFormatError(f"{path}: the Solution file has no {', '.join(missing)} in its metadata")
-    keys = meta["history_keys"]
-    if not isinstance(keys, list) or not all(isinstance(k, str) for k in keys):
-        raise FileFormatError(f"{path}: the Solution file's history_keys is not a list of names")
-    missing = [k for k in (*_FILE_ARRAYS, *(f"history.{k}" for k in keys)) if k not in data]
-    if missing:
-        raise FileFormatError(f"{path}: the Solution file has no array(s) {', '.join(missing)}")
-    return data, meta
-
-
-def _check_file_problem(path, data: dict[str, np.ndarray], meta: dict, problem: Problem) -> None:
-    """Refuse a file whose problem (compared by fingerprint, then key by key) or shapes do not fit."""
-    stored = meta.get("problem")
-    if stored is not None and meta.get("problem_fingerprint") != problem.fingerprint():
-        given = json.loads(json.dumps(problem.describe()))
-        if not isinstance(stored, dict):
-            raise FileFormatError(f"{path}: the Solution file's problem is not a problem description")
-        short = lambda v: "(none)" if v is _MISSING else (r if len(r := repr(v)) <= 40 else r[:37] + "...")
-        diffs = [
-            f"{k} {short(stored.get(k, _MISSING))} vs {short(given.get(k, _MISSING))}"
-            for k in sorted((set(stored) | set(given)) - {"theta0"})
-            if stored.get(k, _MISSING) != given.get(k, _MISSING)
-        ]
-        if diffs:
-            raise FileFormatError(
-                f"{path}: the file holds a solution of another problem (file vs given: {'; '.join(diffs)})"
-            )
-    N, n = problem.N, problem.n
-    for name, shape in (("theta", (N + 1, n)), ("theta_e", (N + 1,)), ("t", (N + 1,))):
-        if data[name].shape != shape:
-            raise FileFormatError(f"{path}: {name} has shape {data[name].shape}, the problem needs {shape}")
-    if not np.allclose(data["t"], problem.t, rtol=0, atol=1e-12 * max(1.0, abs(problem.tf))):
-        raise FileFormatError(
-            f"{path}: the file's grid [{data['t'][0]:g}, {data['t'][-1]:g}] is not the problem's "
-            f"[{problem.t0:g}, {problem.tf:g}] with N = {N}"
-        )
-    try:
-        guess_controls(data["v"], problem)
-    except InvalidOptionError as e:
-        raise FileFormatError(f"{path}: its controls v do not fit the problem ({e})") from e
-
-
-_MISSING = object()

@@ -189,6 +189,91 @@ def test_a_checkpoint_header_that_is_not_the_expected_object_is_a_file_format_er
         Checkpoint(_checkpoint_with(tmp_path, [header]), "fp")
 
 
+# -- checkpoint lines that no search wrote ----------------------------------------------------------
+
+SEARCH = dict(method="grid", grid_points=4, progress=False, refine=False, compiled=False)
+
+
+@pytest.fixture(scope="module")
+def searched(tmp_path_factory):
+    """A small search's problem, the lines of its checkpoint, and its result."""
+    problem = paper_problem(constraints=False, N=20)
+    path = tmp_path_factory.mktemp("search") / "clean.jsonl"
+    result = rr.search_initial_pose(problem, checkpoint=path, **SEARCH)
+    return problem, path.read_text().splitlines(), result
+
+
+def _edited(searched, tmp_path, change, which="worst") -> tuple:
+    """The checkpoint with one solved line changed (the costliest, or every one); returns the path and
+    the number of the line changed."""
+    _, lines, _ = searched
+    records = [json.loads(line) for line in lines[1:]]
+    solved = [i for i, r in enumerate(records) if r["v"] is not None]
+    picks = solved if which == "all" else [max(solved, key=lambda i: records[i]["cost"])]
+    for i in picks:
+        change(records[i])
+    path = tmp_path / "edited.jsonl"
+    path.write_text("\n".join([lines[0], *map(json.dumps, records)]) + "\n")
+    return path, picks[0] + 2
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        # before: the line became the best, and best_cost_grid reported -1
+        ({"cost": -1.0}, r"field 'cost' is -1\.0, below 0: every term of this problem's Q\* is >= 0"),
+        # before: never re-solved, silently left out
+        ({"cost": -np.inf}, r"field 'cost' has the wrong type or value: -inf"),
+        # before: a raw "cannot reshape array of size 1 into shape (21,1)"
+        ({"v": None}, r"field 'v' is null, but a solved evaluation \(finite cost\) keeps its node controls"),
+        (
+            {"v": [[0.0]]},
+            r"field 'v' has 1 row\(s\) of 1 entries; the problem's node controls have shape \(21, 1\)",
+        ),
+        # before: a raw CasADi "Input 0 (theta) has mismatching shape"
+        ({"theta0": [0.1, 0.2]}, r"field 'theta0' has 2 entries, the problem has n = 3 joints"),
+    ],
+)
+def test_a_checkpoint_line_no_search_wrote_is_refused_naming_the_field(searched, tmp_path, change, message):
+    path, line = _edited(searched, tmp_path, lambda r: r.update(change))
+    with pytest.raises(rr.FileFormatError, match=f"line {line} is not a stage-2 evaluation: {message}"):
+        rr.search_initial_pose(searched[0], checkpoint=path, **SEARCH)
+
+
+def test_a_checkpoint_pose_off_the_task_start_is_named_as_such(searched, tmp_path):
+    path, line = _edited(searched, tmp_path, lambda r: r.update(theta0=[t + 0.3 for t in r["theta0"]]))
+    with pytest.raises(
+        rr.FileFormatError,
+        match=rf"line {line} .* field 'theta0' puts the end effector 0\.8 from the task's start",
+    ) as e:
+        rr.search_initial_pose(searched[0], checkpoint=path, **SEARCH)
+    assert "singular" not in str(e.value)
+
+
+def test_the_reused_winner_of_a_search_is_integrated_again(searched, tmp_path):
+    # before: a line edited to cost 0.001 (its motion costs 3.88) was returned as the best, unchecked
+    path, line = _edited(searched, tmp_path, lambda r: r.update(cost=0.001))
+    with pytest.raises(
+        rr.FileFormatError, match=rf"line {line} records Q\* = 0\.001 .* its controls give 3\.88"
+    ):
+        rr.search_initial_pose(searched[0], checkpoint=path, **SEARCH)
+    again = rr.search_initial_pose(
+        searched[0], checkpoint=_edited(searched, tmp_path, lambda r: r)[0], **SEARCH
+    )
+    assert again.n_reused > 0 and again.n_computed == 0  # an unedited checkpoint is all reused
+    assert again.best.cost == searched[2].best.cost
+
+
+def test_a_negative_cost_is_possible_with_a_pose_cost_that_can_be_negative(searched, tmp_path):
+    problem = searched[0]
+    signed = problem.replace(pose_cost=lambda robot, th: ca.sin(th[0]))
+    assert problem.cost_floor == 0.0 and signed.cost_floor == -np.inf
+    path, _ = _edited(searched, tmp_path, lambda r: r.update(cost=-1.0))
+    assert Checkpoint(path, json.loads(searched[1][0])["fingerprint"], signed).done
+    with pytest.raises(rr.FileFormatError, match="below 0"):
+        Checkpoint(path, json.loads(searched[1][0])["fingerprint"], problem)
+
+
 def test_saved_files_get_the_users_normal_permissions(small_sol, tmp_path):
     old = os.umask(0o022)
     try:
@@ -411,3 +496,57 @@ def test_no_progress_bar_by_default_where_stderr_is_not_a_terminal(monkeypatch):
 def test_a_bad_progress_value_is_an_invalid_option(small):
     with pytest.raises(rr.InvalidOptionError, match="progress must be True, False, None or 'auto'"):
         rr.search_initial_pose(small, "grid", grid_points=2, progress="yes")
+
+
+# -- options refused before any work, messages that say what is wrong ---------------------------------
+
+
+def test_unknown_options_of_solve_feasible_and_the_examples_are_refused_before_any_work():
+    fresh = paper_problem(N=20)
+    with pytest.raises(rr.InvalidOptionError, match="solve_feasible: the direct solver has no option"):
+        rr.solve_feasible(fresh, foo=1)
+    assert "model" not in fresh.__dict__  # nothing was built
+    with pytest.raises(rr.InvalidProblemError, match=r"Problem has no field\(s\) \['foo'\]"):
+        paper_problem(foo=1)  # before: a raw TypeError from Problem.__init__
+    with pytest.raises(rr.InvalidProblemError, match=r"Problem has no field\(s\) \['foo'\]"):
+        rr.examples.panda_pose_problem(foo=1)
+
+
+def test_rate_weights_without_velocity_limits_say_so(small):
+    # before: "velocity_penalty_weights (K_t) must have length 0, got 6"
+    with pytest.raises(
+        rr.InvalidProblemError, match=r"has 6 entries, but the problem has no velocity limits"
+    ):
+        small.replace(velocity_limits=None)
+    assert (
+        small.replace(velocity_limits=None, velocity_penalty_weights=100.0).velocity_penalty_weights.size == 0
+    )
+
+
+def test_comparing_solutions_of_different_problems_warns_what_differs(small, small_sol):
+    other = rr.solve_direct(small.replace(pose_weight=2.0), ipopt_options={"max_iter": 3})
+    with pytest.warns(UserWarning, match=r"solve different problems \(pose_weight 1\.0 vs 2\.0"):
+        c = rr.compare(small_sol, other)  # before: a cost difference without a word
+    assert np.isfinite(c.cost_difference)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        rr.compare(small_sol, rr.solve_direct(small, ipopt_options={"max_iter": 2}))  # one problem: quiet
+
+
+def test_tasks_and_robots_cannot_change_under_a_problem(small):
+    # before: problem.task.radius = 5 was accepted and silently ignored by the problem's model
+    with pytest.raises(rr.ImmutableError, match=r"a Circle cannot be changed once made \(Circle\.radius\)"):
+        small.task.radius = 5
+    assert small.task.radius == 1.0 and isinstance(rr.ImmutableError("x"), AttributeError)
+    path = rr.PathTask.from_waypoints(
+        [[3.0, 1.0], [4.0, 0.0], [3.0, -1.0], [2.0, 0.0]], period=1.0, closed=True
+    )
+    pose = rr.PoseTask(rr.Circle((0.4, 0.0, 0.5), 0.1, normal=(0, 0, 1)), np.eye(3))
+    for obj, name in [(small.robot, "link_lengths"), (small.robot, "name"), (path, "period"), (pose, "name")]:
+        with pytest.raises(rr.ImmutableError):
+            setattr(obj, name, 1)
+        with pytest.raises(rr.ImmutableError):
+            delattr(obj, name)
+    chain = rr.examples.panda()
+    with pytest.raises(rr.ImmutableError):
+        chain.dh = {}

@@ -5,7 +5,14 @@ everything that changes an evaluation (the problem, the stage-1 solver and the m
 so a file is only ever reused for the search it was written by. Each further line is an
 :class:`Evaluation`. A line that is not JSON (cut by a crash) is skipped with a warning; a line
 that is JSON but not an evaluation, a binary file or a wrong header is a
-:class:`~redres.FileFormatError`.
+:class:`~redres.FileFormatError` naming the line and the field.
+
+What a search writes is all a line may hold: a cost that is NaN, −inf or below the problem's
+:attr:`~redres.Problem.cost_floor` (0 unless a pose cost of the user's may be negative); with the
+problem, a θ(t₀) of the wrong length or off the task's start (beyond ``pose_tolerance``), and node
+controls ``v`` missing from a finite cost or of the wrong shape, are refused. The winner of a
+search that reused lines is integrated again from its stored controls before it is returned
+(:func:`redres.drivers.stage2.refine.verified`).
 """
 
 from __future__ import annotations
@@ -19,7 +26,9 @@ from pathlib import Path
 
 import numpy as np
 
+from ..._io import access_error
 from ...exceptions import FileFormatError
+from ...model.problem import Problem
 
 __all__ = ["CHECKPOINT_KIND", "CHECKPOINT_VERSION", "Checkpoint", "Evaluation", "evaluation_key"]
 
@@ -81,11 +90,15 @@ class Evaluation:
         return asdict(self) | {"alpha": list(self.alpha), "theta0": list(self.theta0)}
 
     @classmethod
-    def from_record(cls, rec, version: int = CHECKPOINT_VERSION) -> Evaluation:
-        """An Evaluation from a checkpoint line's dict, every field checked.
+    def from_record(
+        cls, rec, version: int = CHECKPOINT_VERSION, problem: Problem | None = None
+    ) -> Evaluation:
+        """An Evaluation from a checkpoint line's dict, every field checked (against ``problem``
+        too when given: see the module docstring).
 
         Raises:
-            ValueError: A field is missing, unknown or of the wrong type (the message names it).
+            ValueError: A field is missing, unknown, of the wrong type or an impossible value (the
+                message names it).
         """
         if not isinstance(rec, dict):
             raise ValueError(f"a line must be a JSON object, got {type(rec).__name__}")
@@ -106,7 +119,7 @@ class Evaluation:
             "alpha": vec(rec["alpha"]) and len(rec["alpha"]) > 0,
             "branch": isinstance(rec["branch"], int) and not isinstance(rec["branch"], bool),
             "theta0": vec(rec["theta0"]),
-            "cost": num(rec["cost"]) and not math.isnan(rec["cost"]),
+            "cost": num(rec["cost"]) and not math.isnan(rec["cost"]) and rec["cost"] > -math.inf,
             "converged": isinstance(rec["converged"], bool),
             "status": isinstance(rec["status"], str),
             "start_feasible": isinstance(rec["start_feasible"], bool),
@@ -118,7 +131,42 @@ class Evaluation:
         bad = [k for k, ok in checks.items() if not ok]
         if bad:
             raise ValueError(f"field {bad[0]!r} has the wrong type or value: {rec.get(bad[0])!r:.80}")
-        return cls(**(rec | {"alpha": tuple(rec["alpha"]), "theta0": tuple(rec["theta0"])}))
+        e = cls(**(rec | {"alpha": tuple(rec["alpha"]), "theta0": tuple(rec["theta0"])}))
+        if problem is not None:
+            _check_evaluation(e, problem)
+        return e
+
+
+def _check_evaluation(e: Evaluation, problem: Problem) -> None:
+    """Refuse what a search of ``problem`` cannot have written (ValueError naming the field)."""
+    if e.cost < problem.cost_floor:
+        raise ValueError(
+            f"field 'cost' is {e.cost!r}, below {problem.cost_floor:g}: every term of this problem's Q* "
+            "is >= 0, so no solve wrote it"
+        )
+    n, shape = problem.n, (problem.N + 1, problem.n - problem.m)
+    if len(e.theta0) != n and not (len(e.theta0) == 0 and not np.isfinite(e.cost)):
+        raise ValueError(f"field 'theta0' has {len(e.theta0)} entries, the problem has n = {n} joints")
+    if len(e.theta0):
+        gap = float(np.linalg.norm(problem.task_error(np.asarray(e.theta0), problem.t0)))
+        if not gap <= problem.pose_tolerance:
+            raise ValueError(
+                f"field 'theta0' puts the end effector {gap:.3g} from the task's start x(t0) (tolerance "
+                f"pose_tolerance = {problem.pose_tolerance:g}): not a pose on the manifold this search "
+                "evaluates"
+            )
+    if e.v is None:
+        if np.isfinite(e.cost):
+            raise ValueError(
+                "field 'v' is null, but a solved evaluation (finite cost) keeps its node controls"
+            )
+        return
+    widths = sorted({len(row) for row in e.v})
+    if len(e.v) != shape[0] or widths != [shape[1]]:
+        raise ValueError(
+            f"field 'v' has {len(e.v)} row(s) of {'/'.join(map(str, widths)) or 0} entries; the problem's "
+            f"node controls have shape {shape}"
+        )
 
 
 class Checkpoint:
@@ -127,18 +175,24 @@ class Checkpoint:
     Args:
         path: The file (created with its header if missing or empty), or None for no file.
         fingerprint: The search's fingerprint; a file with another one is refused.
+        problem: The problem of the search, whose shapes, task start and cost floor each line is
+            checked against; None checks the types only.
 
     Attributes:
         done: The evaluations read from the file and added since, by :func:`evaluation_key`.
+        lines: The line number of each evaluation read from the file (and not solved again), by key.
     """
 
-    def __init__(self, path, fingerprint: str):
+    def __init__(self, path, fingerprint: str, problem: Problem | None = None):
         self.path = None if path is None else Path(path)
         self.fingerprint = fingerprint
         self.done: dict[tuple, Evaluation] = {}
+        self.lines: dict[tuple, int] = {}
         if self.path is None:
             return
         header = {"kind": CHECKPOINT_KIND, "version": CHECKPOINT_VERSION, "fingerprint": fingerprint}
+        if self.path.is_dir():
+            raise access_error(self.path, IsADirectoryError(), "write the checkpoint")
         if not self.path.exists() or self.path.stat().st_size == 0:
             self._append(header)
             return
@@ -147,7 +201,7 @@ class Checkpoint:
         except UnicodeDecodeError as e:
             raise FileFormatError(f"{self.path}: not a redres checkpoint (not a text file)") from e
         except OSError as e:
-            raise FileFormatError(f"{self.path}: cannot read the checkpoint ({e})") from e
+            raise access_error(self.path, e, "read the checkpoint") from e
         lines = text.splitlines()
         try:
             head = json.loads(lines[0])
@@ -177,23 +231,29 @@ class Checkpoint:
                 )
                 continue
             try:
-                e = Evaluation.from_record(rec, version)
+                e = Evaluation.from_record(rec, version, problem)
             except ValueError as err:
                 raise FileFormatError(f"{self.path}: line {i} is not a stage-2 evaluation: {err}") from err
             self.done[e.key] = e
+            self.lines[e.key] = i
         if not text.endswith("\n"):  # a line cut by a crash: start the next one on its own line
-            with open(self.path, "a") as f:
-                f.write("\n")
+            self._write("\n")
 
     def _append(self, record: dict) -> None:
-        if self.path is None:
-            return
-        with open(self.path, "a") as f:
-            f.write(json.dumps(record) + "\n")
-            f.flush()
-            os.fsync(f.fileno())
+        if self.path is not None:
+            self._write(json.dumps(record) + "\n")
+
+    def _write(self, text: str) -> None:
+        try:
+            with open(self.path, "a") as f:
+                f.write(text)
+                f.flush()
+                os.fsync(f.fileno())
+        except OSError as e:
+            raise access_error(self.path, e, "write the checkpoint") from e
 
     def add(self, e: Evaluation) -> None:
         """Record a finished evaluation (in memory and, with a file, as one appended line)."""
         self.done[e.key] = e
+        self.lines.pop(e.key, None)  # not the file's line any more
         self._append(e.record())

@@ -10,15 +10,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...exceptions import PoseError
+from ...exceptions import FileFormatError, PoseError
 from ...model.problem import Problem
 from ...results.solution import Solution
+from ...results.solution_file import COST_TOLERANCE
 from ...solvers.indirect import initial_pose_gradient
 from .checkpoint import Evaluation
 from .manifold import SelfMotionManifold
 from .runner import Runner
 
-__all__ = ["descend_along_manifold", "refine", "solution_of"]
+__all__ = ["descend_along_manifold", "refine", "solution_of", "verified"]
 
 
 def solution_of(problem: Problem, e: Evaluation, solver: str, message: str) -> Solution:
@@ -34,6 +35,27 @@ def solution_of(problem: Problem, e: Evaluation, solver: str, message: str) -> S
         iterations=e.iterations,
         solve_time=e.solve_time,
     )
+
+
+def verified(runner: Runner, e: Evaluation) -> Solution:
+    """The Solution of a search's best evaluation ``e``, integrated from its stored controls.
+
+    An evaluation read from the checkpoint file must cost what its controls give from its θ(t₀)
+    (relative :data:`~redres.results.solution_file.COST_TOLERANCE`); a search always records
+    that integration, so a line that disagrees was edited.
+
+    Raises:
+        FileFormatError: ``e`` is a line of the checkpoint whose cost its controls do not give.
+    """
+    sol = solution_of(runner.problem, e, runner.solver, "best evaluation of the search")
+    line = runner.store.lines.get(e.key)  # None: solved in this search
+    if line is not None and not abs(sol.cost - e.cost) <= COST_TOLERANCE * abs(sol.cost):
+        raise FileFormatError(
+            f"{runner.store.path}: line {line} records Q* = {e.cost:.10g} for alpha = {list(e.alpha)}, "
+            f"branch {e.branch}, but its controls give {sol.cost:.10g} from its θ(t₀): the line was edited "
+            "or written by another version of redres; start a new checkpoint file"
+        )
+    return sol
 
 
 def refine(runner: Runner, picks: list[Evaluation], max_iter: int | str | None = "search") -> list[Solution]:

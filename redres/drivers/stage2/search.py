@@ -36,7 +36,7 @@ from . import cma, ep, grid, multistart, sweep  # noqa: F401  (each registers it
 from .checkpoint import Checkpoint, Evaluation
 from .manifold import SelfMotionManifold
 from .methods import Method, get_method, method_names
-from .refine import refine, solution_of
+from .refine import refine, verified
 from .runner import Runner, ignore_per_start_warnings
 from .sweep import local_minima
 
@@ -302,7 +302,9 @@ def search_initial_pose(
     )
     skip = problem.has_state_penalty if opts.skip_infeasible is None else bool(opts.skip_infeasible)
     plan = m.plan(manifold, count, np.random.default_rng(seed), skip)
-    store = Checkpoint(exe.checkpoint, search_fingerprint(problem, opts.solver, manifold, starts=plan))
+    store = Checkpoint(
+        exe.checkpoint, search_fingerprint(problem, opts.solver, manifold, starts=plan), problem
+    )
     mode = resolve_mode(opts.compiled)
     spec = get_solver(opts.solver)
     if spec.accepts("compiled") and (mode is True or (mode is None and compile_pays_off(problem, total))):
@@ -446,7 +448,7 @@ def _result(problem: Problem, runner: Runner, method: str, complete: bool, refin
             f"{', '.join(sorted({e.status for e in runner.evaluations})) or 'none'})"
         )
     best_e = min(done, key=lambda e: (not e.converged, e.cost))
-    best = guess = solution_of(problem, best_e, runner.solver, "best evaluation of the search")
+    best = guess = verified(runner, best_e)
     origin = "evaluation"
     if refine_best and complete:  # no refinement after an interrupt: return promptly
         try:

@@ -6,6 +6,7 @@ one RK4 substep) and, in the slow tier, of panda_problem(N=10) on the Panda read
 
 import copy
 import json
+import time
 from pathlib import Path
 
 import casadi as ca
@@ -172,6 +173,35 @@ def test_a_rate_off_the_period_stops_before_tf(direct_con):
     assert two.t.size == 16 and two.t[-1] == pytest.approx(2.0, abs=1e-15)
     np.testing.assert_allclose(two.q, fine2.q[::1000], rtol=0, atol=1e-12)
     np.testing.assert_allclose(two.qdd, fine2.qdd[::1000], rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize(
+    ("call", "message"),
+    [
+        # before: std::bad_alloc aborted the process
+        (lambda s, p: s.to_csv(p / "t.csv", rate=1e7), r"10,000,001 samples of 3 joints; writing them as CSV "
+         r"needs about 6\.71 GiB, more than MAX_TRAJECTORY_BYTES = 1 GiB: use rate <= 1\.491e\+06 Hz"),
+        # before: ran for minutes
+        (lambda s, p: s.sample(rate=1e7), r"sampling them needs about 4\.47 GiB"),
+        # before: asked numpy for 7.28 TiB
+        (lambda s, p: s.sample(cycles=10**9), r"500,000,000,001 samples .* use cycles <= 4,473 at 500 Hz"),
+        (lambda s, p: s.to_json(p / "t.json", rate=1e6), r"writing them as JSON needs about 2\.09 GiB"),
+        (lambda s, p: s.violations_at(rate=1e8), r"100,000,001 samples"),
+    ],
+)  # fmt: skip
+def test_rates_and_cycles_are_checked_against_a_size_limit_first(direct_con, tmp_path, call, message):
+    t0 = time.perf_counter()
+    with pytest.raises(rr.InvalidOptionError, match=message):
+        call(direct_con, tmp_path)
+    assert time.perf_counter() - t0 < 0.5 and not list(tmp_path.iterdir())  # before anything is computed
+
+
+def test_the_size_limit_is_the_modules_constant(direct_con, monkeypatch):
+    assert tr.MAX_TRAJECTORY_BYTES == 2**30
+    monkeypatch.setattr(tr, "MAX_TRAJECTORY_BYTES", 101 * 10 * tr.BYTES_PER_VALUE["sample"])
+    assert direct_con.sample(rate=100.0).t.size == 101  # exactly at the limit
+    with pytest.raises(rr.InvalidOptionError, match="MAX_TRAJECTORY_BYTES"):
+        direct_con.sample(rate=101.0)
 
 
 def test_csv_round_trip(tmp_path, direct_con):

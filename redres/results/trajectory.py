@@ -42,6 +42,11 @@ error of 0 the cycles join continuously. The last sample, at t₀ + cycles·T, i
 
 Units: time [s]; positions [rad] (m for a prismatic joint), velocities [rad/s] (m/s),
 accelerations [rad/s²] (m/s²).
+
+Size: a rate and a number of cycles are checked before anything is computed. The estimated
+working memory, the number of values (samples × (1 + 3n)) times :data:`BYTES_PER_VALUE` of the
+output (sampled arrays, CSV or JSON), must be at most :data:`MAX_TRAJECTORY_BYTES`; a larger
+request is refused with the estimate and the largest rate that fits.
 """
 
 from __future__ import annotations
@@ -72,6 +77,7 @@ __all__ = [
     "joint_units",
     "read_csv",
     "sample",
+    "sample_count",
     "sample_times",
     "write_csv",
     "write_json_trajectory",
@@ -79,6 +85,11 @@ __all__ = [
 
 #: Relative tolerance (of the interval length h) within which a sample time counts as a node time.
 _SNAP = 1e-9
+#: Largest estimated working memory [bytes] of sampling (and writing) a trajectory: 1 GiB.
+MAX_TRAJECTORY_BYTES = 2**30
+#: Peak memory per value written [bytes], by output: measured on the paper's arm (n = 3) from
+#: 10⁵ to 10⁶ samples as 35–46 (sampled arrays), 68 (CSV) and 218 (JSON), rounded up.
+BYTES_PER_VALUE = {"sample": 48, "csv": 72, "json": 224}
 
 
 class SampledTrajectory(NamedTuple):
@@ -153,11 +164,15 @@ def joint_units(robot, n: int) -> tuple[str, ...]:
     return tuple("m" if getattr(j, "type", "") == "prismatic" else "rad" for j in movable)
 
 
+def sample_count(problem: Problem, rate: float, cycles: int = 1) -> int:
+    """How many samples :func:`sample_times` has (computed without them)."""
+    span = cycles * (problem.tf - problem.t0)
+    return math.floor(span * rate * (1 + 1e-12) + 1e-9) + 1
+
+
 def sample_times(problem: Problem, rate: float, cycles: int = 1) -> np.ndarray:
     """The sample times t₀ + j/rate [s], j = 0, 1, ..., up to t₀ + cycles·(t_f − t₀) inclusive."""
-    span = cycles * (problem.tf - problem.t0)
-    count = math.floor(span * rate * (1 + 1e-12) + 1e-9) + 1
-    return problem.t0 + np.arange(count) / rate
+    return problem.t0 + np.arange(sample_count(problem, rate, cycles)) / rate
 
 
 def _local_times(problem: Problem, rate: float, count: int, cycles: int) -> tuple[np.ndarray, np.ndarray]:
@@ -176,7 +191,7 @@ def _local_times(problem: Problem, rate: float, count: int, cycles: int) -> tupl
     return np.clip(j / rate - cycle * T, 0.0, T), j
 
 
-def _options(problem: Problem, rate, cycles, substeps) -> tuple[float, int, int | None]:
+def _options(problem: Problem, rate, cycles, substeps, output: str) -> tuple[float, int, int | None]:
     rate = _checks.positive("rate", rate, InvalidOptionError)
     cycles = _checks.integer("cycles", cycles, 1, InvalidOptionError)
     if substeps is not None:
@@ -186,7 +201,29 @@ def _options(problem: Problem, rate, cycles, substeps) -> tuple[float, int, int 
             f"cycles={cycles} repeats the motion, which needs a periodic problem; this one has "
             f"boundary={problem.boundary!r} (use cycles=1)"
         )
+    _check_size(problem, rate, cycles, output)
     return rate, cycles, substeps
+
+
+def _check_size(problem: Problem, rate: float, cycles: int, output: str) -> None:
+    """Refuse a trajectory whose estimated working memory exceeds MAX_TRAJECTORY_BYTES."""
+    count, width = sample_count(problem, rate, cycles), 1 + 3 * problem.n
+    need = count * width * BYTES_PER_VALUE[output]
+    if need <= MAX_TRAJECTORY_BYTES:
+        return
+    period = problem.tf - problem.t0
+    most = MAX_TRAJECTORY_BYTES / (width * BYTES_PER_VALUE[output]) - 1  # samples that fit
+    fix = (
+        f"use rate <= {most / period:.4g} Hz"
+        if cycles == 1
+        else f"use cycles <= {max(1, math.floor(most / (rate * period))):,} at {rate:g} Hz, or a lower rate"
+    )
+    what = {"sample": "sampling them", "csv": "writing them as CSV", "json": "writing them as JSON"}[output]
+    raise InvalidOptionError(
+        f"rate = {rate:g} Hz over {cycles:,} cycle(s) of {period:g} s is {count:,} samples of "
+        f"{problem.n} joints; {what} needs about {need / 2**30:,.3g} GiB, more than "
+        f"MAX_TRAJECTORY_BYTES = {MAX_TRAJECTORY_BYTES / 2**30:g} GiB: {fix}"
+    )
 
 
 def sample(
@@ -208,11 +245,17 @@ def sample(
 
     Raises:
         InvalidOptionError: A rate that is not finite and > 0, cycles or substeps not an
-            integer >= 1, or cycles > 1 for a problem that is not periodic.
+            integer >= 1, cycles > 1 for a problem that is not periodic, or more samples than
+            :data:`MAX_TRAJECTORY_BYTES` allows (before anything is computed).
         FileFormatError: The solution has no problem attached.
     """
+    return _sample(solution, rate, cycles, substeps, "sample")
+
+
+def _sample(solution: Solution, rate, cycles, substeps, output: str) -> SampledTrajectory:
+    """:func:`sample`, its size checked for ``output`` (a key of BYTES_PER_VALUE)."""
     problem = _problem_of(solution)
-    rate, cycles, substeps = _options(problem, rate, cycles, substeps)
+    rate, cycles, substeps = _options(problem, rate, cycles, substeps, output)
     t = sample_times(problem, rate, cycles)
     local, index = _local_times(problem, rate, t.size, cycles)
     smp = problem.model.sample(solution.theta, solution.v, problem.t0 + local, substeps, accelerations=True)
@@ -298,7 +341,7 @@ def write_csv(
     Returns:
         The path written.
     """
-    traj = sample(solution, rate, cycles, substeps)
+    traj = _sample(solution, rate, cycles, substeps, "csv")
     named = joint_names(_problem_of(solution).robot) is not None
     header = csv_header(traj.joint_names, default=not named)
     data = np.column_stack([traj.t, traj.q, traj.qd, traj.qdd])
@@ -378,7 +421,7 @@ def write_json_trajectory(
     Returns:
         The path written.
     """
-    return write_json(path, to_dict(solution, sample(solution, rate, cycles, substeps)))
+    return write_json(path, to_dict(solution, _sample(solution, rate, cycles, substeps, "json")))
 
 
 def _problem_of(solution: Solution) -> Problem:

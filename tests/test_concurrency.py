@@ -115,6 +115,17 @@ def test_thread_pool_stage2_gives_the_serial_result():
 # -- Ctrl-C -----------------------------------------------------------------------------------
 
 
+@pytest.fixture(autouse=True)
+def ctrl_c_raises():
+    """SIGINT raises KeyboardInterrupt during each test, whatever disposition the process inherited
+    (a background job ignores SIGINT); the inherited one is restored afterwards."""
+    inherited = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, inherited)
+
+
 @contextlib.contextmanager
 def sigints(delays):
     """Send SIGINT to this process after each delay [s]; a signal that comes too late fails the

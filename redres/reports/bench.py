@@ -403,7 +403,7 @@ def bench_convergence(rep: _Report) -> None:
     for constrained in (False, True):
         var = "constrained" if constrained else "unconstrained"
         study = convergence_study(examples.paper_problem(constrained), Ns)
-        hit = study.first_within(1e-4)
+        hit = study.first_within(1e-4) if np.isfinite(study.limit) else None  # no limit: study.reason
         entry = {
             "N": list(study.N),
             "cost": list(study.cost),
@@ -411,6 +411,7 @@ def bench_convergence(rep: _Report) -> None:
             "seconds": list(study.seconds),
             "limit": study.limit,
             "order": study.order,
+            "reason": study.reason,
             "error_at_N100": float(study.relative_error[list(study.N).index(100)]),
             "to_1e-4": None if hit is None else {"N": hit[0], "seconds": hit[1]},
         }

@@ -63,7 +63,7 @@ def test_an_edited_cost_is_refused_with_a_problem_and_kept_unjudged_without(save
 
 
 def test_zeroed_controls_are_refused_naming_the_gap(saved, small, tmp_path):
-    # before: loaded, and judged on nodes 0.13 rad (N = 100: 0.49 rad) from what its controls produce
+    # before: loaded, and judged on nodes 0.13 rad from the motion its controls produce
     arrays = _arrays(saved)
     arrays["v"] = np.zeros_like(arrays["v"])
     with pytest.raises(

@@ -40,7 +40,8 @@ __all__ = ["COST_TOLERANCE", "FILE_KIND", "FILE_VERSION", "MAX_FILE_BYTES", "STA
 FILE_KIND = "redres.Solution"
 FILE_VERSION = 2  # 2: first-order-hold node controls v (redres 0.2)
 #: Largest total uncompressed size [bytes] that the members of a Solution file may declare: 1 GiB.
-#: A file that a solve writes is far smaller (N = 10 000 intervals of a 7-joint arm, about 12 MB).
+#: A direct solve writes about 0.5 kB per interval for the paper's arm and 1.0 kB for the Panda
+#: (measured at N = 100 and N = 40, most of it the metadata), so 1 GiB is ~10⁶ intervals.
 MAX_FILE_BYTES = 2**30
 #: Largest difference [rad] between a stored node (θ, θ_{n+1}, u) and its re-integration.
 STATE_TOLERANCE = 1e-9

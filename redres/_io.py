@@ -54,7 +54,7 @@ def access_error(path: str | os.PathLike, error: OSError, verb: str = "read") ->
     path = Path(path)
     where = f"cannot {verb} {str(path)!r}"
     if isinstance(error, IsADirectoryError) or path.is_dir():
-        return FileAccessError(f"{where}: it is a folder; give a file name (e.g. {str(path / 'out')!r})")
+        return FileAccessError(f"{where}: it is a folder, not a file")
     folder = path.parent
     if not folder.exists():
         return FileAccessError(f"{where}: the folder {str(folder)!r} does not exist (create it first)")

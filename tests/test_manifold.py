@@ -105,7 +105,7 @@ def test_a_rail_arms_manifold_keeps_its_carriage_on_the_rail(rail):
     # before: the carriage position was wrapped modulo 2π (2.2 m became -4.08 m, off the task start) and
     # the tracing raised "null-space continuation did not close the self-motion curve"
     assert rail.robot.revolute.tolist() == [False, True, True, True]
-    man = rr.SelfMotionManifold(rail)
+    man = rr.SelfMotionManifold(rail, step=0.05, samples=16)
     x0 = rail.task.position(0.0)
     poses = [*(p for c in man.components for p in c.poses), *man.spread(8, samples=100)]
     assert max(np.linalg.norm(rail.robot.forward_kinematics(th) - x0) for th in poses) < 1e-9

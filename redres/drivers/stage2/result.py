@@ -34,7 +34,7 @@ from ...results.verdict import rank, worst_violation
 from ..feasible import penalized_tolerances, solve_feasible
 from .checkpoint import Evaluation
 from .manifold import SelfMotionManifold
-from .refine import refine, solution_of
+from .refine import refine, solution_of, verified
 from .runner import Runner
 from .sweep import local_minima
 
@@ -166,7 +166,7 @@ def _penalized(runner: Runner, method: str, complete: bool, refine_best: bool) -
             f"{', '.join(sorted({e.status for e in runner.evaluations})) or 'none'})"
         )
     best_e = min(done, key=lambda e: (not e.converged, e.cost))
-    best = guess = solution_of(problem, best_e, runner.solver, "best evaluation of the search")
+    best = guess = verified(runner, best_e)  # a checkpoint's line is integrated again before it wins
     origin = "evaluation"
     if refine_best and complete:  # no refinement after an interrupt: return promptly
         try:
@@ -247,8 +247,7 @@ def _best_judged(runner: Runner, result: SearchResult) -> SearchResult:
     best = result.best
     feasible = [e for e in result.evaluations if e.feasible and e.converged and np.isfinite(e.cost)]
     if feasible and _key(problem, best)[0]:
-        e = min(feasible, key=lambda e: e.cost)
-        sol = solution_of(problem, e, runner.solver, "the best feasible evaluation of the search")
+        sol = verified(runner, min(feasible, key=lambda e: e.cost))  # its verdict is judged again
         if _key(problem, sol) < _key(problem, best):
             return _with_best(result, sol, "evaluation")
     return result

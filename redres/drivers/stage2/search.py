@@ -255,7 +255,9 @@ def search_initial_pose(
     )
     skip = problem.has_state_penalty if opts.skip_infeasible is None else bool(opts.skip_infeasible)
     plan = m.plan(manifold, count, np.random.default_rng(seed), skip)
-    store = Checkpoint(exe.checkpoint, search_fingerprint(problem, opts.solver, manifold, starts=plan))
+    store = Checkpoint(
+        exe.checkpoint, search_fingerprint(problem, opts.solver, manifold, starts=plan), problem
+    )
     mode = resolve_mode(opts.compiled)
     spec = get_solver(opts.solver)
     if spec.accepts("compiled") and (mode is True or (mode is None and compile_pays_off(problem, total))):

@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 import redres as rr
+from redres.model import splines
 from redres.model.paths import PathTask
 
 PLANAR = np.array([[2.0, 0.5], [1.5, 1.5], [0.5, 1.2], [0.8, 0.2]])
@@ -434,3 +435,271 @@ def test_a_planar_arm_follows_a_waypoint_loop():
     # measured: tracking error 1.8e-5, periodicity error 1.1e-4 [rad]
     assert sol.tracking_error < 1e-4
     assert sol.periodicity_error < 1e-3
+
+
+# -- large paths: O(K) spline solve, binary-search selection, size limit -------------------
+
+
+def _dense_spline(h, y, closed, sign=1.0):
+    """The spline's second derivatives by a dense K x K solve (the reference for cubic_spline)."""
+    n, d = h.size, y.shape[1]
+    slope = (y[1:] - y[:-1]) / h[:, None]
+    M = np.zeros((n + 1, d))
+    if closed:
+        A, rhs = np.zeros((n, n)), np.zeros((n, d))
+        for i in range(n):
+            hp, hn = h[i - 1], h[i]
+            A[i, i] += 2 * (hp + hn)
+            A[i, i - 1 if i > 0 else n - 1] += hp * (1.0 if i > 0 else sign)
+            A[i, i + 1 if i < n - 1 else 0] += hn * (1.0 if i < n - 1 else sign)
+            rhs[i] = 6 * (slope[i] - slope[i - 1] * (1.0 if i > 0 else sign))
+        M[:n] = np.linalg.solve(A, rhs)
+        M[n] = sign * M[0]
+    elif n > 1:
+        A = np.diag(2 * (h[:-1] + h[1:])) + np.diag(h[1:-1], 1) + np.diag(h[1:-1], -1)
+        M[1:n] = np.linalg.solve(A, 6 * (slope[1:] - slope[:-1]))
+    hh = h[:, None]
+    b = slope - hh * (2 * M[:-1] + M[1:]) / 6
+    return np.stack([y[:-1], b, M[:-1] / 2, (M[1:] - M[:-1]) / (6 * hh)], axis=1)
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_spline_coefficients_match_the_dense_solve(sign):
+    rng = np.random.default_rng(11)
+    noisy = np.c_[np.cos(np.arange(24) / 4), np.sin(np.arange(24) / 4)] + 0.01 * rng.normal(size=(24, 2))
+    for points in (PLANAR, SPATIAL, SQUARE, noisy, rng.normal(size=(3, 4)), rng.normal(size=(2, 3))):
+        for closed in (True, False) if len(points) >= 3 else (False,):
+            Y = np.vstack([points, sign * points[:1]]) if closed else points
+            h = np.linalg.norm(np.diff(Y, axis=0), axis=1) * rng.uniform(0.5, 2, len(Y) - 1)
+            got = splines.cubic_spline(h, Y, closed, sign if closed else 1.0)
+            want = _dense_spline(h, Y, closed, sign if closed else 1.0)
+            np.testing.assert_allclose(got, want, rtol=0, atol=1e-12 * np.abs(want).max())
+
+
+def test_search_selects_the_same_rows_as_the_tree(monkeypatch):
+    rng = np.random.default_rng(5)
+    starts = np.cumsum(rng.uniform(1e-3, 1.0, 300)) - 7.0
+    rows = rng.normal(size=(300, 5))
+    tau = ca.SX.sym("tau")
+    picks = {}
+    for limit in (10**9, 0):  # always the tree, always the search
+        monkeypatch.setattr(splines, "_TREE_ROWS", limit)
+        picks[limit] = ca.Function("f", [tau], [splines.select(tau, starts, rows)])
+    t = np.r_[
+        starts, _left(starts), np.nextafter(starts, np.inf), rng.uniform(starts[0] - 5, starts[-1] + 5, 500)
+    ]
+    a = np.array(picks[10**9].map(t.size)(t)).T
+    b = np.array(picks[0].map(t.size)(t)).T
+    np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(a[:300], rows)  # at its start, a row is chosen
+    np.testing.assert_array_equal(a[301:600], rows[:-1])  # just before it, the row before
+    np.testing.assert_array_equal(a[300], rows[0])  # before the first start: the first row
+
+
+def test_a_dense_loop_builds_and_passes_through_its_waypoints():
+    K = 5000  # measured (2 shared cores): 0.3 s to build; 10^5 waypoints take 4-5 s
+    a = np.linspace(0, 2 * np.pi, K, endpoint=False)
+    pts = np.c_[1.2 + 0.6 * np.cos(a), 0.6 * np.sin(a) * (1 + 0.2 * np.cos(3 * a))]
+    task = PathTask(pts, period=2.0)
+    k = np.r_[0:K:97, K - 1]
+    np.testing.assert_allclose(task.position(task.knot_times[k]), pts[k], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(task.position(task.knot_times[k] + 2.0), pts[k], rtol=0, atol=1e-12)
+    t = np.linspace(0, 2, 2001)
+    assert np.abs(np.linalg.norm(task.velocity(t), axis=1) / task.speed - 1).max() <= 1e-6
+
+
+def test_too_many_waypoints_are_refused_before_any_work(tmp_path, monkeypatch):
+    from redres.model import paths
+
+    big = paths.MAX_WAYPOINTS + 1
+    with pytest.raises(rr.InvalidProblemError, match=rf"{big} waypoints are more .*at most {big - 1}.* GB"):
+        PathTask(np.zeros((big, 2)), period=1.0)
+    monkeypatch.setattr(paths, "MAX_WAYPOINTS", 100)
+    f = tmp_path / "huge.csv"
+    f.write_text("x,y\n" + "0,1\n1,x\n" * 51)  # refused before the cells are read
+    with pytest.raises(rr.InvalidProblemError, match=r"102 waypoints are more .*at most 100"):
+        PathTask.from_csv(f, period=1.0)
+
+
+# -- CSV dialects ------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("name", "text", "kw"),
+    [
+        ("spaces", "x y\n{rows}", {}),
+        ("spaces-no-header", "{rows}", {}),
+        ("tabs", "x\ty\n{rows}", {}),
+        ("trailing-comma", "x,y,\n{rows}", {}),
+        ("bom", "\ufeffx,y\n{rows}", {}),
+        ("semicolons", "x;y\n{rows}", {}),
+        ("explicit-whitespace", "  x   y  \n{rows}", {"delimiter": "whitespace"}),
+    ],
+)
+def test_csv_dialects_give_the_same_path(tmp_path, name, text, kw):
+    sep = {"spaces": "  ", "spaces-no-header": " ", "tabs": "\t", "trailing-comma": ",", "bom": ","}.get(name)
+    sep = sep or {"semicolons": ";", "explicit-whitespace": " \t "}[name]
+    end = "," if name == "trailing-comma" else ("\t" if name == "tabs" else "")
+    rows = "".join(f"{x:.17g}{sep}{y:.17g}{end}\n" for x, y in PLANAR)
+    f = tmp_path / f"{name}.csv"
+    f.write_bytes(text.format(rows=rows).encode("utf-8"))
+    t = np.linspace(0, 2, 17)
+    np.testing.assert_array_equal(
+        PathTask.from_csv(f, period=2.0, **kw).position(t), CASES["closed-2d-arc"].position(t)
+    )
+
+
+def test_a_wrong_delimiter_is_named_in_the_message(tmp_path):
+    f = tmp_path / "spaces.csv"
+    f.write_text("".join(f"{x:.6f} {y:.6f}\n" for x, y in PLANAR))
+    with pytest.raises(
+        rr.FileFormatError,
+        match=r"unknown column '2.000000 0.500000' \(cells split at commas; pass delimiter=",
+    ):
+        PathTask.from_csv(f, period=2.0, delimiter=",")  # the first row, one cell, taken for a header
+    g = tmp_path / "spaces-header.csv"
+    g.write_text("x y\n" + "".join(f"{x:.6f} {y:.6f}\n" for x, y in PLANAR))
+    with pytest.raises(
+        rr.FileFormatError, match=r"unknown column 'x y' \(cells split at commas; pass delimiter="
+    ):
+        PathTask.from_csv(g, period=2.0, delimiter=",")
+    h = tmp_path / "one-column.csv"
+    h.write_text("1.5\n0.3\n")
+    with pytest.raises(rr.FileFormatError, match=r"cannot tell how the cells are separated.*pass delimiter="):
+        PathTask.from_csv(h, period=2.0)
+    for bad in (",,", "\n", '"', 3):
+        with pytest.raises(rr.InvalidProblemError, match="delimiter must be None"):
+            PathTask.from_csv(g, period=2.0, delimiter=bad)
+
+
+# -- corners="blend": straight edges with C² blends ------------------------------------------
+
+W, H, ORIGIN, R = 0.6, 0.4, np.array([0.9, -0.2]), 0.05
+RECTANGLE = ORIGIN + np.array([[0, 0], [W, 0], [W, H], [0, H]])
+
+
+def _edge_deviation(X):
+    """Distance of each point (P, 2) to the nearest side line of RECTANGLE."""
+    x, y = (X - ORIGIN).T
+    return np.minimum.reduce([np.abs(y), np.abs(x - W), np.abs(y - H), np.abs(x)])
+
+
+@pytest.mark.parametrize("midpoints", [False, True])
+def test_a_blended_rectangle_is_a_rectangle(midpoints):
+    pts = RECTANGLE
+    if midpoints:  # 8 waypoints, the edge midpoints among them: a spline makes an oval of these
+        pts = np.empty((8, 2))
+        pts[0::2], pts[1::2] = RECTANGLE, (RECTANGLE + np.roll(RECTANGLE, -1, axis=0)) / 2
+        oval = PathTask(pts, period=4.0).position(np.linspace(0, 4, 4001))
+        assert _edge_deviation(oval).max() > 0.01  # measured 0.026
+    task = PathTask.from_waypoints(pts, period=4.0, corners="blend", blend_radius=R)
+    t = np.linspace(0, 4, 40001)  # a sample every 5e-5 length units
+    X = task.position(t)
+    to_corner = np.linalg.norm(X[:, None, :] - RECTANGLE[None], axis=2).min(axis=1)
+    outside = to_corner > R * (1 + 1e-9)
+    assert outside.mean() > 0.7
+    assert _edge_deviation(X[outside]).max() <= 1e-6  # measured 2.2e-16
+    assert to_corner.max() <= W  # and inside the blends:
+    assert to_corner[~outside].max() <= R
+    # each corner's blend passes 17 sqrt(2)/64 r = 0.376 r from it, at the corner's time
+    for k in range(0, len(pts), 2 if midpoints else 1):
+        x = task.position(task.knot_times[k])
+        assert np.linalg.norm(x - pts[k]) == pytest.approx(17 * np.sqrt(2) / 64 * R, rel=1e-9)
+    assert np.abs(np.linalg.norm(task.velocity(t), axis=1) / task.speed - 1).max() <= 1e-6
+    assert task.corners == "blend" and task.period == 4.0
+    assert task.length == pytest.approx(2 * (W + H) - 8 * R + 4 * _blend_length(R), rel=1e-12)
+
+
+def _blend_length(r):
+    """Arc length of the 90° blend by dense quadrature of its Bezier curve (independent of redres)."""
+    from math import comb
+
+    u = np.linspace(0, 1, 200001)
+    ctrl = np.array([[-r, 0], [-0.7 * r, 0], [-0.4 * r, 0], [0, 0.4 * r], [0, 0.7 * r], [0, r]])
+    d = 5 * np.diff(ctrl, axis=0)
+    speed = np.linalg.norm(
+        sum(comb(4, i) * u[:, None] ** i * (1 - u[:, None]) ** (4 - i) * d[i] for i in range(5)), axis=1
+    )
+    return _trapezoid(speed, u)
+
+
+def test_a_blended_path_is_c2_where_blends_meet_edges():
+    task = PathTask.from_waypoints(RECTANGLE, period=4.0, corners="blend", blend_radius=R)
+    acc = _acceleration(task)
+    t = ca.SX.sym("t")
+    jerk = ca.Function("j", [t], [ca.jacobian(acc(t), t)])
+    half = _blend_length(R) / 2 / task.speed  # the time from a blend's middle to its ends
+    joins = np.sort(np.r_[task.knot_times[:4] + half, task.knot_times[1:5] - half])
+    jumps = []
+    for tj in joins:  # 1e-9 s either side (the joins' times are known to rounding only)
+        a, b = tj - 1e-9, tj + 1e-9
+        np.testing.assert_allclose(task.position(a), task.position(b), rtol=0, atol=1e-9)
+        np.testing.assert_allclose(task.velocity(a), task.velocity(b), rtol=0, atol=1e-7)
+        np.testing.assert_allclose(np.array(acc(a)), np.array(acc(b)), rtol=0, atol=1e-5)
+        jumps.append(np.abs(np.array(jerk(a)) - np.array(jerk(b))).max())
+    assert min(jumps) > 100.0  # the jerk does jump there (measured 316): these are the joins
+    # on the edges the acceleration is zero, in the blends at most 1.17 v²/r (a circular arc: v²/r)
+    a = np.array(acc.map(4001)(np.linspace(0, 4, 4001))).T
+    assert np.linalg.norm(a, axis=1).max() == pytest.approx(1.17 * task.speed**2 / R, rel=0.02)
+
+
+def test_an_open_blended_path_starts_and_ends_at_its_end_points():
+    pts = np.array([[0.0, 0.0, 0.3], [0.4, 0.0, 0.3], [0.4, 0.3, 0.3], [0.8, 0.3, 0.5]])
+    task = PathTask.from_waypoints(pts, period=2.0, closed=False, corners="blend", blend_radius=0.1)
+    assert task.period is None and task.duration == 2.0
+    np.testing.assert_allclose(task.position(0.0), pts[0], atol=1e-15)
+    np.testing.assert_allclose(task.position(2.0), pts[-1], atol=1e-14)
+    e0 = (pts[1] - pts[0]) / np.linalg.norm(pts[1] - pts[0])
+    np.testing.assert_allclose(task.velocity(0.0), task.speed * e0, atol=1e-9)
+    t = np.linspace(0, 2, 20001)
+    X = task.position(t)
+    far = np.linalg.norm(X[:, None, :] - pts[None, 1:3], axis=2).min(axis=1) > 0.1 * (1 + 1e-9)
+    seg = [(pts[k], pts[k + 1]) for k in range(3)]
+
+    def to_polyline(x):
+        return min(np.linalg.norm(np.cross(x - a, (b - a) / np.linalg.norm(b - a))) for a, b in seg)
+
+    assert max(to_polyline(x) for x in X[far][::20]) <= 1e-6
+
+
+@pytest.mark.parametrize(
+    ("kw", "match"),
+    [
+        (dict(corners="blend"), "needs blend_radius"),
+        (dict(corners="blend", blend_radius=0.0), "blend_radius must be > 0"),
+        (
+            dict(corners="blend", blend_radius=0.21),
+            r"at most half of the edge from waypoint 1 to 2 \(length 0.4\), i.e. <= 0.2",
+        ),
+        (dict(corners="round"), "unknown corners 'round'; choose one of: spline, blend"),
+        (dict(blend_radius=0.1), "blend_radius is for corners='blend'"),
+    ],
+)
+def test_bad_blends_are_refused(kw, match):
+    with pytest.raises(rr.InvalidProblemError, match=match):
+        PathTask.from_waypoints(RECTANGLE, period=4.0, **kw)
+
+
+def test_blends_are_refused_with_times_and_on_an_open_path_edge():
+    with pytest.raises(rr.InvalidProblemError, match="timed by arc length: give period, not times"):
+        PathTask(RECTANGLE, times=[0, 1, 2, 3, 4], corners="blend", blend_radius=0.05)
+    # an open path's first edge holds one blend: all of it may be used, not more
+    pts = np.array([[0.0, 0.0], [0.1, 0.0], [0.1, 1.0]])
+    assert PathTask(pts, period=1.0, closed=False, corners="blend", blend_radius=0.1).length > 0.9
+    with pytest.raises(rr.InvalidProblemError, match=r"at most the edge from waypoint 0 to 1"):
+        PathTask(pts, period=1.0, closed=False, corners="blend", blend_radius=0.11)
+    with pytest.raises(rr.InvalidProblemError, match="nearly stops in the blend at waypoint 1"):
+        PathTask(
+            [[0.0, 0.0], [1.0, 0.0], [0.0, 1e-9]], period=1.0, closed=False, corners="blend", blend_radius=0.5
+        )
+
+
+def test_a_planar_arm_follows_a_blended_rectangle():
+    arm = rr.PlanarArm([1.0, 0.8, 0.6])
+    task = PathTask.from_waypoints(RECTANGLE, period=4.0, corners="blend", blend_radius=0.1)
+    theta0 = _start_pose(arm, task.position(0.0), np.array([-0.3, 0.9, 0.9]))
+    coarse = task.check_grid(0.0, 4.0, 80)  # drift 9.0e-5 against 1.8e-5: N >= 136 advised
+    assert len(coarse) == 1 and "N >= 136 (the estimate falls as h^3)" in coarse[0]
+    assert task.check_grid(0.0, 4.0, 160) == []  # drift 1.5e-5
+    sol = rr.solve_direct(rr.Problem(arm, task, theta0=theta0, tf=4.0, N=80))
+    assert sol.success and sol.tracking_error < 1e-4  # measured 2.1e-5 (4.9e-6 at N = 160)

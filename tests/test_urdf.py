@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import importlib.metadata
 import json
+import re
 import time
 from pathlib import Path
 
@@ -388,7 +389,9 @@ def test_malformed_urdfs_are_refused_with_what_is_wrong():
         "lower limit 1.0 > upper limit -1.0": _xml(j("j1", "a", "b", "<limit lower='1' upper='-1'/>")),
         "'b' is the child of two joints": _xml(j("j1", "a", "b") + j("j2", "c", "b")),
         "joint 'j1' is defined twice": _xml(j("j1", "a", "b") + j("j1", "b", "c")),
-        "joints form a loop": _xml(j("j1", "a", "b") + j("j2", "b", "a"), links=("a", "b")),
+        r"joints 'j1' \(a -> b\), 'j2' \(b -> a\) form a loop": _xml(
+            j("j1", "a", "b") + j("j2", "b", "a"), links=("a", "b")
+        ),
         "a xacro file": "<robot xmlns:xacro='http://www.ros.org/wiki/xacro'><xacro:include filename='x'/>"
         + "</robot>",
     }
@@ -399,6 +402,60 @@ def test_malformed_urdfs_are_refused_with_what_is_wrong():
         rr.SerialChain.from_urdf("<robot name='empty'/>", end_effector="tool0")
     with pytest.raises(FileNotFoundError, match="must start with '<'"):
         urdf.load(DATA / "no_such.urdf")
+
+
+_REV = "<joint name='{n}' type='revolute'><parent link='{p}'/><child link='{c}'/><axis xyz='0 0 1'/></joint>"
+
+
+def _joints(*triples) -> str:
+    return "".join(_REV.format(n=n, p=p, c=c) for n, p, c in triples)
+
+
+@pytest.mark.parametrize(
+    ("links", "joints", "message"),
+    [
+        # a loop beside the root: 'base' is a root, a and b are each other's parent
+        (
+            ("base", "a", "b"),
+            [("a_to_b", "a", "b"), ("b_to_a", "b", "a")],
+            "'a_to_b' (a -> b), 'b_to_a' (b -> a)",
+        ),
+        # a loop of three hanging below a chain from the root
+        (
+            ("base", "a", "b", "c"),
+            [("j0", "base", "a"), ("j1", "b", "c"), ("j2", "c", "b")],
+            "'j1' (b -> c), 'j2' (c -> b)",
+        ),
+        (
+            ("a", "b", "c"),
+            [("ab", "a", "b"), ("bc", "b", "c"), ("ca", "c", "a")],
+            "'ab' (a -> b), 'bc' (b -> c), 'ca' (c -> a)",
+        ),
+        (("a",), [("self", "a", "a")], "'self' (a -> a)"),
+    ],
+)
+def test_a_joint_loop_is_refused_naming_its_joints(links, joints, message):
+    text = _xml(_joints(*joints), links)
+    t = time.perf_counter()
+    with pytest.raises(rr.FileFormatError, match=re.escape(message) + " form a loop"):
+        urdf.load(text)
+    with pytest.raises(rr.FileFormatError, match="form a loop"):
+        rr.SerialChain.from_urdf(text, end_effector=links[-1])
+    assert time.perf_counter() - t < 1.0  # it used to never return
+
+
+def test_a_link_with_two_parents_is_refused_naming_both_joints():
+    text = _xml(_joints(("j1", "a", "c"), ("j2", "b", "c")), ("a", "b", "c"))
+    with pytest.raises(rr.FileFormatError, match=r"link 'c' is the child of two joints \('j1', 'j2'\)"):
+        urdf.load(text)
+
+
+def test_a_hand_built_tree_with_a_loop_is_refused_by_path():
+    j = urdf.load(_xml(_joints(("ab", "a", "b"), ("bc", "b", "c")))).joints
+    closing = urdf.Joint("ca", "fixed", "c", "a", np.eye(4), np.ones(3))
+    looped = urdf.URDF("x", ("a", "b", "c"), {**j, "ca": closing}, ())
+    with pytest.raises(rr.InvalidProblemError, match="the joints above link 'c' form a loop"):
+        looped.path("c")
 
 
 def test_the_rpy_convention_is_urdfs():

@@ -129,6 +129,8 @@ class URDF:
         path: list[Joint] = []
         link = end_effector
         while link != root and link in up:
+            if len(path) > len(self.joints):  # a URDF built by hand with a loop (load refuses them)
+                raise InvalidProblemError(f"the joints above link {end_effector!r} form a loop")
             path.append(up[link])
             link = up[link].parent
         if root is not None and link != root:
@@ -336,7 +338,7 @@ def load(source: str | os.PathLike | bytes) -> URDF:
         FileNotFoundError: ``source`` is a path that does not exist.
         FileFormatError: the text is not XML, its root element is not ``<robot>``, or a link or
             joint is malformed (a missing name, an unknown joint type or link, a bad number, a
-            link that is the child of two joints).
+            link that is the child of two joints, joints that form a loop: each named).
     """
     if isinstance(source, bytes):
         text, where = source, "the URDF"
@@ -387,17 +389,43 @@ def load(source: str | os.PathLike | bytes) -> URDF:
                         f"{where}: joint {j.name!r} refers to link {link!r}, which has no <link>"
                     )
             joints[j.name] = j
-    children: dict[str, str] = {}
+    up: dict[str, Joint] = {}
     for j in joints.values():
-        if j.child in children:
+        if j.child in up:
             raise FileFormatError(
-                f"{where}: link {j.child!r} is the child of two joints ({children[j.child]!r}, {j.name!r})"
+                f"{where}: link {j.child!r} is the child of two joints ({up[j.child].name!r}, {j.name!r}); "
+                "a URDF's joints form a tree, each link the child of one joint at most"
             )
-        children[j.child] = j.name
-    roots = tuple(link for link in links if link not in children)
-    if links and not roots:
-        raise FileFormatError(f"{where}: the joints form a loop (every link is a child)")
+        up[j.child] = j
+    loop = _loop(links, up)
+    if loop:
+        names = ", ".join(f"{j.name!r} ({j.parent} -> {j.child})" for j in loop)
+        raise FileFormatError(
+            f"{where}: the joints {names} form a loop; a URDF's joints form a tree (closed chains "
+            "are not supported)"
+        )
+    roots = tuple(link for link in links if link not in up)
     return URDF(robot.get("name", ""), tuple(links), joints, roots)
+
+
+def _loop(links: Sequence[str], up: dict[str, Joint]) -> list[Joint]:
+    """The joints of a loop of parent links, from parent to child (empty if there is none).
+
+    Every link is walked up once (O(links)): a walk stops at a root, at a link an earlier walk
+    passed, or at a link of its own walk, which closes a loop.
+    """
+    done: set[str] = set()
+    for start in links:
+        walk: dict[str, int] = {}
+        link = start
+        while link in up and link not in done:
+            if link in walk:
+                cycle = list(walk)[walk[link] :]
+                return [up[c] for c in reversed(cycle)]
+            walk[link] = len(walk)
+            link = up[link].parent
+        done.update(walk)
+    return []
 
 
 def _joint(el: ET.Element, where: str) -> Joint:

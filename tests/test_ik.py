@@ -79,7 +79,8 @@ def test_reachable_only_outside_the_joint_limits(arm):
     with pytest.raises(rr.PoseError) as info:
         inverse_kinematics(arm, (0.5, 0.0))
     msg = str(info.value)
-    assert "reachable only outside the limits" in msg and "joint 2 at" in msg and "joint_limits=False" in msg
+    assert "reachable only outside the limits" in msg and "joint_limits=False" in msg
+    assert "joint2 at 2.2" in msg  # by Robot.joint_names
     assert info.value.distance > 0.1  # the smallest residual within the limits
     free = inverse_kinematics(arm, (0.5, 0.0), joint_limits=False)
     assert free.residual < 1e-10 and abs(free.theta[1]) > 2.1

@@ -123,8 +123,8 @@ def test_plot_solution_in_3d_puts_the_joint_plots_beside_the_arm(panda):
     fig = plot.plot_solution(panda)
     arm = [ax for ax in fig.axes if ax.name == "3d"]
     assert len(arm) == 1 and len(_arm_lines(arm[0])) == 12
-    angles = [ax for ax in fig.axes if ax.get_ylabel().startswith("θ")]
-    assert [ax.get_ylabel() for ax in angles] == [f"θ{i + 1} [rad]" for i in range(7)]
+    angles = [ax for ax in fig.axes if ax.get_ylabel().startswith("joint") and "[rad]" in ax.get_ylabel()]
+    assert [ax.get_ylabel() for ax in angles] == [f"{k} [rad]" for k in pb.robot.joint_names]
     for i, ax in enumerate(angles):
         np.testing.assert_array_equal(ax.lines[0].get_ydata(), panda.theta[:, i])
     (rates,) = [ax for ax in fig.axes if ax.get_ylabel() == "joint rate [rad/s]"]

@@ -76,7 +76,7 @@ def test_samples_at_node_times_are_the_nodes(direct_con, paper_con):
     v, th, t = direct_con.v, direct_con.theta, paper_con.t
     ends = np.array([np.array(f(th[k], v[k], v[k + 1], t[k], paper_con.h)[0]).ravel() for k in range(100)])
     np.testing.assert_allclose(ends, th[1:], rtol=0, atol=1e-12)
-    assert traj.joint_names == ("q1", "q2", "q3")
+    assert traj.joint_names == ("joint1", "joint2", "joint3")  # a PlanarArm's: Robot.joint_names
     assert set(np.unique(traj.interval)) == set(range(100))
 
 
@@ -189,7 +189,8 @@ def test_csv_round_trip(tmp_path, direct_con):
 
 
 def test_csv_with_joint_names(tmp_path, direct_con, monkeypatch):
-    monkeypatch.setattr(tr, "joint_names", lambda robot: ("shoulder", "elbow", "wrist"))
+    robot = type(direct_con.problem.robot)
+    monkeypatch.setattr(robot, "_joint_names", ("shoulder", "elbow", "wrist"))
     path = direct_con.to_csv(tmp_path / "named.csv", rate=100.0)
     header = path.read_text().splitlines()[0].split(",")
     assert header[:4] == ["t", "q_shoulder", "q_elbow", "q_wrist"]
@@ -199,7 +200,10 @@ def test_csv_with_joint_names(tmp_path, direct_con, monkeypatch):
 def test_joint_names_come_from_the_urdf():
     robot = rr.SerialChain.from_urdf(PANDA_URDF, end_effector="ee")
     assert tr.joint_names(robot) == tuple(f"joint{i}" for i in range(1, 8))
-    assert tr.joint_names(rr.PlanarArm([1.0, 1.0])) is None
+    assert robot.joint_names == tr.joint_names(robot) and robot.has_joint_names
+    arm = rr.PlanarArm([1.0, 1.0])
+    assert tr.joint_names(arm) is None and not arm.has_joint_names
+    assert arm.joint_names == ("joint1", "joint2")  # the names of its joints' points
     assert tr.joint_units(robot, 7) == ("rad",) * 7
 
 
@@ -218,7 +222,7 @@ def test_json_round_trip(tmp_path, direct_con, paper_con):
     ):
         assert key in doc
     traj = direct_con.sample(200.0)
-    assert doc["joint_names"] == ["q1", "q2", "q3"] and doc["rate"] == 200.0
+    assert doc["joint_names"] == ["joint1", "joint2", "joint3"] and doc["rate"] == 200.0
     assert doc["units"] == {
         "t": "s",
         "position": ["rad"] * 3,

@@ -133,7 +133,7 @@ def test_the_paper_example_with_its_fixed_penalties_is_not_feasible(direct_con, 
     assert v["r7"].value == pytest.approx(8.32e-3, rel=1e-2)
     assert v["velocity_limits"].value == pytest.approx(0.108, rel=1e-2)
     assert v["tracking"].passed and v["periodicity"].passed
-    assert v["joint_limits"].detail == "theta1 lower" and v["r7"].detail == "point link2_end"
+    assert v["joint_limits"].detail == "joint1 lower" and v["r7"].detail == "point link2_end"
     # violations() gives the verdict's numbers under the same names: rad, the depth, rad/s
     raw = direct_con.violations()
     assert raw == {k: v[k].value for k in ("joint_limits", "r7", "velocity_limits")}

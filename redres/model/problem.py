@@ -289,11 +289,13 @@ class Problem:
 
     @property
     def state_constraint_names(self) -> tuple[str, ...]:
-        """Names of the state constraints rᵢ(θ) <= 0, in the order of φ (eqs. 6–8)."""
+        """Names of the state constraints rᵢ(θ) <= 0, in the order of φ (eqs. 6–8): ``<joint>
+        upper`` for each joint, then ``<joint> lower`` (by :attr:`Robot.joint_names`), then the
+        obstacles' names."""
         names: list[str] = []
         if self.joint_limits is not None:
-            names += [f"theta{i + 1} upper" for i in range(self.n)]
-            names += [f"theta{i + 1} lower" for i in range(self.n)]
+            names += [f"{k} upper" for k in self.robot.joint_names]
+            names += [f"{k} lower" for k in self.robot.joint_names]
         return tuple(names + [ob.name for ob in self.obstacles])
 
     @property
@@ -567,8 +569,8 @@ class Problem:
                 i = int(out[0])
                 warnings.warn(
                     JointLimitWarning(
-                        f"theta0 is outside the joint limits: joint {i + 1} at {th[i]:.6g} rad, limits "
-                        f"[{lo[i]:.6g}, {hi[i]:.6g}] ({out.size} joint(s) out); the motion starts "
+                        f"theta0 is outside the joint limits: {self.robot.joint_names[i]} at {th[i]:.6g}, "
+                        f"limits [{lo[i]:.6g}, {hi[i]:.6g}] ({out.size} joint(s) out); the motion starts "
                         "infeasible"
                     ),
                     stacklevel=4,

@@ -62,6 +62,22 @@ class Robot:
         self.velocity_limits = _checks.bounds("velocity_limits", velocity_limits, self.n)
         self.name = name
 
+    #: The robot's own joint names (set by :meth:`SerialChain.from_urdf`), or None.
+    _joint_names: tuple[str, ...] | None = None
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """One name per joint, in θ's order: the robot's own — the movable joints of the URDF a
+        :meth:`SerialChain.from_urdf` robot was read from — else ``joint1`` … ``joint{n}`` (the
+        names of the joints' points). The verdict, the constraint names, the plots, the IK
+        messages and the trajectory files name joints by these."""
+        return self._joint_names or tuple(f"joint{i + 1}" for i in range(self.n))
+
+    @property
+    def has_joint_names(self) -> bool:
+        """Whether :attr:`joint_names` are the robot's own rather than ``joint1`` … ``joint{n}``."""
+        return self._joint_names is not None
+
     @property
     def point_names(self) -> tuple[str, ...]:
         """Every name a point can be asked by, aliases included."""
@@ -506,7 +522,8 @@ class SerialChain(Robot):
             name: A label; default the URDF's robot name.
 
         Returns:
-            The chain; its attribute ``urdf`` is the :class:`redres.urdf.Chain` it was built from.
+            The chain; its attribute ``urdf`` is the :class:`redres.urdf.Chain` it was built from,
+            and its :attr:`~Robot.joint_names` are the chain's movable joints.
 
         Raises:
             UnknownPointError: ``end_effector`` or ``root`` is not a link of the URDF.
@@ -549,5 +566,6 @@ class SerialChain(Robot):
         extra.update({link: names[-1 if i is None else i] for link, i in chain.link_points().items()})
         taken = set(robot.point_names)
         robot._aliases.update({k: v for k, v in extra.items() if k not in taken})
+        robot._joint_names = tuple(j.name for j in chain.movable)
         robot.urdf = chain
         return robot

@@ -15,6 +15,7 @@ from matplotlib.figure import Figure
 
 from ..exceptions import InvalidOptionError
 from ..results.solution import Solution
+from ..results.trajectory import joint_units
 
 __all__ = [
     "animate",
@@ -55,7 +56,8 @@ def _bands(ax, lo, hi, t):
 
 
 def plot_joint_angles(sol: Solution, ax=None, label: str | None = None) -> Figure:
-    """Joint angles θ_i(t) [rad] against time, with the joint-limit bands shaded.
+    """Joint angles θ_i(t) [rad] against time, with the joint-limit bands shaded; each axis is
+    labelled by the joint's name (:attr:`redres.Robot.joint_names`).
 
     A joint without a limit on a side (±inf) has no band there, and that side of its axis
     follows the data.
@@ -72,6 +74,7 @@ def plot_joint_angles(sol: Solution, ax=None, label: str | None = None) -> Figur
         axs = np.atleast_1d(ax)
         fig = axs[0].figure
     axs = np.atleast_1d(axs)
+    units = joint_units(pb.robot, pb.n)
     for i, a in enumerate(axs[: pb.n]):
         a.plot(sol.t, sol.theta[:, i], label=label or sol.label)
         if pb.joint_limits is not None:
@@ -81,7 +84,7 @@ def plot_joint_angles(sol: Solution, ax=None, label: str | None = None) -> Figur
                 (lo if np.isfinite(lo) else sol.theta[:, i].min()) - 0.3,
                 (hi if np.isfinite(hi) else sol.theta[:, i].max()) + 0.3,
             )
-        a.set_ylabel(f"θ{i + 1} [rad]")
+        a.set_ylabel(f"{pb.robot.joint_names[i]} [{units[i]}]")
         a.grid(alpha=0.3)
     axs[min(pb.n, len(axs)) - 1].set_xlabel("t [s]")
     axs[0].set_title("joint angles (shaded: beyond the joint limits)")
@@ -98,7 +101,7 @@ def plot_joint_rates(sol: Solution, ax=None, label: str | None = None) -> Figure
     fig, ax = _axes(ax)
     traj = sol.sample(rate=8.0 / pb.h)
     for i in range(pb.n):
-        ax.plot(traj.t, traj.qd[:, i], label=f"θ̇{i + 1}" + (f" ({label})" if label else ""))
+        ax.plot(traj.t, traj.qd[:, i], label=traj.joint_names[i] + (f" ({label})" if label else ""))
     if pb.velocity_limits is not None:
         lo, hi = pb.velocity_limits
         for b_lo, b_hi in {(float(a), float(b)) for a, b in zip(lo, hi, strict=True)}:
@@ -312,10 +315,11 @@ def plot_overlay(a: Solution, b: Solution, labels: Sequence[str] | None = None) 
     fig, axs = plt.subplots(
         pb.n + 1, 1, figsize=(7, 1.5 * (pb.n + 1) + 0.6), sharex=True, constrained_layout=True
     )
+    units = joint_units(pb.robot, pb.n)
     for i in range(pb.n):
         axs[i].plot(a.t, a.theta[:, i], lw=2.5, alpha=0.6, label=la)
         axs[i].plot(b.t, b.theta[:, i], "--", color="k", lw=1, label=lb)
-        axs[i].set_ylabel(f"θ{i + 1} [rad]")
+        axs[i].set_ylabel(f"{pb.robot.joint_names[i]} [{units[i]}]")
         axs[i].grid(alpha=0.3)
     axs[0].legend(fontsize="small")
     axs[-1].semilogy(a.t, np.abs(a.theta - b.theta).max(axis=1) + 1e-17)

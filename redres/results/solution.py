@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .. import _checks
 from .._io import atomic_write, jsonable
 from ..exceptions import (
     FileFormatError,
@@ -435,15 +436,35 @@ class Solution:
         return trajectory.write_csv(path, self, rate, cycles, substeps)
 
     def to_json(
-        self, path: str | os.PathLike, rate: float = 500.0, cycles: int = 1, substeps: int | None = None
+        self,
+        path: str | os.PathLike,
+        rate: float = 500.0,
+        cycles: int = 1,
+        substeps: int | None = None,
+        layout: str = "redres",
     ) -> Path:
-        """Write :meth:`sample` as JSON, atomically, with ``joint_names``, ``units``, ``rate``,
-        ``t``, ``position``, ``velocity``, ``acceleration`` and ``problem_fingerprint`` (see
-        :func:`redres.trajectory.write_json_trajectory`).
+        """Write :meth:`sample` as JSON, atomically.
+
+        Args:
+            path: The file to write.
+            rate, cycles, substeps: As in :meth:`sample`.
+            layout: ``"redres"``: ``joint_names``, ``units``, ``rate``, ``t``, ``position``,
+                ``velocity``, ``acceleration`` and ``problem_fingerprint`` (see
+                :func:`redres.trajectory.write_json_trajectory`). ``"ros"``: a ROS
+                ``trajectory_msgs/JointTrajectory`` — ``joint_names`` and ``points`` with
+                ``positions``, ``velocities``, ``accelerations`` and ``time_from_start``
+                ``{"sec", "nanosec"}`` (ROS 2 ``builtin_interfaces/Duration``; see
+                :func:`redres.trajectory.to_ros_dict`), without importing ROS.
 
         Returns:
             The path written.
+
+        Raises:
+            InvalidOptionError: An unknown layout (before any work).
         """
+        layout = _checks.choice("layout", layout, trajectory.JSON_LAYOUTS, InvalidOptionError)
+        if layout == "ros":
+            return trajectory.write_ros_trajectory(path, self, rate, cycles, substeps)
         return trajectory.write_json_trajectory(path, self, rate, cycles, substeps)
 
     def violations_at(self, rate: float = 1000.0, substeps: int | None = None) -> trajectory.TrajectoryCheck:

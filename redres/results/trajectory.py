@@ -65,18 +65,25 @@ if TYPE_CHECKING:
     from .solution import Solution
 
 __all__ = [
+    "JSON_LAYOUTS",
     "SampledTrajectory",
     "TrajectoryCheck",
     "check",
     "joint_names",
     "joint_units",
     "read_csv",
+    "ros_time_from_start",
     "sample",
     "sample_times",
+    "to_ros_dict",
     "write_csv",
     "write_json_trajectory",
+    "write_ros_trajectory",
 ]
 
+#: The ``layout=`` of :meth:`redres.Solution.to_json`: redres's own document, or a ROS
+#: ``trajectory_msgs/JointTrajectory``.
+JSON_LAYOUTS = ("redres", "ros")
 #: Relative tolerance (of the interval length h) within which a sample time counts as a node time.
 _SNAP = 1e-9
 
@@ -91,7 +98,8 @@ class SampledTrajectory(NamedTuple):
         qdd: Joint accelerations [rad/s²], shape (K, n).
         rate: Samples per second [Hz].
         cycles: How many periods of the motion the samples cover.
-        joint_names: One name per joint (the robot's, else ``q1`` ... ``qn``).
+        joint_names: One name per joint (:attr:`redres.Robot.joint_names`: the URDF's, else
+            ``joint1`` ... ``joint{n}``).
         interval: The control interval k each sample was integrated in, shape (K,) (a sample at
             a node time t_k belongs to interval k; one at t_f to interval N − 1).
     """
@@ -132,17 +140,14 @@ class TrajectoryCheck(NamedTuple):
 
 
 def joint_names(robot) -> tuple[str, ...] | None:
-    """The robot's joint names, or None if it has none.
+    """The robot's own joint names, or None if it has none.
 
-    ``robot.joint_names`` if the robot has that attribute, else the movable joints of the URDF
-    chain a :meth:`~redres.SerialChain.from_urdf` robot was built from (``robot.urdf``).
+    :attr:`Robot.joint_names <redres.Robot.joint_names>` when they are the robot's own
+    (:attr:`~redres.Robot.has_joint_names`: the movable joints of the URDF a
+    :meth:`~redres.SerialChain.from_urdf` robot was read from), else None (the trajectory's
+    names are then the defaults ``joint1`` … ``joint{n}``, its CSV columns ``q1`` … ``qn``).
     """
-    names = getattr(robot, "joint_names", None)
-    if names is None:
-        chain = getattr(robot, "urdf", None)
-        movable = getattr(chain, "movable", None)
-        names = None if movable is None else [j.name for j in movable]
-    return None if names is None else tuple(str(k) for k in names)
+    return tuple(robot.joint_names) if robot.has_joint_names else None
 
 
 def joint_units(robot, n: int) -> tuple[str, ...]:
@@ -217,10 +222,7 @@ def sample(
     local, index = _local_times(problem, rate, t.size, cycles)
     smp = problem.model.sample(solution.theta, solution.v, problem.t0 + local, substeps, accelerations=True)
     q, qd, qdd = smp.theta[index], smp.rate[index], smp.acceleration[index]
-    n = problem.n
-    names = joint_names(problem.robot)
-    if names is None or len(names) != n:
-        names = tuple(f"q{i + 1}" for i in range(n))
+    names = problem.robot.joint_names
     return SampledTrajectory(
         t=t,
         q=q,
@@ -299,8 +301,8 @@ def write_csv(
         The path written.
     """
     traj = sample(solution, rate, cycles, substeps)
-    named = joint_names(_problem_of(solution).robot) is not None
-    header = csv_header(traj.joint_names, default=not named)
+    named = joint_names(_problem_of(solution).robot)
+    header = csv_header(named or traj.joint_names, default=named is None)
     data = np.column_stack([traj.t, traj.q, traj.qd, traj.qdd])
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
@@ -379,6 +381,63 @@ def write_json_trajectory(
         The path written.
     """
     return write_json(path, to_dict(solution, sample(solution, rate, cycles, substeps)))
+
+
+def ros_time_from_start(count: int, rate: float) -> list[dict[str, int]]:
+    """The ``builtin_interfaces/Duration`` of samples 0 … count − 1 at ``rate``: j/rate [s].
+
+    ``{"sec": s, "nanosec": ns}`` with 0 <= ns < 10⁹ (the ROS 2 layout). The nanoseconds j·10⁹/rate
+    are rounded half up exactly, in integers (the float ``rate`` is the fraction p/q it holds), so
+    each is within 0.5 ns of j/rate and they never decrease (they increase for rates up to 1 GHz).
+    """
+    p, q = float(rate).as_integer_ratio()  # rate = p / q exactly
+    out = []
+    for j in range(count):
+        ns = (2 * j * q * 10**9 + p) // (2 * p)  # round(j q 10⁹ / p), half up
+        out.append({"sec": ns // 10**9, "nanosec": ns % 10**9})
+    return out
+
+
+def to_ros_dict(traj: SampledTrajectory) -> dict:
+    """A sampled trajectory as the JSON form of a ROS ``trajectory_msgs/JointTrajectory``.
+
+    ``joint_names`` (:attr:`redres.Robot.joint_names`: a URDF robot's own) and ``points``, one
+    ``trajectory_msgs/JointTrajectoryPoint`` per sample: ``positions`` [rad, m for a prismatic
+    joint], ``velocities``, ``accelerations`` and ``time_from_start`` (ROS 2
+    ``builtin_interfaces/Duration``, see :func:`ros_time_from_start`), measured from the
+    problem's t₀. ``header`` and ``effort`` are left out (their defaults: stamp 0, "start now";
+    no efforts). No ROS package is imported.
+    """
+    rows = zip(traj.q.tolist(), traj.qd.tolist(), traj.qdd.tolist(), strict=True)
+    stamps = ros_time_from_start(traj.t.size, traj.rate)
+    return {
+        "joint_names": list(traj.joint_names),
+        "points": [
+            {"positions": q, "velocities": qd, "accelerations": qdd, "time_from_start": d}
+            for (q, qd, qdd), d in zip(rows, stamps, strict=True)
+        ],
+    }
+
+
+def write_ros_trajectory(
+    path: str | os.PathLike,
+    solution: Solution,
+    rate: float = 500.0,
+    cycles: int = 1,
+    substeps: int | None = None,
+) -> Path:
+    """Write the sampled trajectory as a ROS ``trajectory_msgs/JointTrajectory`` in JSON (see
+    :func:`to_ros_dict`), atomically; floats as Python's shortest repr (they read back exactly).
+
+    Args:
+        path: The file to write.
+        solution: A solution with its problem attached.
+        rate, cycles, substeps: As in :func:`sample`.
+
+    Returns:
+        The path written.
+    """
+    return write_json(path, to_ros_dict(sample(solution, rate, cycles, substeps)))
 
 
 def _problem_of(solution: Solution) -> Problem:

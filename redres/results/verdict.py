@@ -149,7 +149,9 @@ class Check:
         time: The first instant [s] at which the violation exceeds the tolerance, or None.
         worst_time: The instant [s] of the largest violation (None if it is 0).
         at_nodes: The largest violation at the nodes t_k only.
-        detail: What was worst, e.g. ``"theta2 upper"`` or ``"point link2_end"``.
+        detail: What was worst, the joint by :attr:`redres.Robot.joint_names`: e.g.
+            ``"arm_left_2_joint upper"`` (a URDF robot), ``"joint2 upper"``, ``"joint2 rate lower"``,
+            ``"joint3"`` (periodicity) or ``"point link2_end"``.
     """
 
     name: str
@@ -355,7 +357,8 @@ def verdict_of(problem: Problem, m: Measurement, tolerances: Tolerances) -> Verd
     """The verdict of measures ``m`` (:func:`measure`) at ``tolerances`` (:func:`judge`, measured)."""
     tol, checks = tolerances, []
     n, ts, node = problem.n, m.t, m.node
-    side = lambda code: f"theta{code % n + 1} {'upper' if code < n else 'lower'}"
+    names = problem.robot.joint_names
+    side = lambda code: f"{names[code % n]} {'upper' if code < n else 'lower'}"
     if problem.joint_limits is not None:
         ex, code = _excess(m.joint, problem.joint_limits)
         checks.append(
@@ -378,7 +381,7 @@ def verdict_of(problem: Problem, m: Measurement, tolerances: Tolerances) -> Verd
         )
     if problem.velocity_limits is not None:
         ex, code = _excess(m.rate, problem.velocity_limits)
-        rate = lambda code_: f"theta{code_ % n + 1} rate {'upper' if code_ < n else 'lower'}"
+        rate = lambda code_: f"{names[code_ % n]} rate {'upper' if code_ < n else 'lower'}"
         checks.append(
             _check(
                 "velocity_limits",
@@ -408,7 +411,7 @@ def verdict_of(problem: Problem, m: Measurement, tolerances: Tolerances) -> Verd
                 time=tf if value > tol.periodicity else None,
                 worst_time=tf if value > 0 else None,
                 at_nodes=value,
-                detail=f"theta{i + 1}" if value > 0 else "",
+                detail=names[i] if value > 0 else "",
             )
         )
     return Verdict(tuple(checks))

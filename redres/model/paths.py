@@ -91,6 +91,38 @@ def _check_size(K: int) -> None:
         )
 
 
+def _knot_times(tv: np.ndarray, K: int, period, closed: bool) -> tuple[float, np.ndarray]:
+    """The duration and the K + 1 (closed) or K (open) knot times of given waypoint times."""
+    sizes = (K, K + 1) if closed else (K,)
+    if tv.size not in sizes:
+        allowed = " or ".join(str(s) for s in sizes)
+        raise InvalidProblemError(f"times must have {allowed} entries for {K} waypoints, got {tv.size}")
+    if np.any(np.diff(tv) <= 0):
+        i = int(np.flatnonzero(np.diff(tv) <= 0)[0])
+        raise InvalidProblemError(
+            f"times must be strictly increasing; times[{i}] = {tv[i]} >= times[{i + 1}] = {tv[i + 1]}"
+        )
+    if closed and tv.size == K:
+        if period is None:
+            raise InvalidProblemError(
+                "a closed path with one time per waypoint needs period (or the return time as "
+                "an extra entry of times)"
+            )
+        T = _checks.scalar("period", period, minimum=0, strict=True)
+        if tv[0] + T <= tv[-1]:
+            raise InvalidProblemError(
+                f"period {T} is too short: the last waypoint is at {tv[-1] - tv[0]} s after the first"
+            )
+        tv = np.append(tv, tv[0] + T)
+    T = float(tv[-1] - tv[0])
+    if period is not None:
+        given = _checks.scalar("period", period, minimum=0, strict=True)
+        if abs(given - T) > 1e-12 * max(1.0, abs(T)):
+            what = "loop time" if closed else "duration"
+            raise InvalidProblemError(f"period {given} disagrees with the {what} {T} that times give")
+    return T, tv
+
+
 # -- the task -------------------------------------------------------------------------
 
 
@@ -267,33 +299,7 @@ class PathTask(Task):
                 raise InvalidProblemError(f"period ({what}) is required when times are not given")
             T = _checks.scalar("period", period, minimum=0, strict=True)
             return P, T, None, quats
-        sizes = (K, K + 1) if closed else (K,)
-        if tv.size not in sizes:
-            allowed = " or ".join(str(s) for s in sizes)
-            raise InvalidProblemError(f"times must have {allowed} entries for {K} waypoints, got {tv.size}")
-        if np.any(np.diff(tv) <= 0):
-            i = int(np.flatnonzero(np.diff(tv) <= 0)[0])
-            raise InvalidProblemError(
-                f"times must be strictly increasing; times[{i}] = {tv[i]} >= times[{i + 1}] = {tv[i + 1]}"
-            )
-        if closed and tv.size == K:
-            if period is None:
-                raise InvalidProblemError(
-                    "a closed path with one time per waypoint needs period (or the return time as "
-                    "an extra entry of times)"
-                )
-            T = _checks.scalar("period", period, minimum=0, strict=True)
-            if tv[0] + T <= tv[-1]:
-                raise InvalidProblemError(
-                    f"period {T} is too short: the last waypoint is at {tv[-1] - tv[0]} s after the first"
-                )
-            tv = np.append(tv, tv[0] + T)
-        T = float(tv[-1] - tv[0])
-        if period is not None:
-            given = _checks.scalar("period", period, minimum=0, strict=True)
-            if abs(given - T) > 1e-12 * max(1.0, abs(T)):
-                what = "loop time" if closed else "duration"
-                raise InvalidProblemError(f"period {given} disagrees with the {what} {T} that times give")
+        T, tv = _knot_times(tv, K, period, closed)
         return P, T, tv, quats
 
     def _expression(self, tau: ca.SX) -> ca.SX:

@@ -389,6 +389,13 @@ def load(source: str | os.PathLike | bytes) -> URDF:
                         f"{where}: joint {j.name!r} refers to link {link!r}, which has no <link>"
                     )
             joints[j.name] = j
+    up = _tree(links, joints, where)
+    roots = tuple(link for link in links if link not in up)
+    return URDF(robot.get("name", ""), tuple(links), joints, roots)
+
+
+def _tree(links: Sequence[str], joints: dict[str, Joint], where: str) -> dict[str, Joint]:
+    """``{child link: joint}``, refusing a link with two parent joints and a loop of joints."""
     up: dict[str, Joint] = {}
     for j in joints.values():
         if j.child in up:
@@ -404,8 +411,7 @@ def load(source: str | os.PathLike | bytes) -> URDF:
             f"{where}: the joints {names} form a loop; a URDF's joints form a tree (closed chains "
             "are not supported)"
         )
-    roots = tuple(link for link in links if link not in up)
-    return URDF(robot.get("name", ""), tuple(links), joints, roots)
+    return up
 
 
 def _loop(links: Sequence[str], up: dict[str, Joint]) -> list[Joint]:

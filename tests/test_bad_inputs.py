@@ -368,7 +368,7 @@ def test_a_start_pose_the_projection_moves_far_is_refused(small):
 
 def test_a_start_pose_outside_the_joint_limits_warns(small):
     outside = rr.SelfMotionManifold(small).theta([-3.0], 1)  # on the task's start, theta_3 = 2.36 > 2.1
-    with pytest.warns(rr.JointLimitWarning, match=r"joint 3 at 2\.36\d* rad, limits \[-2\.1, 2\.1\]"):
+    with pytest.warns(rr.JointLimitWarning, match=r"joint3 at 2\.36\d* rad, limits \[-2\.1, 2\.1\]"):
         small.start_pose(outside)
     with pytest.warns(rr.JointLimitWarning):
         small.replace(theta0=outside)

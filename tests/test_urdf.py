@@ -254,7 +254,8 @@ def test_continuous_joints_of_a_panda_have_no_limits_and_the_problem_keeps_its_r
         np.testing.assert_allclose(arm.forward_kinematics(t), dh.forward_kinematics(t), rtol=0, atol=1e-14)
     pb = rr.examples.panda_problem(N=10, robot=arm)
     names = pb.state_constraint_names
-    assert names[:7] == tuple(f"theta{i} upper" for i in range(1, 8)) and names[14:] == ("sphere@elbow",)
+    assert names[:7] == tuple(f"{k} upper" for k in arm.joint_names) and names[14:] == ("sphere@elbow",)
+    assert arm.joint_names == tuple(f"joint{i}" for i in range(1, 8))  # the URDF's (panda_dh.urdf)
     # the rows of joints without a limit are the constant -1; the others are theta - upper, lower - theta
     for t in th:
         r = np.array(pb.model.state_constraints(t)).ravel()

@@ -594,7 +594,7 @@ def _failure(robot, what: str, x, candidates, constraints: _Constraints, lo, hi,
     if outside:
         c = min(outside, key=lambda c: c.limit_violation)
         joints = ", ".join(
-            f"{robot.joint_names[i]} at {c.theta[i]:.4g} (limits [{lo[i]:.4g}, {hi[i]:.4g}])"
+            f"{robot.joint_names[i]} at {c.theta[i]:.4g} rad (limits [{lo[i]:.4g}, {hi[i]:.4g}])"
             for i in np.flatnonzero((c.theta < lo) | (c.theta > hi))
         )
         message = (

@@ -569,9 +569,9 @@ class Problem:
                 i = int(out[0])
                 warnings.warn(
                     JointLimitWarning(
-                        f"theta0 is outside the joint limits: {self.robot.joint_names[i]} at {th[i]:.6g}, "
-                        f"limits [{lo[i]:.6g}, {hi[i]:.6g}] ({out.size} joint(s) out); the motion starts "
-                        "infeasible"
+                        f"theta0 is outside the joint limits: {self.robot.joint_names[i]} at {th[i]:.6g} "
+                        f"rad, limits [{lo[i]:.6g}, {hi[i]:.6g}] ({out.size} joint(s) out); the motion "
+                        "starts infeasible"
                     ),
                     stacklevel=4,
                 )

@@ -130,7 +130,8 @@ def read_columns(
         columns: The names of its columns in order (for a file without a header, or to override
             it), from :data:`COLUMNS`; default the header row, else x, y (2 columns) or x, y, z.
         delimiter: None (detect), ``"whitespace"`` (runs of spaces and tabs) or one character.
-        check_rows: Called with the number of data rows before they are parsed (it may raise).
+        check_rows: Called with the number of data rows before they are split into cells (it
+            may raise).
 
     Returns:
         The path, and each column's values by name, shape (rows,).
@@ -159,19 +160,20 @@ def read_columns(
     d = _detect(p, lines) if delimiter is None else delimiter
     how = _NAMES.get(d, repr(d))
     try:
+        first = _split(lines[:1], d)[0]
+        header = None
+        try:
+            [float(c) for c in first]
+        except ValueError:
+            header = [c.strip().lower() for c in first]
+            lines, numbered = lines[1:], numbered[1:]
+        if check_rows is not None and lines:
+            check_rows(len(lines))
         rows = _split(lines, d)
     except csv.Error as e:
         raise FileFormatError(f"cannot read {p} as CSV: {e}") from e
-    header = None
-    try:
-        [float(c) for c in rows[0]]
-    except ValueError:
-        header = [c.strip().lower() for c in rows[0]]
-        rows, numbered = rows[1:], numbered[1:]
     names = _names(p, header, columns, len(rows[0]) if rows else len(header or ()), how)
     if not rows:
         raise FileFormatError(f"{p} has a header but no data rows")
-    if check_rows is not None:
-        check_rows(len(rows))
     data = _numbers(p, rows, [n for n, _ in numbered], names, how)
     return p, {c: data[:, i] for i, c in enumerate(names)}

@@ -703,3 +703,12 @@ def test_a_planar_arm_follows_a_blended_rectangle():
     assert task.check_grid(0.0, 4.0, 160) == []  # drift 1.5e-5
     sol = rr.solve_direct(rr.Problem(arm, task, theta0=theta0, tf=4.0, N=80))
     assert sol.success and sol.tracking_error < 1e-4  # measured 2.1e-5 (4.9e-6 at N = 160)
+
+
+def test_a_blended_path_takes_orientations_at_the_middle_of_its_blends():
+    square = np.array([[0.5, -0.1, 0.3], [0.5, 0.1, 0.3], [0.5, 0.1, 0.5], [0.5, -0.1, 0.5]])
+    Rs = [_rot([1.0, 0.0, 0.0], a) for a in (0.0, 0.3, 0.6, 0.3)]
+    task = PathTask.from_waypoints(square, 2.0, orientations=Rs, corners="blend", blend_radius=0.03)
+    assert isinstance(task, rr.PoseTask) and "corners='blend'" in repr(task)
+    for k, R in enumerate(Rs):
+        np.testing.assert_allclose(task.rotation(task.translation.knot_times[k]), R, atol=1e-12)

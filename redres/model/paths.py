@@ -45,12 +45,15 @@ a :class:`~redres.PoseTask`. R(t) is orthonormal to rounding for every t.
 
 **Size and cost.** An evaluation of x(t) or ẋ(t) finds its piece by binary search, so its cost
 does not grow with the number of pieces; building grows linearly with K. Measured on a loop
-through K points followed by a 3-link PlanarArm, N = 40 (2 shared cores): K = 10³: the path
-builds in 0.1 s, the problem's model in 0.4 s, ``solve_direct`` takes 0.6 s; K = 10⁴: 0.7 s,
-3.4 s, 1.4 s; K = 10⁵: 4–5 s, 34 s, 6.4 s (the model's time is CasADi's common-subexpression
-elimination, which serializes the path's tables once per model function). At most
-:data:`MAX_WAYPOINTS` waypoints are taken. Detail finer than the control grid is lost on it
-anyway (see :meth:`PathTask.check_grid`): thin dense data out first.
+through K points timed by arc length, followed by a 3-link PlanarArm, N = 40 (medians of 3
+fresh processes, 2 shared cores, load 2–4): the path builds in 0.05, 0.24, 3.5 s for K = 10³,
+10⁴, 10⁵ (given times: 0.01, 0.08, 1.2 s); x(t) at 10⁴ times takes 31–35 ms whatever K; the
+problem's model builds in 0.19, 1.6, 17 s (CasADi's common-subexpression elimination
+serializes the path's tables once per model function) and ``solve_direct`` takes 0.25, 0.6,
+4.7 s; 73, 82, 260 MB in all. (A dense solve and a selection tree evaluated in full took, for
+K = 10³: 2.1 s to build, 3.4 s for x(t) at 10⁴ times, 5.7 s for the model, 5.8 s to solve.)
+At most :data:`MAX_WAYPOINTS` waypoints are taken. Detail finer than the control grid is lost
+on it anyway (see :meth:`PathTask.check_grid`): thin dense data out first.
 """
 
 from __future__ import annotations
@@ -74,10 +77,9 @@ __all__ = ["PathTask"]
 _CORNERS = ("spline", "blend")
 #: The most waypoints a path takes (see :func:`_check_size` for what more would cost).
 MAX_WAYPOINTS = 200_000
-#: Per waypoint of a loop timed by arc length (measured, 2 shared cores): seconds and bytes to
-#: build the path, seconds to build a Problem's model on it (CasADi's common-subexpression
-#: elimination serializes the path's tables once per model function).
-_BUILD_SECONDS, _BUILD_BYTES, _MODEL_SECONDS = 45e-6, 750.0, 0.33e-3
+#: Per waypoint of a loop timed by arc length (measured at K = 10⁵ and 10⁶, 2 shared cores):
+#: seconds and bytes to build the path, seconds to build a Problem's model on it.
+_BUILD_SECONDS, _BUILD_BYTES, _MODEL_SECONDS = 40e-6, 1000.0, 0.17e-3
 
 
 def _check_size(K: int) -> None:
@@ -514,23 +516,22 @@ class PathTask(Task):
         h = (tf - t0) / N
         out = []
         tk = np.asarray(self.knot_times)
-        K = len(tk) - 1
-        short = []
-        for k in range(K):
-            a, b = tk[k], tk[k + 1]
-            if self.closed:  # any repetition of the segment inside [t0, tf]
-                shifts = np.arange(np.floor((t0 - b) / self.duration), np.ceil((tf - a) / self.duration) + 1)
-                hit = np.any((a + shifts * self.duration < tf) & (b + shifts * self.duration > t0))
-            else:
-                hit = a < tf and b > t0
-            if hit and b - a < 2 * h:
-                short.append((b - a, k))
-        if short:
-            dt, k = min(short)
-            j = (k + 1) % len(self.waypoints)
+        a, b = tk[:-1], tk[1:]
+        if self.closed:  # any repetition a + sD, b + sD of a segment inside [t0, tf]
+            D = self.duration
+            s = np.floor((t0 - b) / D)
+            for _ in range(2):  # the least shift with b + sD > t0 (rounding: at most 2 above)
+                s = np.where(b + s * D > t0, s, s + 1)
+            hit = a + s * D < tf
+        else:
+            hit = (a < tf) & (b > t0)
+        short = np.flatnonzero(hit & (b - a < 2 * h))
+        if short.size:
+            k = int(short[np.argmin((b - a)[short])])
+            dt, j = b[k] - a[k], (k + 1) % len(self.waypoints)
             need = int(np.ceil(2 * (tf - t0) / dt))
             out.append(
-                f"{len(short)} path segment(s) last less than 2 control intervals (h = {h:.4g} s); "
+                f"{short.size} path segment(s) last less than 2 control intervals (h = {h:.4g} s); "
                 f"the shortest, waypoints {k} to {j}, lasts {dt:.4g} s: use N >= {need} or fewer waypoints"
             )
         ts = t0 + h * np.arange(N + 1)
@@ -551,7 +552,8 @@ class PathTask(Task):
 
     def __repr__(self) -> str:
         timing = "arc length" if self.speed is not None else "times"
+        corners = ", corners='blend'" if self.corners == "blend" else ""
         return (
             f"PathTask(name={self.name!r}, dim={self.dim}, waypoints={len(self.waypoints)}, "
-            f"closed={self.closed}, duration={self.duration:.6g}, timing={timing!r})"
+            f"closed={self.closed}, duration={self.duration:.6g}, timing={timing!r}{corners})"
         )

@@ -157,7 +157,9 @@ class Check:
         time: The first instant [s] at which the violation exceeds the tolerance, or None.
         worst_time: The instant [s] of the largest violation (None if it is 0).
         at_nodes: The largest violation at the nodes t_k only.
-        detail: What was worst, e.g. ``"theta2 upper"`` or ``"point link2_end"``.
+        detail: What was worst, the joint by :attr:`redres.Robot.joint_names`: e.g.
+            ``"arm_left_2_joint upper"`` (a URDF robot), ``"joint2 upper"``, ``"joint2 rate lower"``,
+            ``"joint3"`` (periodicity) or ``"point link2_end"``.
     """
 
     name: str
@@ -366,7 +368,8 @@ def verdict_of(problem: Problem, m: Measurement, tolerances: Tolerances) -> Verd
     """The verdict of measures ``m`` (:func:`measure`) at ``tolerances`` (:func:`judge`, measured)."""
     tol, checks = tolerances, []
     n, ts, node = problem.n, m.t, m.node
-    side = lambda code: f"theta{code % n + 1} {'upper' if code < n else 'lower'}"
+    names = problem.robot.joint_names
+    side = lambda code: f"{names[code % n]} {'upper' if code < n else 'lower'}"
     if problem.joint_limits is not None:
         ex, code = _excess(m.joint, problem.joint_limits)
         checks.append(
@@ -389,7 +392,7 @@ def verdict_of(problem: Problem, m: Measurement, tolerances: Tolerances) -> Verd
         )
     if problem.velocity_limits is not None:
         ex, code = _excess(m.rate, problem.velocity_limits)
-        rate = lambda code_: f"theta{code_ % n + 1} rate {'upper' if code_ < n else 'lower'}"
+        rate = lambda code_: f"{names[code_ % n]} rate {'upper' if code_ < n else 'lower'}"
         checks.append(
             _check(
                 "velocity_limits",
@@ -407,12 +410,12 @@ def verdict_of(problem: Problem, m: Measurement, tolerances: Tolerances) -> Verd
         checks.append(_check("orientation", "orientation", m.orientation, ts, node, tol.orientation, "rad"))
     for name, jump in (("periodicity", m.periodicity), ("rate_periodicity", m.rate_jump)):
         if jump is not None:
-            checks.append(_seam_check(name, jump, float(ts[-1]), getattr(tol, name)))
+            checks.append(_seam_check(name, jump, float(ts[-1]), getattr(tol, name), names))
     return Verdict(tuple(checks))
 
 
-def _seam_check(name: str, jump: np.ndarray, tf: float, tolerance: float) -> Check:
-    """The check of a jump (n,) where the cycle restarts, at t_f."""
+def _seam_check(name: str, jump: np.ndarray, tf: float, tolerance: float, joints) -> Check:
+    """The check of a jump (n,) where the cycle restarts, at t_f (``joints``: the joints' names)."""
     p = np.where(np.isnan(jump), np.inf, jump)
     value, i = float(p.max()), int(p.argmax())
     return Check(
@@ -424,7 +427,7 @@ def _seam_check(name: str, jump: np.ndarray, tf: float, tolerance: float) -> Che
         time=tf if value > tolerance else None,
         worst_time=tf if value > 0 else None,
         at_nodes=value,
-        detail=f"theta{i + 1}" if value > 0 else "",
+        detail=joints[i] if value > 0 else "",
     )
 
 

@@ -156,7 +156,6 @@ def answer(runner: Runner, method: str, complete: bool, refine: str | bool, fini
 
 def _penalized(runner: Runner, method: str, complete: bool, refine_best: bool) -> SearchResult:
     """The best evaluation by penalized cost (converged first), refined when asked."""
-    problem = runner.problem
     done = [e for e in runner.evaluations if np.isfinite(e.cost)]
     if not done and not complete:
         raise KeyboardInterrupt  # interrupted before anything finished: nothing to return

@@ -142,7 +142,7 @@ PARALLEL = 1e-20
 """Squared sine of the angle below which two directions are treated as parallel."""
 
 Symbolic = TypeVar("Symbolic", ca.SX, ca.MX)
-Distance = Any  # a float for numeric inputs, else a 1×1 ca.SX or ca.MX
+Distance = Any
 """What the distance functions return: ``float`` for numeric inputs, else a 1×1 SX or MX."""
 
 _ROTATION_TOLERANCE = 1e-9
@@ -931,13 +931,15 @@ def enclosing_capsule(
     - ``"capsule"``, dims ``(radius, length)`` (length of the cylindrical part, along local z):
       itself, endpoints ``±length/2`` along z.
     - ``"cylinder"``, dims ``(radius, length)`` along local z: the smallest-volume capsule on the
-      cylinder's axis that encloses it. That is not always the capsule of the cylinder's radius
-      with endpoints at ``±length/2``: a slightly larger radius lets the end caps come in, and a
-      squat cylinder is enclosed best by a sphere (a zero-length capsule).
+      cylinder's axis that encloses it. That is not the capsule of the cylinder's radius with
+      endpoints at ``±length/2``: a slightly larger radius lets the end caps come in (for radius
+      0.05 and length 0.4, radius 0.0503 and endpoints at ±0.195), and a squat cylinder (length
+      at most 2 radius/√3) is enclosed best by its circumscribed sphere (a zero-length capsule).
     - ``"box"``, dims ``(x, y, z)`` (side lengths): for each of the three box axes, the
       smallest-volume capsule on that axis through the center (radius at least the half-diagonal
-      of the cross-section, end caps reaching the corners), and of the three the smallest. A cube
-      gives its circumscribed sphere.
+      of the cross-section, end caps reaching the corners), and of the three the smallest: on
+      the longest axis (the first of equal ones). A cube gets a short capsule, smaller than its
+      circumscribed sphere.
 
     The fit for a cylinder or box is exact (a quartic's roots, see the source), it encloses the
     primitive, and it touches it at its rim or corners. It is the smallest among the capsules on

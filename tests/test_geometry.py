@@ -17,7 +17,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from redres import geometry as geo
+from redres.model import geometry as geo
 from redres.exceptions import InvalidProblemError
 
 TOL = 1e-9  # exact formulas against the sampling + zoom reference

@@ -53,10 +53,11 @@ def _groups(problem: Problem) -> dict[str, tuple[str, np.ndarray]]:
         mask[: 2 * n] = True
         out["joint_limits"] = ("state_penalty_weights", mask)
         k = 2 * n
-    for i, ob in enumerate(problem.obstacles):
+    for ob, pairs in zip(problem.obstacles, problem.obstacle_pairs, strict=True):
         mask = np.zeros(len(names), bool)
-        mask[k + i] = True
+        mask[k : k + len(pairs)] = True  # every pair of the obstacle
         out[ob.name] = ("state_penalty_weights", mask)
+        k += len(pairs)
     if problem.velocity_limits is not None:
         out["velocity_limits"] = ("velocity_penalty_weights", np.ones(2 * n, bool))
     if problem.closes_positions:
@@ -343,8 +344,10 @@ def _message(stop: str, rounds: list[dict], best: int, ver: Verdict, factor: flo
         else ""
     )
     which = f"round {best + 1}" if rounds[best]["how"] == "penalties" else "the hard-constraint solve"
+    if ver.feasible and rounds[best]["how"] == "penalties":
+        return f"feasible: the verdict holds after {best + 1} round(s) of continuation"
     if ver.feasible:
-        return f"feasible: {which} of {len(rounds)} (continuation: {k} round(s), {stop})"
+        return f"feasible: the verdict holds with the limits as hard constraints (after {k} round(s), {stop})"
     if stop == "unfixable":
         return (
             f"after {k} round(s) only checks that no penalty weight acts on fail ({failed}): refine N "

@@ -578,9 +578,9 @@ def _state_constraints(pb: Problem, th: ca.SX) -> ca.SX:
         parts += [th[i] - hi[i] if np.isfinite(hi[i]) else ca.SX(-1.0) for i in range(pb.n)]
         parts += [lo[i] - th[i] if np.isfinite(lo[i]) else ca.SX(-1.0) for i in range(pb.n)]
     if pb.obstacle_penalty == "paper":
-        parts += [ob.residual(pb.robot, th) for ob in pb.obstacles]
-    else:  # the penetration depth relative to the problem's obstacle scale (dimensionless)
-        parts += [ob.penetration(pb.robot, th) / pb.obstacle_scale for ob in pb.obstacles]
+        parts += [ob.residual(pb.robot, th, pb.capsules) for ob in pb.obstacles]
+    else:  # the penetration depth of every pair relative to the problem's obstacle scale
+        parts += [ob.penetration(pb.robot, th, pb.capsules) / pb.obstacle_scale for ob in pb.obstacles]
     return ca.vertcat(*parts) if parts else ca.SX(0, 1)
 
 

@@ -51,13 +51,23 @@ class Obstacle:
         pts = self.robot_points
         return f"point {pts[0]}" if len(pts) == 1 else f"segment {'-'.join(pts)}"
 
-    def residual(self, robot, theta):  # pragma: no cover - interface
-        """The penalty residual r(θ) (<= 0 when clear) as a CasADi expression of ``theta``."""
+    def pair_names(self, robot, capsules=()) -> tuple[str, ...]:
+        """One name per row of :meth:`penetration` (a pair of the obstacle with a part of the robot);
+        one row, :attr:`location`, for an obstacle against a point or a segment."""
+        return (self.location,)
+
+    def residual(self, robot, theta, capsules=()):  # pragma: no cover - interface
+        """The penalty residual r(θ) (<= 0 when clear) as a CasADi expression of ``theta``, one row
+        per pair (``capsules``: the problem's link capsules, for obstacles that use them)."""
         raise NotImplementedError
 
-    def penetration(self, robot, theta):  # pragma: no cover - interface
-        """The penetration depth [length units] (<= 0 when clear) as a CasADi expression of ``theta``."""
+    def penetration(self, robot, theta, capsules=()):  # pragma: no cover - interface
+        """The penetration depth [length units] (<= 0 when clear) as a CasADi expression of
+        ``theta``, one row per pair."""
         raise NotImplementedError
+
+    #: Whether :meth:`residual` is the paper's distance measure R² − d² (``obstacle_penalty="paper"``).
+    paper_measure = False
 
     def constraint(self, robot, theta):
         """Deprecated name of :meth:`residual` (redres < 0.4)."""
@@ -70,7 +80,7 @@ class Obstacle:
         for p in self.robot_points:
             robot.point(p, th)  # raises UnknownPointError
 
-    def fingerprint(self, robot) -> str:
+    def fingerprint(self, robot, capsules=()) -> str:
         """A content hash of the residual r(θ) on ``robot`` (what the cost depends on) and of the name."""
         th = ca.SX.sym("theta", robot.n)
         return function_hash(ca.Function("r", [th], [self.residual(robot, th)]), self.name)
@@ -93,12 +103,14 @@ class _Ball(Obstacle):
         """The vector from the center to the robot's point (or its link's point nearest the center)."""
         raise NotImplementedError  # pragma: no cover - interface
 
-    def residual(self, robot, theta):
+    paper_measure = True
+
+    def residual(self, robot, theta, capsules=()):
         """The paper's distance measure (eq. 38): R² − d² [length units²], negative when clear."""
         d = self._offset(robot, theta)
         return self.radius**2 - ca.dot(d, d)
 
-    def penetration(self, robot, theta):
+    def penetration(self, robot, theta, capsules=()):
         """R − d [length units], negative when clear."""
         d = self._offset(robot, theta)
         return self.radius - ca.sqrt(ca.dot(d, d))

@@ -22,6 +22,7 @@ from .obstacles import Obstacle
 from .robots import Robot
 from .settings import Numerics, Penalties, group_fields, merge_group
 from .tasks import PoseTask, Task
+from .volumes import Capsule, SelfCollision, capsules_of
 
 __all__ = [
     "BOUNDARY_CONDITIONS",
@@ -139,6 +140,11 @@ class Problem:
             singularities at the price of tracking errors near them.
         singularity_threshold: A Solution warns (:class:`~redres.SingularityWarning`) when
             det(JJᵀ) falls below this at a node, naming the first such time.
+        capsules: The volumes of the robot's links (:class:`~redres.Capsule`), against which the
+            world obstacles of :mod:`redres.model.volumes` act; None: the robot's own (read from
+            a URDF's collision geometry), else none.
+        self_collision: Keep the capsules apart (:class:`~redres.SelfCollision`): None (the
+            default) on when a capsule has a radius, True, False, or the pairs by name.
         null_directions: For n − m >= 2, the n − m joints (0-based, in order) whose directions,
             projected on null(J) and orthonormalized, are the null-space coordinates of the
             controls (:func:`redres.kinematics.null_space`); default (None) the choice best
@@ -178,9 +184,12 @@ class Problem:
     damping: float = 0.0
     singularity_threshold: float = 1e-6
     null_directions: Sequence[int] | None = None
+    capsules: Sequence[Capsule] | None = None
+    self_collision: bool | Sequence[tuple[str, str]] | None = None
     penalties: Penalties | dict | None = field(default=None, repr=False)
     numerics: Numerics | dict | None = field(default=None, repr=False)
     theta0_given: np.ndarray | None = field(init=False, repr=False)
+    obstacle_pairs: tuple[tuple[str, ...], ...] = field(init=False, repr=False)
     kinematics: TaskKinematics = field(init=False, repr=False)
 
     def __post_init__(self):
@@ -227,12 +236,7 @@ class Problem:
         vl = self.robot.velocity_limits if self.velocity_limits is None else self.velocity_limits
         set_(self, "joint_limits", _checks.bounds("joint_limits", jl, n))
         set_(self, "velocity_limits", _checks.bounds("velocity_limits", vl, n))
-        obstacles = _obstacles(self.obstacles)
-        for ob in obstacles:
-            if not isinstance(ob, Obstacle):
-                raise InvalidProblemError(f"obstacles must be redres Obstacles, got {type(ob).__name__}")
-            ob.check(self.robot)
-        set_(self, "obstacles", obstacles)
+        self._set_volumes()
         set_(
             self,
             "state_penalty_weights",
@@ -331,13 +335,42 @@ class Problem:
     @property
     def state_constraint_names(self) -> tuple[str, ...]:
         """Names of the state constraints rᵢ(θ) <= 0, in the order of φ (eqs. 6–8): ``<joint>
-        upper`` for each joint, then ``<joint> lower`` (by :attr:`Robot.joint_names`), then the
-        obstacles' names."""
+        upper`` for each joint, then ``<joint> lower`` (by :attr:`Robot.joint_names`), then one per
+        obstacle pair: the obstacle's name, with the pair's (``"table capsule forearm"``) where
+        the obstacle has several."""
         names: list[str] = []
         if self.joint_limits is not None:
             names += [f"{k} upper" for k in self.robot.joint_names]
             names += [f"{k} lower" for k in self.robot.joint_names]
-        return tuple(names + [ob.name for ob in self.obstacles])
+        for ob, pairs in zip(self.obstacles, self.obstacle_pairs, strict=True):
+            names += [ob.name] if len(pairs) == 1 else [f"{ob.name} {p}" for p in pairs]
+        return tuple(names)
+
+    def _set_volumes(self) -> None:
+        """The obstacles (and the self-collision pairs) checked against the robot and the capsules."""
+        obstacles = _obstacles(self.obstacles)
+        for ob in obstacles:
+            if not isinstance(ob, Obstacle):
+                raise InvalidProblemError(f"obstacles must be redres Obstacles, got {type(ob).__name__}")
+            ob.check(self.robot)
+        capsules = capsules_of(self.capsules, self.robot)
+        own = self.self_collision
+        if own is None:  # on by default where the links have volumes
+            own = any(c.radius > 0 for c in capsules)
+        if own is not False and not any(isinstance(ob, SelfCollision) for ob in obstacles):
+            sc = SelfCollision(pairs=None if own is True else own, automatic=True)
+            if sc.pair_names(self.robot, capsules):
+                obstacles += (sc,)
+        pairs = tuple(ob.pair_names(self.robot, capsules) for ob in obstacles)
+        if self.obstacle_penalty == "paper" and not all(ob.paper_measure for ob in obstacles):
+            bad = [ob.name for ob in obstacles if not ob.paper_measure]
+            raise InvalidProblemError(
+                f"obstacle_penalty='paper' (R² − d²) is defined for spheres against robot points; {bad} "
+                "are not: use obstacle_penalty='depth'"
+            )
+        object.__setattr__(self, "obstacles", obstacles)
+        object.__setattr__(self, "capsules", capsules)
+        object.__setattr__(self, "obstacle_pairs", pairs)
 
     @property
     def closes_positions(self) -> bool:
@@ -412,6 +445,8 @@ class Problem:
         """
         if "theta0" not in changes:
             changes["theta0"] = self.theta0_given
+        if "obstacles" not in changes:  # the self-collision pairs follow the new capsules
+            changes["obstacles"] = tuple(ob for ob in self.obstacles if not getattr(ob, "automatic", False))
         changes.setdefault("penalties", None)  # the groups follow the flat fields
         changes.setdefault("numerics", None)
         bad = set(changes) - {f.name for f in dataclasses.fields(self) if f.init}
@@ -524,7 +559,10 @@ class Problem:
             "robot_hash": self.robot.fingerprint(),
             "task_hash": self.task.fingerprint(),
             "pose_cost_hash": function_hash(self.pose_cost),
-            "obstacles_hash": function_hash(*(ob.fingerprint(self.robot) for ob in self.obstacles)),
+            "obstacles_hash": function_hash(
+                *(ob.fingerprint(self.robot, self.capsules) for ob in self.obstacles)
+            ),
+            **({"capsules": [repr(c) for c in self.capsules]} if self.capsules else {}),
         }
 
     # -- helpers ----------------------------------------------------------------

@@ -145,13 +145,14 @@ def build_measures(problem) -> ca.Function:
     """What the verdict measures at one sample, as one Function of (θ (n,), t).
 
     Outputs ``r`` (the state residuals of the penalties, in the order of
-    ``problem.state_constraint_names``), ``depth`` (each obstacle's penetration [length units]),
+    ``problem.state_constraint_names``), ``depth`` (the penetration of each obstacle pair, in the
+    order of ``problem.obstacle_pairs`` [length units]),
     ``position`` (‖position error‖ [length units]) and ``orientation`` (the angle of R_d Rᵀ [rad];
     0 for a task without orientation).
     """
     th, t = ca.SX.sym("theta", problem.n), ca.SX.sym("t")
     r = problem.model.state_constraints(th)
-    depths = [ob.penetration(problem.robot, th) for ob in problem.obstacles]
+    depths = [ob.penetration(problem.robot, th, problem.capsules) for ob in problem.obstacles]
     depth = ca.vertcat(*depths) if depths else ca.SX(0, 1)
     err = problem.kinematics.error(th, t)
     pose = problem.task.has_orientation

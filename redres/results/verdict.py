@@ -326,7 +326,7 @@ def measure_samples(problem: Problem, t, q, qd) -> Measurement:
         node=(tau == 0.0) | (tau == problem.h),
         joint=np.asarray(q, float).T,
         rate=np.asarray(qd, float).T,
-        depth=depth.reshape(len(problem.obstacles), t.size),
+        depth=depth.reshape(sum(len(p) for p in problem.obstacle_pairs), t.size),
         position=position.ravel(),
         orientation=orientation.ravel() if problem.task.has_orientation else None,
         periodicity=None,
@@ -377,19 +377,14 @@ def verdict_of(problem: Problem, m: Measurement, tolerances: Tolerances) -> Verd
                 "joint_limits", "joint_limits", ex, ts, node, tol.joint_limits, "rad", lambda k: side(code[k])
             )
         )
-    for i, ob in enumerate(problem.obstacles):
-        checks.append(
-            _check(
-                ob.name,
-                "obstacles",
-                m.depth[i],
-                ts,
-                node,
-                tol.obstacles,
-                UNITS["obstacles"],
-                lambda k, w=ob.location: w,
-            )
-        )
+    row = 0
+    for ob, pairs in zip(problem.obstacles, problem.obstacle_pairs, strict=True):
+        rows = m.depth[row : row + len(pairs)]  # (pairs, K): the deepest pair at each instant
+        worst = rows.argmax(axis=0)
+        where = lambda k, w=worst, p=pairs: p[w[k]]
+        depth = rows.max(axis=0)
+        checks.append(_check(ob.name, "obstacles", depth, ts, node, tol.obstacles, UNITS["obstacles"], where))
+        row += len(pairs)
     if problem.velocity_limits is not None:
         ex, code = _excess(m.rate, problem.velocity_limits)
         rate = lambda code_: f"{names[code_ % n]} rate {'upper' if code_ < n else 'lower'}"

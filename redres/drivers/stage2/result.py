@@ -303,7 +303,6 @@ def _finish(runner: Runner, result: SearchResult) -> SearchResult:
     result = _best_judged(runner, result)
     best, origin, finished = result.best, result.best_origin, []
     options = runner.solve_options()
-    options.pop("compiled", None)
     made_all: list[Solution] = []
 
     def attempt(sol: Solution, hard: bool, rounds: int) -> None:

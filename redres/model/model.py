@@ -55,7 +55,7 @@ autodiff of it is exact everywhere.
 from __future__ import annotations
 
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from functools import cached_property
 from typing import TYPE_CHECKING, Any, NamedTuple
 
@@ -69,7 +69,16 @@ from .sampling import Samples, build_sampler, locate, rk4
 if TYPE_CHECKING:
     from .problem import Problem
 
-__all__ = ["FUNCTION_OPTIONS", "Cost", "Costates", "Gradient", "Model", "Trajectory"]
+__all__ = [
+    "FUNCTION_OPTIONS",
+    "MODEL_SOURCES",
+    "Cost",
+    "Costates",
+    "Gradient",
+    "Model",
+    "Trajectory",
+    "model_for",
+]
 
 
 class Trajectory(NamedTuple):
@@ -147,7 +156,7 @@ class Model:
 
     def __init__(self, problem: Problem):
         pb = problem
-        self.n, self.m, self.N = n, m, N = pb.n, pb.m, pb.N
+        self.n, self.m, self.N = n, m, _ = pb.n, pb.m, pb.N
         self.redundancy = n - m  # the degrees of redundancy: controls per node
         self.h, self.t = pb.h, pb.t
         self.t0, self.tf = pb.t0, pb.tf
@@ -229,10 +238,11 @@ class Model:
         )
         self.terminal_cost, self._terminal_gradient = _terminal_cost(pb)
         self.step = self._step(th, te, t, g, ge, terms, u)
-        self._rollout = self.step.mapaccum("rollout", N, 2)
-        self._basis_nodes = self.null_basis.map(N + 1)
         # costate_rate, dH_du, costate_step, adjoint_step and sample_constraints (the largest
         # graphs) are built on first use: a direct solve needs none of them.
+
+    _rollout = cached_property(lambda self: self.step.mapaccum("rollout", self.N, 2))
+    _basis_nodes = cached_property(lambda self: self.null_basis.map(self.N + 1))
 
     @cached_property
     def costate_rate(self) -> ca.Function:
@@ -306,18 +316,72 @@ class Model:
         with self._memo_lock:
             if key not in self._memo:
                 self._memo[key] = build()
+            elif key in self.__dict__.get("_deferred", ()):  # a restored model's loader
+                self._memo[key] = self._memo[key]()
+                self._deferred.discard(key)
             return self._memo[key]
 
     def __getstate__(self) -> dict:
         """Pickle without what solvers built on the model (NLP solvers are rebuilt where needed)."""
-        state = dict(self.__dict__)
+        for name in list(self.__dict__.get("_loaders", ())):
+            getattr(self, name)  # a restored model's Functions, loaded
+        state = {k: v for k, v in self.__dict__.items() if k not in ("_loaders", "_deferred", "_memo_lock")}
         state["_memo"] = {}
-        del state["_memo_lock"]
         return state
 
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
         self._memo_lock = threading.RLock()  # re-entrant: a build may memo its parts
+
+    def export(self) -> tuple[dict[str, ca.Function], dict[tuple, ca.Function], dict[str, Any]]:
+        """What a saved model is made of (see :meth:`restore`).
+
+        Returns:
+            ``(functions, memo, values)``: the Functions built with the model, by attribute name
+            (those built on first use are left out: a restored model builds them from these);
+            the Functions kept with :meth:`memo` so far (samplers, measures), by key; and the
+            model's other fields (sizes, grid, the null directions).
+        """
+        later = {k for k, v in vars(type(self)).items() if isinstance(v, cached_property)}
+        state = self.__getstate__()
+        functions = {k: v for k, v in state.items() if isinstance(v, ca.Function) and k not in later}
+        values = {k: v for k, v in state.items() if k not in functions and k not in later and k != "_memo"}
+        memo = {k: v for k, v in self._memo.items() if isinstance(v, ca.Function)}
+        return functions, memo, values
+
+    @classmethod
+    def restore(
+        cls,
+        functions: Mapping[str, Callable[[], ca.Function]],
+        memo: Mapping[tuple, Callable[[], ca.Function]],
+        values: Mapping[str, Any],
+        rollout_step: ca.Function | None = None,
+    ) -> Model:
+        """The model that :meth:`export` described, built from loaders (nothing symbolic is built).
+
+        Args:
+            functions: Per attribute name, a loader returning the Function (called on first use).
+            memo: Per :meth:`memo` key, a loader of a kept Function (called on first use).
+            values: The model's other fields.
+            rollout_step: A Function with ``step``'s inputs and outputs (e.g. compiled code of
+                it) that :meth:`rollout` integrates with; default ``step`` itself.
+        """
+        model = cls.__new__(cls)
+        model.__setstate__(dict(values) | {"_memo": dict(memo), "_loaders": dict(functions)})
+        model._deferred = set(memo)
+        if rollout_step is not None:
+            model.__dict__["_rollout"] = rollout_step.mapaccum("rollout", model.N, 2)
+        return model
+
+    def __getattr__(self, name: str) -> Any:
+        """A Function of a restored model, loaded on first use."""
+        loaders = self.__dict__.get("_loaders")
+        if not loaders or name not in loaders:
+            raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+        with self._memo_lock:
+            if name not in self.__dict__:
+                self.__dict__[name] = loaders[name]()
+        return self.__dict__[name]
 
     # -- building blocks -------------------------------------------------------------
     def _held(self, v0, v1, t_start: ca.SX, h: float):
@@ -592,3 +656,18 @@ def _terminal_cost(pb: Problem) -> tuple[ca.Function, ca.Function]:
         ["dD_dtheta_f", "dD_dpenalty_state_f", "dD_dtheta_0"],
     )
     return D, dD
+
+
+#: Where a problem's model may come from before it is built: callables ``problem -> Model | None``
+#: tried in order by :func:`model_for` (the compiled-kernel cache registers one that restores a
+#: saved model, :meth:`Model.restore`).
+MODEL_SOURCES: list[Callable[[Problem], Model | None]] = []
+
+
+def model_for(problem: Problem) -> Model:
+    """The problem's model: from the first of :data:`MODEL_SOURCES` that has it, else built."""
+    for source in MODEL_SOURCES:
+        model = source(problem)
+        if model is not None:
+            return model
+    return Model(problem)

@@ -17,7 +17,7 @@ from .. import _checks
 from .._format import duration
 from ..exceptions import InvalidProblemError, JointLimitWarning, PoseError
 from .kinematics import TaskKinematics, function_hash, project_to_manifold, task_kinematics
-from .model import Model
+from .model import Model, model_for
 from .obstacles import Obstacle
 from .robots import Robot
 from .settings import Numerics, Penalties, group_fields, merge_group
@@ -316,8 +316,9 @@ class Problem:
 
     @cached_property
     def model(self) -> Model:
-        """The symbolic model, built once on first use and kept (it never depends on θ(t₀))."""
-        return Model(self)
+        """The symbolic model, made once on first use and kept (it never depends on θ(t₀)): restored
+        from a saved one where :data:`~redres.model.model.MODEL_SOURCES` has it, else built."""
+        return model_for(self)
 
     def start_pose(self, theta0=None) -> np.ndarray:
         """The initial pose θ(t₀) of a solve: ``theta0`` projected onto Γ(x(t₀)), or the default.

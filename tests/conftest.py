@@ -1,9 +1,15 @@
 """Shared problem factories: each paper variant is built (and its model compiled) once."""
 
+import os
+
 import numpy as np
 import pytest
 
 import redres as rr
+
+# A solve on a cold kernel cache may start a compile in the background; the suite never does
+# (the test of that behaviour turns it on): the solves of a test run stay in their process.
+os.environ["REDRES_BACKGROUND_COMPILE"] = "0"
 
 
 @pytest.fixture(scope="session")

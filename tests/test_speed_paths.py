@@ -24,7 +24,7 @@ import redres as rr
 from redres.exceptions import InvalidOptionError
 from redres.model import model as model_module
 from redres.model.kinematics import vee
-from redres.solvers import kernel_cache
+from redres.solvers import kernel_build, kernel_cache, kernel_store
 
 DATA = Path(__file__).parent / "data"
 TEST_FLAGS = ("-O0", "-fPIC", "-shared")
@@ -138,8 +138,9 @@ def test_lazy_functions_are_built_on_first_use(paper_free):
 def cache(tmp_path, monkeypatch):
     """An empty cache directory, -O0 kernels, fresh one-line notes."""
     monkeypatch.setenv("REDRES_CACHE", str(tmp_path / "cache"))
-    monkeypatch.setattr(kernel_cache, "FLAGS", TEST_FLAGS)
-    monkeypatch.setattr(kernel_cache, "_noted", set())
+    monkeypatch.setattr(kernel_build, "FLAGS", TEST_FLAGS)
+    monkeypatch.setattr(kernel_store, "_noted", set())
+    monkeypatch.setattr(kernel_cache, "_failed", set())
     return tmp_path / "cache"
 
 
@@ -149,7 +150,7 @@ def compiled_paper(tmp_path_factory):
     d = tmp_path_factory.mktemp("compiled")
     with pytest.MonkeyPatch.context() as mp:
         mp.setenv("REDRES_CACHE", str(d))
-        mp.setattr(kernel_cache, "FLAGS", TEST_FLAGS)
+        mp.setattr(kernel_build, "FLAGS", TEST_FLAGS)
         for constraints in (True, False):
             _compile_in_background(rr.examples.paper_problem(constraints))
     return d
@@ -187,7 +188,7 @@ def test_compiled_kernels_give_the_same_optimum(constraints, warm, monkeypatch):
     so = kernel_cache.compile_kernels(rr.examples.paper_problem(constraints))  # found, not compiled again
     assert so.exists() and so.parent == warm
     meta = json.loads(kernel_cache.entry_path(rr.examples.paper_problem(constraints)).read_text())
-    assert meta["sha256"].startswith(so.name.split("-")[-1][:-3])
+    assert meta["files"]["so"]["sha256"].startswith(so.name.split("-")[-1][:-3])
     assert meta["material"]["flags"] == list(TEST_FLAGS)
     for mode in ("auto", "1"):  # a warm cache is used by default
         fast, name = _solve(constraints, mode, monkeypatch)
@@ -258,7 +259,7 @@ def test_a_cold_cache_compiles_only_when_asked(cache, monkeypatch):
 @needs_cc
 def test_a_corrupted_entry_is_rebuilt_never_used(warm, monkeypatch):
     meta = kernel_cache.entry_path(rr.examples.paper_problem(True))
-    so = warm / json.loads(meta.read_text())["so"]
+    so = warm / json.loads(meta.read_text())["files"]["so"]["name"]
     so.write_bytes(b"\x7fELF garbage" + bytes(range(256)) * 64)  # not mapped by this process
     with pytest.warns(UserWarning, match="discarded the cached kernels.*sha256"):
         plain, name = _solve(True, "auto", monkeypatch)
@@ -288,10 +289,10 @@ def test_another_problems_library_under_this_key_fails_the_random_point_check(wa
     pb, other = rr.examples.paper_problem(True), rr.examples.paper_problem(False)
     meta, meta_other = kernel_cache.entry_path(pb), kernel_cache.entry_path(other)
     entry, entry_other = json.loads(meta.read_text()), json.loads(meta_other.read_text())
-    so = warm / entry["so"]
+    so = warm / entry["files"]["so"]["name"]
     so.unlink()
-    (warm / entry_other["so"]).rename(so)
-    entry["sha256"] = entry_other["sha256"]
+    (warm / entry_other["files"]["so"]["name"]).rename(so)
+    entry["files"]["so"]["sha256"] = entry_other["files"]["so"]["sha256"]
     meta.write_text(json.dumps(entry))
     with pytest.warns(UserWarning, match="disagree with the interpreted"):
         assert kernel_cache.load_kernels(pb) is None
@@ -382,7 +383,7 @@ def test_a_build_after_a_discarded_entry_uses_the_rebuilt_kernels(warm, monkeypa
     monkeypatch.delenv("REDRES_COMPILED", raising=False)
     pb = rr.examples.paper_problem(True)
     meta = kernel_cache.entry_path(pb)
-    so = warm / json.loads(meta.read_text())["so"]
+    so = warm / json.loads(meta.read_text())["files"]["so"]["name"]
     so.write_bytes(b"\x7fELF garbage" * 64)
     with pytest.warns(UserWarning, match="discarded the cached kernels.*compile_kernels"):
         assert rr.build_direct(pb).nlpsol.name() == "redres_direct"
@@ -413,7 +414,8 @@ def test_kernel_threads_give_the_same_optimum_and_workers_default_to_one(warm, m
 
 
 def test_a_cc_that_is_not_found_is_named_and_the_cache_dir_expands_the_home(monkeypatch):
-    monkeypatch.setattr(kernel_cache, "_noted", set())
+    monkeypatch.setattr(kernel_store, "_noted", set())
+    monkeypatch.setattr(kernel_cache, "_failed", set())
     monkeypatch.setenv("REDRES_CACHE", "~/redres-cache")
     assert kernel_cache.cache_dir() == Path.home() / "redres-cache"
     monkeypatch.setenv("CC", "/nonexistent/cc")
@@ -426,7 +428,7 @@ def test_a_failing_code_generation_is_a_note_and_the_solve_runs_interpreted(cach
     def broken(problem):
         raise RuntimeError("codegen exploded")
 
-    monkeypatch.setattr(kernel_cache, "kernel_functions", broken)
+    monkeypatch.setattr(kernel_build, "kernel_functions", broken)
     pb = rr.examples.paper_problem(False)
     with pytest.warns(UserWarning, match="generating the kernels failed.*codegen exploded"):
         assert rr.compile_kernels(pb) is None

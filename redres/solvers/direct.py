@@ -186,11 +186,17 @@ def _build(
     w = ca.veccat(TH, TE, V)
     tk = ca.DM(pb.t[:-1]).T
 
-    th_next, te_next, cost = model.step.map(N, "serial")(TH[:, :-1], TE[:, :-1], V[:, :-1], V[:, 1:], tk)
+    # step's inputs on the intervals, by name, and the variables its next states must equal
+    on_intervals = {
+        "theta": TH[:, :-1], "penalty_state": TE[:, :-1], "v": V[:, :-1], "v_next": V[:, 1:], "t": tk
+    }  # fmt: skip
+    nexts = {"theta_next": TH[:, 1:], "penalty_state_next": TE[:, 1:]}
+    out = model.step.map(N, "serial").call(on_intervals)
+    shooting = [name for name in model.step.name_out() if name in nexts]
     groups: list[tuple[str, ca.MX, float, float]] = [
-        ("shooting theta", ca.vec(TH[:, 1:] - th_next), 0.0, 0.0),
-        ("shooting penalty_state", ca.vec(TE[:, 1:] - te_next), 0.0, 0.0),
+        (f"shooting {name[: -len('_next')]}", ca.vec(nexts[name] - out[name]), 0.0, 0.0) for name in shooting
     ]
+    cost = out["cost"]
     _, Dterms = model.terminal_cost(TH[:, -1], TE[:, -1], TH[:, 0], 0.0)
     if constraints == "penalty":
         f = ca.sum2(ca.sum1(cost)) + Dterms[1]
@@ -226,8 +232,11 @@ def _build(
         )
     if kernels is not None:  # the same f and g, and their derivatives, by the compiled kernels
         f_rest = Dterms[1] + (Dterms[0] if periodic == "penalty" else 0)
-        rest = [e for _, e, _, _ in groups[2:]]
-        f_k, g_k, derivatives = kernel_cache.kernel_nlp(problem, kernels, TH, TE, V, f_rest, rest, threads)
+        rest = [e for _, e, _, _ in groups[len(shooting) :]]
+        inputs = [on_intervals[name] for name in model.step.name_in() if name != "t"]
+        f_k, g_k, derivatives = kernel_cache.kernel_nlp(
+            kernels, w, inputs, [nexts[name] for name in shooting], pb.t[:-1], f_rest, rest, threads
+        )
         nlp = {"x": w, "f": f_k, "g": g_k}
         nlp_opts |= derivatives
     try:

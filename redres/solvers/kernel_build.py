@@ -1,0 +1,428 @@
+r"""The compiled interval kernels of the direct method: what they are, and how an entry is made.
+
+Everything IPOPT asks of the multiple-shooting NLP (:mod:`redres.solvers.direct`) is, interval
+by interval, a function of the inputs of the model's ``step`` (:func:`step_layout`): z_k, every
+input but the time stacked in ``step``'s order (today θ_k, θ_{n+1,k}, v_k, v_{k+1}), and the
+interval's start time t_k. Three small kernels cover it:
+
+- ``kernel_v``: ``step``'s running cost c_k (summed into the objective) and its next states
+  F_k (the outputs named ``*_next``, stacked);
+- ``adj1_kernel_v``: its reverse derivative σᵀ∇c_k + (∂F_k/∂z)ᵀμ for seeds (σ, μ): the gradient
+  with σ = 1, the rows of ∂F_k/∂z with (0, e_i);
+- ``kernel_hv``: ∇²_z(σ Σc_k + μᵀF_k) d, a Hessian-vector product (forward over reverse); the
+  Hessian block is its product with the unit vectors.
+
+Small kernels compile in seconds and run fast. Measured on panda_pose_problem(): 7 k, 20 k and
+59 k instructions, 20 s of gcc at -O1 (unloaded machine), the Hessian of all 50 intervals in
+8 ms on two threads; the fused Hessian kernel (307 k instructions in one C function) had taken
+gcc more than 11 minutes and 4.8 GB at -O1, and its code (compiled with CasADi's avoid_stack)
+took 75 ms.
+
+:func:`compile_entry` writes them as C (CasADi's code generator), compiles them into one shared
+library with the system's C compiler under a time limit (:func:`compile_timeout`; a compiler
+still running then is killed with its children), checks the library against the interpreted
+kernels at random arguments, and stores it with the model's Functions (serialized, so that a
+process finding the entry builds nothing symbolic) and reference points (the kernels' values
+there, checked when the entry is loaded) in the cache (:mod:`redres.solvers.kernel_store`).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import resource
+import shutil
+import signal
+import subprocess
+import tempfile
+import time
+import warnings
+from pathlib import Path
+from typing import TYPE_CHECKING, NamedTuple
+
+import casadi as ca
+import numpy as np
+
+from ..exceptions import InvalidOptionError
+from ..results.verdict import measure
+from .kernel_store import entry_key, key_material, note, trusted_dir, write_entry
+
+if TYPE_CHECKING:
+    from ..model.problem import Problem
+
+__all__ = [
+    "COMPILE_SECONDS_PER_INSTRUCTION",
+    "COMPILE_TIMEOUT",
+    "FLAGS",
+    "KERNEL_NAMES",
+    "MAX_KERNEL_SIZE",
+    "Layout",
+    "close",
+    "compile_entry",
+    "compile_timeout",
+    "decode_value",
+    "encode_value",
+    "find_compiler",
+    "kernel_functions",
+    "model_blob",
+    "reference_points",
+    "run_compiler",
+    "step_layout",
+]
+
+#: Compiler flags (part of the key). -O1 against -O0 on panda_pose_problem(): the Hessian 2.1× and
+#: the Jacobian 2.2× faster, for 35 s of compiler CPU against 5 s.
+FLAGS = ("-O1", "-fPIC", "-shared")
+
+#: Largest ``step`` (in CasADi instructions) whose kernels are compiled; ``kernel_hv`` is about 8×
+#: as large (panda_pose_problem(): 6 988 -> 58 627, 20 s of gcc at -O1; planar_problem(20):
+#: 5 617 -> 48 135, 17–22 s). -O2 took 96 s on planar_problem(20) for a Hessian no faster.
+MAX_KERNEL_SIZE = 30_000
+
+#: Seconds of gcc -O1 per instruction of ``step`` (panda_pose_problem(): 20 s for 6 988).
+COMPILE_SECONDS_PER_INSTRUCTION = 3e-3
+
+#: Default time limit [s] of one compile (``$REDRES_COMPILE_TIMEOUT`` sets it): the kernels of the
+#: 7-dof arms and of planar_problem(20) took 9–40 s of gcc at -O1, up to ~100 s on a loaded machine.
+COMPILE_TIMEOUT = 300.0
+
+#: The kernels' names, in the order they are compiled and loaded.
+KERNEL_NAMES = ("kernel_v", "adj1_kernel_v", "kernel_hv")
+
+
+class Layout(NamedTuple):
+    """How the kernels see ``step``: z is every input but ``t`` stacked, F the ``*_next`` outputs.
+
+    Attributes:
+        inputs: (name, size) of the inputs stacked into z, in ``step``'s order.
+        states: (name, size) of the outputs stacked into F (each ``<state>_next``), in order.
+        cost: The size of the output ``cost`` (the running cost's terms, summed in the objective).
+    """
+
+    inputs: tuple[tuple[str, int], ...]
+    states: tuple[tuple[str, int], ...]
+    cost: int
+
+    @property
+    def nz(self) -> int:
+        """The number of entries of z."""
+        return sum(s for _, s in self.inputs)
+
+    @property
+    def nF(self) -> int:
+        """The number of entries of F."""
+        return sum(s for _, s in self.states)
+
+
+def step_layout(step: ca.Function) -> Layout:
+    """The :class:`Layout` of a model's ``step``, read from its input and output names and sizes.
+
+    Raises:
+        ValueError: ``step`` has no scalar input ``t``, no output ``cost`` or no ``*_next`` output.
+    """
+    names_in, names_out = step.name_in(), step.name_out()
+    if "t" not in names_in or step.numel_in(names_in.index("t")) != 1 or "cost" not in names_out:
+        raise ValueError(f"step needs a scalar input 't' and an output 'cost', has {names_in} -> {names_out}")
+    states = tuple((nm, step.numel_out(i)) for i, nm in enumerate(names_out) if nm.endswith("_next"))
+    if not states:
+        raise ValueError(f"step has no output '<state>_next': {names_out}")
+    return Layout(
+        tuple((nm, step.numel_in(i)) for i, nm in enumerate(names_in) if nm != "t"),
+        states,
+        step.numel_out(names_out.index("cost")),
+    )
+
+
+def _symbolic(problem: Problem) -> tuple:
+    """z, t, the step's cost and next states F at (z, t), and its layout."""
+    step = problem.model.step
+    lay = step_layout(step)
+    z, t = ca.SX.sym("z", lay.nz), ca.SX.sym("t")
+    ends = np.cumsum([s for _, s in lay.inputs])
+    args = {nm: z[int(end - size) : int(end)] for (nm, size), end in zip(lay.inputs, ends, strict=True)}
+    out = step.call(args | {"t": t})
+    return z, t, out["cost"], ca.vertcat(*[out[nm] for nm, _ in lay.states]), lay
+
+
+def kernel_functions(problem: Problem) -> tuple[tuple[ca.Function, ...], dict]:
+    """The interval kernels (:data:`KERNEL_NAMES`) as interpreted SX Functions, exactly as compiled,
+    and the structural nonzeros of ∂F_k/∂z and of the upper Hessian block (CasADi's).
+
+    The NLP on the kernels uses exactly these patterns, so that IPOPT sees the interpreted NLP's
+    sparsity (its linear solver then orders and pivots the same way). About a second for a 7-dof
+    arm; loading a cached entry never builds them.
+    """
+    z, t, cost, F, lay = _symbolic(problem)
+    d, mu, sigma = ca.SX.sym("d", lay.nz), ca.SX.sym("mu", lay.nF), ca.SX.sym("sigma")
+    opts = {"cse": True}
+    kv = ca.Function("kernel_v", [z, t], [cost, F], ["z", "t"], ["cost", "F"], opts)
+    L = sigma * ca.sum1(cost) + ca.dot(mu, F)
+    grad = ca.gradient(L, z)
+    names = ["z", "t", "mu", "sigma", "d"]
+    khv = ca.Function("kernel_hv", [z, t, mu, sigma, d], [ca.jtimes(grad, z, d)], names, ["Hd"], opts)
+    jac, hess = ca.jacobian_sparsity(F, z), ca.triu(ca.jacobian_sparsity(grad, z))
+    patterns = {
+        "jac": [list(jac.get_triplet()[0]), list(jac.get_triplet()[1])],
+        "hess": [list(hess.get_triplet()[0]), list(hess.get_triplet()[1])],
+    }
+    return (kv, kv.reverse(1), khv), patterns
+
+
+def reference_points(problem: Problem, kernels: tuple[ca.Function, ...], seed: int) -> list[dict]:
+    """The kernels' inputs and outputs at random points where ``step`` is finite: what a loaded
+    library must reproduce (to 1e-9). One point near ``problem.theta0`` with small controls (a
+    typical motion) and two far from it with large ones (where the limits and penalties act, so
+    that kernels that differ only there differ at the points)."""
+    kv = kernels[0]
+    lay = step_layout(problem.model.step)
+    rng = np.random.default_rng(seed)
+    base = rng.uniform(-1.0, 1.0, problem.n) if problem.theta0 is None else np.asarray(problem.theta0)
+    points = []
+    for spread, control in ((0.05, 0.3), (np.pi, 3.0), (np.pi, 3.0)):
+        for _ in range(20):
+            parts = [
+                base + rng.uniform(-spread, spread, size)
+                if nm == "theta"
+                else rng.uniform(-control, control, size)
+                for nm, size in lay.inputs
+            ]
+            z, t = np.concatenate(parts), float(rng.uniform(problem.t0, problem.tf - problem.h))
+            cost, F = (np.array(x, float).ravel() for x in kv(z, t))
+            if np.all(np.isfinite(cost)) and np.all(np.isfinite(F)):
+                break
+        mu, sigma, d = rng.uniform(-1, 1, lay.nF), float(rng.uniform(0.5, 1.5)), rng.normal(size=lay.nz)
+        args = {
+            "kernel_v": [z, t],
+            "adj1_kernel_v": [z, t, cost, F, rng.uniform(0.5, 1.5, lay.cost), mu],
+            "kernel_hv": [z, t, mu, sigma, d],
+        }
+        points.append(
+            {
+                k.name(): {
+                    "args": [np.atleast_1d(np.asarray(x, float)).tolist() for x in args[k.name()]],
+                    "values": [np.array(v, float).ravel().tolist() for v in k.call(args[k.name()])],
+                }
+                for k in kernels
+            }
+        )
+    return points
+
+
+def close(a, b, rtol: float) -> bool:
+    """Finite and equal to ``rtol`` relative to the larger magnitude (plus 1)."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    scale = 1.0 + max(np.abs(a).max(initial=0.0), np.abs(b).max(initial=0.0))
+    finite = np.all(np.isfinite(a)) and np.all(np.isfinite(b))
+    return bool(finite and a.shape == b.shape and np.abs(a - b).max(initial=0.0) <= rtol * scale)
+
+
+def find_compiler() -> str | None:
+    """The C compiler: ``$CC`` if set and found, else ``gcc``, ``cc`` or ``clang`` on the PATH; or None."""
+    cc = os.environ.get("CC", "").strip()
+    if cc and shutil.which(cc):
+        return shutil.which(cc)
+    for name in ("gcc", "cc", "clang"):
+        path = shutil.which(name)
+        if path:
+            if cc:
+                note(f"cc-{cc}", f"redres: $CC = {cc!r} is not a command on the PATH; compiling with {path}")
+            return path
+    return None
+
+
+def compile_timeout() -> float:
+    """The time limit [s] of one compile: ``$REDRES_COMPILE_TIMEOUT`` if set, else :data:`COMPILE_TIMEOUT`."""
+    env = os.environ.get("REDRES_COMPILE_TIMEOUT", "").strip()
+    if not env:
+        return COMPILE_TIMEOUT
+    try:
+        value = float(env)
+    except ValueError:
+        value = float("nan")
+    if not (np.isfinite(value) and value > 0):
+        raise InvalidOptionError(f"$REDRES_COMPILE_TIMEOUT must be a number of seconds > 0, got {env!r}")
+    return value
+
+
+def run_compiler(cmd: list[str], timeout: float) -> tuple[int | None, str]:
+    """Run a compiler command in a session of its own; ``(return code, stderr)``, or ``(None, "")``
+    when it ran out of time and was killed with its children (the compiler's cc1, as, ld)."""
+    proc = subprocess.Popen(
+        cmd, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        start_new_session=True,
+    )  # fmt: skip
+    try:
+        _, err = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        _kill(proc)
+        return None, ""
+    except BaseException:  # Ctrl-C: never leave a compiler running
+        _kill(proc)
+        raise
+    return proc.returncode, err
+
+
+def _kill(proc: subprocess.Popen) -> None:
+    """Kill a process started in a session of its own, with everything it started."""
+    try:
+        os.killpg(proc.pid, signal.SIGKILL)
+    except (OSError, AttributeError):  # gone already, or no process groups (Windows)
+        proc.kill()
+    proc.communicate()
+
+
+def model_blob(problem: Problem) -> tuple[bytes, dict] | None:
+    """The problem's model as the ``.model`` file of an entry and its metadata, or None (with a
+    one-line note) when a field of the model cannot be stored.
+
+    The model's Functions (:meth:`~redres.Model.export`), its sampler and the verdict's measures
+    (built here first, as a solve's verdict builds them) are serialized one after the other;
+    the metadata give each one's offset, size and sha256, and the model's other fields.
+    """
+    model = problem.model
+    theta = np.zeros((problem.N + 1, problem.n)) + (0.1 if problem.theta0 is None else problem.theta0)
+    with warnings.catch_warnings():  # the measures at a made-up motion: only their Functions matter
+        warnings.simplefilter("ignore")
+        measure(problem, theta, np.zeros((problem.N + 1, model.redundancy)))
+    functions, memo, values = model.export()
+    try:
+        encoded = encode_value(values)
+    except TypeError as e:
+        note("model-fields", f"redres: the model is not stored with its kernels ({e}); a process builds it")
+        return None
+    parts, index, offset = [], {"functions": [], "memo": []}, 0
+    for kind, items in (("functions", functions.items()), ("memo", memo.items())):
+        for name, f in items:
+            if kind == "memo" and not all(isinstance(x, str | int | bool) for x in name):
+                continue
+            data = f.serialize().encode()
+            sha = hashlib.sha256(data).hexdigest()
+            index[kind].append({"name": name, "offset": offset, "size": len(data), "sha256": sha})
+            parts.append(data)
+            offset += len(data)
+    return b"".join(parts), {"index": index, "values": encoded}
+
+
+def encode_value(value):
+    """A model field as JSON (tuples, arrays and numpy scalars tagged); TypeError for anything else."""
+    if value is None or isinstance(value, bool | int | float | str):
+        return value
+    if isinstance(value, tuple):
+        return {"tuple": [encode_value(v) for v in value]}
+    if isinstance(value, list):
+        return [encode_value(v) for v in value]
+    if isinstance(value, dict) and all(isinstance(k, str) for k in value):
+        return {"dict": {k: encode_value(v) for k, v in value.items()}}
+    if isinstance(value, np.ndarray) and value.dtype.kind in "biuf":
+        return {"ndarray": value.ravel().tolist(), "dtype": str(value.dtype), "shape": list(value.shape)}
+    if isinstance(value, np.generic):
+        return {"scalar": value.item(), "dtype": str(value.dtype)}
+    raise TypeError(f"a field of type {type(value).__name__}")
+
+
+def decode_value(value):
+    """The model field that :func:`encode_value` wrote."""
+    if isinstance(value, list):
+        return [decode_value(v) for v in value]
+    if not isinstance(value, dict):
+        return value
+    if "tuple" in value:
+        return tuple(decode_value(v) for v in value["tuple"])
+    if "dict" in value:
+        return {k: decode_value(v) for k, v in value["dict"].items()}
+    if "ndarray" in value:
+        return np.array(value["ndarray"], dtype=value["dtype"]).reshape(value["shape"])
+    return np.array(value["scalar"], dtype=value["dtype"])[()]
+
+
+def compile_entry(problem: Problem, cc: str, flags: tuple) -> Path | None:
+    """Compile the problem's kernels with ``cc`` and store them, with its model, as a cache entry.
+
+    Returns:
+        The library's path, or None (with a one-line note) when the cache folder is not this
+        user's, the compiler failed or ran out of time, or the library disagrees with the
+        interpreted kernels.
+    """
+    folder = trusted_dir(create=True)
+    if folder is None:
+        return None
+    material = key_material(problem, flags)
+    key = entry_key(material)
+    t0 = time.perf_counter()
+    kernels, patterns = kernel_functions(problem)  # ca.external finds adj1_kernel_v as kernel_v's derivative
+    t_symbolic = time.perf_counter() - t0
+    with tempfile.TemporaryDirectory(prefix="build-", dir=folder) as tmp:
+        staged, t_compile, cpu = _build_library(kernels, Path(tmp), key, cc, flags)
+        if staged is None:
+            return None
+        blob = model_blob(problem)
+        meta = {
+            "material": material,
+            "layout": step_layout(problem.model.step)._asdict(),
+            "step": {"in": problem.model.step.name_in(), "out": problem.model.step.name_out()},
+            "sparsity": patterns,
+            "reference": reference_points(problem, kernels, seed=int(key[:8], 16)),
+            "model": None if blob is None else blob[1],
+            "compiler": cc,
+            "symbolic_s": round(t_symbolic, 2),
+            "compile_s": round(t_compile, 2),
+            "compile_cpu_s": round(cpu, 2),
+            "instructions": {k.name(): k.n_instructions() for k in kernels},
+            "created": time.strftime("%Y-%m-%dT%H:%M:%S"),
+            "problem": f"{problem.robot!r}, {problem.task!r}, N={problem.N}",
+        }
+        files = {"so": (".so", staged)} | ({} if blob is None else {"model": (".model", blob[0])})
+        meta_path = write_entry(folder, key, meta, files)
+    for old in folder.glob("build-*"):  # left by compiles that were killed, a day ago or more
+        if time.time() - old.stat().st_mtime > 86400:
+            shutil.rmtree(old, ignore_errors=True)
+    return meta_path.parent / json.loads(meta_path.read_text())["files"]["so"]["name"]
+
+
+def _build_library(kernels, tmp: Path, key: str, cc: str, flags: tuple) -> tuple[Path | None, float, float]:
+    """C code of the kernels compiled in ``tmp`` and checked at random arguments: (the library under
+    its final name, seconds, compiler CPU seconds), or (None, ...) with a one-line note."""
+    cg = ca.CodeGenerator("kernels.c", {"with_header": False})
+    for k in kernels:
+        cg.add(k)
+    src = Path(cg.generate(str(tmp) + os.sep))
+    part = tmp / "kernels.so"
+    limit = compile_timeout()
+    t1, cpu1 = time.perf_counter(), _children_cpu()
+    code, err = run_compiler([cc, *flags, str(src), "-o", str(part), "-lm"], limit)
+    t_compile, cpu = time.perf_counter() - t1, _children_cpu() - cpu1
+    if code is None:
+        note(
+            f"timeout-{key}",
+            f"redres: compiling the kernels with {cc} took longer than {limit:g} s (the limit, "
+            "$REDRES_COMPILE_TIMEOUT) and was stopped: the direct method runs interpreted",
+        )
+        return None, t_compile, cpu
+    if code != 0:
+        line = err.strip().splitlines()[-1:] or ["no message"]
+        note(
+            f"cc-{key}",
+            f"redres: compiling the kernels with {cc} failed ({line[0][:120]}): the direct method runs "
+            "interpreted",
+        )
+        return None, t_compile, cpu
+    sha = hashlib.sha256(part.read_bytes()).hexdigest()
+    staged = tmp / f"{key}-{sha[:12]}.so"  # loaded under its final name's basename, checked, then moved
+    os.replace(part, staged)
+    rng = np.random.default_rng(0)
+    for k in kernels:
+        e = ca.external(k.name(), str(staged))
+        args = [rng.uniform(-1, 1, k.sparsity_in(i).shape) for i in range(k.n_in())]
+        if not all(close(a, b, 1e-9) for a, b in zip(k.call(args), e.call(args), strict=True)):
+            note(
+                f"cc-{key}", f"redres: the compiled {k.name()} disagrees with the interpreted one: not cached"
+            )
+            return None, t_compile, cpu
+    return staged, t_compile, cpu
+
+
+def _children_cpu() -> float:
+    """CPU seconds (user + system) of the finished child processes so far."""
+    ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return ru.ru_utime + ru.ru_stime

@@ -1,0 +1,368 @@
+r"""The on-disk cache of compiled kernels: its folder, who may have written it, and its entries.
+
+**Where.** ``$REDRES_CACHE``, else ``$XDG_CACHE_HOME/redres``, else ``~/.cache/redres``. The
+folder is created with mode 0700.
+
+**Whose.** Loading a shared library runs its code (its constructors run before any check of its
+values), so a sha256 written beside it proves nothing about who wrote it. As ssh does with its
+keys, a cache folder or entry file that is not owned by the current user, or that group or others
+may write, is not used: it is ignored with a one-line note, and nothing is compiled into such a
+folder (the direct method then runs interpreted). Every file of an entry is written with mode
+0600; no pickle is ever read from the cache.
+
+**An entry** of one problem is ``<key>.json`` (what the key was made of, the sha256 and name of
+each file, the kernels' sparsity patterns and a reference point, the model's fields, the compiler
+and the compile time) beside ``<key>-<sha256[:12]>.so`` (the compiled kernels) and
+``<key>-<sha256[:12]>.model`` (the model's CasADi Functions, serialized, each with its own
+sha256). Files are written to a temporary name and moved into place with ``os.replace`` (a
+loaded library is mapped into memory and is never written into), the metadata last.
+
+**The key** hashes the problem's :meth:`~redres.Problem.fingerprint` (θ(t₀) is not in it: one
+entry serves every start pose and every stage-2 worker), the source of the code that builds the
+model and its kernels (:func:`source_hash`: an entry made by other code is never used), the
+Function options, :data:`ENTRY_FORMAT`, the compiler flags and CasADi's version. Computing it
+builds nothing symbolic.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import multiprocessing as mp
+import os
+import stat
+import tempfile
+import threading
+import warnings
+from functools import lru_cache
+from pathlib import Path
+from typing import TYPE_CHECKING, NamedTuple
+
+import casadi as ca
+import numpy as np
+
+from ..exceptions import InvalidOptionError
+from ..model.model import FUNCTION_OPTIONS
+
+if TYPE_CHECKING:
+    from ..model.problem import Problem
+
+__all__ = [
+    "ENTRY_FORMAT",
+    "Entry",
+    "cache_dir",
+    "entry_key",
+    "entry_path",
+    "entry_signature",
+    "key_material",
+    "note",
+    "read_entry",
+    "read_file",
+    "remove_entry",
+    "resolve_mode",
+    "resolve_threads",
+    "sha256_hex",
+    "source_hash",
+    "trusted_dir",
+    "untrusted_reason",
+    "write_entry",
+    "write_private",
+]
+
+#: The layout of an entry and of its kernels (inputs, outputs, files); part of every key.
+ENTRY_FORMAT = "5"
+
+_noted: set[str] = set()
+_lock = threading.Lock()
+
+
+class Entry(NamedTuple):
+    """A cache entry whose metadata match the key and whose files pass the ownership rules.
+
+    Attributes:
+        key: The entry's key.
+        meta: Its metadata (the parsed ``<key>.json``).
+        meta_path: ``<key>.json``.
+        signature: (mtime [ns], size) of ``<key>.json`` when it was read.
+    """
+
+    key: str
+    meta: dict
+    meta_path: Path
+    signature: tuple[int, int]
+
+    def file(self, kind: str) -> Path:
+        """The path of the entry's file ``kind`` (``"so"`` or ``"model"``), as named in its metadata.
+
+        Raises:
+            ValueError: The metadata name no such file, or a name outside the folder.
+        """
+        name = str(self.meta.get("files", {}).get(kind, {}).get("name", ""))
+        if not name or Path(name).name != name or not name.startswith(self.key):
+            raise ValueError(f"corrupted: file name {name!r} of {kind!r}")
+        return self.meta_path.parent / name
+
+
+def note(key: str, message: str) -> None:
+    """A one-line note (UserWarning), once per process and key."""
+    with _lock:
+        if key in _noted:
+            return
+        _noted.add(key)
+    warnings.warn(message, UserWarning, stacklevel=4)
+
+
+def cache_dir() -> Path:
+    """The cache directory: ``$REDRES_CACHE``, else ``$XDG_CACHE_HOME/redres``, else ``~/.cache/redres``."""
+    root = os.environ.get("REDRES_CACHE")
+    if not root:
+        base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+        root = os.path.join(base, "redres")
+    return Path(root).expanduser()
+
+
+def untrusted_reason(path: Path) -> str | None:
+    """Why ``path`` must not be trusted (another owner, writable by group or others, not a regular
+    file or folder), or None. Where the OS has no owners (Windows) nothing is refused."""
+    if not hasattr(os, "geteuid"):
+        return None
+    st = os.stat(path)
+    if not (stat.S_ISDIR(st.st_mode) or stat.S_ISREG(st.st_mode)):
+        return "not a regular file or folder"
+    if st.st_uid != os.geteuid():
+        return f"owned by uid {st.st_uid}, not by this user (uid {os.geteuid()})"
+    if st.st_mode & 0o022:
+        return f"writable by group or others (mode {stat.S_IMODE(st.st_mode):04o})"
+    return None
+
+
+def trusted_dir(create: bool = False) -> Path | None:
+    """The cache directory if this user may trust it (created with mode 0700 when ``create``), else
+    None with a one-line note: a folder another user owns or may write is never read or written."""
+    d = cache_dir()
+    try:
+        if create and not d.exists():
+            d.mkdir(parents=True, mode=0o700, exist_ok=True)
+            os.chmod(d, 0o700)
+        if not d.exists():
+            return None
+        reason = untrusted_reason(d)
+    except OSError as e:
+        note(
+            f"cache-{d}", f"redres: cannot use the kernel cache {d} ({e}): the direct method runs interpreted"
+        )
+        return None
+    if reason is not None:
+        note(
+            f"untrusted-{d}",
+            f"redres: the kernel cache {d} is {reason}: not used (its libraries could run another user's "
+            f"code); the direct method runs interpreted (chmod 700 {d}, or set $REDRES_CACHE to a folder "
+            "of your own)",
+        )
+        return None
+    return d
+
+
+def resolve_mode(compiled: bool | None) -> bool | None:
+    """``compiled`` if given, else ``$REDRES_COMPILED`` (``auto`` or unset: None; ``1``/``0``, ...)."""
+    if compiled is not None:
+        if not isinstance(compiled, (bool, np.bool_)):
+            raise InvalidOptionError(f"compiled must be None, True or False, got {compiled!r}")
+        return bool(compiled)
+    env = os.environ.get("REDRES_COMPILED", "").strip().lower()
+    if env in ("", "auto", "none"):
+        return None
+    if env in ("1", "true", "yes", "on"):
+        return True
+    if env in ("0", "false", "no", "off"):
+        return False
+    raise InvalidOptionError(f"$REDRES_COMPILED must be auto, 1 or 0 (or true / false), got {env!r}")
+
+
+def resolve_threads(threads: int | None) -> int:
+    """Threads that evaluate the kernels' Jacobian and Hessian products inside an IPOPT iteration.
+
+    ``threads`` if given (>= 1), else ``$REDRES_THREADS``, else 1 in a worker (a thread other
+    than the main one, or a child process: stage 2 parallelizes over solves there) and the
+    cores this process may use (at most 8) in the main thread. Two threads took the Hessian of
+    planar_problem(20) from 97 to 54 ms on two cores.
+    """
+    if threads is None:
+        env = os.environ.get("REDRES_THREADS", "").strip()
+        if env:
+            try:
+                threads = int(env)
+            except ValueError:
+                raise InvalidOptionError(f"$REDRES_THREADS must be an integer >= 1, got {env!r}") from None
+        elif threading.current_thread() is not threading.main_thread() or mp.parent_process() is not None:
+            return 1
+        else:
+            cores = (
+                os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else range(os.cpu_count() or 1)
+            )
+            return max(1, min(len(cores), 8))
+    if isinstance(threads, (bool, np.bool_)) or not isinstance(threads, (int, np.integer)) or threads < 1:
+        raise InvalidOptionError(f"threads (or $REDRES_THREADS) must be an integer >= 1, got {threads!r}")
+    return int(threads)
+
+
+@lru_cache(maxsize=1)
+def source_hash() -> str:
+    """The sha256 (16 hex digits) of the code that builds a model and its kernels: every module of
+    :mod:`redres.model` and :mod:`redres.solvers.kernel_build` (about a millisecond, once)."""
+    here = Path(__file__).resolve().parent
+    files = [*sorted((here.parent / "model").glob("*.py")), here / "kernel_build.py"]
+    h = hashlib.sha256()
+    for f in files:
+        h.update(f.name.encode() + b"\x00" + f.read_bytes() + b"\x00")
+    return h.hexdigest()[:16]
+
+
+def key_material(problem: Problem, flags: tuple) -> dict:
+    """What the key of a problem's entry is made of (nothing symbolic is built)."""
+    return {
+        "fingerprint": problem.fingerprint(),
+        "source": source_hash(),
+        "function_options": repr(sorted(FUNCTION_OPTIONS.items())),
+        "format": ENTRY_FORMAT,
+        "flags": list(flags),
+        "casadi": ca.__version__,
+    }
+
+
+def entry_key(material: dict) -> str:
+    """The key (32 hex digits) of an entry made of ``material``."""
+    return hashlib.sha256(json.dumps(material, sort_keys=True).encode()).hexdigest()[:32]
+
+
+def entry_path(problem: Problem, flags: tuple) -> Path:
+    """The metadata file of the problem's cache entry (it may not exist)."""
+    return cache_dir() / f"{entry_key(key_material(problem, flags))}.json"
+
+
+def entry_signature(problem: Problem, flags: tuple) -> tuple[int, int] | None:
+    """(mtime [ns], size) of the problem's cache entry, None without one: a memo of a build
+    that used (or failed to use) an entry is not reused once the entry was replaced."""
+    try:
+        st = entry_path(problem, flags).stat()
+    except OSError:
+        return None
+    return (st.st_mtime_ns, st.st_size)
+
+
+def read_entry(problem: Problem, flags: tuple) -> Entry | None:
+    """The problem's entry (its metadata read and checked, nothing loaded), or None without one.
+
+    An entry whose metadata or files another user owns or may write is ignored with a one-line
+    note (None).
+
+    Raises:
+        ValueError: The entry is stale (its key material differs) or its metadata are corrupted.
+    """
+    material = key_material(problem, flags)
+    key = entry_key(material)
+    d = trusted_dir()
+    if d is None:
+        return None
+    meta_path = d / f"{key}.json"
+    try:
+        st = meta_path.stat()
+    except OSError:
+        return None
+    reason = untrusted_reason(meta_path)
+    if reason is not None:
+        note(f"untrusted-{meta_path}", f"redres: ignored the cached kernels {meta_path} ({reason})")
+        return None
+    try:
+        meta = json.loads(meta_path.read_text())
+    except (OSError, ValueError) as e:
+        raise ValueError(f"corrupted: {e}") from e
+    if not isinstance(meta, dict) or meta.get("material") != material:
+        raise ValueError("stale: its key material differs")
+    entry = Entry(key, meta, meta_path, (st.st_mtime_ns, st.st_size))
+    for kind in meta.get("files", {}):
+        path = entry.file(kind)
+        reason = untrusted_reason(path) if path.exists() else None
+        if reason is not None:
+            note(f"untrusted-{path}", f"redres: ignored the cached kernels {path} ({reason})")
+            return None
+    return entry
+
+
+def sha256_hex(data: bytes) -> str:
+    """The sha256 of ``data``, hex."""
+    return hashlib.sha256(data).hexdigest()
+
+
+def read_file(entry: Entry, kind: str) -> bytes:
+    """The bytes of an entry's file, checked against the sha256 of its metadata (before any use).
+
+    Raises:
+        ValueError: The file is missing or its sha256 differs.
+    """
+    path = entry.file(kind)
+    try:
+        data = path.read_bytes()
+    except OSError as e:
+        raise ValueError(f"corrupted: {path.name} cannot be read ({e.strerror})") from e
+    if sha256_hex(data) != entry.meta["files"][kind].get("sha256"):
+        raise ValueError(f"corrupted: the sha256 of {path.name} differs")
+    return data
+
+
+def remove_entry(entry_or_path: Entry | Path) -> None:
+    """Delete an entry's metadata and files (a read-only cache or a file gone already: no error)."""
+    if isinstance(entry_or_path, Entry):
+        paths = [entry_or_path.meta_path]
+        for kind in entry_or_path.meta.get("files", {}):
+            try:
+                paths.append(entry_or_path.file(kind))
+            except ValueError:
+                continue
+    else:
+        paths = [entry_or_path]
+    for p in paths:
+        try:
+            p.unlink()
+        except OSError:
+            pass
+
+
+def write_private(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` atomically (a temporary file of mode 0600 moved into place)."""
+    fd, tmp = tempfile.mkstemp(prefix=".tmp-", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+        os.replace(tmp, path)
+    except BaseException:
+        os.unlink(tmp)
+        raise
+
+
+def write_entry(folder: Path, key: str, meta: dict, files: dict[str, tuple[str, Path | bytes]]) -> Path:
+    """Write an entry: each file (``kind -> (suffix, staged path or bytes)``) under its sha256 name,
+    then the metadata; earlier files of the key are removed (a process may still map them).
+
+    Returns:
+        The metadata path.
+    """
+    meta = dict(meta, files={})
+    keep = set()
+    for kind, (suffix, src) in files.items():
+        data = src.read_bytes() if isinstance(src, Path) else src
+        sha = hashlib.sha256(data).hexdigest()
+        target = folder / f"{key}-{sha[:12]}{suffix}"
+        if isinstance(src, Path):
+            os.chmod(src, 0o600)
+            os.replace(src, target)  # atomic; a library is never written into once it has a name
+        else:
+            write_private(target, data)
+        meta["files"][kind] = {"name": target.name, "sha256": sha}
+        keep.add(target)
+    meta_path = folder / f"{key}.json"
+    write_private(meta_path, json.dumps(meta, indent=1).encode())
+    for old in folder.glob(f"{key}-*"):
+        if old not in keep:
+            remove_entry(old)
+    return meta_path

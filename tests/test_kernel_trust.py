@@ -1,0 +1,180 @@
+"""The kernel cache trusts only what this user wrote, and a compiler that hangs is stopped.
+
+- A library in a cache folder (or an entry) that another user owns or that group or others may
+  write is never loaded (its constructor would run before any check), with a one-line note;
+  nothing is compiled into such a folder; the folder is created with mode 0700, its files 0600.
+- A background compile's job is never read from a place another user can write.
+- A compile that takes longer than ``$REDRES_COMPILE_TIMEOUT`` is killed (with the processes the
+  compiler started) and the solve runs interpreted, with a one-line note.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import pickle
+import stat
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+
+import redres as rr
+from redres.solvers import kernel_build, kernel_cache, kernel_store
+
+needs_cc = pytest.mark.skipif(kernel_build.find_compiler() is None, reason="no C compiler")
+needs_root = pytest.mark.skipif(not hasattr(os, "geteuid") or os.geteuid() != 0, reason="chown needs root")
+
+PLANTED = r"""
+#include <stdio.h>
+__attribute__((constructor)) static void planted(void) {
+    FILE *f = fopen("%s", "w");
+    if (f) fclose(f);
+}
+int kernel_v(void) { return 0; }
+"""
+
+
+@pytest.fixture
+def cache(tmp_path, monkeypatch):
+    """An empty, not yet created cache folder; -O0 kernels; fresh one-line notes."""
+    monkeypatch.setenv("REDRES_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setattr(kernel_build, "FLAGS", ("-O0", "-fPIC", "-shared"))
+    monkeypatch.setattr(kernel_store, "_noted", set())
+    monkeypatch.setattr(kernel_cache, "_failed", set())
+    return tmp_path / "cache"
+
+
+def _plant(cache: Path, problem, tmp_path: Path) -> Path:
+    """A library whose constructor creates a marker file, planted as the problem's entry with the
+    sha256 written into the metadata (what someone who can write the folder can do); the marker."""
+    marker = tmp_path / "constructor-ran"
+    src = tmp_path / "planted.c"
+    src.write_text(PLANTED % marker)
+    so = tmp_path / "planted.so"
+    subprocess.run([kernel_build.find_compiler(), "-shared", "-fPIC", str(src), "-o", str(so)], check=True)
+    material = kernel_store.key_material(problem, kernel_build.FLAGS)
+    key = kernel_store.entry_key(material)
+    cache.mkdir(mode=0o700, exist_ok=True)
+    target = cache / f"{key}-{'0' * 12}.so"
+    target.write_bytes(so.read_bytes())
+    sha = kernel_store.sha256_hex(target.read_bytes())
+    meta = {"material": material, "files": {"so": {"name": target.name, "sha256": sha}}}
+    (cache / f"{key}.json").write_text(json.dumps(meta))
+    for p in cache.iterdir():
+        p.chmod(0o600)
+    return marker
+
+
+@needs_cc
+def test_a_library_in_a_folder_others_may_write_is_never_loaded(cache, tmp_path, monkeypatch):
+    pb = rr.examples.paper_problem(False)
+    marker = _plant(cache, pb, tmp_path)
+    cache.chmod(0o777)
+    with pytest.warns(UserWarning, match=r"writable by group or others \(mode 0777\): not used") as notes:
+        assert kernel_cache.load_kernels(pb) is None
+        assert rr.compile_kernels(pb) is None  # nothing compiled into it
+        sol = rr.solve_direct(pb, compiled=True)
+    assert len([w for w in notes if "not used" in str(w.message)]) == 1  # one line, once
+    assert not marker.exists()  # its constructor never ran
+    assert rr.build_direct(pb, compiled=True).nlpsol.name() == "redres_direct" and sol.converged
+    assert len(list(cache.glob("*.json"))) == 1  # not ours to delete or rewrite
+    assert not list(cache.glob("build-*"))
+
+
+@needs_cc
+def test_an_entry_others_may_write_is_ignored_in_a_private_folder(cache, tmp_path):
+    pb = rr.examples.paper_problem(False)
+    marker = _plant(cache, pb, tmp_path)
+    meta = next(cache.glob("*.json"))
+    meta.chmod(0o664)
+    with pytest.warns(UserWarning, match=r"ignored the cached kernels .*writable by group or others"):
+        assert kernel_cache.load_kernels(pb) is None
+    meta.chmod(0o600)
+    next(cache.glob("*.so")).chmod(0o666)
+    with pytest.warns(UserWarning, match=r"ignored the cached kernels .*\.so \(writable by group"):
+        assert kernel_cache.load_kernels(pb) is None
+    assert not marker.exists()
+
+
+@needs_cc
+@needs_root
+def test_an_entry_another_user_owns_is_ignored(cache, tmp_path):
+    pb = rr.examples.paper_problem(False)
+    marker = _plant(cache, pb, tmp_path)
+    os.chown(next(cache.glob("*.so")), 65534, 65534)
+    with pytest.warns(UserWarning, match=r"owned by uid 65534, not by this user"):
+        assert kernel_cache.load_kernels(pb) is None
+    assert not marker.exists()
+
+
+@needs_cc
+def test_the_cache_folder_is_created_private_and_its_files_are_the_users_only(cache):
+    pb = rr.examples.paper_problem(False)
+    assert rr.compile_kernels(pb).exists()
+    assert stat.S_IMODE(cache.stat().st_mode) == 0o700
+    files = list(cache.iterdir())
+    assert {p.suffix for p in files} == {".json", ".so", ".model"}
+    assert all(stat.S_IMODE(p.stat().st_mode) == 0o600 for p in files)
+    assert kernel_cache.load_kernels(pb) is not None
+
+
+class _Marker:
+    """Unpickling it creates a folder: a pickle that runs code."""
+
+    def __init__(self, path: Path):
+        self.path = str(path)
+
+    def __reduce__(self):
+        return (os.mkdir, (self.path,))
+
+
+def test_a_compile_job_in_a_folder_others_may_write_is_never_unpickled(tmp_path, capsys):
+    shared = tmp_path / "shared"
+    shared.mkdir()
+    shared.chmod(0o777)
+    job = shared / "job.pickle"
+    job.write_bytes(pickle.dumps(_Marker(tmp_path / "unpickled")))
+    job.chmod(0o600)
+    assert kernel_cache.background_main([str(job)]) == 2
+    assert not (tmp_path / "unpickled").exists()
+    assert "refused the compile job" in capsys.readouterr().err and job.exists()
+
+
+@needs_cc
+def test_a_background_compile_keeps_its_job_out_of_the_cache_and_one_runs_at_a_time(cache):
+    pb = rr.examples.paper_problem(False)
+    job = rr.compile_kernels(pb, background=True)
+    assert rr.compile_kernels(pb, background=True) is None  # the same entry is being compiled
+    assert not list(cache.glob("*.pickle"))
+    assert job.wait(timeout=300) == 0, (cache / "compile.log").read_text()
+    assert kernel_cache.load_kernels(pb) is not None and not list(cache.glob("*.lock"))
+
+
+def test_a_compiler_that_hangs_is_killed_at_the_time_limit(cache, tmp_path, monkeypatch):
+    """The fake compiler starts a child that sleeps: both are gone when compile_kernels returns."""
+    pid_file = tmp_path / "child.pid"
+    cc = tmp_path / "hanging-cc"
+    cc.write_text(f"#!/bin/sh\nsleep 60 &\necho $! > {pid_file}\nwait\n")
+    cc.chmod(0o755)
+    monkeypatch.setenv("CC", str(cc))
+    monkeypatch.setenv("REDRES_COMPILE_TIMEOUT", "0.5")
+    pb = rr.examples.paper_problem(False)
+    t = time.perf_counter()
+    with pytest.warns(UserWarning, match=r"longer than 0\.5 s .*REDRES_COMPILE_TIMEOUT.*runs interpreted"):
+        sol = rr.solve_direct(pb, compiled=True)
+    assert time.perf_counter() - t < 30
+    assert sol.converged and rr.build_direct(pb, compiled=True).nlpsol.name() == "redres_direct"
+    pid = int(pid_file.read_text())
+    for _ in range(50):  # the killed child is reaped by init
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            break
+        time.sleep(0.05)
+    else:
+        pytest.fail(f"the compiler's child {pid} is still running")
+    monkeypatch.setenv("REDRES_COMPILE_TIMEOUT", "soon")
+    with pytest.raises(rr.InvalidOptionError, match="REDRES_COMPILE_TIMEOUT"):
+        kernel_build.compile_timeout()

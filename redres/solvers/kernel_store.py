@@ -42,7 +42,7 @@ import casadi as ca
 import numpy as np
 
 from ..exceptions import InvalidOptionError
-from ..model.model import FUNCTION_OPTIONS
+from ..model import model as model_module
 
 if TYPE_CHECKING:
     from ..model.problem import Problem
@@ -223,7 +223,7 @@ def key_material(problem: Problem, flags: tuple) -> dict:
     return {
         "fingerprint": problem.fingerprint(),
         "source": source_hash(),
-        "function_options": repr(sorted(FUNCTION_OPTIONS.items())),
+        "function_options": repr(sorted(model_module.FUNCTION_OPTIONS.items())),
         "format": ENTRY_FORMAT,
         "flags": list(flags),
         "casadi": ca.__version__,

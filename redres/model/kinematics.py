@@ -42,10 +42,12 @@ __all__ = [
     "best_directions",
     "cholesky",
     "cholesky_solve",
+    "cofactors",
     "function_hash",
     "null_directions",
     "null_space",
     "null_space_basis",
+    "project_poses",
     "project_to_manifold",
     "solve_lower",
     "solve_upper",
@@ -186,8 +188,7 @@ def null_space(J: ca.SX, directions: tuple[int, ...] | None = None) -> NullSpace
     """
     m, n = J.shape
     if n - m == 1:
-        cof = [(-1) ** i * ca.det(ca.horzcat(J[:, :i], J[:, i + 1 :])) for i in range(n)]
-        z = ca.vertcat(*cof)
+        z = ca.vertcat(*cofactors(J))
         Z = (z / ca.sqrt(ca.dot(z, z) + NORM_GUARD)).T  # smooth; 0 (no self-motion) where J is singular
         return NullSpace(Z, lambda v: Z.T @ v)
     if directions is None or len(directions) != n - m:
@@ -238,6 +239,28 @@ def null_space(J: ca.SX, directions: tuple[int, ...] | None = None) -> NullSpace
     return NullSpace(ca.vertcat(*reversed(rows)), motion)
 
 
+def cofactors(J: ca.SX) -> list:
+    r"""The cofactors c_i = (−1)^i det(J without column i) of an m × (m + 1) SX matrix J, i = 0..m.
+
+    The minors of the first k rows on every set of k columns are built from those of k − 1 rows
+    (Laplace expansion along row k, each minor once): Σ_k C(m+1, k)·k products in all. For a
+    6 × 7 J that is as many instructions after CSE as m + 1 determinants by cofactor expansion
+    (801), but four times faster to build.
+    """
+    m, n = J.shape
+    minors: dict[tuple[int, ...], ca.SX] = {(): ca.SX(1)}
+    for k in range(1, m + 1):
+        nxt = {}
+        for cols in combinations(range(n), k):
+            acc = ca.SX(0)
+            for pos, j in enumerate(cols):
+                term = J[k - 1, j] * minors[cols[:pos] + cols[pos + 1 :]]
+                acc = acc + term if (pos + k - 1) % 2 == 0 else acc - term
+            nxt[cols] = acc
+        minors = nxt
+    return [(-1) ** i * minors[tuple(j for j in range(n) if j != i)] for i in range(n)]
+
+
 def null_space_basis(J: ca.SX, directions: tuple[int, ...] | None = None) -> ca.SX:
     """Orthonormal rows Z, shape (n − m, n), spanning the null space of J: :func:`null_space`'s basis."""
     return null_space(J, directions).basis
@@ -263,16 +286,53 @@ def null_directions(problem, samples: int = 48, seed: int = 0) -> tuple[int, ...
     lo, hi = box if problem.joint_limits is None else problem.joint_limits
     lo, hi = np.maximum(lo, -np.pi), np.minimum(hi, np.pi)
     times = rng.uniform(problem.t0, problem.tf, samples)
-    poses = []
-    for th, t in zip(rng.uniform(lo, hi, (samples, n)), times, strict=True):
-        try:
-            poses.append(project_to_manifold(problem.kinematics, th, t, tol=1e-8, max_iter=30))
-        except PoseError:
-            continue
-    if not poses:  # nothing reachable found: condition the basis over the joint box instead
-        poses = list(rng.uniform(lo, hi, (samples, n)))
-    Js = np.array([np.array(problem.kinematics.jacobian(th), dtype=float) for th in poses])
-    return best_directions(Js)[0]
+    poses, ok = project_poses(problem.kinematics, rng.uniform(lo, hi, (samples, n)), times, 1e-8, 30)
+    poses = poses[ok]
+    if not len(poses):  # nothing reachable found: condition the basis over the joint box instead
+        poses = rng.uniform(lo, hi, (samples, n))
+    return best_directions(_mapped(problem.kinematics.jacobian, poses))[0]
+
+
+def _mapped(f: ca.Function, *columns: np.ndarray) -> np.ndarray:
+    """``f`` at K points in one mapped call: ``columns`` (K, ·) each, the output (K, *shape)."""
+    K = columns[0].shape[0]
+    out = np.array(f.map(K)(*[np.asarray(c, float).reshape(K, -1).T for c in columns]), dtype=float)
+    rows, cols = f.size_out(0)
+    return np.moveaxis(out.reshape(rows, K, cols), 1, 0) if cols > 1 else out.T
+
+
+def project_poses(
+    kinematics: TaskKinematics, thetas, times, tol: float, max_iter: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`project_to_manifold` of K poses at once (one mapped CasADi call per Gauss–Newton step).
+
+    Each pose takes exactly the steps its own projection would (the same values), and stops when
+    ‖e‖ < ``tol``.
+
+    Args:
+        kinematics: The task error and Jacobian.
+        thetas: Poses [rad], shape (K, n).
+        times: The time [s] of each pose's task point, shape (K,).
+        tol: ‖e‖ at which a pose stops.
+        max_iter: Largest number of steps.
+
+    Returns:
+        ``(poses (K, n), converged (K,))``: the projected poses and which reached ``tol``.
+    """
+    th = np.array(thetas, dtype=float)
+    times = np.asarray(times, float).reshape(-1, 1)
+    err = _mapped(kinematics.error, th, times)
+    active = np.linalg.norm(err, axis=1) >= tol
+    for _ in range(max_iter):
+        if not active.any():
+            break
+        idx = np.flatnonzero(active)
+        Js = _mapped(kinematics.jacobian, th[idx])
+        for i, J in zip(idx, Js, strict=True):
+            th[i] = th[i] + np.linalg.lstsq(J, err[i], rcond=None)[0]
+        err[idx] = _mapped(kinematics.error, th[idx], times[idx])
+        active[idx] = np.linalg.norm(err[idx], axis=1) >= tol
+    return th, ~active
 
 
 def best_directions(Js) -> tuple[tuple[int, ...], float]:

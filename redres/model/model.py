@@ -182,20 +182,16 @@ class Model:
         L = cholesky(JJt + pb.damping**2 * ca.SX.eye(m))
         Jp = J.T @ cholesky_solve(L, ca.SX.eye(m))
         Pu = u - J.T @ cholesky_solve(L, J @ u)  # the null-space part of u
-        g = u + J.T @ cholesky_solve(L, pb.task.velocity(t) - J @ u)
+        xdot = pb.task.velocity(t)
+        g = u + J.T @ cholesky_solve(L, xdot - J @ u)
+        # the step's controls lie in null(J) (u = Zᵀv): there Ju = 0 and g = u + JᵀA⁻¹ẋ
+        g_null = u + J.T @ cholesky_solve(L, xdot)
 
         r = _state_constraints(pb, th)
         ge = ca.sum1(ca.DM(pb.phi) * ca.fmax(r, 0) ** 2) if r.numel() else ca.SX(0)
-        if pb.velocity_limits is not None:
-            excess = _rate_excess(pb.velocity_limits, g)
-            Lt = 0.5 * ca.sum1(ca.DM(pb.K_t) * ca.fmax(excess, 0) ** 2)
-        else:
-            excess = ca.SX(0, 1)
-            Lt = ca.SX(0)
-        Lv = 0.5 * ca.dot(g, ca.DM(pb.W) @ g)
         Lp = pb.k_h * pb.pose_cost(th)
-        terms = ca.vertcat(Lv, Lp, Lt)
-        G = Lv + Lp + Lt
+        excess, terms = _running_terms(pb, g, Lp)
+        G = terms[0] + terms[1] + terms[2]
         H = G + ca.dot(psi, g) + psie * ge
 
         fn = _function  # a ca.Function with common subexpressions eliminated (CSE)
@@ -237,7 +233,7 @@ class Model:
             ["u"],
         )
         self.terminal_cost, self._terminal_gradient = _terminal_cost(pb)
-        self.step = self._step(th, te, t, g, ge, terms, u)
+        self.step = self._step(th, te, t, g_null, ge, _running_terms(pb, g_null, Lp)[1], u)
         # costate_rate, dH_du, costate_step, adjoint_step and sample_constraints (the largest
         # graphs) are built on first use: a direct solve needs none of them.
 
@@ -389,16 +385,18 @@ class Model:
         return lambda th_, t_: self.control(th_, v0, v1, (t_ - t_start) / h)
 
     def _step(self, th, te, t, g, ge, terms, u) -> ca.Function:
-        n, r = self.n, self.redundancy
+        """RK4 over one interval; ``g`` and ``terms`` are the joint rates and the running cost's terms
+        for controls u in null(J). The stages run on the time τ into the interval (numbers), so that
+        the hold's s = τ/h is a number at every stage."""
+        n, r, h = self.n, self.redundancy, self.h
         v0, v1 = ca.SX.sym("v", r), ca.SX.sym("v_next", r)
         z = ca.vertcat(th, te, ca.SX.sym("c", 3))
         rhs = ca.Function("rhs", [z, u, t], [ca.vertcat(g, ge, terms)])
-        hold = self._held(v0, v1, t, self.h)
         z1 = rk4(
-            lambda z_, t_: rhs(z_, hold(z_[:n], t_), t_),
+            lambda z_, tau: rhs(z_, self.control(z_[:n], v0, v1, tau / h), t + tau),
             ca.vertcat(th, te, ca.SX.zeros(3)),
-            t,
-            self.h,
+            0.0,
+            h,
             self._substeps,
         )
         return _function(
@@ -609,6 +607,17 @@ FUNCTION_OPTIONS: dict = {"cse": True}
 
 def _function(name: str, inputs, outputs, names_in, names_out) -> ca.Function:
     return ca.Function(name, inputs, outputs, names_in, names_out, FUNCTION_OPTIONS)
+
+
+def _running_terms(pb: Problem, g: ca.SX, Lp: ca.SX) -> tuple[ca.SX, ca.SX]:
+    """The rate excess A g − b and the running cost's terms (velocity, pose, velocity limit) at joint
+    rates g, with the pose term Lp."""
+    if pb.velocity_limits is not None:
+        excess = _rate_excess(pb.velocity_limits, g)
+        Lt = 0.5 * ca.sum1(ca.DM(pb.K_t) * ca.fmax(excess, 0) ** 2)
+    else:
+        excess, Lt = ca.SX(0, 1), ca.SX(0)
+    return excess, ca.vertcat(0.5 * ca.dot(g, ca.DM(pb.W) @ g), Lp, Lt)
 
 
 def _rate_excess(limits, g: ca.SX) -> ca.SX:

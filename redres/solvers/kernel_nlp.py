@@ -139,14 +139,17 @@ def kernel_nlp(
     lin = ca.DM(ca.Sparsity.triplet(n_shoot, nw, row.T.ravel().tolist(), nxt.T.ravel().tolist()), 1.0)
     jac = ca.vertcat(lin - ca.MX(sp, ca.mtimes(A, JA.nz[:])), ca.jacobian(rest, w))
 
-    # Hessian of the Lagrangian: column j of block k is kernel_hv at z_k times e_j; its upper
-    # triangle (rows <= j) lands in the upper triangle of the NLP's (idx increases in z)
+    # Hessian of the Lagrangian: column j of block k is kernel_hv at z_k times e_j (for the j whose
+    # column has structural nonzeros: a variable that enters linearly, as θ_{n+1}, has none); its
+    # upper triangle (rows <= j) lands in the upper triangle of the NLP's (idx increases in z)
     mu = -ca.reshape(lam_g[row.T.ravel().tolist()], nF, N)
     Ph = np.array(kernels.hv.sparsity_out(0).row(), int)
-    dirs = ca.DM(np.tile(np.eye(nz), N))
-    Zh, th, muh = mapped(nz, Z, ca.DM(np.repeat(tk, nz)).T, mu)
-    HV = kernels.hv.map(N * nz, *par)(Zh, th, muh, lam_f, dirs)
-    K, J = np.repeat(k, nz), np.tile(np.arange(nz), N)  # the interval and the direction of each column
+    used = np.unique(np.asarray(kernels.hess_pattern[1], int))  # the columns with upper entries
+    nd = used.size
+    dirs = ca.DM(np.tile(np.eye(nz)[:, used], N))
+    Zh, th, muh = mapped(nd, Z, ca.DM(np.repeat(tk, nd)).T, mu)
+    HV = kernels.hv.map(N * nd, *par)(Zh, th, muh, lam_f, dirs)
+    K, J = np.repeat(k, nd), np.tile(used, N)  # the interval and the direction of each column
     Kq, Jq, Rq = np.repeat(K, Ph.size), np.repeat(J, Ph.size), np.tile(Ph, K.size)  # each nonzero
     structural = np.zeros((nz, nz), bool)
     structural[kernels.hess_pattern] = True

@@ -191,8 +191,24 @@ def _build(
         "theta": TH[:, :-1], "penalty_state": TE[:, :-1], "v": V[:, :-1], "v_next": V[:, 1:], "t": tk
     }  # fmt: skip
     nexts = {"theta_next": TH[:, 1:], "penalty_state_next": TE[:, 1:]}
-    out = model.step.map(N, "serial").call(on_intervals)
-    shooting = [name for name in model.step.name_out() if name in nexts]
+    # The kernels integrate the penalized cost. The kernel NLP has CasADi's values (to 1e-15) and
+    # sparsity for a fixed or free initial pose and for either periodicity; the IPOPT runs agree
+    # (same iterations, Q* within 2e-15 on paper, panda and pose, free pose too). With an exact
+    # periodicity the runs themselves are unstable (paper: 83 vs 85 iterations, Q* 3e-5 apart;
+    # unconstrained: CasADi's stops with Error_In_Step_Computation after 146, the kernels' converge
+    # in 23), so that NLP keeps CasADi's derivatives.
+    kernels = None
+    if _kernels_serve(constraints, periodic, expand):
+        kernels = kernel_cache.kernels_for(problem, compiled)
+    elif kernel_cache.resolve_mode(compiled):
+        kernel_cache.note(
+            "penalty-only",
+            "redres: compiled kernels serve only constraints='penalty', periodic='penalty', expand=False; "
+            "this NLP runs on CasADi's derivatives",
+        )
+    step = model.step if kernels is None else kernels.step  # the compiled one: nothing symbolic to load
+    out = step.map(N, "serial").call(on_intervals)
+    shooting = [name for name in step.name_out() if name in nexts]
     groups: list[tuple[str, ca.MX, float, float]] = [
         (f"shooting {name[: -len('_next')]}", ca.vec(nexts[name] - out[name]), 0.0, 0.0) for name in shooting
     ]
@@ -215,25 +231,10 @@ def _build(
     ubg = np.concatenate([np.full(e.numel(), hi) for _, e, _, hi in groups])
     nlp = {"x": w, "f": f, "g": g}
     nlp_opts = {"expand": expand, "print_time": False, "show_eval_warnings": False, "ipopt": opts}
-    kernels = None
-    # The kernels integrate the penalized cost. The kernel NLP has CasADi's values (to 1e-15) and
-    # sparsity for a fixed or free initial pose and for either periodicity; the IPOPT runs agree
-    # (same iterations, Q* within 2e-15 on paper, panda and pose, free pose too). With an exact
-    # periodicity the runs themselves are unstable (paper: 83 vs 85 iterations, Q* 3e-5 apart;
-    # unconstrained: CasADi's stops with Error_In_Step_Computation after 146, the kernels' converge
-    # in 23), so that NLP keeps CasADi's derivatives.
-    if _kernels_serve(constraints, periodic, expand):
-        kernels = kernel_cache.kernels_for(problem, compiled)
-    elif kernel_cache.resolve_mode(compiled):
-        kernel_cache.note(
-            "penalty-only",
-            "redres: compiled kernels serve only constraints='penalty', periodic='penalty', expand=False; "
-            "this NLP runs on CasADi's derivatives",
-        )
     if kernels is not None:  # the same f and g, and their derivatives, by the compiled kernels
         f_rest = Dterms[1] + (Dterms[0] if periodic == "penalty" else 0)
         rest = [e for _, e, _, _ in groups[len(shooting) :]]
-        inputs = [on_intervals[name] for name in model.step.name_in() if name != "t"]
+        inputs = [on_intervals[name] for name in step.name_in() if name != "t"]
         f_k, g_k, derivatives = kernel_cache.kernel_nlp(
             kernels, w, inputs, [nexts[name] for name in shooting], pb.t[:-1], f_rest, rest, threads
         )

@@ -178,8 +178,12 @@ def load_kernels(problem: Problem, flags=None) -> Kernels | None:
             return found
         read_file(entry, "so")  # its sha256, before anything loads it
         pattern = entry.meta["sparsity"]
+        v, adj, hv = (ca.external(k, str(so)) for k in KERNEL_NAMES)
         kernels = Kernels(
-            *(ca.external(k, str(so)) for k in KERNEL_NAMES),
+            v,
+            adj,
+            hv,
+            _step_on(v, entry.meta),
             so,
             tuple(tuple(int(i) for i in x) for x in pattern["jac"]),
             tuple(tuple(int(i) for i in x) for x in pattern["hess"]),
@@ -197,7 +201,7 @@ def load_kernels(problem: Problem, flags=None) -> Kernels | None:
 def _reproduces(kernels: Kernels, points: list[dict]) -> bool:
     """Whether the loaded kernels give the values of the entry's reference points (to 1e-9 relative)."""
     for point in points:
-        for k in kernels[:3]:
+        for k in (kernels.v, kernels.adj, kernels.hv):
             ref = point[k.name()]
             got = k.call([np.asarray(a, float) for a in ref["args"]])
             pairs = zip(got, ref["values"], strict=True)
@@ -234,7 +238,7 @@ def cached_model(problem: Problem) -> Model | None:
     except (OSError, KeyError, TypeError, ValueError) as e:
         _discard(entry, ValueError(f"corrupted model: {e}"))
         return None
-    return Model.restore(functions, memo, values, _step_on(kernels, entry.meta))
+    return Model.restore(functions, memo, values, kernels.step)
 
 
 def _part_loader(blob: bytes, part: dict):
@@ -251,13 +255,13 @@ def _part_loader(blob: bytes, part: dict):
     return load
 
 
-def _step_on(kernels: Kernels, meta: dict) -> ca.Function:
+def _step_on(kernel_v: ca.Function, meta: dict) -> ca.Function:
     """A Function with the signature of the model's ``step`` evaluated by the compiled ``kernel_v``."""
     names_in, names_out = meta["step"]["in"], meta["step"]["out"]
     lay = meta["layout"]
     sizes = dict(lay["inputs"]) | {"t": 1}
     sym = {nm: ca.MX.sym(nm, int(sizes[nm])) for nm in names_in}
-    cost, F = kernels.v(ca.vertcat(*[sym[nm] for nm, _ in lay["inputs"]]), sym["t"])
+    cost, F = kernel_v(ca.vertcat(*[sym[nm] for nm, _ in lay["inputs"]]), sym["t"])
     parts, at = {"cost": cost}, 0
     for nm, size in lay["states"]:
         parts[nm], at = F[at : at + int(size)], at + int(size)

@@ -26,6 +26,7 @@ class Kernels(NamedTuple):
         v: ``(z (nz,), t) -> (cost (nc,), F (nF,))``, differentiable once (reverse mode).
         adj: ``(z, t, cost, F, sigma (nc,), mu (nF,)) -> (σᵀ∇c + (∂F/∂z)ᵀμ (nz,), ∂/∂t)``.
         hv: ``(z, t, mu, sigma, d (nz,)) -> ∇²_z(σ Σc + μᵀF) d (nz,)``.
+        step: ``step`` of the model (its inputs and outputs) evaluated by ``v``.
         path: The shared library they were loaded from.
         jac_pattern: The structural nonzeros (rows, cols) of ∂F/∂z, as CasADi finds them.
         hess_pattern: The structural nonzeros (rows <= cols) of the Hessian block.
@@ -34,6 +35,7 @@ class Kernels(NamedTuple):
     v: ca.Function
     adj: ca.Function
     hv: ca.Function
+    step: ca.Function
     path: object
     jac_pattern: tuple[tuple[int, ...], tuple[int, ...]]
     hess_pattern: tuple[tuple[int, ...], tuple[int, ...]]
@@ -144,7 +146,7 @@ def kernel_nlp(
     # upper triangle (rows <= j) lands in the upper triangle of the NLP's (idx increases in z)
     mu = -ca.reshape(lam_g[row.T.ravel().tolist()], nF, N)
     Ph = np.array(kernels.hv.sparsity_out(0).row(), int)
-    used = np.unique(np.asarray(kernels.hess_pattern[1], int))  # the columns with upper entries
+    used = np.array(sorted(set(kernels.hess_pattern[1])), int)  # the columns with upper entries
     nd = used.size
     dirs = ca.DM(np.tile(np.eye(nz)[:, used], N))
     Zh, th, muh = mapped(nd, Z, ca.DM(np.repeat(tk, nd)).T, mu)

@@ -34,6 +34,7 @@ import stat
 import tempfile
 import threading
 import warnings
+import weakref
 from functools import lru_cache
 from pathlib import Path
 from typing import TYPE_CHECKING, NamedTuple
@@ -74,6 +75,8 @@ ENTRY_FORMAT = "5"
 
 _noted: set[str] = set()
 _lock = threading.Lock()
+_fingerprints: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # Problem -> its fingerprint
+_parsed: dict[tuple, dict] = {}  # the metadata read so far, per path and state of the file
 
 
 class Entry(NamedTuple):
@@ -220,8 +223,14 @@ def source_hash() -> str:
 
 def key_material(problem: Problem, flags: tuple) -> dict:
     """What the key of a problem's entry is made of (nothing symbolic is built)."""
+    with _lock:
+        fingerprint = _fingerprints.get(problem)
+    if fingerprint is None:  # a Problem is immutable: once per problem
+        fingerprint = problem.fingerprint()
+        with _lock:
+            _fingerprints[problem] = fingerprint
     return {
-        "fingerprint": problem.fingerprint(),
+        "fingerprint": fingerprint,
         "source": source_hash(),
         "function_options": repr(sorted(model_module.FUNCTION_OPTIONS.items())),
         "format": ENTRY_FORMAT,
@@ -273,10 +282,14 @@ def read_entry(problem: Problem, flags: tuple) -> Entry | None:
     if reason is not None:
         note(f"untrusted-{meta_path}", f"redres: ignored the cached kernels {meta_path} ({reason})")
         return None
-    try:
-        meta = json.loads(meta_path.read_text())
-    except (OSError, ValueError) as e:
-        raise ValueError(f"corrupted: {e}") from e
+    state = (str(meta_path), st.st_ino, st.st_mtime_ns, st.st_size)
+    meta = _parsed.get(state)
+    if meta is None:
+        try:
+            meta = json.loads(meta_path.read_text())
+        except (OSError, ValueError) as e:
+            raise ValueError(f"corrupted: {e}") from e
+        _parsed[state] = meta
     if not isinstance(meta, dict) or meta.get("material") != material:
         raise ValueError("stale: its key material differs")
     entry = Entry(key, meta, meta_path, (st.st_mtime_ns, st.st_size))

@@ -434,3 +434,50 @@ def test_a_failing_code_generation_is_a_note_and_the_solve_runs_interpreted(cach
         assert rr.compile_kernels(pb) is None
         sol = rr.solve_direct(pb, compiled=True)
     assert rr.build_direct(pb, compiled=True).nlpsol.name() == "redres_direct" and sol.converged
+
+
+@needs_cc
+@pytest.mark.parametrize("constraints", [False, True], ids=["free", "constrained"])
+def test_a_process_finding_the_entry_builds_nothing_symbolic(constraints, warm, monkeypatch):
+    """From the cached entry: the model restored (not built), no SX symbol and no SX Function made
+    before, during or after the solve (its Solution and verdict included); every number equal to
+    the interpreted path's to 1e-9."""
+    monkeypatch.delenv("REDRES_COMPILED", raising=False)
+    pb = rr.examples.paper_problem(constraints)  # a Problem is made of SX expressions; from here on none
+    kernel_cache.entry_path(pb)  # the key: Problem.fingerprint hashes each obstacle's SX residual, once
+    made = {"SX.sym": 0, "SX Function": 0, "deserialized": 0}
+    sym, init, deserialize = ca.SX.sym, ca.Function.__init__, ca.Function.deserialize
+
+    def counting_sym(*a, **k):
+        made["SX.sym"] += 1
+        return sym(*a, **k)
+
+    def counting_init(self, *a, **k):
+        if len(a) > 1 and any(isinstance(x, ca.SX) for x in a[1]):
+            made["SX Function"] += 1
+        return init(self, *a, **k)
+
+    def counting_deserialize(*a, **k):
+        made["deserialized"] += 1
+        return deserialize(*a, **k)
+
+    monkeypatch.setattr(ca.SX, "sym", counting_sym)
+    monkeypatch.setattr(ca.Function, "__init__", counting_init)
+    monkeypatch.setattr(ca.Function, "deserialize", counting_deserialize)
+    fast = rr.solve_direct(pb)
+    verdict = fast.verdict
+    assert "_loaders" in pb.model.__dict__  # restored from the entry
+    assert rr.build_direct(pb).nlpsol.name() == "redres_direct_kernels"
+    assert made["SX.sym"] == 0 and made["SX Function"] == 0, made
+    assert 0 < made["deserialized"] <= 6, made  # D, the basis, det(JJᵀ), the sampler, the measures
+    monkeypatch.undo()
+    monkeypatch.setenv("REDRES_COMPILED", "0")  # the cache is not read: the model is built
+    plain_pb = rr.examples.paper_problem(constraints)
+    plain = rr.solve_direct(plain_pb)
+    assert "_loaders" not in plain_pb.model.__dict__ and plain.iterations == fast.iterations
+    assert fast.cost == pytest.approx(plain.cost, rel=1e-9)
+    np.testing.assert_allclose(fast.theta, plain.theta, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(fast.v, plain.v, rtol=0, atol=1e-9)
+    assert verdict.feasible == plain.verdict.feasible
+    for name, value in verdict.violations().items():
+        assert value == pytest.approx(plain.verdict.violations()[name], rel=1e-9, abs=1e-12)

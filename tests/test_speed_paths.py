@@ -466,7 +466,7 @@ def test_a_process_finding_the_entry_builds_nothing_symbolic(constraints, warm, 
     monkeypatch.setattr(ca.Function, "deserialize", counting_deserialize)
     fast = rr.solve_direct(pb)
     verdict = fast.verdict
-    assert "_loaders" in pb.model.__dict__  # restored from the entry
+    assert pb.model.restored  # from the entry
     assert rr.build_direct(pb).nlpsol.name() == "redres_direct_kernels"
     assert made["SX.sym"] == 0 and made["SX Function"] == 0, made
     assert 0 < made["deserialized"] <= 6, made  # D, the basis, det(JJᵀ), the sampler, the measures
@@ -474,7 +474,7 @@ def test_a_process_finding_the_entry_builds_nothing_symbolic(constraints, warm, 
     monkeypatch.setenv("REDRES_COMPILED", "0")  # the cache is not read: the model is built
     plain_pb = rr.examples.paper_problem(constraints)
     plain = rr.solve_direct(plain_pb)
-    assert "_loaders" not in plain_pb.model.__dict__ and plain.iterations == fast.iterations
+    assert not plain_pb.model.restored and plain.iterations == fast.iterations
     assert fast.cost == pytest.approx(plain.cost, rel=1e-9)
     np.testing.assert_allclose(fast.theta, plain.theta, rtol=0, atol=1e-9)
     np.testing.assert_allclose(fast.v, plain.v, rtol=0, atol=1e-9)

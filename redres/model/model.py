@@ -152,6 +152,10 @@ class Model:
     Args:
         problem: The problem. Prefer ``problem.model``, which builds once and caches. Only the
             fields that shape the formulation are read (never ``theta0``).
+
+    Functions that a direct solve does not need (``pinv``, ``manipulability``, ``joint_rate``,
+    ``project``, ``rate_excess``, ``running_cost``, ``hamiltonian``) are built on first use;
+    ``restored`` says whether the model was made by :meth:`restore` (from a saved one).
     """
 
     def __init__(self, problem: Problem):
@@ -166,6 +170,7 @@ class Model:
         self._obstacle_names = tuple(ob.name for ob in pb.obstacles)
         self._memo: dict = {}
         self._memo_lock = threading.RLock()  # re-entrant: a build may memo its parts
+        self.restored = False  # made by restore() from saved Functions, not built here
         th = ca.SX.sym("theta", n)
         te = ca.SX.sym("penalty_state")
         u = ca.SX.sym("u", n)
@@ -195,16 +200,20 @@ class Model:
         H = G + ca.dot(psi, g) + psie * ge
 
         fn = _function  # a ca.Function with common subexpressions eliminated (CSE)
+        # built on first use (CSE is most of a Function's build; a direct solve needs none of these)
+        later = self.__dict__.setdefault("_loaders", {})
         self.fk = fn("fk", [th], [x], ["theta"], ["x"])
         self.task_error = pb.kinematics.error
         self.jacobian = fn("jacobian", [th], [J], ["theta"], ["J"])
-        self.pinv = fn("pinv", [th], [Jp], ["theta"], ["J_pinv"])
-        self.manipulability = fn("manipulability", [th], [ca.det(JJt)], ["theta"], ["det_JJt"])
-        self.joint_rate = fn("joint_rate", [th, u, t], [g], ["theta", "u", "t"], ["g"])
-        self.project = fn("project", [th, u], [Pu], ["theta", "u"], ["u_null"])
+        later["pinv"] = lambda: fn("pinv", [th], [Jp], ["theta"], ["J_pinv"])
+        later["manipulability"] = lambda: fn("manipulability", [th], [ca.det(JJt)], ["theta"], ["det_JJt"])
+        later["joint_rate"] = lambda: fn("joint_rate", [th, u, t], [g], ["theta", "u", "t"], ["g"])
+        later["project"] = lambda: fn("project", [th, u], [Pu], ["theta", "u"], ["u_null"])
         self.state_constraints = fn("state_constraints", [th], [r], ["theta"], ["r"])
         self.penalty_rate = fn("penalty_rate", [th], [ge], ["theta"], ["penalty_rate"])
-        self.rate_excess = fn("rate_excess", [th, u, t], [excess], ["theta", "u", "t"], ["excess"])
+        later["rate_excess"] = lambda: fn(
+            "rate_excess", [th, u, t], [excess], ["theta", "u", "t"], ["excess"]
+        )
         qd = ca.SX.sym("qd", n)
         self.rate_bounds = fn(
             "rate_bounds",
@@ -213,8 +222,10 @@ class Model:
             ["qd"],
             ["excess"],
         )
-        self.running_cost = fn("running_cost", [th, u, t], [G, terms], ["theta", "u", "t"], ["G", "terms"])
-        self.hamiltonian = fn(
+        later["running_cost"] = lambda: fn(
+            "running_cost", [th, u, t], [G, terms], ["theta", "u", "t"], ["G", "terms"]
+        )
+        later["hamiltonian"] = lambda: fn(
             "hamiltonian",
             [th, u, psi, psie, t],
             [H],
@@ -363,7 +374,9 @@ class Model:
                 it) that :meth:`rollout` integrates with; default ``step`` itself.
         """
         model = cls.__new__(cls)
-        model.__setstate__(dict(values) | {"_memo": dict(memo), "_loaders": dict(functions)})
+        model.__setstate__(
+            dict(values) | {"_memo": dict(memo), "_loaders": dict(functions), "restored": True}
+        )
         model._deferred = set(memo)
         if rollout_step is not None:
             model.__dict__["_rollout"] = rollout_step.mapaccum("rollout", model.N, 2)

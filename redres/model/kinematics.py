@@ -306,8 +306,8 @@ def project_poses(
 ) -> tuple[np.ndarray, np.ndarray]:
     """:func:`project_to_manifold` of K poses at once (one mapped CasADi call per Gauss–Newton step).
 
-    Each pose takes exactly the steps its own projection would (the same values), and stops when
-    ‖e‖ < ``tol``.
+    Each pose takes the steps its own projection would (θ ← θ + J⁺e, J⁺ by the SVD with
+    lstsq's cut-off, all poses at once), and stops when ‖e‖ < ``tol``.
 
     Args:
         kinematics: The task error and Jacobian.
@@ -328,8 +328,8 @@ def project_poses(
             break
         idx = np.flatnonzero(active)
         Js = _mapped(kinematics.jacobian, th[idx])
-        for i, J in zip(idx, Js, strict=True):
-            th[i] = th[i] + np.linalg.lstsq(J, err[i], rcond=None)[0]
+        cut = np.finfo(float).eps * max(Js.shape[1:])
+        th[idx] += (np.linalg.pinv(Js, rtol=cut) @ err[idx][:, :, None])[:, :, 0]
         err[idx] = _mapped(kinematics.error, th[idx], times[idx])
         active[idx] = np.linalg.norm(err[idx], axis=1) >= tol
     return th, ~active

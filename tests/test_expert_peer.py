@@ -1,12 +1,13 @@
-"""The hand-written expert peer (redres.expert_peer): its own kinematics, and its solves against redres's."""
+"""The hand-written expert peer (redres.reports.expert): own kinematics, solves against redres's."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from redres import examples, expert_peer, solve_direct
-from redres.expert_peer import PandaKinematics, build_expert, expert_solve
+from redres import examples, solve_direct
+from redres.reports.expert import PandaKinematics, build_expert, expert_solve
+from redres.reports.expert import nlp as expert_nlp
 
 #: Q*(N → ∞) of panda_problem() by redres (Richardson of N = 200, 400, 800 at IPOPT tol 1e-10);
 #: the peer's limit agrees to ~1e-8 relative (EXPERT_NOTES.md).
@@ -83,7 +84,7 @@ def test_compiled_equals_interpreted(panda, tmp_path):
     b = expert_solve(panda, 6, compiled=True, cache_dir=tmp_path)
     assert b["compile_time"] > 0 and b["iterations"] == a["iterations"]
     assert abs(a["cost"] - b["cost"]) < 1e-9 * a["cost"]
-    expert_peer._BUILT.clear()  # as a fresh process: load the cached library
+    expert_nlp._BUILT.clear()  # as a fresh process: load the cached library
     c = expert_solve(panda, 6, compiled=True, cache_dir=tmp_path)
     assert c["compile_time"] == 0 and c["compile_time_once"] == b["compile_time"]
     assert c["cost"] == b["cost"]

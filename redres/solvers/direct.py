@@ -319,8 +319,9 @@ def solve_direct(
     Returns:
         A :class:`~redres.Solution` whose ``cost`` is Q* of the problem (eq. 14), recomputed by
         integrating the optimal controls from the optimal θ(t₀); ``extras["objective"]`` is
-        the NLP's own objective. A solve that IPOPT does not finish returns ``converged=False``
-        with IPOPT's status in ``solver_status``; it does not raise.
+        the NLP's own objective, ``extras["kernels"]`` whether the compiled kernels evaluated
+        it. A solve that IPOPT does not finish returns ``converged=False`` with IPOPT's status
+        in ``solver_status``; it does not raise.
 
     Raises:
         KeyboardInterrupt: Ctrl-C during the solve (IPOPT catches it and stops early; that
@@ -370,6 +371,7 @@ def solve_direct(
         build_time=build_time,
         tolerances=tolerances,
         extras={
+            "kernels": nlp.nlpsol.name() == "redres_direct_kernels",
             "objective": float(res["f"]),
             "t_wall_total": stats.get("t_wall_total"),
             "constraint_groups": nlp.constraint_groups,

@@ -140,6 +140,7 @@ def compile_pays_off(problem: Problem, solves: int) -> bool:
 
 def _discard(entry_or_path, why: Exception) -> None:
     path = entry_or_path.meta_path if isinstance(entry_or_path, Entry) else entry_or_path
+    kernel_store.record(path.stem, f"discarded the cached kernels ({why})")
     note(
         f"bad-{path.name}",
         f"redres: discarded the cached kernels {path.name} ({why}); this build runs on CasADi's "
@@ -195,6 +196,7 @@ def load_kernels(problem: Problem, flags=None) -> Kernels | None:
         return None
     with _lock:
         _loaded[memo] = kernels
+    kernel_store.record(entry.key, "loaded the kernels")
     return kernels
 
 
@@ -351,9 +353,13 @@ def compile_kernels(
     try:
         if background:
             return compile_in_background(problem, force, flags)
+        t0 = time.perf_counter()
         path = compile_entry(problem, cc, flags_of(flags))
         if path is None:
             _failed.add(key)
+            kernel_store.record(key, "compiling the kernels failed (see the note)")
+        else:
+            kernel_store.record(key, f"compiled the kernels ({time.perf_counter() - t0:.0f} s)")
         return path
     except OSError as e:  # e.g. a read-only cache directory
         note(
@@ -434,6 +440,7 @@ def compile_in_background(problem: Problem, force: bool, flags) -> subprocess.Po
     finally:
         os.close(fd)
     BACKGROUND.append(proc)
+    kernel_store.record(key, "compiling the kernels in the background")
     return proc
 
 

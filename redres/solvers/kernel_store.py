@@ -55,10 +55,12 @@ __all__ = [
     "entry_key",
     "entry_path",
     "entry_signature",
+    "events",
     "key_material",
     "note",
     "read_entry",
     "read_file",
+    "record",
     "remove_entry",
     "resolve_mode",
     "resolve_threads",
@@ -77,6 +79,7 @@ _noted: set[str] = set()
 _lock = threading.Lock()
 _fingerprints: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # Problem -> its fingerprint
 _parsed: dict[tuple, dict] = {}  # the metadata read so far, per path and state of the file
+_events: dict[str, list[str]] = {}  # what happened to each entry in this process, by key
 
 
 class Entry(NamedTuple):
@@ -113,6 +116,20 @@ def note(key: str, message: str) -> None:
             return
         _noted.add(key)
     warnings.warn(message, UserWarning, stacklevel=4)
+
+
+def record(key: str, text: str) -> None:
+    """Record a one-line event of an entry in this process (loaded, discarded, received, compiled)."""
+    with _lock:
+        seen = _events.setdefault(key, [])
+        if text not in seen:
+            seen.append(text)
+
+
+def events(key: str) -> list[str]:
+    """The events of an entry in this process, in order (see :func:`record`)."""
+    with _lock:
+        return list(_events.get(key, ()))
 
 
 def cache_dir() -> Path:

@@ -52,6 +52,9 @@ class Evaluation:
         solve_time: Seconds of the stage-1 solve.
         v: The optimal node controls V (N+1, n − m) as nested lists (kept for warm starts), or None.
         feasible: Whether the motion passed its verdict (None: not judged).
+        worker: The process that solved it (``host:pid``), or None.
+        task_time: Seconds of the task on its worker, the solve and what surrounds it.
+        kernels: Whether the solve ran on compiled kernels (None: not known).
     """
 
     alpha: tuple[float, ...]
@@ -65,6 +68,9 @@ class Evaluation:
     solve_time: float = 0.0
     v: list | None = field(default=None, repr=False, compare=False)
     feasible: bool | None = None
+    worker: str | None = field(default=None, compare=False)
+    task_time: float = field(default=0.0, compare=False)
+    kernels: bool | None = field(default=None, compare=False)
 
     @property
     def success(self) -> bool:
@@ -114,6 +120,9 @@ class Evaluation:
             "solve_time": num(rec.get("solve_time", 0.0)),
             "v": rec.get("v") is None or (isinstance(rec["v"], list) and all(vec(r) for r in rec["v"])),
             "feasible": rec.get("feasible") is None or isinstance(rec["feasible"], bool),
+            "worker": rec.get("worker") is None or isinstance(rec["worker"], str),
+            "task_time": num(rec.get("task_time", 0.0)),
+            "kernels": rec.get("kernels") is None or isinstance(rec["kernels"], bool),
         }
         bad = [k for k, ok in checks.items() if not ok]
         if bad:

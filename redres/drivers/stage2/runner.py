@@ -14,6 +14,7 @@ memory object of its own per solve, see :mod:`redres.solvers.ipopt_call`). An in
 from __future__ import annotations
 
 import concurrent.futures as cf
+import time
 import warnings
 from collections.abc import Callable, Hashable, Mapping
 from concurrent.futures import BrokenExecutor
@@ -25,8 +26,10 @@ from ..._interrupts import raise_interrupts
 from ...exceptions import JointLimitWarning, PoseError, SingularityWarning
 from ...model.problem import Problem
 from ...results.solution import DEGENERATE_BASIS
+from ...solvers.kernel_ship import KernelPackage, install_package
 from ...solvers.registry import get_solver
 from .checkpoint import Evaluation, evaluation_key
+from .cluster import Dispatch, task_facts
 
 __all__ = ["Runner", "ignore_per_start_warnings", "solve_task", "worker_problem"]
 
@@ -61,6 +64,7 @@ def solve_task(
     theta0,
     guess_v,
     options: Mapping[str, Any],
+    package: KernelPackage | None = None,
 ) -> dict:
     """One stage-1 solve of a search (run in a worker; module level so that it pickles).
 
@@ -71,11 +75,17 @@ def solve_task(
         theta0: The start pose [rad], shape (n,).
         guess_v: Node controls V (N+1, n − m) to warm-start from, or None.
         options: The solver's options (``max_iter``, ``compiled``, ``free_initial_pose``, ...).
+        package: The client's compiled kernels, installed in this worker's cache (once) first.
 
     Returns:
-        The fields of an :class:`Evaluation` that the solve fills in; with ``free_initial_pose``
-        also ``"theta0"``, the optimized initial pose [rad] as a list.
+        The fields of an :class:`Evaluation` that the solve fills in (with the worker and the
+        task's seconds, :func:`~redres.drivers.stage2.cluster.task_facts`, and the kernels'
+        ``kernel_events`` on the worker); with ``free_initial_pose`` also ``"theta0"``, the
+        optimized initial pose [rad] as a list.
     """
+    started = time.perf_counter()
+    if package is not None:
+        install_package(package)
     problem = worker_problem(problem, fingerprint)
     guess = None if guess_v is None else np.asarray(guess_v, float)
     with raise_interrupts():  # a Ctrl-C inside a CasADi call can surface as a SystemError
@@ -90,7 +100,7 @@ def solve_task(
     }
     if options.get("free_initial_pose"):
         out["theta0"] = sol.theta[0].tolist()
-    return out
+    return out | task_facts(problem, sol, started)
 
 
 class Runner:
@@ -128,6 +138,10 @@ class Runner:
         self.evaluations: list[Evaluation] = []
         self.failures: list[Evaluation] = []
         self.n_computed = self.n_reused = self.retried = 0
+        #: What each task receives (:func:`~redres.drivers.stage2.cluster.dispatch`); None: the problem.
+        self.dispatch: Dispatch | None = None
+        #: Per worker, the kernels' events its tasks reported.
+        self.worker_events: dict[str, list[str]] = {}
         self.fingerprint = problem.fingerprint()
         # threads solve on the runner's problem itself; processes keep one copy per fingerprint
         self.worker_key = None if isinstance(executor, cf.ThreadPoolExecutor) else self.fingerprint
@@ -221,6 +235,8 @@ class Runner:
             self.failures.append(e)
         else:
             fields = dict(result)
+            seen = self.worker_events.setdefault(str(fields.get("worker")), [])
+            seen += [x for x in fields.pop("kernel_events", ()) if x not in seen]
             pose = np.asarray(fields.pop("theta0", th0), float)
             e = Evaluation(
                 tuple(alpha),
@@ -258,8 +274,10 @@ class Runner:
             for key, args in jobs.items():
                 finished(key, self.solve_here(args))
             return
+        send = self.dispatch or Dispatch(self.problem, None, "none", None)
+        extra = () if send.package is None else (send.package,)
         futures = {
-            self.executor.submit(solve_task, self.problem, self.worker_key, self.solver, *args): key
+            self.executor.submit(solve_task, send.problem, self.worker_key, self.solver, *args, *extra): key
             for key, args in jobs.items()
         }
         try:

@@ -30,10 +30,11 @@ from ...exceptions import InvalidOptionError, MissingDependencyError, SearchErro
 from ...model.kinematics import function_hash
 from ...model.problem import Problem
 from ...results.solution import Solution
-from ...solvers.kernel_cache import compile_kernels, compile_pays_off, resolve_mode
+from ...solvers.kernel_cache import ensure_kernels, resolve_mode
 from ...solvers.registry import get_solver
 from . import cma, ep, grid, multistart, sweep  # noqa: F401  (each registers its method)
 from .checkpoint import Checkpoint, Evaluation
+from .cluster import SHIP, dispatch, worker_summary
 from .manifold import SelfMotionManifold
 from .methods import Method, get_method, method_names
 from .refine import refine, solution_of
@@ -107,12 +108,17 @@ class Execution:
         progress: Show a progress bar (tqdm, when installed): True always, False never, None
             (or ``"auto"``) only when standard error is a terminal.
         callback: Called with each finished :class:`~redres.Evaluation`.
+        ship_kernels: How the compiled kernels reach the executor's workers
+            (:mod:`redres.drivers.stage2.cluster`): ``"auto"`` (a worker plugin on dask, nothing
+            on a process pool of this host, with every task otherwise), ``"plugin"``,
+            ``"tasks"`` or ``"none"``.
     """
 
     executor: cf.Executor | None = None
     checkpoint: str | os.PathLike | None = None
     progress: bool | str | None = None
     callback: Callable[[Evaluation], None] | None = None
+    ship_kernels: str = "auto"
 
 
 @dataclass
@@ -132,6 +138,9 @@ class SearchResult:
         manifold: The manifold searched.
         best_origin: How ``best`` was made: ``"evaluation"`` (the best evaluation as solved) or
             ``"refinement"`` (its pose refined).
+        workers: Per worker (``host:pid``): its solves, how many ran on compiled kernels and how
+            many interpreted, their seconds, and what happened to the kernels there
+            (:func:`~redres.drivers.stage2.cluster.worker_summary`).
     """
 
     best: Solution
@@ -149,6 +158,7 @@ class SearchResult:
     retried: int
     manifold: SelfMotionManifold = field(repr=False)
     best_origin: str = "evaluation"
+    workers: dict[str, dict] = field(default_factory=dict, repr=False)
 
     def __repr__(self) -> str:
         solved = sum(e.iterations > 0 for e in self.evaluations)
@@ -241,6 +251,8 @@ def _validate(
         raise InvalidOptionError(
             f"executor must be a concurrent.futures.Executor, got {type(exe.executor).__name__}"
         )
+    if exe.ship_kernels not in SHIP:
+        raise InvalidOptionError(f"ship_kernels must be one of {', '.join(SHIP)}, got {exe.ship_kernels!r}")
     if not isinstance(opts.rng, int | np.integer | np.random.Generator) or isinstance(opts.rng, bool):
         raise InvalidOptionError(f"rng must be an int seed or a numpy Generator, got {opts.rng!r}")
     resolve_mode(opts.compiled)  # a bad value (or $REDRES_COMPILED) is refused before any work
@@ -305,14 +317,16 @@ def search_initial_pose(
     store = Checkpoint(exe.checkpoint, search_fingerprint(problem, opts.solver, manifold, starts=plan))
     mode = resolve_mode(opts.compiled)
     spec = get_solver(opts.solver)
-    if spec.accepts("compiled") and (mode is True or (mode is None and compile_pays_off(problem, total))):
-        compile_kernels(problem)  # once, here: the workers find it in the cache
+    if spec.accepts("compiled"):
+        ensure_kernels(problem, mode, total)  # once, here: sent to the workers (or found in the cache)
     bar = _progress_bar(total, exe.progress, f"stage 2 ({method})")
     runner = Runner(
         problem, manifold, opts.solver, exe.executor, store, bar, exe.callback, skip,
         False if mode is False else None,
     )  # fmt: skip
     runner.batch_size, runner.seed = opts.batch_size, seed
+    ship = exe.ship_kernels if spec.accepts("compiled") and mode is not False else "none"
+    runner.dispatch = dispatch(exe.executor, problem, ship)
     complete = True
     with sigint_guard(first_only=True), warnings.catch_warnings():  # a repeated Ctrl-C waits for the wrap-up
         ignore_per_start_warnings()  # each start's outcome is in its Evaluation
@@ -477,6 +491,7 @@ def _result(problem: Problem, runner: Runner, method: str, complete: bool, refin
         retried=runner.retried,
         manifold=runner.manifold,
         best_origin=origin,
+        workers=worker_summary(runner.evaluations, runner.worker_events),
     )
 
 

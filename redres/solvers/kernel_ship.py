@@ -1,0 +1,102 @@
+"""Compiled kernels that travel: a cache entry packed into bytes and installed in another cache.
+
+A stage-2 search sends the client's entry to its executor's workers (:mod:`redres.drivers.stage2.cluster`):
+:func:`package_kernels` packs the entry (its metadata and the bytes of its files: the library and
+the stored model, 1–3.5 MB for a 7-dof arm), :func:`install_package` writes it into the worker's
+own cache folder (created 0700, the folder's ownership checked as for any entry) after checking
+every file's sha256 against the metadata that came with it. Nothing is loaded there: the
+worker's first solve loads the entry as any cached one, which checks the values at its reference
+points; an entry that cannot be used there (another OS or CPU, another redres or CasADi: another
+key) is discarded, and the worker compiles its own in the background or solves interpreted.
+What happened is kept as the entry's events (:func:`~redres.solvers.kernel_store.events`), which
+a search reports per worker.
+"""
+
+from __future__ import annotations
+
+import json
+import threading
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+from . import kernel_cache, kernel_store
+
+if TYPE_CHECKING:
+    from ..model.problem import Problem
+
+__all__ = ["KernelPackage", "install_package", "package_kernels"]
+
+_installed: dict[str, str] = {}  # per key, what installing it did in this process
+_lock = threading.Lock()
+
+
+@dataclass(frozen=True)
+class KernelPackage:
+    """A cache entry as bytes (pickles; a dask worker plugin or a task argument carries it).
+
+    Attributes:
+        key: The entry's key.
+        meta: Its metadata (with the name and sha256 of each file).
+        files: Per kind (``"so"``, ``"model"``), the file's bytes.
+    """
+
+    key: str
+    meta: dict
+    files: dict[str, bytes]
+
+    @property
+    def size(self) -> int:
+        """The bytes it carries."""
+        return sum(len(b) for b in self.files.values()) + len(json.dumps(self.meta))
+
+
+def package_kernels(problem: Problem) -> KernelPackage | None:
+    """The problem's valid cache entry as a :class:`KernelPackage`, or None without one."""
+    if kernel_cache.load_kernels(problem) is None:
+        return None
+    entry = kernel_store.read_entry(problem, kernel_cache.flags_of(None))
+    if entry is None:
+        return None
+    files = {kind: kernel_store.read_file(entry, kind) for kind in entry.meta["files"]}
+    return KernelPackage(entry.key, entry.meta, files)
+
+
+def install_package(package: KernelPackage) -> str:
+    """Install a package into this process's cache folder (once per process and key).
+
+    Returns:
+        What it did, one line: ``received ...`` (written), ``already cached here``, or why not
+        (a file whose sha256 differs from its metadata, a cache folder that is not this user's).
+    """
+    with _lock:
+        done = _installed.get(package.key)
+    if done is not None:
+        return done
+    note = _install(package)
+    kernel_store.record(package.key, note)
+    with _lock:
+        _installed[package.key] = note
+    return note
+
+
+def _install(package: KernelPackage) -> str:
+    files = package.meta.get("files", {})
+    for kind, data in package.files.items():
+        if kernel_store.sha256_hex(data) != files.get(kind, {}).get("sha256"):
+            return f"not installed: the {kind} file arrived with another sha256 than its metadata's"
+    folder = kernel_store.trusted_dir(create=True)
+    if folder is None:
+        return f"not installed: the cache folder {kernel_store.cache_dir()} is not this user's alone"
+    meta_path = folder / f"{package.key}.json"
+    try:
+        here = json.loads(meta_path.read_text()).get("files")
+    except (OSError, ValueError):
+        here = None
+    if here == files and all((folder / f["name"]).exists() for f in files.values()):
+        return "already cached here"
+    suffixes = {kind: "." + f["name"].rsplit(".", 1)[-1] for kind, f in files.items()}
+    meta = {k: v for k, v in package.meta.items() if k != "files"}
+    kernel_store.write_entry(
+        folder, package.key, meta, {kind: (suffixes[kind], data) for kind, data in package.files.items()}
+    )
+    return f"received from the client ({package.size / 1e6:.1f} MB, sha256 checked)"

@@ -7,7 +7,7 @@ import os
 import sys
 from pathlib import Path
 
-from .reports.bench import run_bench
+from .reports.bench import run_bench, section_names
 from .reports.paper import run_paper
 
 __all__ = ["main"]
@@ -28,12 +28,18 @@ def main(argv: list[str] | None = None) -> int:
     b = sub.add_parser("bench", help="benchmark the solvers; prints a table and writes JSON")
     b.add_argument("--out", type=Path, default=Path("redres-bench.json"), help="JSON file to write")
     b.add_argument("--quick", action="store_true", help="a smaller run for a smoke test")
+    b.add_argument(
+        "--only",
+        default=None,
+        metavar="SECTION,...",
+        help=f"run only these sections (of: {', '.join(section_names())})",
+    )
     args = parser.parse_args(argv)
     os.environ.setdefault("MPLBACKEND", "Agg")  # figures are written to files; no window
     if args.command == "paper":
         run_paper(args.out, quick=args.quick, progress=False if args.no_progress else None)
     else:
-        run_bench(args.out, quick=args.quick)
+        run_bench(args.out, quick=args.quick, only=None if args.only is None else args.only.split(","))
     return 0
 
 

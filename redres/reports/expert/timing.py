@@ -21,7 +21,7 @@ from ...solvers.direct import build_direct, solve_direct
 from .formulation import FORMULATIONS
 from .nlp import expert_solve
 
-__all__ = ["PROBLEMS", "benchmark", "main"]
+__all__ = ["PROBLEMS", "benchmark", "main", "wait_for_background"]
 
 #: The problems the CLI times, by name.
 PROBLEMS: dict[str, Callable[[], Problem]] = {
@@ -91,7 +91,9 @@ def benchmark(
         runs: ``(mode, N)`` pairs. Modes: ``"expert/<formulation>"`` (interpreted),
             ``"expert/<formulation>/compiled"`` (the library compiled first into ``cache_dir``, its
             compile time reported under ``setup``), ``"redres/cold"`` (an empty ``$REDRES_CACHE``
-            per run: CasADi's derivatives), ``"redres/cached"`` (kernels compiled once into
+            per run: CasADi's derivatives, and a compile started in the background, waited for
+            after the run, untimed), ``"redres/second"`` (the next process in that cache: the
+            kernels the cold run's background compile made), ``"redres/cached"`` (kernels compiled once into
             ``cache_dir/redres`` first) and ``"redres/cached/1"`` (the same on one thread).
         repeats: Rounds; each round runs every pair once, in order.
         cache_dir: Where the libraries and kernels go; default a fresh temporary directory.
@@ -117,9 +119,9 @@ def benchmark(
                 out["setup"][f"{mode}@{N}"] = _fresh(argv, env)  # compiles the library once
             elif parts[2:]:
                 raise ValueError(f"unknown mode {mode!r}")
-        elif parts[0] == "redres" and parts[1:] == ["cold"]:
+        elif parts[0] == "redres" and parts[1:] in (["cold"], ["second"]):
             argv.append("--redres")
-            env["REDRES_CACHE"] = ""  # replaced by a fresh directory per run
+            env["REDRES_CACHE"] = ""  # replaced by a fresh directory per cold run
         elif parts[0] == "redres" and parts[1:] in (["cached"], ["cached", "1"]):
             argv.append("--redres")
             env["REDRES_CACHE"] = str(cache / "redres")
@@ -142,11 +144,21 @@ def benchmark(
         else:
             raise ValueError(f"unknown mode {mode!r}")
         argvs[f"{mode}@{N}"] = (argv, env)
+    for name in argvs:
+        out[name] = {"runs": []}
     for _ in range(repeats):
         for name, (argv, env) in argvs.items():
-            if env.get("REDRES_CACHE") == "":
-                env = env | {"REDRES_CACHE": tempfile.mkdtemp(prefix="redres_cold_")}
-            out.setdefault(name, {"runs": []})["runs"].append(_fresh(argv, env))
+            if name.startswith("redres/second@"):
+                continue  # right after its cold run, in that run's cache
+            if env.get("REDRES_CACHE") != "":
+                out[name]["runs"].append(_fresh(argv, env))
+                continue
+            env = env | {"REDRES_CACHE": tempfile.mkdtemp(prefix="redres_cold_")}
+            out[name]["runs"].append(_fresh(argv, env))
+            waited = wait_for_background(Path(env["REDRES_CACHE"]))  # not timed: it would slow the next runs
+            second = name.replace("redres/cold@", "redres/second@")
+            if second in argvs:
+                out[second]["runs"].append(_fresh(argvs[second][0], env) | {"background_compile_s": waited})
     for name in argvs:
         rows = out[name]["runs"]
         keys = [k for k, v in rows[0].items() if isinstance(v, float) and k != "cost"]
@@ -154,6 +166,14 @@ def benchmark(
             k: float(np.median([r[k] for r in rows if r.get(k) is not None])) for k in keys
         }
     return out
+
+
+def wait_for_background(folder: Path, limit: float = 900.0) -> float:
+    """Wait until no background compile into ``folder`` runs (its lock files gone); seconds waited."""
+    t = time.perf_counter()
+    while any(folder.glob("*.lock")) and time.perf_counter() - t < limit:
+        time.sleep(0.25)
+    return time.perf_counter() - t
 
 
 def _fresh(argv: list[str], env: dict) -> dict[str, Any]:

@@ -481,3 +481,26 @@ def test_a_process_finding_the_entry_builds_nothing_symbolic(constraints, warm, 
     assert verdict.feasible == plain.verdict.feasible
     for name, value in verdict.violations().items():
         assert value == pytest.approx(plain.verdict.violations()[name], rel=1e-9, abs=1e-12)
+
+
+@needs_cc
+@pytest.mark.slow  # a compile (-O0, ~1 s) and four solves: ~3 s
+def test_a_first_solve_starts_the_compile_in_the_background_and_the_next_uses_it(cache, monkeypatch):
+    """On a cold cache (auto mode) the first solve runs interpreted and starts one background compile
+    (``$REDRES_BACKGROUND_COMPILE=0`` turns it off); the next solve of the problem uses the kernels."""
+    monkeypatch.delenv("REDRES_COMPILED", raising=False)
+    monkeypatch.setattr(kernel_cache, "_started", set())
+    monkeypatch.setattr(kernel_cache, "BACKGROUND", [])
+    pb = rr.examples.paper_problem(False)
+    monkeypatch.setenv("REDRES_BACKGROUND_COMPILE", "0")
+    rr.solve_direct(pb)
+    assert not kernel_cache.BACKGROUND and not cache.exists()
+    monkeypatch.setenv("REDRES_BACKGROUND_COMPILE", "1")
+    pb = rr.examples.paper_problem(False)  # its own model (a model keeps the NLP it built)
+    first = rr.solve_direct(pb)
+    assert not first.extras["kernels"] and len(kernel_cache.BACKGROUND) == 1
+    rr.solve_direct(rr.examples.paper_problem(False))  # compiling: never a second compile of it
+    assert len(kernel_cache.BACKGROUND) == 1
+    assert kernel_cache.BACKGROUND[0].wait(timeout=300) == 0, (cache / "compile.log").read_text()
+    second = rr.solve_direct(pb)
+    assert second.extras["kernels"] and second.cost == pytest.approx(first.cost, rel=1e-9)

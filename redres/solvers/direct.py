@@ -125,8 +125,9 @@ def build_direct(
             fingerprint, :func:`~redres.compile_kernels`); ``False`` never uses them. They give
             the same iterates and optimum as CasADi's own derivatives, several times faster.
         threads: Threads that evaluate the compiled kernels' Jacobian and Hessian products in
-            each iteration; default ``$REDRES_THREADS``, else the process's cores in the main
-            thread and 1 in a worker (:func:`redres.kernel_cache.resolve_threads`).
+            each iteration; default ``$REDRES_THREADS``, else in the main thread the cores the
+            machine's load leaves idle (N >= 40; 1 for fewer intervals) and 1 in a worker
+            (:func:`redres.solvers.kernel_store.resolve_threads`).
 
     Returns:
         The :class:`DirectNLP`; ``problem.model`` caches one per option set (and per cache
@@ -142,7 +143,7 @@ def build_direct(
         )
     opts = DEFAULT_IPOPT | dict(ipopt_options or {})
     mode = kernel_cache.resolve_mode(compiled)
-    threads = kernel_cache.resolve_threads(threads)
+    threads = kernel_cache.resolve_threads(threads, problem.N)
     uses_kernels = _kernels_serve(constraints, periodic, expand) and mode is not False
     key = (
         "direct",

@@ -50,6 +50,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "ENTRY_FORMAT",
+    "THREADS_FROM_INTERVALS",
     "Entry",
     "cache_dir",
     "entry_key",
@@ -199,13 +200,21 @@ def resolve_mode(compiled: bool | None) -> bool | None:
     raise InvalidOptionError(f"$REDRES_COMPILED must be auto, 1 or 0 (or true / false), got {env!r}")
 
 
-def resolve_threads(threads: int | None) -> int:
+#: Fewest intervals for which the main thread evaluates the kernels on several threads.
+THREADS_FROM_INTERVALS = 40
+
+
+def resolve_threads(threads: int | None, intervals: int | None = None) -> int:
     """Threads that evaluate the kernels' Jacobian and Hessian products inside an IPOPT iteration.
 
     ``threads`` if given (>= 1), else ``$REDRES_THREADS``, else 1 in a worker (a thread other
-    than the main one, or a child process: stage 2 parallelizes over solves there) and the
-    cores this process may use (at most 8) in the main thread. Two threads took the Hessian of
-    planar_problem(20) from 97 to 54 ms on two cores.
+    than the main one, or a child process: stage 2 parallelizes over solves there), and in the
+    main thread the cores this process may use that the machine's load leaves idle (at most 8),
+    for at least :data:`THREADS_FROM_INTERVALS` intervals (1 for fewer). Two threads took the
+    Hessian of planar_problem(20) from 97 to 54 ms on an idle 2-core machine; on one whose
+    cores were busy (load 5–6) two threads were slower at every N (panda_problem N = 14…100:
+    0.10 / 0.20 / 0.33 / 0.73 s on one thread, 0.13 / 0.22 / 0.39 / 0.92 s on two), and at
+    N = 13 already at load 1.6–1.9 (IPOPT 0.030 s against 0.062 s).
     """
     if threads is None:
         env = os.environ.get("REDRES_THREADS", "").strip()
@@ -216,11 +225,17 @@ def resolve_threads(threads: int | None) -> int:
                 raise InvalidOptionError(f"$REDRES_THREADS must be an integer >= 1, got {env!r}") from None
         elif threading.current_thread() is not threading.main_thread() or mp.parent_process() is not None:
             return 1
+        elif intervals is not None and intervals < THREADS_FROM_INTERVALS:
+            return 1
         else:
-            cores = (
+            cores = len(
                 os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else range(os.cpu_count() or 1)
             )
-            return max(1, min(len(cores), 8))
+            try:
+                idle = cores - os.getloadavg()[0]
+            except OSError:  # no load average (Windows)
+                idle = cores
+            return max(1, min(cores, int(idle + 0.5), 8))
     if isinstance(threads, (bool, np.bool_)) or not isinstance(threads, (int, np.integer)) or threads < 1:
         raise InvalidOptionError(f"threads (or $REDRES_THREADS) must be an integer >= 1, got {threads!r}")
     return int(threads)

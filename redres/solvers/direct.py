@@ -59,6 +59,8 @@ class DirectNLP:
         constraint_groups: Names and sizes of the blocks of ``g``, in order.
         constraints, periodic, free_initial_pose: The options it was built with.
         build_time: Seconds spent building.
+        compile_after: Whether a solve on it starts compiling the kernels in the background once
+            it has finished (``auto`` mode, the kernels serve this NLP and were not cached).
     """
 
     nlp: dict
@@ -72,6 +74,7 @@ class DirectNLP:
     periodic: str
     free_initial_pose: bool
     build_time: float
+    compile_after: bool = False
 
     def bounds(self, theta0) -> tuple[np.ndarray, np.ndarray]:
         """Variable bounds ``(lbx, ubx)``: θ₀ fixed to ``theta0`` unless the pose is free, θ_{n+1}(t₀) = 0.
@@ -258,6 +261,7 @@ def _build(
         periodic=periodic,
         free_initial_pose=free_initial_pose,
         build_time=time.perf_counter() - t_start,
+        compile_after=kernels is None and _kernels_serve(constraints, periodic, expand) and compiled is None,
     )
 
 
@@ -354,6 +358,8 @@ def solve_direct(
     # on a memory object of its own (threads may share the NLP); an interrupt raises KeyboardInterrupt
     res, stats = call_nlpsol(nlp.nlpsol, x0=x0, lbx=lbx, ubx=ubx, lbg=nlp.lbg, ubg=nlp.ubg)
     solve_time = time.perf_counter() - t1
+    if nlp.compile_after:  # the next solve of this problem (here or in another process) is compiled
+        kernel_cache.start_background_compile(problem)
     raw = stats.get("return_status", "unknown")
     status, message = ipopt_status(raw)
     TH, _, V = nlp.unpack(res["x"])

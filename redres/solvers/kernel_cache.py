@@ -85,16 +85,23 @@ if TYPE_CHECKING:
     from ..model.problem import Problem
 
 __all__ = [
+    "BACKGROUND",
+    "BACKGROUND_JOB",
     "COMPILE_SECONDS_PER_INSTRUCTION",
     "MAX_KERNEL_SIZE",
     "Kernels",
+    "background_allowed",
+    "background_main",
     "cache_dir",
     "cached_model",
+    "compile_in_background",
     "compile_kernels",
     "compile_pays_off",
+    "ensure_kernels",
     "entry_path",
     "entry_signature",
     "find_compiler",
+    "flags_of",
     "kernel_functions",
     "kernel_nlp",
     "kernels_for",
@@ -102,6 +109,7 @@ __all__ = [
     "note",
     "resolve_mode",
     "resolve_threads",
+    "start_background_compile",
 ]
 
 _loaded: dict[tuple, Kernels] = {}  # per entry and state of its files: loaded once per process
@@ -277,17 +285,16 @@ MODEL_SOURCES.append(cached_model)
 def kernels_for(problem: Problem, compiled: bool | None = None) -> Kernels | None:
     """The kernels a direct build uses in mode ``compiled`` (see the module docstring), or None.
 
-    In ``auto`` mode a cold cache starts a background compile (:func:`start_background_compile`).
+    In ``auto`` mode a cold cache gives None: the solve runs interpreted and starts the compile
+    in the background once it has finished (:func:`start_background_compile`), so that the
+    compiler does not take the first solve's CPU.
     """
     mode = resolve_mode(compiled)
     if mode is False:
         return None
     found = load_kernels(problem)
-    if found is not None:
+    if found is not None or mode is None:
         return found
-    if mode is None:
-        start_background_compile(problem)
-        return None
     return None if compile_kernels(problem) is None else load_kernels(problem)
 
 

@@ -53,12 +53,13 @@ def bench_expert(rep: Report, repeats: int = 3) -> None:
         entry = {"load_before": load_average()} | res
         rep.data["expert"][problem] = entry
         for header, mode, which in COLUMNS:
+            runs = res[f"{mode}@{Ns[which]}"]["runs"]
             med = res[f"{mode}@{Ns[which]}"]["median"]
-            it = res[f"{mode}@{Ns[which]}"]["runs"][0]["iterations"]
+            loads = [r["load"][0] for r in runs if r.get("load")]
             rep.row(
                 f"expert {problem}: {header}",
                 f"{med['after_imports_to_cost']:6.3f} s after imports ({med['wall']:5.2f} s whole process), "
-                f"N = {Ns[which]}, {it} it, load {med['load']:.1f}",
+                f"N = {Ns[which]}, {runs[0]['iterations']} it, load {min(loads):.1f}–{max(loads):.1f}",
             )
     for line in expert_table(rep.data["expert"]):
         print(line)
@@ -69,7 +70,7 @@ def expert_table(data: dict) -> list[str]:
     imports to Q* (median), and redres's ratios to the expert's."""
 
     def at(problem, mode, which):
-        return data[problem][f"{mode}@{EXPERT_N[problem][which]}"]["median"]
+        return data[problem][f"{mode}@{EXPERT_N[problem][which]}"]
 
     head = [h for h, _, _ in COLUMNS[:4]]
     lines = [
@@ -77,8 +78,8 @@ def expert_table(data: dict) -> list[str]:
         "|---" * 8 + "|",
     ]
     for problem in data:
-        t = [at(problem, mode, which)["after_imports_to_cost"] for _, mode, which in COLUMNS[:4]]
-        loads = [at(problem, mode, which)["load"] for _, mode, which in COLUMNS[:4]]
+        t = [at(problem, mode, which)["median"]["after_imports_to_cost"] for _, mode, which in COLUMNS[:4]]
+        loads = [r["load"][0] for _, mode, which in COLUMNS[:4] for r in at(problem, mode, which)["runs"]]
         name = "panda_problem()" if problem == "panda" else "panda_pose_problem()"
         lines.append(
             f"| `{name}` | "

@@ -13,12 +13,15 @@ numpy helpers:
 - :func:`project_to_manifold` is *the* Gauss–Newton (minimum-norm) projection of a pose onto the
   self-motion manifold Γ(x(t)) = {θ : e(θ, t) = 0};
 - :func:`vee` is the vector of a skew-symmetric matrix;
+- :func:`evaluate` calls a Function on numbers without CasADi's per-call conversions;
 - :func:`function_hash` is the content hash that fingerprints are made of.
 """
 
 from __future__ import annotations
 
 import hashlib
+import threading
+import weakref
 from collections.abc import Callable
 from itertools import combinations
 from math import comb
@@ -43,6 +46,7 @@ __all__ = [
     "cholesky",
     "cholesky_solve",
     "cofactors",
+    "evaluate",
     "function_hash",
     "null_directions",
     "null_space",
@@ -391,13 +395,13 @@ def project_to_manifold(
             residual it reached.
     """
     th = np.array(theta, dtype=float).reshape(-1)
-    err = np.array(kinematics.error(th, t), dtype=float).ravel()
+    err = evaluate(kinematics.error, th, t)[0].ravel()
     for _ in range(max_iter):
         if np.linalg.norm(err) < tol:
             return th
-        J = np.array(kinematics.jacobian(th), dtype=float)
+        J = evaluate(kinematics.jacobian, th)[0]
         th = th + np.linalg.lstsq(J, err, rcond=None)[0]
-        err = np.array(kinematics.error(th, t), dtype=float).ravel()
+        err = evaluate(kinematics.error, th, t)[0].ravel()
     residual = float(np.linalg.norm(err))
     limit = tol if accept is None else accept
     if residual < tol or residual <= limit:
@@ -428,6 +432,55 @@ def basis_conditioning(Js, directions: tuple[int, ...]) -> np.ndarray:
     n = Js.shape[2]
     left_out = sorted(set(range(n)) - set(directions))
     return np.linalg.svd(_whitened(Js)[:, :, left_out], compute_uv=False)[:, -1]
+
+
+_buffers = threading.local()  # per thread: Function -> its evaluation buffer
+
+
+def evaluate(f: ca.Function, *args) -> list[np.ndarray]:
+    """``f`` at numbers, its outputs as dense numpy arrays (the values ``np.array(f(*args))`` gives).
+
+    Through a buffer of preallocated arrays kept per thread and Function (``Function.buffer``:
+    a memory object of its own), so that a call costs microseconds rather than CasADi's
+    conversions of every argument and result (the self-motion tracing makes ~30 000 calls).
+    """
+    cache = getattr(_buffers, "cache", None)
+    if cache is None:
+        cache = _buffers.cache = weakref.WeakKeyDictionary()
+    slot = cache.get(f)
+    if slot is None:
+        buffer, run = f.buffer()
+        ins = [np.zeros(f.nnz_in(i)) for i in range(f.n_in())]
+        outs = [np.zeros(f.nnz_out(i)) for i in range(f.n_out())]
+        for i, a in enumerate(ins):
+            buffer.set_arg(i, memoryview(a))
+        for i, r in enumerate(outs):
+            buffer.set_res(i, memoryview(r))
+        # shape, and (rows, cols) of the nonzeros (column-major: CasADi's order) unless dense
+        where = [
+            [(sp.shape, None if sp.is_dense() else sp.get_triplet()) for sp in sparsities]
+            for sparsities in (
+                [f.sparsity_in(i) for i in range(f.n_in())],
+                [f.sparsity_out(i) for i in range(f.n_out())],
+            )
+        ]
+        slot = cache[f] = (buffer, run, ins, outs, *where)
+    buffer, run, ins, outs, where_in, where_out = slot
+    for a, x, (shape, nz) in zip(ins, args, where_in, strict=True):
+        x = np.asarray(x, float)
+        a[:] = x.ravel(order="F") if nz is None else x.reshape(shape, order="F")[nz]
+    run()
+    if buffer.ret() != 0:
+        raise RuntimeError(f"evaluation of {f.name()} failed (return code {buffer.ret()})")
+    result = []
+    for r, (shape, nz) in zip(outs, where_out, strict=True):
+        if nz is None:
+            result.append(r.reshape(shape, order="F").copy())
+        else:
+            dense = np.zeros(shape)
+            dense[nz] = r
+            result.append(dense)
+    return result
 
 
 def function_hash(*items) -> str:

@@ -26,7 +26,7 @@ import numpy as np
 
 from ... import _checks
 from ...exceptions import InvalidOptionError, PoseError
-from ...model.kinematics import project_to_manifold
+from ...model.kinematics import evaluate, project_to_manifold
 from ...model.problem import Problem
 from ...model.robots import PlanarArm
 
@@ -183,7 +183,7 @@ class SelfMotionManifold:
 
     def feasible(self, theta) -> bool:
         """Whether a pose is within the joint limits and clear of every obstacle (r(θ) <= 0)."""
-        r = np.array(self._model.state_constraints(np.asarray(theta, float))).ravel()
+        r = evaluate(self._model.state_constraints, theta)[0].ravel()
         return bool(np.all(r <= 0))
 
     def feasible_length(self, branch, samples: int = 720, *, limits: bool = True) -> float:
@@ -331,7 +331,7 @@ class SelfMotionManifold:
         return found[0]
 
     def _null(self, theta, ref=None) -> np.ndarray:
-        z = np.array(self._model.null_basis(theta)).ravel()
+        z = evaluate(self._model.null_basis, theta)[0].ravel()
         return -z if ref is not None and z @ ref < 0 else z
 
     def _trace(self, start: np.ndarray, step: float) -> _Component:

@@ -5,8 +5,10 @@ The Panda pose sweep and the Panda multistart, kernels compiled in the client fi
 ``$REDRES_CACHE`` are empty folders of their own (as on other hosts: the kernels reach them from
 the client, :mod:`redres.drivers.stage2.cluster`). For each: the wall time of the search (the
 cluster already running), the same best Q*, the solves per worker and how many ran compiled, and
-the cluster's overhead per evaluation: (wall on 1 worker − wall serial) / evaluations, beside a
-cached solve's own time. Skipped when quick or without dask.
+the cluster's overhead per evaluation: the round trip of a task that carries an evaluation's
+arguments and result but solves nothing (scheduling and transfer, on the search's own dispatch:
+the problem scattered once), beside a cached solve's own time, and the slowdown of the solves
+themselves on the workers. Skipped when quick or without dask.
 """
 
 from __future__ import annotations
@@ -15,12 +17,15 @@ import os
 import tempfile
 import time
 
+import numpy as np
+
 from ... import examples
+from ...drivers.stage2.cluster import dispatch
 from ...drivers.stage2.search import search_initial_pose
 from ...solvers.kernel_cache import compile_kernels
 from .common import Report, load_average
 
-__all__ = ["CLUSTER_SEARCHES", "bench_cluster", "own_cache_plugin"]
+__all__ = ["CLUSTER_SEARCHES", "bench_cluster", "echo_task", "own_cache_plugin", "task_round_trip"]
 
 #: The searches timed: name -> (problem, method, count keyword).
 CLUSTER_SEARCHES = {
@@ -44,6 +49,25 @@ def own_cache_plugin(root: str):
             os.environ["REDRES_BACKGROUND_COMPILE"] = "0"
 
     return OwnCache(root)
+
+
+def echo_task(problem, fingerprint, solver, theta0, guess_v, options) -> dict:
+    """A task with a stage-1 solve's arguments and a result of its size, that solves nothing."""
+    v = np.zeros((problem.N + 1, problem.n - problem.m))
+    return {"cost": 0.0, "converged": True, "status": "converged", "iterations": 0, "v": v.tolist()}
+
+
+def task_round_trip(executor, problem, tasks: int = 40) -> float:
+    """Mean seconds from submitting an :func:`echo_task` to its result (one at a time)."""
+    send = dispatch(executor, problem, "none")
+    th0 = np.asarray(problem.start_pose(), float)
+    guess = np.zeros((problem.N + 1, problem.n - problem.m))
+    options = {"max_iter": 300, "compiled": None}
+    executor.submit(echo_task, send.problem, "f", "direct", th0, guess, options).result()  # warm
+    t = time.perf_counter()
+    for _ in range(tasks):
+        executor.submit(echo_task, send.problem, "f", "direct", th0, guess, options).result()
+    return (time.perf_counter() - t) / tasks
 
 
 def bench_cluster(rep: Report) -> None:
@@ -73,23 +97,26 @@ def bench_cluster(rep: Report) -> None:
                 Client(lc) as client,
             ):
                 client.register_plugin(own_cache_plugin(root))
+                executor = client.get_executor()
                 t = time.perf_counter()
-                res = search_initial_pose(
-                    problem, method, progress=False, executor=client.get_executor(), **kw
-                )
+                res = search_initial_pose(problem, method, progress=False, executor=executor, **kw)
                 row = _row(res, time.perf_counter() - t) | {"workers": res.workers}
+                if workers == 1:
+                    row["round_trip"] = task_round_trip(executor, problem)
             row["same_best"] = abs(res.best.cost - serial.best.cost) <= 1e-9 * abs(serial.best.cost)
             row["over_serial"] = row["seconds"] / entry["serial"]["seconds"]
             entry[f"{workers} workers"] = row
             rep.row(f"cluster {name}: {workers} dask worker(s)", _text(row))
         one, s = entry["1 workers"], entry["serial"]
-        per = (one["seconds"] - s["seconds"]) / max(1, one["solves"])
+        per = one["round_trip"]
         entry["overhead_per_evaluation"] = per
         entry["overhead_share"] = per / max(1e-9, s["task_time_mean"])
+        entry["worker_solve_slowdown"] = one["task_time_mean"] / max(1e-9, s["task_time_mean"])
         rep.row(
             f"cluster {name}: overhead per evaluation",
-            f"{per * 1e3:6.1f} ms ({entry['overhead_share']:.0%} of a cached solve, "
-            f"{s['task_time_mean'] * 1e3:.0f} ms)",
+            f"{per * 1e3:6.1f} ms round trip ({entry['overhead_share']:.1%} of a cached solve, "
+            f"{s['task_time_mean'] * 1e3:.0f} ms); a solve on 1 worker took "
+            f"{entry['worker_solve_slowdown']:.2f}× its serial time",
         )
         rep.data["cluster"][name] = entry
 

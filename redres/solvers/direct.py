@@ -195,21 +195,7 @@ def _build(
         "theta": TH[:, :-1], "penalty_state": TE[:, :-1], "v": V[:, :-1], "v_next": V[:, 1:], "t": tk
     }  # fmt: skip
     nexts = {"theta_next": TH[:, 1:], "penalty_state_next": TE[:, 1:]}
-    # The kernels integrate the penalized cost. The kernel NLP has CasADi's values (to 1e-15) and
-    # sparsity for a fixed or free initial pose and for either periodicity; the IPOPT runs agree
-    # (same iterations, Q* within 2e-15 on paper, panda and pose, free pose too). With an exact
-    # periodicity the runs themselves are unstable (paper: 83 vs 85 iterations, Q* 3e-5 apart;
-    # unconstrained: CasADi's stops with Error_In_Step_Computation after 146, the kernels' converge
-    # in 23), so that NLP keeps CasADi's derivatives.
-    kernels = None
-    if _kernels_serve(constraints, periodic, expand):
-        kernels = kernel_cache.kernels_for(problem, compiled)
-    elif kernel_cache.resolve_mode(compiled):
-        kernel_cache.note(
-            "penalty-only",
-            "redres: compiled kernels serve only constraints='penalty', periodic='penalty', expand=False; "
-            "this NLP runs on CasADi's derivatives",
-        )
+    kernels = _kernels(problem, constraints, periodic, expand, compiled)
     step = model.step if kernels is None else kernels.step  # the compiled one: nothing symbolic to load
     out = step.map(N, "serial").call(on_intervals)
     shooting = [name for name in step.name_out() if name in nexts]
@@ -263,6 +249,27 @@ def _build(
         build_time=time.perf_counter() - t_start,
         compile_after=kernels is None and _kernels_serve(constraints, periodic, expand) and compiled is None,
     )
+
+
+def _kernels(problem: Problem, constraints, periodic, expand, compiled) -> kernel_cache.Kernels | None:
+    """The compiled kernels this NLP runs on, or None (a one-line note when asked for in vain).
+
+    The kernels integrate the penalized cost. The kernel NLP has CasADi's values (to 1e-15) and
+    sparsity for a fixed or free initial pose and for either periodicity; the IPOPT runs agree
+    (same iterations, Q* within 2e-15 on paper, panda and pose, free pose too). With an exact
+    periodicity the runs themselves are unstable (paper: 83 vs 85 iterations, Q* 3e-5 apart;
+    unconstrained: CasADi's stops with Error_In_Step_Computation after 146, the kernels' converge
+    in 23), so that NLP keeps CasADi's derivatives.
+    """
+    if _kernels_serve(constraints, periodic, expand):
+        return kernel_cache.kernels_for(problem, compiled)
+    if kernel_cache.resolve_mode(compiled):
+        kernel_cache.note(
+            "penalty-only",
+            "redres: compiled kernels serve only constraints='penalty', periodic='penalty', expand=False; "
+            "this NLP runs on CasADi's derivatives",
+        )
+    return None
 
 
 def _sampled_limits(problem: Problem, TH: ca.MX, V: ca.MX) -> list[tuple[str, ca.MX, float, float]]:

@@ -65,6 +65,74 @@ def _positions(w: ca.MX, parts: list[ca.MX]) -> np.ndarray:
     return idx
 
 
+class _Grid(NamedTuple):
+    """Where the kernels' numbers go in the NLP, and their mapped values."""
+
+    N: int
+    nw: int
+    idx: np.ndarray  # index in w of each entry of z_k, (nz, N); increasing down each column
+    nxt: np.ndarray  # index in w of each next state x_{k+1}, (nF, N)
+    row: np.ndarray  # row in g of F_k[i], (nF, N): the shooting blocks one state after the other
+    Z: ca.MX  # z_k in column k
+    tk: np.ndarray  # the intervals' start times (N,)
+    cV: ca.MX  # the running cost's terms per interval (nc, N)
+    FV: ca.MX  # the next states per interval (nF, N)
+    par: tuple  # map options: serial, or threads
+
+    def mapped(self, times: int, *args):
+        """The arguments of a kernel mapped over every interval ``times`` times (column k repeated)."""
+        cols = np.repeat(np.arange(self.N), times).tolist()
+        return [a[:, cols] if isinstance(a, ca.MX) and a.size2() == self.N else a for a in args]
+
+
+def _jacobian(kernels: Kernels, grid: _Grid) -> ca.MX:
+    """∂(x_{k+1} − F_k)/∂w of the shooting rows: row i of ∂F_k/∂z from the reverse kernel with
+    seeds (0, e_i), on CasADi's pattern (no explicit zeros)."""
+    nF, nz, N = grid.row.shape[0], grid.idx.shape[0], grid.N
+    nc, n_shoot = int(kernels.v.numel_out(0)), nF * N
+    P = np.array(kernels.adj.sparsity_out(0).row(), int)  # its structural nonzeros
+    seeds = ca.DM(np.tile(np.eye(nF), N))
+    t_rep = ca.DM(np.repeat(grid.tk, nF)).T
+    JA = kernels.adj.map(N * nF, *grid.par)(
+        *grid.mapped(nF, grid.Z, t_rep, grid.cV, grid.FV), ca.DM.zeros(nc, 1), seeds
+    )[0]
+    K, i_row = np.repeat(np.arange(N), nF), np.tile(np.arange(nF), N)  # interval and row of each column
+    Kq, Iq, Pq = np.repeat(K, P.size), np.repeat(i_row, P.size), np.tile(P, K.size)  # each nonzero of JA
+    structural = np.zeros((nF, nz), bool)
+    structural[kernels.jac_pattern] = True
+    keep = np.flatnonzero(structural[Iq, Pq])
+    idx, row = grid.idx, grid.row
+    sp, A = _scatter(n_shoot, grid.nw, row[Iq[keep], Kq[keep]], idx[Pq[keep], Kq[keep]], keep, Pq.size)
+    lin = ca.DM(
+        ca.Sparsity.triplet(n_shoot, grid.nw, row.T.ravel().tolist(), grid.nxt.T.ravel().tolist()), 1.0
+    )
+    return lin - ca.MX(sp, ca.mtimes(A, JA.nz[:]))
+
+
+def _hessian(kernels: Kernels, grid: _Grid, lam_f: ca.MX, mu: ca.MX) -> ca.MX:
+    """The upper triangle of the intervals' part of the Lagrangian's Hessian.
+
+    Column j of block k is kernel_hv at z_k times e_j, for the j whose column has structural
+    nonzeros (a variable that enters linearly, as θ_{n+1}, has none); its upper triangle
+    (rows <= j) lands in the upper triangle of the NLP's (idx increases in z).
+    """
+    nz, N = grid.idx.shape[0], grid.N
+    Ph = np.array(kernels.hv.sparsity_out(0).row(), int)
+    used = np.array(sorted(set(kernels.hess_pattern[1])), int)  # the columns with upper entries
+    nd = used.size
+    dirs = ca.DM(np.tile(np.eye(nz)[:, used], N))
+    Zh, th, muh = grid.mapped(nd, grid.Z, ca.DM(np.repeat(grid.tk, nd)).T, mu)
+    HV = kernels.hv.map(N * nd, *grid.par)(Zh, th, muh, lam_f, dirs)
+    K, J = np.repeat(np.arange(N), nd), np.tile(used, N)  # the interval and the direction of each column
+    Kq, Jq, Rq = np.repeat(K, Ph.size), np.repeat(J, Ph.size), np.tile(Ph, K.size)  # each nonzero
+    structural = np.zeros((nz, nz), bool)
+    structural[kernels.hess_pattern] = True
+    upper = np.flatnonzero(structural[Rq, Jq])  # the upper triangle, CasADi's pattern
+    idx = grid.idx
+    sp, A = _scatter(grid.nw, grid.nw, idx[Rq[upper], Kq[upper]], idx[Jq[upper], Kq[upper]], upper, Rq.size)
+    return ca.MX(sp, ca.mtimes(A, HV.nz[:]))
+
+
 def kernel_nlp(
     kernels: Kernels,
     w: ca.MX,
@@ -93,73 +161,37 @@ def kernel_nlp(
         ``(f, g, options)``: the objective and constraints (MX, for the nlp dict) and the
         nlpsol options ``grad_f``, ``jac_g`` and ``hess_lag``.
     """
-    N = int(tk.size)
-    nw = int(w.numel())
-    Z, X1 = ca.vertcat(*inputs), ca.vertcat(*nexts)
-    nz, nF = int(Z.size1()), int(X1.size1())
-    nc = int(kernels.v.numel_out(0))
-    p = ca.MX.sym("p", 0)
-    t_row = ca.DM(np.asarray(tk, float)).T
-    k = np.arange(N)
-    idx = _positions(w, inputs)  # index in w of each entry of z_k, (nz, N); increasing down each column
-    nxt = _positions(w, nexts)  # index in w of each next state x_{k+1}, (nF, N)
+    N, nw = int(tk.size), int(w.numel())
+    Z = ca.vertcat(*inputs)
+    nc, nF = int(kernels.v.numel_out(0)), sum(int(x.size1()) for x in nexts)
     sizes = [int(x.size1()) for x in nexts]
     offsets = np.cumsum([0, *sizes])
-    row = np.vstack(  # row in g of F_k[i], (nF, N): the shooting blocks one state after the other
+    k = np.arange(N)
+    row = np.vstack(
         [N * off + k * s + i for off, s in zip(offsets[:-1], sizes, strict=True) for i in range(s)]
     )
-    n_shoot = nF * N
+    cV, FV = kernels.v.map(N, "serial")(Z, ca.DM(np.asarray(tk, float)).T)
+    par = ("thread", threads) if threads > 1 else ("serial",)
+    grid = _Grid(
+        N, nw, _positions(w, inputs), _positions(w, nexts), row, Z, np.asarray(tk, float), cV, FV, par
+    )
     rest = ca.vertcat(*g_rest) if g_rest else ca.MX(0, 1)
+    n_shoot = nF * N
     lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", n_shoot + int(rest.numel()))
-
-    cV, FV = kernels.v.map(N, "serial")(Z, t_row)
     f = ca.sum2(ca.sum1(cV)) + f_rest
     ends = zip(nexts, offsets[:-1], offsets[1:], strict=True)
     g = ca.vertcat(*[ca.vec(x - FV[int(a) : int(b), :]) for x, a, b in ends], rest)
 
-    def mapped(times: int, *args):  # the reverse kernel or the Hessian product, each interval `times` times
-        cols = np.repeat(k, times).tolist()
-        return [a[:, cols] if isinstance(a, ca.MX) and a.size2() == N else a for a in args]
-
     # gradient: the reverse kernel with seeds (1, 0)
     P = np.array(kernels.adj.sparsity_out(0).row(), int)  # its structural nonzeros
-    gK = kernels.adj.map(N, "serial")(Z, t_row, cV, FV, ca.DM.ones(nc, 1), ca.DM.zeros(nF, 1))[0]
-    sp, A = _scatter(nw, 1, idx[P, :].T, np.zeros(P.size * N))
+    gK = kernels.adj.map(N, "serial")(Z, grid.tk[None, :], cV, FV, ca.DM.ones(nc, 1), ca.DM.zeros(nF, 1))[0]
+    sp, A = _scatter(nw, 1, grid.idx[P, :].T, np.zeros(P.size * N))
     grad = ca.MX(sp, ca.mtimes(A, gK.nz[:])) + ca.gradient(f_rest, w)
-
-    # constraint Jacobian: row i of ∂F_k/∂z from seeds (0, e_i); g = x_{k+1} − F_k
-    seeds = ca.DM(np.tile(np.eye(nF), N))
-    t_rep = ca.DM(np.repeat(tk, nF)).T
-    par = ("thread", threads) if threads > 1 else ("serial",)
-    JA = kernels.adj.map(N * nF, *par)(*mapped(nF, Z, t_rep, cV, FV), ca.DM.zeros(nc, 1), seeds)[0]
-    K, i_row = np.repeat(k, nF), np.tile(np.arange(nF), N)  # the interval and row of each column
-    Kq, Iq, Pq = np.repeat(K, P.size), np.repeat(i_row, P.size), np.tile(P, K.size)  # each nonzero of JA
-    structural = np.zeros((nF, nz), bool)
-    structural[kernels.jac_pattern] = True
-    keep = np.flatnonzero(structural[Iq, Pq])  # CasADi's pattern: no explicit zeros
-    sp, A = _scatter(n_shoot, nw, row[Iq[keep], Kq[keep]], idx[Pq[keep], Kq[keep]], keep, Pq.size)
-    lin = ca.DM(ca.Sparsity.triplet(n_shoot, nw, row.T.ravel().tolist(), nxt.T.ravel().tolist()), 1.0)
-    jac = ca.vertcat(lin - ca.MX(sp, ca.mtimes(A, JA.nz[:])), ca.jacobian(rest, w))
-
-    # Hessian of the Lagrangian: column j of block k is kernel_hv at z_k times e_j (for the j whose
-    # column has structural nonzeros: a variable that enters linearly, as θ_{n+1}, has none); its
-    # upper triangle (rows <= j) lands in the upper triangle of the NLP's (idx increases in z)
+    jac = ca.vertcat(_jacobian(kernels, grid), ca.jacobian(rest, w))
     mu = -ca.reshape(lam_g[row.T.ravel().tolist()], nF, N)
-    Ph = np.array(kernels.hv.sparsity_out(0).row(), int)
-    used = np.array(sorted(set(kernels.hess_pattern[1])), int)  # the columns with upper entries
-    nd = used.size
-    dirs = ca.DM(np.tile(np.eye(nz)[:, used], N))
-    Zh, th, muh = mapped(nd, Z, ca.DM(np.repeat(tk, nd)).T, mu)
-    HV = kernels.hv.map(N * nd, *par)(Zh, th, muh, lam_f, dirs)
-    K, J = np.repeat(k, nd), np.tile(used, N)  # the interval and the direction of each column
-    Kq, Jq, Rq = np.repeat(K, Ph.size), np.repeat(J, Ph.size), np.tile(Ph, K.size)  # each nonzero
-    structural = np.zeros((nz, nz), bool)
-    structural[kernels.hess_pattern] = True
-    upper = np.flatnonzero(structural[Rq, Jq])  # the upper triangle, CasADi's pattern
-    sp, A = _scatter(nw, nw, idx[Rq[upper], Kq[upper]], idx[Jq[upper], Kq[upper]], upper, Rq.size)
-    hess = ca.MX(sp, ca.mtimes(A, HV.nz[:]))
     L_rest = lam_f * f_rest + ca.dot(lam_g[n_shoot:], rest)
-    hess = hess + ca.triu(ca.hessian(L_rest, w)[0])
+    hess = _hessian(kernels, grid, lam_f, mu) + ca.triu(ca.hessian(L_rest, w)[0])
+    p = ca.MX.sym("p", 0)
     return (
         f,
         g,

@@ -180,9 +180,8 @@ class Spec:
     key: str
 
 
-def spec_of(problem: Problem, N: int, formulation: str = "tracking") -> Spec:
-    """The peer's interval step, node equalities, terminal cost and the key of every number they hold."""
-    pb = problem
+def _checked(pb: Problem, formulation: str) -> np.ndarray:
+    """Refuse what the peer does not write; the 5 poses its kinematics were checked at (5, 7)."""
     if formulation not in FORMULATIONS:
         raise ValueError(f"formulation must be one of {FORMULATIONS}, got {formulation!r}")
     if pb.n != 7 or pb.robot.dim != 3:
@@ -190,22 +189,17 @@ def spec_of(problem: Problem, N: int, formulation: str = "tracking") -> Spec:
     if pb.damping != 0:
         raise NotImplementedError("expert peer: the damped pseudoinverse (damping > 0) changes the problem")
     kin = PandaKinematics()
-    rng = np.random.default_rng(0)
-    probe = rng.uniform(-2, 2, (5, 7))
+    probe = np.random.default_rng(0).uniform(-2, 2, (5, 7))
     fk_gap = max(np.abs(np.array(kin.fk(q)).ravel() - pb.robot.forward_kinematics(q)).max() for q in probe)
     if fk_gap > 1e-12:
         raise NotImplementedError(
             f"expert peer: the problem's robot is not the Panda (FK differs by {fk_gap:.3g})"
         )
-    n, N = 7, int(N)
-    h = (pb.tf - pb.t0) / N
-    xd, Rd = _task_functions(pb)
-    m = 6 if Rd is not None else 3
+    return probe
 
-    th, te, u, t = ca.SX.sym("theta", n), ca.SX.sym("penalty_state"), ca.SX.sym("u", n), ca.SX.sym("t")
-    origins, axes, p, R = panda_chain(th)
-    J6 = geometric_jacobian(origins, axes, p)
-    Jp = J6[:3, :]
+
+def _pose_cost(pb: Problem, th: ca.SX, Jp: ca.SX, probe: np.ndarray) -> ca.SX:
+    """p(θ) = 1/√max(det(J_p J_pᵀ), 1e-12), checked against the problem's pose cost at ``probe``."""
     pose = 1.0 / ca.sqrt(ca.fmax(ca.det(Jp @ Jp.T), 1e-12))
     pose_fn = ca.Function("p", [th], [pose])
     pose_gap = max(
@@ -216,39 +210,13 @@ def spec_of(problem: Problem, N: int, formulation: str = "tracking") -> Spec:
             "expert peer: the problem's pose cost is not the inverse manipulability "
             f"(differs by {pose_gap:.3g})"
         )
+    return pose
 
-    # the task: e = x_d − f (and ½ vee(R_d Rᵀ − R R_dᵀ)), its Jacobian and its rate ẋ_d
-    e = xd(t) - p
-    J = Jp
-    if Rd is not None:
-        S = Rd(t) @ R.T
-        e = ca.vertcat(e, 0.5 * vee(S - S.T))
-        J = J6
-    xdot = ca.jacobian(xd(t), t)
-    if Rd is not None:  # ω_d with [ω_d]× = Ṙ_d R_dᵀ (base frame)
-        Rt = Rd(t)
-        xdot = ca.vertcat(xdot, vee(ca.reshape(ca.jacobian(ca.vec(Rt), t), 3, 3) @ Rt.T))
-    error = ca.Function("task_error", [th, t], [e], ["theta", "t"], ["e"], {"cse": True})
-    jac = ca.Function("task_jacobian", [th], [J], ["theta"], ["J"], {"cse": True})
-    xdot_fn = ca.Function("xdot", [t], [xdot], ["t"], ["xdot"])
-    target = 0 if formulation == "null" else xdot  # the task rate, or 0 for the null part
-    velocity_error = ca.Function(
-        "velocity_error", [th, u, t], [J @ u - target], ["theta", "u", "t"], ["dv"], {"cse": True}
-    )
 
-    # the joint rate: the control itself, or the control corrected onto the task's rate
-    g = u if formulation.startswith("chord") else u + J.T @ ca.solve(J @ J.T, xdot - J @ u)
-
-    # state constraints r(θ) <= 0: upper joint limits, lower joint limits, then obstacles
+def _state_penalty(pb: Problem, th: ca.SX, origins, p: ca.SX, key: dict) -> ca.SX:
+    """g_{n+1}(θ) = Σ φ_i max(0, r_i)², r(θ) <= 0: upper and lower joint limits, then the spheres."""
+    n = pb.n
     r: list[ca.SX] = []
-    key: dict[str, Any] = {
-        "version": PEER_VERSION,
-        "casadi": ca.__version__,
-        "formulation": formulation,
-        "N": N,
-        "t0": pb.t0,
-        "tf": pb.tf,
-    }
     if pb.joint_limits is not None:
         lo, hi = pb.joint_limits
         r += [th[i] - hi[i] if np.isfinite(hi[i]) else ca.SX(-1.0) for i in range(n)]
@@ -262,33 +230,27 @@ def spec_of(problem: Problem, N: int, formulation: str = "tracking") -> Spec:
         r.append(ob.radius**2 - ca.dot(d, d))
         key["obstacles"].append([np.asarray(ob.center).tolist(), ob.radius, ob.point])
     phi = np.asarray(pb.state_penalty_weights, float)
-    ge = ca.sum1(ca.DM(phi) * ca.fmax(ca.vertcat(*r), 0) ** 2) if r else ca.SX(0)
+    key["phi"] = phi.tolist()
+    return ca.sum1(ca.DM(phi) * ca.fmax(ca.vertcat(*r), 0) ** 2) if r else ca.SX(0)
 
-    W = np.asarray(pb.velocity_weight, float)
-    Lv = 0.5 * ca.dot(g, ca.DM(W) @ g)
-    Lp = pb.pose_weight * pose
-    if pb.velocity_limits is not None:
-        vlo, vhi = pb.velocity_limits
-        excess = ca.vertcat(
-            *[g[i] - vhi[i] if np.isfinite(vhi[i]) else ca.SX(-1.0) for i in range(n)],
-            *[vlo[i] - g[i] if np.isfinite(vlo[i]) else ca.SX(-1.0) for i in range(n)],
-        )
-        Lt = 0.5 * ca.sum1(ca.DM(np.asarray(pb.velocity_penalty_weights, float)) * ca.fmax(excess, 0) ** 2)
-        key["velocity_limits"] = [vlo.tolist(), vhi.tolist()]
-    else:
-        Lt = ca.SX(0)
-    key |= {
-        "W": W.tolist(),
-        "k_h": pb.pose_weight,
-        "phi": phi.tolist(),
-        "K_t": np.asarray(pb.velocity_penalty_weights, float).tolist(),
-        "K_f": np.asarray(pb.periodic_weights, float).tolist(),
-        "k_f": pb.state_terminal_weight,
-        "boundary": pb.boundary,
-    }
 
-    # θ̇ = g, θ̇_{n+1} = g_{n+1}(θ), ċ = (½gᵀWg, k_h p(θ), velocity-limit penalty); RK4, one step
-    rhs = ca.Function("rhs", [th, u, t], [g, ge, ca.vertcat(Lv, Lp, Lt)])
+def _rate_penalty(pb: Problem, g: ca.SX, key: dict) -> ca.SX:
+    """½ Σ K_t,i max(0, (A g − b)_i)² of the joint rates g (upper limits, then lower)."""
+    if pb.velocity_limits is None:
+        return ca.SX(0)
+    n = pb.n
+    vlo, vhi = pb.velocity_limits
+    excess = ca.vertcat(
+        *[g[i] - vhi[i] if np.isfinite(vhi[i]) else ca.SX(-1.0) for i in range(n)],
+        *[vlo[i] - g[i] if np.isfinite(vlo[i]) else ca.SX(-1.0) for i in range(n)],
+    )
+    key["velocity_limits"] = [vlo.tolist(), vhi.tolist()]
+    return 0.5 * ca.sum1(ca.DM(np.asarray(pb.velocity_penalty_weights, float)) * ca.fmax(excess, 0) ** 2)
+
+
+def _rk4_step(rhs: ca.Function, th, te, u, t, h: float) -> ca.Function:
+    """One RK4 step of (θ, θ_{n+1}, the running cost's terms) under the constant control u."""
+    n = th.numel()
 
     def f(z: ca.SX, tau: ca.SX) -> ca.SX:
         return ca.vertcat(*rhs(z[:n], u, tau))
@@ -299,7 +261,7 @@ def spec_of(problem: Problem, N: int, formulation: str = "tracking") -> Spec:
     k3 = f(z0 + h / 2 * k2, t + h / 2)
     k4 = f(z0 + h * k3, t + h)
     z1 = z0 + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    step = ca.Function(
+    return ca.Function(
         "expert_step",
         [th, te, u, t],
         [z1[:n], z1[n], z1[n + 1 :]],
@@ -308,6 +270,10 @@ def spec_of(problem: Problem, N: int, formulation: str = "tracking") -> Spec:
         {"cse": True},
     )
 
+
+def _terminal(pb: Problem) -> ca.Function:
+    """D = ½ΔθᵀK_fΔθ + ½k_f θ_{n+1}(t_f)² (periodic) or ½k_f θ_{n+1}(t_f)², and its two terms."""
+    n = pb.n
     thf, tef, th0 = ca.SX.sym("theta_f", n), ca.SX.sym("penalty_state_f"), ca.SX.sym("theta_0", n)
     dth = thf - th0
     Dp = (
@@ -316,14 +282,66 @@ def spec_of(problem: Problem, N: int, formulation: str = "tracking") -> Spec:
         else ca.SX(0)
     )
     De = 0.5 * pb.state_terminal_weight * tef**2
-    terminal = ca.Function(
+    return ca.Function(
         "terminal",
         [thf, tef, th0],
         [Dp + De, ca.vertcat(Dp, De)],
         ["theta_f", "penalty_state_f", "theta_0"],
         ["D", "terms"],
     )
-    tk = np.linspace(pb.t0, pb.tf, N + 1)
+
+
+def spec_of(problem: Problem, N: int, formulation: str = "tracking") -> Spec:
+    """The peer's interval step, node equalities, terminal cost and the key of every number they hold."""
+    pb = problem
+    probe = _checked(pb, formulation)
+    n, N = 7, int(N)
+    h = (pb.tf - pb.t0) / N
+    xd, Rd = _task_functions(pb)
+    m = 6 if Rd is not None else 3
+    th, te, u, t = ca.SX.sym("theta", n), ca.SX.sym("penalty_state"), ca.SX.sym("u", n), ca.SX.sym("t")
+    origins, axes, p, R = panda_chain(th)
+    J6 = geometric_jacobian(origins, axes, p)
+    pose = _pose_cost(pb, th, J6[:3, :], probe)
+
+    # the task: e = x_d − f (and ½ vee(R_d Rᵀ − R R_dᵀ)), its Jacobian and its rate ẋ_d
+    e, J = xd(t) - p, J6[:3, :]
+    xdot = ca.jacobian(xd(t), t)
+    if Rd is not None:  # ω_d with [ω_d]× = Ṙ_d R_dᵀ (base frame)
+        S, Rt = Rd(t) @ R.T, Rd(t)
+        e, J = ca.vertcat(e, 0.5 * vee(S - S.T)), J6
+        xdot = ca.vertcat(xdot, vee(ca.reshape(ca.jacobian(ca.vec(Rt), t), 3, 3) @ Rt.T))
+    error = ca.Function("task_error", [th, t], [e], ["theta", "t"], ["e"], {"cse": True})
+    jac = ca.Function("task_jacobian", [th], [J], ["theta"], ["J"], {"cse": True})
+    xdot_fn = ca.Function("xdot", [t], [xdot], ["t"], ["xdot"])
+    target = 0 if formulation == "null" else xdot  # the task rate, or 0 for the null part
+    velocity_error = ca.Function(
+        "velocity_error", [th, u, t], [J @ u - target], ["theta", "u", "t"], ["dv"], {"cse": True}
+    )
+
+    # the joint rate: the control itself, or the control corrected onto the task's rate
+    g = u if formulation.startswith("chord") else u + J.T @ ca.solve(J @ J.T, xdot - J @ u)
+    key: dict[str, Any] = {
+        "version": PEER_VERSION,
+        "casadi": ca.__version__,
+        "formulation": formulation,
+        "N": N,
+        "t0": pb.t0,
+        "tf": pb.tf,
+    }
+    ge = _state_penalty(pb, th, origins, p, key)
+    W = np.asarray(pb.velocity_weight, float)
+    running = ca.vertcat(0.5 * ca.dot(g, ca.DM(W) @ g), pb.pose_weight * pose, _rate_penalty(pb, g, key))
+    key |= {
+        "W": W.tolist(),
+        "k_h": pb.pose_weight,
+        "K_t": np.asarray(pb.velocity_penalty_weights, float).tolist(),
+        "K_f": np.asarray(pb.periodic_weights, float).tolist(),
+        "k_f": pb.state_terminal_weight,
+        "boundary": pb.boundary,
+    }
+    # θ̇ = g, θ̇_{n+1} = g_{n+1}(θ), ċ = (½gᵀWg, k_h p(θ), velocity-limit penalty); RK4, one step
+    step = _rk4_step(ca.Function("rhs", [th, u, t], [g, ge, running]), th, te, u, t, h)
     # the task enters the NLP through x_d, ẋ_d (and R_d) at the nodes and RK4 stages: sample
     # them on the grid of half steps
     ts = np.linspace(pb.t0, pb.tf, 2 * N + 1)
@@ -332,4 +350,5 @@ def spec_of(problem: Problem, N: int, formulation: str = "tracking") -> Spec:
     if Rd is not None:
         key["R_d"] = np.array(Rd.map(ts.size)(ts[None, :])).ravel().tolist()
     digest = hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:20]
-    return Spec(n, m, N, tk, formulation, step, error, jac, velocity_error, terminal, xdot_fn, digest)
+    tk = np.linspace(pb.t0, pb.tf, N + 1)
+    return Spec(n, m, N, tk, formulation, step, error, jac, velocity_error, _terminal(pb), xdot_fn, digest)

@@ -167,10 +167,13 @@ def test_a_compiler_that_hangs_is_killed_at_the_time_limit(cache, tmp_path, monk
     assert time.perf_counter() - t < 30
     assert sol.converged and rr.build_direct(pb, compiled=True).nlpsol.name() == "redres_direct"
     pid = int(pid_file.read_text())
-    for _ in range(50):  # the killed child is reaped by init
+    for _ in range(50):  # killed: gone, or a zombie until init reaps it
         try:
             os.kill(pid, 0)
-        except ProcessLookupError:
+            state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+        except (ProcessLookupError, FileNotFoundError):
+            break
+        if state in ("Z", "X"):
             break
         time.sleep(0.05)
     else:

@@ -12,9 +12,9 @@ interval's start time t_k. Three small kernels cover it:
 - ``kernel_hv``: ∇²_z(σ Σc_k + μᵀF_k) d, a Hessian-vector product (forward over reverse); the
   Hessian block is its product with the unit vectors.
 
-Small kernels compile in seconds and run fast. Measured on panda_pose_problem(): 7 k, 20 k and
-59 k instructions, 20 s of gcc at -O1 (unloaded machine), the Hessian of all 50 intervals in
-8 ms on two threads; the fused Hessian kernel (307 k instructions in one C function) had taken
+Small kernels compile in seconds and run fast. Measured on panda_pose_problem(): 6.6 k, 19 k and
+55 k instructions, 20–45 s of gcc at -O1 (an unloaded and a loaded machine), the Hessian in
+0.3 ms per interval; the fused Hessian kernel (307 k instructions in one C function) had taken
 gcc more than 11 minutes and 4.8 GB at -O1, and its code (compiled with CasADi's avoid_stack)
 took 75 ms.
 

@@ -66,8 +66,9 @@ def bench_expert(rep: Report, repeats: int = 3) -> None:
 
 
 def expert_table(data: dict) -> list[str]:
-    """The Markdown table of the issue's form from :func:`bench_expert`'s data: seconds from after the
-    imports to Q* (median), and redres's ratios to the expert's."""
+    """The Markdown table of :func:`bench_expert`'s data: seconds from after the imports to Q*
+    (medians) with an empty cache, interpreted, cached and compiled, and redres's ratios to the
+    expert's."""
 
     def at(problem, mode, which):
         return data[problem][f"{mode}@{EXPERT_N[problem][which]}"]

@@ -18,7 +18,7 @@ from .common import Report, peak_rss_mb, timed
 __all__ = ["SPEED_PROBLEMS", "bench_speed", "speed_child", "speed_run"]
 
 
-#: The problems of :func:`bench_speed` (issue 15's targets), by name.
+#: The problems of :func:`bench_speed`, by name.
 SPEED_PROBLEMS = {
     "paper_problem(True)": lambda: examples.paper_problem(True),
     "panda_problem()": lambda: examples.panda_problem(),
@@ -74,7 +74,7 @@ def speed_child(name: str, mode: str) -> dict | str:
 
 
 def bench_speed(rep: Report) -> None:
-    """Issue 15's targets: build, cold and warm solves, compiled kernels and memory, per problem.
+    """Build, cold and warm solves, compiled kernels and memory, per problem.
 
     Every run is a fresh Python process (a cold start, nothing built before): the interpreted
     path (``REDRES_COMPILED=0``), then the compiled one on a warm cache (the kernels are

@@ -33,7 +33,7 @@ def random_poses(manifold, count: int, seed: int) -> np.ndarray:
 
 
 def bench_stage2(rep: Report) -> None:
-    """Issue 15.2: stage 2 on the 7-dof arms, two threads, kernels compiled first (its own row).
+    """Stage 2 on the 7-dof arms, two threads, kernels compiled first (its own row).
 
     panda_pose_problem() (n − m = 1, 8 components): the sweep, from the problem's pose and from
     a feasible pose on another component. panda_problem() (n − m = 4): the multistart (24 poses

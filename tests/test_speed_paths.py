@@ -24,7 +24,7 @@ import redres as rr
 from redres.exceptions import InvalidOptionError
 from redres.model import model as model_module
 from redres.model.kinematics import vee
-from redres.solvers import kernel_cache
+from redres.solvers import kernel_build, kernel_cache, kernel_store
 
 DATA = Path(__file__).parent / "data"
 TEST_FLAGS = ("-O0", "-fPIC", "-shared")
@@ -138,8 +138,9 @@ def test_lazy_functions_are_built_on_first_use(paper_free):
 def cache(tmp_path, monkeypatch):
     """An empty cache directory, -O0 kernels, fresh one-line notes."""
     monkeypatch.setenv("REDRES_CACHE", str(tmp_path / "cache"))
-    monkeypatch.setattr(kernel_cache, "FLAGS", TEST_FLAGS)
-    monkeypatch.setattr(kernel_cache, "_noted", set())
+    monkeypatch.setattr(kernel_build, "FLAGS", TEST_FLAGS)
+    monkeypatch.setattr(kernel_store, "_noted", set())
+    monkeypatch.setattr(kernel_cache, "_failed", set())
     return tmp_path / "cache"
 
 
@@ -149,7 +150,7 @@ def compiled_paper(tmp_path_factory):
     d = tmp_path_factory.mktemp("compiled")
     with pytest.MonkeyPatch.context() as mp:
         mp.setenv("REDRES_CACHE", str(d))
-        mp.setattr(kernel_cache, "FLAGS", TEST_FLAGS)
+        mp.setattr(kernel_build, "FLAGS", TEST_FLAGS)
         for constraints in (True, False):
             _compile_in_background(rr.examples.paper_problem(constraints))
     return d
@@ -187,7 +188,7 @@ def test_compiled_kernels_give_the_same_optimum(constraints, warm, monkeypatch):
     so = kernel_cache.compile_kernels(rr.examples.paper_problem(constraints))  # found, not compiled again
     assert so.exists() and so.parent == warm
     meta = json.loads(kernel_cache.entry_path(rr.examples.paper_problem(constraints)).read_text())
-    assert meta["sha256"].startswith(so.name.split("-")[-1][:-3])
+    assert meta["files"]["so"]["sha256"].startswith(so.name.split("-")[-1][:-3])
     assert meta["material"]["flags"] == list(TEST_FLAGS)
     for mode in ("auto", "1"):  # a warm cache is used by default
         fast, name = _solve(constraints, mode, monkeypatch)
@@ -258,7 +259,7 @@ def test_a_cold_cache_compiles_only_when_asked(cache, monkeypatch):
 @needs_cc
 def test_a_corrupted_entry_is_rebuilt_never_used(warm, monkeypatch):
     meta = kernel_cache.entry_path(rr.examples.paper_problem(True))
-    so = warm / json.loads(meta.read_text())["so"]
+    so = warm / json.loads(meta.read_text())["files"]["so"]["name"]
     so.write_bytes(b"\x7fELF garbage" + bytes(range(256)) * 64)  # not mapped by this process
     with pytest.warns(UserWarning, match="discarded the cached kernels.*sha256"):
         plain, name = _solve(True, "auto", monkeypatch)
@@ -288,10 +289,10 @@ def test_another_problems_library_under_this_key_fails_the_random_point_check(wa
     pb, other = rr.examples.paper_problem(True), rr.examples.paper_problem(False)
     meta, meta_other = kernel_cache.entry_path(pb), kernel_cache.entry_path(other)
     entry, entry_other = json.loads(meta.read_text()), json.loads(meta_other.read_text())
-    so = warm / entry["so"]
+    so = warm / entry["files"]["so"]["name"]
     so.unlink()
-    (warm / entry_other["so"]).rename(so)
-    entry["sha256"] = entry_other["sha256"]
+    (warm / entry_other["files"]["so"]["name"]).rename(so)
+    entry["files"]["so"]["sha256"] = entry_other["files"]["so"]["sha256"]
     meta.write_text(json.dumps(entry))
     with pytest.warns(UserWarning, match="disagree with the interpreted"):
         assert kernel_cache.load_kernels(pb) is None
@@ -382,7 +383,7 @@ def test_a_build_after_a_discarded_entry_uses_the_rebuilt_kernels(warm, monkeypa
     monkeypatch.delenv("REDRES_COMPILED", raising=False)
     pb = rr.examples.paper_problem(True)
     meta = kernel_cache.entry_path(pb)
-    so = warm / json.loads(meta.read_text())["so"]
+    so = warm / json.loads(meta.read_text())["files"]["so"]["name"]
     so.write_bytes(b"\x7fELF garbage" * 64)
     with pytest.warns(UserWarning, match="discarded the cached kernels.*compile_kernels"):
         assert rr.build_direct(pb).nlpsol.name() == "redres_direct"
@@ -413,7 +414,8 @@ def test_kernel_threads_give_the_same_optimum_and_workers_default_to_one(warm, m
 
 
 def test_a_cc_that_is_not_found_is_named_and_the_cache_dir_expands_the_home(monkeypatch):
-    monkeypatch.setattr(kernel_cache, "_noted", set())
+    monkeypatch.setattr(kernel_store, "_noted", set())
+    monkeypatch.setattr(kernel_cache, "_failed", set())
     monkeypatch.setenv("REDRES_CACHE", "~/redres-cache")
     assert kernel_cache.cache_dir() == Path.home() / "redres-cache"
     monkeypatch.setenv("CC", "/nonexistent/cc")
@@ -426,9 +428,79 @@ def test_a_failing_code_generation_is_a_note_and_the_solve_runs_interpreted(cach
     def broken(problem):
         raise RuntimeError("codegen exploded")
 
-    monkeypatch.setattr(kernel_cache, "kernel_functions", broken)
+    monkeypatch.setattr(kernel_build, "kernel_functions", broken)
     pb = rr.examples.paper_problem(False)
     with pytest.warns(UserWarning, match="generating the kernels failed.*codegen exploded"):
         assert rr.compile_kernels(pb) is None
         sol = rr.solve_direct(pb, compiled=True)
     assert rr.build_direct(pb, compiled=True).nlpsol.name() == "redres_direct" and sol.converged
+
+
+@needs_cc
+@pytest.mark.parametrize("constraints", [False, True], ids=["free", "constrained"])
+def test_a_process_finding_the_entry_builds_nothing_symbolic(constraints, warm, monkeypatch):
+    """From the cached entry: the model restored (not built), no SX symbol and no SX Function made
+    before, during or after the solve (its Solution and verdict included); every number equal to
+    the interpreted path's to 1e-9."""
+    monkeypatch.delenv("REDRES_COMPILED", raising=False)
+    pb = rr.examples.paper_problem(constraints)  # a Problem is made of SX expressions; from here on none
+    kernel_cache.entry_path(pb)  # the key: Problem.fingerprint hashes each obstacle's SX residual, once
+    made = {"SX.sym": 0, "SX Function": 0, "deserialized": 0}
+    sym, init, deserialize = ca.SX.sym, ca.Function.__init__, ca.Function.deserialize
+
+    def counting_sym(*a, **k):
+        made["SX.sym"] += 1
+        return sym(*a, **k)
+
+    def counting_init(self, *a, **k):
+        if len(a) > 1 and any(isinstance(x, ca.SX) for x in a[1]):
+            made["SX Function"] += 1
+        return init(self, *a, **k)
+
+    def counting_deserialize(*a, **k):
+        made["deserialized"] += 1
+        return deserialize(*a, **k)
+
+    monkeypatch.setattr(ca.SX, "sym", counting_sym)
+    monkeypatch.setattr(ca.Function, "__init__", counting_init)
+    monkeypatch.setattr(ca.Function, "deserialize", counting_deserialize)
+    fast = rr.solve_direct(pb)
+    verdict = fast.verdict
+    assert pb.model.restored  # from the entry
+    assert rr.build_direct(pb).nlpsol.name() == "redres_direct_kernels"
+    assert made["SX.sym"] == 0 and made["SX Function"] == 0, made
+    assert 0 < made["deserialized"] <= 6, made  # D, the basis, det(JJᵀ), the sampler, the measures
+    monkeypatch.undo()
+    monkeypatch.setenv("REDRES_COMPILED", "0")  # the cache is not read: the model is built
+    plain_pb = rr.examples.paper_problem(constraints)
+    plain = rr.solve_direct(plain_pb)
+    assert not plain_pb.model.restored and plain.iterations == fast.iterations
+    assert fast.cost == pytest.approx(plain.cost, rel=1e-9)
+    np.testing.assert_allclose(fast.theta, plain.theta, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(fast.v, plain.v, rtol=0, atol=1e-9)
+    assert verdict.feasible == plain.verdict.feasible
+    for name, value in verdict.violations().items():
+        assert value == pytest.approx(plain.verdict.violations()[name], rel=1e-9, abs=1e-12)
+
+
+@needs_cc
+@pytest.mark.slow  # a compile (-O0, ~1 s) and four solves: ~3 s
+def test_a_first_solve_starts_the_compile_in_the_background_and_the_next_uses_it(cache, monkeypatch):
+    """On a cold cache (auto mode) the first solve runs interpreted and starts one background compile
+    (``$REDRES_BACKGROUND_COMPILE=0`` turns it off); the next solve of the problem uses the kernels."""
+    monkeypatch.delenv("REDRES_COMPILED", raising=False)
+    monkeypatch.setattr(kernel_cache, "_started", set())
+    monkeypatch.setattr(kernel_cache, "BACKGROUND", [])
+    pb = rr.examples.paper_problem(False)
+    monkeypatch.setenv("REDRES_BACKGROUND_COMPILE", "0")
+    rr.solve_direct(pb)
+    assert not kernel_cache.BACKGROUND and not cache.exists()
+    monkeypatch.setenv("REDRES_BACKGROUND_COMPILE", "1")
+    pb = rr.examples.paper_problem(False)  # its own model (a model keeps the NLP it built)
+    first = rr.solve_direct(pb)
+    assert not first.extras["kernels"] and len(kernel_cache.BACKGROUND) == 1
+    rr.solve_direct(rr.examples.paper_problem(False))  # compiling: never a second compile of it
+    assert len(kernel_cache.BACKGROUND) == 1
+    assert kernel_cache.BACKGROUND[0].wait(timeout=300) == 0, (cache / "compile.log").read_text()
+    second = rr.solve_direct(pb)
+    assert second.extras["kernels"] and second.cost == pytest.approx(first.cost, rel=1e-9)

@@ -13,12 +13,15 @@ numpy helpers:
 - :func:`project_to_manifold` is *the* Gauss–Newton (minimum-norm) projection of a pose onto the
   self-motion manifold Γ(x(t)) = {θ : e(θ, t) = 0};
 - :func:`vee` is the vector of a skew-symmetric matrix;
+- :func:`evaluate` calls a Function on numbers without CasADi's per-call conversions;
 - :func:`function_hash` is the content hash that fingerprints are made of.
 """
 
 from __future__ import annotations
 
 import hashlib
+import threading
+import weakref
 from collections.abc import Callable
 from itertools import combinations
 from math import comb
@@ -42,10 +45,13 @@ __all__ = [
     "best_directions",
     "cholesky",
     "cholesky_solve",
+    "cofactors",
+    "evaluate",
     "function_hash",
     "null_directions",
     "null_space",
     "null_space_basis",
+    "project_poses",
     "project_to_manifold",
     "sample_box",
     "solve_lower",
@@ -187,8 +193,7 @@ def null_space(J: ca.SX, directions: tuple[int, ...] | None = None) -> NullSpace
     """
     m, n = J.shape
     if n - m == 1:
-        cof = [(-1) ** i * ca.det(ca.horzcat(J[:, :i], J[:, i + 1 :])) for i in range(n)]
-        z = ca.vertcat(*cof)
+        z = ca.vertcat(*cofactors(J))
         Z = (z / ca.sqrt(ca.dot(z, z) + NORM_GUARD)).T  # smooth; 0 (no self-motion) where J is singular
         return NullSpace(Z, lambda v: Z.T @ v)
     if directions is None or len(directions) != n - m:
@@ -239,6 +244,28 @@ def null_space(J: ca.SX, directions: tuple[int, ...] | None = None) -> NullSpace
     return NullSpace(ca.vertcat(*reversed(rows)), motion)
 
 
+def cofactors(J: ca.SX) -> list:
+    r"""The cofactors c_i = (−1)^i det(J without column i) of an m × (m + 1) SX matrix J, i = 0..m.
+
+    The minors of the first k rows on every set of k columns are built from those of k − 1 rows
+    (Laplace expansion along row k, each minor once): Σ_k C(m+1, k)·k products in all. For a
+    6 × 7 J that is as many instructions after CSE as m + 1 determinants by cofactor expansion
+    (801), but four times faster to build.
+    """
+    m, n = J.shape
+    minors: dict[tuple[int, ...], ca.SX] = {(): ca.SX(1)}
+    for k in range(1, m + 1):
+        nxt = {}
+        for cols in combinations(range(n), k):
+            acc = ca.SX(0)
+            for pos, j in enumerate(cols):
+                term = J[k - 1, j] * minors[cols[:pos] + cols[pos + 1 :]]
+                acc = acc + term if (pos + k - 1) % 2 == 0 else acc - term
+            nxt[cols] = acc
+        minors = nxt
+    return [(-1) ** i * minors[tuple(j for j in range(n) if j != i)] for i in range(n)]
+
+
 def null_space_basis(J: ca.SX, directions: tuple[int, ...] | None = None) -> ca.SX:
     """Orthonormal rows Z, shape (n − m, n), spanning the null space of J: :func:`null_space`'s basis."""
     return null_space(J, directions).basis
@@ -262,16 +289,53 @@ def null_directions(problem, samples: int = 48, seed: int = 0) -> tuple[int, ...
     rng = np.random.default_rng(seed)
     lo, hi = sample_box(problem.robot.revolute, problem.joint_limits)
     times = rng.uniform(problem.t0, problem.tf, samples)
-    poses = []
-    for th, t in zip(rng.uniform(lo, hi, (samples, n)), times, strict=True):
-        try:
-            poses.append(project_to_manifold(problem.kinematics, th, t, tol=1e-8, max_iter=30))
-        except PoseError:
-            continue
-    if not poses:  # nothing reachable found: condition the basis over the joint box instead
-        poses = list(rng.uniform(lo, hi, (samples, n)))
-    Js = np.array([np.array(problem.kinematics.jacobian(th), dtype=float) for th in poses])
-    return best_directions(Js)[0]
+    poses, ok = project_poses(problem.kinematics, rng.uniform(lo, hi, (samples, n)), times, 1e-8, 30)
+    poses = poses[ok]
+    if not len(poses):  # nothing reachable found: condition the basis over the joint box instead
+        poses = rng.uniform(lo, hi, (samples, n))
+    return best_directions(_mapped(problem.kinematics.jacobian, poses))[0]
+
+
+def _mapped(f: ca.Function, *columns: np.ndarray) -> np.ndarray:
+    """``f`` at K points in one mapped call: ``columns`` (K, ·) each, the output (K, *shape)."""
+    K = columns[0].shape[0]
+    out = np.array(f.map(K)(*[np.asarray(c, float).reshape(K, -1).T for c in columns]), dtype=float)
+    rows, cols = f.size_out(0)
+    return np.moveaxis(out.reshape(rows, K, cols), 1, 0) if cols > 1 else out.T
+
+
+def project_poses(
+    kinematics: TaskKinematics, thetas, times, tol: float, max_iter: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`project_to_manifold` of K poses at once (one mapped CasADi call per Gauss–Newton step).
+
+    Each pose takes the steps its own projection would (θ ← θ + J⁺e, J⁺ by the SVD with
+    lstsq's cut-off, all poses at once), and stops when ‖e‖ < ``tol``.
+
+    Args:
+        kinematics: The task error and Jacobian.
+        thetas: Poses [rad], shape (K, n).
+        times: The time [s] of each pose's task point, shape (K,).
+        tol: ‖e‖ at which a pose stops.
+        max_iter: Largest number of steps.
+
+    Returns:
+        ``(poses (K, n), converged (K,))``: the projected poses and which reached ``tol``.
+    """
+    th = np.array(thetas, dtype=float)
+    times = np.asarray(times, float).reshape(-1, 1)
+    err = _mapped(kinematics.error, th, times)
+    active = np.linalg.norm(err, axis=1) >= tol
+    for _ in range(max_iter):
+        if not active.any():
+            break
+        idx = np.flatnonzero(active)
+        Js = _mapped(kinematics.jacobian, th[idx])
+        cut = np.finfo(float).eps * max(Js.shape[1:])
+        th[idx] += (np.linalg.pinv(Js, rtol=cut) @ err[idx][:, :, None])[:, :, 0]
+        err[idx] = _mapped(kinematics.error, th[idx], times[idx])
+        active[idx] = np.linalg.norm(err[idx], axis=1) >= tol
+    return th, ~active
 
 
 def sample_box(revolute, joint_limits, revolute_within_limits: bool = True) -> tuple[np.ndarray, np.ndarray]:
@@ -354,13 +418,13 @@ def project_to_manifold(
             residual it reached.
     """
     th = np.array(theta, dtype=float).reshape(-1)
-    err = np.array(kinematics.error(th, t), dtype=float).ravel()
+    err = evaluate(kinematics.error, th, t)[0].ravel()
     for _ in range(max_iter):
         if np.linalg.norm(err) < tol:
             return th
-        J = np.array(kinematics.jacobian(th), dtype=float)
+        J = evaluate(kinematics.jacobian, th)[0]
         th = th + np.linalg.lstsq(J, err, rcond=None)[0]
-        err = np.array(kinematics.error(th, t), dtype=float).ravel()
+        err = evaluate(kinematics.error, th, t)[0].ravel()
     residual = float(np.linalg.norm(err))
     limit = tol if accept is None else accept
     if residual < tol or residual <= limit:
@@ -391,6 +455,55 @@ def basis_conditioning(Js, directions: tuple[int, ...]) -> np.ndarray:
     n = Js.shape[2]
     left_out = sorted(set(range(n)) - set(directions))
     return np.linalg.svd(_whitened(Js)[:, :, left_out], compute_uv=False)[:, -1]
+
+
+_buffers = threading.local()  # per thread: Function -> its evaluation buffer
+
+
+def evaluate(f: ca.Function, *args) -> list[np.ndarray]:
+    """``f`` at numbers, its outputs as dense numpy arrays (the values ``np.array(f(*args))`` gives).
+
+    Through a buffer of preallocated arrays kept per thread and Function (``Function.buffer``:
+    a memory object of its own), so that a call costs microseconds rather than CasADi's
+    conversions of every argument and result (the self-motion tracing makes ~30 000 calls).
+    """
+    cache = getattr(_buffers, "cache", None)
+    if cache is None:
+        cache = _buffers.cache = weakref.WeakKeyDictionary()
+    slot = cache.get(f)
+    if slot is None:
+        buffer, run = f.buffer()
+        ins = [np.zeros(f.nnz_in(i)) for i in range(f.n_in())]
+        outs = [np.zeros(f.nnz_out(i)) for i in range(f.n_out())]
+        for i, a in enumerate(ins):
+            buffer.set_arg(i, memoryview(a))
+        for i, r in enumerate(outs):
+            buffer.set_res(i, memoryview(r))
+        # shape, and (rows, cols) of the nonzeros (column-major: CasADi's order) unless dense
+        where = [
+            [(sp.shape, None if sp.is_dense() else sp.get_triplet()) for sp in sparsities]
+            for sparsities in (
+                [f.sparsity_in(i) for i in range(f.n_in())],
+                [f.sparsity_out(i) for i in range(f.n_out())],
+            )
+        ]
+        slot = cache[f] = (buffer, run, ins, outs, *where)
+    buffer, run, ins, outs, where_in, where_out = slot
+    for a, x, (shape, nz) in zip(ins, args, where_in, strict=True):
+        x = np.asarray(x, float)
+        a[:] = x.ravel(order="F") if nz is None else x.reshape(shape, order="F")[nz]
+    run()
+    if buffer.ret() != 0:
+        raise RuntimeError(f"evaluation of {f.name()} failed (return code {buffer.ret()})")
+    result = []
+    for r, (shape, nz) in zip(outs, where_out, strict=True):
+        if nz is None:
+            result.append(r.reshape(shape, order="F").copy())
+        else:
+            dense = np.zeros(shape)
+            dense[nz] = r
+            result.append(dense)
+    return result
 
 
 def function_hash(*items) -> str:

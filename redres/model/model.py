@@ -55,7 +55,7 @@ autodiff of it is exact everywhere.
 from __future__ import annotations
 
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from functools import cached_property
 from typing import TYPE_CHECKING, Any, NamedTuple
 
@@ -69,7 +69,16 @@ from .sampling import Samples, build_sampler, locate, rk4
 if TYPE_CHECKING:
     from .problem import Problem
 
-__all__ = ["FUNCTION_OPTIONS", "Cost", "Costates", "Gradient", "Model", "Trajectory"]
+__all__ = [
+    "FUNCTION_OPTIONS",
+    "MODEL_SOURCES",
+    "Cost",
+    "Costates",
+    "Gradient",
+    "Model",
+    "Trajectory",
+    "model_for",
+]
 
 
 class Trajectory(NamedTuple):
@@ -143,11 +152,15 @@ class Model:
     Args:
         problem: The problem. Prefer ``problem.model``, which builds once and caches. Only the
             fields that shape the formulation are read (never ``theta0``).
+
+    Functions that a direct solve does not need (``pinv``, ``manipulability``, ``joint_rate``,
+    ``project``, ``rate_excess``, ``running_cost``, ``hamiltonian``) are built on first use;
+    ``restored`` says whether the model was made by :meth:`restore` (from a saved one).
     """
 
     def __init__(self, problem: Problem):
         pb = problem
-        self.n, self.m, self.N = n, m, N = pb.n, pb.m, pb.N
+        self.n, self.m, self.N = n, m, _ = pb.n, pb.m, pb.N
         self.redundancy = n - m  # the degrees of redundancy: controls per node
         self.h, self.t = pb.h, pb.t
         self.t0, self.tf = pb.t0, pb.tf
@@ -158,6 +171,7 @@ class Model:
         self._obstacle_names = tuple(ob.name for ob in pb.obstacles)
         self._memo: dict = {}
         self._memo_lock = threading.RLock()  # re-entrant: a build may memo its parts
+        self.restored = False  # made by restore() from saved Functions, not built here
         th = ca.SX.sym("theta", n)
         te = ca.SX.sym("penalty_state")
         u = ca.SX.sym("u", n)
@@ -174,33 +188,33 @@ class Model:
         L = cholesky(JJt + pb.damping**2 * ca.SX.eye(m))
         Jp = J.T @ cholesky_solve(L, ca.SX.eye(m))
         Pu = u - J.T @ cholesky_solve(L, J @ u)  # the null-space part of u
-        g = u + J.T @ cholesky_solve(L, pb.task.velocity(t) - J @ u)
+        xdot = pb.task.velocity(t)
+        g = u + J.T @ cholesky_solve(L, xdot - J @ u)
+        # the step's controls lie in null(J) (u = Zᵀv): there Ju = 0 and g = u + JᵀA⁻¹ẋ
+        g_null = u + J.T @ cholesky_solve(L, xdot)
 
         r = _state_constraints(pb, th)
         ge = ca.sum1(ca.DM(pb.phi) * ca.fmax(r, 0) ** 2) if r.numel() else ca.SX(0)
-        if pb.velocity_limits is not None:
-            excess = _rate_excess(pb.velocity_limits, g)
-            Lt = 0.5 * ca.sum1(ca.DM(pb.K_t) * ca.fmax(excess, 0) ** 2)
-        else:
-            excess = ca.SX(0, 1)
-            Lt = ca.SX(0)
-        Lv = 0.5 * ca.dot(g, ca.DM(pb.W) @ g)
         Lp = pb.k_h * pb.pose_cost(th)
-        terms = ca.vertcat(Lv, Lp, Lt)
-        G = Lv + Lp + Lt
+        excess, terms = _running_terms(pb, g, Lp)
+        G = terms[0] + terms[1] + terms[2]
         H = G + ca.dot(psi, g) + psie * ge
 
         fn = _function  # a ca.Function with common subexpressions eliminated (CSE)
+        # built on first use (CSE is most of a Function's build; a direct solve needs none of these)
+        later = self.__dict__.setdefault("_loaders", {})
         self.fk = fn("fk", [th], [x], ["theta"], ["x"])
         self.task_error = pb.kinematics.error
         self.jacobian = fn("jacobian", [th], [J], ["theta"], ["J"])
-        self.pinv = fn("pinv", [th], [Jp], ["theta"], ["J_pinv"])
-        self.manipulability = fn("manipulability", [th], [ca.det(JJt)], ["theta"], ["det_JJt"])
-        self.joint_rate = fn("joint_rate", [th, u, t], [g], ["theta", "u", "t"], ["g"])
-        self.project = fn("project", [th, u], [Pu], ["theta", "u"], ["u_null"])
+        later["pinv"] = lambda: fn("pinv", [th], [Jp], ["theta"], ["J_pinv"])
+        later["manipulability"] = lambda: fn("manipulability", [th], [ca.det(JJt)], ["theta"], ["det_JJt"])
+        later["joint_rate"] = lambda: fn("joint_rate", [th, u, t], [g], ["theta", "u", "t"], ["g"])
+        later["project"] = lambda: fn("project", [th, u], [Pu], ["theta", "u"], ["u_null"])
         self.state_constraints = fn("state_constraints", [th], [r], ["theta"], ["r"])
         self.penalty_rate = fn("penalty_rate", [th], [ge], ["theta"], ["penalty_rate"])
-        self.rate_excess = fn("rate_excess", [th, u, t], [excess], ["theta", "u", "t"], ["excess"])
+        later["rate_excess"] = lambda: fn(
+            "rate_excess", [th, u, t], [excess], ["theta", "u", "t"], ["excess"]
+        )
         qd = ca.SX.sym("qd", n)
         self.rate_bounds = fn(
             "rate_bounds",
@@ -209,8 +223,10 @@ class Model:
             ["qd"],
             ["excess"],
         )
-        self.running_cost = fn("running_cost", [th, u, t], [G, terms], ["theta", "u", "t"], ["G", "terms"])
-        self.hamiltonian = fn(
+        later["running_cost"] = lambda: fn(
+            "running_cost", [th, u, t], [G, terms], ["theta", "u", "t"], ["G", "terms"]
+        )
+        later["hamiltonian"] = lambda: fn(
             "hamiltonian",
             [th, u, psi, psie, t],
             [H],
@@ -228,12 +244,15 @@ class Model:
             ["theta", "v", "v_next", "s"],
             ["u"],
         )
-        self.terminal_cost, self._terminal_gradient = _terminal_cost(pb, self.joint_rate, self.control)
-        self.step = self._step(th, te, t, g, ge, terms, u)
-        self._rollout = self.step.mapaccum("rollout", N, 2)
-        self._basis_nodes = self.null_basis.map(N + 1)
+        self.terminal_cost, self._terminal_gradient = _terminal_cost(
+            pb, lambda: self.joint_rate, self.control
+        )
+        self.step = self._step(th, te, t, g_null, ge, _running_terms(pb, g_null, Lp)[1], u)
         # costate_rate, dH_du, costate_step, adjoint_step and sample_constraints (the largest
         # graphs) are built on first use: a direct solve needs none of them.
+
+    _rollout = cached_property(lambda self: self.step.mapaccum("rollout", self.N, 2))
+    _basis_nodes = cached_property(lambda self: self.null_basis.map(self.N + 1))
 
     @cached_property
     def costate_rate(self) -> ca.Function:
@@ -307,18 +326,74 @@ class Model:
         with self._memo_lock:
             if key not in self._memo:
                 self._memo[key] = build()
+            elif key in self.__dict__.get("_deferred", ()):  # a restored model's loader
+                self._memo[key] = self._memo[key]()
+                self._deferred.discard(key)
             return self._memo[key]
 
     def __getstate__(self) -> dict:
         """Pickle without what solvers built on the model (NLP solvers are rebuilt where needed)."""
-        state = dict(self.__dict__)
+        for name in list(self.__dict__.get("_loaders", ())):
+            getattr(self, name)  # a restored model's Functions, loaded
+        state = {k: v for k, v in self.__dict__.items() if k not in ("_loaders", "_deferred", "_memo_lock")}
         state["_memo"] = {}
-        del state["_memo_lock"]
         return state
 
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
         self._memo_lock = threading.RLock()  # re-entrant: a build may memo its parts
+
+    def export(self) -> tuple[dict[str, ca.Function], dict[tuple, ca.Function], dict[str, Any]]:
+        """What a saved model is made of (see :meth:`restore`).
+
+        Returns:
+            ``(functions, memo, values)``: the Functions built with the model, by attribute name
+            (those built on first use are left out: a restored model builds them from these);
+            the Functions kept with :meth:`memo` so far (samplers, measures), by key; and the
+            model's other fields (sizes, grid, the null directions).
+        """
+        later = {k for k, v in vars(type(self)).items() if isinstance(v, cached_property)}
+        state = self.__getstate__()
+        functions = {k: v for k, v in state.items() if isinstance(v, ca.Function) and k not in later}
+        values = {k: v for k, v in state.items() if k not in functions and k not in later and k != "_memo"}
+        memo = {k: v for k, v in self._memo.items() if isinstance(v, ca.Function)}
+        return functions, memo, values
+
+    @classmethod
+    def restore(
+        cls,
+        functions: Mapping[str, Callable[[], ca.Function]],
+        memo: Mapping[tuple, Callable[[], ca.Function]],
+        values: Mapping[str, Any],
+        rollout_step: ca.Function | None = None,
+    ) -> Model:
+        """The model that :meth:`export` described, built from loaders (nothing symbolic is built).
+
+        Args:
+            functions: Per attribute name, a loader returning the Function (called on first use).
+            memo: Per :meth:`memo` key, a loader of a kept Function (called on first use).
+            values: The model's other fields.
+            rollout_step: A Function with ``step``'s inputs and outputs (e.g. compiled code of
+                it) that :meth:`rollout` integrates with; default ``step`` itself.
+        """
+        model = cls.__new__(cls)
+        model.__setstate__(
+            dict(values) | {"_memo": dict(memo), "_loaders": dict(functions), "restored": True}
+        )
+        model._deferred = set(memo)
+        if rollout_step is not None:
+            model.__dict__["_rollout"] = rollout_step.mapaccum("rollout", model.N, 2)
+        return model
+
+    def __getattr__(self, name: str) -> Any:
+        """A Function of a restored model, loaded on first use."""
+        loaders = self.__dict__.get("_loaders")
+        if not loaders or name not in loaders:
+            raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+        with self._memo_lock:
+            if name not in self.__dict__:
+                self.__dict__[name] = loaders[name]()
+        return self.__dict__[name]
 
     # -- building blocks -------------------------------------------------------------
     def _held(self, v0, v1, t_start: ca.SX, h: float):
@@ -326,16 +401,18 @@ class Model:
         return lambda th_, t_: self.control(th_, v0, v1, (t_ - t_start) / h)
 
     def _step(self, th, te, t, g, ge, terms, u) -> ca.Function:
-        n, r = self.n, self.redundancy
+        """RK4 over one interval; ``g`` and ``terms`` are the joint rates and the running cost's terms
+        for controls u in null(J). The stages run on the time τ into the interval (numbers), so that
+        the hold's s = τ/h is a number at every stage."""
+        n, r, h = self.n, self.redundancy, self.h
         v0, v1 = ca.SX.sym("v", r), ca.SX.sym("v_next", r)
         z = ca.vertcat(th, te, ca.SX.sym("c", 3))
         rhs = ca.Function("rhs", [z, u, t], [ca.vertcat(g, ge, terms)])
-        hold = self._held(v0, v1, t, self.h)
         z1 = rk4(
-            lambda z_, t_: rhs(z_, hold(z_[:n], t_), t_),
+            lambda z_, tau: rhs(z_, self.control(z_[:n], v0, v1, tau / h), t + tau),
             ca.vertcat(th, te, ca.SX.zeros(3)),
-            t,
-            self.h,
+            0.0,
+            h,
             self._substeps,
         )
         return _function(
@@ -558,6 +635,17 @@ def _function(name: str, inputs, outputs, names_in, names_out) -> ca.Function:
     return ca.Function(name, inputs, outputs, names_in, names_out, FUNCTION_OPTIONS)
 
 
+def _running_terms(pb: Problem, g: ca.SX, Lp: ca.SX) -> tuple[ca.SX, ca.SX]:
+    """The rate excess A g − b and the running cost's terms (velocity, pose, velocity limit) at joint
+    rates g, with the pose term Lp."""
+    if pb.velocity_limits is not None:
+        excess = _rate_excess(pb.velocity_limits, g)
+        Lt = 0.5 * ca.sum1(ca.DM(pb.K_t) * ca.fmax(excess, 0) ** 2)
+    else:
+        excess, Lt = ca.SX(0, 1), ca.SX(0)
+    return excess, ca.vertcat(0.5 * ca.dot(g, ca.DM(pb.W) @ g), Lp, Lt)
+
+
 def _rate_excess(limits, g: ca.SX) -> ca.SX:
     """A g − b of the joint rates g (2n,): upper limits, then lower; a joint without a rate limit
     contributes the constant −1 (never violated)."""
@@ -585,14 +673,14 @@ def _state_constraints(pb: Problem, th: ca.SX) -> ca.SX:
 
 
 def _terminal_cost(
-    pb: Problem, joint_rate: ca.Function, control: ca.Function
+    pb: Problem, joint_rate: Callable[[], ca.Function], control: ca.Function
 ) -> tuple[ca.Function, ca.Function]:
     r"""D of eqs. 25 and 28 and its gradient, with the joint-rate term of a cycle a controller repeats.
 
     D = ½ΔθᵀK_fΔθ (the cycle's positions) + ½k_fΔθ_{n+1}² (the state penalty) + ½Δθ̇ᵀK_rΔθ̇ (its
     joint rates: θ̇(t_f) − θ̇(t₀), each g(θ, u(v), t) at the seam's node with the node's control),
     the first for a periodic boundary, the last for ``boundary="periodic"`` only (the paper's
-    ``"periodic-positions"`` closes the positions alone).
+    ``"periodic-positions"`` closes the positions alone; ``joint_rate()`` gives g, built only then).
     """
     n, r = pb.n, pb.n - pb.m
     thf, th0 = ca.SX.sym("theta_f", n), ca.SX.sym("theta_0", n)
@@ -601,8 +689,9 @@ def _terminal_cost(
     d = thf - th0
     Dp = 0.5 * ca.dot(d, ca.DM(pb.K_f) * d) if pb.closes_positions else ca.SX(0)
     if pb.closes_rates:
-        qdf = joint_rate(thf, control(thf, vf, vf, 0.0), pb.tf)
-        qd0 = joint_rate(th0, control(th0, v0, v0, 0.0), pb.t0)
+        g = joint_rate()
+        qdf = g(thf, control(thf, vf, vf, 0.0), pb.tf)
+        qd0 = g(th0, control(th0, v0, v0, 0.0), pb.t0)
         Dr = 0.5 * ca.dot(qdf - qd0, ca.DM(pb.K_r) * (qdf - qd0))
     else:
         Dr = ca.SX(0)
@@ -623,3 +712,18 @@ def _terminal_cost(
         ["dD_dtheta_f", "dD_dpenalty_state_f", "dD_dtheta_0", "dD_dv_f", "dD_dv_0"],
     )
     return D, dD
+
+
+#: Where a problem's model may come from before it is built: callables ``problem -> Model | None``
+#: tried in order by :func:`model_for` (the compiled-kernel cache registers one that restores a
+#: saved model, :meth:`Model.restore`).
+MODEL_SOURCES: list[Callable[[Problem], Model | None]] = []
+
+
+def model_for(problem: Problem) -> Model:
+    """The problem's model: from the first of :data:`MODEL_SOURCES` that has it, else built."""
+    for source in MODEL_SOURCES:
+        model = source(problem)
+        if model is not None:
+            return model
+    return Model(problem)

@@ -59,6 +59,8 @@ class DirectNLP:
         constraint_groups: Names and sizes of the blocks of ``g``, in order.
         constraints, periodic, free_initial_pose: The options it was built with.
         build_time: Seconds spent building.
+        compile_after: Whether a solve on it starts compiling the kernels in the background once
+            it has finished (``auto`` mode, the kernels serve this NLP and were not cached).
     """
 
     nlp: dict
@@ -72,6 +74,7 @@ class DirectNLP:
     periodic: str
     free_initial_pose: bool
     build_time: float
+    compile_after: bool = False
 
     def bounds(self, theta0) -> tuple[np.ndarray, np.ndarray]:
         """Variable bounds ``(lbx, ubx)``: θ₀ fixed to ``theta0`` unless the pose is free, θ_{n+1}(t₀) = 0.
@@ -128,8 +131,9 @@ def build_direct(
             fingerprint, :func:`~redres.compile_kernels`); ``False`` never uses them. They give
             the same iterates and optimum as CasADi's own derivatives, several times faster.
         threads: Threads that evaluate the compiled kernels' Jacobian and Hessian products in
-            each iteration; default ``$REDRES_THREADS``, else the process's cores in the main
-            thread and 1 in a worker (:func:`redres.kernel_cache.resolve_threads`).
+            each iteration; default ``$REDRES_THREADS``, else in the main thread the cores the
+            machine's load leaves idle (N >= 40; 1 for fewer intervals) and 1 in a worker
+            (:func:`redres.solvers.kernel_store.resolve_threads`).
         hard_instants: With ``constraints="hard"``, the verdict's instants at which the limits
             are imposed, as indices k·S + j (interval k, sample j of
             :data:`~redres.model.SAMPLES_PER_INTERVAL`); default all of them. A subset (where
@@ -152,7 +156,7 @@ def build_direct(
         )
     opts = DEFAULT_IPOPT | dict(ipopt_options or {})
     mode = kernel_cache.resolve_mode(compiled)
-    threads = kernel_cache.resolve_threads(threads)
+    threads = kernel_cache.resolve_threads(threads, problem.N)
     uses_kernels = _kernels_serve(constraints, periodic, expand) and mode is not False
     instants = _instants(problem, constraints, hard_instants)
     key = (
@@ -219,11 +223,19 @@ def _build(
     w = ca.veccat(TH, TE, V)
     tk = ca.DM(pb.t[:-1]).T
 
-    th_next, te_next, cost = model.step.map(N, "serial")(TH[:, :-1], TE[:, :-1], V[:, :-1], V[:, 1:], tk)
+    # step's inputs on the intervals, by name, and the variables its next states must equal
+    on_intervals = {
+        "theta": TH[:, :-1], "penalty_state": TE[:, :-1], "v": V[:, :-1], "v_next": V[:, 1:], "t": tk
+    }  # fmt: skip
+    nexts = {"theta_next": TH[:, 1:], "penalty_state_next": TE[:, 1:]}
+    kernels = _kernels(problem, constraints, periodic, expand, compiled)
+    step = model.step if kernels is None else kernels.step  # the compiled one: nothing symbolic to load
+    out = step.map(N, "serial").call(on_intervals)
+    shooting = [name for name in step.name_out() if name in nexts]
     groups: list[tuple[str, ca.MX, float, float]] = [
-        ("shooting theta", ca.vec(TH[:, 1:] - th_next), 0.0, 0.0),
-        ("shooting penalty_state", ca.vec(TE[:, 1:] - te_next), 0.0, 0.0),
+        (f"shooting {name[: -len('_next')]}", ca.vec(nexts[name] - out[name]), 0.0, 0.0) for name in shooting
     ]
+    cost = out["cost"]
     _, Dterms = model.terminal_cost(TH[:, -1], TE[:, -1], TH[:, 0], 0.0, V[:, -1], V[:, 0])
     if constraints == "penalty":
         f = ca.sum2(ca.sum1(cost)) + Dterms[1]
@@ -244,25 +256,13 @@ def _build(
     ubg = np.concatenate([np.full(e.numel(), hi) for _, e, _, hi in groups])
     nlp = {"x": w, "f": f, "g": g}
     nlp_opts = {"expand": expand, "print_time": False, "show_eval_warnings": False, "ipopt": opts}
-    kernels = None
-    # The kernels integrate the penalized cost. The kernel NLP has CasADi's values (to 1e-15) and
-    # sparsity for a fixed or free initial pose and for either periodicity; the IPOPT runs agree
-    # (same iterations, Q* within 2e-15 on paper, panda and pose, free pose too). With an exact
-    # periodicity the runs themselves are unstable (paper: 83 vs 85 iterations, Q* 3e-5 apart;
-    # unconstrained: CasADi's stops with Error_In_Step_Computation after 146, the kernels' converge
-    # in 23), so that NLP keeps CasADi's derivatives.
-    if _kernels_serve(constraints, periodic, expand):
-        kernels = kernel_cache.kernels_for(problem, compiled)
-    elif kernel_cache.resolve_mode(compiled):
-        kernel_cache.note(
-            "penalty-only",
-            "redres: compiled kernels serve only constraints='penalty', periodic='penalty', expand=False; "
-            "this NLP runs on CasADi's derivatives",
-        )
     if kernels is not None:  # the same f and g, and their derivatives, by the compiled kernels
         f_rest = Dterms[1] + (Dterms[0] + Dterms[2] if periodic == "penalty" else 0)
-        rest = [e for _, e, _, _ in groups[2:]]
-        f_k, g_k, derivatives = kernel_cache.kernel_nlp(problem, kernels, TH, TE, V, f_rest, rest, threads)
+        rest = [e for _, e, _, _ in groups[len(shooting) :]]
+        inputs = [on_intervals[name] for name in step.name_in() if name != "t"]
+        f_k, g_k, derivatives = kernel_cache.kernel_nlp(
+            kernels, w, inputs, [nexts[name] for name in shooting], pb.t[:-1], f_rest, rest, threads
+        )
         nlp = {"x": w, "f": f_k, "g": g_k}
         nlp_opts |= derivatives
     try:
@@ -282,7 +282,29 @@ def _build(
         periodic=periodic,
         free_initial_pose=free_initial_pose,
         build_time=time.perf_counter() - t_start,
+        compile_after=kernels is None and _kernels_serve(constraints, periodic, expand) and compiled is None,
     )
+
+
+def _kernels(problem: Problem, constraints, periodic, expand, compiled) -> kernel_cache.Kernels | None:
+    """The compiled kernels this NLP runs on, or None (a one-line note when asked for in vain).
+
+    The kernels integrate the penalized cost. The kernel NLP has CasADi's values (to 1e-15) and
+    sparsity for a fixed or free initial pose and for either periodicity; the IPOPT runs agree
+    (same iterations, Q* within 2e-15 on paper, panda and pose, free pose too). With an exact
+    periodicity the runs themselves are unstable (paper: 83 vs 85 iterations, Q* 3e-5 apart;
+    unconstrained: CasADi's stops with Error_In_Step_Computation after 146, the kernels' converge
+    in 23), so that NLP keeps CasADi's derivatives.
+    """
+    if _kernels_serve(constraints, periodic, expand):
+        return kernel_cache.kernels_for(problem, compiled)
+    if kernel_cache.resolve_mode(compiled):
+        kernel_cache.note(
+            "penalty-only",
+            "redres: compiled kernels serve only constraints='penalty', periodic='penalty', expand=False; "
+            "this NLP runs on CasADi's derivatives",
+        )
+    return None
 
 
 def _sampled_limits(
@@ -350,8 +372,9 @@ def solve_direct(
     Returns:
         A :class:`~redres.Solution` whose ``cost`` is Q* of the problem (eq. 14), recomputed by
         integrating the optimal controls from the optimal θ(t₀); ``extras["objective"]`` is
-        the NLP's own objective. A solve that IPOPT does not finish returns ``converged=False``
-        with IPOPT's status in ``solver_status``; it does not raise.
+        the NLP's own objective, ``extras["kernels"]`` whether the compiled kernels evaluated
+        it. A solve that IPOPT does not finish returns ``converged=False`` with IPOPT's status
+        in ``solver_status``; it does not raise.
 
     Raises:
         KeyboardInterrupt: Ctrl-C during the solve (IPOPT catches it and stops early; that
@@ -391,6 +414,8 @@ def solve_direct(
     # on a memory object of its own (threads may share the NLP); an interrupt raises KeyboardInterrupt
     res, stats = call_nlpsol(nlp.nlpsol, x0=x0, lbx=lbx, ubx=ubx, lbg=nlp.lbg, ubg=nlp.ubg)
     solve_time = time.perf_counter() - t1
+    if nlp.compile_after:  # the next solve of this problem (here or in another process) is compiled
+        kernel_cache.start_background_compile(problem)
     raw = stats.get("return_status", "unknown")
     status, message = ipopt_status(raw)
     TH, _, V = nlp.unpack(res["x"])
@@ -409,6 +434,7 @@ def solve_direct(
         build_time=build_time,
         tolerances=tolerances,
         extras={
+            "kernels": nlp.nlpsol.name() == "redres_direct_kernels",
             "objective": float(res["f"]),
             "t_wall_total": stats.get("t_wall_total"),
             "constraint_groups": nlp.constraint_groups,

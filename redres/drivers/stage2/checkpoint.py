@@ -65,6 +65,9 @@ class Evaluation:
             None: not judged.
         violation: The verdict's worst violation in multiples of its tolerance (<= 1 when
             feasible; :func:`redres.drivers.feasible.worst_violation`), or None: not judged.
+        worker: The process that solved it (``host:pid``), or None.
+        task_time: Seconds of the task on its worker, the solve and what surrounds it.
+        kernels: Whether the solve ran on compiled kernels (None: not known).
     """
 
     alpha: tuple[float, ...]
@@ -79,6 +82,9 @@ class Evaluation:
     v: list | None = field(default=None, repr=False, compare=False)
     feasible: bool | None = None
     violation: float | None = None
+    worker: str | None = field(default=None, compare=False)
+    task_time: float = field(default=0.0, compare=False)
+    kernels: bool | None = field(default=None, compare=False)
 
     @property
     def success(self) -> bool:
@@ -134,6 +140,9 @@ class Evaluation:
             "feasible": rec.get("feasible") is None or isinstance(rec["feasible"], bool),
             "violation": rec.get("violation") is None
             or (num(rec["violation"]) and not math.isnan(rec["violation"]) and rec["violation"] >= 0),
+            "worker": rec.get("worker") is None or isinstance(rec["worker"], str),
+            "task_time": num(rec.get("task_time", 0.0)),
+            "kernels": rec.get("kernels") is None or isinstance(rec["kernels"], bool),
         }
         bad = [k for k, ok in checks.items() if not ok]
         if bad:

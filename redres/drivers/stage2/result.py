@@ -33,6 +33,7 @@ from ...results.solution import Solution
 from ...results.verdict import rank, worst_violation
 from ..feasible import penalized_tolerances, solve_feasible
 from .checkpoint import Evaluation
+from .cluster import worker_summary
 from .manifold import SelfMotionManifold
 from .refine import refine, solution_of, verified
 from .runner import Runner
@@ -73,6 +74,9 @@ class SearchResult:
             may break a limit; ``best`` when that is it.
         finished: What the finish did: one dict per candidate made feasible (``theta0``,
             ``from_cost``, ``cost``, ``feasible``, ``feasible_by``, ``message``).
+        workers: Per worker (``host:pid``): its solves, how many ran on compiled kernels and how
+            many interpreted, their seconds, and what happened to the kernels there
+            (:func:`~redres.drivers.stage2.cluster.worker_summary`).
     """
 
     best: Solution
@@ -92,6 +96,7 @@ class SearchResult:
     best_origin: str = "evaluation"
     penalized: Solution | None = field(default=None, repr=False)
     finished: list[dict] = field(default_factory=list, repr=False)
+    workers: dict[str, dict] = field(default_factory=dict, repr=False)
 
     @property
     def feasible(self) -> bool:
@@ -195,6 +200,7 @@ def _penalized(runner: Runner, method: str, complete: bool, refine_best: bool) -
             failures=list(runner.failures),
             retried=runner.retried,
             manifold=runner.manifold,
+            workers=worker_summary(runner.evaluations, runner.worker_events),
         ),
         best,
         origin,

@@ -29,11 +29,12 @@ from ..._interrupts import is_interrupt, sigint_guard
 from ...exceptions import InvalidOptionError, MissingDependencyError
 from ...model.kinematics import function_hash
 from ...model.problem import Problem
-from ...solvers.kernel_cache import compile_kernels, compile_pays_off, resolve_mode
+from ...solvers.kernel_cache import ensure_kernels, resolve_mode
 from ...solvers.registry import get_solver
 from . import cma, ep, grid, multistart, sweep  # noqa: F401  (each registers its method)
 from .auto import choose_method
 from .checkpoint import Checkpoint, Evaluation
+from .cluster import SHIP, dispatch
 from .manifold import SelfMotionManifold
 from .methods import Method, get_method, method_names
 from .result import SearchResult, answer
@@ -107,12 +108,17 @@ class Execution:
         progress: Show a progress bar (tqdm, when installed): True always, False never, None
             (or ``"auto"``) only when standard error is a terminal.
         callback: Called with each finished :class:`~redres.Evaluation`.
+        ship_kernels: How the compiled kernels reach the executor's workers
+            (:mod:`redres.drivers.stage2.cluster`): ``"auto"`` (a worker plugin on dask, nothing
+            on a process pool of this host, with every task otherwise), ``"plugin"``,
+            ``"tasks"`` or ``"none"``.
     """
 
     executor: cf.Executor | None = None
     checkpoint: str | os.PathLike | None = None
     progress: bool | str | None = None
     callback: Callable[[Evaluation], None] | None = None
+    ship_kernels: str = "auto"
 
 
 def _options(options, execution, flat: dict) -> tuple[SearchOptions, Execution, Any]:
@@ -164,6 +170,8 @@ def _check_execution(opts: SearchOptions, exe: Execution) -> None:
         raise InvalidOptionError(
             f"executor must be a concurrent.futures.Executor, got {type(exe.executor).__name__}"
         )
+    if exe.ship_kernels not in SHIP:
+        raise InvalidOptionError(f"ship_kernels must be one of {', '.join(SHIP)}, got {exe.ship_kernels!r}")
     if not isinstance(opts.rng, int | np.integer | np.random.Generator) or isinstance(opts.rng, bool):
         raise InvalidOptionError(f"rng must be an int seed or a numpy Generator, got {opts.rng!r}")
     resolve_mode(opts.compiled)  # a bad value (or $REDRES_COMPILED) is refused before any work
@@ -260,14 +268,16 @@ def search_initial_pose(
     )
     mode = resolve_mode(opts.compiled)
     spec = get_solver(opts.solver)
-    if spec.accepts("compiled") and (mode is True or (mode is None and compile_pays_off(problem, total))):
-        compile_kernels(problem)  # once, here: the workers find it in the cache
+    if spec.accepts("compiled"):
+        ensure_kernels(problem, mode, total)  # once, here: sent to the workers (or found in the cache)
     bar = _progress_bar(total, exe.progress, f"stage 2 ({m.name})")
     runner = Runner(
         problem, manifold, opts.solver, exe.executor, store, bar, exe.callback, skip,
         False if mode is False else None,
     )  # fmt: skip
     runner.batch_size, runner.seed = opts.batch_size, seed
+    ship = exe.ship_kernels if spec.accepts("compiled") and mode is not False else "none"
+    runner.dispatch = dispatch(exe.executor, problem, ship)
     complete = True
     with sigint_guard(first_only=True), warnings.catch_warnings():  # a repeated Ctrl-C waits for the wrap-up
         ignore_per_start_warnings()  # each start's outcome is in its Evaluation

@@ -222,6 +222,11 @@ def _state_penalty(pb: Problem, th: ca.SX, origins, p: ca.SX, key: dict) -> ca.S
         r += [th[i] - hi[i] if np.isfinite(hi[i]) else ca.SX(-1.0) for i in range(n)]
         r += [lo[i] - th[i] if np.isfinite(lo[i]) else ca.SX(-1.0) for i in range(n)]
         key["joint_limits"] = [lo.tolist(), hi.tolist()]
+    if pb.closes_rates or (pb.obstacles and pb.obstacle_penalty != "paper"):
+        raise NotImplementedError(
+            "expert peer: the paper's formulation only (boundary='periodic-positions' or 'natural', "
+            "obstacle_penalty='paper'), as the examples have it"
+        )
     key["obstacles"] = []
     for ob in pb.obstacles:
         if not isinstance(ob, SphereObstacle):
@@ -278,7 +283,7 @@ def _terminal(pb: Problem) -> ca.Function:
     dth = thf - th0
     Dp = (
         0.5 * ca.dot(dth, ca.DM(np.asarray(pb.periodic_weights, float)) * dth)
-        if pb.boundary == "periodic"
+        if pb.closes_positions
         else ca.SX(0)
     )
     De = 0.5 * pb.state_terminal_weight * tef**2

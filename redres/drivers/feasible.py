@@ -60,6 +60,8 @@ def _groups(problem: Problem) -> dict[str, tuple[str, np.ndarray]]:
         k += len(pairs)
     if problem.velocity_limits is not None:
         out["velocity_limits"] = ("velocity_penalty_weights", np.ones(2 * n, bool))
+    if problem.acceleration_limits is not None:
+        out["acceleration_limits"] = ("acceleration_penalty_weights", np.ones(2 * n, bool))
     if problem.closes_positions:
         out["periodicity"] = ("periodic_weights", np.ones(n, bool))
     if problem.closes_rates:
@@ -74,6 +76,7 @@ def penalized_tolerances(problem: Problem, tolerances: Tolerances | Mapping[str,
     verdict, not enforced."""
     tol = Tolerances.of(tolerances)
     kind = {"joint_limits": "joint_limits", "velocity_limits": "velocity_limits"}
+    kind |= {"acceleration_limits": "acceleration_limits"}
     kind |= {"periodicity": "periodicity", "rate_periodicity": "rate_periodicity"}
     kind |= {ob.name: "obstacles" for ob in problem.obstacles}
     asked: dict[str, bool] = {}
@@ -104,6 +107,7 @@ def _record(k: int, problem: Problem, pb: Problem, start, sol: Solution, how: st
         "velocity_penalty_weights": pb.velocity_penalty_weights.tolist(),
         "periodic_weights": pb.periodic_weights.tolist(),
         "rate_periodic_weights": pb.rate_periodic_weights.tolist(),
+        "acceleration_penalty_weights": pb.acceleration_penalty_weights.tolist(),
         "cost": float(sol.cost),
         "cost_at_start_weights": float(problem.model.cost(start, sol.v).value),
         "cost_terms": dict(sol.cost_terms),
@@ -116,6 +120,13 @@ def _record(k: int, problem: Problem, pb: Problem, start, sol: Solution, how: st
         "solve_time": float(sol.solve_time),
         "build_time": float(sol.build_time),
     }
+
+
+def _worsened(rounds: list[dict]) -> bool:
+    """Whether the last round did not converge, or violates more than the one before although its
+    weights rose: raising them further only makes the problem stiffer."""
+    last, before = rounds[-1], rounds[-2]
+    return not last["converged"] or last["worst_violation"] > before["worst_violation"]
 
 
 def _stalled(rounds: list[dict], fixable: list[str]) -> bool:
@@ -250,6 +261,8 @@ def _continuation(problem, spec, start, tol, max_rounds, factor, guess, options)
             return sols, rounds, "unfixable"
         if _stalled(rounds, fixable):
             return sols, rounds, "stalled"
+        if len(rounds) > 1 and _worsened(rounds):
+            return sols, rounds, "worsened"
         if k < max_rounds - 1:
             pb, guess = pb.replace(**_raise(pb, fixable, factor, groups)), sol
     return sols, rounds, stop
@@ -314,9 +327,13 @@ def near_limits(problem: Problem, sol: Solution, failing_only: bool = False) -> 
     m = measure(problem, sol.theta, sol.v)
     tol = sol.tolerances
     close = np.zeros(m.t.size, bool)
-    for values, bounds, tolerance in ((m.joint, problem.joint_limits, tol.joint_limits),
-                                      (m.rate, problem.velocity_limits, tol.velocity_limits)):  # fmt: skip
-        if bounds is None:
+    groups = [
+        (m.joint, problem.joint_limits, tol.joint_limits),
+        (m.rate, problem.velocity_limits, tol.velocity_limits),
+    ]
+    groups.append((m.acceleration, problem.acceleration_limits, tol.acceleration_limits))
+    for values, bounds, tolerance in groups:
+        if bounds is None or values is None:
             continue
         lo, hi = bounds
         span = np.where(np.isfinite(hi - lo), hi - lo, 1.0)[:, None]

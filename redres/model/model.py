@@ -63,6 +63,7 @@ import casadi as ca
 import numpy as np
 
 from ..exceptions import InvalidOptionError
+from .hold import Hold
 from .kinematics import cholesky, cholesky_solve, null_directions, null_space
 from .sampling import Samples, build_sampler, locate, rk4
 
@@ -223,6 +224,13 @@ class Model:
             ["qd"],
             ["excess"],
         )
+        self.acceleration_bounds = fn(
+            "acceleration_bounds",
+            [qd],
+            [_rate_excess(pb.acceleration_limits, qd) if pb.acceleration_limits is not None else ca.SX(0, 1)],
+            ["qdd"],
+            ["excess"],
+        )
         later["running_cost"] = lambda: fn(
             "running_cost", [th, u, t], [G, terms], ["theta", "u", "t"], ["G", "terms"]
         )
@@ -236,18 +244,21 @@ class Model:
         self.null_directions = pb.null_directions if pb.null_directions is not None else null_directions(pb)
         null = null_space(J, self.null_directions)
         self.null_basis = fn("null_basis", [th], [null.basis], ["theta"], ["Z"])
-        v0, v1, s_ = ca.SX.sym("v", self.redundancy), ca.SX.sym("v_next", self.redundancy), ca.SX.sym("s")
+        self.hold = Hold(pb.hold, pb.N, wrap=pb.closes_rates)
+        held, s_ = self.hold.symbols(self.redundancy), ca.SX.sym("s")
         self.control = fn(
             "control",
-            [th, v0, v1, s_],
-            [null.motion((1 - s_) * v0 + s_ * v1)],  # Zᵀv without forming Z
-            ["theta", "v", "v_next", "s"],
+            [th, *held, s_],
+            [null.motion(self.hold.value(held, s_))],  # Zᵀv without forming Z
+            ["theta", *self.hold.names, "s"],
             ["u"],
         )
         self.terminal_cost, self._terminal_gradient = _terminal_cost(
             pb, lambda: self.joint_rate, self.control
         )
-        self.step = self._step(th, te, t, g_null, ge, _running_terms(pb, g_null, Lp)[1], u)
+        limits = None if pb.acceleration_limits is None else (pb.acceleration_limits, pb.K_a)
+        self.step = self._step(th, te, t, g_null, ge, _running_terms(pb, g_null, Lp)[1], u, limits)
+        self.accelerates = limits is not None  # the running cost holds the acceleration-limit term
         # costate_rate, dH_du, costate_step, adjoint_step and sample_constraints (the largest
         # graphs) are built on first use: a direct solve needs none of them.
 
@@ -396,30 +407,38 @@ class Model:
         return self.__dict__[name]
 
     # -- building blocks -------------------------------------------------------------
-    def _held(self, v0, v1, t_start: ca.SX, h: float):
-        """The first-order hold: τ ↦ u(θ, τ) on [t_start, t_start + h] from the node values v0, v1."""
-        return lambda th_, t_: self.control(th_, v0, v1, (t_ - t_start) / h)
+    def _held(self, controls: list, t_start: ca.SX, h: float):
+        """The hold: τ ↦ u(θ, τ) on [t_start, t_start + h] from an interval's control inputs."""
+        return lambda th_, t_: self.control(th_, *controls, (t_ - t_start) / h)
 
-    def _step(self, th, te, t, g, ge, terms, u) -> ca.Function:
+    def _step(self, th, te, t, g, ge, terms, u, accelerations=None) -> ca.Function:
         """RK4 over one interval; ``g`` and ``terms`` are the joint rates and the running cost's terms
         for controls u in null(J). The stages run on the time τ into the interval (numbers), so that
-        the hold's s = τ/h is a number at every stage."""
+        the hold's s = τ/h is a number at every stage. With ``accelerations`` = (limits, K_a) the
+        acceleration-limit penalty ½ Σ K_a max(0, A q̈ − b)² is a fourth term, q̈ = d/dτ g along
+        the motion (:func:`_acceleration_penalty`)."""
         n, r, h = self.n, self.redundancy, self.h
-        v0, v1 = ca.SX.sym("v", r), ca.SX.sym("v_next", r)
-        z = ca.vertcat(th, te, ca.SX.sym("c", 3))
-        rhs = ca.Function("rhs", [z, u, t], [ca.vertcat(g, ge, terms)])
+        held = self.hold.symbols(r)
+        rhs = ca.Function("rhs", [th, te, u, t], [ca.vertcat(g, ge, terms)])
+        La = None if accelerations is None else _acceleration_penalty(self, g, th, u, t, held, *accelerations)
+        width = terms.numel() + (La is not None)
+
+        def stage(z_, tau):
+            out = rhs(z_[:n], z_[n], self.control(z_[:n], *held, tau / h), t + tau)
+            return out if La is None else ca.vertcat(out, La(z_[:n], tau, *held, t))
+
         z1 = rk4(
-            lambda z_, tau: rhs(z_, self.control(z_[:n], v0, v1, tau / h), t + tau),
-            ca.vertcat(th, te, ca.SX.zeros(3)),
+            stage,
+            ca.vertcat(th, te, ca.SX.zeros(width)),
             0.0,
             h,
             self._substeps,
         )
         return _function(
             "step",
-            [th, te, v0, v1, t],
+            [th, te, *held, t],
             [z1[:n], z1[n], z1[n + 1 :]],
-            ["theta", "penalty_state", "v", "v_next", "t"],
+            ["theta", "penalty_state", *self.hold.names, "t"],
             ["theta_next", "penalty_state_next", "cost"],
         )
 
@@ -427,17 +446,17 @@ class Model:
         """Integrate (θ, ψ) backward from t_{k+1} to t_k along eqs. (17) and (19)."""
         n, r = self.n, self.redundancy
         te = ca.SX.sym("penalty_state")
-        v0, v1 = ca.SX.sym("v", r), ca.SX.sym("v_next", r)
+        held = self.hold.symbols(r)
         psi_dot = self.costate_rate(th, te, u, psi, psie, t)[0]
         z = ca.vertcat(th, psi)
         rhs = ca.Function("rhs_b", [z, u, psie, t], [ca.vertcat(g, psi_dot)])
-        hold = self._held(v0, v1, t - self.h, self.h)  # t is the interval's end here
+        hold = self._held(held, t - self.h, self.h)  # t is the interval's end here
         z0 = rk4(lambda z_, t_: rhs(z_, hold(z_[:n], t_), psie, t_), z, t, -self.h, self._substeps)
         return _function(
             "costate_step",
-            [psi, th, psie, v0, v1, t],
+            [psi, th, psie, *held, t],
             [z0[n:]],
-            ["psi_end", "theta_end", "penalty_costate", "v", "v_next", "t_end"],
+            ["psi_end", "theta_end", "penalty_costate", *self.hold.names, "t_end"],
             ["psi_start"],
         )
 
@@ -446,21 +465,20 @@ class Model:
 
         With the discrete Hamiltonian :math:`S_k = L_k + \lambda_{k+1}^T F_\theta + \lambda_{e}F_e`,
         :math:`\lambda_k = \partial S_k/\partial\theta_k`; interval k's part of ∂Q/∂v is
-        :math:`\partial S_k / \partial v_k` at node k and :math:`\partial S_k / \partial v_{k+1}` at
-        node k + 1.
+        :math:`\partial S_k / \partial v_j` at each node j of its control inputs (the hold's).
         """
         th = ca.SX.sym("theta", self.n)
-        v0, v1 = ca.SX.sym("v", self.redundancy), ca.SX.sym("v_next", self.redundancy)
+        held = self.hold.symbols(self.redundancy)
         te, t = ca.SX.sym("penalty_state"), ca.SX.sym("t")
         lam, lame = ca.SX.sym("lam", self.n), ca.SX.sym("lam_penalty")
-        th1, te1, cost = self.step(th, te, v0, v1, t)
+        th1, te1, cost = self.step(th, te, *held, t)
         S = ca.sum1(cost) + ca.dot(lam, th1) + lame * te1
         return _function(
             "adjoint_step",
-            [lam, lame, th, te, v0, v1, t],
-            [ca.gradient(S, th), ca.gradient(S, te), ca.gradient(S, v0), ca.gradient(S, v1)],
-            ["lam_next", "lam_penalty_next", "theta", "penalty_state", "v", "v_next", "t"],
-            ["lam", "lam_penalty", "dQdv", "dQdv_next"],
+            [lam, lame, th, te, *held, t],
+            [ca.gradient(S, th), ca.gradient(S, te), *[ca.gradient(S, v) for v in held]],
+            ["lam_next", "lam_penalty_next", "theta", "penalty_state", *self.hold.names, "t"],
+            ["lam", "lam_penalty", *[f"dQd{name}" for name in self.hold.names]],
         )
 
     # -- numeric helpers used by every solver ---------------------------------------------
@@ -483,7 +501,7 @@ class Model:
             V: The node controls in null-space coordinates, shape (N+1, n − m).
         """
         theta0, V = np.asarray(theta0, float), self._controls(V)
-        th, te, c = self._rollout(theta0, 0.0, V[:-1].T, V[1:].T, self.t[:-1][None, :])
+        th, te, c = self._rollout(theta0, 0.0, *self.hold.of(V), self.t[:-1][None, :])
         return Trajectory(
             theta=np.vstack([theta0, np.array(th).T]),
             penalty_state=np.concatenate([[0.0], np.array(te).ravel()]),
@@ -505,6 +523,8 @@ class Model:
             "state_penalty": float(dterms[1]),
             "periodic": float(dterms[0]),
         }
+        if self.accelerates:
+            terms["acceleration_limit"] = float(s[3])
         if self.closes_rates:
             terms["periodic_rate"] = float(dterms[2])
         return Cost(float(sum(terms.values())), terms, traj)
@@ -520,19 +540,16 @@ class Model:
         Q, terms, traj = self.cost(theta0, V)
         theta, theta_e = traj.theta, traj.penalty_state
         lamN, lameN, dD0, dDvf, dDv0 = self._terminal_gradient(theta[-1], theta_e[-1], theta[0], V[-1], V[0])
-        lam, _lame, gv0, gv1 = self._backward(
+        lam, _lame, *parts = self._backward(
             lamN,
             lameN,
             theta[-2::-1].T,
             theta_e[-2::-1][None, :],
-            V[-2::-1].T,
-            V[:0:-1].T,
+            *self.hold.of(V, reverse=True),
             self.t[-2::-1][None, :],
         )
         lam = np.vstack([np.array(lam).T[::-1], np.array(lamN).ravel()])  # λ_0 .. λ_N
-        dQdV = np.zeros_like(V)
-        dQdV[:-1] += np.array(gv0).T[::-1]
-        dQdV[1:] += np.array(gv1).T[::-1]
+        dQdV = self.hold.gather([np.array(g).T for g in parts], reverse=True)
         dQdV[-1] += np.array(dDvf).ravel()
         dQdV[0] += np.array(dDv0).ravel()
         return Gradient(Q, dQdV, lam, lam[0] + np.array(dD0).ravel(), terms, traj)
@@ -576,7 +593,8 @@ class Model:
             theta[-1], penalty_state[-1], theta[0], V[-1], V[0]
         )
         psie = float(psie)
-        psi = self._costate_sweep(psiN, theta[:0:-1].T, psie, V[-2::-1].T, V[:0:-1].T, self.t[:0:-1][None, :])
+        intervals = self.hold.of(V, reverse=True)
+        psi = self._costate_sweep(psiN, theta[:0:-1].T, psie, *intervals, self.t[:0:-1][None, :])
         psi = np.vstack([np.array(psi).T[::-1], np.array(psiN).T])
         U = self.joint_controls(theta, V)
         dHdu = np.array(self._dHdu_nodes(theta.T, U.T, psi.T, psie, self.t[None, :])).T
@@ -614,7 +632,8 @@ class Model:
         times = np.asarray(times, float).reshape(-1)
         k, tau = locate(self.t, times)
         f = self.sampler(substeps, accelerations).map(times.size)
-        out = f(theta[k].T, V[k].T, V[k + 1].T, self.t[k][None, :], tau[None, :])
+        controls = [V[idx[k]].T for idx in self.hold.indices()]  # each sample's interval's inputs
+        out = f(theta[k].T, *controls, self.t[k][None, :], tau[None, :])
         out = [np.array(o, float).T.reshape(times.size, self.n) for o in out]
         return Samples(times, k, out[0], out[1], out[2] if accelerations else None)
 
@@ -644,6 +663,17 @@ def _running_terms(pb: Problem, g: ca.SX, Lp: ca.SX) -> tuple[ca.SX, ca.SX]:
     else:
         excess, Lt = ca.SX(0, 1), ca.SX(0)
     return excess, ca.vertcat(0.5 * ca.dot(g, ca.DM(pb.W) @ g), Lp, Lt)
+
+
+def _acceleration_penalty(model: Model, g, th, u, t, held, limits, K_a) -> ca.Function:
+    """``(theta, tau, *controls, t) -> ½ Σ K_a max(0, A q̈ − b)²`` on one interval: q̈ = d/dτ of
+    g(θ(τ), u(θ(τ), τ), t + τ) along θ̇ = g, by forward-mode differentiation (as the sampler)."""
+    z, tau = ca.SX.sym("z", model.n), ca.SX.sym("tau")
+    g_f = ca.Function("g_null", [th, u, t], [g])
+    rate = g_f(z, model.control(z, *held, tau / model.h), t + tau)
+    qdd = ca.jtimes(rate, ca.vertcat(z, tau), ca.vertcat(rate, 1))
+    La = 0.5 * ca.sum1(ca.DM(K_a) * ca.fmax(_rate_excess(limits, qdd), 0) ** 2)
+    return ca.Function("acceleration_penalty", [z, tau, *held, t], [La])
 
 
 def _rate_excess(limits, g: ca.SX) -> ca.SX:
@@ -690,8 +720,9 @@ def _terminal_cost(
     Dp = 0.5 * ca.dot(d, ca.DM(pb.K_f) * d) if pb.closes_positions else ca.SX(0)
     if pb.closes_rates:
         g = joint_rate()
-        qdf = g(thf, control(thf, vf, vf, 0.0), pb.tf)
-        qd0 = g(th0, control(th0, v0, v0, 0.0), pb.t0)
+        width = control.n_in() - 2  # every control input of the hold at s = 0: the node's own v
+        qdf = g(thf, control(thf, *[vf] * width, 0.0), pb.tf)
+        qd0 = g(th0, control(th0, *[v0] * width, 0.0), pb.t0)
         Dr = 0.5 * ca.dot(qdf - qd0, ca.DM(pb.K_r) * (qdf - qd0))
     else:
         Dr = ca.SX(0)

@@ -16,6 +16,7 @@ import numpy as np
 from .. import _checks
 from .._format import duration
 from ..exceptions import InvalidProblemError, JointLimitWarning, PoseError
+from .hold import HOLDS
 from .kinematics import TaskKinematics, function_hash, project_to_manifold, task_kinematics
 from .model import Model, model_for
 from .obstacles import Obstacle
@@ -108,6 +109,12 @@ class Problem:
             (upper joint limits, lower joint limits, then obstacles).
         velocity_penalty_weights: diag(K_t) >= 0 of eq. 15, scalar or shape (2n,)
             (upper rate limits, then lower).
+        acceleration_limits: ``(lower, upper)`` joint accelerations [rad/s²] (m/s² for a
+            prismatic joint), or None. URDFs carry none: take them from the arm's datasheet (e.g.
+            Franka's Panda: ±[15, 7.5, 10, 12.5, 15, 20, 20] rad/s²) or the controller's limits.
+            They are penalized like the rates (eq. 15 with q̈ for θ̇) and checked by the verdict at
+            the sample instants; with ``hold="cubic"`` the accelerations are continuous.
+        acceleration_penalty_weights: diag(K_a) >= 0, scalar or shape (2n,) (upper, then lower).
         periodic_weights: diag(K_f) >= 0 of eq. 25, scalar or shape (n,).
         state_terminal_weight: k_f >= 0 of eq. 28.
         boundary: ``"periodic"`` (the default): the cycle closes in positions *and* joint rates,
@@ -128,6 +135,10 @@ class Problem:
             <redres.Robot.reach>`): 0.75 for the paper's arm (where R² − d² ≈ 2R·depth = 2.8·depth
             near its obstacle, depth/ℓ = 1.3·depth: the paper's weights mean about the same),
             0.099 m for the Panda.
+        hold: How the node controls are held between the nodes (:mod:`redres.model.hold`):
+            ``"linear"`` (the default; the joint rates are continuous, the accelerations jump at
+            the nodes) or ``"cubic"`` (Catmull–Rom: the accelerations are continuous too, what a
+            controller wants).
         substeps: RK4 steps per control interval of the integrator (default 1: measured, the
             cost of the paper's example changes by < 1e-6 relative from 1 to 2 substeps).
         pose_tolerance: Largest accepted |f(θ0) − x(t0)| before projection [length units].
@@ -173,6 +184,8 @@ class Problem:
     obstacles: tuple[Obstacle, ...] | Obstacle | None = ()
     state_penalty_weights: Any = 100.0
     velocity_penalty_weights: Any = 100.0
+    acceleration_limits: Any = None
+    acceleration_penalty_weights: Any = 100.0
     periodic_weights: Any = 1000.0
     state_terminal_weight: float = 1000.0
     boundary: Literal["periodic", "periodic-positions", "natural"] = "periodic"
@@ -180,6 +193,7 @@ class Problem:
     obstacle_penalty: Literal["depth", "paper"] = "depth"
     obstacle_scale: float | None = None
     substeps: int = 1
+    hold: Literal["linear", "cubic"] = "linear"
     pose_tolerance: float = 1e-2
     damping: float = 0.0
     singularity_threshold: float = 1e-6
@@ -263,6 +277,18 @@ class Problem:
                 2 * n if self.velocity_limits is not None else 0,
             ),
         )
+        set_(self, "acceleration_limits", _checks.bounds("acceleration_limits", self.acceleration_limits, n))
+        if self.acceleration_limits is not None and np.size(self.acceleration_penalty_weights) == 0:
+            set_(self, "acceleration_penalty_weights", 100.0)  # limits added by replace(): the default
+        set_(
+            self,
+            "acceleration_penalty_weights",
+            _checks.weights(
+                "acceleration_penalty_weights (K_a)",
+                self.acceleration_penalty_weights,
+                2 * n if self.acceleration_limits is not None else 0,
+            ),
+        )
         set_(self, "periodic_weights", _checks.weights("periodic_weights (K_f)", self.periodic_weights, n))
         set_(
             self,
@@ -270,6 +296,7 @@ class Problem:
             _checks.scalar("state_terminal_weight (k_f)", self.state_terminal_weight, minimum=0),
         )
         _checks.choice("boundary", self.boundary, BOUNDARY_CONDITIONS)
+        _checks.choice("hold", self.hold, HOLDS)
         set_(
             self,
             "rate_periodic_weights",
@@ -397,6 +424,7 @@ class Problem:
     k_h = property(lambda self: self.pose_weight, doc="k_h, the pose-cost weight.")
     phi = property(lambda self: self.state_penalty_weights, doc="φ, the state penalty weights.")
     K_t = property(lambda self: self.velocity_penalty_weights, doc="diag(K_t), shape (2n,).")
+    K_a = property(lambda self: self.acceleration_penalty_weights, doc="diag(K_a), shape (2n,).")
     K_f = property(lambda self: self.periodic_weights, doc="diag(K_f), shape (n,).")
     K_r = property(lambda self: self.rate_periodic_weights, doc="diag(K_r), the seam's rate weights, (n,).")
     k_f = property(lambda self: self.state_terminal_weight, doc="k_f of eq. 28.")
@@ -553,6 +581,15 @@ class Problem:
                 else {}
             ),
             "substeps": self.substeps,
+            **({"hold": self.hold} if self.hold != "linear" else {}),
+            **(
+                {
+                    "acceleration_limits": lim(self.acceleration_limits),
+                    "acceleration_penalty_weights": self.acceleration_penalty_weights.tolist(),
+                }
+                if self.acceleration_limits is not None
+                else {}
+            ),
             "damping": self.damping,
             "singularity_threshold": self.singularity_threshold,
             **({} if self.null_directions is None else {"null_directions": list(self.null_directions)}),

@@ -87,26 +87,28 @@ def rk4(rhs: Callable, z, t, h, steps: int):
 def build_sampler(model: Model, steps: int, accelerations: bool) -> ca.Function:
     r"""The Function that samples one control interval (see the module docstring).
 
-    Inputs ``theta`` (θ_k, (n,)), ``v``, ``v_next`` (the interval's node controls, (n − m,)),
+    Inputs ``theta`` (θ_k, (n,)), the interval's control inputs (``v``, ``v_next`` for the
+    first-order hold, with ``v_prev`` and ``v_after`` for the cubic one, each (n − m,),
+    :mod:`redres.model.hold`),
     ``t`` (t_k [s]) and ``tau`` (the time into the interval [s], 0 <= τ <= h); outputs ``q`` and
     ``qd`` (n,) at t_k + τ, and ``qdd`` (n,) with ``accelerations``.
     """
     n, r, h = model.n, model.redundancy, model.h
     th, z = ca.SX.sym("theta", n), ca.SX.sym("z", n)
-    v0, v1 = ca.SX.sym("v", r), ca.SX.sym("v_next", r)
+    held = model.hold.symbols(r)
     tk, tau, t = ca.SX.sym("t"), ca.SX.sym("tau"), ca.SX.sym("time")
-    g = model.joint_rate(z, model.control(z, v0, v1, (t - tk) / h), t)
+    g = model.joint_rate(z, model.control(z, *held, (t - tk) / h), t)
     outs = [g]
     if accelerations:  # d/dτ g along θ̇ = g: the directional derivative in (θ, t) along (g, 1)
         outs.append(ca.jtimes(g, ca.vertcat(z, t), ca.vertcat(g, 1)))
-    flow = ca.Function("flow", [z, t, v0, v1, tk], outs)
-    q = rk4(lambda z_, t_: flow.call([z_, t_, v0, v1, tk])[0], th, tk, tau, steps)
-    at = flow.call([q, tk + tau, v0, v1, tk])
+    flow = ca.Function("flow", [z, t, *held, tk], outs)
+    q = rk4(lambda z_, t_: flow.call([z_, t_, *held, tk])[0], th, tk, tau, steps)
+    at = flow.call([q, tk + tau, *held, tk])
     return ca.Function(
         "sample_interval",
-        [th, v0, v1, tk, tau],
+        [th, *held, tk, tau],
         [q, *at],
-        ["theta", "v", "v_next", "t", "tau"],
+        ["theta", *model.hold.names, "t", "tau"],
         ["q", "qd", *(["qdd"] if accelerations else [])],
     )
 

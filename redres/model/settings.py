@@ -30,6 +30,7 @@ class Penalties:
         periodic: diag(K_f) >= 0 (``periodic_weights``), scalar or shape (n,).
         terminal: k_f >= 0 (``state_terminal_weight``).
         periodic_rate: diag(K_r) >= 0 (``rate_periodic_weights``), scalar or shape (n,).
+        acceleration: diag(K_a) >= 0 (``acceleration_penalty_weights``), scalar or shape (2n,).
     """
 
     state: Any = 100.0
@@ -37,6 +38,7 @@ class Penalties:
     periodic: Any = 1000.0
     terminal: float = 1000.0
     periodic_rate: Any = 100.0
+    acceleration: Any = 100.0
 
     #: The Problem field of each attribute.
     FIELDS: ClassVar[dict[str, str]] = {
@@ -45,6 +47,7 @@ class Penalties:
         "periodic": "periodic_weights",
         "terminal": "state_terminal_weight",
         "periodic_rate": "rate_periodic_weights",
+        "acceleration": "acceleration_penalty_weights",
     }
 
 
@@ -54,6 +57,7 @@ class Numerics:
 
     Attributes:
         substeps: RK4 steps per control interval.
+        hold: ``"linear"`` or ``"cubic"`` (:mod:`redres.model.hold`).
         pose_tolerance: Largest accepted |f(θ0) − x(t0)| before projection [length units].
         damping: λ >= 0 of the damped least-squares pseudoinverse.
         singularity_threshold: det(JJᵀ) below which a Solution warns.
@@ -62,6 +66,7 @@ class Numerics:
     """
 
     substeps: int = 1
+    hold: str = "linear"
     pose_tolerance: float = 1e-2
     damping: float = 0.0
     singularity_threshold: float = 1e-6
@@ -70,6 +75,7 @@ class Numerics:
     #: The Problem field of each attribute.
     FIELDS: ClassVar[dict[str, str]] = {
         "substeps": "substeps",
+        "hold": "hold",
         "pose_tolerance": "pose_tolerance",
         "damping": "damping",
         "singularity_threshold": "singularity_threshold",

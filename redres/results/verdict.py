@@ -13,6 +13,7 @@ check                  unit           measured value (0 when satisfied)
                                       robot point (SphereObstacle) or link segment
                                       (SegmentObstacle) from the center
 ``velocity_limits``    rad/s          max(θ̇ᵢ − upperᵢ, lowerᵢ − θ̇ᵢ, 0), θ̇ = g(θ, u, t)
+``acceleration_limits`` rad/s²        max(θ̈ᵢ − upperᵢ, lowerᵢ − θ̈ᵢ, 0) (with acceleration limits)
 ``tracking``           length units   ‖x_d(t) − f(θ)‖ (the position part of a pose task)
 ``orientation``        rad            angle of R_d Rᵀ (pose tasks only)
 ``periodicity``        rad            maxᵢ |θᵢ(t_f) − θᵢ(t₀)| (a periodic boundary only)
@@ -68,6 +69,7 @@ UNITS = {
     "orientation": "rad",
     "periodicity": "rad",
     "rate_periodicity": "rad/s",
+    "acceleration_limits": "rad/s²",
 }
 
 
@@ -88,6 +90,7 @@ class Tolerances:
         periodicity: maxᵢ |θᵢ(t_f) − θᵢ(t₀)| for a periodic boundary [rad] (default 1e-3).
         rate_periodicity: maxᵢ |θ̇ᵢ(t_f) − θ̇ᵢ(t₀)|, the joint-rate jump at the cycle's seam for
             ``boundary="periodic"`` [rad/s] (default 1e-3).
+        acceleration_limits: Joint accelerations beyond their limits [rad/s²] (default 1e-3).
     """
 
     joint_limits: float = 1e-3
@@ -97,6 +100,7 @@ class Tolerances:
     orientation: float = 1e-3
     periodicity: float = 1e-3
     rate_periodicity: float = 1e-3
+    acceleration_limits: float = 1e-3
 
     def __post_init__(self):
         for f in fields(self):
@@ -290,14 +294,18 @@ class Measurement(NamedTuple):
     orientation: np.ndarray | None  # (K,) angle [rad], pose tasks only
     periodicity: np.ndarray | None  # (n,) |θ_N − θ_0|, a periodic boundary only
     rate_jump: np.ndarray | None = None  # (n,) |θ̇(t_f) − θ̇(t₀)|, boundary="periodic" only
+    acceleration: np.ndarray | None = None  # (n, K) q̈, with acceleration limits only
 
 
 def measure(problem: Problem, theta, v) -> Measurement:
     """The raw measures of a motion at its nodes and :data:`SAMPLES_PER_INTERVAL` instants of every
     interval: the model's sampler, then :func:`measure_samples`."""
     theta = np.asarray(theta, float)
-    smp = problem.model.sample(theta, v, verdict_times(problem.t, SAMPLES_PER_INTERVAL))
-    m = measure_samples(problem, smp.t, smp.theta, smp.rate)
+    limited = problem.acceleration_limits is not None
+    smp = problem.model.sample(
+        theta, v, verdict_times(problem.t, SAMPLES_PER_INTERVAL), accelerations=limited
+    )
+    m = measure_samples(problem, smp.t, smp.theta, smp.rate, smp.acceleration)
     if problem.closes_positions:
         m = m._replace(periodicity=np.abs(theta[-1] - theta[0]))
     if problem.closes_rates:
@@ -305,7 +313,7 @@ def measure(problem: Problem, theta, v) -> Measurement:
     return m
 
 
-def measure_samples(problem: Problem, t, q, qd) -> Measurement:
+def measure_samples(problem: Problem, t, q, qd, qdd=None) -> Measurement:
     """The raw measures (:func:`~redres.model.sampling.build_measures`) at samples of a motion.
 
     Args:
@@ -313,6 +321,7 @@ def measure_samples(problem: Problem, t, q, qd) -> Measurement:
         t: Sample times [s], shape (K,).
         q: Joint positions there [rad], shape (K, n).
         qd: Joint velocities there [rad/s], shape (K, n).
+        qdd: Joint accelerations there [rad/s²], shape (K, n), or None.
 
     Returns:
         The :class:`Measurement` (``periodicity`` None: it is not a property of samples).
@@ -330,6 +339,7 @@ def measure_samples(problem: Problem, t, q, qd) -> Measurement:
         position=position.ravel(),
         orientation=orientation.ravel() if problem.task.has_orientation else None,
         periodicity=None,
+        acceleration=None if qdd is None else np.asarray(qdd, float).T,
     )
 
 
@@ -400,6 +410,11 @@ def verdict_of(problem: Problem, m: Measurement, tolerances: Tolerances) -> Verd
                 lambda k: rate(code[k]),
             )
         )
+    if problem.acceleration_limits is not None and m.acceleration is not None:
+        ex, code = _excess(m.acceleration, problem.acceleration_limits)
+        acc = lambda k, c=code: f"{names[c[k] % n]} acceleration {'upper' if c[k] < n else 'lower'}"
+        lim = tol.acceleration_limits
+        checks.append(_check("acceleration_limits", "acceleration_limits", ex, ts, node, lim, "rad/s²", acc))
     checks.append(_check("tracking", "tracking", m.position, ts, node, tol.tracking, "length units"))
     if m.orientation is not None:
         checks.append(_check("orientation", "orientation", m.orientation, ts, node, tol.orientation, "rad"))

@@ -85,7 +85,8 @@ def local_motion(
         v_of = lambda th: np.zeros(model.redundancy)
     else:
         v_of = lambda th: np.array(law(th)).ravel()
-    step = lambda th, v0, v1, k: np.array(model.step(th, 0.0, v0, v1, problem.t[k])[0]).ravel()
+    pair = lambda v0, v1: [v0, v1] if model.hold.kind == "linear" else [v0, v0, v1, v1]  # the ends' hold
+    step = lambda th, v0, v1, k: np.array(model.step(th, 0.0, *pair(v0, v1), problem.t[k])[0]).ravel()
     thetas = [np.asarray(problem.start_pose(theta0), float)]
     vs: list[np.ndarray] = []
     drift, cost, viol = [], [], []

@@ -30,7 +30,7 @@ from . import kernel_cache
 from .ipopt_call import call_nlpsol
 from .registry import SolverSpec, register_solver
 
-__all__ = ["DirectNLP", "build_direct", "solve_direct"]
+__all__ = ["DirectNLP", "build_direct", "kernels_serve", "solve_direct"]
 
 CONSTRAINTS = ("penalty", "hard")
 PERIODIC = ("penalty", "exact")
@@ -157,7 +157,7 @@ def build_direct(
     opts = DEFAULT_IPOPT | dict(ipopt_options or {})
     mode = kernel_cache.resolve_mode(compiled)
     threads = kernel_cache.resolve_threads(threads, problem.N)
-    uses_kernels = _kernels_serve(constraints, periodic, expand) and mode is not False
+    uses_kernels = kernels_serve(problem, constraints, periodic, expand) and mode is not False
     instants = _instants(problem, constraints, hard_instants)
     key = (
         "direct",
@@ -196,9 +196,11 @@ def _instants(problem: Problem, constraints: str, instants) -> tuple[int, ...] |
     return out
 
 
-def _kernels_serve(constraints: str, periodic: str, expand: bool) -> bool:
-    """Whether the compiled kernels can evaluate this NLP (they integrate the penalized cost)."""
-    return constraints == "penalty" and periodic == "penalty" and not expand
+def kernels_serve(problem: Problem, constraints: str, periodic: str, expand: bool) -> bool:
+    """Whether the compiled kernels can evaluate this NLP: they integrate the penalized cost, and
+    their Hessian blocks are assembled for intervals whose inputs are distinct, increasing nodes
+    (the first-order hold; the cubic hold's v_{k−1} … v_{k+2} are not)."""
+    return constraints == "penalty" and periodic == "penalty" and not expand and problem.hold == "linear"
 
 
 def _build(
@@ -224,9 +226,7 @@ def _build(
     tk = ca.DM(pb.t[:-1]).T
 
     # step's inputs on the intervals, by name, and the variables its next states must equal
-    on_intervals = {
-        "theta": TH[:, :-1], "penalty_state": TE[:, :-1], "v": V[:, :-1], "v_next": V[:, 1:], "t": tk
-    }  # fmt: skip
+    on_intervals = {"theta": TH[:, :-1], "penalty_state": TE[:, :-1], "t": tk} | model.hold.of_mx(V)
     nexts = {"theta_next": TH[:, 1:], "penalty_state_next": TE[:, 1:]}
     kernels = _kernels(problem, constraints, periodic, expand, compiled)
     step = model.step if kernels is None else kernels.step  # the compiled one: nothing symbolic to load
@@ -282,7 +282,9 @@ def _build(
         periodic=periodic,
         free_initial_pose=free_initial_pose,
         build_time=time.perf_counter() - t_start,
-        compile_after=kernels is None and _kernels_serve(constraints, periodic, expand) and compiled is None,
+        compile_after=kernels is None
+        and kernels_serve(problem, constraints, periodic, expand)
+        and compiled is None,
     )
 
 
@@ -296,7 +298,7 @@ def _kernels(problem: Problem, constraints, periodic, expand, compiled) -> kerne
     unconstrained: CasADi's stops with Error_In_Step_Computation after 146, the kernels' converge
     in 23), so that NLP keeps CasADi's derivatives.
     """
-    if _kernels_serve(constraints, periodic, expand):
+    if kernels_serve(problem, constraints, periodic, expand):
         return kernel_cache.kernels_for(problem, compiled)
     if kernel_cache.resolve_mode(compiled):
         kernel_cache.note(
@@ -317,7 +319,11 @@ def _sampled_limits(
     idx = np.arange(N * S) if instants is None else np.asarray(instants, int)
     k, K = idx // S, idx.size
     tau = ((idx % S) * (problem.h / S))[None, :]
-    q, qd = model.sampler().map(K)(TH[:, k], V[:, k], V[:, k + 1], ca.DM(problem.t[k]).T, tau)
+    controls = [V[:, nodes[k].tolist()] for nodes in model.hold.indices()]
+    accelerations = problem.acceleration_limits is not None
+    q, qd, *qdd = model.sampler(accelerations=accelerations).map(K)(
+        TH[:, k.tolist()], *controls, ca.DM(problem.t[k]).T, tau
+    )
     out = []
     if problem.state_constraint_names:
         r = model.state_constraints.map(K)(q)
@@ -326,6 +332,8 @@ def _sampled_limits(
         )
     if problem.velocity_limits is not None:
         out.append(("velocity limits", ca.vec(model.rate_bounds.map(K)(qd)), -np.inf, 0.0))
+    if accelerations:
+        out.append(("acceleration limits", ca.vec(model.acceleration_bounds.map(K)(qdd[0])), -np.inf, 0.0))
     return out
 
 

@@ -29,6 +29,7 @@ from ..._interrupts import is_interrupt, sigint_guard
 from ...exceptions import InvalidOptionError, MissingDependencyError
 from ...model.kinematics import function_hash
 from ...model.problem import Problem
+from ...solvers.direct import kernels_serve
 from ...solvers.kernel_cache import ensure_kernels, resolve_mode
 from ...solvers.registry import get_solver
 from . import cma, ep, grid, multistart, sweep  # noqa: F401  (each registers its method)
@@ -268,7 +269,7 @@ def search_initial_pose(
     )
     mode = resolve_mode(opts.compiled)
     spec = get_solver(opts.solver)
-    if spec.accepts("compiled"):
+    if spec.accepts("compiled") and kernels_serve(problem, "penalty", "penalty", False):
         ensure_kernels(problem, mode, total)  # once, here: sent to the workers (or found in the cache)
     bar = _progress_bar(total, exe.progress, f"stage 2 ({m.name})")
     runner = Runner(

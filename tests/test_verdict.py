@@ -38,6 +38,7 @@ def test_tolerances_have_documented_defaults_and_are_validated():
         "orientation": 1e-3,
         "periodicity": 1e-3,
         "rate_periodicity": 1e-3,
+        "acceleration_limits": 1e-3,
     }
     assert Tolerances.of(None) == t and Tolerances.of(t) is t
     assert Tolerances.of({"tracking": 0.01}).tracking == 0.01

@@ -244,7 +244,7 @@ class Model:
         self.null_directions = pb.null_directions if pb.null_directions is not None else null_directions(pb)
         null = null_space(J, self.null_directions)
         self.null_basis = fn("null_basis", [th], [null.basis], ["theta"], ["Z"])
-        self.hold = Hold(pb.hold, pb.N, wrap=pb.closes_rates)
+        self._hold_kind, self._hold_wrap = pb.hold, pb.closes_rates
         held, s_ = self.hold.symbols(self.redundancy), ca.SX.sym("s")
         self.control = fn(
             "control",
@@ -263,6 +263,12 @@ class Model:
         # graphs) are built on first use: a direct solve needs none of them.
 
     _rollout = cached_property(lambda self: self.step.mapaccum("rollout", self.N, 2))
+
+    @cached_property
+    def hold(self) -> Hold:
+        """The :class:`~redres.model.hold.Hold` of the controls between the nodes."""
+        return Hold(self._hold_kind, self.N, wrap=self._hold_wrap)
+
     _basis_nodes = cached_property(lambda self: self.null_basis.map(self.N + 1))
 
     @cached_property

@@ -185,7 +185,7 @@ def test_a_worker_process_ignores_joint_limit_warnings_as_the_search_does(paper_
     with pytest.warns(rr.JointLimitWarning):  # its default start pose is past the limit too
         pb = paper_con.replace(joint_limits=(lo, hi))
     assert worker_problem(pb, None) is pb
-    with pytest.warns(rr.JointLimitWarning, match="joint 1"):
+    with pytest.warns(rr.JointLimitWarning, match="joint1 at"):
         pb.start_pose(th)
     with warnings.catch_warnings(record=True) as seen:  # restores the filters afterwards
         warnings.simplefilter("always")

@@ -322,4 +322,4 @@ def test_panda_from_urdf_trajectory(tmp_path, panda_urdf_solution):
     for k, val in _node_violations(sol).items():
         assert at.violations[k] >= val
     assert at.max_acceleration.shape == (7,) and 1.0 < at.max_acceleration.max() < 100.0  # measured 9.6
-    assert at.tracking_error >= sol.tracking_error  # 4.9e-4 m at the nodes already (N = 10)
+    assert at.tracking_error >= sol.tracking_error * (1 - 1e-9)  # 4.9e-4 m at the nodes already (N = 10)

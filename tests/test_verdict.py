@@ -277,10 +277,11 @@ def test_continuation_options_are_checked():
 def test_continuation_on_the_paper_example_says_what_cannot_be_met():
     pb = rr.examples.paper_problem()
     sol = solve_feasible(pb)
-    rounds = sol.extras["continuation"]
+    rounds = [r for r in sol.extras["continuation"] if r["how"] == "penalties"]
     # measured: velocity limits 0.108, 0.0995, 0.0996, 0.0996 rad/s while K_t rose 100 -> 1e5;
-    # periodicity 8.4e-4, 4.5e-3, 4.1e-3, 4.1e-3 rad while K_f rose 1e3 -> 1e5
+    # periodicity 8.4e-4, 4.5e-3, 4.1e-3, 4.1e-3 rad while K_f rose 1e3 -> 1e5; then the hard solve
     assert sol.extras["continuation_stop"] == "stalled" and len(rounds) == 4
+    assert sol.extras["continuation"][-1]["how"] == "hard" and sol.extras["feasible_by"] is None
     assert rounds[-1]["velocity_penalty_weights"][0] == 1e5 and rounds[-1]["periodic_weights"][0] == 1e5
     assert sol.converged and not sol.feasible and not sol.success
     assert [c.name for c in sol.verdict.failed] == ["velocity_limits", "periodicity"]

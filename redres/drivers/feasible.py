@@ -24,7 +24,6 @@ import numpy as np
 from .. import _checks
 from ..exceptions import InvalidOptionError
 from ..model.problem import Problem
-from ..model.sampling import SAMPLES_PER_INTERVAL
 from ..results.solution import Solution
 from ..results.verdict import Tolerances, Verdict, measure, rank, worst_violation
 from ..solvers.direct import solve_direct
@@ -39,6 +38,9 @@ START_WEIGHT = 100.0
 #: weight rises, is taken for a limit the penalties do not reach (the exterior penalty's violation
 #: falls like a power of the weight when the constraints can be met).
 STALL_RATIO = 0.5
+#: A round whose worst violation exceeds the round before's by more than this share got worse (a
+#: smaller rise is a stall, which :data:`STALL_RATIO` judges over three rounds).
+WORSENED_RATIO = 1.1
 #: The checks no penalty weight acts on (the grid or the task, not the weights, decide them).
 UNWEIGHTED = ("tracking", "orientation")
 
@@ -126,7 +128,7 @@ def _worsened(rounds: list[dict]) -> bool:
     """Whether the last round did not converge, or violates more than the one before although its
     weights rose: raising them further only makes the problem stiffer."""
     last, before = rounds[-1], rounds[-2]
-    return not last["converged"] or last["worst_violation"] > before["worst_violation"]
+    return not last["converged"] or last["worst_violation"] > WORSENED_RATIO * before["worst_violation"]
 
 
 def _stalled(rounds: list[dict], fixable: list[str]) -> bool:
@@ -192,8 +194,8 @@ def solve_feasible(
         ``cost_at_start_weights`` (Q* of its motion at ``problem``'s weights), ``violations``,
         ``worst_violation``, ``failed``, ``converged``, ``status``, ``iterations`` and times;
         ``extras["continuation_stop"]`` says why the continuation stopped (``feasible``,
-        ``unfixable``, ``stalled``, ``max_rounds``); ``extras["feasible_by"]`` how the motion was
-        made feasible (``"penalties"``, ``"hard"``, or None); ``extras["cost_at_start_weights"]``
+        ``unfixable``, ``stalled``, ``worsened``, ``max_rounds``); ``extras["feasible_by"]`` how the motion
+        was made feasible (``"penalties"``, ``"hard"``, or None); ``extras["cost_at_start_weights"]``
         its Q* at ``problem``'s weights. ``iterations``, ``solve_time`` and ``build_time`` are
         the sums over every round. The message ends with what happened.
 
@@ -345,7 +347,7 @@ def near_limits(problem: Problem, sol: Solution, failing_only: bool = False) -> 
         close |= np.any(m.depth > margin, axis=0)
     idx = np.flatnonzero(close[:-1])
     near = set(idx.tolist()) | set((idx + 1).tolist()) | set((idx - 1).tolist())
-    total = problem.N * SAMPLES_PER_INTERVAL
+    total = problem.N * problem.samples_per_interval
     out = {i for i in near if 0 <= i < total}
     return out or ({0} if not failing_only else set())
 
@@ -373,6 +375,8 @@ def _message(stop: str, rounds: list[dict], best: int, ver: Verdict, factor: flo
     penalties = (
         f"the violations stopped falling while their weights rose by {factor:g}x per round"
         if stop == "stalled"
+        else "a round violated more than the one before although its weights rose"
+        if stop == "worsened"
         else f"max_rounds = {k} reached"
     )
     if not hard:

@@ -21,6 +21,7 @@ from .kinematics import TaskKinematics, function_hash, project_to_manifold, task
 from .model import Model, model_for
 from .obstacles import Obstacle
 from .robots import Robot
+from .sampling import SAMPLES_PER_INTERVAL, SAMPLES_WITH_ACCELERATIONS
 from .settings import Numerics, Penalties, group_fields, merge_group
 from .tasks import PoseTask, Task
 from .volumes import Capsule, SelfCollision, capsules_of
@@ -398,6 +399,13 @@ class Problem:
         object.__setattr__(self, "obstacles", obstacles)
         object.__setattr__(self, "capsules", capsules)
         object.__setattr__(self, "obstacle_pairs", pairs)
+
+    @property
+    def samples_per_interval(self) -> int:
+        """The instants per interval at which the verdict measures a motion and the hard constraints
+        hold: :data:`~redres.model.sampling.SAMPLES_PER_INTERVAL`, or
+        :data:`~redres.model.sampling.SAMPLES_WITH_ACCELERATIONS` with acceleration limits."""
+        return SAMPLES_PER_INTERVAL if self.acceleration_limits is None else SAMPLES_WITH_ACCELERATIONS
 
     @property
     def closes_positions(self) -> bool:

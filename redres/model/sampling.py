@@ -37,6 +37,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "SAMPLES_PER_INTERVAL",
+    "SAMPLES_WITH_ACCELERATIONS",
     "SNAP",
     "Samples",
     "build_measures",
@@ -49,6 +50,10 @@ __all__ = [
 #: Sample instants per control interval at which the verdict measures a motion (and the hard
 #: constraints of the direct method are imposed).
 SAMPLES_PER_INTERVAL = 10
+#: The same with acceleration limits: the accelerations of a held control change faster between
+#: the nodes (measured: a 5 kHz sample of a motion held at 10 instants per interval peaked 6.8e-3
+#: rad/s² above its limit; at 40, within 1e-3).
+SAMPLES_WITH_ACCELERATIONS = 40
 #: Relative tolerance (of the interval length h) within which a sample time counts as a node time.
 SNAP = 1e-9
 

@@ -42,7 +42,7 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 import numpy as np
 
 from ..exceptions import InvalidOptionError
-from ..model.sampling import SAMPLES_PER_INTERVAL, build_measures, locate, verdict_times
+from ..model.sampling import build_measures, locate, verdict_times
 
 if TYPE_CHECKING:
     from ..model.problem import Problem
@@ -298,12 +298,12 @@ class Measurement(NamedTuple):
 
 
 def measure(problem: Problem, theta, v) -> Measurement:
-    """The raw measures of a motion at its nodes and :data:`SAMPLES_PER_INTERVAL` instants of every
+    """The raw measures of a motion at its nodes and ``problem.samples_per_interval`` instants of every
     interval: the model's sampler, then :func:`measure_samples`."""
     theta = np.asarray(theta, float)
     limited = problem.acceleration_limits is not None
     smp = problem.model.sample(
-        theta, v, verdict_times(problem.t, SAMPLES_PER_INTERVAL), accelerations=limited
+        theta, v, verdict_times(problem.t, problem.samples_per_interval), accelerations=limited
     )
     m = measure_samples(problem, smp.t, smp.theta, smp.rate, smp.acceleration)
     if problem.closes_positions:
@@ -449,10 +449,12 @@ def worst_violation(verdict: Verdict) -> float:
     return max(ratios, default=0.0)
 
 
-def rank(verdict: Verdict, cost: float) -> tuple[bool, float]:
-    """The sort key of a motion: feasible before infeasible; then Q* (feasible) or the worst
-    violation (infeasible), lower first."""
-    return (not verdict.feasible, float(cost) if verdict.feasible else worst_violation(verdict))
+def rank(verdict: Verdict, cost: float) -> tuple[bool, int, float]:
+    """The sort key of a motion: feasible before infeasible; then Q* (feasible) or, for an
+    infeasible motion, the fewest failed checks and then the smallest worst violation."""
+    if verdict.feasible:
+        return (False, 0, float(cost))
+    return (True, len(verdict.failed), worst_violation(verdict))
 
 
 def judge(problem: Problem, theta, v, tolerances: Tolerances | Mapping[str, float] | None = None) -> Verdict:

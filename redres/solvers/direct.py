@@ -23,7 +23,6 @@ import numpy as np
 from .. import _checks
 from ..exceptions import InvalidOptionError
 from ..model.problem import Problem
-from ..model.sampling import SAMPLES_PER_INTERVAL
 from ..results.solution import Solution, guess_controls, ipopt_status, warn_degenerate_basis
 from ..results.verdict import Tolerances
 from . import kernel_cache
@@ -136,7 +135,8 @@ def build_direct(
             (:func:`redres.solvers.kernel_store.resolve_threads`).
         hard_instants: With ``constraints="hard"``, the verdict's instants at which the limits
             are imposed, as indices k·S + j (interval k, sample j of
-            :data:`~redres.model.SAMPLES_PER_INTERVAL`); default all of them. A subset (where
+            :attr:`Problem.samples_per_interval <redres.Problem.samples_per_interval>`); default
+            all of them. A subset (where
             a motion comes near its limits) makes a far smaller NLP; the state limits at t_f
             are always imposed.
 
@@ -184,7 +184,7 @@ def _instants(problem: Problem, constraints: str, instants) -> tuple[int, ...] |
         return None
     if constraints != "hard":
         raise InvalidOptionError("hard_instants are the instants of constraints='hard'")
-    total = problem.N * SAMPLES_PER_INTERVAL
+    total = problem.N * problem.samples_per_interval
     try:
         out = tuple(sorted({int(i) for i in instants}))
     except (TypeError, ValueError) as e:
@@ -312,10 +312,10 @@ def _kernels(problem: Problem, constraints, periodic, expand, compiled) -> kerne
 def _sampled_limits(
     problem: Problem, TH: ca.MX, V: ca.MX, instants: tuple[int, ...] | None
 ) -> list[tuple[str, ca.MX, float, float]]:
-    """The hard limits at the verdict's instants (:data:`~redres.model.SAMPLES_PER_INTERVAL` per
+    """The hard limits at the verdict's instants (``problem.samples_per_interval`` per
     interval; ``instants``, indices k·S + j, or all), by the model's one sampler, and the state
     limits at t_f."""
-    model, N, S = problem.model, problem.N, SAMPLES_PER_INTERVAL
+    model, N, S = problem.model, problem.N, problem.samples_per_interval
     idx = np.arange(N * S) if instants is None else np.asarray(instants, int)
     k, K = idx // S, idx.size
     tau = ((idx % S) * (problem.h / S))[None, :]

@@ -62,9 +62,12 @@ class SolverSpec:
 
     def accepts(self, option: str) -> bool:
         """Whether ``solve`` takes the keyword ``option`` (any, for a wrapper ``f(*args, **kwargs)``)."""
-        kinds = {p.kind for p in inspect.signature(self.solve).parameters.values()}
-        wrapper = kinds <= {inspect.Parameter.VAR_POSITIONAL, inspect.Parameter.VAR_KEYWORD}
-        return option in self.options or (wrapper and inspect.Parameter.VAR_KEYWORD in kinds)
+        params = list(inspect.signature(self.solve).parameters.values())
+        named = [p for p in params if p.kind not in (p.VAR_POSITIONAL, p.VAR_KEYWORD)]
+        wrapper = all(p.kind is p.POSITIONAL_ONLY or p.default is p.empty for p in named) and any(
+            p.kind is p.VAR_KEYWORD for p in params
+        )  # f(problem, **options) or f(*args, **kwargs): passes every option on
+        return option in self.options or wrapper
 
     def check_options(self, options: Mapping[str, Any], where: str) -> None:
         """Refuse, before any work, options that ``solve`` does not take.

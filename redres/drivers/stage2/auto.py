@@ -8,11 +8,11 @@ the manifold                           method          why
 =====================================  ==============  ============================================
 nothing to search (every self-motion   ``grid``        one pose: the joints left move no task point
 is an idle joint)
-a planar 3-link arm's closed form      ``grid``        the paper's own search; its 2 × 72 poses are
-(analytic, n − m = 1)                                  mostly outside the limits and cost no solve
-traced self-motion curves (n − m = 1)  ``sweep``       every component walked with warm starts:
-                                                       the Panda pose task in 16 solves where the
-                                                       grid needs 576
+a self-motion curve (n − m = 1: a     ``sweep``       every component walked with warm starts:
+planar 3-link arm's closed form, or                    the paper's example in 16 solves where the
+the traced curves of any arm)                          grid needs 144 (the same optimum, 21.6 s
+                                                       against 27.3 s, EP 39.6 s), the Panda pose
+                                                       task in 16 where the grid needs 576
 a chart (n − m >= 2), a solver that    ``multistart``  free-pose solves from poses spread over all
 optimizes θ(t₀) itself (direct)                        of Γ, not one chart; no grid of 6^(n − m)
 a chart, another solver (indirect)     ``ep``          a budget of stage-1 solves, any dimension
@@ -36,8 +36,8 @@ def choose_method(manifold: SelfMotionManifold, free_initial_pose: bool) -> str:
         manifold: The manifold to search.
         free_initial_pose: Whether the stage-1 solver optimizes θ(t₀) itself.
     """
-    if manifold.dim == 0 or manifold.kind == "analytic":
+    if manifold.dim == 0:
         return "grid"
-    if manifold.dim == 1 and manifold.traced:
+    if manifold.dim == 1 and (manifold.traced or manifold.kind == "analytic"):
         return "sweep"
     return "multistart" if free_initial_pose else "ep"

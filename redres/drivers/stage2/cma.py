@@ -10,6 +10,20 @@ from .methods import Method, register_method
 
 __all__: list[str] = []
 
+#: The fitness of a pose with no finite Q*: above any cost, graded by how far the start is from
+#: the limits so that a generation that draws only infeasible starts still points CMA-ES back.
+NO_COST = 1e30
+
+
+def fitness(manifold, evaluation) -> float:
+    """The CMA-ES fitness of an evaluation: Q*, or :data:`NO_COST` × (1 + the start's
+    infeasibility) (twice that for a pose that does not exist)."""
+    if np.isfinite(evaluation.cost):
+        return float(evaluation.cost)
+    if not evaluation.theta0:
+        return 2 * NO_COST
+    return NO_COST * (1.0 + manifold.infeasibility(np.asarray(evaluation.theta0)))
+
 
 def run(runner, manifold, count: int, rng: np.random.Generator, plan) -> None:
     """CMA-ES with ``count`` stage-1 solves on branch 0 of the chart, seeded from ``rng``."""
@@ -28,7 +42,7 @@ def run(runner, manifold, count: int, rng: np.random.Generator, plan) -> None:
         used += len(xs)
         if len(xs) < es.popsize:
             break
-        es.tell(xs, [e.cost if np.isfinite(e.cost) else 1e30 for e in evs])
+        es.tell(xs, [fitness(manifold, e) for e in evs])
 
 
 def check(manifold, spec) -> None:

@@ -200,8 +200,13 @@ class SelfMotionManifold:
 
     def feasible(self, theta) -> bool:
         """Whether a pose is within the joint limits and clear of every obstacle (r(θ) <= 0)."""
+        return self.infeasibility(theta) <= 0.0
+
+    def infeasibility(self, theta) -> float:
+        """How far a pose is from :meth:`feasible`: the largest state-constraint residual max r(θ)
+        clipped at 0 (rad past a joint limit, or the obstacle penalty's depth measure)."""
         r = evaluate(self._model.state_constraints, theta)[0].ravel()
-        return bool(np.all(r <= 0))
+        return float(max(np.max(r, initial=0.0), 0.0))
 
     def feasible_length(self, branch, samples: int = 720, *, limits: bool = True) -> float:
         """The length of α on a branch (n − m = 1) whose poses are :meth:`feasible`.

@@ -139,10 +139,17 @@ def _options(options, execution, flat: dict) -> tuple[SearchOptions, Execution, 
 
     opts, exe = of(SearchOptions, options, "options"), of(Execution, execution, "execution")
     flat = dict(flat)
-    renamed = {"seed": "rng", "budget": "budget"}  # the names of redres < 0.4
+    renamed = {"seed": "rng"}  # the names of redres < 0.4
     old = {k: flat.pop(k) for k in list(flat) if k in renamed}
     flat |= _checks.renamed("search_initial_pose", old, renamed)
     budget = flat.pop("budget", None)
+    if budget is not None:
+        warnings.warn(
+            "search_initial_pose: budget= is deprecated; give the method's own count "
+            "(grid_points, evaluations or starts)",
+            DeprecationWarning,
+            stacklevel=3,
+        )
     names = {f.name for f in fields(SearchOptions)}, {f.name for f in fields(Execution)}
     unknown = sorted(set(flat) - names[0] - names[1])
     if unknown:

@@ -52,7 +52,7 @@ MAX_POSE_SHIFT = 0.5
 
 # The resource model of Problem.resource_estimate. Memory: fitted to the paper's example (n = 3)
 # on a 2-core machine, direct solve of N = 100 ... 20 000 intervals: peak ~70 MB + 19-30 KB per
-# interval. Time (redres 0.3, interpreted derivatives, unloaded 2-core machine): IPOPT time per
+# interval. Time (interpreted derivatives, unloaded 2-core machine): IPOPT time per
 # interval and iteration over n × instructions(J) was 1.4e-6 s (paper, N = 100), 1.2e-6 s
 # (panda_problem), 1.3e-6 s (panda_pose_problem) and 2.6e-6 s (planar_problem(20)); the model
 # takes the largest. The compiled kernels (redres.kernel_cache) are 5-10x faster than this.

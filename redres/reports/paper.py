@@ -14,6 +14,7 @@ from .. import examples
 from .._io import write_json
 from ..drivers.feasible import solve_feasible
 from ..drivers.stage2.search import search_initial_pose
+from ..results.verdict import rank
 from ..solvers.direct import solve_direct
 from ..solvers.indirect import solve_indirect
 from .compare import compare
@@ -89,7 +90,7 @@ def run_paper(out: Path, quick: bool = False, progress: bool | None = None) -> d
             "relative_cost_difference": compare(lbfgs, direct).relative_cost_difference,
             "max_theta_difference": compare(lbfgs, direct).max_theta_difference,
         }
-        fig_name = "fig2_constrained.png" if constrained else "fig1_unconstrained.png"
+        fig_name = "constrained_paper_theta0.png" if constrained else "fig1_unconstrained.png"
         v["figures"] += [
             save(plot.plot_arm(direct, title=f"paper θ(0), {name}: Q* = {direct.cost:.4f}"), fig_name),
             save(plot.plot_solution(direct), f"{name}_solution.png"),
@@ -103,7 +104,8 @@ def run_paper(out: Path, quick: bool = False, progress: bool | None = None) -> d
             dt = time.perf_counter() - t
             _say(
                 f"  stage 2 {method:<4}              Q* = {res.best.cost:.6f}  at alpha = {res.alpha[0]:.4f} "
-                f"(branch {res.branch:+d}), {res.n_computed} solves, {dt:.1f} s"
+                f"(branch {res.branch:+d}), {res.n_computed} solves, {dt:.1f} s, "
+                f"{'feasible' if res.best.feasible else 'not feasible'} ({res.best_origin})"
             )
             v["search"][method] = res.summary() | {"time": dt, "best_verdict": res.best.verdict.summary()}
             steps.append((name, f"stage2_{method}", res.best))
@@ -115,6 +117,8 @@ def run_paper(out: Path, quick: bool = False, progress: bool | None = None) -> d
                         f"{name}_best_pose.png",
                     ),
                 ]
+        if constrained:
+            v["answer"] = _answer(v, steps, save, plot)
         summary["variants"][name] = v
 
     _say("")
@@ -125,6 +129,23 @@ def run_paper(out: Path, quick: bool = False, progress: bool | None = None) -> d
         f"figures to {out}/"
     )
     return summary
+
+
+def _answer(v: dict, steps: list, save, plot) -> dict:
+    """The constrained example's answer: the best of the stage-2 results by the verdict (feasible
+    first, then Q*), its row closing the table and the paper's Fig. 2 drawn from it."""
+    found = [(key, s) for name, key, s in steps if name == "constrained" and key.startswith("stage2_")]
+    key, best = min(found, key=lambda ks: rank(ks[1].verdict, ks[1].cost))
+    state = "feasible" if best.feasible else "NOT feasible: the least violating motion"
+    _say(f"  answer ({key[7:]}'s best)      Q* = {best.cost:.6f}  {state}")
+    steps.append(("constrained", "answer", best))
+    title = (
+        f"{'feasible global optimum' if best.feasible else 'least violating motion'}: Q* = {best.cost:.4f}"
+    )
+    v["figures"].append(save(plot.plot_arm(best, title=title), "fig2_constrained.png"))
+    return {"from": key, "cost": best.cost, "feasible": best.feasible, "theta0": best.theta[0].tolist()} | {
+        "verdict": best.verdict.summary()
+    }
 
 
 def _table(steps) -> str:

@@ -19,7 +19,7 @@ costates of eq. (19), when asked for.
       the gradient of the cost being minimized (w_k the trapezoid weight of node k). With the
       continuous costates of eq. (19) (``costates="continuous"``) ∂𝓗/∂u does not vanish at the
       discrete optimum (T_c = 2.2e-3 there at N = 100 on the constrained example, above the
-      default ε = 1e-4; with the controls of redres 0.1 it was 0.31 and the descent stalled 0.26 %
+      default ε = 1e-4; with piecewise-constant node controls it is 0.31 and the descent stalled 0.26 %
       above the optimum);
     - **a gain that backs off**: a step that increases Q* is rejected and K_u halved; an
       accepted one multiplies K_u by 1.2. The start is the classic

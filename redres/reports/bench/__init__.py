@@ -9,7 +9,7 @@ except :data:`COMPILED_SECTIONS`, which time the compiled kernels of
 
 One module per section: :mod:`~redres.reports.bench.paper` (the paper's example, the Opti
 peer), :mod:`~redres.reports.bench.convergence`, :mod:`~redres.reports.bench.scaling`,
-:mod:`~redres.reports.bench.speed`, :mod:`~redres.reports.bench.stage2`,
+:mod:`~redres.reports.bench.speed`, :mod:`~redres.reports.bench.stage2`, :mod:`~redres.reports.bench.auto`,
 :mod:`~redres.reports.bench.expert` (the 7-dof expert) and :mod:`~redres.reports.bench.cluster`
 (a local dask cluster).
 """
@@ -22,6 +22,7 @@ from pathlib import Path
 
 from ..._io import write_json
 from ...exceptions import InvalidOptionError
+from .auto import bench_auto
 from .cluster import bench_cluster
 from .common import Report, load_average, peak_rss_mb
 from .convergence import bench_convergence
@@ -43,11 +44,12 @@ SECTIONS = (
     bench_panda,
     bench_speed,
     bench_stage2,
+    bench_auto,
     bench_expert,
     bench_cluster,
 )
 #: The sections that time the compiled kernels; the others run interpreted (REDRES_COMPILED=0).
-COMPILED_SECTIONS = (bench_speed, bench_stage2, bench_expert, bench_cluster)
+COMPILED_SECTIONS = (bench_speed, bench_stage2, bench_auto, bench_expert, bench_cluster)
 
 
 def section_names() -> list[str]:

@@ -296,6 +296,8 @@ def _hard(problem: Problem, pb: Problem, start, tol: Tolerances, guess: Solution
             compiled=False,
             **passed,
         )
+        if not sol.converged:  # IPOPT found no motion that meets these limits: another pass will not
+            break
         failed = {c.name for c in sol.verdict.failed}
         more = near_limits(problem, sol, failing_only=True) - instants
         if more:
@@ -314,8 +316,8 @@ def _hard(problem: Problem, pb: Problem, start, tol: Tolerances, guess: Solution
 #: IPOPT's iteration limit of each hard-constraint solve (unless ``max_iter`` is given): where no
 #: motion meets the limits IPOPT may otherwise spend its 1000 iterations in restoration.
 HARD_MAX_ITER = 300
-#: Solves of the hard fallback: the first at the instants near the limits, then with the instants
-#: that were still violated added, or the cycle closed exactly.
+#: Solves of the hard fallback: the first at the instants near the limits, then (while IPOPT
+#: converges) with the instants that were still violated added, or the cycle closed exactly.
 HARD_PASSES = 3
 #: An instant is constrained in the hard fallback where the motion comes within this share of the
 #: joint ranges (positions), of the rate limits, or of the obstacle scale (penetration) of a limit.

@@ -73,13 +73,16 @@ def run_paper(out: Path, quick: bool = False, progress: bool | None = None) -> d
         for key, sol in (("direct", direct), ("indirect_lbfgs", lbfgs), ("indirect_paper", paper)):
             v["solutions"][key] = sol.summary()
             steps.append((name, key, sol))
-        if constrained:  # the penalties raised until the verdict holds (or cannot)
+        if constrained:  # the penalties raised from the paper's θ(0) until the verdict holds (or stalls)
             t = time.perf_counter()
-            cont = solve_feasible(prob, initial_guess=direct)
+            # no hard-constraint fallback here: from the paper's θ(0) the rate limits cannot be met
+            # (stage 2 below moves θ(0)); IPOPT would spend a minute establishing that
+            cont = solve_feasible(prob, initial_guess=direct, hard=False)
             rounds = cont.extras["continuation"]
             _say(
-                f"  direct + continuation     Q* = {cont.cost:.6f}  {len(rounds)} rounds "
-                f"({cont.extras['continuation_stop']}), {time.perf_counter() - t:.2f} s"
+                f"  direct + continuation     Q* = {cont.extras['cost_at_start_weights']:.6f}  {len(rounds)} "
+                f"rounds ({cont.extras['continuation_stop']}), {time.perf_counter() - t:.2f} s, "
+                f"{'feasible' if cont.feasible else 'not feasible'}"
             )
             v["solutions"]["direct_continuation"] = cont.summary() | {
                 "continuation": rounds,

@@ -449,12 +449,20 @@ def worst_violation(verdict: Verdict) -> float:
     return max(ratios, default=0.0)
 
 
-def rank(verdict: Verdict, cost: float) -> tuple[bool, int, float]:
+#: Infeasible motions whose worst violations differ by less than this ratio rank as equally
+#: violating, and the one with fewer failed checks first.
+RANK_RATIO = 1.01
+
+
+def rank(verdict: Verdict, cost: float) -> tuple[bool, float, int, float]:
     """The sort key of a motion: feasible before infeasible; then Q* (feasible) or, for an
-    infeasible motion, the fewest failed checks and then the smallest worst violation."""
+    infeasible motion, the smallest worst violation (:func:`worst_violation`, in steps of
+    :data:`RANK_RATIO`), then the fewest failed checks, then the worst violation itself."""
     if verdict.feasible:
-        return (False, 0, float(cost))
-    return (True, len(verdict.failed), worst_violation(verdict))
+        return (False, float(cost), 0, 0.0)
+    worst = worst_violation(verdict)
+    step = math.floor(math.log(worst) / math.log(RANK_RATIO)) if 0 < worst < math.inf else worst
+    return (True, float(step), len(verdict.failed), worst)
 
 
 def judge(problem: Problem, theta, v, tolerances: Tolerances | Mapping[str, float] | None = None) -> Verdict:

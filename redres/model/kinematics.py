@@ -47,6 +47,7 @@ __all__ = [
     "cholesky_solve",
     "cofactors",
     "evaluate",
+    "frame_jacobian",
     "function_hash",
     "null_directions",
     "null_space",
@@ -67,8 +68,9 @@ class TaskKinematics(NamedTuple):
     Attributes:
         error: ``error(theta (n,), t) -> e (m,)``: x_d(t) − f(θ); for a pose task the last three
             entries are the orientation error ½ vee(R_d Rᵀ − R R_dᵀ) (≈ the rotation vector from R
-            to R_d, base frame).
-        jacobian: ``jacobian(theta (n,)) -> J (m, n)``: ∂f/∂θ, or the geometric [J_p; J_ω].
+            to R_d, base frame), for an axis task the last two the axis error (norm 2 tan(φ/2)).
+        jacobian: ``jacobian(theta (n,)) -> J (m, n)``: ∂f/∂θ, or the geometric [J_p; J_ω] (for
+            an axis task [J_p; T(a) J_ω]).
     """
 
     error: ca.Function
@@ -87,7 +89,9 @@ def task_kinematics(robot: Robot, task: Task) -> TaskKinematics:
 
     A task with an orientation (``task.rotation`` defined, as for :class:`~redres.PoseTask`)
     uses the geometric Jacobian: rows 4–6 map joint rates to the end effector's angular
-    velocity in the base frame, ω = J_ω θ̇.
+    velocity in the base frame, ω = J_ω θ̇. A task with a tool axis (:class:`~redres.AxisTask`)
+    has rows 4–5 ``T(a) J_ω``, the angular velocity normal to the tool axis a(θ) in the
+    task's frame T(a), and the axis error ``2 T(d)(a × d)/(1 + a·d)`` (see the class).
 
     The Jacobian is the robot's closed form (:meth:`~redres.Robot.geometric_jacobian`, from
     the joint axes and origins, O(n)) where it has one, else autodiff of f(θ) (and of R(θ)).
@@ -95,20 +99,37 @@ def task_kinematics(robot: Robot, task: Task) -> TaskKinematics:
     th, t = ca.SX.sym("theta", robot.n), ca.SX.sym("t")
     p = robot.forward_kinematics(th)
     err = task.position(t) - p
-    J = robot.geometric_jacobian(th, orientation=task.has_orientation)
-    if task.has_orientation:
-        R, Rd = robot.rotation(th), task.rotation(t)
-        S = Rd @ R.T
-        err = ca.vertcat(err, 0.5 * vee(S - S.T))
+    turns = task.has_orientation or getattr(task, "has_axis", False)
+    J = robot.geometric_jacobian(th, orientation=turns)
+    R = robot.rotation(th) if turns else None
     if J is None:
         J = ca.jacobian(p, th)
-        if task.has_orientation:  # [ω_i]× = (∂R/∂θ_i) Rᵀ
+        if turns:  # [ω_i]× = (∂R/∂θ_i) Rᵀ
             Jw = [vee(ca.jacobian(ca.vec(R), th[i]).reshape((3, 3)) @ R.T) for i in range(robot.n)]
             J = ca.vertcat(J, ca.horzcat(*Jw))
+    if task.has_orientation:
+        S = task.rotation(t) @ R.T
+        err = ca.vertcat(err, 0.5 * vee(S - S.T))
+    elif turns:
+        a, d = R @ ca.DM(task.axis), task.direction(t)
+        err = ca.vertcat(err, 2 * task.tangent_frame(d) @ ca.cross(a, d) / ca.fmax(1 + ca.dot(a, d), 1e-12))
+        J = ca.vertcat(J[:3, :], task.tangent_frame(a) @ J[3:, :])
     return TaskKinematics(
         ca.Function("task_error", [th, t], [err], ["theta", "t"], ["e"]),
         ca.Function("task_jacobian", [th], [J], ["theta"], ["J"]),
     )
+
+
+def frame_jacobian(th: ca.SX, axes, origins, p: ca.SX, prismatic) -> ca.Function:
+    """θ -> [J_p; J_ω] (6, n) of the point p from the joint axes z_i and origins o_i (root frame).
+
+    Revolute joint i: J_p[:, i] = z_i × (p − o_i), J_ω[:, i] = z_i; prismatic: z_i and 0.
+    """
+    cols = [
+        ca.vertcat(z, ca.SX.zeros(3)) if pr else ca.vertcat(ca.cross(z, p - o), z)
+        for z, o, pr in zip(axes, origins, prismatic, strict=True)
+    ]
+    return ca.Function("geometric_jacobian", [th], [ca.horzcat(*cols)], ["theta"], ["J"])
 
 
 class NullSpace(NamedTuple):

@@ -18,7 +18,9 @@ from .. import _checks
 from .._io import atomic_write
 from ..exceptions import InvalidProblemError, UnknownPointError
 from . import urdf
-from .kinematics import function_hash
+from .kinematics import frame_jacobian, function_hash
+from .urdf_chain import chain_functions, rigid_transform, urdf_limits
+from .volumes import Capsule
 
 __all__ = ["PlanarArm", "Robot", "SerialChain"]
 
@@ -72,6 +74,11 @@ class Robot(_checks.Sealed):
 
     #: The robot's own joint names (set by :meth:`SerialChain.from_urdf`), or None.
     _joint_names: tuple[str, ...] | None = None
+    #: The names of the points that are capsule ends (not part of the chain, see :meth:`points`).
+    _volume_points: frozenset[str] = frozenset()
+    #: The robot's link volumes (from a URDF's collision geometry), the default of
+    #: ``Problem(capsules=...)``.
+    capsules: tuple[Capsule, ...] = ()
 
     @property
     def joint_names(self) -> tuple[str, ...]:
@@ -119,11 +126,22 @@ class Robot(_checks.Sealed):
         out = out[k] if isinstance(out, (tuple, list)) else out
         return _numeric(out, theta)
 
-    def points(self, theta) -> dict[str, np.ndarray]:
-        """Positions of every named point (aliases excluded), ``{name: (dim,)}``."""
+    def points(self, theta, volumes: bool = False) -> dict[str, np.ndarray]:
+        """Positions of the named points (aliases excluded), ``{name: (dim,)}``, in chain order.
+
+        Args:
+            theta: Joint angles [rad], shape (n,): numbers or a CasADi symbol.
+            volumes: Also the ends of the link capsules (points ``<capsule>_capsule_a`` and
+                ``_b`` of a :meth:`SerialChain.from_urdf` robot with ``collision=``); without
+                them the points are the chain itself (its joints and end effector).
+        """
         out = self._points(theta)
         out = out if isinstance(out, (tuple, list)) else [out]
-        return {nm: _numeric(p, theta) for nm, p in zip(self._names, out, strict=True)}
+        return {
+            nm: _numeric(p, theta)
+            for nm, p in zip(self._names, out, strict=True)
+            if volumes or nm not in self._volume_points
+        }
 
     @property
     def reach(self) -> float:
@@ -317,37 +335,6 @@ def _trans(x: float, y: float, z: float) -> ca.DM:
     return ca.DM([[1, 0, 0, x], [0, 1, 0, y], [0, 0, 1, z], [0, 0, 0, 1]])
 
 
-def _base_transform(base) -> np.ndarray:
-    """A DH chain's ``base=``: a finite 4×4 rigid transform, else InvalidProblemError."""
-    try:
-        T = np.array(base, dtype=float)
-    except (TypeError, ValueError) as e:
-        raise InvalidProblemError(f"base must be a 4x4 array of numbers, got {base!r:.60}") from e
-    if T.shape != (4, 4):
-        raise InvalidProblemError(f"base must be a 4x4 homogeneous transform, got shape {T.shape}")
-    if not np.all(np.isfinite(T)):
-        raise InvalidProblemError(f"base must be finite, got {T.tolist()}")
-    R = T[:3, :3]
-    if np.abs(R @ R.T - np.eye(3)).max() > 1e-9 or np.linalg.det(R) < 0 or np.any(T[3] != [0, 0, 0, 1]):
-        raise InvalidProblemError(
-            "base must be a rigid transform: an orthonormal rotation block with det +1 and last row "
-            f"[0, 0, 0, 1], got {T.tolist()}"
-        )
-    return T
-
-
-def _frame_jacobian(th: ca.SX, axes, origins, p: ca.SX, prismatic) -> ca.Function:
-    """θ -> [J_p; J_ω] (6, n) of the point p from the joint axes z_i and origins o_i (root frame).
-
-    Revolute joint i: J_p[:, i] = z_i × (p − o_i), J_ω[:, i] = z_i; prismatic: z_i and 0.
-    """
-    cols = [
-        ca.vertcat(z, ca.SX.zeros(3)) if pr else ca.vertcat(ca.cross(z, p - o), z)
-        for z, o, pr in zip(axes, origins, prismatic, strict=True)
-    ]
-    return ca.Function("geometric_jacobian", [th], [ca.horzcat(*cols)], ["theta"], ["J"])
-
-
 def _np(T) -> np.ndarray:
     return np.array(ca.DM(T), dtype=float)
 
@@ -440,7 +427,7 @@ class SerialChain(Robot):
         if convention not in ("standard", "modified"):
             raise InvalidProblemError(f"unknown convention {convention!r}; choose one of: standard, modified")
         tool_d = _checks.scalar("tool_d", tool_d)
-        base = np.eye(4) if base is None else _base_transform(base)
+        base = np.eye(4) if base is None else rigid_transform("base", base)
         th = ca.SX.sym("theta", n)
         T = ca.SX(ca.DM(base))
         origins, axes = [], []
@@ -462,7 +449,7 @@ class SerialChain(Robot):
             joint_limits,
             velocity_limits,
             name,
-            jacobian=_frame_jacobian(th, axes, origins, T[:3, 3], [False] * n),
+            jacobian=frame_jacobian(th, axes, origins, T[:3, 3], [False] * n),
             revolute=True,
         )
         dh = {
@@ -547,16 +534,21 @@ class SerialChain(Robot):
         joint_limits=None,
         velocity_limits=None,
         name: str | None = None,
+        *,
+        tool=None,
+        collision: bool | str = False,
+        package_dirs=None,
     ) -> SerialChain:
         """A chain from a URDF as shipped, read by :mod:`redres.urdf` (no extra dependency).
 
         Only the ``<link>`` and ``<joint>`` elements of ``<robot>`` are read (``<transmission>``,
         ``<ros2_control>``, ``<gazebo>`` are ignored); fixed joints are folded into constant
         transforms. The points are ``joint1`` ... ``joint{n}`` (each movable joint's frame
-        origin, on its axis) and ``ee`` (the ``end_effector`` link's origin); the names of the
-        movable joints, of their child links, of the end-effector link, and of links fixed to
-        one of these with no translation, are aliases of those points (unless the name is
-        already a point name).
+        origin, on its axis), ``flange`` (the ``end_effector`` link's origin, with a ``tool``)
+        and ``ee`` (the tool point: the ``end_effector`` link's origin, or the tool's); the names
+        of the movable joints, of their child links, of the end-effector link, and of links
+        fixed to one of these with no translation, are aliases of those points (unless the name
+        is already a point name). With ``collision`` the capsules' ends follow (see below).
 
         Args:
             path_or_xml: A URDF file path, or the URDF as an XML string (first non-blank ``<``).
@@ -573,6 +565,23 @@ class SerialChain(Robot):
                 ``∓`` each joint's ``<limit velocity>``, ``∓inf`` for a joint without one, by
                 the same rule.
             name: A label; default the URDF's robot name.
+            tool: A fixed tool transform after the ``end_effector`` frame: a 4×4 homogeneous
+                transform (the tool frame in the end-effector link's frame [m]), or an
+                ``(xyz, rpy)`` pair as in a URDF ``<origin>``. The task point ``ee``, the
+                orientation (:meth:`transform`) and the Jacobian are then the tool's, as with
+                :meth:`from_dh`'s ``tool_d`` (``tool=np.eye(4)`` with ``[2, 3] = d``).
+            collision: False (no volumes), True (capsules from the ``<collision>`` primitives:
+                sphere, cylinder, capsule, box; a link with mesh geometry gets none, named in
+                one warning) or ``"mesh"`` (meshes too, each fitted by
+                :func:`redres.model.collision.fit_capsule`: needs the ``collision`` extra).
+                See :mod:`redres.model.collision` for which links are read. Each capsule ``c``
+                adds the points ``<c>_capsule_a`` and ``<c>_capsule_b`` (its core's ends, fixed
+                in its link's frame) after the others, and the robot's :attr:`capsules` (the
+                default link volumes of a :class:`~redres.Problem`, which then keeps them apart
+                by self-collision).
+            package_dirs: Folders holding the packages of ``package://`` mesh paths (a folder or
+                a list), searched before the URDF file's own folders
+                (:func:`redres.model.collision.mesh_path`).
 
         Returns:
             The chain; its attribute ``urdf`` is the :class:`redres.urdf.Chain` it was built from,
@@ -580,10 +589,13 @@ class SerialChain(Robot):
 
         Raises:
             UnknownPointError: ``end_effector`` or ``root`` is not a link of the URDF.
-            InvalidProblemError: the chain has a floating, planar or mimic joint, or ``joints``
-                is not its movable joints in order (the message lists them).
-            FileFormatError: the URDF is not valid XML or is malformed.
-            FileAccessError: ``path_or_xml`` is a path that does not exist, a folder, or unreadable.
+            InvalidProblemError: the chain has a floating, planar or mimic joint, ``joints`` is
+                not its movable joints in order (the message lists them), ``tool`` is not a
+                rigid transform, or ``collision`` is not False, True or "mesh".
+            FileFormatError: the URDF (or a collision element or mesh) is malformed.
+            FileAccessError: ``path_or_xml`` is a path that does not exist, a folder, or
+                unreadable, or a mesh file is not found.
+            MissingDependencyError: ``collision="mesh"`` without ``trimesh``.
         """
         model = urdf.load(path_or_xml)
         if not end_effector:
@@ -591,36 +603,20 @@ class SerialChain(Robot):
                 f"from_urdf needs end_effector=, a link name; the URDF has: {', '.join(model.links)}"
             )
         chain = model.chain(end_effector, joints, root)
-        th = ca.SX.sym("theta", chain.n)
-        frames, T = chain.frames(th)
-        names = [f"joint{i + 1}" for i in range(chain.n)] + ["ee"]
-        pts = ca.Function("urdf_points", [th], [F[:3, 3] for F in frames] + [T[:3, 3]], ["theta"], names)
-
-        def urdf_limits(given, lo: np.ndarray, hi: np.ndarray):
-            if given is not None:
-                return None if given is False else given
-            # each joint keeps what it has (±inf: no limit on that side); none if no joint has any
-            return None if np.isinf(lo).all() and np.isinf(hi).all() else (lo, hi)
-
-        # joint i's axis in the root frame: its frame's rotation times its (unit) <axis>
-        axes = [
-            F[:3, :3] @ ca.DM(j.axis / np.linalg.norm(j.axis))
-            for F, j in zip(frames, chain.movable, strict=True)
-        ]
-        prismatic = [j.type == "prismatic" for j in chain.movable]
+        f = chain_functions(model, chain, tool, collision, package_dirs)
         robot = cls(
-            pts,
-            ca.Function("ee_transform", [th], [T], ["theta"], ["T"]),
+            f.points,
+            f.transform,
             urdf_limits(joint_limits, *chain.position_limits()),
             urdf_limits(velocity_limits, *chain.velocity_limits()),
             name or model.name or "urdf chain",
-            jacobian=_frame_jacobian(th, axes, [F[:3, 3] for F in frames], T[:3, 3], prismatic),
-            revolute=[not p for p in prismatic],
+            jacobian=f.jacobian,
+            revolute=[j.type != "prismatic" for j in chain.movable],
         )
-        extra = {j.name: names[i] for i, j in enumerate(chain.movable)}
-        extra.update({link: names[-1 if i is None else i] for link, i in chain.link_points().items()})
         taken = set(robot.point_names)
-        robot._aliases.update({k: v for k, v in extra.items() if k not in taken})
+        robot._aliases.update({k: v for k, v in f.aliases.items() if k not in taken})
         robot._joint_names = tuple(j.name for j in chain.movable)
+        robot._volume_points = f.volume_points
+        object.__setattr__(robot, "capsules", f.capsules)
         object.__setattr__(robot, "urdf", chain)  # part of the robot as made (it is sealed)
         return robot

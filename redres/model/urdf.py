@@ -3,9 +3,10 @@ r"""A URDF reader for kinematics: the links, the joints, and one serial chain th
 Only what the kinematics needs is read, with :mod:`xml.etree.ElementTree`: the ``<link>`` and
 ``<joint>`` elements that are direct children of ``<robot>`` (so the ``<joint name=...>`` entries
 of ``<transmission>``, ``<ros2_control>`` and ``<gazebo>`` blocks are ignored), each joint's
-``<parent>``, ``<child>``, ``<origin>``, ``<axis>``, ``<limit>`` and ``<mimic>``. Inertia, visual
-and collision geometry are ignored, and so are elements in another XML namespace; a xacro
-source (``<xacro:...>`` elements) is refused. Nothing is printed.
+``<parent>``, ``<child>``, ``<origin>``, ``<axis>``, ``<limit>`` and ``<mimic>``, and, when asked for
+(:meth:`URDF.collisions`), a link's ``<collision>`` geometry. Inertia and visual geometry are
+ignored, and so are elements in another XML namespace; a xacro source (``<xacro:...>``
+elements) is refused. Nothing is printed.
 
 A joint's frame is its child link's frame. With the joint's ``<origin>`` transform
 :math:`T_o` (``xyz``, and ``rpy`` as :math:`R = R_z(y) R_y(p) R_x(r)`) and its unit ``<axis>``
@@ -27,7 +28,7 @@ from __future__ import annotations
 import os
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import casadi as ca
@@ -36,11 +37,40 @@ import numpy as np
 from .._io import access_error
 from ..exceptions import FileAccessError, FileFormatError, InvalidProblemError, UnknownPointError
 
-__all__ = ["URDF", "Chain", "Joint", "load"]
+__all__ = ["GEOMETRIES", "URDF", "Chain", "Collision", "Joint", "load", "rpy_matrix"]
 
 #: The joint types of URDF; a chain can have the first four (floating and planar are refused).
 JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar")
 MOVABLE = ("revolute", "continuous", "prismatic")
+#: The collision geometries read, with their attributes: URDF's four and the ``<capsule radius
+#: length>`` of SDF and ROS 2 (length: the cylindrical part, along z).
+GEOMETRIES = {
+    "sphere": ("radius",),
+    "cylinder": ("radius", "length"),
+    "capsule": ("radius", "length"),
+    "box": ("size",),
+    "mesh": ("filename", "scale"),
+}
+
+
+@dataclass(frozen=True)
+class Collision:
+    """One ``<collision>`` element of a link.
+
+    Attributes:
+        link: The link's name.
+        kind: One of :data:`GEOMETRIES`.
+        dims: ``(radius,)`` (sphere), ``(radius, length)`` (cylinder, capsule: along the
+            geometry's z axis), ``(x, y, z)`` side lengths (box), or the ``scale`` (mesh) [m].
+        origin: The geometry's frame in the link frame, 4×4 homogeneous transform [m].
+        filename: A mesh's ``filename`` as written (e.g. ``package://...``), else None.
+    """
+
+    link: str
+    kind: str
+    dims: tuple[float, ...]
+    origin: np.ndarray
+    filename: str | None = None
 
 
 @dataclass(frozen=True)
@@ -90,12 +120,29 @@ class URDF:
         links: Every link name.
         joints: Every joint, ``{name: Joint}``.
         roots: The links that are no joint's child (a valid URDF has exactly one).
+        source: The file it was read from, or None for XML text (mesh paths are relative to it).
     """
 
     name: str
     links: tuple[str, ...]
     joints: dict[str, Joint]
     roots: tuple[str, ...]
+    source: Path | None = None
+    elements: dict[str, ET.Element] = field(default_factory=dict, repr=False, compare=False)
+
+    def collisions(self, link: str) -> tuple[Collision, ...]:
+        """The ``<collision>`` elements of a link, in file order (read on demand).
+
+        Raises:
+            UnknownPointError: ``link`` is not a link.
+            FileFormatError: a ``<collision>`` without one known geometry, or a bad number
+                (the link and the element named).
+        """
+        if link not in self.links:
+            raise UnknownPointError(link, self.links)
+        where = f"{self.source or 'the URDF'}: link {link!r}"
+        el = self.elements.get(link)
+        return () if el is None else tuple(_collision(c, link, where) for c in el if c.tag == "collision")
 
     @property
     def parent_joint(self) -> dict[str, Joint]:
@@ -277,6 +324,26 @@ class Chain:
         T_ee = T @ ca.DM(C) if not np.array_equal(C, np.eye(4)) else T
         return frames, T_ee
 
+    def link_frames(self, theta) -> dict[str, object]:
+        """The frame of every link of the chain in the root frame, ``{link: 4×4}``, root first.
+
+        Args:
+            theta: Joint positions [rad or m], shape (n,): a CasADi symbol or numbers.
+
+        Returns:
+            CasADi expressions (DM for the links before the first movable joint).
+        """
+        T = ca.DM.eye(4)
+        out = {self.root: T}
+        k = 0
+        for j in self.path:
+            T = T @ ca.DM(j.origin)
+            if j.movable:
+                T = T @ _motion(j, theta[k])
+                k += 1
+            out[j.child] = T
+        return out
+
     def link_points(self) -> dict[str, int | None]:
         """The links of the chain that sit at a joint frame's origin, ``{link: i}``.
 
@@ -373,6 +440,7 @@ def load(source: str | os.PathLike | bytes) -> URDF:
             f"{where}: a xacro file, not a URDF; expand it first (xacro file.xacro > file.urdf)"
         )
     links: list[str] = []
+    elements: dict[str, ET.Element] = {}
     for el in robot:
         if el.tag == "link":
             name = el.get("name")
@@ -381,6 +449,7 @@ def load(source: str | os.PathLike | bytes) -> URDF:
             if name in links:
                 raise FileFormatError(f"{where}: link {name!r} is defined twice")
             links.append(name)
+            elements[name] = el
     joints: dict[str, Joint] = {}
     for el in robot:
         if el.tag == "joint":
@@ -395,7 +464,8 @@ def load(source: str | os.PathLike | bytes) -> URDF:
             joints[j.name] = j
     up = _tree(links, joints, where)
     roots = tuple(link for link in links if link not in up)
-    return URDF(robot.get("name", ""), tuple(links), joints, roots)
+    source_path = None if where == "the URDF" else Path(where).resolve()
+    return URDF(robot.get("name", ""), tuple(links), joints, roots, source_path, elements)
 
 
 def _tree(links: Sequence[str], joints: dict[str, Joint], where: str) -> dict[str, Joint]:
@@ -454,11 +524,7 @@ def _joint(el: ET.Element, where: str) -> Joint:
             raise FileFormatError(f"{where}: joint {name!r} has no <{tag} link=...>")
         ends[tag] = sub.get("link")
     what = f"{where}: joint {name!r}"
-    origin = np.eye(4)
-    o = _child(el, "origin")
-    if o is not None:
-        origin[:3, :3] = rpy_matrix(_numbers(o.get("rpy"), 3, (0.0, 0.0, 0.0), f"{what} origin rpy"))
-        origin[:3, 3] = _numbers(o.get("xyz"), 3, (0.0, 0.0, 0.0), f"{what} origin xyz")
+    origin = _origin(el, what)
     ax = _child(el, "axis")
     axis = _numbers(None if ax is None else ax.get("xyz"), 3, (1.0, 0.0, 0.0), f"{what} axis")
     lower = upper = velocity = None
@@ -477,6 +543,51 @@ def _joint(el: ET.Element, where: str) -> Joint:
     mim = _child(el, "mimic")
     mimic = None if mim is None else (mim.get("joint") or "?")
     return Joint(name, kind, ends["parent"], ends["child"], origin, axis, lower, upper, velocity, mimic)
+
+
+def _origin(el: ET.Element, what: str) -> np.ndarray:
+    """The 4×4 transform of an element's ``<origin xyz rpy>`` (identity without one)."""
+    origin = np.eye(4)
+    o = _child(el, "origin")
+    if o is not None:
+        origin[:3, :3] = rpy_matrix(_numbers(o.get("rpy"), 3, (0.0, 0.0, 0.0), f"{what} origin rpy"))
+        origin[:3, 3] = _numbers(o.get("xyz"), 3, (0.0, 0.0, 0.0), f"{what} origin xyz")
+    return origin
+
+
+def _collision(el: ET.Element, link: str, where: str) -> Collision:
+    """One ``<collision>`` element: its geometry and ``<origin>``."""
+    geometry = _child(el, "geometry")
+    shapes = [] if geometry is None else [g for g in geometry if isinstance(g.tag, str)]
+    if len(shapes) != 1 or shapes[0].tag not in GEOMETRIES:
+        found = ", ".join(f"<{g.tag}>" for g in shapes) or "nothing"
+        raise FileFormatError(
+            f"{where}: a <collision> must hold one <geometry> with one of "
+            f"{', '.join(f'<{k}>' for k in GEOMETRIES)}; found {found}"
+        )
+    g = shapes[0]
+    what = f"{where}: <collision> <{g.tag}>"
+    origin = _origin(el, f"{where}: <collision>")
+    if g.tag == "mesh":
+        if not g.get("filename"):
+            raise FileFormatError(f"{what} has no filename")
+        scale = _numbers(g.get("scale"), 3, (1.0, 1.0, 1.0), f"{what} scale")
+        return Collision(link, "mesh", tuple(float(v) for v in scale), origin, g.get("filename"))
+    if g.tag == "box":
+        dims = _numbers(g.get("size"), 3, None, f"{what} size") if g.get("size") else None
+    else:
+        missing = [k for k in GEOMETRIES[g.tag] if g.get(k) is None]
+        dims = (
+            None
+            if missing
+            else np.concatenate([_numbers(g.get(k), 1, None, f"{what} {k}") for k in GEOMETRIES[g.tag]])
+        )
+    if dims is None or np.any(dims < 0):
+        raise FileFormatError(
+            f"{what} needs {', '.join(GEOMETRIES[g.tag])} >= 0, got "
+            + " ".join(f'{k}="{g.get(k)}"' for k in GEOMETRIES[g.tag])
+        )
+    return Collision(link, g.tag, tuple(float(v) for v in dims), origin)
 
 
 def _child(el: ET.Element, tag: str) -> ET.Element | None:

@@ -1,0 +1,332 @@
+r"""Link capsules from a URDF's ``<collision>`` geometry, and a capsule fitted to a mesh.
+
+:func:`chain_volumes` gives the capsules of a chain's links (:meth:`SerialChain.from_urdf
+<redres.SerialChain.from_urdf>` with ``collision=``), each fixed in the frame of one link of the
+chain. The links read are the chain's own, root to end effector, each followed by the links
+fixed to it through fixed joints only (a hand, a flange, a base cover); links behind a movable
+joint that is not on the chain (another arm, the fingers, a head) get no volume.
+
+Each ``<collision>`` element is one capsule, with its ``<origin>``:
+
+- ``<sphere>``, ``<cylinder>``, ``<capsule>``, ``<box>``: the enclosing capsule of
+  :func:`redres.model.geometry.enclosing_capsule` (exact; a cylinder's and a box's the smallest
+  on their axes);
+- a ``<cylinder>`` with a ``<sphere>`` of its radius centered on each end of its axis (to
+  :data:`CAP_TOLERANCE` of the larger of its radius and length) is one capsule: the way a URDF
+  without ``<capsule>`` writes one (Franka's ``panda_collision.urdf`` writes every link so);
+- ``<mesh>``: with ``mode="mesh"`` the capsule :func:`fit_capsule` fits to the mesh's vertices
+  (read by the optional ``trimesh`` package, COLLADA files through ``pycollada``: the
+  ``collision`` extra), else none (the caller names those links).
+
+A link with one capsule gives it the link's name; a link with several numbers them
+``<link>_1``, ``<link>_2``, ... in file order.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .._io import access_error
+from ..exceptions import FileAccessError, FileFormatError, InvalidProblemError, MissingDependencyError
+from .geometry import enclosing_capsule
+from .urdf import URDF, Chain, Collision
+
+__all__ = [
+    "CAP_TOLERANCE",
+    "LinkVolume",
+    "attached_links",
+    "chain_volumes",
+    "fit_capsule",
+    "mesh_path",
+    "mesh_vertices",
+]
+
+#: How far (relative to the larger of a cylinder's radius and length) a sphere's center and
+#: radius may be from the cylinder's end and radius to be read as its end cap.
+CAP_TOLERANCE = 1e-3
+
+
+@dataclass(frozen=True)
+class LinkVolume:
+    """A capsule fixed in the frame of one link of a chain.
+
+    Attributes:
+        name: The capsule's name (the link's, numbered when the link has several).
+        link: The URDF link whose ``<collision>`` it encloses.
+        frame: The chain link it is fixed in (``link`` itself, or the chain link ``link`` is
+            fixed to).
+        a, b: The core's ends in ``frame``'s coordinates [m], shape (3,) each.
+        radius: The radius [m].
+        source: What it encloses: ``"sphere"``, ``"cylinder"``, ``"capsule"``, ``"box"``,
+            ``"capped cylinder"`` or ``"mesh"``.
+    """
+
+    name: str
+    link: str
+    frame: str
+    a: np.ndarray
+    b: np.ndarray
+    radius: float
+    source: str
+
+
+def attached_links(model: URDF, chain: Chain) -> list[tuple[str, str, np.ndarray]]:
+    """The links of the chain, each followed by the links fixed to it (fixed joints only).
+
+    Returns:
+        ``(link, chain link, T)`` in chain order, T the link's frame in the chain link's, 4×4.
+    """
+    on_chain = [chain.root] + [j.child for j in chain.path]
+    below: dict[str, list] = {}
+    for j in model.joints.values():
+        below.setdefault(j.parent, []).append(j)
+    out = []
+    for link in on_chain:
+        stack = [(link, np.eye(4))]
+        while stack:
+            name, T = stack.pop(0)
+            out.append((name, link, T))
+            stack[:0] = [
+                (j.child, T @ j.origin)
+                for j in below.get(name, [])
+                if j.type == "fixed" and j.child not in on_chain
+            ]
+    return out
+
+
+def chain_volumes(
+    model: URDF, chain: Chain, mode: bool | str, package_dirs=None
+) -> tuple[list[LinkVolume], list[str]]:
+    """The capsules of a chain's links (see the module docstring).
+
+    Args:
+        model: The URDF.
+        chain: The chain of ``model``.
+        mode: True (primitives; meshes skipped) or ``"mesh"`` (meshes fitted too).
+        package_dirs: Folders to find ``package://`` meshes in (see :func:`mesh_path`).
+
+    Returns:
+        ``(volumes, skipped)``: the capsules in chain order, and the links whose mesh elements
+        were skipped (``mode=True``).
+
+    Raises:
+        MissingDependencyError: ``mode="mesh"`` and a mesh to read, without ``trimesh``.
+        FileAccessError, FileFormatError: a mesh file that is not found or not read.
+    """
+    volumes: list[LinkVolume] = []
+    skipped: list[str] = []
+    for link, frame, T in attached_links(model, chain):
+        found = []
+        for kind, c in _capsule_elements(model.collisions(link)):
+            if kind == "mesh" and mode != "mesh":
+                if link not in skipped:
+                    skipped.append(link)
+                continue
+            if kind == "mesh":
+                a, b, r = fit_capsule(mesh_vertices(mesh_path(c.filename, model.source, package_dirs), c))
+            elif kind == "capped cylinder":
+                a, b, r = c
+            else:
+                a, b, r = enclosing_capsule(kind, c.dims, c.origin)
+            found.append((kind, T[:3, :3] @ a + T[:3, 3], T[:3, :3] @ b + T[:3, 3], float(r)))
+        for k, (kind, a, b, r) in enumerate(found):
+            name = link if len(found) == 1 else f"{link}_{k + 1}"
+            volumes.append(LinkVolume(name, link, frame, a, b, r, kind))
+    return volumes, skipped
+
+
+def _capsule_elements(collisions: Sequence[Collision]) -> list[tuple[str, object]]:
+    """``(kind, element)`` per capsule: each capped cylinder's three elements merged into one,
+    ``("capped cylinder", (a, b, radius))``, the others as they are."""
+    used: set[int] = set()
+    out: list[tuple[str, object]] = []
+    spheres = [i for i, c in enumerate(collisions) if c.kind == "sphere"]
+    for i, c in enumerate(collisions):
+        if c.kind != "cylinder":
+            continue
+        r, length = c.dims
+        tol = CAP_TOLERANCE * max(r, length)
+        ends = [c.origin[:3, :3] @ [0.0, 0.0, s * length / 2] + c.origin[:3, 3] for s in (-1, 1)]
+        caps = []
+        for e in ends:
+            near = [
+                k
+                for k in spheres
+                if k not in used
+                and abs(collisions[k].dims[0] - r) <= tol
+                and np.linalg.norm(collisions[k].origin[:3, 3] - e) <= tol
+            ]
+            caps.append(near[0] if near else None)
+        if None in caps or caps[0] == caps[1]:
+            continue
+        a, b = (collisions[k].origin[:3, 3] for k in caps)
+        # the spheres' radius, grown to hold the cylinder's rim where its ends miss the centers
+        slack = max(np.linalg.norm(ends[0] - a), np.linalg.norm(ends[1] - b))
+        radius = max(r, *(collisions[k].dims[0] for k in caps)) + slack
+        used.update((i, *caps))
+        out.append((i, ("capped cylinder", (a, b, radius))))
+    out += [(i, (c.kind, c)) for i, c in enumerate(collisions) if i not in used]
+    return [item for _, item in sorted(out, key=lambda x: x[0])]
+
+
+# -- meshes ---------------------------------------------------------------------------------
+def mesh_path(filename: str, source: Path | None, package_dirs=None) -> Path:
+    """The file a URDF ``<mesh filename=...>`` names.
+
+    ``package://<package>/<rest>`` is looked for as ``<folder>/<package>/<rest>`` and
+    ``<folder>/<rest>`` for each folder of ``package_dirs`` (the folders that hold packages, as
+    for pinocchio and ROS; or a package's own folder), then of the URDF file's folder and each
+    folder above it, nearest first; ``file://`` and plain paths are taken as they are, relative
+    ones from the URDF's folder.
+
+    Args:
+        filename: As written in the URDF.
+        source: The URDF file, or None (a URDF given as text: only ``package_dirs`` and
+            absolute paths are searched).
+        package_dirs: A folder or a list of folders, or None.
+
+    Raises:
+        FileAccessError: No such file (the places searched are listed).
+    """
+    dirs = (
+        []
+        if package_dirs is None
+        else [package_dirs]
+        if isinstance(package_dirs, (str, os.PathLike))
+        else list(package_dirs)
+    )
+    here = [] if source is None else list(Path(source).parents)
+    if filename.startswith("package://"):
+        package, _, rest = filename[len("package://") :].partition("/")
+        candidates = [p for d in [*map(Path, dirs), *here] for p in (d / package / rest, d / rest)]
+    else:
+        path = Path(filename[len("file://") :] if filename.startswith("file://") else filename)
+        candidates = [path] if path.is_absolute() or source is None else [Path(source).parent / path]
+    for p in candidates:
+        if p.is_file():
+            return p
+    shown = ", ".join(str(p) for p in candidates[:4]) + (", ..." if len(candidates) > 4 else "")
+    raise FileAccessError(
+        f"mesh {filename!r} not found (searched {shown or 'nowhere: the URDF was given as text'}); "
+        "pass package_dirs= the folder that holds its package"
+    )
+
+
+def mesh_vertices(path: Path, collision: Collision) -> np.ndarray:
+    """The vertices of a ``<collision>`` mesh in the link frame [m], shape (k, 3): the file's
+    vertices (every part of a scene, placed by its transforms) times ``scale``, then ``<origin>``.
+
+    Raises:
+        MissingDependencyError: ``trimesh`` (or, for a ``.dae`` file, ``pycollada``) is missing.
+        FileFormatError: The file is not a mesh trimesh reads, or has no vertices.
+    """
+    try:
+        import trimesh
+    except ImportError as e:
+        raise MissingDependencyError("collision='mesh'", "trimesh", "collision") from e
+    if path.suffix.lower() == ".dae" and importlib.util.find_spec("collada") is None:  # trimesh's reader
+        raise MissingDependencyError("collision='mesh' on a COLLADA (.dae) mesh", "pycollada", "collision")
+    try:
+        mesh = trimesh.load(str(path), force="mesh")
+    except OSError as e:
+        raise access_error(path, e, "read the mesh") from e
+    except Exception as e:  # trimesh raises many kinds on a file it cannot parse
+        raise FileFormatError(f"{path}: not a mesh trimesh can read ({type(e).__name__}: {e})") from e
+    vertices = np.asarray(getattr(mesh, "vertices", np.zeros((0, 3))), float).reshape(-1, 3)
+    if not len(vertices) or not np.all(np.isfinite(vertices)):
+        raise FileFormatError(f"{path}: the mesh has no (finite) vertices")
+    V = vertices * np.asarray(collision.dims, float)
+    return V @ collision.origin[:3, :3].T + collision.origin[:3, 3]
+
+
+def fit_capsule(points) -> tuple[np.ndarray, np.ndarray, float]:
+    r"""The capsule of smallest radius around points, on their principal axis.
+
+    The axis direction u is the principal axis of the points (the eigenvector of the largest
+    eigenvalue of their covariance). Across it, the points' projections onto the plane normal to
+    u get their smallest enclosing circle (Welzl's algorithm, exact): its center places the axis
+    and its radius R is the capsule's, the smallest of any capsule along u. Along it, the core
+    is the shortest segment [t_a, t_b] on the axis that keeps every point within R: a point at
+    axial position t_i and distance ρ_i from the axis needs
+    :math:`t_a \le t_i + s_i`, :math:`t_b \ge t_i - s_i`, :math:`s_i = \sqrt{R^2 - \rho_i^2}`,
+    so :math:`t_a = \min_i(t_i + s_i)`, :math:`t_b = \max_i(t_i - s_i)` (one point, a ball, when
+    they cross). Every point is inside (to rounding); the points on the enclosing circle touch
+    the cylindrical part and those that set t_a or t_b touch a cap.
+
+    Args:
+        points: Points [length units], shape (k, 3), k >= 1.
+
+    Returns:
+        ``(a, b, radius)``: the core's ends, shape (3,) each, and the radius.
+    """
+    P = np.unique(np.asarray(points, float).reshape(-1, 3), axis=0)
+    if not len(P) or not np.all(np.isfinite(P)):
+        raise InvalidProblemError("fit_capsule needs finite points, shape (k, 3), k >= 1")
+    center = P.mean(axis=0)
+    X = P - center
+    u = np.linalg.eigh(X.T @ X)[1][:, -1]
+    basis = np.linalg.svd(np.eye(3) - np.outer(u, u))[0][:, :2]  # two unit vectors normal to u
+    Q, t = X @ basis, X @ u
+    c2, R = _enclosing_circle(Q)
+    s = np.sqrt(np.maximum(R**2 - np.sum((Q - c2) ** 2, axis=1), 0.0))
+    lo, hi = float(np.min(t + s)), float(np.max(t - s))
+    if lo > hi:
+        lo = hi = 0.5 * (lo + hi)
+    axis_point = center + basis @ c2
+    return axis_point + lo * u, axis_point + hi * u, float(R)
+
+
+def _enclosing_circle(Q: np.ndarray) -> tuple[np.ndarray, float]:
+    """The smallest circle around 2-D points (k, 2): ``(center (2,), radius)``.
+
+    Welzl's randomized incremental algorithm: a point outside the circle so far is on the
+    boundary of the circle of the points before it (and so on for two and three boundary
+    points), expected O(k); each scan for the next point outside is one numpy pass.
+    """
+    P = Q[np.random.default_rng(0).permutation(len(Q))]
+    return _circle_with(P, [])
+
+
+def _circle_with(P: np.ndarray, boundary: list[np.ndarray]) -> tuple[np.ndarray, float]:
+    """The smallest circle around ``P`` with the ``boundary`` points (0–2) on it."""
+    if len(boundary) == 2:
+        c, r = 0.5 * (boundary[0] + boundary[1]), 0.5 * float(np.linalg.norm(boundary[0] - boundary[1]))
+    elif len(boundary) == 1:
+        c, r = boundary[0], 0.0
+    else:
+        if not len(P):
+            return np.zeros(2), 0.0
+        c, r = P[0], 0.0
+    start = 0 if boundary else 1
+    i = start
+    while i < len(P):
+        out = np.linalg.norm(P[i:] - c, axis=1) > r * (1 + 1e-12) + 1e-300
+        if not out.any():
+            break
+        i += int(np.argmax(out))
+        if len(boundary) == 2:
+            c, r = _circumcircle(boundary[0], boundary[1], P[i])
+        else:
+            c, r = _circle_with(P[:i], [*boundary, P[i]])
+        i += 1
+    return c, r
+
+
+def _circumcircle(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, float]:
+    """The circle through three points (the smallest around them when they are collinear)."""
+    ab, ac = b - a, c - a
+    d = 2.0 * (ab[0] * ac[1] - ab[1] * ac[0])
+    if abs(d) <= 1e-14 * max(float(ab @ ab), float(ac @ ac), 1e-300):  # collinear: the two farthest
+        pairs = [(a, b), (a, c), (b, c)]
+        p, q = max(pairs, key=lambda pq: float(np.linalg.norm(pq[0] - pq[1])))
+        return 0.5 * (p + q), 0.5 * float(np.linalg.norm(p - q))
+    ux = (ac[1] * (ab @ ab) - ab[1] * (ac @ ac)) / d
+    uy = (ab[0] * (ac @ ac) - ac[0] * (ab @ ab)) / d
+    off = np.array([ux, uy])
+    return a + off, float(np.linalg.norm(off))

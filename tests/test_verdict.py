@@ -36,6 +36,7 @@ def test_tolerances_have_documented_defaults_and_are_validated():
         "obstacles": 1e-3,
         "tracking": 1e-3,
         "orientation": 1e-3,
+        "axis": 1e-3,
         "periodicity": 1e-3,
         "rate_periodicity": 1e-3,
         "acceleration_limits": 1e-3,

@@ -3,6 +3,8 @@
 Nothing here solves anything. Modules, one concept each: :mod:`~redres.model.kinematics` (task
 error and Jacobian Functions, the null-space basis, the projection onto Γ, content hashes),
 :mod:`~redres.model.robots` (PlanarArm, SerialChain), :mod:`~redres.model.urdf` (the URDF reader),
+:mod:`~redres.model.collision` (link capsules from a URDF's collision geometry),
+:mod:`~redres.model.volumes` (link capsules and the obstacles against them),
 :mod:`~redres.model.tasks` and :mod:`~redres.model.paths` (what the end effector follows),
 :mod:`~redres.model.obstacles` (constraints that measure themselves), :mod:`~redres.model.problem`
 (the immutable Problem), :mod:`~redres.model.model` (the CasADi Functions, built once per problem),
@@ -19,16 +21,23 @@ from .problem import Problem, inverse_manipulability
 from .robots import PlanarArm, Robot, SerialChain
 from .sampling import SAMPLES_PER_INTERVAL, Samples
 from .settings import Numerics, Penalties
-from .tasks import Circle, PoseTask, Task
+from .tasks import AxisTask, Circle, PoseTask, Task
+from .volumes import BallObstacle, BoxObstacle, Capsule, CapsuleObstacle, HalfSpaceObstacle, SelfCollision
 
 __all__ = [
     "FUNCTION_OPTIONS",
     "SAMPLES_PER_INTERVAL",
+    "AxisTask",
+    "BallObstacle",
+    "BoxObstacle",
+    "Capsule",
+    "CapsuleObstacle",
     "Circle",
     "CircleObstacle",
     "Cost",
     "Costates",
     "Gradient",
+    "HalfSpaceObstacle",
     "IKCandidate",
     "IKResult",
     "Model",
@@ -42,6 +51,7 @@ __all__ = [
     "Robot",
     "Samples",
     "SegmentObstacle",
+    "SelfCollision",
     "SerialChain",
     "SphereObstacle",
     "Task",

@@ -1,10 +1,10 @@
 r"""Inverse kinematics and start poses: a pose on the task for any reachable point.
 
 - :func:`inverse_kinematics` finds joint angles that put the end effector at a position (and,
-  for a robot with an orientation such as :class:`~redres.SerialChain`, at an orientation),
-  within the joint limits and clear of obstacles. It runs damped least squares
-  (Levenberg–Marquardt with adaptive damping, the joint limits as a box) from several start poses and
-  returns the best pose with every candidate (:class:`IKResult`).
+  for a robot with an orientation such as :class:`~redres.SerialChain`, at an orientation or
+  with a tool axis along a direction), within the joint limits and clear of obstacles. It runs
+  damped least squares (Levenberg–Marquardt with adaptive damping, the joint limits as a box)
+  from several start poses and returns the best pose with every candidate (:class:`IKResult`).
 - :func:`start_pose` chooses the pose on the self-motion manifold Γ(x(t₀)) nearest to a home
   pose: the initial pose θ(t₀) of a :class:`~redres.Problem`, found without guessing.
 
@@ -14,13 +14,15 @@ norm, the *residual*, is a position error [length units] plus the rotation angle
 bounds the task error of :func:`~redres.task_kinematics` (whose orientation part
 ½ vee(R_d Rᵀ − R R_dᵀ) has norm sin φ <= φ), so a pose with residual < 1e-10 is accepted by
 :meth:`Problem.start_pose <redres.Problem.start_pose>`. The rotation vector has no spurious zero
-at φ = π, where ½ vee(·) vanishes.
+at φ = π, where ½ vee(·) vanishes. For a tool axis the rotation part is the rotation vector
+that turns the axis onto the direction (:mod:`redres.model.targets`), of norm the angle φ
+between them, which bounds the axis error 2 tan(φ/2) of an :class:`~redres.AxisTask` to first
+order.
 """
 
 from __future__ import annotations
 
 import time
-import weakref
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -30,9 +32,10 @@ import numpy as np
 
 from .. import _checks
 from ..exceptions import InvalidProblemError, PoseError
-from .kinematics import vee
 from .obstacles import Obstacle
 from .robots import Robot
+from .targets import PoseTarget, TaskTarget
+from .volumes import capsules_of
 
 if TYPE_CHECKING:
     from .problem import Problem
@@ -135,84 +138,25 @@ class IKResult:
         )
 
 
-# -- kinematics targets ---------------------------------------------------------------------------
-_FUNCTIONS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-
-
-def _pose_function(robot: Robot, orientation: bool) -> ca.Function:
-    """``θ -> [p; vec(R); vec(J)]`` (J = ∂p/∂θ, or the geometric [J_p; J_ω]) in one output,
-    built once per robot: one call (and one conversion) per evaluation."""
-    cache = _FUNCTIONS.setdefault(robot, {})
-    if orientation not in cache:
-        th = ca.SX.sym("theta", robot.n)
-        p = robot.forward_kinematics(th)
-        J = ca.jacobian(p, th)
-        out = [p]
-        if orientation:
-            R = robot.rotation(th)
-            # [ω_i]× = (∂R/∂θ_i) Rᵀ, as in task_kinematics
-            Jw = [vee(ca.jacobian(ca.vec(R), th[i]).reshape((3, 3)) @ R.T) for i in range(robot.n)]
-            J = ca.vertcat(J, ca.horzcat(*Jw))
-            out.append(ca.vec(R))
-        cache[orientation] = ca.Function("ik_pose", [th], [ca.vertcat(*out, ca.vec(J))], ["theta"], ["out"])
-    return cache[orientation]
-
-
-def _rotation_vector(R: np.ndarray) -> np.ndarray:
-    """The rotation vector φ·a (φ in [0, π]) of a rotation matrix, shape (3,)."""
-    v = 0.5 * vee(R - R.T)  # sin φ · a
-    s, c = float(np.linalg.norm(v)), 0.5 * (float(np.trace(R)) - 1.0)
-    phi = float(np.arctan2(s, c))
-    if c > 0 or s > 1e-6:
-        return v if s < 1e-300 else v * (phi / s)
-    # near φ = π the antisymmetric part loses the axis: take it from (R + Rᵀ)/2 − cos φ I = (1 − c) a aᵀ
-    B = 0.5 * (R + R.T) - c * np.eye(3)
-    k = int(np.argmax(np.diag(B)))
-    a = B[:, k] / np.sqrt(max(B[k, k] * (1.0 - c), 1e-300))
-    return phi * (a if a @ v >= 0 else -a)
-
-
-class _PoseTarget:
-    """e(θ) = [x_d − f(θ); log(R_d Rᵀ)] and J = ∂f/∂θ (or [J_p; J_ω]), so that ∂e/∂θ ≈ −J."""
-
-    def __init__(self, robot: Robot, position: np.ndarray, rotation: np.ndarray | None):
-        self.position, self.rotation = position, rotation
-        self._f = _pose_function(robot, rotation is not None)
-        self.n, self.d = robot.n, position.size
-
-    def evaluate(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        out = np.array(self._f(theta), dtype=float).ravel()
-        d, n = self.d, self.n
-        e = self.position - out[:d]
-        if self.rotation is None:
-            return e, out[d:].reshape((n, d)).T
-        R = out[d : d + 9].reshape((3, 3)).T  # vec is column-major
-        e = np.concatenate([e, _rotation_vector(self.rotation @ R.T)])
-        return e, out[d + 9 :].reshape((n, d + 3)).T
-
-
-class _TaskTarget:
-    """The task error of a Problem at a time t, e(θ) = x_d(t) − f(θ) (task_kinematics), and J."""
-
-    def __init__(self, kinematics, t: float, n: int):
-        th = ca.SX.sym("theta", n)
-        e, J = kinematics.error(th, float(t)), kinematics.jacobian(th)
-        self.m, self.n = int(e.size1()), n
-        self._f = ca.Function("task_target", [th], [ca.vertcat(e, ca.vec(J))], ["theta"], ["out"])
-
-    def evaluate(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        out = np.array(self._f(theta), dtype=float).ravel()
-        return out[: self.m], out[self.m :].reshape((self.n, self.m)).T
-
-
 class _Constraints:
-    """c(θ) <= 0: the finite joint limits (θ − hi, lo − θ, when enforced) and the obstacles' r(θ)."""
+    """c(θ) <= 0: the finite joint limits (θ − hi, lo − θ, when enforced) and the obstacles' rows
+    (one per pair: a sphere's R² − d², a volume's penetration depth)."""
 
-    def __init__(self, robot: Robot, obstacles: Sequence[Obstacle], lo=None, hi=None):
+    def __init__(self, robot: Robot, obstacles: Sequence[Obstacle], lo=None, hi=None, capsules=()):
         n = robot.n
-        self.names = tuple(ob.name for ob in obstacles)
+        self.names = tuple(
+            ob.name if len(pairs) == 1 else f"{ob.name} {pair}"
+            for ob in obstacles
+            for pairs in [ob.pair_names(robot, capsules)]
+            for pair in pairs
+        )
         th = ca.SX.sym("theta", n)
-        r = ca.vertcat(*(ob.residual(robot, th) for ob in obstacles)) if obstacles else ca.SX(0, 1)
+        # the spheres' paper residual R² − d², the others' penetration depth (<= 0: clear)
+        rows = [
+            ob.residual(robot, th) if ob.paper_measure else ob.penetration(robot, th, capsules)
+            for ob in obstacles
+        ]
+        r = ca.vertcat(*rows) if obstacles else ca.SX(0, 1)
         self._r = ca.Function("r", [th], [ca.vertcat(r, ca.vec(ca.jacobian(r, th)))], ["theta"], ["out"])
         self.count = len(self.names)
         rows = []
@@ -466,6 +410,26 @@ def _count(name: str, value, minimum: int = 1) -> int:
     return int(value)
 
 
+def _axis_target(robot: Robot, R, axis, direction) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """``(axis, direction)`` of an axis target, unit (3,) each, or ``(None, None)``."""
+    if direction is None:
+        return None, None
+    if R is not None:
+        raise InvalidProblemError("give orientation= or direction= (a tool axis), not both")
+    if robot.rotation(ca.SX.sym("q", robot.n)) is None:
+        raise InvalidProblemError(
+            f"a tool axis needs a robot with an end-effector orientation (SerialChain); "
+            f"{type(robot).__name__} has none"
+        )
+    out = []
+    for name, v in (("axis", axis), ("direction", direction)):
+        v = _checks.vector(name, v, 3)
+        if not np.linalg.norm(v) > 0:
+            raise InvalidProblemError(f"{name} must be a nonzero 3-vector")
+        out.append(v / np.linalg.norm(v))
+    return out[0], out[1]
+
+
 def _rotation(robot: Robot, orientation) -> np.ndarray | None:
     if orientation is None:
         return None
@@ -615,9 +579,13 @@ def inverse_kinematics(
     rng: int | np.random.Generator | None = 0,
     tol: float = 1e-10,
     max_iter: int = 100,
+    direction=None,
+    axis=(0.0, 0.0, 1.0),
+    capsules=None,
     **renamed,
 ) -> IKResult:
-    r"""Joint angles that put the end effector at ``position`` (and ``orientation``).
+    r"""Joint angles that put the end effector at ``position`` (and ``orientation``, or the tool
+    ``axis`` along ``direction``).
 
     Damped least squares (Levenberg–Marquardt with adaptive damping) from ``starts`` start poses:
     the given ``guess`` first, then the joint-limit box's midpoint (zeros without limits), then
@@ -639,16 +607,21 @@ def inverse_kinematics(
         position: The end-effector position x_d [length units], shape (robot.dim,).
         orientation: The end-effector orientation R_d, a 3×3 rotation matrix (base frame), or
             None for position only; only for robots with an orientation (SerialChain).
+        direction: The direction d the tool axis must take (base frame), shape (3,), nonzero
+            (normalized), or None; instead of ``orientation``, the rotation about the axis free
+            (an :class:`~redres.AxisTask`'s target).
         guess: A start pose [rad], shape (n,); the result is the feasible pose nearest to it.
         joint_limits: True: the robot's limits (none if it has none); False: none; or a
             ``(lower, upper)`` pair [rad], shape (n,) each.
-        obstacles: :class:`~redres.Obstacle` objects the robot's points must stay out of
-            (r(θ) <= 0).
+        obstacles: :class:`~redres.Obstacle` objects the robot's points (or its capsules) must
+            stay out of: a sphere's r(θ) = R² − d² <= 0, a volume's penetration depth <= 0.
         starts: Number of start poses, >= 1 (the guess and the midpoint count).
         rng: The random generator (or its seed) of the sampled start poses.
         tol: Largest accepted residual ‖e‖ (position error [length units] and rotation angle
             [rad], stacked), > 0.
         max_iter: Largest number of Levenberg–Marquardt steps per start and stage.
+        axis: The tool axis in the end-effector frame, shape (3,), nonzero (with ``direction``).
+        capsules: The link capsules the volume obstacles act on; default ``robot.capsules``.
 
     Returns:
         An :class:`IKResult`: the best pose, its residual, and every candidate.
@@ -668,6 +641,7 @@ def inverse_kinematics(
     n = robot.n
     x = _checks.vector("position", position, robot.dim)
     R = _rotation(robot, orientation)
+    a, d = _axis_target(robot, R, axis, direction)
     old = _checks.renamed("inverse_kinematics", renamed, {"seed": "guess", "seeds": "starts"})
     guess, starts = old.get("guess", guess), old.get("starts", starts)
     th_guess = None if guess is None else np.array(_checks.vector("guess", guess, n))
@@ -680,8 +654,9 @@ def inverse_kinematics(
         if not isinstance(ob, Obstacle):
             raise InvalidProblemError(f"obstacles must be redres Obstacles, got {type(ob).__name__}")
         ob.check(robot)
-    constraints = _Constraints(robot, obstacles, *((lo, hi) if enforced else (None, None)))
-    target = _PoseTarget(robot, x, R)
+    caps = capsules_of(capsules, robot)
+    constraints = _Constraints(robot, obstacles, *((lo, hi) if enforced else (None, None)), capsules=caps)
+    target = PoseTarget(robot, x, R, a, d)
     reference = _midpoint(lo, hi) if th_guess is None else th_guess
     candidates = _solve(
         target,
@@ -705,6 +680,7 @@ def inverse_kinematics(
     if candidates[0].feasible:
         return result
     what = f"position {_fmt(x)}" + ("" if R is None else " with the given orientation")
+    what += "" if d is None else f" with the tool axis along {_fmt(d)}"
     err = _failure(robot, what, x, candidates, constraints, lo, hi, tol, count)
     err.result = result
     raise err
@@ -724,7 +700,8 @@ def start_pose(
 ) -> np.ndarray:
     r"""The pose on Γ(x(t₀)) nearest to a home pose: a start pose θ(t₀) for ``problem``.
 
-    First :func:`inverse_kinematics` onto the task's start x(t₀) (and R_d(t₀) for a pose task)
+    First :func:`inverse_kinematics` onto the task's start x(t₀) (and R_d(t₀) for a pose task,
+    the tool axis along d(t₀) for an axis task)
     from ``near`` and other start poses; then, from the ``descents`` distinct feasible poses nearest
     to ``near`` (and from the problem's default θ₀ if it has one), ‖θ − near‖² is minimized
     along Γ by projected gradient steps, θ ← project(θ − α P(θ)(θ − near)) with P(θ) the
@@ -763,6 +740,9 @@ def start_pose(
     tol = 1e-12
     x0 = problem.task.position(t0)
     R0 = problem.task.rotation(t0) if problem.task.has_orientation else None
+    axis = (
+        {"direction": problem.task.direction(t0), "axis": problem.task.axis} if problem.task.has_axis else {}
+    )
     try:
         ik = inverse_kinematics(
             robot,
@@ -774,6 +754,8 @@ def start_pose(
             starts=starts,
             rng=rng,
             tol=tol,
+            capsules=problem.capsules,
+            **axis,
         )
     except PoseError as e:
         err = PoseError(
@@ -783,8 +765,8 @@ def start_pose(
         )
         err.result = getattr(e, "result", None)
         raise err from e
-    target = _TaskTarget(problem.kinematics, t0, n)
-    constraints = _Constraints(robot, obstacles)
+    target = TaskTarget(problem.kinematics, t0, n)
+    constraints = _Constraints(robot, obstacles, capsules=problem.capsules)
     revolute = robot.revolute
 
     origins: list[np.ndarray] = []

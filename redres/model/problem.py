@@ -23,7 +23,7 @@ from .obstacles import Obstacle
 from .robots import Robot
 from .sampling import SAMPLES_PER_INTERVAL, SAMPLES_WITH_ACCELERATIONS
 from .settings import Numerics, Penalties, group_fields, merge_group
-from .tasks import PoseTask, Task
+from .tasks import AxisTask, PoseTask, Task
 from .volumes import Capsule, SelfCollision, capsules_of
 
 __all__ = [
@@ -219,10 +219,10 @@ class Problem:
         if not isinstance(self.task, Task):
             raise InvalidProblemError(f"task must be a redres Task, got {type(self.task).__name__}")
         n, m = self.robot.n, self.task.dim
-        if isinstance(self.task, PoseTask):
+        if isinstance(self.task, (PoseTask, AxisTask)):
             if self.robot.dim != 3 or self.robot.rotation(ca.SX.sym("q", n)) is None:
                 raise InvalidProblemError(
-                    "a PoseTask needs a spatial robot with an orientation (SerialChain)"
+                    f"a {type(self.task).__name__} needs a spatial robot with an orientation (SerialChain)"
                 )
         elif m != self.robot.dim:
             raise InvalidProblemError(
@@ -325,6 +325,8 @@ class Problem:
             gap = np.linalg.norm(self.task.position(self.tf) - self.task.position(self.t0))
             if isinstance(self.task, PoseTask):
                 gap += np.linalg.norm(self.task.rotation(self.tf) - self.task.rotation(self.t0))
+            if isinstance(self.task, AxisTask):
+                gap += np.linalg.norm(self.task.direction(self.tf) - self.task.direction(self.t0))
             if gap > 1e-9 * max(1.0, np.abs(self.task.position(self.t0)).max()):
                 raise InvalidProblemError(
                     f"periodic boundary conditions need a closed task: |x(tf) - x(t0)| = {gap:.3g}; "

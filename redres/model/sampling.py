@@ -19,7 +19,8 @@ A sample at a node time t_k belongs to interval k (right-sided); one at t_f to i
 
 :func:`build_measures` makes the Function of what the verdict measures at one sample (θ, t): the
 state residuals r(θ) of the penalties, each obstacle's penetration depth [length units], the
-position error [length units] and, for a pose task, the orientation error angle [rad].
+position error [length units] and, for a pose task, the orientation error angle [rad] (for an
+axis task the angle between the tool axis and its direction [rad]).
 """
 
 from __future__ import annotations
@@ -154,19 +155,24 @@ def build_measures(problem) -> ca.Function:
     Outputs ``r`` (the state residuals of the penalties, in the order of
     ``problem.state_constraint_names``), ``depth`` (the penetration of each obstacle pair, in the
     order of ``problem.obstacle_pairs`` [length units]),
-    ``position`` (‖position error‖ [length units]) and ``orientation`` (the angle of R_d Rᵀ [rad];
-    0 for a task without orientation).
+    ``position`` (‖position error‖ [length units]) and ``orientation`` (the angle of R_d Rᵀ [rad],
+    for an axis task the angle between the tool axis R(θ)a and d(t) [rad]; 0 for a task without
+    either).
     """
     th, t = ca.SX.sym("theta", problem.n), ca.SX.sym("t")
     r = problem.model.state_constraints(th)
     depths = [ob.penetration(problem.robot, th, problem.capsules) for ob in problem.obstacles]
     depth = ca.vertcat(*depths) if depths else ca.SX(0, 1)
     err = problem.kinematics.error(th, t)
-    pose = problem.task.has_orientation
+    task = problem.task
+    pose = task.has_orientation or task.has_axis
     position = ca.norm_2(err[:3] if pose else err)
-    if pose:
-        S = problem.task.rotation(t) @ problem.robot.rotation(th).T
+    if task.has_orientation:
+        S = task.rotation(t) @ problem.robot.rotation(th).T
         orientation = ca.atan2(ca.norm_2(vee(S - S.T)) / 2, (ca.trace(S) - 1) / 2)
+    elif task.has_axis:
+        a, d = problem.robot.rotation(th) @ ca.DM(task.axis), task.direction(t)
+        orientation = ca.atan2(ca.norm_2(ca.cross(a, d)), ca.dot(a, d))
     else:
         orientation = ca.SX(0)
     return ca.Function(

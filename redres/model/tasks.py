@@ -11,7 +11,7 @@ from .. import _checks
 from ..exceptions import InvalidProblemError
 from .kinematics import function_hash, vee
 
-__all__ = ["Circle", "PoseTask", "Task"]
+__all__ = ["AxisTask", "Circle", "PoseTask", "Task"]
 
 
 class Task(_checks.Sealed):
@@ -63,6 +63,9 @@ class Task(_checks.Sealed):
 
     #: Whether the task also prescribes an orientation (rows 4–6 of a pose task).
     has_orientation = False
+    #: Whether the task also prescribes the direction of one tool axis (rows 4–5 of an
+    #: :class:`AxisTask`).
+    has_axis = False
 
     def position(self, t):
         """x(t): shape (m,) for a scalar t, (len(t), m) for an array of times."""
@@ -234,3 +237,154 @@ class PoseTask(Task):
 
     def __repr__(self) -> str:
         return f"PoseTask(position={self.translation!r}, name={self.name!r})"
+
+
+class AxisTask(Task):
+    r"""A position task with one tool axis held along a direction (m = 5), for a spatial robot.
+
+    The tool point follows the 3-D path p_d(t) and the tool axis
+    :math:`a(θ) = R(θ)\,a_{ee}` (``axis`` in the end-effector frame) stays along the unit
+    direction d(t); the rotation about the axis is free. On a 6-dof arm that leaves one degree
+    of redundancy (n − m = 1): the rotation of an axisymmetric tool (welding, gluing, milling,
+    spraying) about its axis.
+
+    **The two axis rows.** They are written in a frame of the plane normal to the axis,
+    :math:`T(a) = [t_1(a)^T; t_2(a)^T]` (2×3, orthonormal rows normal to a): the frame
+    :math:`(b_1, b_2)` normal to a reference direction :math:`d_0` (``reference``), carried to
+    a by the smallest rotation that takes :math:`d_0` to a,
+    :math:`R = I + [v]_\times + [v]_\times^2/(1 + c)`, :math:`v = d_0 \times a`,
+    :math:`c = d_0 \cdot a`. It depends on a alone and is smooth except at :math:`a = -d_0`.
+    Then, with the geometric Jacobian :math:`[J_p; J_\omega]`,
+
+    - the task Jacobian is :math:`J = [J_p;\ T(a(θ))\,J_\omega]` (5 × n, a function of θ), the
+      angular velocity's part normal to the axis: the rotation about the axis is in null(J);
+    - the task rate is :math:`\dot x = [\dot p_d;\ T(d)\,(d \times \dot d)]` (a function of t):
+      where the axis is on d, its angular velocity normal to it is :math:`d \times \dot d`;
+    - the task error (:func:`~redres.task_kinematics`) is
+      :math:`[p_d - p;\ 2\,T(d)\,(a \times d)/(1 + a \cdot d)]`, whose axis part has norm
+      :math:`2\tan(φ/2)`, φ the angle between a and d: zero only when the axis is on d (no
+      spurious zero at φ = π, where it grows without bound instead), and of derivative
+      :math:`-J` there.
+
+    A smooth error of two components on the sphere of directions must vanish twice or blow up
+    somewhere; this one blows up at the direction opposite to d(t). The verdict's ``axis``
+    check measures φ itself.
+
+    Args:
+        path: The tool point's path, a 3-D :class:`Task` (e.g. a :class:`Circle` with a 3-D
+            center or a :class:`~redres.PathTask`).
+        axis: The tool axis in the end-effector frame, shape (3,), nonzero (normalized).
+        direction: d(t) in the base frame: a constant shape (3,) vector, or a callable of a
+            CasADi ``SX`` scalar t returning one; nonzero, normalized here.
+        reference: The frame's reference direction :math:`d_0`, shape (3,); default d(0), or,
+            for a periodic ``path``, of 64 directions d(t) over one period the one that keeps
+            every d(t) farthest from :math:`-d_0`. Only the opposite direction is singular, so
+            the default serves any d(t) that stays within ~150° of it.
+        name: A label for reports.
+
+    Raises:
+        InvalidProblemError: ``path`` is not a 3-D task, ``axis`` or d(0) is zero, d(t) is not a
+            3-vector, or a direction d(t) on one period is within 1e-6 of −``reference``.
+    """
+
+    has_axis = True
+
+    def __init__(
+        self, path: Task, axis=(0.0, 0.0, 1.0), direction=(0.0, 0.0, 1.0), reference=None, name: str = "axis"
+    ):
+        if not isinstance(path, Task) or path.dim != 3 or getattr(path, "has_axis", False):
+            raise InvalidProblemError("AxisTask needs a 3-D position task (e.g. a Circle with a 3-D center)")
+        a = _checks.vector("axis", axis, 3)
+        if not np.linalg.norm(a) > 0:
+            raise InvalidProblemError("axis must be a nonzero 3-vector")
+        t = ca.SX.sym("t")
+        d = _direction_expression(direction, t)
+        self.direction_function = ca.Function("d", [t], [d], ["t"], ["d"])
+        #: The tool axis in the end-effector frame, unit, shape (3,).
+        self.axis = _checks.frozen(a / np.linalg.norm(a))
+        d0 = self._reference(reference, path.period)
+        #: The reference direction d₀ of the axis rows' frame, unit, shape (3,).
+        self.reference = _checks.frozen(d0)
+        self.translation = path
+        ddot = ca.jacobian(d, t)
+        self._x = path.position_function
+        self._xdot = ca.Function(
+            "xdot",
+            [t],
+            [ca.vertcat(path.velocity_function(t), self.tangent_frame(d) @ ca.cross(d, ddot))],
+            ["t"],
+            ["xdot"],
+        )
+        self.dim = 5
+        self.period = path.period
+        self.name = name
+
+    def _reference(self, reference, period) -> np.ndarray:
+        if reference is not None:
+            d0 = _checks.vector("reference", reference, 3)
+            if not np.linalg.norm(d0) > 0:
+                raise InvalidProblemError("reference must be a nonzero 3-vector")
+            d0 = d0 / np.linalg.norm(d0)
+        ts = np.linspace(0.0, period, 64, endpoint=False) if period else np.zeros(1)
+        D = np.array(self.direction_function.map(ts.size)(ts[None, :]), float).T  # (64, 3)
+        if reference is None:
+            d0 = D[int(np.argmax((D @ D.T).min(axis=1)))]  # the sample farthest from every -d(t)
+        worst = float((D @ d0).min())
+        if worst < -1 + 1e-6:
+            raise InvalidProblemError(
+                f"the direction d(t) turns opposite to the frame's reference {np.round(d0, 6).tolist()} "
+                f"(d·d0 = {worst:.6g}); give AxisTask(reference=...) a direction that every d(t) stays "
+                "well clear of the opposite of"
+            )
+        return d0
+
+    def tangent_frame(self, a):
+        r"""T(a): two orthonormal rows normal to the unit vector a (2×3 CasADi expression).
+
+        The frame normal to :attr:`reference` carried to a by the smallest rotation (see the
+        class docstring); singular only at a = −reference (kept finite there by a guard of
+        1e-12 on 1 + a·d₀).
+        """
+        d0 = ca.DM(self.reference)
+        b = np.linalg.svd(np.eye(3) - np.outer(self.reference, self.reference))[0][:, :2]
+        if np.linalg.det(np.column_stack([b, self.reference])) < 0:
+            b = b[:, ::-1]
+        v, c = ca.cross(d0, a), ca.dot(d0, a)
+        K = ca.skew(v)
+        R = ca.SX.eye(3) + K + (K @ K) / ca.fmax(1 + c, 1e-12)
+        return (R @ ca.DM(b)).T
+
+    def direction(self, t):
+        """d(t), unit, shape (3,) (numbers, or CasADi for a symbol)."""
+        if isinstance(t, (ca.SX, ca.MX)):
+            return self.direction_function(t)
+        return np.array(self.direction_function(float(t)), dtype=float).reshape(-1)
+
+    def fingerprint(self) -> str:
+        """A content hash of everything that changes results: p_d(t), ẋ(t), d(t), the axis, period."""
+        return function_hash(
+            self._x, self._xdot, self.direction_function, self.axis, self.reference, self.period, "AxisTask"
+        )
+
+    def __repr__(self) -> str:
+        return f"AxisTask(path={self.translation!r}, axis={self.axis.tolist()}, name={self.name!r})"
+
+
+def _direction_expression(direction, t: ca.SX) -> ca.SX:
+    """AxisTask's ``direction=`` as a unit 3-vector expression of t."""
+    if callable(direction):
+        try:
+            d = ca.SX(direction(t))
+        except Exception as e:  # the user's expression: report what failed
+            raise InvalidProblemError(
+                f"direction(t) failed on a CasADi symbol or is not a 3-vector: {e}"
+            ) from e
+    else:
+        d = ca.SX(ca.DM(_checks.vector("direction", direction, 3)))
+    if d.numel() != 3:
+        raise InvalidProblemError(f"direction(t) must be a 3-vector, got shape {d.shape}")
+    d = ca.vec(d)
+    d0 = np.array(ca.Function("d0", [t], [d])(0.0), float).ravel()
+    if not np.all(np.isfinite(d0)) or not np.linalg.norm(d0) > 0:
+        raise InvalidProblemError(f"direction(t) must be a finite nonzero 3-vector, got d(0) = {d0.tolist()}")
+    return d / ca.norm_2(d)

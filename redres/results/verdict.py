@@ -16,6 +16,7 @@ check                  unit           measured value (0 when satisfied)
 ``acceleration_limits`` rad/s²        max(θ̈ᵢ − upperᵢ, lowerᵢ − θ̈ᵢ, 0) (with acceleration limits)
 ``tracking``           length units   ‖x_d(t) − f(θ)‖ (the position part of a pose task)
 ``orientation``        rad            angle of R_d Rᵀ (pose tasks only)
+``axis``               rad            angle between the tool axis and d(t) (axis tasks only)
 ``periodicity``        rad            maxᵢ |θᵢ(t_f) − θᵢ(t₀)| (a periodic boundary only)
 ``rate_periodicity``   rad/s          maxᵢ |θ̇ᵢ(t_f) − θ̇ᵢ(t₀)|, the rate jump where the cycle
                                       restarts (``boundary="periodic"`` only)
@@ -67,6 +68,7 @@ UNITS = {
     "obstacles": "length units",
     "tracking": "length units",
     "orientation": "rad",
+    "axis": "rad",
     "periodicity": "rad",
     "rate_periodicity": "rad/s",
     "acceleration_limits": "rad/s²",
@@ -87,6 +89,8 @@ class Tolerances:
         tracking: End-effector position error ‖x_d(t) − f(θ)‖ [length units] (default 1e-3).
         orientation: End-effector orientation error of a pose task, the angle of R_d Rᵀ [rad]
             (default 1e-3).
+        axis: Tool-axis error of an axis task, the angle between the tool axis and d(t) [rad]
+            (default 1e-3).
         periodicity: maxᵢ |θᵢ(t_f) − θᵢ(t₀)| for a periodic boundary [rad] (default 1e-3).
         rate_periodicity: maxᵢ |θ̇ᵢ(t_f) − θ̇ᵢ(t₀)|, the joint-rate jump at the cycle's seam for
             ``boundary="periodic"`` [rad/s] (default 1e-3).
@@ -98,6 +102,7 @@ class Tolerances:
     obstacles: float = 1e-3
     tracking: float = 1e-3
     orientation: float = 1e-3
+    axis: float = 1e-3
     periodicity: float = 1e-3
     rate_periodicity: float = 1e-3
     acceleration_limits: float = 1e-3
@@ -151,7 +156,7 @@ class Check:
     """One check of a :class:`Verdict`.
 
     Attributes:
-        name: ``joint_limits``, ``velocity_limits``, ``tracking``, ``orientation``,
+        name: ``joint_limits``, ``velocity_limits``, ``tracking``, ``orientation``, ``axis``,
             ``periodicity``, ``rate_periodicity``, or an obstacle's name.
         kind: The :class:`Tolerances` field that applies (``obstacles`` for an obstacle).
         value: The largest violation over the nodes and the sample instants between them, in
@@ -219,7 +224,7 @@ class Verdict:
 
     Attributes:
         checks: Every check, in a fixed order (joint limits, obstacles, rates, tracking,
-            orientation, periodicity, rate periodicity; those that apply to the problem).
+            orientation or axis, periodicity, rate periodicity; those that apply to the problem).
     """
 
     checks: tuple[Check, ...]
@@ -291,7 +296,7 @@ class Measurement(NamedTuple):
     rate: np.ndarray  # (n, K) g
     depth: np.ndarray  # (n_obstacles, K) penetration depth [length units] (negative: clear)
     position: np.ndarray  # (K,) ‖position error‖
-    orientation: np.ndarray | None  # (K,) angle [rad], pose tasks only
+    orientation: np.ndarray | None  # (K,) angle [rad]: of R_d Rᵀ (pose tasks), of the tool axis (axis tasks)
     periodicity: np.ndarray | None  # (n,) |θ_N − θ_0|, a periodic boundary only
     rate_jump: np.ndarray | None = None  # (n,) |θ̇(t_f) − θ̇(t₀)|, boundary="periodic" only
     acceleration: np.ndarray | None = None  # (n, K) q̈, with acceleration limits only
@@ -337,7 +342,7 @@ def measure_samples(problem: Problem, t, q, qd, qdd=None) -> Measurement:
         rate=np.asarray(qd, float).T,
         depth=depth.reshape(sum(len(p) for p in problem.obstacle_pairs), t.size),
         position=position.ravel(),
-        orientation=orientation.ravel() if problem.task.has_orientation else None,
+        orientation=orientation.ravel() if problem.task.has_orientation or problem.task.has_axis else None,
         periodicity=None,
         acceleration=None if qdd is None else np.asarray(qdd, float).T,
     )
@@ -417,7 +422,8 @@ def verdict_of(problem: Problem, m: Measurement, tolerances: Tolerances) -> Verd
         checks.append(_check("acceleration_limits", "acceleration_limits", ex, ts, node, lim, "rad/s²", acc))
     checks.append(_check("tracking", "tracking", m.position, ts, node, tol.tracking, "length units"))
     if m.orientation is not None:
-        checks.append(_check("orientation", "orientation", m.orientation, ts, node, tol.orientation, "rad"))
+        kind = "axis" if problem.task.has_axis else "orientation"
+        checks.append(_check(kind, kind, m.orientation, ts, node, getattr(tol, kind), "rad"))
     for name, jump in (("periodicity", m.periodicity), ("rate_periodicity", m.rate_jump)):
         if jump is not None:
             checks.append(_seam_check(name, jump, float(ts[-1]), getattr(tol, name), names))

@@ -203,6 +203,18 @@ def test_mesh_collision_geometry_is_fitted_by_capsules_that_hold_every_vertex():
         assert 0.03 < cap.radius < 0.09
 
 
+def test_a_malformed_collision_element_is_refused_naming_the_link():
+    for geometry, message in (
+        ('<cylinder radius="0.1"/>', r"link 'l2'.*<cylinder> needs radius, length >= 0"),
+        ('<box size="1 2"/>', r"<box> size must be 3 finite number"),
+        ('<sphere radius="-1"/>', r"<sphere> needs radius >= 0"),
+        ("", r"must hold one <geometry> with one of"),
+    ):
+        xml = ARM.replace('<capsule radius="0.04" length="0.4"/>', geometry)
+        with pytest.raises(rr.FileFormatError, match=message):
+            rr.SerialChain.from_urdf(xml, end_effector="l3", collision=True)
+
+
 def test_a_bad_collision_argument_or_tool_is_refused():
     with pytest.raises(rr.InvalidProblemError, match="collision must be False, True or 'mesh'"):
         rr.SerialChain.from_urdf(ARM, end_effector="l3", collision="yes")

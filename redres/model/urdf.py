@@ -327,11 +327,8 @@ class Chain:
     def link_frames(self, theta) -> dict[str, object]:
         """The frame of every link of the chain in the root frame, ``{link: 4×4}``, root first.
 
-        Args:
-            theta: Joint positions [rad or m], shape (n,): a CasADi symbol or numbers.
-
-        Returns:
-            CasADi expressions (DM for the links before the first movable joint).
+        ``theta``: joint positions [rad or m], shape (n,); CasADi expressions out (DM before the
+        first movable joint).
         """
         T = ca.DM.eye(4)
         out = {self.root: T}
@@ -565,23 +562,16 @@ def _collision(el: ET.Element, link: str, where: str) -> Collision:
             f"{where}: a <collision> must hold one <geometry> with one of "
             f"{', '.join(f'<{k}>' for k in GEOMETRIES)}; found {found}"
         )
-    g = shapes[0]
+    g, origin = shapes[0], _origin(el, f"{where}: <collision>")
     what = f"{where}: <collision> <{g.tag}>"
-    origin = _origin(el, f"{where}: <collision>")
     if g.tag == "mesh":
         if not g.get("filename"):
             raise FileFormatError(f"{what} has no filename")
         scale = _numbers(g.get("scale"), 3, (1.0, 1.0, 1.0), f"{what} scale")
         return Collision(link, "mesh", tuple(float(v) for v in scale), origin, g.get("filename"))
-    if g.tag == "box":
-        dims = _numbers(g.get("size"), 3, None, f"{what} size") if g.get("size") else None
-    else:
-        missing = [k for k in GEOMETRIES[g.tag] if g.get(k) is None]
-        dims = (
-            None
-            if missing
-            else np.concatenate([_numbers(g.get(k), 1, None, f"{what} {k}") for k in GEOMETRIES[g.tag]])
-        )
+    keys, sizes = GEOMETRIES[g.tag], 3 if g.tag == "box" else 1
+    given = all(g.get(k) is not None for k in keys)
+    dims = np.concatenate([_numbers(g.get(k), sizes, None, f"{what} {k}") for k in keys]) if given else None
     if dims is None or np.any(dims < 0):
         raise FileFormatError(
             f"{what} needs {', '.join(GEOMETRIES[g.tag])} >= 0, got "

@@ -69,11 +69,12 @@ def sigint_count() -> int:
 
 def is_interrupt(err: BaseException) -> bool:
     """Whether ``err`` is a Ctrl-C: a ``KeyboardInterrupt``, or a ``SystemError`` caused by one."""
-    seen = set()
-    while isinstance(err, SystemError) and id(err) not in seen:
-        seen.add(id(err))
-        err = err.__cause__ or err.__context__
-    return isinstance(err, KeyboardInterrupt)
+    seen: set[int] = set()
+    link: BaseException | None = err
+    while isinstance(link, SystemError) and id(link) not in seen:
+        seen.add(id(link))
+        link = link.__cause__ or link.__context__
+    return isinstance(link, KeyboardInterrupt)
 
 
 @contextlib.contextmanager

@@ -15,7 +15,7 @@ import numpy as np
 from .exceptions import FileAccessError
 
 
-def atomic_write(path: str | os.PathLike, write: Callable[[IO[bytes]], None]) -> Path:
+def atomic_write(path: str | os.PathLike, write: Callable[[IO[bytes]], object]) -> Path:
     """Call ``write(f)`` on a temporary file beside ``path`` and rename it over ``path``.
 
     An interruption at any point leaves the previous file (if any) intact and no temporary file.

@@ -93,13 +93,13 @@ def local_motion(
     for _ in range(cycles):
         start = len(thetas) - 1
         th = thetas[-1]
-        V = [v_of(th)]
+        nodes = [v_of(th)]
         for k in range(N):
-            v_end = v_of(step(th, V[-1], V[-1], k))  # the law at the predicted end of the interval
-            th = step(th, V[-1], v_end, k)
+            v_end = v_of(step(th, nodes[-1], nodes[-1], k))  # the law at the predicted end of the interval
+            th = step(th, nodes[-1], v_end, k)
             thetas.append(th)
-            V.append(v_end)
-        V = np.array(V)
+            nodes.append(v_end)
+        V = np.array(nodes)
         q, _, traj = model.cost(thetas[start], V)
         drift.append(float(np.abs(thetas[-1] - thetas[start]).max()))
         cost.append(q)

@@ -226,11 +226,11 @@ def _build(
     tk = ca.DM(pb.t[:-1]).T
 
     # step's inputs on the intervals, by name, and the variables its next states must equal
-    on_intervals = {"theta": TH[:, :-1], "penalty_state": TE[:, :-1], "t": tk} | model.hold.of_mx(V)
+    on_intervals: dict[str, ca.MX] = {"theta": TH[:, :-1], "penalty_state": TE[:, :-1]} | model.hold.of_mx(V)
     nexts = {"theta_next": TH[:, 1:], "penalty_state_next": TE[:, 1:]}
     kernels = _kernels(problem, constraints, periodic, expand, compiled)
     step = model.step if kernels is None else kernels.step  # the compiled one: nothing symbolic to load
-    out = step.map(N, "serial").call(on_intervals)
+    out = step.map(N, "serial").call({**on_intervals, "t": tk})
     shooting = [name for name in step.name_out() if name in nexts]
     groups: list[tuple[str, ca.MX, float, float]] = [
         (f"shooting {name[: -len('_next')]}", ca.vec(nexts[name] - out[name]), 0.0, 0.0) for name in shooting

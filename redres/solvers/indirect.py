@@ -66,7 +66,7 @@ def default_gain(problem: Problem) -> float:
     """The default K_u of eq. (32): 1 / (‖W‖ + max K_t + max K_f (t_f − t₀)) (module docstring)."""
     kf = float(problem.K_f.max()) if problem.closes_positions else 0.0
     kt = float(problem.K_t.max(initial=0.0))
-    return 1.0 / (np.linalg.norm(problem.W, 2) + kt + kf * (problem.tf - problem.t0))
+    return float(1.0 / (np.linalg.norm(problem.W, 2) + kt + kf * (problem.tf - problem.t0)))
 
 
 def solve_indirect(
@@ -125,7 +125,7 @@ def solve_indirect(
     start_pose = problem.start_pose(theta0)
     warn_degenerate_basis(problem, start_pose, problem.t0)  # before a descent that may stall there
     K = default_gain(problem) if gain is None else np.asarray(gain, float)
-    if K.shape not in ((), (r,)) or not np.all(np.isfinite(K)) or np.any(K <= 0):
+    if np.shape(K) not in ((), (r,)) or not np.all(np.isfinite(K)) or np.any(K <= 0):
         raise InvalidOptionError(f"gain must be > 0, a scalar or shape ({r},), got {gain!r}")
     memory = _checks.integer("memory", memory, 1, InvalidOptionError)
     V0 = np.zeros((N + 1, r)) if initial_guess is None else guess_controls(initial_guess, problem)
@@ -279,7 +279,8 @@ def _lbfgs(model, theta0, V, K, tol, max_iter, memory, callback):
         d = -q
         slope = g @ d
         if slope >= 0:  # not a descent direction: restart from the gradient
-            S.clear(), Y.clear()
+            S.clear()
+            Y.clear()
             d = -g * float(np.mean(K)) / (h * w)
             slope = g @ d
         t = 1.0

@@ -66,9 +66,9 @@ def call_nlpsol(solver: ca.Function, **inputs) -> tuple[dict[str, ca.DM], dict]:
     outs = [np.zeros(solver.nnz_out(i)) for i in range(solver.n_out())]
     buffer, evaluate = solver.buffer()
     for i, a in enumerate(args):
-        buffer.set_arg(i, memoryview(a))
+        buffer.set_arg(i, a.data)  # type: ignore[call-arg]  # the stub asks a size the binding infers
     for i, r in enumerate(outs):
-        buffer.set_res(i, memoryview(r))
+        buffer.set_res(i, r.data)  # type: ignore[call-arg]  # the stub asks a size the binding infers
     seen = sigint_count()
     with sigint_guard():
         try:

@@ -192,7 +192,7 @@ def reference_points(problem: Problem, kernels: tuple[ca.Function, ...], seed: i
             if np.all(np.isfinite(cost)) and np.all(np.isfinite(F)):
                 break
         mu, sigma, d = rng.uniform(-1, 1, lay.nF), float(rng.uniform(0.5, 1.5)), rng.normal(size=lay.nz)
-        args = {
+        args: dict[str, list[np.ndarray | float]] = {
             "kernel_v": [z, t],
             "adj1_kernel_v": [z, t, cost, F, rng.uniform(0.5, 1.5, lay.cost), mu],
             "kernel_hv": [z, t, mu, sigma, d],
@@ -291,7 +291,9 @@ def model_blob(problem: Problem) -> tuple[bytes, dict] | None:
     except TypeError as e:
         note("model-fields", f"redres: the model is not stored with its kernels ({e}); a process builds it")
         return None
-    parts, index, offset = [], {"functions": [], "memo": []}, 0
+    parts: list[bytes] = []
+    index: dict[str, list[dict]] = {"functions": [], "memo": []}
+    offset = 0
     for kind, items in (("functions", functions.items()), ("memo", memo.items())):
         for name, f in items:
             if kind == "memo" and not all(isinstance(x, str | int | bool) for x in name):
@@ -372,7 +374,9 @@ def compile_entry(problem: Problem, cc: str, flags: tuple) -> Path | None:
             "created": time.strftime("%Y-%m-%dT%H:%M:%S"),
             "problem": f"{problem.robot!r}, {problem.task!r}, N={problem.N}",
         }
-        files = {"so": (".so", staged)} | ({} if blob is None else {"model": (".model", blob[0])})
+        files: dict[str, tuple[str, Path | bytes]] = {"so": (".so", staged)}
+        if blob is not None:
+            files["model"] = (".model", blob[0])
         meta_path = write_entry(folder, key, meta, files)
     for old in folder.glob("build-*"):  # left by compiles that were killed, a day ago or more
         if time.time() - old.stat().st_mtime > 86400:

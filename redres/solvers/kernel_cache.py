@@ -194,8 +194,8 @@ def load_kernels(problem: Problem, flags=None) -> Kernels | None:
             hv,
             _step_on(v, entry.meta),
             so,
-            tuple(tuple(int(i) for i in x) for x in pattern["jac"]),
-            tuple(tuple(int(i) for i in x) for x in pattern["hess"]),
+            _rows_cols(pattern["jac"]),
+            _rows_cols(pattern["hess"]),
         )
         if not _reproduces(kernels, entry.meta["reference"]):
             raise ValueError("wrong: its kernels disagree with the interpreted ones at its reference points")
@@ -206,6 +206,12 @@ def load_kernels(problem: Problem, flags=None) -> Kernels | None:
         _loaded[memo] = kernels
     kernel_store.record(entry.key, "loaded the kernels")
     return kernels
+
+
+def _rows_cols(pattern: list[list[int]]) -> tuple[tuple[int, ...], tuple[int, ...]]:
+    """A stored sparsity pattern ``[rows, cols]`` as the pair of int tuples :class:`Kernels` holds."""
+    rows, cols = pattern
+    return tuple(int(i) for i in rows), tuple(int(i) for i in cols)
 
 
 def _reproduces(kernels: Kernels, points: list[dict]) -> bool:

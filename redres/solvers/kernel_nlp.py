@@ -11,6 +11,7 @@ the same iterates and optimum (Q* equal to rounding).
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import NamedTuple
 
 import casadi as ca
@@ -36,7 +37,7 @@ class Kernels(NamedTuple):
     adj: ca.Function
     hv: ca.Function
     step: ca.Function
-    path: object
+    path: Path
     jac_pattern: tuple[tuple[int, ...], tuple[int, ...]]
     hess_pattern: tuple[tuple[int, ...], tuple[int, ...]]
 

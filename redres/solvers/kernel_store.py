@@ -267,7 +267,7 @@ def key_material(problem: Problem, flags: tuple) -> dict:
         "function_options": repr(sorted(model_module.FUNCTION_OPTIONS.items())),
         "format": ENTRY_FORMAT,
         "flags": list(flags),
-        "casadi": ca.__version__,
+        "casadi": ca.__version__,  # type: ignore[attr-defined]  # absent from casadi's stubs
     }
 
 

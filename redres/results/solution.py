@@ -271,7 +271,7 @@ class Solution:
         """A JSON-able dict of the headline numbers: ``success``, ``converged`` and ``feasible``
         (None without a problem), the costs, and with a problem the errors, violations,
         ``tolerances`` and ``verdict`` (:meth:`Verdict.summary <redres.Verdict.summary>`)."""
-        out = {
+        out: dict[str, Any] = {
             "solver": self.solver,
             "method": self.method,
             "success": self._success_or_none(),
@@ -346,7 +346,7 @@ class Solution:
             arrays["psi"] = self.psi
         arrays |= {f"history.{k}": np.asarray(v) for k, v in self.history.items()}
         arrays["meta"] = np.array(json.dumps(meta))
-        return atomic_write(path, lambda f: np.savez(f, **arrays))
+        return atomic_write(path, lambda f: np.savez(f, allow_pickle=True, **arrays))
 
     @classmethod
     def load(cls, path: str | os.PathLike, problem: Problem | None = None) -> Solution:
@@ -575,7 +575,7 @@ def warn_degenerate_basis(problem: Problem, theta, t, stacklevel: int = 3) -> bo
     if model.null_directions is None:
         return False
     Js, t = model.jacobians(theta), np.atleast_1d(t)
-    cond = basis_conditioning(Js, model.null_directions)
+    cond = basis_conditioning(Js, tuple(model.null_directions))
     low = np.flatnonzero(cond < BASIS_THRESHOLD)
     if not low.size:
         return False

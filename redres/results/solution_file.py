@@ -274,8 +274,8 @@ def _check_motion(path, data: dict, meta: dict, problem: Problem) -> None:
         )
     wrong = [k for k in terms if not close(meta["cost_terms"].get(k, math.nan), terms[k])]
     if wrong or set(meta["cost_terms"]) != set(terms):
-        k = (wrong or sorted(set(meta["cost_terms"]) ^ set(terms)))[0]
+        term = (wrong or sorted(set(meta["cost_terms"]) ^ set(terms)))[0]
         raise FileFormatError(
-            f"{path}: its cost term {k!r} = {meta['cost_terms'].get(k)!r} is not its motion's "
-            f"{terms.get(k)!r}: {why}"
+            f"{path}: its cost term {term!r} = {meta['cost_terms'].get(term)!r} is not its motion's "
+            f"{terms.get(term)!r}: {why}"
         )

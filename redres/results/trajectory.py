@@ -264,6 +264,8 @@ def _sample(solution: Solution, rate, cycles, substeps, output: str) -> SampledT
     t = sample_times(problem, rate, cycles)
     local, index = _local_times(problem, rate, t.size, cycles)
     smp = problem.model.sample(solution.theta, solution.v, problem.t0 + local, substeps, accelerations=True)
+    if smp.acceleration is None:
+        raise RuntimeError("the model sampled the motion without the accelerations it was asked for")
     q, qd, qdd = smp.theta[index], smp.rate[index], smp.acceleration[index]
     names = problem.robot.joint_names
     return SampledTrajectory(

@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import replace
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -282,7 +282,7 @@ def _hard(problem: Problem, pb: Problem, start, tol: Tolerances, guess: Solution
         k: options[k] for k in ("max_iter", "ipopt_options") if k in options
     }
     instants = near_limits(problem, guess)
-    periodic = "penalty"
+    periodic: Literal["penalty", "exact"] = "penalty"
     sol = guess
     for _ in range(HARD_PASSES):
         sol = solve_direct(
@@ -329,7 +329,7 @@ def near_limits(problem: Problem, sol: Solution, failing_only: bool = False) -> 
     m = measure(problem, sol.theta, sol.v)
     tol = sol.tolerances
     close = np.zeros(m.t.size, bool)
-    groups = [
+    groups: list[tuple[np.ndarray | None, Any, float]] = [
         (m.joint, problem.joint_limits, tol.joint_limits),
         (m.rate, problem.velocity_limits, tol.velocity_limits),
     ]

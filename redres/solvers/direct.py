@@ -344,7 +344,7 @@ def solve_direct(
     constraints: Literal["penalty", "hard"] = "penalty",
     periodic: Literal["penalty", "exact"] = "penalty",
     free_initial_pose: bool = False,
-    initial_guess: Solution | None = None,
+    initial_guess: Solution | np.ndarray | None = None,
     max_iter: int | None = None,
     ipopt_options: dict | None = None,
     expand: bool = False,

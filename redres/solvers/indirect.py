@@ -77,7 +77,7 @@ def solve_indirect(
     gain: float | np.ndarray | None = None,
     epsilon: float | None = None,
     max_iter: int | None = None,
-    initial_guess: Solution | None = None,
+    initial_guess: Solution | np.ndarray | None = None,
     memory: int = 10,
     costates: str = "discrete",
     callback: Callable[[int, float, float], None] | None = None,

@@ -247,26 +247,27 @@ class Checkpoint:
                 )
                 continue
             try:
-                e = Evaluation.from_record(rec, version, problem)
+                ev = Evaluation.from_record(rec, version, problem)
             except ValueError as err:
                 raise FileFormatError(f"{self.path}: line {i} is not a stage-2 evaluation: {err}") from err
-            self.done[e.key] = e
-            self.lines[e.key] = i
+            self.done[ev.key] = ev
+            self.lines[ev.key] = i
         if not text.endswith("\n"):  # a line cut by a crash: start the next one on its own line
-            self._write("\n")
+            self._write(self.path, "\n")
 
     def _append(self, record: dict) -> None:
         if self.path is not None:
-            self._write(json.dumps(record) + "\n")
+            self._write(self.path, json.dumps(record) + "\n")
 
-    def _write(self, text: str) -> None:
+    @staticmethod
+    def _write(path: Path, text: str) -> None:
         try:
-            with open(self.path, "a") as f:
+            with open(path, "a") as f:
                 f.write(text)
                 f.flush()
                 os.fsync(f.fileno())
         except OSError as e:
-            raise access_error(self.path, e, "write the checkpoint") from e
+            raise access_error(path, e, "write the checkpoint") from e
 
     def add(self, e: Evaluation) -> None:
         """Record a finished evaluation (in memory and, with a file, as one appended line)."""

@@ -52,19 +52,20 @@ def run(runner, manifold, count: int, rng: np.random.Generator, plan) -> None:
     while used + mu <= count:
         children = []
         for a, b, s in parents:
+            drawn: list[np.ndarray] = []  # the step sizes of the draws, the last one kept
 
-            def mutate(a=a, b=b, s=s):
+            def mutate(a=a, b=b, s=s, drawn=drawn):
                 s2 = s * np.exp(tau * rng.standard_normal(d))
                 b2 = branches[rng.integers(len(branches))] if rng.random() < 0.15 else b
                 lo, hi = manifold.alpha_range(b2)
                 a2 = a + s2 * rng.standard_normal(d)
                 if d == 1:
                     a2 = lo + (a2 - lo) % (hi - lo)
-                mutate.sigma = s2
+                drawn.append(s2)
                 return a2, b2
 
             a2, b2 = draw_reachable(mutate)
-            children.append([a2, b2, mutate.sigma])
+            children.append([a2, b2, drawn[-1]])
         ccosts = [e.cost for e in runner.run([(c[0], c[1]) for c in children])]
         used += mu
         pool, pcost = parents + children, np.array(costs + ccosts)

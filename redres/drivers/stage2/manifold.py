@@ -107,14 +107,14 @@ class SelfMotionManifold:
         self.chart: np.ndarray | None = None
         self.idle: tuple[int, ...] = ()
         if self.kind == "numeric":
-            if self.reference is None:
-                self.reference = self._first_pose(samples, rng)
+            reference = self._first_pose(samples, rng) if self.reference is None else self.reference
+            self.reference = reference
             self.idle = idle_joints(self, rng)
             self.dim -= len(self.idle)
+            if not self.traced:
+                self.chart = chart_basis(np.array(self._model.jacobian(reference)), self.idle)
         if self.traced:
             self._trace_all(step, samples, rng)
-        elif self.kind == "numeric":
-            self.chart = chart_basis(np.array(self._model.jacobian(self.reference)), self.idle)
 
     # -- the public interface ----------------------------------------------------------
     @property
@@ -159,7 +159,14 @@ class SelfMotionManifold:
             return self._analytic(float(alpha[0]), branch)
         if self.traced:
             return self._on_component(float(alpha[0]), branch)
-        return self.project(self.reference + self.chart.T @ alpha)
+        reference, chart = self._chart_origin()
+        return self.project(reference + chart.T @ alpha)
+
+    def _chart_origin(self) -> tuple[np.ndarray, np.ndarray]:
+        """The reference pose and the chart's basis (rows) of a numeric manifold that is not traced."""
+        if self.reference is None or self.chart is None:
+            raise RuntimeError(f"a {self.kind} manifold of dimension {self.dim} has no chart")
+        return self.reference, self.chart
 
     def coordinates(self, theta) -> tuple[np.ndarray, int]:
         """``(alpha, branch)`` of a pose on (or near) Γ."""
@@ -167,7 +174,7 @@ class SelfMotionManifold:
         if self.kind == "analytic":
             return np.array([float(wrap(theta.sum(), True))]), (1 if wrap(theta[1], True) >= 0 else -1)
         if self.traced:
-            best = (np.inf, 0, 0.0)
+            best: tuple[float, int, float] = (np.inf, 0, 0.0)
             for b, c in enumerate(self.components):
                 K = len(c.poses)
                 k = int(np.linalg.norm(self._wrap(c.poses - theta), axis=1).argmin())
@@ -175,11 +182,12 @@ class SelfMotionManifold:
                     seg = self._wrap(c.poses[(j + 1) % K] - c.poses[j])
                     rel = self._wrap(theta - c.poses[j])
                     f = float(np.clip(rel @ seg / (seg @ seg), 0.0, 1.0))
-                    d = np.linalg.norm(rel - f * seg)
+                    d = float(np.linalg.norm(rel - f * seg))
                     if d < best[0]:
                         best = (d, b, c.s[j] + f * (c.s[j + 1] - c.s[j]))
             return np.array([best[2]]), best[1]
-        return self.chart @ (theta - self.reference), 0
+        reference, chart = self._chart_origin()
+        return chart @ (theta - reference), 0
 
     def grid(self, points_per_branch: int) -> list[tuple[np.ndarray, int]]:
         """Equally spaced ``(alpha, branch)`` over every branch (per dimension for n − m >= 2)."""
@@ -232,14 +240,14 @@ class SelfMotionManifold:
             ok = np.array([self.feasible(p) for p in c.poses])
             return float(np.sum(np.diff(c.s)[ok & np.roll(ok, -1)]))
         lo, hi = self.alpha_range(branch)
-        ok = 0
+        count = 0
         for a in lo + (hi - lo) * np.arange(samples) / samples:
             try:
                 th = self.theta(a, branch)
-                ok += not limits or self.feasible(th)
+                count += not limits or self.feasible(th)
             except PoseError:
                 continue
-        return (hi - lo) * ok / samples
+        return float((hi - lo) * count / samples)
 
     def spread(
         self,
@@ -370,7 +378,7 @@ class SelfMotionManifold:
         total = 0.0
         for _ in range(int(200 * np.pi / step)):
             nxt = self.project(th + step * z)
-            total += np.linalg.norm(nxt - th)
+            total += float(np.linalg.norm(nxt - th))
             z = self._null(nxt, z)
             th = nxt
             # closed when back at the start (modulo 2π), after leaving its neighbourhood

@@ -18,7 +18,7 @@ import time
 import warnings
 from collections.abc import Callable, Hashable, Mapping
 from concurrent.futures import BrokenExecutor
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -32,6 +32,8 @@ from ...solvers.registry import get_solver
 from ..feasible import penalized_tolerances
 from .checkpoint import Evaluation, evaluation_key
 from .cluster import Dispatch, task_facts
+
+K = TypeVar("K", bound=Hashable)
 
 __all__ = ["Runner", "ignore_per_start_warnings", "solve_task", "worker_problem"]
 
@@ -134,8 +136,13 @@ class Runner:
         callback,
         skip_infeasible: bool,
         compiled: bool | None = None,
+        *,
+        batch_size: int,
+        seed: int,
     ):
         self.problem, self.manifold, self.solver = problem, manifold, solver
+        #: Evaluations per batch of the grid, and the seed of the methods' own random draws.
+        self.batch_size, self.seed = batch_size, seed
         self.spec = get_solver(solver)
         self.compiled = compiled
         self.skip_infeasible = skip_infeasible
@@ -255,8 +262,8 @@ class Runner:
         out[i] = e
         if self.bar is not None:
             self.bar.update(1)
-            seen = self.evaluations + list(out.values())
-            self.bar.set_postfix(best=f"{min((x.cost for x in seen), default=np.inf):.5g}")
+            so_far = self.evaluations + list(out.values())
+            self.bar.set_postfix(best=f"{min((x.cost for x in so_far), default=np.inf):.5g}")
         if self.callback is not None:
             self.callback(e)
 
@@ -267,7 +274,7 @@ class Runner:
         except Exception as err:  # a failed solve is recorded, the search goes on
             return err
 
-    def execute(self, jobs: Mapping[Hashable, tuple], finished: Callable[[Hashable, Any], None]) -> None:
+    def execute(self, jobs: Mapping[K, tuple], finished: Callable[[K, Any], None]) -> None:
         """Run :func:`solve_task` on ``jobs`` = {key: (theta0, guess_v, options)} on the executor.
 
         ``finished(key, result)`` is called as each one finishes, with the dict of

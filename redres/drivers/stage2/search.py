@@ -218,7 +218,8 @@ def _prepare(problem, method: str, options, execution, keywords) -> tuple[Method
             raise MissingDependencyError(f"method={m.name!r}", m.needs, "search") from e
     count = budget if budget is not None else given[m.counts]
     count = m.default(manifold) if count is None else count
-    return m, replace(opts, manifold=manifold, **{m.counts: count}), exe
+    counted: dict[str, Any] = {m.counts: count}  # the field the method counts, by name
+    return m, replace(opts, manifold=manifold, **counted), exe
 
 
 def search_initial_pose(
@@ -264,6 +265,8 @@ def search_initial_pose(
     """
     m, opts, exe = _prepare(problem, method, options, execution, keywords)
     manifold, count = opts.manifold, opts.count(m)
+    if manifold is None or count is None:
+        raise RuntimeError("the search options were prepared without a manifold or a count")
     total = _check_evaluations(problem, m, count, len(manifold.branches), manifold.dim)
     _warn_if_long(problem, m, total)
     seed = (
@@ -281,9 +284,8 @@ def search_initial_pose(
     bar = _progress_bar(total, exe.progress, f"stage 2 ({m.name})")
     runner = Runner(
         problem, manifold, opts.solver, exe.executor, store, bar, exe.callback, skip,
-        False if mode is False else None,
+        False if mode is False else None, batch_size=opts.batch_size, seed=seed,
     )  # fmt: skip
-    runner.batch_size, runner.seed = opts.batch_size, seed
     ship = exe.ship_kernels if spec.accepts("compiled") and mode is not False else "none"
     runner.dispatch = dispatch(exe.executor, problem, ship)
     complete = True

@@ -113,7 +113,7 @@ def compare(a: Solution, b: Solution, names: tuple[str, str] | None = None) -> C
     ]
     d = float(a.cost - b.cost)
     return Comparison(
-        names=tuple(names),
+        names=(names[0], names[1]),
         rows=tuple(rows),
         max_theta_difference=float(np.abs(a.theta - b.theta).max()),
         cost_difference=d,

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import time
 from pathlib import Path
+from typing import Any
 
 from .. import examples
 from .._io import write_json
@@ -100,7 +101,8 @@ def run_paper(out: Path, quick: bool = False, progress: bool | None = None) -> d
         for method, budget in (("grid", 12 if quick else 72), ("ep", 8 if quick else 48)):
             t = time.perf_counter()
             count = {"grid": "grid_points", "ep": "evaluations"}[method]
-            res = search_initial_pose(prob, method, **{count: budget}, rng=0, progress=progress)
+            counted: dict[str, Any] = {count: budget}  # the option the method counts, by name
+            res = search_initial_pose(prob, method, **counted, rng=0, progress=progress)
             dt = time.perf_counter() - t
             _say(
                 f"  stage 2 {method:<4}              Q* = {res.best.cost:.6f}  at alpha = {res.alpha[0]:.4f} "

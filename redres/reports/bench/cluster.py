@@ -16,19 +16,22 @@ from __future__ import annotations
 import os
 import tempfile
 import time
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
 from ... import examples
 from ...drivers.stage2.cluster import dispatch
 from ...drivers.stage2.search import search_initial_pose
+from ...model.problem import Problem
 from ...solvers.kernel_cache import compile_kernels
 from .common import Report, load_average
 
 __all__ = ["CLUSTER_SEARCHES", "bench_cluster", "echo_task", "own_cache_plugin", "task_round_trip"]
 
 #: The searches timed: name -> (problem, method, count keyword).
-CLUSTER_SEARCHES = {
+CLUSTER_SEARCHES: dict[str, tuple[Callable[[], Problem], str, dict[str, Any]]] = {
     "panda_pose_problem() sweep": (examples.panda_pose_problem, "sweep", {}),
     "panda_problem() multistart": (examples.panda_problem, "multistart", {"starts": 24}),
 }

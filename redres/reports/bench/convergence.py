@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from ... import examples
@@ -46,7 +48,7 @@ def bench_convergence(rep: Report) -> None:
             f"{study.limit:.7f}, p = {study.order:.2f}; error at N = 100: {entry['error_at_N100']:.2e}",
         )
         if not rep.quick:
-            peer = []
+            peer: list[dict[str, Any]] = []
             for N in (25, 50, 100):
                 t_peer, c_peer, it_peer, st_peer = opti_peer(examples.paper_problem(constrained, N=N))
                 err = abs(c_peer - study.limit) / abs(study.limit)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -116,7 +117,12 @@ def bench_paper(rep: Report) -> None:
                 f"{var}: solve_direct hard",
                 f"{t_hard:7.3f} s, {hard.iterations} it, Q* = {hard.cost:.6f}, {hard.status}",
             )
-        for method, kw in (("paper", {"gain": 1e-5} if constrained else {}), ("armijo", {}), ("lbfgs", {})):
+        runs: tuple[tuple[str, dict[str, Any]], ...] = (
+            ("paper", {"gain": 1e-5} if constrained else {}),
+            ("armijo", {}),
+            ("lbfgs", {}),
+        )
+        for method, kw in runs:
             if quick and method != "lbfgs":
                 kw = kw | {"max_iter": 50}
             stamps: list[float] = []

@@ -20,7 +20,8 @@ __all__ = ["bench_stage2", "random_poses"]
 
 def random_poses(manifold, count: int, seed: int) -> np.ndarray:
     """``count`` random feasible poses on Γ(x(t₀)): uniform joint angles projected, no spreading."""
-    pb, rng, out = manifold.problem, np.random.default_rng(seed), []
+    pb, rng = manifold.problem, np.random.default_rng(seed)
+    out: list[np.ndarray] = []
     lo, hi = (np.maximum(pb.joint_limits[0], -np.pi), np.minimum(pb.joint_limits[1], np.pi))
     while len(out) < count:
         try:

@@ -328,7 +328,7 @@ def spec_of(problem: Problem, N: int, formulation: str = "tracking") -> Spec:
     g = u if formulation.startswith("chord") else u + J.T @ ca.solve(J @ J.T, xdot - J @ u)
     key: dict[str, Any] = {
         "version": PEER_VERSION,
-        "casadi": ca.__version__,
+        "casadi": ca.__version__,  # type: ignore[attr-defined]  # absent from casadi's stubs
         "formulation": formulation,
         "N": N,
         "t0": pb.t0,

@@ -65,6 +65,14 @@ from .model import (
     start_pose,
     task_kinematics,
 )
+from .model.volumes import (
+    BallObstacle,
+    BoxObstacle,
+    Capsule,
+    CapsuleObstacle,
+    HalfSpaceObstacle,
+    SelfCollision,
+)
 from .reports.compare import Comparison, compare
 from .results import STATUSES, SampledTrajectory, Solution, Tolerances, TrajectoryCheck, Verdict
 from .solvers import (
@@ -83,6 +91,10 @@ __version__ = "0.4.0"
 
 __all__ = [
     "STATUSES",
+    "BallObstacle",
+    "BoxObstacle",
+    "Capsule",
+    "CapsuleObstacle",
     "Circle",
     "CircleObstacle",
     "Comparison",
@@ -96,6 +108,7 @@ __all__ = [
     "FileAccessError",
     "FileFormatError",
     "Gradient",
+    "HalfSpaceObstacle",
     "IKCandidate",
     "IKResult",
     "ImmutableError",
@@ -120,6 +133,7 @@ __all__ = [
     "SearchOptions",
     "SearchResult",
     "SegmentObstacle",
+    "SelfCollision",
     "SelfMotionManifold",
     "SerialChain",
     "SingularityError",

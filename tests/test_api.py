@@ -14,6 +14,15 @@ def test_every_public_name_imports():
         assert getattr(rr, name) is not None, name
 
 
+def test_the_work_cell_volumes_are_public():
+    from redres.model import volumes
+
+    names = ("Capsule", "BallObstacle", "CapsuleObstacle", "HalfSpaceObstacle", "BoxObstacle")
+    names += ("SelfCollision",)
+    for name in names:
+        assert name in rr.__all__ and getattr(rr, name) is getattr(volumes, name)
+
+
 def _run(code: str) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
 

@@ -11,11 +11,15 @@ from collections.abc import Sequence
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib import animation
+from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
+from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
 
 from ..exceptions import InvalidOptionError
+from ..model.volumes import BoxObstacle, CapsuleObstacle, HalfSpaceObstacle, SelfCollision
 from ..results.solution import Solution
 from ..results.trajectory import joint_units
+from . import scene
 
 __all__ = [
     "animate",
@@ -29,6 +33,8 @@ __all__ = [
 ]
 
 _LIMIT_STYLE = dict(color="tab:red", alpha=0.22, lw=0)
+_OBSTACLE_STYLE = dict(color="tab:gray", alpha=0.4)
+_TABLE_COLOR = "tan"
 
 
 def _axes(ax, n_rows=1, figsize=(7, 4)):
@@ -123,6 +129,12 @@ def _on(ob) -> str:
     return getattr(ob, "point", None) or "-".join(getattr(ob, "points", ()))
 
 
+def _label(ob) -> str:
+    if hasattr(ob, "links"):  # the work cell's volumes keep the robot's capsules out
+        return f"obstacle {ob.name} (against {'all capsules' if ob.links is None else ', '.join(ob.links)})"
+    return f"obstacle {ob.name} (on {_on(ob)})"
+
+
 def _is_3d(ax) -> bool:
     return getattr(ax, "name", None) == "3d"
 
@@ -133,11 +145,42 @@ def _check_axes(ax, pb, what: str) -> None:
         raise InvalidOptionError(f"{what} of a robot with dim {pb.robot.dim} needs {need}")
 
 
-def _draw_scene(ax, pb, t_path) -> np.ndarray:
-    """Draw the task path and the obstacles; return the points they span, shape (k, dim).
+def _draw_ball(ax, c, r, label, three_d) -> None:
+    if three_d:
+        u, v = np.mgrid[0 : 2 * np.pi : 24j, 0 : np.pi : 12j]
+        x, y, z = c[0] + r * np.cos(u) * np.sin(v), c[1] + r * np.sin(u) * np.sin(v), c[2] + r * np.cos(v)
+        ax.plot_wireframe(x, y, z, color="tab:gray", alpha=0.4, lw=0.6, label=label)
+    else:
+        ax.add_patch(plt.Circle(c[:2], r, color="tab:gray", alpha=0.45, label=label))
 
-    Spatial robots (dim 3) are drawn in 3-D axes (the obstacles, spheres and the balls of
-    segment obstacles, as wireframes); the caller makes the 3-D aspect equal with
+
+def _draw_volume(ax, ob, label, three_d) -> None:
+    """A box (faces in 3-D, its outline in 2-D) or a capsule obstacle (wireframe / outline)."""
+    if isinstance(ob, BoxObstacle):
+        faces = scene.box_faces(ob)
+        if three_d:
+            art = Poly3DCollection(faces, facecolor="tab:gray", edgecolor="k", alpha=0.3, lw=0.6)
+            ax.add_collection3d(art)
+        else:
+            art = ax.add_patch(plt.Polygon(faces[0], closed=True, **_OBSTACLE_STYLE))
+        art.set(label=label, gid="box")
+    elif three_d:
+        art = Line3DCollection(scene.capsule_wire(ob.a, ob.b, ob.radius), colors="tab:gray", lw=0.8)
+        ax.add_collection3d(art)
+        art.set(label=label, gid="capsule obstacle")
+    else:
+        outline = scene.capsule_outline(ob.a, ob.b, ob.radius)
+        ax.add_patch(
+            plt.Polygon(outline, closed=True, label=label, gid="capsule obstacle", **_OBSTACLE_STYLE)
+        )
+
+
+def _draw_scene(ax, pb, t_path) -> np.ndarray:
+    """Draw the task path and the bounded obstacles; return the points they span, shape (k, dim).
+
+    Spatial robots (dim 3) are drawn in 3-D axes (spheres and the balls of segment obstacles as
+    wireframes, boxes by their faces, capsules by :func:`~redres.reports.scene.capsule_wire`); the
+    caller draws the half-spaces (:func:`_draw_planes`) and makes the 3-D aspect equal with
     :func:`_equal_3d` once the arm is drawn too.
     """
     x = pb.task.position(t_path)
@@ -146,22 +189,14 @@ def _draw_scene(ax, pb, t_path) -> np.ndarray:
     ax.plot(*x.T[:dims], "k--", lw=1.2, label="task path")
     span = [x[:, :dims]]
     for ob in pb.obstacles:
-        label = f"obstacle {ob.name} (on {_on(ob)})"
-        c, r = np.asarray(ob.center, float), float(ob.radius)
-        span.append(np.array([c[:dims] - r, c[:dims] + r]))
-        if three_d:
-            u, v = np.mgrid[0 : 2 * np.pi : 24j, 0 : np.pi : 12j]
-            ax.plot_wireframe(
-                c[0] + r * np.cos(u) * np.sin(v),
-                c[1] + r * np.sin(u) * np.sin(v),
-                c[2] + r * np.cos(v),
-                color="tab:gray",
-                alpha=0.4,
-                lw=0.6,
-                label=label,
-            )
+        bound = scene.bounded_span(ob, dims)
+        if isinstance(ob, HalfSpaceObstacle | SelfCollision) or bound is None:
+            continue
+        span.append(bound)
+        if isinstance(ob, BoxObstacle | CapsuleObstacle):
+            _draw_volume(ax, ob, _label(ob), three_d)
         else:
-            ax.add_patch(plt.Circle(c[:2], r, color="tab:gray", alpha=0.45, label=label))
+            _draw_ball(ax, np.asarray(ob.center, float), float(ob.radius), _label(ob), three_d)
     ax.set_xlabel("x [length units]")
     ax.set_ylabel("y [length units]")
     if three_d:
@@ -170,6 +205,44 @@ def _draw_scene(ax, pb, t_path) -> np.ndarray:
         ax.set_aspect("equal")
     ax.grid(alpha=0.3)
     return np.vstack(span)
+
+
+def _draw_planes(ax, pb, points: np.ndarray) -> list[np.ndarray]:
+    """Draw each half-space's plane under ``points`` (k, dim) (:func:`~redres.reports.scene.plane_patch`:
+    a translucent patch in 3-D, a line in 2-D); return the patches' vertices."""
+    patches = []
+    for ob in pb.obstacles:
+        if not isinstance(ob, HalfSpaceObstacle):
+            continue
+        patch = scene.plane_patch(ob.normal, ob.offset, points)
+        if _is_3d(ax):
+            art = Poly3DCollection([patch], facecolor=_TABLE_COLOR, edgecolor="saddlebrown", alpha=0.35)
+            ax.add_collection3d(art)
+            art.set(label=_label(ob), gid="half-space")
+        else:
+            ax.plot(*patch.T, color="saddlebrown", lw=3, label=_label(ob), gid="half-space")
+        patches.append(patch)
+    return patches
+
+
+def _draw_capsules(ax, pb, theta, color) -> np.ndarray | None:
+    """The robot's link capsules at the pose θ (3-D wireframes, 2-D outlines), one collection with
+    ``gid`` ``"capsules"``; return their cores' ends, shape (2·capsules, dim), or None without any."""
+    if not pb.capsules:
+        return None
+    ends = [scene.capsule_ends(pb.robot, c, theta) for c in pb.capsules]
+    pairs = list(zip(ends, pb.capsules, strict=True))
+    if _is_3d(ax):
+        lines = [w for (a, b), c in pairs for w in scene.capsule_wire(a, b, c.radius)]
+        art = Line3DCollection(lines, colors=[color], lw=0.5, alpha=0.45)
+        ax.add_collection3d(art)
+    else:
+        lines = [scene.capsule_outline(a, b, c.radius) for (a, b), c in pairs]
+        art = ax.add_collection(LineCollection(lines, colors=[color], lw=0.8, alpha=0.6))
+    art.set_gid("capsules")
+    radius = max(c.radius for c in pb.capsules)
+    cores = np.array([p for pair in ends for p in pair])
+    return np.vstack([cores - radius, cores + radius])
 
 
 def _equal_3d(ax, points: np.ndarray, pad: float = 0.05) -> None:
@@ -192,7 +265,13 @@ def plot_arm(sol: Solution, frames: int = 12, ax=None, title: str | None = None)
     This is the paper's Fig. 1 (without inequality constraints) and Fig. 2 (with them) in one
     call. Planar robots are drawn in the plane, spatial ones (dim 3) in 3-D axes with equal
     scales: each snapshot is a stick figure through the robot's points (``robot.points``:
-    ``joint1`` ... ``ee``), a line with ``gid`` ``"arm"``.
+    ``joint1`` ... ``ee``), a line with ``gid`` ``"arm"``, and the problem's link capsules at that
+    pose (one collection with ``gid`` ``"capsules"``: 3-D wireframes, 2-D outlines).
+
+    The work cell is drawn with it: balls and spheres, boxes (``gid`` ``"box"``: faces in 3-D,
+    the outline in 2-D), capsule obstacles (``"capsule obstacle"``), and each half-space's plane
+    under the scene (``"half-space"``: a translucent rectangle in 3-D, a line in 2-D; see
+    :mod:`redres.reports.scene`). Self-collision has nothing to draw but the capsules.
 
     Args:
         sol: The solution.
@@ -218,6 +297,10 @@ def plot_arm(sol: Solution, frames: int = 12, ax=None, title: str | None = None)
         p = _chain(pb, sol.theta[k])
         ax.plot(*p.T[:dims], "-o", color=c, lw=2, ms=3, alpha=0.85, gid="arm")
         span.append(p[:, :dims])
+        caps = _draw_capsules(ax, pb, sol.theta[k], c)
+        if caps is not None:
+            span.append(caps)
+    span += _draw_planes(ax, pb, np.vstack(span))
     sm = plt.cm.ScalarMappable(cmap="viridis", norm=plt.Normalize(sol.t[0], sol.t[-1]))
     fig.colorbar(sm, ax=ax, label="t [s]", shrink=0.8)
     ax.plot(*_chain(pb, sol.theta[0])[0, :dims].reshape(dims, 1), "ks", ms=8, label="base")
@@ -245,15 +328,18 @@ def animate(sol: Solution, interval: int = 40, trail: bool = True):
     three_d = pb.robot.dim == 3
     fig = plt.figure(figsize=(5.5, 5.5), constrained_layout=True)
     ax = fig.add_subplot(projection="3d" if three_d else None)
-    scene = _draw_scene(ax, pb, np.linspace(pb.t0, pb.tf, 200))
     chain = np.array([_chain(pb, th) for th in sol.theta])  # (N+1, points, dim)
+    shown = np.vstack(
+        [_draw_scene(ax, pb, np.linspace(pb.t0, pb.tf, 200)), chain.reshape(-1, chain.shape[-1])]
+    )
+    shown = np.vstack([shown, *_draw_planes(ax, pb, shown)])
     if three_d:
-        _equal_3d(ax, np.vstack([scene, chain.reshape(-1, 3)]))
+        _equal_3d(ax, shown)
         (arm,) = ax.plot([], [], [], "-o", color="tab:blue", lw=3, ms=5)
         (path,) = ax.plot([], [], [], "-", color="tab:orange", lw=1.5)
         label = ax.text2D(0.02, 0.95, "", transform=ax.transAxes)
     else:
-        lo, hi = chain.reshape(-1, chain.shape[-1]).min(0), chain.reshape(-1, chain.shape[-1]).max(0)
+        lo, hi = shown.min(0), shown.max(0)
         ax.set_xlim(lo[0] - 0.5, hi[0] + 0.5)
         ax.set_ylim(lo[1] - 0.5, hi[1] + 0.5)
         (arm,) = ax.plot([], [], "-o", color="tab:blue", lw=3, ms=5)

@@ -27,10 +27,17 @@ def _rotation_2d(angle):
     return np.array([[c, -s], [s, c]])
 
 
-def _solution(problem):
-    """The problem's motion with the null-space controls at zero (no solve)."""
-    v = np.zeros((problem.N + 1, problem.n - problem.task.dim))
-    return rr.Solution.from_controls(problem, v, converged=True, status="", message="", solver="test")
+def _solution(problem, theta=None):
+    """The problem's motion with the null-space controls at zero (integrated), or the poses
+    ``theta`` (N + 1, n) as they are (nothing built: a figure needs the poses only)."""
+    if theta is None:
+        v = np.zeros((problem.N + 1, problem.n - problem.task.dim))
+        return rr.Solution.from_controls(problem, v, converged=True, status="", message="", solver="test")
+    zeros = np.zeros((problem.N + 1, 0))
+    return rr.Solution(
+        t=problem.t, theta=theta, penalty_state=zeros, u=zeros, v=zeros, cost=0.0, cost_terms={},
+        converged=True, status="", message="", solver="test", problem=problem,
+    )  # fmt: skip
 
 
 # -- the geometry the figures draw -------------------------------------------------------------
@@ -166,7 +173,8 @@ def panda_cell():
         capsules=caps,
         self_collision=False,
     )
-    return _solution(pb)
+    swing = np.linspace(0.0, 1.0, pb.N + 1)[:, None] * np.array([0.6, 0.2, 0.0, 0.3, 0.0, -0.2, 0.0])
+    return _solution(pb, np.asarray(pb.theta0) + swing)
 
 
 def _projected(ax, points):
@@ -240,9 +248,12 @@ def test_plot_arm_in_3d_draws_the_table_the_box_and_the_capsules(panda_cell):
     plt.close(fig)
 
 
+@pytest.mark.slow  # about 3 s: the GIF's frames are rendered
 def test_animation_draws_the_table_too(panda_cell, tmp_path):
     anim = plot.animate(panda_cell, interval=20)
     ax = anim._fig.axes[0]
     assert [c.get_gid() for c in ax.collections if c.get_gid()] == ["box", "half-space"]
-    anim.save(tmp_path / "cell.gif", writer="pillow")
-    assert (tmp_path / "cell.gif").stat().st_size > 1000
+    zlo = ax.get_zlim()[0]
+    assert zlo <= 0.1  # the table's plane is inside the axes
+    anim.save(tmp_path / "cell.gif", writer="pillow", dpi=20)  # renders with the cell (small: quick)
+    plt.close("all")

@@ -16,7 +16,7 @@ from matplotlib.figure import Figure
 from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
 
 from ..exceptions import InvalidOptionError
-from ..model.volumes import BoxObstacle, CapsuleObstacle, HalfSpaceObstacle, SelfCollision
+from ..model.volumes import BoxObstacle, CapsuleObstacle, HalfSpaceObstacle
 from ..results.solution import Solution
 from ..results.trajectory import joint_units
 from . import scene
@@ -190,7 +190,7 @@ def _draw_scene(ax, pb, t_path) -> np.ndarray:
     span = [x[:, :dims]]
     for ob in pb.obstacles:
         bound = scene.bounded_span(ob, dims)
-        if isinstance(ob, HalfSpaceObstacle | SelfCollision) or bound is None:
+        if bound is None:  # a half-space (drawn by _draw_planes), the self-collision pairs
             continue
         span.append(bound)
         if isinstance(ob, BoxObstacle | CapsuleObstacle):
@@ -227,7 +227,7 @@ def _draw_planes(ax, pb, points: np.ndarray) -> list[np.ndarray]:
 
 def _draw_capsules(ax, pb, theta, color) -> np.ndarray | None:
     """The robot's link capsules at the pose θ (3-D wireframes, 2-D outlines), one collection with
-    ``gid`` ``"capsules"``; return their cores' ends, shape (2·capsules, dim), or None without any."""
+    ``gid`` ``"capsules"``; return points bounding them, shape (4·capsules, dim), or None without any."""
     if not pb.capsules:
         return None
     ends = [scene.capsule_ends(pb.robot, c, theta) for c in pb.capsules]

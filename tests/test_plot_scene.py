@@ -1,6 +1,8 @@
 """The work cell in the figures: planes, boxes, capsule obstacles and link capsules where the model
 has them (vertices checked against the volumes' own geometry, computed here by hand)."""
 
+import dataclasses
+
 import matplotlib
 
 matplotlib.use("Agg")
@@ -257,3 +259,26 @@ def test_animation_draws_the_table_too(panda_cell, tmp_path):
     assert zlo <= 0.1  # the table's plane is inside the axes
     anim.save(tmp_path / "cell.gif", writer="pillow", dpi=20)  # renders with the cell (small: quick)
     plt.close("all")
+
+
+def test_plot_arm_in_3d_draws_capsule_and_ball_obstacles(panda_cell):
+    bar = rr.CapsuleObstacle((0.2, -0.4, 0.3), (0.6, -0.3, 0.5), 0.04, links=("forearm",), name="bar")
+    ball = rr.BallObstacle((0.0, 0.4, 0.8), 0.1, name="lamp")
+    pb = panda_cell.problem.replace(obstacles=(bar, ball), state_penalty_weights=100.0)
+    fig = plot.plot_arm(dataclasses.replace(panda_cell, problem=pb), frames=2)
+    ax = fig.axes[0]
+    fig.canvas.draw()
+    (wire,) = [c for c in ax.collections if c.get_gid() == "capsule obstacle"]
+    assert wire.get_label() == "obstacle bar (against forearm)"
+    expect = scene.capsule_wire(np.array(bar.a), np.array(bar.b), 0.04)
+    assert len(wire.get_segments()) == 5
+    for drawn, line in zip(wire.get_segments(), expect, strict=True):
+        np.testing.assert_allclose(drawn, _projected(ax, line), atol=1e-9)
+    assert "obstacle lamp (against all capsules)" in [c.get_label() for c in ax.collections]
+    lims = np.array([ax.get_xlim(), ax.get_ylim(), ax.get_zlim()])
+    for lo, hi in (
+        (np.minimum(bar.a, bar.b) - 0.04, np.maximum(bar.a, bar.b) + 0.04),
+        (ball.center - 0.1, ball.center + 0.1),
+    ):
+        assert np.all(lims[:, 0] <= lo) and np.all(lims[:, 1] >= hi)  # both inside the axes
+    plt.close(fig)

@@ -72,14 +72,6 @@ from .model import (
     start_pose,
     task_kinematics,
 )
-from .model.volumes import (
-    BallObstacle,
-    BoxObstacle,
-    Capsule,
-    CapsuleObstacle,
-    HalfSpaceObstacle,
-    SelfCollision,
-)
 from .reports.compare import Comparison, compare
 from .results import STATUSES, SampledTrajectory, Solution, Tolerances, TrajectoryCheck, Verdict
 from .solvers import (

@@ -100,3 +100,24 @@ def test_pose_error_carries_the_distance():
 def test_natural_boundary_accepts_an_open_task():
     p = rr.examples.paper_problem(tf=0.5, boundary="natural")
     assert p.boundary == "natural"
+
+
+def test_replace_with_other_obstacles_keeps_each_rows_weight():
+    """Rows kept by name keep their φ, new rows get the problem's largest φ (a per-row φ of the
+    old row count would not fit the new one)."""
+    pb = rr.examples.paper_problem()
+    w = pb.state_penalty_weights.copy()
+    w[-1] = 7.0
+    more = pb.replace(state_penalty_weights=w).replace(
+        obstacles=[*pb.obstacles, rr.SphereObstacle((0.0, 5.0), 0.5, point="joint3", name="extra")]
+    )
+    assert more.state_constraint_names[-2:] == ("r7", "extra")
+    np.testing.assert_array_equal(more.state_penalty_weights, [100.0] * 6 + [7.0, 100.0])
+    arm = rr.examples.panda()
+    plain = rr.Problem(arm, rr.examples.panda_problem().task, tf=2.0, N=8, theta0=rr.examples.PANDA_READY)
+    cell = plain.replace(
+        obstacles=[rr.HalfSpaceObstacle((0, 0, 1), 0.0, name="table")],
+        capsules=[rr.Capsule("forearm", ("joint4", "joint5"), 0.06)],
+    )
+    assert cell.state_constraint_names[-1].startswith("table")
+    assert len(cell.state_penalty_weights) == len(cell.state_constraint_names) == 2 * 7 + 1

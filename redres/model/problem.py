@@ -491,10 +491,26 @@ class Problem:
         bad = set(changes) - {f.name for f in dataclasses.fields(self) if f.init}
         if bad:
             raise InvalidProblemError(f"Problem has no field(s) {sorted(bad)}")
+        rows = {"obstacles", "capsules", "self_collision", "robot"} & set(changes)
+        if rows and "state_penalty_weights" not in changes:
+            return self._with_rows(changes)
         new = dataclasses.replace(self, **changes)
         if set(changes) == {"theta0"} and "model" in self.__dict__:
             new.__dict__["model"] = self.model
         return new
+
+    def _with_rows(self, changes: dict) -> Problem:
+        """:meth:`replace` when the state constraints may change: each row kept (by its name in
+        :attr:`state_constraint_names`) keeps its weight φ, a new row gets the largest φ of this
+        problem (or the default where all are 0)."""
+        phi = np.asarray(self.state_penalty_weights, float)
+        fill = float(phi.max(initial=0.0)) or float(Problem.state_penalty_weights)
+        new = dataclasses.replace(self, **changes, state_penalty_weights=fill)
+        old = dict(zip(self.state_constraint_names, phi.tolist(), strict=True))
+        if np.all(phi == fill) or not set(old) & set(new.state_constraint_names):
+            return new
+        weights = [old.get(name, fill) for name in new.state_constraint_names]
+        return dataclasses.replace(self, **changes, state_penalty_weights=weights)
 
     def _checked_directions(self, dirs) -> tuple[int, ...]:
         r = self.n - self.m

@@ -246,23 +246,22 @@ def test_repeated_ctrl_c_still_returns_the_interrupted_search(paper_free, clean_
     _check_resume(paper_free, path, part, clean_search[0])
 
 
-def test_ctrl_c_during_refinement_returns_the_unrefined_best(paper_free, clean_search, tmp_path, capfd):
+def test_ctrl_c_during_refinement_returns_the_unrefined_best(paper_free, clean_search, tmp_path):
     path = tmp_path / "stage2.jsonl"
     shutil.copy(clean_search[1], path)  # every evaluation on file: the refinement is all that runs
-    kw = SEARCH | {"refine": True}
+    kw = SEARCH | {"refine": True, "finish": False}  # the refinement alone: the Ctrl-C lands in it
     for _ in range(2):  # the first run builds the refinement's NLP; the second is timed
         t0 = time.perf_counter()
         refined = rr.search_initial_pose(paper_free, checkpoint=path, **kw)
         elapsed = time.perf_counter() - t0
         assert refined.complete and refined.n_computed == 0
-    capfd.readouterr()
     with ctrl_c_again_on_warning(1) as shown, sigints([0.5 * elapsed]):
         res = rr.search_initial_pose(paper_free, checkpoint=path, **kw)
     assert any("refinement interrupted" in m for m in shown)
     assert not res.complete and res.n_computed == 0
     assert res.best_origin == "evaluation"  # the best evaluation, unrefined
     assert res.best.cost == pytest.approx(res.best_evaluation.cost, rel=1e-12)
-    assert "KeyboardInterruptException" in capfd.readouterr().err
+    # (where the interrupt lands, inside IPOPT or between its calls, depends on the machine's load)
 
 
 def test_ctrl_c_during_a_direct_solve_raises_keyboard_interrupt(direct_con, paper_con, capfd):

@@ -24,9 +24,7 @@ def test_the_default_search_of_the_paper_example_returns_the_feasible_optimum():
     # the penalized optimum beside it breaks a limit (measured: 5.8e-3 rad/s over a rate limit)
     assert not res.penalized.feasible and res.penalized.cost < res.best.cost
     assert res.best_origin in ("penalties", "hard")
-    hard = rr.solve_direct(
-        pb, theta0=res.theta0, constraints="hard", periodic="exact", initial_guess=res.best
-    )
+    hard = rr.solve_direct(pb, theta0=res.theta0, constraints="hard", initial_guess=res.best.v)
     assert hard.feasible
     # measured: 2.0259913 (the answer) and 2.0260138 (hard constraints from its pose)
     assert abs(res.best.cost - hard.cost) <= 5e-4 * hard.cost

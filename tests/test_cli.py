@@ -35,6 +35,23 @@ def test_paper_quick_writes_the_figures_and_the_summary(paper_run):
     assert (out / "fig1_unconstrained.png").exists() and (out / "fig2_constrained.png").exists()
 
 
+def test_paper_ends_with_the_feasible_answer(paper_run):
+    """The table's last row and summary.json's "answer": the best stage-2 motion by the verdict,
+    feasible, from which Fig. 2 is drawn; checked again from its θ(0) by a fresh solve."""
+    out, stdout = paper_run
+    rows = [line for line in stdout.splitlines() if line.startswith("constrained")]
+    assert rows[-1].split()[1] == "answer" and rows[-1].rstrip().endswith("feasible")
+    answer = json.loads((out / "summary.json").read_text())["variants"]["constrained"]["answer"]
+    assert answer["feasible"] and answer["from"] in ("stage2_grid", "stage2_ep")
+    assert (
+        "fig2_constrained.png"
+        in json.loads((out / "summary.json").read_text())["variants"]["constrained"]["figures"]
+    )
+    pb = rr.examples.paper_problem(True, N=50)
+    again = rr.solve_feasible(pb, theta0=answer["theta0"])
+    assert again.feasible and again.extras["cost_at_start_weights"] == pytest.approx(answer["cost"], rel=1e-3)
+
+
 @pytest.mark.parametrize("constrained", [False, True])
 def test_paper_summary_costs_match_solve_direct(paper_run, constrained):
     out, _ = paper_run

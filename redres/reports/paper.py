@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import time
 from pathlib import Path
-from typing import Any
 
 from .. import examples
 from .._io import write_json
@@ -38,7 +37,7 @@ def run_paper(out: Path, quick: bool = False, progress: bool | None = None) -> d
 
     out.mkdir(parents=True, exist_ok=True)
     N = 50 if quick else 100
-    steps = []
+    steps: list = []
     summary: dict = {"quick": quick, "N": N, "variants": {}}
 
     def save(fig, name):
@@ -52,76 +51,8 @@ def run_paper(out: Path, quick: bool = False, progress: bool | None = None) -> d
         prob = examples.paper_problem(constrained, N=N)
         v: dict = {"problem": prob.describe(), "solutions": {}, "search": {}, "figures": []}
         _say(f"== {name} (N = {N}) ==")
-        t = time.perf_counter()
-        direct = solve_direct(prob)
-        _say(
-            f"  direct (IPOPT)            Q* = {direct.cost:.6f}  {direct.status}, {direct.iterations} it, "
-            f"{time.perf_counter() - t:.2f} s"
-        )
-        lbfgs = solve_indirect(prob, "lbfgs")
-        _say(
-            f"  indirect L-BFGS           Q* = {lbfgs.cost:.6f}  {lbfgs.status}, {lbfgs.iterations} it, "
-            f"{lbfgs.solve_time:.2f} s"
-        )
-        # the paper's fixed-gain steepest descent: the default gain diverges on the constrained
-        # example (see redres.indirect), 1e-5 is stable there
-        gain = 1e-5 if constrained else None
-        paper = solve_indirect(prob, "paper", gain=gain, max_iter=(300 if quick else 5000))
-        _say(
-            f"  indirect paper (eq. 32)   Q* = {paper.cost:.6f}  {paper.status}, {paper.iterations} it, "
-            f"{paper.solve_time:.2f} s"
-        )
-        for key, sol in (("direct", direct), ("indirect_lbfgs", lbfgs), ("indirect_paper", paper)):
-            v["solutions"][key] = sol.summary()
-            steps.append((name, key, sol))
-        if constrained:  # the penalties raised from the paper's θ(0) until the verdict holds (or stalls)
-            t = time.perf_counter()
-            # no hard-constraint fallback here: from the paper's θ(0) the rate limits cannot be met
-            # (stage 2 below moves θ(0)); IPOPT would spend a minute establishing that
-            cont = solve_feasible(prob, initial_guess=direct, hard=False)
-            rounds = cont.extras["continuation"]
-            _say(
-                f"  direct + continuation     Q* = {cont.extras['cost_at_start_weights']:.6f}  {len(rounds)} "
-                f"rounds ({cont.extras['continuation_stop']}), {time.perf_counter() - t:.2f} s, "
-                f"{'feasible' if cont.feasible else 'not feasible'}"
-            )
-            v["solutions"]["direct_continuation"] = cont.summary() | {
-                "continuation": rounds,
-                "continuation_stop": cont.extras["continuation_stop"],
-            }
-            steps.append((name, "direct+cont.", cont))
-        v["comparison_lbfgs_vs_direct"] = {
-            "relative_cost_difference": compare(lbfgs, direct).relative_cost_difference,
-            "max_theta_difference": compare(lbfgs, direct).max_theta_difference,
-        }
-        fig_name = "constrained_paper_theta0.png" if constrained else "fig1_unconstrained.png"
-        v["figures"] += [
-            save(plot.plot_arm(direct, title=f"paper θ(0), {name}: Q* = {direct.cost:.4f}"), fig_name),
-            save(plot.plot_solution(direct), f"{name}_solution.png"),
-            save(plot.plot_convergence(paper, lbfgs, reference=direct.cost), f"{name}_convergence.png"),
-            save(plot.plot_overlay(paper, direct), f"{name}_indirect_vs_direct.png"),
-        ]
-        for method, budget in (("grid", 12 if quick else 72), ("ep", 8 if quick else 48)):
-            t = time.perf_counter()
-            count = {"grid": "grid_points", "ep": "evaluations"}[method]
-            counted: dict[str, Any] = {count: budget}  # the option the method counts, by name
-            res = search_initial_pose(prob, method, **counted, rng=0, progress=progress)
-            dt = time.perf_counter() - t
-            _say(
-                f"  stage 2 {method:<4}              Q* = {res.best.cost:.6f}  at alpha = {res.alpha[0]:.4f} "
-                f"(branch {res.branch:+d}), {res.n_computed} solves, {dt:.1f} s, "
-                f"{'feasible' if res.best.feasible else 'not feasible'} ({res.best_origin})"
-            )
-            v["search"][method] = res.summary() | {"time": dt, "best_verdict": res.best.verdict.summary()}
-            steps.append((name, f"stage2_{method}", res.best))
-            if method == "grid":
-                v["figures"] += [
-                    save(plot.plot_landscape(res), f"{name}_landscape.png"),
-                    save(
-                        plot.plot_arm(res.best, title=f"best initial pose, {name}: Q* = {res.best.cost:.4f}"),
-                        f"{name}_best_pose.png",
-                    ),
-                ]
+        _stage1(prob, name, quick, v, steps, save, plot)
+        _stage2(prob, name, quick, progress, v, steps, save, plot)
         if constrained:
             v["answer"] = _answer(v, steps, save, plot)
         summary["variants"][name] = v
@@ -134,6 +65,85 @@ def run_paper(out: Path, quick: bool = False, progress: bool | None = None) -> d
         f"figures to {out}/"
     )
     return summary
+
+
+def _stage1(prob, name: str, quick: bool, v: dict, steps: list, save, plot) -> None:
+    """Stage 1 from the paper's θ(0): direct, L-BFGS, the paper's descent (and, constrained, the
+    continuation), their rows, entries and figures."""
+    constrained = name == "constrained"
+    t = time.perf_counter()
+    direct = solve_direct(prob)
+    _say(
+        f"  direct (IPOPT)            Q* = {direct.cost:.6f}  {direct.status}, {direct.iterations} it, "
+        f"{time.perf_counter() - t:.2f} s"
+    )
+    lbfgs = solve_indirect(prob, "lbfgs")
+    _say(
+        f"  indirect L-BFGS           Q* = {lbfgs.cost:.6f}  {lbfgs.status}, {lbfgs.iterations} it, "
+        f"{lbfgs.solve_time:.2f} s"
+    )
+    # the paper's fixed-gain steepest descent: the default gain diverges on the constrained
+    # example (see redres.indirect), 1e-5 is stable there
+    gain = 1e-5 if constrained else None
+    paper = solve_indirect(prob, "paper", gain=gain, max_iter=(300 if quick else 5000))
+    _say(
+        f"  indirect paper (eq. 32)   Q* = {paper.cost:.6f}  {paper.status}, {paper.iterations} it, "
+        f"{paper.solve_time:.2f} s"
+    )
+    for key, sol in (("direct", direct), ("indirect_lbfgs", lbfgs), ("indirect_paper", paper)):
+        v["solutions"][key] = sol.summary()
+        steps.append((name, key, sol))
+    if constrained:  # the penalties raised from the paper's θ(0) until the verdict holds (or stalls)
+        t = time.perf_counter()
+        # no hard-constraint fallback here: from the paper's θ(0) the rate limits cannot be met
+        # (stage 2 moves θ(0)); IPOPT would spend a minute establishing that
+        cont = solve_feasible(prob, initial_guess=direct, hard=False)
+        rounds = cont.extras["continuation"]
+        _say(
+            f"  direct + continuation     Q* = {cont.extras['cost_at_start_weights']:.6f}  {len(rounds)} "
+            f"rounds ({cont.extras['continuation_stop']}), {time.perf_counter() - t:.2f} s, "
+            f"{'feasible' if cont.feasible else 'not feasible'}"
+        )
+        v["solutions"]["direct_continuation"] = cont.summary() | {
+            "continuation": rounds,
+            "continuation_stop": cont.extras["continuation_stop"],
+        }
+        steps.append((name, "direct+cont.", cont))
+    v["comparison_lbfgs_vs_direct"] = {
+        "relative_cost_difference": compare(lbfgs, direct).relative_cost_difference,
+        "max_theta_difference": compare(lbfgs, direct).max_theta_difference,
+    }
+    fig_name = "constrained_paper_theta0.png" if constrained else "fig1_unconstrained.png"
+    v["figures"] += [
+        save(plot.plot_arm(direct, title=f"paper θ(0), {name}: Q* = {direct.cost:.4f}"), fig_name),
+        save(plot.plot_solution(direct), f"{name}_solution.png"),
+        save(plot.plot_convergence(paper, lbfgs, reference=direct.cost), f"{name}_convergence.png"),
+        save(plot.plot_overlay(paper, direct), f"{name}_indirect_vs_direct.png"),
+    ]
+
+
+def _stage2(prob, name: str, quick: bool, progress, v: dict, steps: list, save, plot) -> None:
+    """Stage 2 by the grid and by EP: their rows, entries and (grid) the landscape and best pose."""
+    for method, budget in (("grid", 12 if quick else 72), ("ep", 8 if quick else 48)):
+        t = time.perf_counter()
+        count = {"grid": "grid_points", "ep": "evaluations"}[method]
+        res = search_initial_pose(prob, method, **{count: budget}, rng=0, progress=progress)
+        dt = time.perf_counter() - t
+        _say(
+            f"  stage 2 {method:<4}              Q* = {res.best.cost:.6f}  at alpha = {res.alpha[0]:.4f} "
+            f"(branch {res.branch:+d}), {res.n_computed} solves, {dt:.1f} s, "
+            f"{'feasible' if res.best.feasible else 'not feasible'} ({res.best_origin})"
+        )
+        v["search"][method] = res.summary() | {"time": dt, "best_verdict": res.best.verdict.summary()}
+        steps.append((name, f"stage2_{method}", res.best))
+        if method == "grid":
+            v["figures"] += [
+                save(plot.plot_landscape(res), f"{name}_landscape.png"),
+                save(
+                    plot.plot_arm(res.best, title=f"best initial pose, {name}: Q* = {res.best.cost:.4f}"),
+                    f"{name}_best_pose.png",
+                ),
+            ]
 
 
 def _answer(v: dict, steps: list, save, plot) -> dict:

@@ -399,6 +399,12 @@ def test_a_pose_cost_that_raises_is_an_invalid_problem_with_its_cause(small):
     assert isinstance(info.value.__cause__, ZeroDivisionError)
 
 
+def test_a_pose_cost_that_returns_an_mx_is_an_invalid_problem(small):
+    # θ is an SX symbol: an MX is no expression of it (the raw error was casadi's NotImplementedError)
+    with pytest.raises(rr.InvalidProblemError, match=r"pose_cost\(robot, theta\) must return a scalar"):
+        small.replace(pose_cost=lambda robot, th: ca.MX(1.0))
+
+
 def test_a_task_returning_a_string_is_an_invalid_problem():
     with pytest.raises(rr.InvalidProblemError, match="must return a CasADi expression or numbers, got 'abc'"):
         rr.Task(lambda t: "abc")  # before: CasADi NotImplementedError

@@ -118,9 +118,9 @@ class _Ball(Obstacle):
     def check(self, robot) -> None:
         """Raise if the robot lacks a point, or the dimensions differ."""
         super().check(robot)
-        if self.center.size != robot.dim:
+        if len(self.center) != robot.dim:
             raise InvalidProblemError(
-                f"{self.name}: center has {self.center.size} coordinates, robot points have {robot.dim}"
+                f"{self.name}: center has {len(self.center)} coordinates, robot points have {robot.dim}"
             )
 
 

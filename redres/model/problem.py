@@ -5,7 +5,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any, Literal
@@ -20,7 +20,7 @@ from .hold import HOLDS
 from .kinematics import TaskKinematics, function_hash, project_to_manifold, task_kinematics
 from .model import Model, model_for
 from .obstacles import Obstacle
-from .robots import Robot
+from .robots import PlanarArm, Robot
 from .sampling import SAMPLES_PER_INTERVAL, SAMPLES_WITH_ACCELERATIONS
 from .settings import Numerics, Penalties, group_fields, merge_group
 from .tasks import AxisTask, PoseTask, Task
@@ -91,7 +91,8 @@ class Problem:
             ``theta0=`` and uses this one when it is not given; nothing built from the problem
             (its model, NLPs) depends on it. Within ``pose_tolerance`` of the task's start it is
             projected onto Γ(x(t₀)) by minimum-norm Newton steps; the Problem keeps the
-            projected value (``theta0_given`` keeps the value given).
+            projected value (``theta0_given`` keeps the value given). Any sequence of n floats;
+            kept as a read-only array.
         t0: Start time [s].
         tf: Final time [s], > t0.
         N: Number of control intervals, >= 1, and small enough that a direct solve is estimated
@@ -101,11 +102,12 @@ class Problem:
         velocity_weight: W, symmetric positive definite, shape (n, n) (or (n,) for a diagonal).
         pose_weight: k_h >= 0.
         pose_cost: p(θ): a callable ``(robot, theta_sx) -> SX`` or a CasADi Function of θ;
-            None means inverse manipulability (eq. 37).
+            None means inverse manipulability (eq. 37). Kept as the Function of θ (n,) -> scalar.
         joint_limits: ``(lower, upper)`` [rad], shape (n,) each; None takes the robot's.
         velocity_limits: ``(lower, upper)`` [rad/s]; None takes the robot's.
         obstacles: Obstacles, each against a named robot point: a sequence of
-            :class:`~redres.Obstacle`, one Obstacle, or None (none).
+            :class:`~redres.Obstacle`, one Obstacle, or None (none); kept as a tuple (with the
+            automatic self-collision, if any, last).
         state_penalty_weights: φᵢ >= 0 of eq. 12, scalar or one per state constraint
             (upper joint limits, lower joint limits, then obstacles).
         velocity_penalty_weights: diag(K_t) >= 0 of eq. 15, scalar or shape (2n,)
@@ -135,7 +137,7 @@ class Problem:
             :data:`OBSTACLE_SCALE_SHARE` times the robot's reach (:attr:`Robot.reach
             <redres.Robot.reach>`): 0.75 for the paper's arm (where R² − d² ≈ 2R·depth = 2.8·depth
             near its obstacle, depth/ℓ = 1.3·depth: the paper's weights mean about the same),
-            0.099 m for the Panda.
+            0.099 m for the Panda. Kept as the float ℓ.
         hold: How the node controls are held between the nodes (:mod:`redres.model.hold`):
             ``"linear"`` (the default; the joint rates are continuous, the accelerations jump at
             the nodes) or ``"cubic"`` (Catmull–Rom: the accelerations are continuous too, what a
@@ -162,7 +164,7 @@ class Problem:
             controls (:func:`redres.kinematics.null_space`); default (None) the choice best
             conditioned over the task's self-motion manifolds
             (:func:`redres.kinematics.null_directions`). A Solution warns when the chosen
-            directions degenerate along its motion.
+            directions degenerate along its motion. Any sequence of ints; kept as a tuple.
         penalties: The penalty weights as one :class:`~redres.model.settings.Penalties` (or a
             dict of its fields) instead of the four flat keywords; read back as
             ``problem.penalties``.
@@ -173,16 +175,16 @@ class Problem:
 
     robot: Robot
     task: Task
-    theta0: Sequence[float] | None = None
+    theta0: np.ndarray | None = None
     t0: float = 0.0
     tf: float = 1.0
     N: int = 100
     velocity_weight: Any = None
     pose_weight: float = 1.0
-    pose_cost: Callable | ca.Function | None = None
+    pose_cost: Any = None
     joint_limits: Any = None
     velocity_limits: Any = None
-    obstacles: tuple[Obstacle, ...] | Obstacle | None = ()
+    obstacles: tuple[Obstacle, ...] = ()
     state_penalty_weights: Any = 100.0
     velocity_penalty_weights: Any = 100.0
     acceleration_limits: Any = None
@@ -192,13 +194,13 @@ class Problem:
     boundary: Literal["periodic", "periodic-positions", "natural"] = "periodic"
     rate_periodic_weights: Any = 100.0
     obstacle_penalty: Literal["depth", "paper"] = "depth"
-    obstacle_scale: float | None = None
+    obstacle_scale: Any = None
     substeps: int = 1
     hold: Literal["linear", "cubic"] = "linear"
     pose_tolerance: float = 1e-2
     damping: float = 0.0
     singularity_threshold: float = 1e-6
-    null_directions: Sequence[int] | None = None
+    null_directions: tuple[int, ...] | None = None
     capsules: Sequence[Capsule] | None = None
     self_collision: bool | Sequence[tuple[str, str]] | None = None
     penalties: Penalties | dict | None = field(default=None, repr=False)
@@ -650,10 +652,9 @@ class Problem:
 
     def _check_workspace(self) -> None:
         """Refuse a task that leaves the robot's reachable annulus, naming the first such time."""
-        radii = getattr(self.robot, "workspace_radii", None)
-        if radii is None:
+        if not isinstance(self.robot, PlanarArm):
             return
-        r_in, r_out = radii
+        r_in, r_out = self.robot.workspace_radii
         # 20 samples per interval, at most 200 001 (~0.2 s; 20N+1 took 12.7 s and 0.9 GB at N = 283 000)
         ts = np.linspace(self.t0, self.tf, max(self.N + 1, min(20 * self.N + 1, 200_001)))
         d = np.linalg.norm(self.task.position(ts) - self.robot.base, axis=1)
@@ -680,7 +681,8 @@ class Problem:
             raise InvalidProblemError(
                 f"pose_cost(robot, theta) failed on a CasADi symbol: {type(e).__name__}: {e}"
             ) from e
-        if not isinstance(expr, (ca.SX, ca.MX, ca.DM, float, int)) or ca.SX(expr).numel() != 1:
+        # θ is an SX symbol: an expression of it is SX (an MX cannot be one, nor be made an SX)
+        if not isinstance(expr, (ca.SX, ca.DM, float, int)) or ca.SX(expr).numel() != 1:
             raise InvalidProblemError("pose_cost(robot, theta) must return a scalar CasADi expression")
         return ca.Function("p", [th], [expr], ["theta"], ["p"])
 

@@ -275,7 +275,7 @@ class PlanarArm(Robot):
 
     def __init__(
         self,
-        link_lengths: Sequence[float],
+        link_lengths: Sequence[float] | np.ndarray,
         base: Sequence[float] = (0.0, 0.0),
         joint_limits=None,
         velocity_limits=None,

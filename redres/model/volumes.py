@@ -209,7 +209,7 @@ class CapsuleObstacle(_Volumes):
 
     def __post_init__(self):
         object.__setattr__(self, "a", _checks.vector("capsule obstacle end a", self.a))
-        object.__setattr__(self, "b", _checks.vector("capsule obstacle end b", self.b, self.a.size))
+        object.__setattr__(self, "b", _checks.vector("capsule obstacle end b", self.b, len(self.a)))
         object.__setattr__(self, "radius", _checks.scalar("capsule obstacle radius", self.radius, minimum=0))
         self._set_links(self.links)
 
@@ -292,11 +292,11 @@ class SelfCollision(_Volumes):
 
     Args:
         pairs: The capsule pairs by name, ``[("upper_arm", "forearm"), ...]``; None: the rule of
-            :func:`self_collision_pairs` (non-adjacent, not always touching).
+            :func:`self_collision_pairs` (non-adjacent, not always touching); kept as a tuple.
         name: A label for reports (default ``"self_collision"``).
     """
 
-    pairs: tuple[tuple[str, str], ...] | None = None
+    pairs: Sequence[tuple[str, str]] | None = None
     name: str = "self_collision"
     links: tuple[str, ...] | None = None
     automatic: bool = False  # added by the Problem (self_collision=...), not by the user

@@ -51,11 +51,14 @@ class PoseError(InvalidProblemError):
     Attributes:
         distance: Distance between f(theta0) and x(t0) [task units].
         tolerance: The tolerance it exceeded.
+        result: The :class:`~redres.IKResult` (every candidate) when raised by
+            :func:`~redres.inverse_kinematics` or :func:`~redres.start_pose`, else None.
     """
 
     def __init__(self, message: str, distance: float, tolerance: float):
         self.distance = float(distance)
         self.tolerance = float(tolerance)
+        self.result: object = None
         super().__init__(message)
 
 

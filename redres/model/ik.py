@@ -35,6 +35,7 @@ from ..exceptions import InvalidProblemError, PoseError
 from .obstacles import Obstacle
 from .robots import Robot
 from .targets import PoseTarget, TaskTarget
+from .tasks import AxisTask, PoseTask
 from .volumes import capsules_of
 
 if TYPE_CHECKING:
@@ -655,7 +656,8 @@ def inverse_kinematics(
             raise InvalidProblemError(f"obstacles must be redres Obstacles, got {type(ob).__name__}")
         ob.check(robot)
     caps = capsules_of(capsules, robot)
-    constraints = _Constraints(robot, obstacles, *((lo, hi) if enforced else (None, None)), capsules=caps)
+    lo_c, hi_c = (lo, hi) if enforced else (None, None)
+    constraints = _Constraints(robot, obstacles, lo_c, hi_c, capsules=caps)
     target = PoseTarget(robot, x, R, a, d)
     reference = _midpoint(lo, hi) if th_guess is None else th_guess
     candidates = _solve(
@@ -739,10 +741,9 @@ def start_pose(
     obstacles = problem.obstacles if avoid_obstacles else ()
     tol = 1e-12
     x0 = problem.task.position(t0)
-    R0 = problem.task.rotation(t0) if problem.task.has_orientation else None
-    axis = (
-        {"direction": problem.task.direction(t0), "axis": problem.task.axis} if problem.task.has_axis else {}
-    )
+    task = problem.task
+    R0 = task.rotation(t0) if isinstance(task, PoseTask) else None
+    axis = {"direction": task.direction(t0), "axis": task.axis} if isinstance(task, AxisTask) else {}
     try:
         ik = inverse_kinematics(
             robot,
@@ -763,7 +764,7 @@ def start_pose(
             e.distance,
             e.tolerance,
         )
-        err.result = getattr(e, "result", None)
+        err.result = e.result
         raise err from e
     target = TaskTarget(problem.kinematics, t0, n)
     constraints = _Constraints(robot, obstacles, capsules=problem.capsules)

@@ -25,16 +25,16 @@ import weakref
 from collections.abc import Callable
 from itertools import combinations
 from math import comb
-from typing import TYPE_CHECKING, NamedTuple
+from typing import TYPE_CHECKING, NamedTuple, TypeGuard
 
 import casadi as ca
 import numpy as np
 
-from ..exceptions import PoseError
+from ..exceptions import InvalidProblemError, PoseError
 
 if TYPE_CHECKING:
     from .robots import Robot
-    from .tasks import Task
+    from .tasks import AxisTask, PoseTask, Task
 
 __all__ = [
     "MAX_DIRECTION_CHOICES",
@@ -84,10 +84,20 @@ def vee(S):
     return ca.vertcat(S[2, 1], S[0, 2], S[1, 0])
 
 
+def _oriented(task: Task) -> TypeGuard[PoseTask]:
+    """Whether ``task`` has an orientation R_d(t) (the interface of a :class:`~redres.PoseTask`)."""
+    return task.has_orientation
+
+
+def _axial(task: Task) -> TypeGuard[AxisTask]:
+    """Whether ``task`` has a tool axis (the interface of an :class:`~redres.AxisTask`)."""
+    return task.has_axis
+
+
 def task_kinematics(robot: Robot, task: Task) -> TaskKinematics:
     """The task error and task Jacobian Functions of ``robot`` driving ``task``.
 
-    A task with an orientation (``task.rotation`` defined, as for :class:`~redres.PoseTask`)
+    A task with an orientation (``task.has_orientation``, as for :class:`~redres.PoseTask`)
     uses the geometric Jacobian: rows 4–6 map joint rates to the end effector's angular
     velocity in the base frame, ω = J_ω θ̇. A task with a tool axis (:class:`~redres.AxisTask`)
     has rows 4–5 ``T(a) J_ω``, the angular velocity normal to the tool axis a(θ) in the
@@ -95,22 +105,28 @@ def task_kinematics(robot: Robot, task: Task) -> TaskKinematics:
 
     The Jacobian is the robot's closed form (:meth:`~redres.Robot.geometric_jacobian`, from
     the joint axes and origins, O(n)) where it has one, else autodiff of f(θ) (and of R(θ)).
+
+    Raises:
+        InvalidProblemError: The task turns (an orientation or a tool axis) and the robot has no
+            orientation R(θ).
     """
     th, t = ca.SX.sym("theta", robot.n), ca.SX.sym("t")
     p = robot.forward_kinematics(th)
     err = task.position(t) - p
-    turns = task.has_orientation or getattr(task, "has_axis", False)
+    turns = task.has_orientation or task.has_axis
     J = robot.geometric_jacobian(th, orientation=turns)
     R = robot.rotation(th) if turns else None
+    if turns and R is None:
+        raise InvalidProblemError(f"a {type(task).__name__} needs a robot with an orientation R(θ)")
     if J is None:
         J = ca.jacobian(p, th)
-        if turns:  # [ω_i]× = (∂R/∂θ_i) Rᵀ
+        if R is not None:  # [ω_i]× = (∂R/∂θ_i) Rᵀ
             Jw = [vee(ca.jacobian(ca.vec(R), th[i]).reshape((3, 3)) @ R.T) for i in range(robot.n)]
             J = ca.vertcat(J, ca.horzcat(*Jw))
-    if task.has_orientation:
+    if R is not None and _oriented(task):
         S = task.rotation(t) @ R.T
         err = ca.vertcat(err, 0.5 * vee(S - S.T))
-    elif turns:
+    elif R is not None and _axial(task):
         a, d = R @ ca.DM(task.axis), task.direction(t)
         err = ca.vertcat(err, 2 * task.tangent_frame(d) @ ca.cross(a, d) / ca.fmax(1 + ca.dot(a, d), 1e-12))
         J = ca.vertcat(J[:3, :], task.tangent_frame(a) @ J[3:, :])
@@ -242,19 +258,15 @@ def null_space(J: ca.SX, directions: tuple[int, ...] | None = None) -> NullSpace
         S = S - c @ c.T
 
     def full(w: list, rest: ca.SX) -> ca.SX:  # the n-vector with w on the chosen joints, rest on the others
-        out = [None] * n
-        for k, j in enumerate(chosen):
-            out[j] = w[k]
-        for i, j in enumerate(left_out):
-            out[j] = rest[i]
-        return ca.vertcat(*out)
+        out = dict(zip(chosen, w, strict=True)) | {j: rest[i] for i, j in enumerate(left_out)}
+        return ca.vertcat(*(out[j] for j in range(n)))
 
     def motion(v: ca.SX) -> ca.SX:  # Zᵀv = N L⁻ᵀ(v reversed): back substitution, then N
-        acc, w = ca.SX.zeros(m), [None] * r
+        acc, w = ca.SX.zeros(m), []  # w[r-1], ..., w[0]
         for k in reversed(range(r)):
-            w[k] = (v[r - 1 - k] - ca.dot(cs[k], acc)) / roots[k]
-            acc = acc + bs[k] * w[k]
-        return full(w, -acc)
+            w.append((v[r - 1 - k] - ca.dot(cs[k], acc)) / roots[k])
+            acc = acc + bs[k] * w[-1]
+        return full(w[::-1], -acc)
 
     rows = []  # Z = (L⁻¹Nᵀ) reversed: forward substitution on the rows of Nᵀ
     Nt = [full([ca.SX(1.0 if q == k else 0.0) for q in range(r)], -bs[k]).T for k in range(r)]
@@ -497,9 +509,9 @@ def evaluate(f: ca.Function, *args) -> list[np.ndarray]:
         ins = [np.zeros(f.nnz_in(i)) for i in range(f.n_in())]
         outs = [np.zeros(f.nnz_out(i)) for i in range(f.n_out())]
         for i, a in enumerate(ins):
-            buffer.set_arg(i, memoryview(a))
+            buffer.set_arg(i, a.data)  # type: ignore[call-arg]  # the stub asks a size the binding infers
         for i, r in enumerate(outs):
-            buffer.set_res(i, memoryview(r))
+            buffer.set_res(i, r.data)  # type: ignore[call-arg]  # the stub asks a size the binding infers
         # shape, and (rows, cols) of the nonzeros (column-major: CasADi's order) unless dense
         where = [
             [(sp.shape, None if sp.is_dense() else sp.get_triplet()) for sp in sparsities]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from typing import overload
 
 import casadi as ca
 import numpy as np
@@ -84,7 +85,7 @@ class Task(_checks.Sealed):
     def fingerprint(self) -> str:
         """A content hash of everything that changes results: x(t), ẋ(t) (and R_d(t)), period."""
         parts = [self._x, self._xdot, self.period, type(self).__name__]
-        if self.has_orientation:
+        if isinstance(self, PoseTask):
             parts.append(self.rotation_function)
         return function_hash(*parts)
 
@@ -124,6 +125,8 @@ class Circle(Task):
         clockwise: Direction of travel.
         normal: The plane's normal, shape (3,), for a 3-D center (default the z axis).
     """
+
+    period: float  # a circle is always periodic
 
     def __init__(
         self,
@@ -229,8 +232,14 @@ class PoseTask(Task):
 
     has_orientation = True
 
-    def rotation(self, t) -> np.ndarray:
-        """R_d(t), shape (3, 3)."""
+    @overload
+    def rotation(self, t: ca.SX) -> ca.SX: ...
+    @overload
+    def rotation(self, t: ca.MX) -> ca.MX: ...
+    @overload
+    def rotation(self, t: float) -> np.ndarray: ...
+    def rotation(self, t):
+        """R_d(t), shape (3, 3) (numbers, or CasADi for a symbol)."""
         if isinstance(t, (ca.SX, ca.MX)):
             return self.rotation_function(t)
         return np.array(self.rotation_function(float(t)), dtype=float)

@@ -148,7 +148,7 @@ def _task_functions(problem: Problem) -> tuple[ca.Function, ca.Function | None]:
         raise NotImplementedError(
             f"expert peer: its rebuilt task position differs from the problem's by {gap:.3g}"
         )
-    if not task.has_orientation:
+    if not isinstance(task, PoseTask):
         return xd, None
     Rd = ca.Function("R_d", [t], [ca.SX(task.rotation(t))], ["t"], ["R_d"])
     return xd, Rd
@@ -258,7 +258,7 @@ def _rk4_step(rhs: ca.Function, th, te, u, t, h: float) -> ca.Function:
     n = th.numel()
 
     def f(z: ca.SX, tau: ca.SX) -> ca.SX:
-        return ca.vertcat(*rhs(z[:n], u, tau))
+        return ca.vertcat(*rhs.call([z[:n], u, tau]))
 
     z0 = ca.vertcat(th, te, ca.SX.zeros(3))
     k1 = f(z0, t)

@@ -28,6 +28,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 from itertools import combinations
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -84,9 +85,10 @@ class Capsule:
             self, "radius", _checks.scalar(f"capsule {self.name} radius", self.radius, minimum=0)
         )
 
-    def ends(self, robot, theta):
+    def ends(self, robot, theta) -> tuple[Any, Any]:
         """The core's two ends at θ (CasADi or numbers)."""
-        return tuple(robot.point(p, theta) for p in self.points)
+        a, b = self.points
+        return robot.point(a, theta), robot.point(b, theta)
 
 
 def capsules_of(value, robot) -> tuple[Capsule, ...]:

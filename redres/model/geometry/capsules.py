@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import TypeVar
 
 import numpy as np
 
@@ -18,7 +19,11 @@ __all__ = ["enclosing_capsule"]
 _DIMS = {"sphere": ("radius",), "cylinder": ("radius", "length"), "capsule": ("radius", "length")}
 
 
-def _capsule_volume(radius: np.ndarray, half_length: np.ndarray) -> np.ndarray:
+#: A radius and half-length: numbers, or arrays of them.
+_Size = TypeVar("_Size", float, np.ndarray)
+
+
+def _capsule_volume(radius: _Size, half_length: _Size) -> _Size:
     return np.pi * radius**2 * 2 * half_length + 4 / 3 * np.pi * radius**3
 
 

@@ -283,7 +283,7 @@ def _segment_box_box_frame(a: Symbolic, d: Symbolic, h: Symbolic) -> Symbolic:
     da = [d[i] * a[i] for i in range(n)]
     dh = [d[i] * h[i] for i in range(n)]
     dd = [d[i] * d[i] for i in range(n)]
-    threshold = PARALLEL * sum(dd)
+    threshold = PARALLEL * sum(dd[1:], dd[0])
 
     codes = [code for code in product((-1, 0, 1), repeat=n) if any(code)]
     values = []
@@ -305,7 +305,7 @@ def _segment_box_box_frame(a: Symbolic, d: Symbolic, h: Symbolic) -> Symbolic:
     best_in, pair = _select(values, pairs)
     inside = -_inside_line(pair, a, d, h, threshold, _clamp01_strict)[1]
 
-    ends = [_box_signed(a, h), _box_signed(a + d, h)]
+    ends: list[Symbolic] = [_box_signed(a, h), _box_signed(a + d, h)]
     return _select([best_in, *ends, best_out], [(inside,), *[(e,) for e in ends], (outside,)])[1][0]
 
 

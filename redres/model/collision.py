@@ -123,29 +123,41 @@ def chain_volumes(
     skipped: list[str] = []
     for link, frame, T in attached_links(model, chain):
         found = []
-        for kind, c in _capsule_elements(model.collisions(link)):
-            if kind == "mesh" and mode != "mesh":
-                if link not in skipped:
-                    skipped.append(link)
-                continue
-            if kind == "mesh":
+        for c in _capsule_elements(model.collisions(link)):
+            if isinstance(c, _CappedCylinder):
+                a, b, r = c.a, c.b, c.radius
+            elif c.kind == "mesh":
+                if mode != "mesh":
+                    if link not in skipped:
+                        skipped.append(link)
+                    continue
+                if c.filename is None:  # the parser refuses such a mesh
+                    raise FileFormatError(f"link {link}: a <mesh> without a filename")
                 a, b, r = fit_capsule(mesh_vertices(mesh_path(c.filename, model.source, package_dirs), c))
-            elif kind == "capped cylinder":
-                a, b, r = c
             else:
-                a, b, r = enclosing_capsule(kind, c.dims, c.origin)
-            found.append((kind, T[:3, :3] @ a + T[:3, 3], T[:3, :3] @ b + T[:3, 3], float(r)))
+                a, b, r = enclosing_capsule(c.kind, c.dims, c.origin)
+            found.append((c.kind, T[:3, :3] @ a + T[:3, 3], T[:3, :3] @ b + T[:3, 3], float(r)))
         for k, (kind, a, b, r) in enumerate(found):
             name = link if len(found) == 1 else f"{link}_{k + 1}"
             volumes.append(LinkVolume(name, link, frame, a, b, r, kind))
     return volumes, skipped
 
 
-def _capsule_elements(collisions: Sequence[Collision]) -> list[tuple[str, object]]:
-    """``(kind, element)`` per capsule: each capped cylinder's three elements merged into one,
-    ``("capped cylinder", (a, b, radius))``, the others as they are."""
+@dataclass(frozen=True)
+class _CappedCylinder:
+    """A cylinder and the two spheres on its ends, as one capsule (link frame [m])."""
+
+    a: np.ndarray
+    b: np.ndarray
+    radius: float
+    kind: str = "capped cylinder"
+
+
+def _capsule_elements(collisions: Sequence[Collision]) -> list[Collision | _CappedCylinder]:
+    """The elements, one per capsule: each capped cylinder's three elements merged into one
+    :class:`_CappedCylinder`, the others as they are (in the order of the first of each)."""
     used: set[int] = set()
-    out: list[tuple[str, object]] = []
+    out: list[tuple[int, Collision | _CappedCylinder]] = []
     spheres = [i for i, c in enumerate(collisions) if c.kind == "sphere"]
     for i, c in enumerate(collisions):
         if c.kind != "cylinder":
@@ -153,7 +165,7 @@ def _capsule_elements(collisions: Sequence[Collision]) -> list[tuple[str, object
         r, length = c.dims
         tol = CAP_TOLERANCE * max(r, length)
         ends = [c.origin[:3, :3] @ [0.0, 0.0, s * length / 2] + c.origin[:3, 3] for s in (-1, 1)]
-        caps = []
+        caps: list[int] = []
         for e in ends:
             near = [
                 k
@@ -162,16 +174,16 @@ def _capsule_elements(collisions: Sequence[Collision]) -> list[tuple[str, object
                 and abs(collisions[k].dims[0] - r) <= tol
                 and np.linalg.norm(collisions[k].origin[:3, 3] - e) <= tol
             ]
-            caps.append(near[0] if near else None)
-        if None in caps or caps[0] == caps[1]:
+            caps += near[:1]
+        if len(caps) < 2 or caps[0] == caps[1]:
             continue
         a, b = (collisions[k].origin[:3, 3] for k in caps)
         # the spheres' radius, grown to hold the cylinder's rim where its ends miss the centers
         slack = max(np.linalg.norm(ends[0] - a), np.linalg.norm(ends[1] - b))
         radius = max(r, *(collisions[k].dims[0] for k in caps)) + slack
         used.update((i, *caps))
-        out.append((i, ("capped cylinder", (a, b, radius))))
-    out += [(i, (c.kind, c)) for i, c in enumerate(collisions) if i not in used]
+        out.append((i, _CappedCylinder(a, b, radius)))
+    out += [(i, c) for i, c in enumerate(collisions) if i not in used]
     return [item for _, item in sorted(out, key=lambda x: x[0])]
 
 

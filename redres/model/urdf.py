@@ -30,6 +30,7 @@ import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TypeVar, overload
 
 import casadi as ca
 import numpy as np
@@ -38,6 +39,9 @@ from .._io import access_error
 from ..exceptions import FileAccessError, FileFormatError, InvalidProblemError, UnknownPointError
 
 __all__ = ["GEOMETRIES", "URDF", "Chain", "Collision", "Joint", "load", "rpy_matrix"]
+
+#: A CasADi symbol type: the frames of a symbolic θ are expressions of its type.
+_Symbol = TypeVar("_Symbol", ca.SX, ca.MX)
 
 #: The joint types of URDF; a chain can have the first four (floating and planar are refused).
 JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar")
@@ -296,7 +300,11 @@ class Chain:
         v = np.array([np.inf if j.velocity is None else j.velocity for j in self.movable], float)
         return -v, v
 
-    def frames(self, theta) -> tuple[list, object]:
+    @overload
+    def frames(self, theta: _Symbol) -> tuple[list[_Symbol], _Symbol]: ...
+    @overload
+    def frames(self, theta: ca.DM | np.ndarray | Sequence[float]) -> tuple[list[ca.DM], ca.DM]: ...
+    def frames(self, theta):
         """The joint frames and the end-effector frame in the root frame.
 
         Fixed joints are folded into constant transforms (computed in floating point once).
@@ -321,10 +329,16 @@ class Chain:
             C = np.eye(4)
             frames.append(T)
             k += 1
+        if T is None:  # refused when the chain is made
+            raise InvalidProblemError("a chain without a movable joint has no frames")
         T_ee = T @ ca.DM(C) if not np.array_equal(C, np.eye(4)) else T
         return frames, T_ee
 
-    def link_frames(self, theta) -> dict[str, object]:
+    @overload
+    def link_frames(self, theta: _Symbol) -> dict[str, _Symbol | ca.DM]: ...
+    @overload
+    def link_frames(self, theta: ca.DM | np.ndarray | Sequence[float]) -> dict[str, ca.DM]: ...
+    def link_frames(self, theta):
         """The frame of every link of the chain in the root frame, ``{link: 4×4}``, root first.
 
         ``theta``: joint positions [rad or m], shape (n,); CasADi expressions out (DM before the
@@ -405,6 +419,7 @@ def load(source: str | os.PathLike | bytes) -> URDF:
             joint is malformed (a missing name, an unknown joint type or link, a bad number, a
             link that is the child of two joints, joints that form a loop: each named).
     """
+    text: str | bytes
     if isinstance(source, bytes):
         text, where = source, "the URDF"
     elif isinstance(source, str) and source.lstrip().startswith("<"):
@@ -514,12 +529,13 @@ def _joint(el: ET.Element, where: str) -> Joint:
         raise FileFormatError(
             f"{where}: joint {name!r} has type {kind!r}; URDF has: {', '.join(JOINT_TYPES)}"
         )
-    ends = {}
+    ends: dict[str, str] = {}
     for tag in ("parent", "child"):
         sub = _child(el, tag)
-        if sub is None or not sub.get("link"):
+        link = None if sub is None else sub.get("link")
+        if not link:
             raise FileFormatError(f"{where}: joint {name!r} has no <{tag} link=...>")
-        ends[tag] = sub.get("link")
+        ends[tag] = link
     what = f"{where}: joint {name!r}"
     origin = _origin(el, what)
     ax = _child(el, "axis")

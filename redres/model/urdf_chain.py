@@ -71,8 +71,10 @@ def chain_functions(
     T = T_flange if tool_T is None else T_flange @ ca.DM(tool_T)
     flange = [] if tool_T is None else ["flange"]
     names = [f"joint{i + 1}" for i in range(chain.n)] + flange + ["ee"]
-    outputs = [F[:3, 3] for F in frames] + ([T_flange[:3, 3]] if flange else []) + [T[:3, 3]]
-    capsules, ends = [], []
+    outputs: list[ca.SX | ca.DM] = []  # the link frames before the first joint are numbers (DM)
+    outputs += [F[:3, 3] for F in frames] + ([T_flange[:3, 3]] if flange else []) + [T[:3, 3]]
+    capsules: list[Capsule] = []
+    ends: list[str] = []
     link_T = chain.link_frames(th) if volumes else {}
     for v in volumes:
         F = link_T[v.frame]

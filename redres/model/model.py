@@ -159,6 +159,9 @@ class Model:
     ``restored`` says whether the model was made by :meth:`restore` (from a saved one).
     """
 
+    #: A restored model's memo keys whose loader has not run yet (set by :meth:`restore` only).
+    _deferred: set
+
     def __init__(self, problem: Problem):
         pb = problem
         self.n, self.m, self.N = n, m, _ = pb.n, pb.m, pb.N

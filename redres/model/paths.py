@@ -370,7 +370,7 @@ class PathTask(Task):
         )
         if path.quaternions is None:
             return path
-        return PoseTask(path, path._rotation_expression(), name=name)
+        return PoseTask(path, path._rotation_expression(path.quaternions), name=name)
 
     @classmethod
     def from_csv(
@@ -440,9 +440,10 @@ class PathTask(Task):
 
     # -- orientation -----------------------------------------------------------------
 
-    def _rotation_expression(self):
-        """R(t) as a callable of an SX t: the normalized quaternion spline at the knot times."""
-        q = self.quaternions.copy()
+    def _rotation_expression(self, quaternions: np.ndarray):
+        """R(t) as a callable of an SX t: the normalized spline of ``quaternions`` (the path's, at the
+        knot times)."""
+        q = quaternions.copy()
         dots = np.einsum("ij,ij->i", q[1:], q[:-1])
         q[1:] *= np.cumprod(np.where(dots < 0, -1.0, 1.0))[:, None]  # sign-consistent along the path
         tk = np.asarray(self.knot_times)
@@ -542,8 +543,8 @@ class PathTask(Task):
         if drift > tol:
             i = int(np.argmax(e))
             order = 3 if self.corners == "blend" else 4  # blends: jerk jumps of order v³κ/r
-            need = int(np.ceil(N * (drift / tol) ** (1 / order))) if tol > 0 else None
-            hint = f"use N >= {need} (the estimate falls as h^{order})" if need else "refine the grid"
+            finer = int(np.ceil(N * (drift / tol) ** (1 / order))) if tol > 0 else None
+            hint = f"use N >= {finer} (the estimate falls as h^{order})" if finer else "refine the grid"
             out.append(
                 f"the path's integration error on this grid is {drift:.3g} (tolerance {tol:.3g}), "
                 f"largest on the interval at t = {ts[i]:.4g} s: {hint}"

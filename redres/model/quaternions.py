@@ -25,8 +25,8 @@ def matrix_to_quaternion(R: np.ndarray) -> np.ndarray:
         q[i] = a
         q[j] = (R[j - 1, i - 1] + R[i - 1, j - 1]) / (4 * a)
         q[k] = (R[k - 1, i - 1] + R[i - 1, k - 1]) / (4 * a)
-    q = np.array(q)
-    return q / np.linalg.norm(q)
+    quaternion = np.array(q)
+    return quaternion / np.linalg.norm(quaternion)
 
 
 def quaternion_to_matrix(q):

@@ -83,13 +83,13 @@ class Numerics:
     }
 
 
-def group_fields(group: type) -> dict[str, str]:
+def group_fields(group: type[Penalties] | type[Numerics]) -> dict[str, str]:
     """``{group attribute: Problem field}`` of a group class."""
     return dict(group.FIELDS)
 
 
 def merge_group(
-    name: str, group, cls: type, flat: dict[str, Any], defaults: dict[str, Any]
+    name: str, group, cls: type[Penalties] | type[Numerics], flat: dict[str, Any], defaults: dict[str, Any]
 ) -> dict[str, Any]:
     """The Problem fields that a group sets: ``{field: value}``.
 

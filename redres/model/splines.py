@@ -255,7 +255,8 @@ def time_maps(
             "be timed by arc length; move or remove waypoints, or give times="
         )
     parts = [_time_map_block(coefs[b], h[b], dt[b], v, tol, b.start, where) for b in _blocks(h.size, 64)]
-    return tuple(np.concatenate(p) for p in zip(*parts, strict=True))
+    a, b, c = (np.concatenate(p) for p in zip(*parts, strict=True))
+    return a, b, c
 
 
 def _sigma_at(coefs, h, t, dt, v) -> np.ndarray:

@@ -240,7 +240,7 @@ def _refine_minima(runner: Runner, result: SearchResult, count: int) -> SearchRe
     return _with_best(result, min(better, key=lambda s: s.cost), "refinement")
 
 
-def _key(problem: Problem, sol: Solution) -> tuple[bool, int, float]:
+def _key(problem: Problem, sol: Solution) -> tuple[bool, float, int, float]:
     """:func:`rank` of a motion by the limits ``problem`` penalizes, its Q* at ``problem``'s weights."""
     cost = sol.cost if sol.problem is problem else problem.model.cost(sol.theta[0], sol.v).value
     return rank(sol.check(penalized_tolerances(problem, sol.tolerances)), cost)

@@ -54,7 +54,7 @@ def opti_peer(problem, ipopt_options: dict | None = None) -> tuple[float, float,
     opti = ca.Opti()
     S = opti.variable(n + 1, N + 1)
     U = opti.variable(n, N)
-    cost = 0
+    cost = ca.MX(0)
     for k in range(N):
         nxt = F(ca.vertcat(S[:, k], 0), U[:, k], pb.t[k])
         opti.subject_to(S[:, k + 1] == nxt[: n + 1])
@@ -66,7 +66,8 @@ def opti_peer(problem, ipopt_options: dict | None = None) -> tuple[float, float,
     opti.set_initial(S[:n, :], np.tile(theta0[:, None], (1, N + 1)))  # θ = 0 is singular
     opti.subject_to(S[n, 0] == 0)
     opti.minimize(cost)
-    opti.solver("ipopt", {"print_time": False}, {"print_level": 0, "sb": "yes"} | dict(ipopt_options or {}))
+    options: dict[str, Any] = {"print_level": 0, "sb": "yes"} | dict(ipopt_options or {})
+    opti.solver("ipopt", {"print_time": False}, options)
     try:
         sol = opti.solve()
         value, stats = float(sol.value(cost)), sol.stats()

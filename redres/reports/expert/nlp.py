@@ -101,12 +101,12 @@ def _symbolic_nlp(spec: Spec) -> tuple[dict, np.ndarray]:
     t_start, t_end = ca.DM(spec.t[:-1]).T, ca.DM(spec.t[1:]).T
     th1, te1, cost = spec.step.map(N)(TH[:, :-1], TE[:, :-1], U, t_start)
     D, _ = spec.terminal(TH[:, -1], TE[:, -1], TH[:, 0])
-    g = [ca.vec(TH[:, 1:] - th1), ca.vec(TE[:, 1:] - te1)]
+    rows = [ca.vec(TH[:, 1:] - th1), ca.vec(TE[:, 1:] - te1)]
     if spec.formulation in ("chord", "chord+velocity"):  # e(θ_k, t_k) = 0, k = 1..N
-        g.append(ca.vec(spec.error.map(N)(TH[:, 1:], t_end)))
+        rows.append(ca.vec(spec.error.map(N)(TH[:, 1:], t_end)))
     if spec.formulation != "chord":  # J(θ_k)u_k = ẋ_d(t_k) (or 0 for "null"), k = 0..N−1
-        g.append(ca.vec(spec.velocity_error.map(N)(TH[:, :-1], U, t_start)))
-    g = ca.vertcat(*g)
+        rows.append(ca.vec(spec.velocity_error.map(N)(TH[:, :-1], U, t_start)))
+    g = ca.vertcat(*rows)
     f = ca.sum2(ca.sum1(cost)) + D
     return {"x": w, "f": f, "g": g}, np.zeros(g.numel())
 
@@ -146,7 +146,7 @@ def build_expert(
     )
     if memo in _BUILT:
         return _BUILT[memo]
-    nlp_opts = {"print_time": False, "ipopt": opts}
+    nlp_opts: dict[str, Any] = {"print_time": False, "ipopt": opts}
     lbg = None
     compile_time = compile_once = 0.0
     library = None

@@ -127,7 +127,7 @@ def _stage2(prob, name: str, quick: bool, progress, v: dict, steps: list, save, 
     for method, budget in (("grid", 12 if quick else 72), ("ep", 8 if quick else 48)):
         t = time.perf_counter()
         count = {"grid": "grid_points", "ep": "evaluations"}[method]
-        res = search_initial_pose(prob, method, **{count: budget}, rng=0, progress=progress)
+        res = search_initial_pose(prob, method, options={count: budget}, rng=0, progress=progress)
         dt = time.perf_counter() - t
         _say(
             f"  stage 2 {method:<4}              Q* = {res.best.cost:.6f}  at alpha = {res.alpha[0]:.4f} "

@@ -7,6 +7,7 @@ so that notebooks show it and scripts can ``fig.savefig(...)`` it.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import TYPE_CHECKING, cast
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -14,6 +15,10 @@ from matplotlib import animation
 from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
 from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
+
+if TYPE_CHECKING:
+    from mpl_toolkits.mplot3d.art3d import Line3D
+    from mpl_toolkits.mplot3d.axes3d import Axes3D
 
 from ..exceptions import InvalidOptionError
 from ..model.volumes import BoxObstacle, CapsuleObstacle, HalfSpaceObstacle
@@ -337,7 +342,7 @@ def animate(sol: Solution, interval: int = 40, trail: bool = True):
         _equal_3d(ax, shown)
         (arm,) = ax.plot([], [], [], "-o", color="tab:blue", lw=3, ms=5)
         (path,) = ax.plot([], [], [], "-", color="tab:orange", lw=1.5)
-        label = ax.text2D(0.02, 0.95, "", transform=ax.transAxes)
+        label = cast("Axes3D", ax).text2D(0.02, 0.95, "", transform=ax.transAxes)
     else:
         lo, hi = shown.min(0), shown.max(0)
         ax.set_xlim(lo[0] - 0.5, hi[0] + 0.5)
@@ -349,9 +354,9 @@ def animate(sol: Solution, interval: int = 40, trail: bool = True):
 
     def draw(k):
         if three_d:
-            arm.set_data_3d(*chain[k].T)
+            cast("Line3D", arm).set_data_3d(*chain[k].T)
             if trail:
-                path.set_data_3d(*chain[: k + 1, -1].T)
+                cast("Line3D", path).set_data_3d(*chain[: k + 1, -1].T)
         else:
             arm.set_data(chain[k, :, 0], chain[k, :, 1])
             if trail:

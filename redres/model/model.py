@@ -116,7 +116,7 @@ class Gradient(NamedTuple):
 
     Attributes:
         value: Q*.
-        controls: ∂Q*/∂U, shape (N, n).
+        controls: ∂Q*/∂V, the gradient in the null-space node controls, shape (N+1, n − m).
         costates: The discrete costates λ_k = ∂Q*/∂θ_k (θ(t₀) in D held fixed), shape (N+1, n).
         initial_pose: dQ*/dθ(t₀) including D's dependence on θ(t₀), shape (n,).
         terms: The parts of Q* (as in :class:`Cost`).
@@ -137,8 +137,9 @@ class Costates(NamedTuple):
     Attributes:
         psi: ψ(t_k), shape (N+1, n).
         penalty_costate: ψ_{n+1} (constant, eq. 20).
-        dH_du: ∂𝓗/∂u at the nodes t_0 .. t_{N−1}, shape (N, n).
-        T_c: Σ_k h‖∂𝓗/∂u(t_k)‖² (eq. 31 by the rectangle rule of the control grid).
+        dH_du: ∂𝓗/∂v, the Hamiltonian's gradient in the null-space node controls at the nodes
+            t_0 … t_N (∂𝓗/∂u projected on the null-space basis), shape (N+1, n − m).
+        T_c: Σ_k h w_k ‖∂𝓗/∂v(t_k)‖² (eq. 31 by the quadrature weights w_k of the node grid).
     """
 
     psi: np.ndarray

@@ -10,21 +10,34 @@ from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any, Literal
 
-import casadi as ca
 import numpy as np
 
 from .. import _checks
 from .._format import duration
 from ..exceptions import InvalidProblemError, JointLimitWarning, PoseError
-from .hold import HOLDS
 from .kinematics import TaskKinematics, function_hash, project_to_manifold, task_kinematics
 from .model import Model, model_for
 from .obstacles import Obstacle
-from .robots import PlanarArm, Robot
+from .problem_checks import (
+    BOUNDARY_CONDITIONS,
+    check_closed,
+    check_pairing,
+    check_task_finite,
+    check_workspace,
+    checked_directions,
+    checked_grid,
+    checked_volumes,
+    inverse_manipulability,
+    option_values,
+    penalty_weights,
+    pose_cost_function,
+    weight_matrix,
+)
+from .robots import Robot
 from .sampling import SAMPLES_PER_INTERVAL, SAMPLES_WITH_ACCELERATIONS
 from .settings import Numerics, Penalties, group_fields, merge_group
-from .tasks import AxisTask, PoseTask, Task
-from .volumes import Capsule, SelfCollision, capsules_of
+from .tasks import Task
+from .volumes import Capsule
 
 __all__ = [
     "BOUNDARY_CONDITIONS",
@@ -35,11 +48,6 @@ __all__ = [
     "describe_differences",
     "inverse_manipulability",
 ]
-
-BOUNDARY_CONDITIONS = ("periodic", "periodic-positions", "natural")
-OBSTACLE_PENALTIES = ("depth", "paper")
-#: The default obstacle scale ℓ is this share of the robot's reach (see ``Problem.obstacle_scale``).
-OBSTACLE_SCALE_SHARE = 0.1
 
 #: Largest estimated peak memory [bytes] of a direct solve that a Problem accepts (its N is
 #: refused above it, see :meth:`Problem.resource_estimate`). Raise it on a larger machine.
@@ -59,15 +67,6 @@ MAX_POSE_SHIFT = 0.5
 _BASE_BYTES = 70e6
 _BYTES_PER_INTERVAL = 28e3  # n = 3, scaled by (n/3)^1.5 (3- to 10-link arms and the Panda)
 _SECONDS_PER_INTERVAL = 3.0e-4  # n = 3, scaled by n * instructions(J) / (3 * 38)
-
-
-def inverse_manipulability(robot: Robot, theta: ca.SX) -> ca.SX:
-    r"""The paper's pose cost (eq. 37): :math:`p(\theta) = 1/\sqrt{\det(J J^T)}`.
-
-    Guarded: det(JJᵀ) is floored at 1e-12, so p stays finite (<= 1e6) at a singularity.
-    """
-    J = robot.jacobian(theta)
-    return 1.0 / ca.sqrt(ca.fmax(ca.det(J @ J.T), 1e-12))
 
 
 @dataclass(frozen=True, eq=False)
@@ -216,124 +215,33 @@ class Problem:
             flat = {k: getattr(self, k) for k in group_fields(cls).values()}
             for k, value in merge_group(name, getattr(self, name), cls, flat, defaults).items():
                 set_(self, k, value)
-        if not isinstance(self.robot, Robot):
-            raise InvalidProblemError(f"robot must be a redres Robot, got {type(self.robot).__name__}")
-        if not isinstance(self.task, Task):
-            raise InvalidProblemError(f"task must be a redres Task, got {type(self.task).__name__}")
-        n, m = self.robot.n, self.task.dim
-        if isinstance(self.task, (PoseTask, AxisTask)):
-            if self.robot.dim != 3 or self.robot.rotation(ca.SX.sym("q", n)) is None:
-                raise InvalidProblemError(
-                    f"a {type(self.task).__name__} needs a spatial robot with an orientation (SerialChain)"
-                )
-        elif m != self.robot.dim:
-            raise InvalidProblemError(
-                f"task dimension {m} does not match the robot's end effector dimension {self.robot.dim}"
-            )
-        if m >= n:
-            raise InvalidProblemError(f"the robot must be redundant: n = {n} joints for an m = {m} task")
-        set_(self, "t0", _checks.scalar("t0", self.t0))
-        set_(self, "tf", _checks.scalar("tf", self.tf))
-        if self.tf <= self.t0:
-            raise InvalidProblemError(f"tf must be > t0, got t0 = {self.t0}, tf = {self.tf}")
-        if isinstance(self.N, bool) or not isinstance(self.N, (int, np.integer)) or self.N < 1:
-            raise InvalidProblemError(f"N must be an integer >= 1, got {self.N!r}")
-        set_(self, "N", int(self.N))
-        if (
-            isinstance(self.substeps, bool)
-            or not isinstance(self.substeps, (int, np.integer))
-            or self.substeps < 1
-        ):
-            raise InvalidProblemError(f"substeps must be an integer >= 1, got {self.substeps!r}")
-        set_(self, "substeps", int(self.substeps))
-        set_(self, "velocity_weight", _weight_matrix(self.velocity_weight, n))
+        check_pairing(self.robot, self.task)
+        n = self.robot.n
+        grid = checked_grid(self.t0, self.tf, self.N, self.substeps)
+        for k, value in zip(("t0", "tf", "N", "substeps"), grid, strict=True):
+            set_(self, k, value)
+        set_(self, "velocity_weight", weight_matrix(self.velocity_weight, n))
         set_(self, "pose_weight", _checks.scalar("pose_weight (k_h)", self.pose_weight, minimum=0))
-        set_(self, "pose_cost", self._pose_cost_function(self.pose_cost))
+        set_(self, "pose_cost", pose_cost_function(self.robot, self.pose_cost))
         jl = self.robot.joint_limits if self.joint_limits is None else self.joint_limits
         vl = self.robot.velocity_limits if self.velocity_limits is None else self.velocity_limits
         set_(self, "joint_limits", _checks.bounds("joint_limits", jl, n))
         set_(self, "velocity_limits", _checks.bounds("velocity_limits", vl, n))
-        self._set_volumes()
-        set_(
-            self,
-            "state_penalty_weights",
-            _checks.weights(
-                "state_penalty_weights (phi)", self.state_penalty_weights, len(self.state_constraint_names)
-            ),
+        volumes = checked_volumes(
+            self.robot, self.obstacles, self.capsules, self.self_collision, self.obstacle_penalty
         )
-        if (
-            self.velocity_limits is None
-            and np.ndim(self.velocity_penalty_weights)
-            and np.size(self.velocity_penalty_weights)
-        ):
-            raise InvalidProblemError(
-                f"velocity_penalty_weights (K_t) has {np.size(self.velocity_penalty_weights)} entries, but "
-                "the problem has no velocity limits (neither velocity_limits= nor the robot's), so there "
-                "is no rate penalty to weigh: give velocity_limits=(lower, upper) or a scalar K_t"
-            )
-        set_(
-            self,
-            "velocity_penalty_weights",
-            _checks.weights(
-                "velocity_penalty_weights (K_t)",
-                self.velocity_penalty_weights,
-                2 * n if self.velocity_limits is not None else 0,
-            ),
-        )
-        set_(self, "acceleration_limits", _checks.bounds("acceleration_limits", self.acceleration_limits, n))
-        if self.acceleration_limits is not None and np.size(self.acceleration_penalty_weights) == 0:
-            set_(self, "acceleration_penalty_weights", 100.0)  # limits added by replace(): the default
-        set_(
-            self,
-            "acceleration_penalty_weights",
-            _checks.weights(
-                "acceleration_penalty_weights (K_a)",
-                self.acceleration_penalty_weights,
-                2 * n if self.acceleration_limits is not None else 0,
-            ),
-        )
-        set_(self, "periodic_weights", _checks.weights("periodic_weights (K_f)", self.periodic_weights, n))
-        set_(
-            self,
-            "state_terminal_weight",
-            _checks.scalar("state_terminal_weight (k_f)", self.state_terminal_weight, minimum=0),
-        )
-        _checks.choice("boundary", self.boundary, BOUNDARY_CONDITIONS)
-        _checks.choice("hold", self.hold, HOLDS)
-        set_(
-            self,
-            "rate_periodic_weights",
-            _checks.weights("rate_periodic_weights (K_r)", self.rate_periodic_weights, n),
-        )
-        _checks.choice("obstacle_penalty", self.obstacle_penalty, OBSTACLE_PENALTIES)
-        scale = (
-            OBSTACLE_SCALE_SHARE * self.robot.reach if self.obstacle_scale is None else self.obstacle_scale
-        )
-        set_(self, "obstacle_scale", _checks.positive("obstacle_scale", scale))
-        set_(self, "pose_tolerance", _checks.scalar("pose_tolerance", self.pose_tolerance, minimum=0))
-        set_(self, "damping", _checks.scalar("damping", self.damping, minimum=0))
-        set_(
-            self,
-            "singularity_threshold",
-            _checks.scalar("singularity_threshold", self.singularity_threshold, minimum=0),
-        )
+        for k, value in zip(("obstacles", "capsules", "obstacle_pairs"), volumes, strict=True):
+            set_(self, k, value)
+        for k, value in (penalty_weights(self) | option_values(self)).items():
+            set_(self, k, value)
         set_(self, "kinematics", task_kinematics(self.robot, self.task))
         if self.null_directions is not None:
-            set_(self, "null_directions", self._checked_directions(self.null_directions))
+            set_(self, "null_directions", checked_directions(self.null_directions, self.n, self.m))
         self._check_resources()
-        self._check_task()
-        self._check_workspace()
+        check_task_finite(self.task, self.t, self.t0, self.tf)
+        check_workspace(self.robot, self.task, self.t0, self.tf, self.N)
         if self.closes_positions:
-            gap = np.linalg.norm(self.task.position(self.tf) - self.task.position(self.t0))
-            if isinstance(self.task, PoseTask):
-                gap += np.linalg.norm(self.task.rotation(self.tf) - self.task.rotation(self.t0))
-            if isinstance(self.task, AxisTask):
-                gap += np.linalg.norm(self.task.direction(self.tf) - self.task.direction(self.t0))
-            if gap > 1e-9 * max(1.0, np.abs(self.task.position(self.t0)).max()):
-                raise InvalidProblemError(
-                    f"periodic boundary conditions need a closed task: |x(tf) - x(t0)| = {gap:.3g}; "
-                    "make tf - t0 a period of the task or use boundary='natural'"
-                )
+            check_closed(self.task, self.t0, self.tf)
         if self.theta0 is None:
             set_(self, "theta0_given", None)
         else:
@@ -378,32 +286,6 @@ class Problem:
             names += [ob.name] if len(pairs) == 1 else [f"{ob.name} {p}" for p in pairs]
         return tuple(names)
 
-    def _set_volumes(self) -> None:
-        """The obstacles (and the self-collision pairs) checked against the robot and the capsules."""
-        obstacles = _obstacles(self.obstacles)
-        for ob in obstacles:
-            if not isinstance(ob, Obstacle):
-                raise InvalidProblemError(f"obstacles must be redres Obstacles, got {type(ob).__name__}")
-            ob.check(self.robot)
-        capsules = capsules_of(self.capsules, self.robot)
-        own = self.self_collision
-        if own is None:  # on by default where the links have volumes
-            own = any(c.radius > 0 for c in capsules)
-        if own is not False and not any(isinstance(ob, SelfCollision) for ob in obstacles):
-            sc = SelfCollision(pairs=None if own is True else own, automatic=True)
-            if sc.pair_names(self.robot, capsules):
-                obstacles += (sc,)
-        pairs = tuple(ob.pair_names(self.robot, capsules) for ob in obstacles)
-        if self.obstacle_penalty == "paper" and not all(ob.paper_measure for ob in obstacles):
-            bad = [ob.name for ob in obstacles if not ob.paper_measure]
-            raise InvalidProblemError(
-                f"obstacle_penalty='paper' (R² − d²) is defined for spheres against robot points; {bad} "
-                "are not: use obstacle_penalty='depth'"
-            )
-        object.__setattr__(self, "obstacles", obstacles)
-        object.__setattr__(self, "capsules", capsules)
-        object.__setattr__(self, "obstacle_pairs", pairs)
-
     @property
     def samples_per_interval(self) -> int:
         """The instants per interval at which the verdict measures a motion and the hard constraints
@@ -446,7 +328,7 @@ class Problem:
         """A lower bound of every Q* of this problem: 0 when every term of the cost is >= 0 (k_h = 0,
         or the default pose cost 1/√det(JJᵀ) > 0), else −inf (a pose cost of the user's may be
         negative)."""
-        default = function_hash(self._pose_cost_function(None))
+        default = function_hash(pose_cost_function(self.robot, None))
         return 0.0 if self.pose_weight == 0 or function_hash(self.pose_cost) == default else -np.inf
 
     @cached_property
@@ -513,24 +395,6 @@ class Problem:
             return new
         weights = [old.get(name, fill) for name in new.state_constraint_names]
         return dataclasses.replace(self, **changes, state_penalty_weights=weights)
-
-    def _checked_directions(self, dirs) -> tuple[int, ...]:
-        r = self.n - self.m
-        if r < 2:
-            raise InvalidProblemError(
-                f"null_directions are chosen only for n - m >= 2; this problem has n - m = {r} "
-                "(its null-space coordinate is the cofactor vector of J)"
-            )
-        try:
-            out = tuple(int(d) for d in dirs)
-            exact = all(int(d) == d and not isinstance(d, bool) for d in dirs)
-        except (TypeError, ValueError):
-            out, exact = (), False
-        if not exact or len(out) != r or len(set(out)) != r or not all(0 <= d < self.n for d in out):
-            raise InvalidProblemError(
-                f"null_directions must be n - m = {r} distinct joint indices in 0..{self.n - 1}, got {dirs!r}"
-            )
-        return out
 
     def fingerprint(self) -> str:
         """A content hash of everything that changes a result, θ(t₀) excluded.
@@ -647,61 +511,6 @@ class Problem:
             "or raise redres.problem.MEMORY_LIMIT / TIME_LIMIT on a larger machine"
         )
 
-    def _check_task(self) -> None:
-        """Refuse a task whose x(t) or ẋ(t) (or R_d(t)) is not finite at a grid time."""
-        t = self.t
-        parts = [("position x(t)", self.task.position(t)), ("velocity ẋ(t)", self.task.velocity(t))]
-        if isinstance(self.task, PoseTask):
-            R = np.array(self.task.rotation_function.map(t.size)(t[None, :]), dtype=float).reshape(
-                3, t.size, 3
-            )
-            parts.append(("rotation R_d(t)", R.transpose(1, 0, 2).reshape(t.size, 9)))
-        for what, values in parts:
-            bad = np.flatnonzero(~np.all(np.isfinite(values), axis=1))
-            if bad.size:
-                k = int(bad[0])
-                raise InvalidProblemError(
-                    f"the task {self.task!r} is not finite: its {what} at t = {t[k]:.6g} s is "
-                    f"{np.round(values[k], 6).tolist()} ({bad.size} of the {t.size} grid times); a task "
-                    f"must be finite on [t0, tf] = [{self.t0:g}, {self.tf:g}]"
-                )
-
-    def _check_workspace(self) -> None:
-        """Refuse a task that leaves the robot's reachable annulus, naming the first such time."""
-        if not isinstance(self.robot, PlanarArm):
-            return
-        r_in, r_out = self.robot.workspace_radii
-        # 20 samples per interval, at most 200 001 (~0.2 s; 20N+1 took 12.7 s and 0.9 GB at N = 283 000)
-        ts = np.linspace(self.t0, self.tf, max(self.N + 1, min(20 * self.N + 1, 200_001)))
-        d = np.linalg.norm(self.task.position(ts) - self.robot.base, axis=1)
-        bad = np.flatnonzero((d > r_out * (1 + 1e-12)) | (d < r_in * (1 - 1e-12)))
-        if bad.size:
-            k = int(bad[0])
-            raise InvalidProblemError(
-                f"the task leaves the workspace at t = {ts[k]:.6g} s: the end effector would be "
-                f"{d[k]:.6g} from the base, the arm reaches [{r_in:.6g}, {r_out:.6g}]"
-            )
-
-    def _pose_cost_function(self, pc) -> ca.Function:
-        th = ca.SX.sym("theta", self.robot.n)
-        if isinstance(pc, ca.Function):
-            if pc.n_in() != 1 or pc.size1_in(0) != self.robot.n or pc.numel_out(0) != 1:
-                raise InvalidProblemError("pose_cost Function must map theta (n,) to a scalar")
-            return pc
-        fn = inverse_manipulability if pc is None else pc
-        if not callable(fn):
-            raise InvalidProblemError(f"pose_cost must be callable or a casadi Function, got {pc!r}")
-        try:
-            expr = fn(self.robot, th)
-        except Exception as e:  # the user's expression: report what failed
-            raise InvalidProblemError(
-                f"pose_cost(robot, theta) failed on a CasADi symbol: {type(e).__name__}: {e}"
-            ) from e
-        # θ is an SX symbol: an expression of it is SX (an MX cannot be one, nor be made an SX)
-        if not isinstance(expr, (ca.SX, ca.DM, float, int)) or ca.SX(expr).numel() != 1:
-            raise InvalidProblemError("pose_cost(robot, theta) must return a scalar CasADi expression")
-        return ca.Function("p", [th], [expr], ["theta"], ["p"])
-
     def task_error(self, theta, t: float) -> np.ndarray:
         """The task error x_d(t) − f(θ), shape (m,): position, and for a :class:`PoseTask` also the
         orientation error ½ vee(R_d Rᵀ − R R_dᵀ) (≈ the rotation vector from R to R_d, base frame)."""
@@ -769,35 +578,3 @@ def describe_differences(first: dict, second: dict) -> list[str]:
         for k in sorted((set(first) | set(second)) - {"theta0"})
         if first.get(k, missing) != second.get(k, missing)
     ]
-
-
-def _obstacles(value) -> tuple:
-    """``obstacles=`` as a tuple: None is (), one Obstacle is (obstacle,)."""
-    if value is None:
-        return ()
-    if isinstance(value, Obstacle):
-        return (value,)
-    try:
-        return tuple(value)
-    except TypeError as e:
-        raise InvalidProblemError(
-            f"obstacles must be an Obstacle, a sequence of Obstacles or None, got {type(value).__name__}"
-        ) from e
-
-
-def _weight_matrix(value, n: int) -> np.ndarray:
-    if value is None:
-        return _checks.frozen(np.eye(n))
-    a = np.asarray(value, dtype=float)
-    if a.ndim == 1:
-        a = np.diag(_checks.vector("velocity_weight", a, n))
-    if a.shape != (n, n):
-        raise InvalidProblemError(f"velocity_weight (W) must be {n}x{n}, got shape {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise InvalidProblemError("velocity_weight (W) must be finite")
-    if not np.allclose(a, a.T, atol=1e-12):
-        raise InvalidProblemError("velocity_weight (W) must be symmetric")
-    low = np.linalg.eigvalsh(a).min()
-    if low <= 0:
-        raise InvalidProblemError(f"velocity_weight (W) must be positive definite; min eigenvalue {low:.3g}")
-    return _checks.frozen(a.copy())

@@ -1,0 +1,303 @@
+"""The checks of a :class:`~redres.Problem`'s fields: the robot and task paired, the grid, the
+weights and penalties, the obstacles and capsules, the pose cost, the task finite, inside the
+workspace and closed where the boundary conditions need it.
+
+Each function takes the fields it checks and returns the stored values (or raises
+:class:`~redres.exceptions.InvalidProblemError` naming the field and what is allowed); the
+:class:`~redres.Problem` stores them in its ``__post_init__``.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import casadi as ca
+import numpy as np
+
+from .. import _checks
+from ..exceptions import InvalidProblemError
+from .hold import HOLDS
+from .obstacles import Obstacle
+from .robots import PlanarArm, Robot
+from .tasks import AxisTask, PoseTask, Task
+from .volumes import Capsule, SelfCollision, capsules_of
+
+if TYPE_CHECKING:
+    from .problem import Problem
+
+__all__ = [
+    "BOUNDARY_CONDITIONS",
+    "OBSTACLE_PENALTIES",
+    "OBSTACLE_SCALE_SHARE",
+    "check_closed",
+    "check_pairing",
+    "check_task_finite",
+    "check_workspace",
+    "checked_directions",
+    "checked_grid",
+    "checked_volumes",
+    "inverse_manipulability",
+    "obstacle_tuple",
+    "option_values",
+    "penalty_weights",
+    "pose_cost_function",
+    "weight_matrix",
+]
+
+BOUNDARY_CONDITIONS = ("periodic", "periodic-positions", "natural")
+OBSTACLE_PENALTIES = ("depth", "paper")
+#: The default obstacle scale ℓ is this share of the robot's reach (see ``Problem.obstacle_scale``).
+OBSTACLE_SCALE_SHARE = 0.1
+
+
+def inverse_manipulability(robot: Robot, theta: ca.SX) -> ca.SX:
+    r"""The paper's pose cost (eq. 37): :math:`p(\theta) = 1/\sqrt{\det(J J^T)}`.
+
+    Guarded: det(JJᵀ) is floored at 1e-12, so p stays finite (<= 1e6) at a singularity.
+    """
+    J = robot.jacobian(theta)
+    return 1.0 / ca.sqrt(ca.fmax(ca.det(J @ J.T), 1e-12))
+
+
+def check_pairing(robot, task) -> None:
+    """Refuse a robot or task that is not a redres one, a task whose dimension m does not match the
+    robot's end effector (a pose or axis task needs a spatial robot with an orientation), or a
+    robot that is not redundant for it (m >= n)."""
+    if not isinstance(robot, Robot):
+        raise InvalidProblemError(f"robot must be a redres Robot, got {type(robot).__name__}")
+    if not isinstance(task, Task):
+        raise InvalidProblemError(f"task must be a redres Task, got {type(task).__name__}")
+    n, m = robot.n, task.dim
+    if isinstance(task, (PoseTask, AxisTask)):
+        if robot.dim != 3 or robot.rotation(ca.SX.sym("q", n)) is None:
+            raise InvalidProblemError(
+                f"a {type(task).__name__} needs a spatial robot with an orientation (SerialChain)"
+            )
+    elif m != robot.dim:
+        raise InvalidProblemError(
+            f"task dimension {m} does not match the robot's end effector dimension {robot.dim}"
+        )
+    if m >= n:
+        raise InvalidProblemError(f"the robot must be redundant: n = {n} joints for an m = {m} task")
+
+
+def checked_grid(t0, tf, N, substeps) -> tuple[float, float, int, int]:
+    """``(t0, tf, N, substeps)`` checked: finite times with tf > t0, integers N, substeps >= 1."""
+    t0 = _checks.scalar("t0", t0)
+    tf = _checks.scalar("tf", tf)
+    if tf <= t0:
+        raise InvalidProblemError(f"tf must be > t0, got t0 = {t0}, tf = {tf}")
+    return t0, tf, _checks.integer("N", N, 1), _checks.integer("substeps", substeps, 1)
+
+
+def penalty_weights(problem: Problem) -> dict[str, Any]:
+    """The penalty weights φ, K_t, K_a, K_f, k_f, K_r and the acceleration limits, checked against
+    the problem's constraints (its state-constraint rows, velocity and acceleration limits), with
+    the ``boundary`` and ``hold`` options; by field name."""
+    n = problem.robot.n
+    out: dict[str, Any] = {}
+    out["state_penalty_weights"] = _checks.weights(
+        "state_penalty_weights (phi)", problem.state_penalty_weights, len(problem.state_constraint_names)
+    )
+    K_t = problem.velocity_penalty_weights
+    if problem.velocity_limits is None and np.ndim(K_t) and np.size(K_t):
+        raise InvalidProblemError(
+            f"velocity_penalty_weights (K_t) has {np.size(K_t)} entries, but "
+            "the problem has no velocity limits (neither velocity_limits= nor the robot's), so there "
+            "is no rate penalty to weigh: give velocity_limits=(lower, upper) or a scalar K_t"
+        )
+    out["velocity_penalty_weights"] = _checks.weights(
+        "velocity_penalty_weights (K_t)", K_t, 2 * n if problem.velocity_limits is not None else 0
+    )
+    accel = _checks.bounds("acceleration_limits", problem.acceleration_limits, n)
+    out["acceleration_limits"] = accel
+    K_a = problem.acceleration_penalty_weights
+    if accel is not None and np.size(K_a) == 0:
+        K_a = 100.0  # limits added by replace(): the default
+    out["acceleration_penalty_weights"] = _checks.weights(
+        "acceleration_penalty_weights (K_a)", K_a, 2 * n if accel is not None else 0
+    )
+    out["periodic_weights"] = _checks.weights("periodic_weights (K_f)", problem.periodic_weights, n)
+    out["state_terminal_weight"] = _checks.scalar(
+        "state_terminal_weight (k_f)", problem.state_terminal_weight, minimum=0
+    )
+    _checks.choice("boundary", problem.boundary, BOUNDARY_CONDITIONS)
+    _checks.choice("hold", problem.hold, HOLDS)
+    out["rate_periodic_weights"] = _checks.weights(
+        "rate_periodic_weights (K_r)", problem.rate_periodic_weights, n
+    )
+    return out
+
+
+def option_values(problem: Problem) -> dict[str, Any]:
+    """The obstacle penalty and scale ℓ (default :data:`OBSTACLE_SCALE_SHARE` of the robot's
+    reach), the pose tolerance, damping and singularity threshold checked; by field name."""
+    _checks.choice("obstacle_penalty", problem.obstacle_penalty, OBSTACLE_PENALTIES)
+    scale = (
+        OBSTACLE_SCALE_SHARE * problem.robot.reach
+        if problem.obstacle_scale is None
+        else problem.obstacle_scale
+    )
+    return {
+        "obstacle_scale": _checks.positive("obstacle_scale", scale),
+        "pose_tolerance": _checks.scalar("pose_tolerance", problem.pose_tolerance, minimum=0),
+        "damping": _checks.scalar("damping", problem.damping, minimum=0),
+        "singularity_threshold": _checks.scalar(
+            "singularity_threshold", problem.singularity_threshold, minimum=0
+        ),
+    }
+
+
+def checked_volumes(
+    robot: Robot, obstacles, capsules, self_collision, obstacle_penalty: str
+) -> tuple[tuple[Obstacle, ...], tuple[Capsule, ...], tuple[tuple[str, ...], ...]]:
+    """``(obstacles, capsules, pairs)``: the obstacles (and the self-collision pairs) checked against
+    the robot and the capsules, and each obstacle's pair names."""
+    obstacles = obstacle_tuple(obstacles)
+    for ob in obstacles:
+        if not isinstance(ob, Obstacle):
+            raise InvalidProblemError(f"obstacles must be redres Obstacles, got {type(ob).__name__}")
+        ob.check(robot)
+    capsules = capsules_of(capsules, robot)
+    own = self_collision
+    if own is None:  # on by default where the links have volumes
+        own = any(c.radius > 0 for c in capsules)
+    if own is not False and not any(isinstance(ob, SelfCollision) for ob in obstacles):
+        sc = SelfCollision(pairs=None if own is True else own, automatic=True)
+        if sc.pair_names(robot, capsules):
+            obstacles += (sc,)
+    pairs = tuple(ob.pair_names(robot, capsules) for ob in obstacles)
+    if obstacle_penalty == "paper" and not all(ob.paper_measure for ob in obstacles):
+        bad = [ob.name for ob in obstacles if not ob.paper_measure]
+        raise InvalidProblemError(
+            f"obstacle_penalty='paper' (R² − d²) is defined for spheres against robot points; {bad} "
+            "are not: use obstacle_penalty='depth'"
+        )
+    return obstacles, capsules, pairs
+
+
+def checked_directions(dirs, n: int, m: int) -> tuple[int, ...]:
+    """``null_directions`` checked: n − m >= 2 distinct joint indices in 0..n−1."""
+    r = n - m
+    if r < 2:
+        raise InvalidProblemError(
+            f"null_directions are chosen only for n - m >= 2; this problem has n - m = {r} "
+            "(its null-space coordinate is the cofactor vector of J)"
+        )
+    try:
+        out = tuple(int(d) for d in dirs)
+        exact = all(int(d) == d and not isinstance(d, bool) for d in dirs)
+    except (TypeError, ValueError):
+        out, exact = (), False
+    if not exact or len(out) != r or len(set(out)) != r or not all(0 <= d < n for d in out):
+        raise InvalidProblemError(
+            f"null_directions must be n - m = {r} distinct joint indices in 0..{n - 1}, got {dirs!r}"
+        )
+    return out
+
+
+def check_task_finite(task: Task, t: np.ndarray, t0: float, tf: float) -> None:
+    """Refuse a task whose x(t) or ẋ(t) (or R_d(t)) is not finite at a grid time ``t``."""
+    parts = [("position x(t)", task.position(t)), ("velocity ẋ(t)", task.velocity(t))]
+    if isinstance(task, PoseTask):
+        R = np.array(task.rotation_function.map(t.size)(t[None, :]), dtype=float).reshape(3, t.size, 3)
+        parts.append(("rotation R_d(t)", R.transpose(1, 0, 2).reshape(t.size, 9)))
+    for what, values in parts:
+        bad = np.flatnonzero(~np.all(np.isfinite(values), axis=1))
+        if bad.size:
+            k = int(bad[0])
+            raise InvalidProblemError(
+                f"the task {task!r} is not finite: its {what} at t = {t[k]:.6g} s is "
+                f"{np.round(values[k], 6).tolist()} ({bad.size} of the {t.size} grid times); a task "
+                f"must be finite on [t0, tf] = [{t0:g}, {tf:g}]"
+            )
+
+
+def check_workspace(robot: Robot, task: Task, t0: float, tf: float, N: int) -> None:
+    """Refuse a task that leaves a planar arm's reachable annulus, naming the first such time."""
+    if not isinstance(robot, PlanarArm):
+        return
+    r_in, r_out = robot.workspace_radii
+    # 20 samples per interval, at most 200 001 (~0.2 s; 20N+1 took 12.7 s and 0.9 GB at N = 283 000)
+    ts = np.linspace(t0, tf, max(N + 1, min(20 * N + 1, 200_001)))
+    d = np.linalg.norm(task.position(ts) - robot.base, axis=1)
+    bad = np.flatnonzero((d > r_out * (1 + 1e-12)) | (d < r_in * (1 - 1e-12)))
+    if bad.size:
+        k = int(bad[0])
+        raise InvalidProblemError(
+            f"the task leaves the workspace at t = {ts[k]:.6g} s: the end effector would be "
+            f"{d[k]:.6g} from the base, the arm reaches [{r_in:.6g}, {r_out:.6g}]"
+        )
+
+
+def check_closed(task: Task, t0: float, tf: float) -> None:
+    """Refuse a task that does not return to its start at tf (position, and the orientation of a
+    pose task or the direction of an axis task): periodic boundary conditions need a closed one."""
+    gap = np.linalg.norm(task.position(tf) - task.position(t0))
+    if isinstance(task, PoseTask):
+        gap += np.linalg.norm(task.rotation(tf) - task.rotation(t0))
+    if isinstance(task, AxisTask):
+        gap += np.linalg.norm(task.direction(tf) - task.direction(t0))
+    if gap > 1e-9 * max(1.0, np.abs(task.position(t0)).max()):
+        raise InvalidProblemError(
+            f"periodic boundary conditions need a closed task: |x(tf) - x(t0)| = {gap:.3g}; "
+            "make tf - t0 a period of the task or use boundary='natural'"
+        )
+
+
+def pose_cost_function(robot: Robot, pc) -> ca.Function:
+    """``pose_cost=`` as a CasADi Function θ (n,) → p(θ) scalar: a Function as given (checked), a
+    callable ``(robot, theta) -> expression`` applied to an SX symbol, or None for
+    :func:`inverse_manipulability`."""
+    th = ca.SX.sym("theta", robot.n)
+    if isinstance(pc, ca.Function):
+        if pc.n_in() != 1 or pc.size1_in(0) != robot.n or pc.numel_out(0) != 1:
+            raise InvalidProblemError("pose_cost Function must map theta (n,) to a scalar")
+        return pc
+    fn = inverse_manipulability if pc is None else pc
+    if not callable(fn):
+        raise InvalidProblemError(f"pose_cost must be callable or a casadi Function, got {pc!r}")
+    try:
+        expr = fn(robot, th)
+    except Exception as e:  # the user's expression: report what failed
+        raise InvalidProblemError(
+            f"pose_cost(robot, theta) failed on a CasADi symbol: {type(e).__name__}: {e}"
+        ) from e
+    # θ is an SX symbol: an expression of it is SX (an MX cannot be one, nor be made an SX)
+    if not isinstance(expr, (ca.SX, ca.DM, float, int)) or ca.SX(expr).numel() != 1:
+        raise InvalidProblemError("pose_cost(robot, theta) must return a scalar CasADi expression")
+    return ca.Function("p", [th], [expr], ["theta"], ["p"])
+
+
+def obstacle_tuple(value) -> tuple:
+    """``obstacles=`` as a tuple: None is (), one Obstacle is (obstacle,)."""
+    if value is None:
+        return ()
+    if isinstance(value, Obstacle):
+        return (value,)
+    try:
+        return tuple(value)
+    except TypeError as e:
+        raise InvalidProblemError(
+            f"obstacles must be an Obstacle, a sequence of Obstacles or None, got {type(value).__name__}"
+        ) from e
+
+
+def weight_matrix(value, n: int) -> np.ndarray:
+    """``velocity_weight=`` as the (n, n) matrix W, read-only: the identity for None, a diagonal
+    from a vector; symmetric positive definite."""
+    if value is None:
+        return _checks.frozen(np.eye(n))
+    a = np.asarray(value, dtype=float)
+    if a.ndim == 1:
+        a = np.diag(_checks.vector("velocity_weight", a, n))
+    if a.shape != (n, n):
+        raise InvalidProblemError(f"velocity_weight (W) must be {n}x{n}, got shape {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise InvalidProblemError("velocity_weight (W) must be finite")
+    if not np.allclose(a, a.T, atol=1e-12):
+        raise InvalidProblemError("velocity_weight (W) must be symmetric")
+    low = np.linalg.eigvalsh(a).min()
+    if low <= 0:
+        raise InvalidProblemError(f"velocity_weight (W) must be positive definite; min eigenvalue {low:.3g}")
+    return _checks.frozen(a.copy())

@@ -55,16 +55,26 @@ autodiff of it is exact everywhere.
 from __future__ import annotations
 
 import threading
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from functools import cached_property
-from typing import TYPE_CHECKING, Any, NamedTuple
+from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
 
 from ..exceptions import InvalidOptionError
 from .hold import Hold
-from .kinematics import cholesky, cholesky_solve, null_directions, null_space
+from .kinematics import null_directions, null_space
+from .model_results import Cost, Costates, Gradient, Trajectory
+from .model_store import StoredModel
+from .model_terms import (
+    Formulation,
+    acceleration_penalty,
+    formulation,
+    rate_excess,
+    running_terms,
+    terminal_cost,
+)
 from .sampling import Samples, build_sampler, locate, rk4
 
 if TYPE_CHECKING:
@@ -82,73 +92,7 @@ __all__ = [
 ]
 
 
-class Trajectory(NamedTuple):
-    """States on the grid from :meth:`Model.rollout`.
-
-    Attributes:
-        theta: Joint angles θ(t_k) [rad], shape (N+1, n).
-        penalty_state: θ_{n+1}(t_k), shape (N+1,).
-        running_cost: The running-cost terms of each interval, shape (N, 3): velocity term,
-            pose term, velocity-limit penalty.
-    """
-
-    theta: np.ndarray
-    penalty_state: np.ndarray
-    running_cost: np.ndarray
-
-
-class Cost(NamedTuple):
-    """Q* of eq. (14) from :meth:`Model.cost`.
-
-    Attributes:
-        value: Q*.
-        terms: ``velocity``, ``pose``, ``velocity_limit``, ``state_penalty``, ``periodic``.
-        trajectory: The motion it was computed on.
-    """
-
-    value: float
-    terms: dict[str, float]
-    trajectory: Trajectory
-
-
-class Gradient(NamedTuple):
-    """Q*(U) and its exact gradient from :meth:`Model.gradient`.
-
-    Attributes:
-        value: Q*.
-        controls: ∂Q*/∂V, the gradient in the null-space node controls, shape (N+1, n − m).
-        costates: The discrete costates λ_k = ∂Q*/∂θ_k (θ(t₀) in D held fixed), shape (N+1, n).
-        initial_pose: dQ*/dθ(t₀) including D's dependence on θ(t₀), shape (n,).
-        terms: The parts of Q* (as in :class:`Cost`).
-        trajectory: The motion.
-    """
-
-    value: float
-    controls: np.ndarray
-    costates: np.ndarray
-    initial_pose: np.ndarray
-    terms: dict[str, float]
-    trajectory: Trajectory
-
-
-class Costates(NamedTuple):
-    """The continuous costates of the paper's first stage from :meth:`Model.costates`.
-
-    Attributes:
-        psi: ψ(t_k), shape (N+1, n).
-        penalty_costate: ψ_{n+1} (constant, eq. 20).
-        dH_du: ∂𝓗/∂v, the Hamiltonian's gradient in the null-space node controls at the nodes
-            t_0 … t_N (∂𝓗/∂u projected on the null-space basis), shape (N+1, n − m).
-        T_c: Σ_k h w_k ‖∂𝓗/∂v(t_k)‖² (eq. 31 by the quadrature weights w_k of the node grid).
-    """
-
-    psi: np.ndarray
-    penalty_costate: float
-    dH_du: np.ndarray
-    T_c: float
-
-
-class Model:
+class Model(StoredModel):
     """The CasADi Functions of one problem (see the module docstring for the list).
 
     Args:
@@ -159,9 +103,6 @@ class Model:
     ``project``, ``rate_excess``, ``running_cost``, ``hamiltonian``) are built on first use;
     ``restored`` says whether the model was made by :meth:`restore` (from a saved one).
     """
-
-    #: A restored model's memo keys whose loader has not run yet (set by :meth:`restore` only).
-    _deferred: set
 
     def __init__(self, problem: Problem):
         pb = problem
@@ -183,88 +124,77 @@ class Model:
         t = ca.SX.sym("t")
         psi = ca.SX.sym("psi", n)
         psie = ca.SX.sym("penalty_costate")
+        f = formulation(pb, th, u, t, psi, psie)
+        self._make_functions(pb, f, th, u, t, psi, psie)
+        self._make_controls(pb, f, th, te, u, t)
+        # costate_rate, dH_du, costate_step, adjoint_step and sample_constraints (the largest
+        # graphs) are built on first use: a direct solve needs none of them.
 
-        x = pb.robot.forward_kinematics(th)
-        J = pb.kinematics.jacobian(th)  # the task Jacobian (m, n): ∂f/∂θ, or geometric for a pose task
-        JJt = J @ J.T
-        # J⁺ = Jᵀ(JJᵀ + λ²I)⁻¹, (n, m); λ = 0 is the exact pseudoinverse. With A = JJᵀ + λ²I = LLᵀ
-        # (a written-out m×m Cholesky factor), g = J⁺ẋ + (I − J⁺J)u = u + JᵀA⁻¹(ẋ − Ju) and
-        # Pu = u − JᵀA⁻¹Ju: one m×m solve instead of a symbolic solve against n right-hand sides.
-        L = cholesky(JJt + pb.damping**2 * ca.SX.eye(m))
-        Jp = J.T @ cholesky_solve(L, ca.SX.eye(m))
-        Pu = u - J.T @ cholesky_solve(L, J @ u)  # the null-space part of u
-        xdot = pb.task.velocity(t)
-        g = u + J.T @ cholesky_solve(L, xdot - J @ u)
-        # the step's controls lie in null(J) (u = Zᵀv): there Ju = 0 and g = u + JᵀA⁻¹ẋ
-        g_null = u + J.T @ cholesky_solve(L, xdot)
-
-        r = _state_constraints(pb, th)
-        ge = ca.sum1(ca.DM(pb.phi) * ca.fmax(r, 0) ** 2) if r.numel() else ca.SX(0)
-        Lp = pb.k_h * pb.pose_cost(th)
-        excess, terms = _running_terms(pb, g, Lp)
-        G = terms[0] + terms[1] + terms[2]
-        H = G + ca.dot(psi, g) + psie * ge
-
+    def _make_functions(self, pb: Problem, f: Formulation, th, u, t, psi, psie) -> None:
+        """The Functions of the formulation's expressions ``f``: those a direct solve needs now, the
+        others (``pinv``, ``manipulability``, ``joint_rate``, ``project``, ``rate_excess``,
+        ``running_cost``, ``hamiltonian``) as loaders run on first use."""
+        n = self.n
         fn = _function  # a ca.Function with common subexpressions eliminated (CSE)
         # built on first use (CSE is most of a Function's build; a direct solve needs none of these)
         later = self.__dict__.setdefault("_loaders", {})
-        self.fk = fn("fk", [th], [x], ["theta"], ["x"])
+        self.fk = fn("fk", [th], [f.x], ["theta"], ["x"])
         self.task_error = pb.kinematics.error
-        self.jacobian = fn("jacobian", [th], [J], ["theta"], ["J"])
-        later["pinv"] = lambda: fn("pinv", [th], [Jp], ["theta"], ["J_pinv"])
-        later["manipulability"] = lambda: fn("manipulability", [th], [ca.det(JJt)], ["theta"], ["det_JJt"])
-        later["joint_rate"] = lambda: fn("joint_rate", [th, u, t], [g], ["theta", "u", "t"], ["g"])
-        later["project"] = lambda: fn("project", [th, u], [Pu], ["theta", "u"], ["u_null"])
-        self.state_constraints = fn("state_constraints", [th], [r], ["theta"], ["r"])
-        self.penalty_rate = fn("penalty_rate", [th], [ge], ["theta"], ["penalty_rate"])
+        self.jacobian = fn("jacobian", [th], [f.J], ["theta"], ["J"])
+        later["pinv"] = lambda: fn("pinv", [th], [f.J_pinv], ["theta"], ["J_pinv"])
+        later["manipulability"] = lambda: fn("manipulability", [th], [ca.det(f.JJt)], ["theta"], ["det_JJt"])
+        later["joint_rate"] = lambda: fn("joint_rate", [th, u, t], [f.g], ["theta", "u", "t"], ["g"])
+        later["project"] = lambda: fn("project", [th, u], [f.u_null], ["theta", "u"], ["u_null"])
+        self.state_constraints = fn("state_constraints", [th], [f.r], ["theta"], ["r"])
+        self.penalty_rate = fn("penalty_rate", [th], [f.ge], ["theta"], ["penalty_rate"])
         later["rate_excess"] = lambda: fn(
-            "rate_excess", [th, u, t], [excess], ["theta", "u", "t"], ["excess"]
+            "rate_excess", [th, u, t], [f.excess], ["theta", "u", "t"], ["excess"]
         )
         qd = ca.SX.sym("qd", n)
         self.rate_bounds = fn(
             "rate_bounds",
             [qd],
-            [_rate_excess(pb.velocity_limits, qd) if pb.velocity_limits is not None else ca.SX(0, 1)],
+            [rate_excess(pb.velocity_limits, qd) if pb.velocity_limits is not None else ca.SX(0, 1)],
             ["qd"],
             ["excess"],
         )
         self.acceleration_bounds = fn(
             "acceleration_bounds",
             [qd],
-            [_rate_excess(pb.acceleration_limits, qd) if pb.acceleration_limits is not None else ca.SX(0, 1)],
+            [rate_excess(pb.acceleration_limits, qd) if pb.acceleration_limits is not None else ca.SX(0, 1)],
             ["qdd"],
             ["excess"],
         )
         later["running_cost"] = lambda: fn(
-            "running_cost", [th, u, t], [G, terms], ["theta", "u", "t"], ["G", "terms"]
+            "running_cost", [th, u, t], [f.G, f.terms], ["theta", "u", "t"], ["G", "terms"]
         )
         later["hamiltonian"] = lambda: fn(
             "hamiltonian",
             [th, u, psi, psie, t],
-            [H],
+            [f.H],
             ["theta", "u", "psi", "penalty_costate", "t"],
             ["H"],
         )
+
+    def _make_controls(self, pb: Problem, f: Formulation, th, te, u, t) -> None:
+        """The null basis Z and the control u = Zᵀv of the hold, the terminal cost D and the RK4
+        step over one interval."""
         self.null_directions = pb.null_directions if pb.null_directions is not None else null_directions(pb)
-        null = null_space(J, self.null_directions)
-        self.null_basis = fn("null_basis", [th], [null.basis], ["theta"], ["Z"])
+        null = null_space(f.J, self.null_directions)
+        self.null_basis = _function("null_basis", [th], [null.basis], ["theta"], ["Z"])
         self._hold_kind, self._hold_wrap = pb.hold, pb.closes_rates
         held, s_ = self.hold.symbols(self.redundancy), ca.SX.sym("s")
-        self.control = fn(
+        self.control = _function(
             "control",
             [th, *held, s_],
             [null.motion(self.hold.value(held, s_))],  # Zᵀv without forming Z
             ["theta", *self.hold.names, "s"],
             ["u"],
         )
-        self.terminal_cost, self._terminal_gradient = _terminal_cost(
-            pb, lambda: self.joint_rate, self.control
-        )
+        self.terminal_cost, self._terminal_gradient = terminal_cost(pb, lambda: self.joint_rate, self.control)
         limits = None if pb.acceleration_limits is None else (pb.acceleration_limits, pb.K_a)
-        self.step = self._step(th, te, t, g_null, ge, _running_terms(pb, g_null, Lp)[1], u, limits)
+        self.step = self._step(th, te, t, f.g_null, f.ge, running_terms(pb, f.g_null, f.Lp)[1], u, limits)
         self.accelerates = limits is not None  # the running cost holds the acceleration-limit term
-        # costate_rate, dH_du, costate_step, adjoint_step and sample_constraints (the largest
-        # graphs) are built on first use: a direct solve needs none of them.
 
     _rollout = cached_property(lambda self: self.step.mapaccum("rollout", self.N, 2))
 
@@ -338,84 +268,6 @@ class Model:
     Z = property(lambda self: self.null_basis, doc="Alias of :attr:`null_basis` (eq. 23).")
     dHdu = property(lambda self: self.dH_du, doc="Alias of :attr:`dH_du` (eq. 21).")
 
-    def memo(self, key, build: Callable[[], Any]) -> Any:
-        """What ``build()`` returns, built once per ``key`` and kept with this model.
-
-        The solvers keep what they build on the model here (e.g. one NLP per option set), so
-        that every problem sharing the model shares it too.
-        """
-        with self._memo_lock:
-            if key not in self._memo:
-                self._memo[key] = build()
-            elif key in self.__dict__.get("_deferred", ()):  # a restored model's loader
-                self._memo[key] = self._memo[key]()
-                self._deferred.discard(key)
-            return self._memo[key]
-
-    def __getstate__(self) -> dict:
-        """Pickle without what solvers built on the model (NLP solvers are rebuilt where needed)."""
-        for name in list(self.__dict__.get("_loaders", ())):
-            getattr(self, name)  # a restored model's Functions, loaded
-        state = {k: v for k, v in self.__dict__.items() if k not in ("_loaders", "_deferred", "_memo_lock")}
-        state["_memo"] = {}
-        return state
-
-    def __setstate__(self, state: dict) -> None:
-        self.__dict__.update(state)
-        self._memo_lock = threading.RLock()  # re-entrant: a build may memo its parts
-
-    def export(self) -> tuple[dict[str, ca.Function], dict[tuple, ca.Function], dict[str, Any]]:
-        """What a saved model is made of (see :meth:`restore`).
-
-        Returns:
-            ``(functions, memo, values)``: the Functions built with the model, by attribute name
-            (those built on first use are left out: a restored model builds them from these);
-            the Functions kept with :meth:`memo` so far (samplers, measures), by key; and the
-            model's other fields (sizes, grid, the null directions).
-        """
-        later = {k for k, v in vars(type(self)).items() if isinstance(v, cached_property)}
-        state = self.__getstate__()
-        functions = {k: v for k, v in state.items() if isinstance(v, ca.Function) and k not in later}
-        values = {k: v for k, v in state.items() if k not in functions and k not in later and k != "_memo"}
-        memo = {k: v for k, v in self._memo.items() if isinstance(v, ca.Function)}
-        return functions, memo, values
-
-    @classmethod
-    def restore(
-        cls,
-        functions: Mapping[str, Callable[[], ca.Function]],
-        memo: Mapping[tuple, Callable[[], ca.Function]],
-        values: Mapping[str, Any],
-        rollout_step: ca.Function | None = None,
-    ) -> Model:
-        """The model that :meth:`export` described, built from loaders (nothing symbolic is built).
-
-        Args:
-            functions: Per attribute name, a loader returning the Function (called on first use).
-            memo: Per :meth:`memo` key, a loader of a kept Function (called on first use).
-            values: The model's other fields.
-            rollout_step: A Function with ``step``'s inputs and outputs (e.g. compiled code of
-                it) that :meth:`rollout` integrates with; default ``step`` itself.
-        """
-        model = cls.__new__(cls)
-        model.__setstate__(
-            dict(values) | {"_memo": dict(memo), "_loaders": dict(functions), "restored": True}
-        )
-        model._deferred = set(memo)
-        if rollout_step is not None:
-            model.__dict__["_rollout"] = rollout_step.mapaccum("rollout", model.N, 2)
-        return model
-
-    def __getattr__(self, name: str) -> Any:
-        """A Function of a restored model, loaded on first use."""
-        loaders = self.__dict__.get("_loaders")
-        if not loaders or name not in loaders:
-            raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
-        with self._memo_lock:
-            if name not in self.__dict__:
-                self.__dict__[name] = loaders[name]()
-        return self.__dict__[name]
-
     # -- building blocks -------------------------------------------------------------
     def _held(self, controls: list, t_start: ca.SX, h: float):
         """The hold: τ ↦ u(θ, τ) on [t_start, t_start + h] from an interval's control inputs."""
@@ -426,11 +278,11 @@ class Model:
         for controls u in null(J). The stages run on the time τ into the interval (numbers), so that
         the hold's s = τ/h is a number at every stage. With ``accelerations`` = (limits, K_a) the
         acceleration-limit penalty ½ Σ K_a max(0, A q̈ − b)² is a fourth term, q̈ = d/dτ g along
-        the motion (:func:`_acceleration_penalty`)."""
+        the motion (:func:`acceleration_penalty`)."""
         n, r, h = self.n, self.redundancy, self.h
         held = self.hold.symbols(r)
         rhs = ca.Function("rhs", [th, te, u, t], [ca.vertcat(g, ge, terms)])
-        La = None if accelerations is None else _acceleration_penalty(self, g, th, u, t, held, *accelerations)
+        La = None if accelerations is None else acceleration_penalty(self, g, th, u, t, held, *accelerations)
         width = terms.numel() + (La is not None)
 
         def stage(z_, tau):
@@ -662,97 +514,6 @@ FUNCTION_OPTIONS: dict = {"cse": True}
 
 def _function(name: str, inputs, outputs, names_in, names_out) -> ca.Function:
     return ca.Function(name, inputs, outputs, names_in, names_out, FUNCTION_OPTIONS)
-
-
-def _running_terms(pb: Problem, g: ca.SX, Lp: ca.SX) -> tuple[ca.SX, ca.SX]:
-    """The rate excess A g − b and the running cost's terms (velocity, pose, velocity limit) at joint
-    rates g, with the pose term Lp."""
-    if pb.velocity_limits is not None:
-        excess = _rate_excess(pb.velocity_limits, g)
-        Lt = 0.5 * ca.sum1(ca.DM(pb.K_t) * ca.fmax(excess, 0) ** 2)
-    else:
-        excess, Lt = ca.SX(0, 1), ca.SX(0)
-    return excess, ca.vertcat(0.5 * ca.dot(g, ca.DM(pb.W) @ g), Lp, Lt)
-
-
-def _acceleration_penalty(model: Model, g, th, u, t, held, limits, K_a) -> ca.Function:
-    """``(theta, tau, *controls, t) -> ½ Σ K_a max(0, A q̈ − b)²`` on one interval: q̈ = d/dτ of
-    g(θ(τ), u(θ(τ), τ), t + τ) along θ̇ = g, by forward-mode differentiation (as the sampler)."""
-    z, tau = ca.SX.sym("z", model.n), ca.SX.sym("tau")
-    g_f = ca.Function("g_null", [th, u, t], [g])
-    rate = g_f(z, model.control(z, *held, tau / model.h), t + tau)
-    qdd = ca.jtimes(rate, ca.vertcat(z, tau), ca.vertcat(rate, 1))
-    La = 0.5 * ca.sum1(ca.DM(K_a) * ca.fmax(_rate_excess(limits, qdd), 0) ** 2)
-    return ca.Function("acceleration_penalty", [z, tau, *held, t], [La])
-
-
-def _rate_excess(limits, g: ca.SX) -> ca.SX:
-    """A g − b of the joint rates g (2n,): upper limits, then lower; a joint without a rate limit
-    contributes the constant −1 (never violated)."""
-    lo, hi = limits
-    n = g.numel()
-    return ca.vertcat(
-        *[g[i] - hi[i] if np.isfinite(hi[i]) else ca.SX(-1.0) for i in range(n)],
-        *[lo[i] - g[i] if np.isfinite(lo[i]) else ca.SX(-1.0) for i in range(n)],
-    )
-
-
-def _state_constraints(pb: Problem, th: ca.SX) -> ca.SX:
-    parts = []
-    if pb.joint_limits is not None:
-        lo, hi = pb.joint_limits
-        # A side without a limit (±inf) is the constant -1, always satisfied: no inf in r, and
-        # the rows keep the order of Problem.state_constraint_names (upper 1..n, lower 1..n).
-        parts += [th[i] - hi[i] if np.isfinite(hi[i]) else ca.SX(-1.0) for i in range(pb.n)]
-        parts += [lo[i] - th[i] if np.isfinite(lo[i]) else ca.SX(-1.0) for i in range(pb.n)]
-    if pb.obstacle_penalty == "paper":
-        parts += [ob.residual(pb.robot, th, pb.capsules) for ob in pb.obstacles]
-    else:  # the penetration depth of every pair relative to the problem's obstacle scale
-        parts += [ob.penetration(pb.robot, th, pb.capsules) / pb.obstacle_scale for ob in pb.obstacles]
-    return ca.vertcat(*parts) if parts else ca.SX(0, 1)
-
-
-def _terminal_cost(
-    pb: Problem, joint_rate: Callable[[], ca.Function], control: ca.Function
-) -> tuple[ca.Function, ca.Function]:
-    r"""D of eqs. 25 and 28 and its gradient, with the joint-rate term of a cycle a controller repeats.
-
-    D = ½ΔθᵀK_fΔθ (the cycle's positions) + ½k_fΔθ_{n+1}² (the state penalty) + ½Δθ̇ᵀK_rΔθ̇ (its
-    joint rates: θ̇(t_f) − θ̇(t₀), each g(θ, u(v), t) at the seam's node with the node's control),
-    the first for a periodic boundary, the last for ``boundary="periodic"`` only (the paper's
-    ``"periodic-positions"`` closes the positions alone; ``joint_rate()`` gives g, built only then).
-    """
-    n, r = pb.n, pb.n - pb.m
-    thf, th0 = ca.SX.sym("theta_f", n), ca.SX.sym("theta_0", n)
-    tef, te0 = ca.SX.sym("penalty_state_f"), ca.SX.sym("penalty_state_0")
-    vf, v0 = ca.SX.sym("v_f", r), ca.SX.sym("v_0", r)
-    d = thf - th0
-    Dp = 0.5 * ca.dot(d, ca.DM(pb.K_f) * d) if pb.closes_positions else ca.SX(0)
-    if pb.closes_rates:
-        g = joint_rate()
-        width = control.n_in() - 2  # every control input of the hold at s = 0: the node's own v
-        qdf = g(thf, control(thf, *[vf] * width, 0.0), pb.tf)
-        qd0 = g(th0, control(th0, *[v0] * width, 0.0), pb.t0)
-        Dr = 0.5 * ca.dot(qdf - qd0, ca.DM(pb.K_r) * (qdf - qd0))
-    else:
-        Dr = ca.SX(0)
-    De = 0.5 * pb.k_f * (tef - te0) ** 2
-    D = ca.Function(
-        "terminal_cost",
-        [thf, tef, th0, te0, vf, v0],
-        [Dp + De + Dr, ca.vertcat(Dp, De, Dr)],
-        ["theta_f", "penalty_state_f", "theta_0", "penalty_state_0", "v_f", "v_0"],
-        ["D", "terms"],
-    )
-    D0 = Dp + Dr + 0.5 * pb.k_f * tef**2  # θ_{n+1}(t₀) = 0
-    dD = ca.Function(
-        "terminal_gradient",
-        [thf, tef, th0, vf, v0],
-        [ca.gradient(D0, x) for x in (thf, tef, th0, vf, v0)],
-        ["theta_f", "penalty_state_f", "theta_0", "v_f", "v_0"],
-        ["dD_dtheta_f", "dD_dpenalty_state_f", "dD_dtheta_0", "dD_dv_f", "dD_dv_0"],
-    )
-    return D, dD
 
 
 #: Where a problem's model may come from before it is built: callables ``problem -> Model | None``

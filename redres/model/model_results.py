@@ -1,0 +1,78 @@
+"""The result types of the :class:`~redres.model.model.Model`'s evaluations: the motion of
+:meth:`~redres.model.model.Model.rollout`, Q* of :meth:`~redres.model.model.Model.cost`, its
+gradient of :meth:`~redres.model.model.Model.gradient` and the paper's costates of
+:meth:`~redres.model.model.Model.costates`."""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+__all__ = ["Cost", "Costates", "Gradient", "Trajectory"]
+
+
+class Trajectory(NamedTuple):
+    """States on the grid from :meth:`Model.rollout`.
+
+    Attributes:
+        theta: Joint angles θ(t_k) [rad], shape (N+1, n).
+        penalty_state: θ_{n+1}(t_k), shape (N+1,).
+        running_cost: The running-cost terms of each interval, shape (N, 3): velocity term,
+            pose term, velocity-limit penalty.
+    """
+
+    theta: np.ndarray
+    penalty_state: np.ndarray
+    running_cost: np.ndarray
+
+
+class Cost(NamedTuple):
+    """Q* of eq. (14) from :meth:`Model.cost`.
+
+    Attributes:
+        value: Q*.
+        terms: ``velocity``, ``pose``, ``velocity_limit``, ``state_penalty``, ``periodic``.
+        trajectory: The motion it was computed on.
+    """
+
+    value: float
+    terms: dict[str, float]
+    trajectory: Trajectory
+
+
+class Gradient(NamedTuple):
+    """Q*(U) and its exact gradient from :meth:`Model.gradient`.
+
+    Attributes:
+        value: Q*.
+        controls: ∂Q*/∂V, the gradient in the null-space node controls, shape (N+1, n − m).
+        costates: The discrete costates λ_k = ∂Q*/∂θ_k (θ(t₀) in D held fixed), shape (N+1, n).
+        initial_pose: dQ*/dθ(t₀) including D's dependence on θ(t₀), shape (n,).
+        terms: The parts of Q* (as in :class:`Cost`).
+        trajectory: The motion.
+    """
+
+    value: float
+    controls: np.ndarray
+    costates: np.ndarray
+    initial_pose: np.ndarray
+    terms: dict[str, float]
+    trajectory: Trajectory
+
+
+class Costates(NamedTuple):
+    """The continuous costates of the paper's first stage from :meth:`Model.costates`.
+
+    Attributes:
+        psi: ψ(t_k), shape (N+1, n).
+        penalty_costate: ψ_{n+1} (constant, eq. 20).
+        dH_du: ∂𝓗/∂v, the Hamiltonian's gradient in the null-space node controls at the nodes
+            t_0 … t_N (∂𝓗/∂u projected on the null-space basis), shape (N+1, n − m).
+        T_c: Σ_k h w_k ‖∂𝓗/∂v(t_k)‖² (eq. 31 by the quadrature weights w_k of the node grid).
+    """
+
+    psi: np.ndarray
+    penalty_costate: float
+    dH_du: np.ndarray
+    T_c: float

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import os
-import warnings
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -17,25 +16,23 @@ from .._io import atomic_write, jsonable
 from ..exceptions import (
     FileFormatError,
     InvalidOptionError,
-    InvalidProblemError,
-    SingularityError,
-    SingularityWarning,
 )
-from ..model.kinematics import basis_conditioning, best_directions
 from . import solution_file, trajectory
+from .singular import BASIS_THRESHOLD, DEGENERATE_BASIS, check_singular, warn_degenerate_basis
 from .solution_file import FILE_KIND, FILE_VERSION
 from .verdict import Tolerances, Verdict, measure, verdict_of
 
 if TYPE_CHECKING:
     from ..model.problem import Problem
 
-__all__ = ["STATUSES", "Solution", "ipopt_status"]
-
-#: A Solution warns where σ_min(P E) of its null-space directions falls below this at a node
-#: (n − m >= 2; over 300 poses of the Panda's Γ(x(t₀)) it stayed above 0.021).
-BASIS_THRESHOLD = 1e-3
-#: How the SingularityWarning of :func:`warn_degenerate_basis` starts (a search ignores it for its starts).
-DEGENERATE_BASIS = "the null-space coordinates degenerate"
+__all__ = [
+    "BASIS_THRESHOLD",
+    "DEGENERATE_BASIS",
+    "STATUSES",
+    "Solution",
+    "ipopt_status",
+    "warn_degenerate_basis",
+]
 
 #: The status words of every solver, with what they mean. The solver's own word (IPOPT's
 #: ``return_status``, ...) is kept beside it in :attr:`Solution.solver_status`.
@@ -154,7 +151,7 @@ class Solution:
         model = problem.model
         v = np.array(v, dtype=float).reshape(problem.N + 1, model.redundancy)
         Q, terms, traj = model.cost(th0, v)
-        _check_singular(problem, traj.theta, Q, v)
+        check_singular(problem, traj.theta, Q, v)
         return cls(
             t=problem.t,
             theta=traj.theta,
@@ -515,108 +512,3 @@ def guess_controls(guess, problem: Problem) -> np.ndarray:
     if not np.all(np.isfinite(U)):
         raise InvalidOptionError("initial_guess has non-finite controls")
     return U
-
-
-def _check_singular(problem: Problem, theta: np.ndarray, Q: float, v=None) -> None:
-    """Raise on a non-finite motion, warn near a singularity; both name the first time.
-
-    A non-finite motion or cost is reported as what caused it: non-finite controls
-    (InvalidOptionError), a task velocity ẋ(t) that is not finite at an integrator stage time or
-    a pose cost p(θ) that is not finite at a finite pose (InvalidProblemError), else a
-    singularity (SingularityError).
-    """
-    t = problem.t
-    if v is not None and not np.all(np.isfinite(v)):
-        k = int(np.flatnonzero(~np.all(np.isfinite(np.reshape(v, (len(v), -1))), axis=1))[0])
-        raise InvalidOptionError(f"the controls are not finite (first at node {k}, t = {t[k]:.6g} s)")
-    bad = np.flatnonzero(~np.all(np.isfinite(theta), axis=1))
-    if bad.size or not np.isfinite(Q):
-        _check_nonfinite_cause(problem, theta, Q)
-        if not bad.size:
-            raise InvalidProblemError(
-                f"the cost Q* = {Q} is not finite although the motion is: a term of the cost overflows "
-                "between the nodes (check the pose cost and the penalty weights)"
-            )
-        k = int(bad[0]) if bad.size else 0
-        raise SingularityError(
-            f"the motion is not finite from t = {t[k]:.6g} s on (Q* = {Q}): the task drives the arm "
-            "through a singularity; use Problem(damping=...) or another initial pose",
-            time=float(t[k]),
-        )
-    model = problem.model
-    det = np.array(model.manipulability.map(t.size)(theta.T)).ravel()
-    low = np.flatnonzero(det < problem.singularity_threshold)
-    if low.size:
-        k = int(low[0])
-        warnings.warn(
-            SingularityWarning(
-                f"det(J Jᵀ) = {det[k]:.3g} < {problem.singularity_threshold:g} at t = {t[k]:.6g} s: "
-                "the motion passes close to a singularity"
-            ),
-            stacklevel=3,
-        )
-    else:
-        warn_degenerate_basis(problem, theta, t, stacklevel=4)
-
-
-def warn_degenerate_basis(problem: Problem, theta, t, stacklevel: int = 3) -> bool:
-    """Warn (:class:`~redres.SingularityWarning`) where the null-space coordinates degenerate.
-
-    For n − m >= 2: where σ_min(P E) of the model's joint directions falls below
-    :data:`BASIS_THRESHOLD` at one of the poses ``theta`` (K, n) (at times ``t`` (K,) [s]), the
-    controls there are ill-defined and the solvers may stall. The warning names the first time
-    and the choice of directions best conditioned over these poses (the remedy,
-    ``Problem(null_directions=...)``).
-
-    Returns:
-        Whether it warned.
-    """
-    model = problem.model
-    if model.null_directions is None:
-        return False
-    Js, t = model.jacobians(theta), np.atleast_1d(t)
-    cond = basis_conditioning(Js, tuple(model.null_directions))
-    low = np.flatnonzero(cond < BASIS_THRESHOLD)
-    if not low.size:
-        return False
-    k = int(low[0])
-    better, value = best_directions(Js)
-    where = "along this motion" if len(t) > 1 else "at this start pose"
-    fix = (
-        f"Problem(null_directions={better}) keeps them at >= {value:.3g} {where}"
-        if value >= BASIS_THRESHOLD
-        else f"no choice of joints stays well conditioned {where}; try another start pose"
-    )
-    warnings.warn(
-        SingularityWarning(
-            f"{DEGENERATE_BASIS} at t = {t[k]:.6g} s: the projections of joint "
-            f"directions {tuple(model.null_directions)} are dependent there (smallest singular value "
-            f"{cond[k]:.3g} < {BASIS_THRESHOLD:g}), so the controls there are ill-defined and the "
-            f"solvers may stall; {fix}"
-        ),
-        stacklevel=stacklevel,
-    )
-    return True
-
-
-def _check_nonfinite_cause(problem: Problem, theta: np.ndarray, Q: float) -> None:
-    """Raise InvalidProblemError if the task's velocity or the pose cost made a motion non-finite."""
-    # every integrator stage time t_k + j h / (2 substeps) is on this grid
-    ts = np.linspace(problem.t0, problem.tf, 2 * problem.N * problem.substeps + 1)
-    xdot = problem.task.velocity(ts)
-    bad = np.flatnonzero(~np.all(np.isfinite(xdot), axis=1))
-    if bad.size:
-        k = int(bad[0])
-        raise InvalidProblemError(
-            f"the task's velocity is not finite at t = {ts[k]:.6g} s (ẋ = {xdot[k].tolist()}): the task "
-            f"{problem.task!r} must be differentiable with a finite rate on [t0, tf]"
-        )
-    ok = np.flatnonzero(np.all(np.isfinite(theta), axis=1))
-    p = np.array(problem.pose_cost.map(ok.size)(theta[ok].T), dtype=float).ravel()
-    bad = np.flatnonzero(~np.isfinite(p))
-    if bad.size:
-        k = int(ok[bad[0]])
-        raise InvalidProblemError(
-            f"the pose cost p(θ) is not finite at t = {problem.t[k]:.6g} s: p = {p[bad[0]]} at the finite "
-            f"pose θ = {np.round(theta[k], 6).tolist()}; a pose cost must be finite wherever the arm goes"
-        )

@@ -232,24 +232,9 @@ def _build(
     step = model.step if kernels is None else kernels.step  # the compiled one: nothing symbolic to load
     out = step.map(N, "serial").call({**on_intervals, "t": tk})
     shooting = [name for name in step.name_out() if name in nexts]
-    groups: list[tuple[str, ca.MX, float, float]] = [
-        (f"shooting {name[: -len('_next')]}", ca.vec(nexts[name] - out[name]), 0.0, 0.0) for name in shooting
-    ]
-    cost = out["cost"]
-    _, Dterms = model.terminal_cost(TH[:, -1], TE[:, -1], TH[:, 0], 0.0, V[:, -1], V[:, 0])
-    if constraints == "penalty":
-        f = ca.sum2(ca.sum1(cost)) + Dterms[1]
-    else:
-        f = ca.sum2(cost[0, :] + cost[1, :])
-        groups += _sampled_limits(problem, TH, V, instants)
-    if periodic == "exact":
-        groups.append(("periodicity", TH[:, -1] - TH[:, 0], 0.0, 0.0))
-        if pb.closes_rates:  # with θ closed, the seam's rates agree when its controls do
-            groups.append(("rate periodicity", V[:, -1] - V[:, 0], 0.0, 0.0))
-    else:
-        f = f + Dterms[0] + Dterms[2]
-    if free_initial_pose:
-        groups.append(("initial pose on task", model.task_error(TH[:, 0], pb.t0), 0.0, 0.0))
+    f, Dterms, groups = _cost_and_groups(
+        problem, TH, TE, V, out, nexts, shooting, constraints, periodic, free_initial_pose, instants
+    )
 
     g = ca.vertcat(*[e for _, e, _, _ in groups])
     lbg = np.concatenate([np.full(e.numel(), lo) for _, e, lo, _ in groups])
@@ -286,6 +271,35 @@ def _build(
         and kernels_serve(problem, constraints, periodic, expand)
         and compiled is None,
     )
+
+
+def _cost_and_groups(
+    problem: Problem, TH, TE, V, out, nexts, shooting, constraints, periodic, free_initial_pose, instants
+) -> tuple[ca.MX, ca.MX, list[tuple[str, ca.MX, float, float]]]:
+    """The NLP's objective f, the terminal cost's terms D and its constraint groups ``(name,
+    expression, lower, upper)``: the shooting gaps of the step's outputs ``out`` (the names in
+    ``shooting``) against ``nexts``, then the sampled limits (``constraints="exact"``), the
+    periodicity (``periodic="exact"``) and the initial pose on the task (a free initial pose)."""
+    model, pb = problem.model, problem
+    groups: list[tuple[str, ca.MX, float, float]] = [
+        (f"shooting {name[: -len('_next')]}", ca.vec(nexts[name] - out[name]), 0.0, 0.0) for name in shooting
+    ]
+    cost = out["cost"]
+    _, Dterms = model.terminal_cost(TH[:, -1], TE[:, -1], TH[:, 0], 0.0, V[:, -1], V[:, 0])
+    if constraints == "penalty":
+        f = ca.sum2(ca.sum1(cost)) + Dterms[1]
+    else:
+        f = ca.sum2(cost[0, :] + cost[1, :])
+        groups += _sampled_limits(problem, TH, V, instants)
+    if periodic == "exact":
+        groups.append(("periodicity", TH[:, -1] - TH[:, 0], 0.0, 0.0))
+        if pb.closes_rates:  # with θ closed, the seam's rates agree when its controls do
+            groups.append(("rate periodicity", V[:, -1] - V[:, 0], 0.0, 0.0))
+    else:
+        f = f + Dterms[0] + Dterms[2]
+    if free_initial_pose:
+        groups.append(("initial pose on task", model.task_error(TH[:, 0], pb.t0), 0.0, 0.0))
+    return f, Dterms, groups
 
 
 def _kernels(problem: Problem, constraints, periodic, expand, compiled) -> kernel_cache.Kernels | None:

@@ -139,20 +139,8 @@ def solve_indirect(
             V, hist, status, info = _steepest(direction, V0, K, tol, max_iter, method, callback)
     solve_time = time.perf_counter() - start
 
-    model = problem.model
     iters = len(hist["cost"]) - 1
-    Tc = hist["T_c"][-1]
-    message = {
-        "converged": f"T_c = {Tc:.3g} <= epsilon = {tol:g} after {iters} iterations",
-        "max_iter": f"reached max_iter = {max_iter} with T_c = {Tc:.3g} > epsilon = {tol:g}",
-        "stalled": f"no step along the direction decreased Q* at iteration {iters + 1} (T_c = {Tc:.3g})"
-        + (
-            "; with costates='continuous' this is the O(h) gap between the continuous and the discrete "
-            "gradient: costates='discrete' descends the discrete Q* exactly"
-            if costates == "continuous" and method != "lbfgs"
-            else ""
-        ),
-    }[status]
+    message = _stop_message(status, hist["T_c"][-1], tol, iters, max_iter, method, costates)
     sol = Solution.from_controls(
         problem,
         V,
@@ -175,13 +163,37 @@ def solve_indirect(
             **info,
         },
     )
-    if method == "lbfgs" or costates == "discrete":
+    _attach_costates(sol, problem, start_pose, "discrete" if method == "lbfgs" else costates)
+    return sol
+
+
+def _stop_message(
+    status: str, Tc: float, tol: float, iters: int, max_iter: int, method: str, costates: str
+) -> str:
+    """The Solution's message for the stopping ``status`` (converged, max_iter or stalled)."""
+    return {
+        "converged": f"T_c = {Tc:.3g} <= epsilon = {tol:g} after {iters} iterations",
+        "max_iter": f"reached max_iter = {max_iter} with T_c = {Tc:.3g} > epsilon = {tol:g}",
+        "stalled": f"no step along the direction decreased Q* at iteration {iters + 1} (T_c = {Tc:.3g})"
+        + (
+            "; with costates='continuous' this is the O(h) gap between the continuous and the discrete "
+            "gradient: costates='discrete' descends the discrete Q* exactly"
+            if costates == "continuous" and method != "lbfgs"
+            else ""
+        ),
+    }[status]
+
+
+def _attach_costates(sol: Solution, problem: Problem, start_pose: np.ndarray, costates: str) -> None:
+    """Set ``sol.psi`` and ``sol.penalty_costate``: the discrete costates of the exact gradient, or
+    (``costates="continuous"``) the paper's, integrated backward (eqs. 19–20)."""
+    model = problem.model
+    if costates == "discrete":
         sol.psi = model.gradient(start_pose, sol.v).costates
         sol.penalty_costate = float(problem.k_f * sol.penalty_state[-1])
     else:
         c = model.costates(sol.theta, sol.penalty_state, sol.v)
         sol.psi, sol.penalty_costate = c.psi, c.penalty_costate
-    return sol
 
 
 def _tc(model: Model, dQdV: np.ndarray) -> float:

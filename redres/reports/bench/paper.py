@@ -82,93 +82,113 @@ def opti_peer(problem, ipopt_options: dict | None = None) -> tuple[float, float,
 
 def bench_paper(rep: Report) -> None:
     """The paper example: direct (penalty, hard), the three indirect methods, stage 2."""
-    quick, row = rep.quick, rep.row
     rep.data["paper"] = {}
     for constrained in (False, True):
         var = "constrained" if constrained else "unconstrained"
         d: dict = {}
         prob = examples.paper_problem(constrained)
-        direct, total = timed(solve_direct, prob)
-        d["direct_penalty"] = {
-            "total": total,
-            "build": direct.build_time,
-            "solve": direct.solve_time,
-            "iterations": direct.iterations,
-            "cost": direct.cost,
-            "status": direct.status,
-        }
-        row(
-            f"{var}: solve_direct penalty",
-            f"{total:7.3f} s total ({direct.build_time:.3f} build), "
-            f"{direct.iterations} it, Q* = {direct.cost:.6f}",
-        )
-        _, again = timed(solve_direct, prob)
-        d["direct_penalty"]["resolve"] = again
-        row(f"{var}: solve_direct penalty, built", f"{again:7.3f} s")
-        if not quick:
-            hard, t_hard = timed(solve_direct, prob, constraints="hard")
-            d["direct_hard"] = {
-                "total": t_hard,
-                "iterations": hard.iterations,
-                "cost": hard.cost,
-                "status": hard.status,
-                "max_violation": hard.max_violation,
-            }
-            row(
-                f"{var}: solve_direct hard",
-                f"{t_hard:7.3f} s, {hard.iterations} it, Q* = {hard.cost:.6f}, {hard.status}",
-            )
-        runs: tuple[tuple[str, dict[str, Any]], ...] = (
-            ("paper", {"gain": 1e-5} if constrained else {}),
-            ("armijo", {}),
-            ("lbfgs", {}),
-        )
-        for method, kw in runs:
-            if quick and method != "lbfgs":
-                kw = kw | {"max_iter": 50}
-            stamps: list[float] = []
-            t0 = time.perf_counter()
-            sol = solve_indirect(
-                prob, method, callback=lambda *a, t0=t0, st=stamps: st.append(time.perf_counter() - t0), **kw
-            )
-            entry = {
-                "iterations": sol.iterations,
-                "time": sol.solve_time,
-                "cost": sol.cost,
-                "status": sol.status,
-            }
-            for pct, tgt in (("1%", 1.01), ("0.1%", 1.001)):
-                it, sec = time_to(sol, tgt * direct.cost, stamps)
-                entry[f"to_{pct}"] = {"iterations": it, "seconds": sec}
-            d[f"indirect_{method}"] = entry
-            fmt = lambda e: (
-                "never" if e["iterations"] is None else f"{e['iterations']} it / {e['seconds']:.3f} s"
-            )
-            row(
-                f"{var}: indirect {method}",
-                f"{sol.solve_time:7.3f} s, {sol.iterations} it, {sol.status}; "
-                f"to 1%: {fmt(entry['to_1%'])}; to 0.1%: {fmt(entry['to_0.1%'])}",
-            )
+        direct, total = _bench_direct(rep, var, prob, d)
+        _bench_indirect(rep, var, prob, constrained, direct.cost, d)
         lb = d["indirect_lbfgs"]["to_0.1%"]["seconds"]
         if lb is not None:
             d["lbfgs_over_direct"] = lb / total
-            row(f"{var}: lbfgs (to 0.1%) / direct (total)", f"{lb / total:7.2f}x")
-        if not quick:
-            for method, budget in (("grid", 72), ("ep", 48)):
-                count = {"grid": "grid_points", "ep": "evaluations"}[method]
-                res, t_s = timed(search_initial_pose, prob, method, **{count: budget}, rng=0, progress=False)
-                d[f"stage2_{method}"] = {
-                    "time": t_s,
-                    "solves": res.n_computed,
-                    "best_cost": res.best.cost,
-                    "best_alpha": res.alpha.tolist(),
-                    "best_branch": res.branch,
-                }
-                row(
-                    f"{var}: stage 2 {method}",
-                    f"{t_s:7.2f} s, {res.n_computed} solves, Q* = {res.best.cost:.6f}",
-                )
+            rep.row(f"{var}: lbfgs (to 0.1%) / direct (total)", f"{lb / total:7.2f}x")
+        if not rep.quick:
+            _bench_stage2(rep, var, prob, d)
         rep.data["paper"][var] = d
+
+
+def _bench_direct(rep: Report, var: str, prob, d: dict) -> tuple[Any, float]:
+    """solve_direct on ``prob``: penalty (built, then again on the built NLP) and, unless quick,
+    hard constraints; the rows reported and the numbers put in ``d``.
+
+    Returns:
+        ``(the penalty Solution, its total seconds)``.
+    """
+    row = rep.row
+    direct, total = timed(solve_direct, prob)
+    d["direct_penalty"] = {
+        "total": total,
+        "build": direct.build_time,
+        "solve": direct.solve_time,
+        "iterations": direct.iterations,
+        "cost": direct.cost,
+        "status": direct.status,
+    }
+    row(
+        f"{var}: solve_direct penalty",
+        f"{total:7.3f} s total ({direct.build_time:.3f} build), "
+        f"{direct.iterations} it, Q* = {direct.cost:.6f}",
+    )
+    _, again = timed(solve_direct, prob)
+    d["direct_penalty"]["resolve"] = again
+    row(f"{var}: solve_direct penalty, built", f"{again:7.3f} s")
+    if not rep.quick:
+        hard, t_hard = timed(solve_direct, prob, constraints="hard")
+        d["direct_hard"] = {
+            "total": t_hard,
+            "iterations": hard.iterations,
+            "cost": hard.cost,
+            "status": hard.status,
+            "max_violation": hard.max_violation,
+        }
+        row(
+            f"{var}: solve_direct hard",
+            f"{t_hard:7.3f} s, {hard.iterations} it, Q* = {hard.cost:.6f}, {hard.status}",
+        )
+    return direct, total
+
+
+def _bench_indirect(rep: Report, var: str, prob, constrained: bool, direct_cost: float, d: dict) -> None:
+    """The three indirect methods on ``prob`` (50 iterations of paper and armijo when quick), each
+    with the iterations and seconds to 1 % and 0.1 % above the direct solve's ``direct_cost``."""
+    runs: tuple[tuple[str, dict[str, Any]], ...] = (
+        ("paper", {"gain": 1e-5} if constrained else {}),
+        ("armijo", {}),
+        ("lbfgs", {}),
+    )
+    for method, kw in runs:
+        if rep.quick and method != "lbfgs":
+            kw = kw | {"max_iter": 50}
+        stamps: list[float] = []
+        t0 = time.perf_counter()
+        sol = solve_indirect(
+            prob, method, callback=lambda *a, t0=t0, st=stamps: st.append(time.perf_counter() - t0), **kw
+        )
+        entry = {
+            "iterations": sol.iterations,
+            "time": sol.solve_time,
+            "cost": sol.cost,
+            "status": sol.status,
+        }
+        for pct, tgt in (("1%", 1.01), ("0.1%", 1.001)):
+            it, sec = time_to(sol, tgt * direct_cost, stamps)
+            entry[f"to_{pct}"] = {"iterations": it, "seconds": sec}
+        d[f"indirect_{method}"] = entry
+        fmt = lambda e: "never" if e["iterations"] is None else f"{e['iterations']} it / {e['seconds']:.3f} s"
+        rep.row(
+            f"{var}: indirect {method}",
+            f"{sol.solve_time:7.3f} s, {sol.iterations} it, {sol.status}; "
+            f"to 1%: {fmt(entry['to_1%'])}; to 0.1%: {fmt(entry['to_0.1%'])}",
+        )
+
+
+def _bench_stage2(rep: Report, var: str, prob, d: dict) -> None:
+    """Stage 2 on ``prob``: a 72-point grid and 48 evaluations of the EP search."""
+    for method, budget in (("grid", 72), ("ep", 48)):
+        count = {"grid": "grid_points", "ep": "evaluations"}[method]
+        res, t_s = timed(search_initial_pose, prob, method, **{count: budget}, rng=0, progress=False)
+        d[f"stage2_{method}"] = {
+            "time": t_s,
+            "solves": res.n_computed,
+            "best_cost": res.best.cost,
+            "best_alpha": res.alpha.tolist(),
+            "best_branch": res.branch,
+        }
+        rep.row(
+            f"{var}: stage 2 {method}",
+            f"{t_s:7.2f} s, {res.n_computed} solves, Q* = {res.best.cost:.6f}",
+        )
 
 
 def bench_peer(rep: Report) -> None:

@@ -274,10 +274,10 @@ def test_continuation_options_are_checked():
             solve_feasible(pb, **kwargs)
 
 
-@pytest.mark.slow  # four direct solves at N = 100, ~8 s
+@pytest.mark.slow  # four direct solves at N = 100 and a capped hard solve, ~20 s
 def test_continuation_on_the_paper_example_says_what_cannot_be_met():
     pb = rr.examples.paper_problem()
-    sol = solve_feasible(pb)
+    sol = solve_feasible(pb, max_iter=60)  # the hard fallback capped: from this θ(0) it cannot succeed
     rounds = [r for r in sol.extras["continuation"] if r["how"] == "penalties"]
     # measured: velocity limits 0.108, 0.0995, 0.0996, 0.0996 rad/s while K_t rose 100 -> 1e5;
     # periodicity 8.4e-4, 4.5e-3, 4.1e-3, 4.1e-3 rad while K_f rose 1e3 -> 1e5; then the hard solve

@@ -275,8 +275,8 @@ def _hard(problem: Problem, pb: Problem, start, tol: Tolerances, guess: Solution
 
     The limits are imposed where the motion comes near them (:func:`near_limits`), the cycle kept
     by ``pb``'s raised periodic weights; instants the solution still violates are added and the
-    problem solved again (at most :data:`HARD_PASSES` times); a cycle that stays open is then
-    closed exactly.
+    problem solved again (at most :data:`HARD_PASSES` times); a cycle that stays open while every
+    other check holds is then closed exactly.
     """
     passed = {"max_iter": HARD_MAX_ITER} | {
         k: options[k] for k in ("max_iter", "ipopt_options") if k in options
@@ -302,8 +302,9 @@ def _hard(problem: Problem, pb: Problem, start, tol: Tolerances, guess: Solution
         more = near_limits(problem, sol, failing_only=True) - instants
         if more:
             instants |= more
-        elif (
-            failed & {"periodicity", "rate_periodicity"}
+        elif (  # the cycle alone is open: close it exactly (with other checks failing it cannot help)
+            failed
+            and failed <= {"periodicity", "rate_periodicity"}
             and periodic == "penalty"
             and problem.closes_positions
         ):

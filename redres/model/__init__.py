@@ -2,14 +2,22 @@
 
 Nothing here solves anything. Modules, one concept each: :mod:`~redres.model.kinematics` (task
 error and Jacobian Functions, the null-space basis, the projection onto Γ, content hashes),
-:mod:`~redres.model.robots` (PlanarArm, SerialChain), :mod:`~redres.model.urdf` (the URDF reader),
+:mod:`~redres.model.robot` (the Robot base), :mod:`~redres.model.robots` (PlanarArm),
+:mod:`~redres.model.serial_chain` (SerialChain from DH or a URDF, with
+:mod:`~redres.model.urdf_chain`), :mod:`~redres.model.urdf` (the URDF reader, its elements in
+:mod:`~redres.model.urdf_elements`),
 :mod:`~redres.model.collision` (link capsules from a URDF's collision geometry),
 :mod:`~redres.model.volumes` (link capsules and the obstacles against them),
 :mod:`~redres.model.tasks` and :mod:`~redres.model.paths` (what the end effector follows),
-:mod:`~redres.model.obstacles` (constraints that measure themselves), :mod:`~redres.model.problem`
-(the immutable Problem), :mod:`~redres.model.model` (the CasADi Functions, built once per problem),
+:mod:`~redres.model.obstacles` (constraints that measure themselves),
+:mod:`~redres.model.geometry` (exact signed distances), :mod:`~redres.model.problem` (the
+immutable Problem, its checks in :mod:`~redres.model.problem_checks`), :mod:`~redres.model.model`
+(the CasADi Functions, built once per problem: its terms in :mod:`~redres.model.model_terms`,
+its result types in :mod:`~redres.model.model_results`, memo and export in
+:mod:`~redres.model.model_store`), :mod:`~redres.model.hold` (the controls between nodes),
 :mod:`~redres.model.sampling` (the one sampler between the nodes, the verdict's measures) and
-:mod:`~redres.model.ik` (inverse kinematics, start poses).
+:mod:`~redres.model.ik` (inverse kinematics and start poses; its steps and checks in
+:mod:`~redres.model.ik_steps` and :mod:`~redres.model.ik_checks`).
 """
 
 from .ik import IKCandidate, IKResult, inverse_kinematics, start_pose

@@ -78,3 +78,17 @@ def test_acceleration_limits_are_validated(start):
         pb.replace(acceleration_limits=([1.0, 1.0], [2.0, 2.0]))
     with pytest.raises(rr.InvalidProblemError, match="unknown hold 'quintic'"):
         pb.replace(hold="quintic")
+
+
+def test_sample_reports_the_jerk_as_the_rate_of_change_of_the_accelerations():
+    """Inside each interval the jerk is dq̈/dt (finite differences of q̈ at 2 kHz, away from the
+    nodes, where the first-order hold's jerk jumps); with the cubic hold too."""
+    for hold in ("linear", "cubic"):
+        pb = rr.examples.paper_problem(N=20, hold=hold)
+        traj = rr.solve_direct(pb).sample(rate=2000.0)
+        assert traj.qddd is not None and traj.qddd.shape == traj.qdd.shape
+        fd = np.gradient(traj.qdd, traj.t, axis=0)
+        same = traj.interval == np.roll(traj.interval, 1)
+        same &= traj.interval == np.roll(traj.interval, -1)  # both neighbours in the sample's interval
+        scale = np.abs(traj.qddd[same]).max()
+        assert np.abs(fd[same] - traj.qddd[same]).max() <= 1e-3 * scale, hold

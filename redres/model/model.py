@@ -466,14 +466,24 @@ class Model(StoredModel):
         dHdv[0] += np.array(dDv0).ravel() / (self.h * self.node_weights[0])
         return Costates(psi, psie, dHdv, float(self.h * np.sum(self.node_weights[:, None] * dHdv**2)))
 
-    def sampler(self, substeps: int | None = None, accelerations: bool = False) -> ca.Function:
+    def sampler(
+        self, substeps: int | None = None, accelerations: bool = False, jerk: bool = False
+    ) -> ca.Function:
         """The Function sampling one interval (:func:`redres.model.sampling.build_sampler`), built once
-        per (``substeps``, ``accelerations``); ``substeps`` defaults to the problem's."""
+        per (``substeps``, ``accelerations``, ``jerk``); ``substeps`` defaults to the problem's."""
         steps = self._substeps if substeps is None else substeps
-        key = ("sampler", steps, bool(accelerations))
-        return self.memo(key, lambda: build_sampler(self, steps, bool(accelerations)))
+        key = ("sampler", steps, bool(accelerations), bool(jerk))
+        return self.memo(key, lambda: build_sampler(self, steps, bool(accelerations), bool(jerk)))
 
-    def sample(self, theta, V, times, substeps: int | None = None, accelerations: bool = False) -> Samples:
+    def sample(
+        self,
+        theta,
+        V,
+        times,
+        substeps: int | None = None,
+        accelerations: bool = False,
+        jerk: bool = False,
+    ) -> Samples:
         """The motion (node states ``theta``, node controls ``V``) at any times in [t₀, t_f].
 
         Each sample is integrated from the start node of its interval with the interval's held
@@ -486,6 +496,8 @@ class Model(StoredModel):
             substeps: RK4 steps from the node to each sample; default the problem's (the
                 samples at node times are then the nodes).
             accelerations: Also q̈ (by forward-mode differentiation along the motion).
+            jerk: Also the jerk d³q/dt³ (differentiating q̈ along the motion once more; with
+                ``accelerations``).
 
         Returns:
             The :class:`~redres.model.sampling.Samples`.
@@ -493,11 +505,12 @@ class Model(StoredModel):
         theta, V = np.asarray(theta, float), self._controls(V)
         times = np.asarray(times, float).reshape(-1)
         k, tau = locate(self.t, times)
-        f = self.sampler(substeps, accelerations).map(times.size)
+        jerk = bool(jerk and accelerations)
+        f = self.sampler(substeps, accelerations, jerk).map(times.size)
         controls = [V[idx[k]].T for idx in self.hold.indices()]  # each sample's interval's inputs
         out = f(theta[k].T, *controls, self.t[k][None, :], tau[None, :])
         out = [np.array(o, float).T.reshape(times.size, self.n) for o in out]
-        return Samples(times, k, out[0], out[1], out[2] if accelerations else None)
+        return Samples(times, k, out[0], out[1], out[2] if accelerations else None, out[3] if jerk else None)
 
     @property
     def node_weights(self) -> np.ndarray:

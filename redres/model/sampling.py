@@ -68,6 +68,7 @@ class Samples(NamedTuple):
         theta: Joint positions q(t) [rad], shape (K, n).
         rate: Joint velocities q̇(t) [rad/s], shape (K, n).
         acceleration: Joint accelerations q̈(t) [rad/s²], shape (K, n), or None when not asked for.
+        jerk: Joint jerks d³q/dt³ [rad/s³], shape (K, n), or None when not asked for.
     """
 
     t: np.ndarray
@@ -75,6 +76,7 @@ class Samples(NamedTuple):
     theta: np.ndarray
     rate: np.ndarray
     acceleration: np.ndarray | None
+    jerk: np.ndarray | None = None
 
 
 def rk4(rhs: Callable, z, t, h, steps: int):
@@ -90,14 +92,15 @@ def rk4(rhs: Callable, z, t, h, steps: int):
     return z
 
 
-def build_sampler(model: Model, steps: int, accelerations: bool) -> ca.Function:
+def build_sampler(model: Model, steps: int, accelerations: bool, jerk: bool = False) -> ca.Function:
     r"""The Function that samples one control interval (see the module docstring).
 
     Inputs ``theta`` (θ_k, (n,)), the interval's control inputs (``v``, ``v_next`` for the
     first-order hold, with ``v_prev`` and ``v_after`` for the cubic one, each (n − m,),
     :mod:`redres.model.hold`),
     ``t`` (t_k [s]) and ``tau`` (the time into the interval [s], 0 <= τ <= h); outputs ``q`` and
-    ``qd`` (n,) at t_k + τ, and ``qdd`` (n,) with ``accelerations``.
+    ``qd`` (n,) at t_k + τ, ``qdd`` (n,) with ``accelerations`` and ``qddd`` (n,), the jerk, with
+    ``jerk`` as well.
     """
     n, r, h = model.n, model.redundancy, model.h
     th, z = ca.SX.sym("theta", n), ca.SX.sym("z", n)
@@ -105,8 +108,11 @@ def build_sampler(model: Model, steps: int, accelerations: bool) -> ca.Function:
     tk, tau, t = ca.SX.sym("t"), ca.SX.sym("tau"), ca.SX.sym("time")
     g = model.joint_rate(z, model.control(z, *held, (t - tk) / h), t)
     outs = [g]
-    if accelerations:  # d/dτ g along θ̇ = g: the directional derivative in (θ, t) along (g, 1)
-        outs.append(ca.jtimes(g, ca.vertcat(z, t), ca.vertcat(g, 1)))
+    along = ca.vertcat(z, t), ca.vertcat(g, 1)  # d/dτ along θ̇ = g: directional in (θ, t) along (g, 1)
+    if accelerations:
+        outs.append(ca.jtimes(g, *along))
+    if accelerations and jerk:
+        outs.append(ca.jtimes(outs[-1], *along))
     flow = ca.Function("flow", [z, t, *held, tk], outs)
     q = rk4(lambda z_, t_: flow.call([z_, t_, *held, tk])[0], th, tk, tau, steps)
     at = flow.call([q, tk + tau, *held, tk])
@@ -115,7 +121,7 @@ def build_sampler(model: Model, steps: int, accelerations: bool) -> ca.Function:
         [th, *held, tk, tau],
         [q, *at],
         ["theta", *model.hold.names, "t", "tau"],
-        ["q", "qd", *(["qdd"] if accelerations else [])],
+        ["q", "qd", *(["qdd"] if accelerations else []), *(["qddd"] if accelerations and jerk else [])],
     )
 
 

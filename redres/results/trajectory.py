@@ -113,6 +113,8 @@ class SampledTrajectory(NamedTuple):
             ``joint1`` ... ``joint{n}``).
         interval: The control interval k each sample was integrated in, shape (K,) (a sample at
             a node time t_k belongs to interval k; one at t_f to interval N − 1).
+        qddd: Joint jerks d³q/dt³ [rad/s³], shape (K, n) (with the first-order hold they jump
+            at the nodes, with ``hold="cubic"`` the accelerations do not).
     """
 
     t: np.ndarray
@@ -123,6 +125,7 @@ class SampledTrajectory(NamedTuple):
     cycles: int
     joint_names: tuple[str, ...]
     interval: np.ndarray
+    qddd: np.ndarray | None = None
 
 
 class TrajectoryCheck(NamedTuple):
@@ -263,8 +266,10 @@ def _sample(solution: Solution, rate, cycles, substeps, output: str) -> SampledT
     rate, cycles, substeps = _options(problem, rate, cycles, substeps, output)
     t = sample_times(problem, rate, cycles)
     local, index = _local_times(problem, rate, t.size, cycles)
-    smp = problem.model.sample(solution.theta, solution.v, problem.t0 + local, substeps, accelerations=True)
-    if smp.acceleration is None:
+    smp = problem.model.sample(
+        solution.theta, solution.v, problem.t0 + local, substeps, accelerations=True, jerk=True
+    )
+    if smp.acceleration is None or smp.jerk is None:
         raise RuntimeError("the model sampled the motion without the accelerations it was asked for")
     q, qd, qdd = smp.theta[index], smp.rate[index], smp.acceleration[index]
     names = problem.robot.joint_names
@@ -277,6 +282,7 @@ def _sample(solution: Solution, rate, cycles, substeps, output: str) -> SampledT
         cycles=cycles,
         joint_names=names,
         interval=smp.interval[index],
+        qddd=smp.jerk[index],
     )
 
 

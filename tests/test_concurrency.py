@@ -73,6 +73,7 @@ print(json.dumps({"serial": serial, "threaded": threaded}))
 """
 
 
+@pytest.mark.slow  # over 1.5 s on a quiet 2-core machine
 def test_four_threads_on_one_problem_give_the_serial_results():
     out = _run_child(FOUR_THREADS)
     serial, threaded = out["serial"], out["threaded"]
@@ -230,6 +231,7 @@ def _check_resume(problem, path, part, clean, **kw):
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # handler restored
 
 
+@pytest.mark.slow  # over 1.5 s on a quiet 2-core machine
 def test_ctrl_c_inside_ipopt_stops_the_search_and_a_resume_finishes_it(
     paper_free, clean_search, tmp_path, capfd
 ):

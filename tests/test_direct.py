@@ -41,6 +41,7 @@ def hard(paper_con):
     return rr.solve_direct(paper_con, constraints="hard")
 
 
+@pytest.mark.slow  # over 1.5 s on a quiet 2-core machine
 def test_hard_constraints_hold_on_the_fine_grid(hard):
     assert hard.converged, hard.message
     # every limit is held, but from the paper's θ(0) the cycle cannot close with the rate limits
@@ -49,6 +50,7 @@ def test_hard_constraints_hold_on_the_fine_grid(hard):
     assert hard.tracking_error < 1e-6
 
 
+@pytest.mark.slow  # over 1.5 s on a quiet 2-core machine (with its fixture)
 def test_hard_costs_at_least_the_penalty_optimum(hard, direct_con):
     assert hard.cost >= direct_con.cost
     # what the penalty buys: with the rate limits held exactly the motion cannot close its cycle

@@ -47,6 +47,7 @@ def test_interval_step_is_sx_and_the_nlp_mx(panda):
     assert not nlp.compiled and nlp.library is None
 
 
+@pytest.mark.slow  # over 1.5 s on a quiet 2-core machine
 def test_interpreted_solve_near_redres(panda):
     """Tracking formulation, N = 10: converged, on the task, Q* near redres's.
 

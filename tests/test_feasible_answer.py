@@ -63,6 +63,7 @@ def test_a_joint_that_moves_no_task_point_is_not_searched():
         rr.search_initial_pose(pb, "ep", progress=False, manifold=man)
 
 
+@pytest.mark.slow  # over 1.5 s on a quiet 2-core machine
 def test_a_search_estimated_long_says_so_before_it_starts():
     pb = rr.examples.planar_problem(4, N=10)
 

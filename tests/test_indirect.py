@@ -54,6 +54,7 @@ def test_lbfgs_reaches_the_direct_optimum(variant, request):
     assert sol.psi.shape == (101, 3)
 
 
+@pytest.mark.slow  # over 1.5 s on a quiet 2-core machine
 def test_paper_method_descends_monotonically_to_the_direct_optimum(paper_free, direct_free):
     sol = rr.solve_indirect(paper_free, "paper")
     h = sol.history["cost"]
@@ -67,6 +68,7 @@ def test_paper_method_descends_monotonically_to_the_direct_optimum(paper_free, d
     np.testing.assert_allclose(sol.psi[-1], 1000 * (sol.theta[-1] - sol.theta[0]), rtol=1e-9)
 
 
+@pytest.mark.slow  # over 1.5 s on a quiet 2-core machine
 def test_armijo_descends_whatever_the_gain(paper_free, direct_free):
     sol = rr.solve_indirect(paper_free, "armijo", gain=1.0, max_iter=400)
     h = sol.history["cost"]

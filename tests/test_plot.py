@@ -20,6 +20,7 @@ def lbfgs(paper_con):
     return rr.solve_indirect(paper_con, "lbfgs")
 
 
+@pytest.mark.slow  # over 1.5 s on a quiet 2-core machine
 def test_figures(direct_con, lbfgs, paper_con):
     figs = [
         plot.plot_joint_angles(direct_con),
@@ -39,6 +40,7 @@ def test_figures(direct_con, lbfgs, paper_con):
     plt.close("all")
 
 
+@pytest.mark.slow  # over 1.5 s on a quiet 2-core machine
 def test_animation_saves_as_gif(direct_con, tmp_path, paper_con):
     short = rr.Solution.from_controls(
         paper_con.replace(N=10), direct_con.v[::10], converged=True, status="", message="", solver="test"
@@ -145,6 +147,7 @@ def test_plot_solution_in_3d_puts_the_joint_plots_beside_the_arm(panda):
     plt.close(fig)
 
 
+@pytest.mark.slow  # over 1.5 s on a quiet 2-core machine
 def test_animation_in_3d_saves_a_gif_with_one_frame_per_node(panda, tmp_path):
     from PIL import Image
 

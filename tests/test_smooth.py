@@ -52,6 +52,7 @@ def test_the_cubic_hold_closes_the_cycle_in_accelerations_too(start):
     assert np.abs(end[2] - begin[2]).max() < 1e-6  # accelerations: the neighbours wrap around
 
 
+@pytest.mark.slow  # over 1.5 s on a quiet 2-core machine
 def test_an_active_acceleration_limit_is_held_by_hard_constraints(start):
     pb = rr.Problem(ARM, TASK, theta0=start, N=20, hold="cubic", boundary="natural")
     free = rr.solve_direct(pb)

@@ -115,6 +115,7 @@ def test_cse_gives_the_same_optimum(constraints, monkeypatch):
     assert plain.cost == pytest.approx(with_cse.cost, rel=1e-9)
 
 
+@pytest.mark.slow  # over 1.5 s on a quiet 2-core machine
 @pytest.mark.parametrize("constraints", [False, True], ids=["free", "constrained"])
 def test_the_nlp_expanded_to_sx_gives_the_same_optimum(constraints):
     pb = rr.examples.paper_problem(constraints)
@@ -180,6 +181,7 @@ def _compile_in_background(problem) -> Path:
     return meta
 
 
+@pytest.mark.slow  # over 1.5 s on a quiet 2-core machine
 @needs_cc
 @pytest.mark.parametrize("constraints", [False, True], ids=["free", "constrained"])
 def test_compiled_kernels_give_the_same_optimum(constraints, warm, monkeypatch):
@@ -212,6 +214,7 @@ def test_compiled_kernels_give_the_same_optimum(constraints, warm, monkeypatch):
 @pytest.mark.parametrize(
     "kw", [{}, {"free_initial_pose": True}, {"periodic": "exact"}], ids=["fixed", "free-pose", "exact"]
 )
+@pytest.mark.slow  # over 1.5 s on a quiet 2-core machine (with its fixture)
 def test_the_kernel_nlp_has_casadis_values_and_sparsity(kw, warm):
     """What IPOPT evaluates (f, g, ∇f, ∂g/∂w, the Lagrangian's Hessian) on both NLPs at a random
     point: the same values to 1e-13 and the same sparsity (so that MUMPS pivots alike)."""
@@ -248,6 +251,7 @@ def test_the_kernel_nlp_has_casadis_values_and_sparsity(kw, warm):
             assert np.abs(np.array(a) - np.array(b)).max() <= 1e-13 * scale, name
 
 
+@pytest.mark.slow  # over 1.5 s on a quiet 2-core machine (with its fixture)
 @needs_cc
 def test_a_cold_cache_compiles_only_when_asked(cache, monkeypatch):
     _, name = _solve(True, "auto", monkeypatch)
@@ -256,6 +260,7 @@ def test_a_cold_cache_compiles_only_when_asked(cache, monkeypatch):
     assert name == "redres_direct_kernels" and len(list(cache.glob("*.so"))) == 1
 
 
+@pytest.mark.slow  # over 1.5 s on a quiet 2-core machine (with its fixture)
 @needs_cc
 def test_a_corrupted_entry_is_rebuilt_never_used(warm, monkeypatch):
     meta = kernel_cache.entry_path(rr.examples.paper_problem(True))
@@ -347,6 +352,7 @@ def test_one_problem_switches_to_the_kernels_once_they_are_compiled(cache, monke
         rr.solve_direct(pb, compiled="yes")
 
 
+@pytest.mark.slow  # over 1.5 s on a quiet 2-core machine
 @needs_cc
 def test_stage_2_compiles_when_it_pays_off_and_compiled_false_solves_interpreted(cache, monkeypatch):
     """A search compiles its kernels first when asked, or when its solves are estimated to cost

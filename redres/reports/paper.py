@@ -188,6 +188,12 @@ def _table(steps) -> str:
         "verdict: limits, obstacle depth, rates, tracking and the cycle checked at the nodes and between "
         "them (tolerances 1e-3 rad, rad/s, length units); success = converged and feasible"
     )
+    for name, key, s in steps:
+        if "cost_at_start_weights" in s.extras:
+            lines.append(
+                f"{key} ({name}): Q* and its terms at the raised weights of its round; at the problem's "
+                f"weights Q* = {s.extras['cost_at_start_weights']:.6f}"
+            )
     return "\n".join(lines)
 
 

@@ -168,3 +168,9 @@ def renamed(where: str, given: dict, names: dict[str, str]) -> dict:
         warnings.warn(f"{where}: {key}= is now {names[key]}=", DeprecationWarning, stacklevel=3)
         out[names[key]] = value
     return out
+
+
+def nonfinite_rows(values) -> np.ndarray:
+    """The indices of the rows of ``values`` (shape (K, ...)) that hold a non-finite number."""
+    values = np.asarray(values, dtype=float)
+    return np.flatnonzero(~np.all(np.isfinite(values.reshape(len(values), -1)), axis=1))

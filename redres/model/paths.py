@@ -255,7 +255,7 @@ class PathTask(Task):
             )
         _check_size(P.shape[0])
         if not np.all(np.isfinite(P)):
-            row = int(np.flatnonzero(~np.all(np.isfinite(P), axis=1))[0])
+            row = int(_checks.nonfinite_rows(P)[0])
             raise InvalidProblemError(f"points must be finite; row {row} is {P[row].tolist()}")
         if orientations is not None and P.shape[1] != 3:
             raise InvalidProblemError("orientations need 3-D waypoints, shape (K, 3)")

@@ -203,7 +203,7 @@ def check_task_finite(task: Task, t: np.ndarray, t0: float, tf: float) -> None:
         R = np.array(task.rotation_function.map(t.size)(t[None, :]), dtype=float).reshape(3, t.size, 3)
         parts.append(("rotation R_d(t)", R.transpose(1, 0, 2).reshape(t.size, 9)))
     for what, values in parts:
-        bad = np.flatnonzero(~np.all(np.isfinite(values), axis=1))
+        bad = _checks.nonfinite_rows(values)
         if bad.size:
             k = int(bad[0])
             raise InvalidProblemError(

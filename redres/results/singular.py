@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .._checks import nonfinite_rows
 from ..exceptions import InvalidOptionError, InvalidProblemError, SingularityError, SingularityWarning
 from ..model.kinematics import basis_conditioning, best_directions
 
@@ -35,9 +36,9 @@ def check_singular(problem: Problem, theta: np.ndarray, Q: float, v=None) -> Non
     """
     t = problem.t
     if v is not None and not np.all(np.isfinite(v)):
-        k = int(np.flatnonzero(~np.all(np.isfinite(np.reshape(v, (len(v), -1))), axis=1))[0])
+        k = int(nonfinite_rows(v)[0])
         raise InvalidOptionError(f"the controls are not finite (first at node {k}, t = {t[k]:.6g} s)")
-    bad = np.flatnonzero(~np.all(np.isfinite(theta), axis=1))
+    bad = nonfinite_rows(theta)
     if bad.size or not np.isfinite(Q):
         _check_nonfinite_cause(problem, theta, Q)
         if not bad.size:
@@ -112,7 +113,7 @@ def _check_nonfinite_cause(problem: Problem, theta: np.ndarray, Q: float) -> Non
     # every integrator stage time t_k + j h / (2 substeps) is on this grid
     ts = np.linspace(problem.t0, problem.tf, 2 * problem.N * problem.substeps + 1)
     xdot = problem.task.velocity(ts)
-    bad = np.flatnonzero(~np.all(np.isfinite(xdot), axis=1))
+    bad = nonfinite_rows(xdot)
     if bad.size:
         k = int(bad[0])
         raise InvalidProblemError(

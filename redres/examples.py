@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from typing import Any
 
 import numpy as np
 
@@ -42,7 +43,8 @@ def _problem(constraints: bool, changes: dict, **fields) -> Problem:
         )
     weight = 100.0 if constraints else 0.0
     weights = {"state_penalty_weights": weight, "velocity_penalty_weights": weight}
-    return Problem(**(PAPER_FORMULATION | fields | weights | changes))
+    arguments: dict[str, Any] = PAPER_FORMULATION | fields | weights | changes
+    return Problem(**arguments)
 
 
 def paper_problem(constraints: bool = True, **changes) -> Problem:

@@ -278,7 +278,7 @@ def _hard(problem: Problem, pb: Problem, start, tol: Tolerances, guess: Solution
     problem solved again (at most :data:`HARD_PASSES` times); a cycle that stays open while every
     other check holds is then closed exactly.
     """
-    passed = {"max_iter": HARD_MAX_ITER} | {
+    passed: dict[str, Any] = {"max_iter": HARD_MAX_ITER} | {
         k: options[k] for k in ("max_iter", "ipopt_options") if k in options
     }
     instants = near_limits(problem, guess)

@@ -25,7 +25,7 @@ import weakref
 from collections.abc import Callable
 from itertools import combinations
 from math import comb
-from typing import TYPE_CHECKING, NamedTuple, TypeGuard
+from typing import TYPE_CHECKING, Any, NamedTuple, TypeGuard, cast
 
 import casadi as ca
 import numpy as np
@@ -521,7 +521,7 @@ def evaluate(f: ca.Function, *args) -> list[np.ndarray]:
             )
         ]
         slot = cache[f] = (buffer, run, ins, outs, *where)
-    buffer, run, ins, outs, where_in, where_out = slot
+    buffer, run, ins, outs, where_in, where_out = cast(tuple[Any, Any, list, list, list, list], slot)
     for a, x, (shape, nz) in zip(ins, args, where_in, strict=True):
         x = np.asarray(x, float)
         a[:] = x.ravel(order="F") if nz is None else x.reshape(shape, order="F")[nz]

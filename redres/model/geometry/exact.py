@@ -212,8 +212,8 @@ def _outside_parameter(code: Sequence, da: list, dh: list, dd: list, threshold: 
     piece's squared distance ``Σ_code (a_i + s d_i − σ_i h_i)²`` is stationary at
     ``s = Σ (σ_i d_i h_i − d_i a_i) / Σ d_i²`` over those axes (0 where that sum vanishes).
     """
-    num = sum(c * dh_i - c * c * da_i for c, da_i, dh_i in zip(code, da, dh, strict=True))
-    den = sum(c * c * dd_i for c, dd_i in zip(code, dd, strict=True))
+    num: Any = sum(c * dh_i - c * c * da_i for c, da_i, dh_i in zip(code, da, dh, strict=True))
+    den: Any = sum(c * c * dd_i for c, dd_i in zip(code, dd, strict=True))
     return clamp(_ratio(num, den, den > threshold))
 
 
@@ -235,8 +235,8 @@ def _inside_line(pair: tuple, a: Symbolic, d: Symbolic, h: Symbolic, threshold: 
     n = a.numel()
     ei, ej = _unit(i, n), _unit(j, n)
     alpha = [si * ei[k] - sj * ej[k] for k in range(n)]
-    slope = -sum(alpha[k] * d[k] for k in range(n))
-    num = sum((ej[k] - ei[k]) * h[k] + alpha[k] * a[k] for k in range(n)) * slope
+    slope: Any = -sum(alpha[k] * d[k] for k in range(n))
+    num: Any = sum((ej[k] - ei[k]) * h[k] + alpha[k] * a[k] for k in range(n)) * slope
     slope_sq = slope * slope
     s = clamp(_ratio(num, slope_sq, slope_sq > threshold))
     return s, sum(ei[k] * (h[k] - si * (a[k] + s * d[k])) for k in range(n))
@@ -293,7 +293,8 @@ def _segment_box_box_frame(a: Symbolic, d: Symbolic, h: Symbolic) -> Symbolic:
         values.append(_box_signed(p, h) + sum(away))
     best_out, code = _select(values, codes)
     p = a + _outside_parameter(code, da, dh, dd, threshold, _clamp01_strict) * d
-    outside = _root(sum(c * c * (p[i] - c * h[i]) ** 2 for i, c in enumerate(code)))
+    square: Any = sum(c * c * (p[i] - c * h[i]) ** 2 for i, c in enumerate(code))
+    outside = _root(square)
 
     pieces = [(i, sign) for i in range(n) for sign in (1, -1)]
     pairs = [(i, si, j, sj) for (i, si), (j, sj) in combinations(pieces, 2)]
@@ -305,7 +306,7 @@ def _segment_box_box_frame(a: Symbolic, d: Symbolic, h: Symbolic) -> Symbolic:
     best_in, pair = _select(values, pairs)
     inside = -_inside_line(pair, a, d, h, threshold, _clamp01_strict)[1]
 
-    ends: list[Symbolic] = [_box_signed(a, h), _box_signed(a + d, h)]
+    ends: list[Any] = [_box_signed(a, h), _box_signed(a + d, h)]
     return _select([best_in, *ends, best_out], [(inside,), *[(e,) for e in ends], (outside,)])[1][0]
 
 

@@ -191,3 +191,14 @@ def test_a_worker_process_ignores_joint_limit_warnings_as_the_search_does(paper_
         warnings.simplefilter("always")
         worker_problem(pb, pb.fingerprint()).start_pose(th)
     assert not [w for w in seen if issubclass(w.category, rr.JointLimitWarning)]
+
+
+def test_the_progress_bar_counts_every_evaluation_and_ends_full(capsys):
+    """Skipped starts (outside the limits) and solved ones are each one step; a completed search's
+    bar ends at 100 % (0.4 ended a sweep at "10/48 [21%]")."""
+    pytest.importorskip("tqdm")
+    res = rr.search_initial_pose(rr.examples.paper_problem(N=30), "grid", grid_points=12, progress=True)
+    last = capsys.readouterr().err.replace("\r", "\n").strip().splitlines()[-1]
+    n = len(res.evaluations)
+    assert any(e.status == "infeasible start" for e in res.evaluations)  # some were skipped
+    assert f"{n}/{n}" in last and "100%" in last, last

@@ -203,17 +203,20 @@ class Runner:
             alpha = np.atleast_1d(np.asarray(alpha, float))
             done = self.reused(evaluation_key(alpha, branch))
             if done is not None:
-                out[i] = done
+                self.record(i, done, out)
                 continue
             try:
                 th0 = self.manifold.theta(alpha, branch)
             except PoseError:
-                out[i] = Evaluation(tuple(alpha), branch, (), float("inf"), False, "unreachable", False)
+                self.record(
+                    i, Evaluation(tuple(alpha), branch, (), float("inf"), False, "unreachable", False), out
+                )
                 continue
             if self.skip_infeasible and not self.manifold.feasible(th0):
-                out[i] = Evaluation(
+                skipped = Evaluation(
                     tuple(alpha), branch, tuple(th0.tolist()), float("inf"), False, "infeasible start", False
                 )
+                self.record(i, skipped, out)
                 continue
             jobs[i] = (alpha, branch, th0, self._guess(alpha, branch))
         options = self.solve_options()
@@ -259,13 +262,18 @@ class Runner:
             )
             self.store.add(e)
             self.n_computed += 1
+        self.record(i, e, out)
+        if self.callback is not None:
+            self.callback(e)
+
+    def record(self, i: Hashable, e: Evaluation, out: dict) -> None:
+        """Keep evaluation ``e`` of job ``i`` in ``out`` and count it on the progress bar (solved,
+        reused from the checkpoint, or skipped: every evaluation of the plan is one step)."""
         out[i] = e
         if self.bar is not None:
             self.bar.update(1)
             so_far = self.evaluations + list(out.values())
             self.bar.set_postfix(best=f"{min((x.cost for x in so_far), default=np.inf):.5g}")
-        if self.callback is not None:
-            self.callback(e)
 
     def solve_here(self, args: tuple):
         """:func:`solve_task` in this process; the exception it raised, if it raised."""

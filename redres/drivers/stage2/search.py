@@ -304,6 +304,8 @@ def search_initial_pose(
             )
         finally:
             if bar is not None:
+                if complete:  # a method may stop before its planned count (a sweep's walk ends)
+                    bar.total = bar.n
                 bar.close()
         return answer(runner, m.name, complete, refine=opts.refine and m.refines, finish=opts.finish)
 

@@ -90,6 +90,7 @@ def run_bench(out: Path, quick: bool = False, only: Sequence[str] | None = None)
     rep.data["peak_rss_mb"] = peak_rss_mb()
     rep.data["load_at_end"] = load_average()
     rep.row("peak memory (max RSS)", f"{rep.data['peak_rss_mb']:7.1f} MB")
+    Path(out).parent.mkdir(parents=True, exist_ok=True)
     write_json(out, rep.data)
     print(f"\nwrote {out}")
     return rep.data

@@ -1,6 +1,6 @@
 repos:
   - repo: https://github.com/astral-sh/ruff-pre-commit
-    rev: v0.17.7  # the ruff this machine runs
+    rev: v0.17.8  # the ruff the test extra pins
     hooks:
       - id: ruff-check
       - id: ruff-format

@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import dataclasses
+import importlib.metadata
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .exceptions import InvalidProblemError
+from .exceptions import InvalidOptionError, InvalidProblemError, MissingDependencyError
 from .model.obstacles import SphereObstacle
 from .model.problem import Problem
 from .model.robots import PlanarArm, SerialChain
@@ -16,12 +18,29 @@ from .model.tasks import Circle, PoseTask
 __all__ = [
     "PAPER_FORMULATION",
     "PAPER_THETA0",
+    "ROBOTS",
     "panda",
     "panda_pose_problem",
     "panda_problem",
     "paper_problem",
     "planar_problem",
+    "robot",
+    "robot_package_dirs",
+    "robot_urdf",
 ]
+
+#: The arms :func:`robot` and :func:`robot_urdf` know: name -> (URDF file, its end-effector link).
+#: ``ur5`` ships with redres (``redres/data/ur5.urdf``, kinematics and limits; its meshes come
+#: with example-robot-data); the others are the URDFs of the ``example-robot-data`` package
+#: (installed by the ``robots`` extra), as shipped, under its ``robots/`` folder.
+ROBOTS: dict[str, tuple[str, str]] = {
+    "ur5": ("redres:ur5.urdf", "tool0"),
+    "panda": ("panda_description/urdf/panda.urdf", "panda_hand_tcp"),
+    "ur3": ("ur_description/urdf/ur3_robot.urdf", "tool0"),
+    "ur10": ("ur_description/urdf/ur10_robot.urdf", "tool0"),
+    "xarm7": ("xarm_description/urdf/xarm7.urdf", "link_eef"),
+    "kinova": ("kinova_description/robots/kinova.urdf", "j2s6s200_end_effector"),
+}
 
 #: The paper's initial pose θ(0) [rad] (Section 5, rounded to 3 decimals there).
 PAPER_THETA0 = (-1.521, 1.951, 1.353)
@@ -187,3 +206,51 @@ def panda_pose_problem(constraints: bool = True, **changes) -> Problem:
     base = panda_problem(constraints)
     task = PoseTask(base.task, base.robot.rotation(base.theta0), name="circle, flange down")
     return base.replace(task=task, **changes)
+
+
+def robot_package_dirs() -> list[Path]:
+    """The folders that hold example-robot-data's ROS packages (for ``package://`` mesh paths), or
+    ``[]`` when that package is not installed."""
+    try:
+        files = importlib.metadata.files("example-robot-data") or []
+    except importlib.metadata.PackageNotFoundError:
+        return []
+    for f in files:
+        parts = Path(str(f)).parts
+        if "example-robot-data" in parts and parts[-1].endswith(".urdf"):
+            located = Path(str(f.locate()))
+            depth = len(parts) - parts.index("example-robot-data")
+            return [located.parents[depth - 1]]
+    return []
+
+
+def robot_urdf(name: str) -> Path:
+    """The URDF file of one of the :data:`ROBOTS` (e.g. ``"ur5"``, bundled; ``"panda"``, ``"xarm7"``).
+
+    Raises:
+        InvalidOptionError: An unknown name (the message lists the known ones).
+        MissingDependencyError: The robot's URDF is example-robot-data's and that package is not
+            installed (``pip install 'redres[robots]'``).
+    """
+    if name not in ROBOTS:
+        raise InvalidOptionError(f"unknown robot {name!r}; choose one of: {', '.join(ROBOTS)}")
+    where = ROBOTS[name][0]
+    if where.startswith("redres:"):
+        return Path(__file__).parent / "data" / where.removeprefix("redres:")
+    dirs = robot_package_dirs()
+    if not dirs:
+        raise MissingDependencyError(f"the {name} URDF", "example-robot-data", "robots")
+    return dirs[0] / "example-robot-data" / "robots" / where
+
+
+def robot(name: str, **options) -> SerialChain:
+    """One of the :data:`ROBOTS` read from its URDF: :meth:`SerialChain.from_urdf
+    <redres.SerialChain.from_urdf>` with the robot's end-effector link and example-robot-data's
+    package folders for its meshes (``collision="mesh"``), over which ``options`` go.
+
+    Example: ``rr.examples.robot("panda", collision="mesh")`` (link capsules fitted to its
+    collision meshes, with the ``collision`` extra).
+    """
+    path = robot_urdf(name)
+    options = {"end_effector": ROBOTS[name][1], "package_dirs": robot_package_dirs()} | options
+    return SerialChain.from_urdf(path, **options)

@@ -172,17 +172,20 @@ def kernel_functions(problem: Problem) -> tuple[tuple[ca.Function, ...], dict]:
 def reference_points(problem: Problem, kernels: tuple[ca.Function, ...], seed: int) -> list[dict]:
     """The kernels' inputs and outputs at random points where ``step`` is finite: what a loaded
     library must reproduce (to 1e-9). One point near ``problem.theta0`` with small controls (a
-    typical motion) and two far from it with large ones (where the limits and penalties act, so
-    that kernels that differ only there differ at the points)."""
+    typical motion), one far from it with large ones, and one beyond every finite joint limit
+    (where the limits and penalties act, so that kernels that differ only in their penalties
+    differ at the points whatever the seed)."""
     kv = kernels[0]
     lay = step_layout(problem.model.step)
     rng = np.random.default_rng(seed)
     base = rng.uniform(-1.0, 1.0, problem.n) if problem.theta0 is None else np.asarray(problem.theta0)
     points = []
-    for spread, control in ((0.05, 0.3), (np.pi, 3.0), (np.pi, 3.0)):
+    for spread, control, beyond in ((0.05, 0.3, False), (np.pi, 3.0, False), (np.pi, 3.0, True)):
         for _ in range(20):
             parts = [
-                base + rng.uniform(-spread, spread, size)
+                _beyond_limits(problem, base + rng.uniform(-spread, spread, size), rng)
+                if nm == "theta" and beyond
+                else base + rng.uniform(-spread, spread, size)
                 if nm == "theta"
                 else rng.uniform(-control, control, size)
                 for nm, size in lay.inputs
@@ -207,6 +210,24 @@ def reference_points(problem: Problem, kernels: tuple[ca.Function, ...], seed: i
             }
         )
     return points
+
+
+def _beyond_limits(problem: Problem, theta: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """``theta`` with every joint that has a finite limit moved 0.05–0.5 past one of its sides."""
+    if problem.joint_limits is None:
+        return theta
+    lo, hi = problem.joint_limits
+    out = theta.copy()
+    past = rng.uniform(0.05, 0.5, theta.size)
+    upper = rng.random(theta.size) < 0.5
+    for i in range(theta.size):
+        side = (
+            hi[i] + past[i]
+            if (upper[i] and np.isfinite(hi[i])) or not np.isfinite(lo[i])
+            else lo[i] - past[i]
+        )
+        out[i] = side if np.isfinite(side) else theta[i]
+    return out
 
 
 def close(a, b, rtol: float) -> bool:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import stat
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
@@ -22,13 +23,17 @@ def atomic_write(path: str | os.PathLike, write: Callable[[IO[bytes]], object]) 
     The file gets the user's normal permissions (those of the file it replaces, else 0666 less
     the umask), not the 0600 of a temporary file.
 
+    Only a regular file is ever replaced: the rename would turn a symbolic link into a file (its
+    target left as it was), feed a FIFO's reader nothing and replace a device node, so those are
+    refused by name (:func:`check_write_target`), as is a file of another user's.
+
     Raises:
-        FileAccessError: ``path`` is a folder, its folder is missing or not writable, or the write
-            failed (a full disk): the message names ``path``, and no temporary file is left.
+        FileAccessError: ``path`` is a folder, a symbolic link, a FIFO, a device or a socket, or
+            another user's file; its folder is missing or not writable; or the write failed (a
+            full disk): the message names ``path``, and no temporary file is left.
     """
     path = Path(path)
-    if path.is_dir():
-        raise access_error(path, IsADirectoryError(), "write")
+    check_write_target(path)
     try:
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     except OSError as e:
@@ -46,6 +51,60 @@ def atomic_write(path: str | os.PathLike, write: Callable[[IO[bytes]], object]) 
             raise access_error(path, e, "write") from e
         raise
     return path
+
+
+_KINDS = (
+    (stat.S_ISLNK, "a symbolic link"),
+    (stat.S_ISDIR, "a folder, not a file"),
+    (stat.S_ISFIFO, "a FIFO (named pipe)"),
+    (stat.S_ISCHR, "a character device"),
+    (stat.S_ISBLK, "a block device"),
+    (stat.S_ISSOCK, "a socket"),
+)
+
+
+def check_write_target(path: str | os.PathLike, verb: str = "write") -> None:
+    """Refuse, before anything is written, a ``path`` that is there but is not a regular file of
+    this user's (a symbolic link, a folder, a FIFO, a device, a socket, another user's file).
+
+    Raises:
+        FileAccessError: Naming the path and what it is.
+    """
+    path = Path(path)
+    try:
+        st = os.lstat(path)
+    except FileNotFoundError:
+        return
+    except OSError as e:
+        raise access_error(path, e, verb) from e
+    for test, kind in _KINDS:
+        if test(st.st_mode):
+            extra = f" (to {os.readlink(path)!r})" if kind == "a symbolic link" else ""
+            raise FileAccessError(
+                f"cannot {verb} {str(path)!r}: it is {kind}{extra}; redres writes only regular files "
+                "(write to another path, or to the file itself)"
+            )
+    if hasattr(os, "geteuid") and st.st_uid != os.geteuid():
+        raise FileAccessError(
+            f"cannot {verb} {str(path)!r}: it belongs to another user (uid {st.st_uid}); "
+            "write to a path of your own"
+        )
+
+
+def open_append(path: str | os.PathLike, verb: str = "write"):
+    """``path`` opened for appending text, created 0666 less the umask when missing: only a regular
+    file of this user's (:func:`check_write_target`; a symbolic link is not followed).
+
+    Raises:
+        FileAccessError: As :func:`check_write_target`, or the file cannot be opened.
+    """
+    path = Path(path)
+    check_write_target(path, verb)
+    try:
+        fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0), 0o666)
+    except OSError as e:
+        raise access_error(path, e, verb) from e
+    return os.fdopen(fd, "a")
 
 
 def access_error(path: str | os.PathLike, error: OSError, verb: str = "read") -> FileAccessError:

@@ -15,7 +15,9 @@ NAME = re.compile(r"(?<![\w.])redres(?:\.[A-Za-z_]\w*)+")
 
 
 def _texts() -> dict[str, str]:
-    out = {p.name: p.read_text() for p in (ROOT / "README.md", ROOT / "CHANGELOG.md", ROOT / "EXPERT_NOTES.md")}
+    out = {
+        p.name: p.read_text() for p in (ROOT / "README.md", ROOT / "CHANGELOG.md", ROOT / "EXPERT_NOTES.md")
+    }
     for nb in sorted((ROOT / "notebooks").glob("*.ipynb")):
         cells = json.loads(nb.read_text())["cells"]
         out[nb.name] = "\n".join("".join(c["source"]) for c in cells)

@@ -10,6 +10,7 @@ import dataclasses
 import io
 import json
 import os
+import stat
 import zipfile
 
 import numpy as np
@@ -217,6 +218,45 @@ def test_writing_into_a_missing_folder_or_onto_a_folder_names_the_path(solved, t
         write(plain / "out.file")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["folder", "plain"]  # no temporary file
     assert not list(folder.iterdir())
+
+
+@pytest.mark.parametrize("writer", ["save", "to_csv", "to_json"])
+def test_a_write_never_replaces_what_is_not_a_regular_file(solved, tmp_path, writer):
+    """A symbolic link, a FIFO and a device are refused by name and left as they are (0.4 renamed
+    a file over each: the link's target kept its old content, the FIFO's reader got nothing, and
+    as root /dev/full became a JSON file)."""
+    write = _writers(solved)[writer]
+    target = tmp_path / "target.txt"
+    target.write_text("old")
+    link = tmp_path / "link.out"
+    link.symlink_to(target)
+    with pytest.raises(rr.FileAccessError, match=f"cannot write '{link}': it is a symbolic link"):
+        write(link)
+    assert link.is_symlink() and target.read_text() == "old"
+    fifo = tmp_path / "fifo.out"
+    os.mkfifo(fifo)
+    with pytest.raises(rr.FileAccessError, match=r"it is a FIFO \(named pipe\)"):
+        write(fifo)
+    assert stat.S_ISFIFO(os.lstat(fifo).st_mode)
+    with pytest.raises(rr.FileAccessError, match="it is a character device"):
+        write("/dev/null")  # the same refusal as /dev/full: nothing is renamed over a device
+    assert stat.S_ISCHR(os.lstat("/dev/null").st_mode)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["fifo.out", "link.out", "target.txt"]
+
+
+def test_a_checkpoint_is_appended_only_to_a_regular_file(tmp_path):
+    from redres.drivers.stage2.checkpoint import Checkpoint
+
+    target = tmp_path / "runs.jsonl"
+    target.write_text("")
+    link = tmp_path / "link.jsonl"
+    link.symlink_to(target)
+    with pytest.raises(rr.FileAccessError, match=r"cannot write the checkpoint .* it is a symbolic link"):
+        Checkpoint(link, "fp")
+    fifo = tmp_path / "fifo.jsonl"
+    os.mkfifo(fifo)
+    with pytest.raises(rr.FileAccessError, match="it is a FIFO"):  # before: blocked, waiting for a reader
+        Checkpoint(fifo, "fp")
 
 
 def test_a_write_without_permission_names_the_folder(solved, tmp_path, monkeypatch):

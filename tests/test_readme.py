@@ -36,7 +36,9 @@ def cache(tmp_path_factory) -> Path:
 
 
 @pytest.mark.slow  # each block solves (stage 2, a work cell): 5–60 s
-@pytest.mark.parametrize("code", [c for _, c in blocks()], ids=[f"{i}-{h}" for i, (h, _) in enumerate(blocks())])
+@pytest.mark.parametrize(
+    "code", [c for _, c in blocks()], ids=[f"{i}-{h}" for i, (h, _) in enumerate(blocks())]
+)
 def test_a_readme_block_runs_as_written(code, tmp_path, cache):
     env = os.environ | {"MPLBACKEND": "Agg", "REDRES_CACHE": str(cache)}
     done = subprocess.run(

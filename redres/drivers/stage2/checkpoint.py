@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..._io import access_error
+from ..._io import access_error, check_write_target, open_append
 from ...exceptions import FileFormatError
 from ...model.problem import Problem
 
@@ -207,8 +207,7 @@ class Checkpoint:
         if self.path is None:
             return
         header = {"kind": CHECKPOINT_KIND, "version": CHECKPOINT_VERSION, "fingerprint": fingerprint}
-        if self.path.is_dir():
-            raise access_error(self.path, IsADirectoryError(), "write the checkpoint")
+        check_write_target(self.path, "write the checkpoint")  # a regular file of this user's
         if not self.path.exists() or self.path.stat().st_size == 0:
             self._append(header)
             return
@@ -261,13 +260,13 @@ class Checkpoint:
 
     @staticmethod
     def _write(path: Path, text: str) -> None:
-        try:
-            with open(path, "a") as f:
+        with open_append(path, "write the checkpoint") as f:
+            try:
                 f.write(text)
                 f.flush()
                 os.fsync(f.fileno())
-        except OSError as e:
-            raise access_error(path, e, "write the checkpoint") from e
+            except OSError as e:
+                raise access_error(path, e, "write the checkpoint") from e
 
     def add(self, e: Evaluation) -> None:
         """Record a finished evaluation (in memory and, with a file, as one appended line)."""

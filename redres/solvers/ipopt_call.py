@@ -22,6 +22,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from .._casadi import bound_buffer
 from .._interrupts import sigint_count, sigint_guard
 
 __all__ = ["call_nlpsol"]
@@ -64,11 +65,7 @@ def call_nlpsol(solver: ca.Function, **inputs) -> tuple[dict[str, ca.DM], dict]:
         for i, name in enumerate(names)
     ]
     outs = [np.zeros(solver.nnz_out(i)) for i in range(solver.n_out())]
-    buffer, evaluate = solver.buffer()
-    for i, a in enumerate(args):
-        buffer.set_arg(i, a.data)  # type: ignore[call-arg]  # the stub asks a size the binding infers
-    for i, r in enumerate(outs):
-        buffer.set_res(i, r.data)  # type: ignore[call-arg]  # the stub asks a size the binding infers
+    buffer, evaluate = bound_buffer(solver, args, outs)
     seen = sigint_count()
     with sigint_guard():
         try:

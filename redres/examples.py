@@ -8,10 +8,10 @@ from typing import Any
 import numpy as np
 
 from .exceptions import InvalidProblemError
-from .model.obstacles import SphereObstacle
 from .model.problem import Problem
 from .model.robots import PlanarArm, SerialChain
 from .model.tasks import Circle, PoseTask
+from .model.world import SphereObstacle
 
 __all__ = [
     "PAPER_FORMULATION",

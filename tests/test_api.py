@@ -15,7 +15,7 @@ def test_every_public_name_imports():
 
 
 def test_the_work_cell_volumes_are_public():
-    from redres.model import volumes
+    from redres.model import world as volumes
 
     names = ("Capsule", "BallObstacle", "CapsuleObstacle", "HalfSpaceObstacle", "BoxObstacle")
     names += ("SelfCollision",)

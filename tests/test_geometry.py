@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from redres.exceptions import InvalidProblemError
-from redres.model import geometry as geo
+from redres.model.world import geometry as geo
 
 TOL = 1e-9  # exact formulas against the sampling + zoom reference
 K = 400  # random cases per dimension

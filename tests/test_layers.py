@@ -23,7 +23,14 @@ LAYERS = {
     "reports": 5,
     "top": 6,
 }
-BASE = {"redres.exceptions", "redres._checks", "redres._io", "redres._format", "redres._interrupts"}
+BASE = {
+    "redres.exceptions",
+    "redres._casadi",
+    "redres._checks",
+    "redres._io",
+    "redres._format",
+    "redres._interrupts",
+}
 TOP = {"redres", "redres.cli", "redres.__main__", "redres.plot"}
 #: Third-party packages a function may import on first use (optional extras, the plotting backend).
 OPTIONAL = {"matplotlib", "cma", "tqdm", "dask", "distributed", "trimesh", "scipy", "pinocchio"}

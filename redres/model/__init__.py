@@ -23,14 +23,24 @@ its result types in :mod:`~redres.model.model_results`, memo and export in
 from .ik import IKCandidate, IKResult, inverse_kinematics, start_pose
 from .kinematics import TaskKinematics, task_kinematics
 from .model import FUNCTION_OPTIONS, Cost, Costates, Gradient, Model, Trajectory
-from .obstacles import CircleObstacle, Obstacle, SegmentObstacle, SphereObstacle
 from .paths import PathTask
 from .problem import Problem, inverse_manipulability
 from .robots import PlanarArm, Robot, SerialChain
 from .sampling import SAMPLES_PER_INTERVAL, Samples
 from .settings import Numerics, Penalties
 from .tasks import AxisTask, Circle, PoseTask, Task
-from .volumes import BallObstacle, BoxObstacle, Capsule, CapsuleObstacle, HalfSpaceObstacle, SelfCollision
+from .world import (
+    BallObstacle,
+    BoxObstacle,
+    Capsule,
+    CapsuleObstacle,
+    CircleObstacle,
+    HalfSpaceObstacle,
+    Obstacle,
+    SegmentObstacle,
+    SelfCollision,
+    SphereObstacle,
+)
 
 __all__ = [
     "FUNCTION_OPTIONS",

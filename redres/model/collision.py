@@ -34,8 +34,8 @@ import numpy as np
 
 from .._io import access_error
 from ..exceptions import FileAccessError, FileFormatError, InvalidProblemError, MissingDependencyError
-from .geometry import enclosing_capsule
 from .urdf import URDF, Chain, Collision
+from .world.geometry import enclosing_capsule
 
 __all__ = [
     "CAP_TOLERANCE",

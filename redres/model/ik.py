@@ -43,11 +43,11 @@ from .ik_steps import (
     repair,
     wrap_toward,
 )
-from .obstacles import Obstacle
 from .robots import Robot
 from .targets import PoseTarget, TaskTarget
 from .tasks import AxisTask, PoseTask
-from .volumes import capsules_of
+from .world.capsule import capsules_of
+from .world.obstacle import Obstacle
 
 if TYPE_CHECKING:
     from .problem import Problem

@@ -16,8 +16,8 @@ import casadi as ca
 import numpy as np
 
 from .. import _checks
-from .obstacles import Obstacle
 from .robots import Robot
+from .world.obstacle import Obstacle
 
 __all__ = [
     "IKConstraints",

@@ -17,7 +17,6 @@ from .._format import duration
 from ..exceptions import InvalidProblemError, JointLimitWarning, PoseError
 from .kinematics import TaskKinematics, function_hash, project_to_manifold, task_kinematics
 from .model import Model, model_for
-from .obstacles import Obstacle
 from .problem_checks import (
     BOUNDARY_CONDITIONS,
     check_closed,
@@ -37,7 +36,8 @@ from .robots import Robot
 from .sampling import SAMPLES_PER_INTERVAL, SAMPLES_WITH_ACCELERATIONS
 from .settings import Numerics, Penalties, group_fields, merge_group
 from .tasks import Task
-from .volumes import Capsule
+from .world.capsule import Capsule
+from .world.obstacle import Obstacle
 
 __all__ = [
     "BOUNDARY_CONDITIONS",

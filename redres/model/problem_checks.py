@@ -17,10 +17,11 @@ import numpy as np
 from .. import _checks
 from ..exceptions import InvalidProblemError
 from .hold import HOLDS
-from .obstacles import Obstacle
 from .robots import PlanarArm, Robot
 from .tasks import AxisTask, PoseTask, Task
-from .volumes import Capsule, SelfCollision, capsules_of
+from .world.capsule import Capsule, capsules_of
+from .world.obstacle import Obstacle
+from .world.self_collision import SelfCollision
 
 if TYPE_CHECKING:
     from .problem import Problem

@@ -12,9 +12,9 @@ import casadi as ca
 import numpy as np
 
 from .. import _checks
+from .._casadi import function_hash
 from ..exceptions import InvalidProblemError, UnknownPointError
-from .kinematics import function_hash
-from .volumes import Capsule
+from .world.capsule import Capsule
 
 __all__ = ["Robot", "revolute_joints"]
 

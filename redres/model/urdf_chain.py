@@ -15,7 +15,7 @@ from ..exceptions import InvalidProblemError
 from .collision import chain_volumes
 from .kinematics import frame_jacobian
 from .urdf import URDF, Chain, rpy_matrix
-from .volumes import Capsule
+from .world.capsule import Capsule
 
 __all__ = ["ChainFunctions", "chain_functions", "rigid_transform", "tool_transform", "urdf_limits"]
 

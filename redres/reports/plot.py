@@ -21,7 +21,7 @@ if TYPE_CHECKING:
     from mpl_toolkits.mplot3d.axes3d import Axes3D
 
 from ..exceptions import InvalidOptionError
-from ..model.volumes import BoxObstacle, CapsuleObstacle, HalfSpaceObstacle
+from ..model.world import BoxObstacle, CapsuleObstacle, HalfSpaceObstacle
 from ..results.solution import Solution
 from ..results.trajectory import joint_units
 from . import scene

@@ -17,8 +17,7 @@ from itertools import product
 
 import numpy as np
 
-from ..model.obstacles import Obstacle
-from ..model.volumes import BoxObstacle, Capsule, CapsuleObstacle
+from ..model.world import BoxObstacle, Capsule, CapsuleObstacle, Obstacle
 
 __all__ = [
     "bounded_span",

@@ -1,30 +1,32 @@
-r"""Obstacles as state inequality constraints r(θ) <= 0 (eq. 8), each measuring itself.
+r"""What an obstacle is: a named state constraint that measures itself, and the solids of the work cell.
 
-Every obstacle gives two numbers of a pose θ, both CasADi expressions (and numbers on numbers):
+Every obstacle gives two numbers of a pose θ, both CasADi expressions (and numbers on numbers),
+one row per *pair* (the obstacle with a part of the robot):
 
-- :meth:`Obstacle.penetration`: the penetration depth R − d [length units], d the distance of
-  the robot's point or link from the obstacle's center: > 0 inside, <= 0 when clear. The verdict
-  (:mod:`redres.results.verdict`), :meth:`Solution.violations <redres.Solution.violations>` and
-  the plots report this, under the obstacle's name.
-- :meth:`Obstacle.residual`: the residual r(θ) of the penalty (eq. 12), r <= 0 when clear. For
-  the spheres of this module it is the paper's distance measure (eq. 38), r = R² − d², in
-  squared length units; it is positive exactly where the penetration is.
+- :meth:`Obstacle.penetration`: the penetration depth [length units]: > 0 inside, <= 0 when
+  clear. The verdict (:mod:`redres.results.verdict`), :meth:`Solution.violations
+  <redres.Solution.violations>` and the plots report this, under the obstacle's name.
+- :meth:`Obstacle.residual`: the residual r(θ) of the penalty (eq. 12), r <= 0 when clear, for
+  the obstacles that define the paper's distance measure (eq. 38), r = R² − d², in squared
+  length units (``obstacle_penalty="paper"``); it is positive exactly where the penetration is.
+
+A :class:`Solid` is a volume of the world that the robot's link capsules (all, or the ones
+named) stay out of: one pair per capsule, each one signed distance d in length units
+(:mod:`redres.model.world.geometry`), its penetration −d.
 """
 
 from __future__ import annotations
 
 import warnings
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import casadi as ca
-import numpy as np
 
-from .. import _checks
-from ..exceptions import InvalidProblemError
-from .kinematics import function_hash
+from ..._casadi import function_hash
+from ...exceptions import InvalidProblemError
+from .capsule import Capsule
 
-__all__ = ["CircleObstacle", "Obstacle", "SegmentObstacle", "SphereObstacle"]
+__all__ = ["Obstacle", "Solid"]
 
 
 class Obstacle:
@@ -86,123 +88,62 @@ class Obstacle:
         return function_hash(ca.Function("r", [th], [self.residual(robot, th)]), self.name)
 
 
-@dataclass(frozen=True, eq=False)
-class _Ball(Obstacle):
-    """A disc (2-D) or ball (3-D): its center, radius and the checks on them."""
+class Solid(Obstacle):
+    """An obstacle against capsules: one pair per capsule (see the module docstring)."""
 
-    center: Sequence[float]
-    radius: float
+    links: tuple[str, ...] | None
 
-    def _validate(self) -> None:
-        object.__setattr__(self, "center", _checks.vector("obstacle center", self.center))
-        object.__setattr__(
-            self, "radius", _checks.scalar("obstacle radius", self.radius, minimum=0, strict=True)
+    def applies_to(self, capsules: Sequence[Capsule]) -> tuple[Capsule, ...]:
+        """The capsules this obstacle keeps out (``links``, or all)."""
+        if self.links is None:
+            return tuple(capsules)
+        by_name = {c.name: c for c in capsules}
+        missing = [k for k in self.links if k not in by_name]
+        if missing:
+            raise InvalidProblemError(
+                f"{self.name}: no capsule(s) {missing}; the problem's capsules: {list(by_name) or 'none'}"
+            )
+        return tuple(by_name[k] for k in self.links)
+
+    def pair_names(self, robot, capsules: Sequence[Capsule] = ()) -> tuple[str, ...]:
+        """One name per pair: the capsule each row concerns."""
+        return tuple(f"capsule {c.name}" for c in self.applies_to(capsules))
+
+    def distance(self, a, b, radius):  # pragma: no cover - interface
+        """The signed distance [length units] of a capsule (core a–b, radius) from the obstacle."""
+        raise NotImplementedError
+
+    def penetration(self, robot, theta, capsules: Sequence[Capsule] = ()):
+        """−d of every pair (> 0 inside) [length units], shape (pairs,)."""
+        caps = self.applies_to(capsules)
+        if not caps:
+            raise InvalidProblemError(
+                f"{self.name} keeps the robot's capsules out, but the problem has none: give "
+                "Problem(capsules=[rr.Capsule(...)]) or read them from the URDF (collision=True)"
+            )
+        return ca.vertcat(*[-self.distance(*c.ends(robot, theta), c.radius) for c in caps])
+
+    def residual(self, robot, theta, capsules: Sequence[Capsule] = ()):
+        raise InvalidProblemError(
+            f"{self.name}: the paper's distance measure R² − d² is defined for spheres against robot "
+            "points only; use obstacle_penalty='depth'"
         )
 
-    def _offset(self, robot, theta):
-        """The vector from the center to the robot's point (or its link's point nearest the center)."""
-        raise NotImplementedError  # pragma: no cover - interface
-
-    paper_measure = True
-
-    def residual(self, robot, theta, capsules=()):
-        """The paper's distance measure (eq. 38): R² − d² [length units²], negative when clear."""
-        d = self._offset(robot, theta)
-        return self.radius**2 - ca.dot(d, d)
-
-    def penetration(self, robot, theta, capsules=()):
-        """R − d [length units], negative when clear."""
-        d = self._offset(robot, theta)
-        return self.radius - ca.sqrt(ca.dot(d, d))
+    @property
+    def robot_points(self) -> tuple[str, ...]:
+        return ()
 
     def check(self, robot) -> None:
-        """Raise if the robot lacks a point, or the dimensions differ."""
-        super().check(robot)
-        if len(self.center) != robot.dim:
-            raise InvalidProblemError(
-                f"{self.name}: center has {len(self.center)} coordinates, robot points have {robot.dim}"
-            )
+        """Nothing to check on the robot alone (the capsules are checked with the problem)."""
 
+    def fingerprint(self, robot, capsules: Sequence[Capsule] = ()) -> str:
+        """A content hash of the pairs' depths on ``robot`` and of the obstacle's name."""
+        th = ca.SX.sym("theta", robot.n)
+        return function_hash(ca.Function("d", [th], [self.penetration(robot, th, capsules)]), self.name)
 
-@dataclass(frozen=True, eq=False)
-class SphereObstacle(_Ball):
-    r"""A disc (2-D) or ball (3-D) that a named robot point must stay out of.
-
-    With d = ‖p(θ) − c‖ the distance of the point from the center: the residual is the paper's
-    :math:`r(\theta) = R^2 - d^2` (eq. 38), the penetration R − d.
-
-    Args:
-        center: Center c, shape (dim,) [length units].
-        radius: Radius R > 0 [length units].
-        point: The robot point kept out, a name from ``robot.point_names``.
-        name: A label for reports (default ``"obstacle@<point>"``).
-    """
-
-    center: Sequence[float]
-    radius: float
-    point: str = "ee"
-    name: str = ""
-
-    def __post_init__(self):
-        self._validate()
-        if not isinstance(self.point, str):
-            raise InvalidProblemError(f"obstacle point must be a point name, got {self.point!r}")
-        object.__setattr__(self, "name", self.name or f"obstacle@{self.point}")
-
-    @property
-    def robot_points(self) -> tuple[str, ...]:
-        """``(point,)``."""
-        return (self.point,)
-
-    def _offset(self, robot, theta):
-        return robot.point(self.point, theta) - self.center
-
-    def __repr__(self) -> str:
-        c = np.round(self.center, 6).tolist()
-        return f"SphereObstacle(center={c}, radius={self.radius}, point={self.point!r})"
-
-
-@dataclass(frozen=True, eq=False)
-class SegmentObstacle(_Ball):
-    r"""A disc or ball that a whole link segment (between two robot points) must stay out of.
-
-    With the segment p_a(θ)–p_b(θ) and its point closest to the center c,
-    :math:`s^* = \mathrm{clip}((c - p_a)\cdot(p_b - p_a)/\lVert p_b - p_a\rVert^2, 0, 1)` and
-    d = ‖p_a + s*(p_b − p_a) − c‖: the residual is R² − d², the penetration R − d.
-
-    The squared distance to a segment is continuously differentiable in θ (the minimum over s
-    of a convex function with a unique minimizer), as smooth as the penalty max(0, r)² needs.
-
-    Args:
-        center: Center c, shape (dim,) [length units].
-        radius: Radius R > 0 [length units].
-        points: The two robot points that bound the segment, e.g. ``("joint2", "joint3")``.
-        name: A label for reports (default ``"obstacle@<a>-<b>"``).
-    """
-
-    center: Sequence[float]
-    radius: float
-    points: tuple[str, str] = ("joint1", "ee")
-    name: str = ""
-
-    def __post_init__(self):
-        self._validate()
-        if len(self.points) != 2 or not all(isinstance(p, str) for p in self.points):
-            raise InvalidProblemError(f"segment points must be two point names, got {self.points!r}")
-        object.__setattr__(self, "points", tuple(self.points))
-        object.__setattr__(self, "name", self.name or f"obstacle@{self.points[0]}-{self.points[1]}")
-
-    @property
-    def robot_points(self) -> tuple[str, ...]:
-        """The segment's two ends."""
-        return tuple(self.points)
-
-    def _offset(self, robot, theta):
-        a, b = (robot.point(p, theta) for p in self.points)
-        ab = b - a
-        s = ca.fmin(ca.fmax(ca.dot(self.center - a, ab) / ca.fmax(ca.dot(ab, ab), 1e-12), 0), 1)
-        return a + s * ab - self.center
-
-
-CircleObstacle = SphereObstacle
-"""Alias of :class:`SphereObstacle` for planar problems."""
+    def _set_links(self, links) -> None:
+        if links is not None:
+            if isinstance(links, str) or not all(isinstance(k, str) for k in links):
+                raise InvalidProblemError(f"{self.name}: links must be capsule names, got {links!r}")
+            links = tuple(links)
+        object.__setattr__(self, "links", links)

@@ -14,9 +14,9 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from ...model.obstacles import SphereObstacle
 from ...model.problem import Problem
 from ...model.tasks import Circle, PoseTask
+from ...model.world import SphereObstacle
 
 __all__ = [
     "FORMULATIONS",

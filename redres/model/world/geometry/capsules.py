@@ -7,7 +7,7 @@ from typing import TypeVar
 
 import numpy as np
 
-from ...exceptions import InvalidProblemError
+from ....exceptions import InvalidProblemError
 from .distances import checked_numbers
 from .exact import ROTATION_TOLERANCE
 

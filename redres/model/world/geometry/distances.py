@@ -8,7 +8,7 @@ from collections.abc import Callable, Sequence
 import casadi as ca
 import numpy as np
 
-from ...exceptions import InvalidProblemError
+from ....exceptions import InvalidProblemError
 from .exact import (
     ROTATION_TOLERANCE,
     Distance,

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 import redres as rr
-from redres.model import urdf
+from redres.model.robots import urdf
 
 DATA = Path(__file__).parent / "data" / "urdf"
 ROS_ARM = DATA / "ros_arm.urdf"

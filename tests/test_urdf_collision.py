@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import redres as rr
-from redres.model.urdf import rpy_matrix
+from redres.model.robots.urdf import rpy_matrix
 
 #: A 3-dof spatial arm with one primitive of each kind (box, cylinder, capsule, sphere), each with
 #: an <origin> that moves and turns it in its link frame.
@@ -133,7 +133,7 @@ def test_franka_collision_urdfs_capped_cylinders_are_one_capsule_each():
     robot = rr.SerialChain.from_urdf(path, end_effector="panda_hand_tcp", collision=True)
     model = pin.buildModelFromUrdf(str(path))
     data = model.createData()
-    from redres.model import urdf
+    from redres.model.robots import urdf
 
     source = urdf.load(path)
     th = np.array([0.3, -0.5, 0.2, -2.0, 0.4, 1.6, -0.7])

@@ -47,7 +47,6 @@ __all__ = [
     "cholesky_solve",
     "cofactors",
     "evaluate",
-    "frame_jacobian",
     "function_hash",
     "null_directions",
     "null_space",
@@ -134,18 +133,6 @@ def task_kinematics(robot: Robot, task: Task) -> TaskKinematics:
         ca.Function("task_error", [th, t], [err], ["theta", "t"], ["e"]),
         ca.Function("task_jacobian", [th], [J], ["theta"], ["J"]),
     )
-
-
-def frame_jacobian(th: ca.SX, axes, origins, p: ca.SX, prismatic) -> ca.Function:
-    """θ -> [J_p; J_ω] (6, n) of the point p from the joint axes z_i and origins o_i (root frame).
-
-    Revolute joint i: J_p[:, i] = z_i × (p − o_i), J_ω[:, i] = z_i; prismatic: z_i and 0.
-    """
-    cols = [
-        ca.vertcat(z, ca.SX.zeros(3)) if pr else ca.vertcat(ca.cross(z, p - o), z)
-        for z, o, pr in zip(axes, origins, prismatic, strict=True)
-    ]
-    return ca.Function("geometric_jacobian", [th], [ca.horzcat(*cols)], ["theta"], ["J"])
 
 
 class NullSpace(NamedTuple):

@@ -1,8 +1,4 @@
-"""Robots: kinematics only, as CasADi functions of the joint angles.
-
-The base :class:`Robot` (:mod:`redres.model.robot`), the planar :class:`PlanarArm` (here) and the
-spatial :class:`SerialChain` (:mod:`redres.model.serial_chain`).
-"""
+"""The planar arm: revolute joints in the plane, relative joint angles."""
 
 from __future__ import annotations
 
@@ -11,12 +7,11 @@ from collections.abc import Sequence
 import casadi as ca
 import numpy as np
 
-from .. import _checks
-from ..exceptions import InvalidProblemError
+from ... import _checks
+from ...exceptions import InvalidProblemError
 from .robot import Robot
-from .serial_chain import SerialChain
 
-__all__ = ["PlanarArm", "Robot", "SerialChain"]
+__all__ = ["PlanarArm"]
 
 
 class PlanarArm(Robot):

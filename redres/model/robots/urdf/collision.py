@@ -9,7 +9,7 @@ joint that is not on the chain (another arm, the fingers, a head) get no volume.
 Each ``<collision>`` element is one capsule, with its ``<origin>``:
 
 - ``<sphere>``, ``<cylinder>``, ``<capsule>``, ``<box>``: the enclosing capsule of
-  :func:`redres.model.geometry.enclosing_capsule` (exact; a cylinder's and a box's the smallest
+  :func:`redres.model.world.geometry.enclosing_capsule` (exact; a cylinder's and a box's the smallest
   on their axes);
 - a ``<cylinder>`` with a ``<sphere>`` of its radius centered on each end of its axis (to
   :data:`CAP_TOLERANCE` of the larger of its radius and length) is one capsule: the way a URDF
@@ -32,10 +32,12 @@ from pathlib import Path
 
 import numpy as np
 
-from .._io import access_error
-from ..exceptions import FileAccessError, FileFormatError, InvalidProblemError, MissingDependencyError
-from .urdf import URDF, Chain, Collision
-from .world.geometry import enclosing_capsule
+from ...._io import access_error
+from ....exceptions import FileAccessError, FileFormatError, InvalidProblemError, MissingDependencyError
+from ...world.geometry import enclosing_capsule
+from .chain import Chain
+from .elements import Collision
+from .reader import URDF
 
 __all__ = [
     "CAP_TOLERANCE",

@@ -9,13 +9,13 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from .. import _checks
-from .._io import atomic_write
-from ..exceptions import InvalidProblemError
-from . import urdf
-from .kinematics import frame_jacobian
+from ... import _checks
+from ..._io import atomic_write
+from ...exceptions import InvalidProblemError
+from .frames import frame_jacobian, rigid_transform
 from .robot import Robot, revolute_joints
-from .urdf_chain import chain_functions, rigid_transform, urdf_limits
+from .urdf.functions import chain_functions, urdf_limits
+from .urdf.reader import load
 
 __all__ = ["SerialChain"]
 
@@ -241,7 +241,7 @@ class SerialChain(Robot):
         collision: bool | str = False,
         package_dirs=None,
     ) -> SerialChain:
-        """A chain from a URDF as shipped, read by :mod:`redres.urdf` (no extra dependency).
+        """A chain from a URDF as shipped, read by :mod:`redres.model.robots.urdf` (no extra dependency).
 
         Only the ``<link>`` and ``<joint>`` elements of ``<robot>`` are read (``<transmission>``,
         ``<ros2_control>``, ``<gazebo>`` are ignored); fixed joints are folded into constant
@@ -275,19 +275,19 @@ class SerialChain(Robot):
             collision: False (no volumes), True (capsules from the ``<collision>`` primitives:
                 sphere, cylinder, capsule, box; a link with mesh geometry gets none, named in
                 one warning) or ``"mesh"`` (meshes too, each fitted by
-                :func:`redres.model.collision.fit_capsule`: needs the ``collision`` extra).
-                See :mod:`redres.model.collision` for which links are read. Each capsule ``c``
+                :func:`redres.model.robots.urdf.collision.fit_capsule`: needs the ``collision`` extra).
+                See :mod:`redres.model.robots.urdf.collision` for which links are read. Each capsule ``c``
                 adds the points ``<c>_capsule_a`` and ``<c>_capsule_b`` (its core's ends, fixed
                 in its link's frame) after the others, and the robot's :attr:`capsules` (the
                 default link volumes of a :class:`~redres.Problem`, which then keeps them apart
                 by self-collision).
             package_dirs: Folders holding the packages of ``package://`` mesh paths (a folder or
                 a list), searched before the URDF file's own folders
-                (:func:`redres.model.collision.mesh_path`).
+                (:func:`redres.model.robots.urdf.collision.mesh_path`).
 
         Returns:
-            The chain; its attribute ``urdf`` is the :class:`redres.urdf.Chain` it was built from,
-            and its :attr:`~Robot.joint_names` are the chain's movable joints.
+            The chain; its attribute ``urdf`` is the :class:`redres.model.robots.urdf.Chain` it was
+            built from, and its :attr:`~Robot.joint_names` are the chain's movable joints.
 
         Raises:
             UnknownPointError: ``end_effector`` or ``root`` is not a link of the URDF.
@@ -299,7 +299,7 @@ class SerialChain(Robot):
                 unreadable, or a mesh file is not found.
             MissingDependencyError: ``collision="mesh"`` without ``trimesh``.
         """
-        model = urdf.load(path_or_xml)
+        model = load(path_or_xml)
         if not end_effector:
             raise InvalidProblemError(
                 f"from_urdf needs end_effector=, a link name; the URDF has: {', '.join(model.links)}"

@@ -1,4 +1,4 @@
-"""The elements of a URDF as :mod:`redres.model.urdf` reads them: its joint types, the
+"""The elements of a URDF as :mod:`redres.model.robots.urdf.reader` reads them: its joint types, the
 :class:`Joint` and :class:`Collision` records, the ``rpy`` rotation, and the readers of one
 ``<joint>``, ``<origin>`` or ``<collision>`` element (each names the element it refuses)."""
 
@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..exceptions import FileFormatError
+from ....exceptions import FileFormatError
 
 __all__ = [
     "GEOMETRIES",

@@ -11,10 +11,10 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from .. import _checks
-from .._casadi import function_hash
-from ..exceptions import InvalidProblemError, UnknownPointError
-from .world.capsule import Capsule
+from ... import _checks
+from ..._casadi import function_hash
+from ...exceptions import InvalidProblemError, UnknownPointError
+from ..world.capsule import Capsule
 
 __all__ = ["Robot", "revolute_joints"]
 

@@ -10,14 +10,16 @@ from typing import NamedTuple
 import casadi as ca
 import numpy as np
 
-from .. import _checks
-from ..exceptions import InvalidProblemError
+from .... import _checks
+from ....exceptions import InvalidProblemError
+from ...world.capsule import Capsule
+from ..frames import frame_jacobian, rigid_transform
+from .chain import Chain
 from .collision import chain_volumes
-from .kinematics import frame_jacobian
-from .urdf import URDF, Chain, rpy_matrix
-from .world.capsule import Capsule
+from .elements import rpy_matrix
+from .reader import URDF
 
-__all__ = ["ChainFunctions", "chain_functions", "rigid_transform", "tool_transform", "urdf_limits"]
+__all__ = ["ChainFunctions", "chain_functions", "tool_transform", "urdf_limits"]
 
 
 class ChainFunctions(NamedTuple):
@@ -110,25 +112,6 @@ def urdf_limits(given, lo: np.ndarray, hi: np.ndarray):
     if given is not None:
         return None if given is False else given
     return None if np.isinf(lo).all() and np.isinf(hi).all() else (lo, hi)
-
-
-def rigid_transform(name: str, value) -> np.ndarray:
-    """A finite 4×4 rigid transform (``base=``, ``tool=``), else InvalidProblemError."""
-    try:
-        T = np.array(value, dtype=float)
-    except (TypeError, ValueError) as e:
-        raise InvalidProblemError(f"{name} must be a 4x4 array of numbers, got {value!r:.60}") from e
-    if T.shape != (4, 4):
-        raise InvalidProblemError(f"{name} must be a 4x4 homogeneous transform, got shape {T.shape}")
-    if not np.all(np.isfinite(T)):
-        raise InvalidProblemError(f"{name} must be finite, got {T.tolist()}")
-    R = T[:3, :3]
-    if np.abs(R @ R.T - np.eye(3)).max() > 1e-9 or np.linalg.det(R) < 0 or np.any(T[3] != [0, 0, 0, 1]):
-        raise InvalidProblemError(
-            f"{name} must be a rigid transform: an orthonormal rotation block with det +1 and last row "
-            f"[0, 0, 0, 1], got {T.tolist()}"
-        )
-    return T
 
 
 def tool_transform(tool) -> np.ndarray:

@@ -11,8 +11,7 @@ import pytest
 
 import redres as rr
 from redres.drivers.stage2.checkpoint import Evaluation
-from redres.model.model import Costates, Gradient, Trajectory
-from redres.model.sampling import Samples
+from redres.model.symbolic import Costates, Gradient, Samples, Trajectory
 from redres.results.trajectory import SampledTrajectory
 
 K = 7  # samples asked for

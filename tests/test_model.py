@@ -9,7 +9,7 @@ import pytest
 from conftest import fd_jacobian
 
 import redres as rr
-from redres.model.kinematics import basis_conditioning
+from redres.model.symbolic.null_space import basis_conditioning
 
 
 def _f(fun, *args):
@@ -108,7 +108,8 @@ def test_null_directions_maximize_the_worst_conditioning_over_the_manifold(monke
     with the exhaustive search switched off, the greedy choice is still well conditioned."""
     from itertools import combinations
 
-    from redres.model import kinematics
+    from redres.model.symbolic import null_space as kinematics
+    from redres.model.tasks.kinematics import project_to_manifold
 
     pb = rr.examples.planar_problem(6)
     chosen = kinematics.null_directions(pb)
@@ -120,7 +121,7 @@ def test_null_directions_maximize_the_worst_conditioning_over_the_manifold(monke
     poses = []
     for th, t in zip(rng.uniform(lo, hi, (48, 6)), times, strict=True):
         try:
-            poses.append(kinematics.project_to_manifold(pb.kinematics, th, t, tol=1e-8, max_iter=30))
+            poses.append(project_to_manifold(pb.kinematics, th, t, tol=1e-8, max_iter=30))
         except rr.PoseError:
             continue
     Ps = [np.eye(6) - np.linalg.pinv(J) @ J for J in (np.array(pb.kinematics.jacobian(q)) for q in poses)]
@@ -260,7 +261,7 @@ def test_null_basis_is_well_conditioned_over_the_pandas_whole_self_motion_manifo
     """Z never depends on a start pose; over 300 random poses of Γ(x(t₀)) it stays orthonormal,
     in null(J), and the chosen joint directions keep σ_min(P E) >= 0.02 (measured 0.021, median
     0.68)."""
-    from redres.model.kinematics import project_to_manifold
+    from redres.model.tasks.kinematics import project_to_manifold
 
     p = rr.examples.panda_problem(N=10)
     dirs = p.model.null_directions

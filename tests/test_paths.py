@@ -5,8 +5,7 @@ import numpy as np
 import pytest
 
 import redres as rr
-from redres.model import splines
-from redres.model.paths import PathTask
+from redres.model.tasks import PathTask, splines
 
 PLANAR = np.array([[2.0, 0.5], [1.5, 1.5], [0.5, 1.2], [0.8, 0.2]])
 SPATIAL = np.array([[0.5, 0.0, 0.4], [0.3, 0.3, 0.5], [0.0, 0.4, 0.3], [0.2, -0.1, 0.2], [0.4, -0.2, 0.5]])
@@ -509,7 +508,7 @@ def test_a_dense_loop_builds_and_passes_through_its_waypoints():
 
 
 def test_too_many_waypoints_are_refused_before_any_work(tmp_path, monkeypatch):
-    from redres.model import paths
+    from redres.model.tasks import path as paths
 
     big = paths.MAX_WAYPOINTS + 1
     with pytest.raises(rr.InvalidProblemError, match=rf"{big} waypoints are more .*at most {big - 1}.* GB"):

@@ -7,7 +7,7 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 import redres as rr
-from redres.model.kinematics import basis_conditioning
+from redres.model.symbolic.null_space import basis_conditioning
 
 pytestmark = pytest.mark.slow  # stage-2 searches / whole pipelines: the full tier
 

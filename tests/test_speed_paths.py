@@ -22,8 +22,8 @@ import pytest
 
 import redres as rr
 from redres.exceptions import InvalidOptionError
-from redres.model import model as model_module
-from redres.model.kinematics import vee
+from redres.model.symbolic import model as model_module
+from redres.model.tasks.rotations import vee
 from redres.solvers import kernel_build, kernel_cache, kernel_store
 
 DATA = Path(__file__).parent / "data"

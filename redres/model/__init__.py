@@ -21,14 +21,20 @@ its result types in :mod:`~redres.model.model_results`, memo and export in
 """
 
 from .ik import IKCandidate, IKResult, inverse_kinematics, start_pose
-from .kinematics import TaskKinematics, task_kinematics
-from .model import FUNCTION_OPTIONS, Cost, Costates, Gradient, Model, Trajectory
-from .paths import PathTask
 from .problem import Problem, inverse_manipulability
 from .robots import PlanarArm, Robot, SerialChain
-from .sampling import SAMPLES_PER_INTERVAL, Samples
 from .settings import Numerics, Penalties
-from .tasks import AxisTask, Circle, PoseTask, Task
+from .symbolic import (
+    FUNCTION_OPTIONS,
+    SAMPLES_PER_INTERVAL,
+    Cost,
+    Costates,
+    Gradient,
+    Model,
+    Samples,
+    Trajectory,
+)
+from .tasks import AxisTask, Circle, PathTask, PoseTask, Task, TaskKinematics, task_kinematics
 from .world import (
     BallObstacle,
     BoxObstacle,

@@ -45,7 +45,7 @@ from .ik_steps import (
 )
 from .robots import Robot
 from .targets import PoseTarget, TaskTarget
-from .tasks import AxisTask, PoseTask
+from .tasks.task import AxisTask, PoseTask
 from .world.capsule import capsules_of
 from .world.obstacle import Obstacle
 

@@ -13,10 +13,9 @@ from typing import Any, Literal
 import numpy as np
 
 from .. import _checks
+from .._casadi import function_hash
 from .._format import duration
 from ..exceptions import InvalidProblemError, JointLimitWarning, PoseError
-from .kinematics import TaskKinematics, function_hash, project_to_manifold, task_kinematics
-from .model import Model, model_for
 from .problem_checks import (
     BOUNDARY_CONDITIONS,
     check_closed,
@@ -33,9 +32,11 @@ from .problem_checks import (
     weight_matrix,
 )
 from .robots import Robot
-from .sampling import SAMPLES_PER_INTERVAL, SAMPLES_WITH_ACCELERATIONS
 from .settings import Numerics, Penalties, group_fields, merge_group
-from .tasks import Task
+from .symbolic.model import Model, model_for
+from .symbolic.sampling import SAMPLES_PER_INTERVAL, SAMPLES_WITH_ACCELERATIONS
+from .tasks.kinematics import TaskKinematics, project_to_manifold, task_kinematics
+from .tasks.task import Task
 from .world.capsule import Capsule
 from .world.obstacle import Obstacle
 

@@ -16,9 +16,9 @@ import numpy as np
 
 from .. import _checks
 from ..exceptions import InvalidProblemError
-from .hold import HOLDS
 from .robots import PlanarArm, Robot
-from .tasks import AxisTask, PoseTask, Task
+from .symbolic.hold import HOLDS
+from .tasks.task import AxisTask, PoseTask, Task
 from .world.capsule import Capsule, capsules_of
 from .world.obstacle import Obstacle
 from .world.self_collision import SelfCollision

@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 import casadi as ca
 import numpy as np
 
-from .kinematics import vee
+from .tasks.rotations import vee
 
 if TYPE_CHECKING:
     from .robots import Robot

@@ -12,7 +12,7 @@ import numpy as np
 
 from .._checks import nonfinite_rows
 from ..exceptions import InvalidOptionError, InvalidProblemError, SingularityError, SingularityWarning
-from ..model.kinematics import basis_conditioning, best_directions
+from ..model.symbolic.null_space import basis_conditioning, best_directions
 
 if TYPE_CHECKING:
     from ..model.problem import Problem

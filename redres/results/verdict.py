@@ -43,7 +43,7 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 import numpy as np
 
 from ..exceptions import InvalidOptionError
-from ..model.sampling import build_measures, locate, verdict_times
+from ..model.symbolic.sampling import build_measures, locate, verdict_times
 
 if TYPE_CHECKING:
     from ..model.problem import Problem

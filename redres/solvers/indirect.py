@@ -46,8 +46,8 @@ import numpy as np
 from .. import _checks
 from .._interrupts import raise_interrupts
 from ..exceptions import InvalidOptionError
-from ..model.model import Model
 from ..model.problem import Problem
+from ..model.symbolic import Model
 from ..results.solution import Solution, guess_controls, warn_degenerate_basis
 from ..results.verdict import Tolerances
 from .registry import SolverSpec, register_solver

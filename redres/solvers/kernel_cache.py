@@ -55,7 +55,7 @@ from typing import TYPE_CHECKING
 import casadi as ca
 import numpy as np
 
-from ..model.model import MODEL_SOURCES, Model
+from ..model.symbolic.model import MODEL_SOURCES, Model
 from . import kernel_build, kernel_store
 from .kernel_build import (
     COMPILE_SECONDS_PER_INSTRUCTION,

@@ -43,7 +43,7 @@ import casadi as ca
 import numpy as np
 
 from ..exceptions import InvalidOptionError
-from ..model import model as model_module
+from ..model.symbolic import model as model_module
 
 if TYPE_CHECKING:
     from ..model.problem import Problem

@@ -27,10 +27,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from ... import _checks
+from ..._casadi import evaluate
 from ...exceptions import InvalidOptionError, PoseError
-from ...model.kinematics import evaluate, project_to_manifold, sample_box
 from ...model.problem import Problem
 from ...model.robots import PlanarArm
+from ...model.tasks.kinematics import project_to_manifold, sample_box
 
 __all__ = ["SelfMotionManifold", "wrap"]
 

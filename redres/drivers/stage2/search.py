@@ -24,10 +24,10 @@ from typing import Any
 import numpy as np
 
 from ... import _checks
+from ..._casadi import function_hash
 from ..._format import duration
 from ..._interrupts import is_interrupt, sigint_guard
 from ...exceptions import InvalidOptionError, MissingDependencyError
-from ...model.kinematics import function_hash
 from ...model.problem import Problem
 from ...solvers.direct import kernels_serve
 from ...solvers.kernel_cache import ensure_kernels, resolve_mode

@@ -1,4 +1,4 @@
-r"""The symbolic model, built once per :class:`~redres.Problem` (Sections 2–3 of the paper).
+r"""The symbolic model, built once per :class:`~redres.ProblemFields` (Sections 2–3 of the paper).
 
 Every solver calls the CasADi Functions made here; none rebuilds the physics. The Functions
 have named inputs and outputs (``theta``, ``u``, ``t``, ``psi``, ...):
@@ -57,17 +57,18 @@ from __future__ import annotations
 import threading
 from collections.abc import Callable
 from functools import cached_property
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import casadi as ca
 import numpy as np
 
-from ..exceptions import InvalidOptionError
+from ...exceptions import InvalidOptionError
 from .hold import Hold
-from .kinematics import null_directions, null_space
-from .model_results import Cost, Costates, Gradient, Trajectory
-from .model_store import StoredModel
-from .model_terms import (
+from .null_space import null_directions, null_space
+from .results import Cost, Costates, Gradient, Trajectory
+from .sampling import Samples, build_sampler, locate, rk4
+from .store import StoredModel
+from .terms import (
     Formulation,
     acceleration_penalty,
     formulation,
@@ -75,10 +76,9 @@ from .model_terms import (
     running_terms,
     terminal_cost,
 )
-from .sampling import Samples, build_sampler, locate, rk4
 
 if TYPE_CHECKING:
-    from .problem import Problem
+    from .protocols import ProblemFields
 
 __all__ = [
     "FUNCTION_OPTIONS",
@@ -104,7 +104,7 @@ class Model(StoredModel):
     ``restored`` says whether the model was made by :meth:`restore` (from a saved one).
     """
 
-    def __init__(self, problem: Problem):
+    def __init__(self, problem: ProblemFields):
         pb = problem
         self.n, self.m, self.N = n, m, _ = pb.n, pb.m, pb.N
         self.redundancy = n - m  # the degrees of redundancy: controls per node
@@ -130,7 +130,7 @@ class Model(StoredModel):
         # costate_rate, dH_du, costate_step, adjoint_step and sample_constraints (the largest
         # graphs) are built on first use: a direct solve needs none of them.
 
-    def _make_functions(self, pb: Problem, f: Formulation, th, u, t, psi, psie) -> None:
+    def _make_functions(self, pb: ProblemFields, f: Formulation, th, u, t, psi, psie) -> None:
         """The Functions of the formulation's expressions ``f``: those a direct solve needs now, the
         others (``pinv``, ``manipulability``, ``joint_rate``, ``project``, ``rate_excess``,
         ``running_cost``, ``hamiltonian``) as loaders run on first use."""
@@ -176,7 +176,7 @@ class Model(StoredModel):
             ["H"],
         )
 
-    def _make_controls(self, pb: Problem, f: Formulation, th, te, u, t) -> None:
+    def _make_controls(self, pb: ProblemFields, f: Formulation, th, te, u, t) -> None:
         """The null basis Z and the control u = Zᵀv of the hold, the terminal cost D and the RK4
         step over one interval."""
         self.null_directions = pb.null_directions if pb.null_directions is not None else null_directions(pb)
@@ -192,7 +192,11 @@ class Model(StoredModel):
             ["u"],
         )
         self.terminal_cost, self._terminal_gradient = terminal_cost(pb, lambda: self.joint_rate, self.control)
-        limits = None if pb.acceleration_limits is None else (pb.acceleration_limits, pb.K_a)
+        limits = (
+            None
+            if pb.acceleration_limits is None
+            else (pb.acceleration_limits, pb.acceleration_penalty_weights)
+        )
         self.step = self._step(th, te, t, f.g_null, f.ge, running_terms(pb, f.g_null, f.Lp)[1], u, limits)
         self.accelerates = limits is not None  # the running cost holds the acceleration-limit term
 
@@ -532,10 +536,10 @@ def _function(name: str, inputs, outputs, names_in, names_out) -> ca.Function:
 #: Where a problem's model may come from before it is built: callables ``problem -> Model | None``
 #: tried in order by :func:`model_for` (the compiled-kernel cache registers one that restores a
 #: saved model, :meth:`Model.restore`).
-MODEL_SOURCES: list[Callable[[Problem], Model | None]] = []
+MODEL_SOURCES: list[Callable[[Any], Model | None]] = []  # each takes a Problem
 
 
-def model_for(problem: Problem) -> Model:
+def model_for(problem: ProblemFields) -> Model:
     """The problem's model: from the first of :data:`MODEL_SOURCES` that has it, else built."""
     for source in MODEL_SOURCES:
         model = source(problem)

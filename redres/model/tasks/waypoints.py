@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..exceptions import FileFormatError, InvalidProblemError
+from ...exceptions import FileFormatError, InvalidProblemError
 
 __all__ = ["COLUMNS", "read_columns"]
 

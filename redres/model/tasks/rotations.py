@@ -1,13 +1,14 @@
-"""Unit quaternions (w, x, y, z) for path orientations: from and to rotation matrices, validated."""
+"""Rotations of tasks: unit quaternions (w, x, y, z) for path orientations, from and to rotation
+matrices (validated), and the vector :func:`vee` of a skew-symmetric matrix."""
 
 from __future__ import annotations
 
 import casadi as ca
 import numpy as np
 
-from ..exceptions import InvalidProblemError
+from ...exceptions import InvalidProblemError
 
-__all__ = ["matrix_to_quaternion", "orientations_to_quaternions", "quaternion_to_matrix"]
+__all__ = ["matrix_to_quaternion", "orientations_to_quaternions", "quaternion_to_matrix", "vee"]
 
 
 def matrix_to_quaternion(R: np.ndarray) -> np.ndarray:
@@ -70,3 +71,10 @@ def orientations_to_quaternions(value, K: int) -> np.ndarray:
         f"orientations must have shape ({K}, 3, 3) (rotation matrices) or ({K}, 4) "
         f"(quaternions w, x, y, z), one per waypoint; got shape {a.shape}"
     )
+
+
+def vee(S):
+    """The vector (3,) of a skew-symmetric 3×3 matrix ``S`` (CasADi or numpy)."""
+    if isinstance(S, np.ndarray):
+        return np.array([S[2, 1], S[0, 2], S[1, 0]])
+    return ca.vertcat(S[2, 1], S[0, 2], S[1, 0])

@@ -31,8 +31,8 @@ from math import comb
 
 import numpy as np
 
-from .. import _checks
-from ..exceptions import InvalidProblemError
+from ... import _checks
+from ...exceptions import InvalidProblemError
 
 __all__ = ["blended_polyline"]
 

@@ -31,10 +31,10 @@ from typing import TYPE_CHECKING, NamedTuple
 import casadi as ca
 import numpy as np
 
-from .kinematics import vee
+from ..tasks.rotations import vee
 
 if TYPE_CHECKING:
-    from .model import Model
+    from .protocols import ModelFunctions, ProblemFields
 
 __all__ = [
     "SAMPLES_PER_INTERVAL",
@@ -92,7 +92,7 @@ def rk4(rhs: Callable, z, t, h, steps: int):
     return z
 
 
-def build_sampler(model: Model, steps: int, accelerations: bool, jerk: bool = False) -> ca.Function:
+def build_sampler(model: ModelFunctions, steps: int, accelerations: bool, jerk: bool = False) -> ca.Function:
     r"""The Function that samples one control interval (see the module docstring).
 
     Inputs ``theta`` (θ_k, (n,)), the interval's control inputs (``v``, ``v_next`` for the
@@ -155,7 +155,7 @@ def verdict_times(t_nodes: np.ndarray, per_interval: int = SAMPLES_PER_INTERVAL)
     return np.concatenate([inside.ravel(), t_nodes[-1:]])
 
 
-def build_measures(problem) -> ca.Function:
+def build_measures(problem: ProblemFields) -> ca.Function:
     """What the verdict measures at one sample, as one Function of (θ (n,), t).
 
     Outputs ``r`` (the state residuals of the penalties, in the order of

@@ -18,7 +18,7 @@ from collections.abc import Callable
 import casadi as ca
 import numpy as np
 
-from ..exceptions import InvalidProblemError
+from ...exceptions import InvalidProblemError
 
 __all__ = [
     "arc_length",

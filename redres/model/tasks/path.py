@@ -64,12 +64,12 @@ from collections.abc import Sequence
 import casadi as ca
 import numpy as np
 
-from .. import _checks
-from ..exceptions import InvalidProblemError
+from ... import _checks
+from ...exceptions import InvalidProblemError
 from .corners import blended_polyline
-from .quaternions import orientations_to_quaternions, quaternion_to_matrix
+from .rotations import orientations_to_quaternions, quaternion_to_matrix
 from .splines import cubic_spline, horner, lengths, sampled_norms, select, time_maps
-from .tasks import PoseTask, Task
+from .task import PoseTask, Task
 from .waypoints import read_columns
 
 __all__ = ["PathTask"]

@@ -8,9 +8,10 @@ from typing import overload
 import casadi as ca
 import numpy as np
 
-from .. import _checks
-from ..exceptions import InvalidProblemError
-from .kinematics import function_hash, vee
+from ... import _checks
+from ..._casadi import function_hash
+from ...exceptions import InvalidProblemError
+from .rotations import vee
 
 __all__ = ["AxisTask", "Circle", "PoseTask", "Task"]
 

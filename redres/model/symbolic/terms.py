@@ -13,11 +13,10 @@ from typing import TYPE_CHECKING, NamedTuple
 import casadi as ca
 import numpy as np
 
-from .kinematics import cholesky, cholesky_solve
+from .cholesky import cholesky, cholesky_solve
 
 if TYPE_CHECKING:
-    from .model import Model
-    from .problem import Problem
+    from .protocols import ModelFunctions, ProblemFields
 
 __all__ = [
     "Formulation",
@@ -66,7 +65,7 @@ class Formulation(NamedTuple):
     H: ca.SX
 
 
-def formulation(pb: Problem, th: ca.SX, u: ca.SX, t: ca.SX, psi: ca.SX, psie: ca.SX) -> Formulation:
+def formulation(pb: ProblemFields, th: ca.SX, u: ca.SX, t: ca.SX, psi: ca.SX, psie: ca.SX) -> Formulation:
     """The problem's symbolic expressions (:class:`Formulation`) in θ, u, t, ψ and ψ_{n+1}."""
     m = pb.m
     x = pb.robot.forward_kinematics(th)
@@ -84,26 +83,26 @@ def formulation(pb: Problem, th: ca.SX, u: ca.SX, t: ca.SX, psi: ca.SX, psie: ca
     g_null = u + J.T @ cholesky_solve(L, xdot)
 
     r = state_constraints(pb, th)
-    ge = ca.sum1(ca.DM(pb.phi) * ca.fmax(r, 0) ** 2) if r.numel() else ca.SX(0)
-    Lp = pb.k_h * pb.pose_cost(th)
+    ge = ca.sum1(ca.DM(pb.state_penalty_weights) * ca.fmax(r, 0) ** 2) if r.numel() else ca.SX(0)
+    Lp = pb.pose_weight * pb.pose_cost(th)
     excess, terms = running_terms(pb, g, Lp)
     G = terms[0] + terms[1] + terms[2]
     H = G + ca.dot(psi, g) + psie * ge
     return Formulation(x, J, JJt, Jp, Pu, g, g_null, r, ge, Lp, excess, terms, G, H)
 
 
-def running_terms(pb: Problem, g: ca.SX, Lp: ca.SX) -> tuple[ca.SX, ca.SX]:
+def running_terms(pb: ProblemFields, g: ca.SX, Lp: ca.SX) -> tuple[ca.SX, ca.SX]:
     """The rate excess A g − b and the running cost's terms (velocity, pose, velocity limit) at joint
     rates g, with the pose term Lp."""
     if pb.velocity_limits is not None:
         excess = rate_excess(pb.velocity_limits, g)
-        Lt = 0.5 * ca.sum1(ca.DM(pb.K_t) * ca.fmax(excess, 0) ** 2)
+        Lt = 0.5 * ca.sum1(ca.DM(pb.velocity_penalty_weights) * ca.fmax(excess, 0) ** 2)
     else:
         excess, Lt = ca.SX(0, 1), ca.SX(0)
-    return excess, ca.vertcat(0.5 * ca.dot(g, ca.DM(pb.W) @ g), Lp, Lt)
+    return excess, ca.vertcat(0.5 * ca.dot(g, ca.DM(pb.velocity_weight) @ g), Lp, Lt)
 
 
-def acceleration_penalty(model: Model, g, th, u, t, held, limits, K_a) -> ca.Function:
+def acceleration_penalty(model: ModelFunctions, g, th, u, t, held, limits, K_a) -> ca.Function:
     """``(theta, tau, *controls, t) -> ½ Σ K_a max(0, A q̈ − b)²`` on one interval: q̈ = d/dτ of
     g(θ(τ), u(θ(τ), τ), t + τ) along θ̇ = g, by forward-mode differentiation (as the sampler)."""
     z, tau = ca.SX.sym("z", model.n), ca.SX.sym("tau")
@@ -125,7 +124,7 @@ def rate_excess(limits, g: ca.SX) -> ca.SX:
     )
 
 
-def state_constraints(pb: Problem, th: ca.SX) -> ca.SX:
+def state_constraints(pb: ProblemFields, th: ca.SX) -> ca.SX:
     """r(θ) <= 0, the rows of :attr:`Problem.state_constraint_names <redres.Problem.state_constraint_names>`:
     the joint limits (upper, then lower) and the obstacles' rows (the paper's R² − d², or the
     penetration depth relative to the obstacle scale)."""
@@ -144,7 +143,7 @@ def state_constraints(pb: Problem, th: ca.SX) -> ca.SX:
 
 
 def terminal_cost(
-    pb: Problem, joint_rate: Callable[[], ca.Function], control: ca.Function
+    pb: ProblemFields, joint_rate: Callable[[], ca.Function], control: ca.Function
 ) -> tuple[ca.Function, ca.Function]:
     r"""D of eqs. 25 and 28 and its gradient, with the joint-rate term of a cycle a controller repeats.
 
@@ -158,16 +157,16 @@ def terminal_cost(
     tef, te0 = ca.SX.sym("penalty_state_f"), ca.SX.sym("penalty_state_0")
     vf, v0 = ca.SX.sym("v_f", r), ca.SX.sym("v_0", r)
     d = thf - th0
-    Dp = 0.5 * ca.dot(d, ca.DM(pb.K_f) * d) if pb.closes_positions else ca.SX(0)
+    Dp = 0.5 * ca.dot(d, ca.DM(pb.periodic_weights) * d) if pb.closes_positions else ca.SX(0)
     if pb.closes_rates:
         g = joint_rate()
         width = control.n_in() - 2  # every control input of the hold at s = 0: the node's own v
         qdf = g(thf, control(thf, *[vf] * width, 0.0), pb.tf)
         qd0 = g(th0, control(th0, *[v0] * width, 0.0), pb.t0)
-        Dr = 0.5 * ca.dot(qdf - qd0, ca.DM(pb.K_r) * (qdf - qd0))
+        Dr = 0.5 * ca.dot(qdf - qd0, ca.DM(pb.rate_periodic_weights) * (qdf - qd0))
     else:
         Dr = ca.SX(0)
-    De = 0.5 * pb.k_f * (tef - te0) ** 2
+    De = 0.5 * pb.state_terminal_weight * (tef - te0) ** 2
     D = ca.Function(
         "terminal_cost",
         [thf, tef, th0, te0, vf, v0],
@@ -175,7 +174,7 @@ def terminal_cost(
         ["theta_f", "penalty_state_f", "theta_0", "penalty_state_0", "v_f", "v_0"],
         ["D", "terms"],
     )
-    D0 = Dp + Dr + 0.5 * pb.k_f * tef**2  # θ_{n+1}(t₀) = 0
+    D0 = Dp + Dr + 0.5 * pb.state_terminal_weight * tef**2  # θ_{n+1}(t₀) = 0
     dD = ca.Function(
         "terminal_gradient",
         [thf, tef, th0, vf, v0],

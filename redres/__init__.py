@@ -2,7 +2,7 @@
 
 The package is layered, each layer importing only the ones below it:
 
-- :mod:`redres.model`: robots, tasks, obstacles, the validated Problem, its symbolic Model;
+- :mod:`redres.model`: robots, tasks, the work cell, the validated Problem, its symbolic Model;
 - :mod:`redres.results`: the Solution every solver returns, its verdict and trajectories;
 - :mod:`redres.solvers`: the stage-1 solvers behind one interface, registered by name;
 - :mod:`redres.drivers`: feasibility by continuation, the stage-2 search, convergence studies;
@@ -36,41 +36,22 @@ from .exceptions import (
     SingularityWarning,
     UnknownPointError,
 )
-from .model import (
-    AxisTask,
+from .model.ik import IKCandidate, IKResult, inverse_kinematics, start_pose
+from .model.problem import Numerics, Penalties, Problem, inverse_manipulability
+from .model.robots import PlanarArm, Robot, SerialChain
+from .model.symbolic import Cost, Costates, Gradient, Model, Samples, Trajectory
+from .model.tasks import AxisTask, Circle, PathTask, PoseTask, Task, TaskKinematics, task_kinematics
+from .model.world import (
     BallObstacle,
     BoxObstacle,
     Capsule,
     CapsuleObstacle,
-    Circle,
     CircleObstacle,
-    Cost,
-    Costates,
-    Gradient,
     HalfSpaceObstacle,
-    IKCandidate,
-    IKResult,
-    Model,
-    Numerics,
     Obstacle,
-    PathTask,
-    Penalties,
-    PlanarArm,
-    PoseTask,
-    Problem,
-    Robot,
-    Samples,
     SegmentObstacle,
     SelfCollision,
-    SerialChain,
     SphereObstacle,
-    Task,
-    TaskKinematics,
-    Trajectory,
-    inverse_kinematics,
-    inverse_manipulability,
-    start_pose,
-    task_kinematics,
 )
 from .reports.compare import Comparison, compare
 from .results import STATUSES, SampledTrajectory, Solution, Tolerances, TrajectoryCheck, Verdict

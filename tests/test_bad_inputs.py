@@ -20,7 +20,8 @@ from redres._io import write_json
 from redres.drivers.stage2 import search as search_module
 from redres.drivers.stage2.checkpoint import Checkpoint
 from redres.examples import paper_problem, planar_problem
-from redres.model import problem as problem_module
+from redres.model.problem import problem as problem_module
+from redres.model.problem import resources
 
 
 @pytest.fixture(scope="module")
@@ -302,8 +303,8 @@ def test_the_largest_accepted_N_is_the_one_the_message_gives(small):
         paper_problem(N=10**6)
     n_max = int(info.value.args[0].split("use N <= ")[1].split(",")[0])
     at, above = small.resource_estimate(n_max), small.resource_estimate(n_max + 1)
-    assert at["memory"] <= problem_module.MEMORY_LIMIT and at["solve_time"] <= problem_module.TIME_LIMIT
-    assert above["memory"] > problem_module.MEMORY_LIMIT or above["solve_time"] > problem_module.TIME_LIMIT
+    assert at["memory"] <= resources.MEMORY_LIMIT and at["solve_time"] <= resources.TIME_LIMIT
+    assert above["memory"] > resources.MEMORY_LIMIT or above["solve_time"] > resources.TIME_LIMIT
     # linear in N, with the measured 28 KB per interval for the paper's n = 3
     assert at["memory"] - small.resource_estimate(n_max - 1000)["memory"] == pytest.approx(1000 * 28e3)
 

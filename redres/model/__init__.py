@@ -1,88 +1,52 @@
-"""The model layer: robots, tasks, obstacles, the validated Problem and its symbolic Model.
+"""The model layer: robots, tasks, the work cell, the validated Problem and its symbolic Model.
 
-Nothing here solves anything. Modules, one concept each: :mod:`~redres.model.kinematics` (task
-error and Jacobian Functions, the null-space basis, the projection onto Γ, content hashes),
-:mod:`~redres.model.robot` (the Robot base), :mod:`~redres.model.robots` (PlanarArm),
-:mod:`~redres.model.serial_chain` (SerialChain from DH or a URDF, with
-:mod:`~redres.model.urdf_chain`), :mod:`~redres.model.urdf` (the URDF reader, its elements in
-:mod:`~redres.model.urdf_elements`),
-:mod:`~redres.model.collision` (link capsules from a URDF's collision geometry),
-:mod:`~redres.model.volumes` (link capsules and the obstacles against them),
-:mod:`~redres.model.tasks` and :mod:`~redres.model.paths` (what the end effector follows),
-:mod:`~redres.model.obstacles` (constraints that measure themselves),
-:mod:`~redres.model.geometry` (exact signed distances), :mod:`~redres.model.problem` (the
-immutable Problem, its checks in :mod:`~redres.model.problem_checks`), :mod:`~redres.model.model`
-(the CasADi Functions, built once per problem: its terms in :mod:`~redres.model.model_terms`,
-its result types in :mod:`~redres.model.model_results`, memo and export in
-:mod:`~redres.model.model_store`), :mod:`~redres.model.hold` (the controls between nodes),
-:mod:`~redres.model.sampling` (the one sampler between the nodes, the verdict's measures) and
-:mod:`~redres.model.ik` (inverse kinematics and start poses; its steps and checks in
-:mod:`~redres.model.ik_steps` and :mod:`~redres.model.ik_checks`).
+Nothing here solves anything. Packages, one concept each:
+
+- :mod:`redres.model.robots`: the Robot base, PlanarArm, SerialChain, and the URDF reader
+  (:mod:`redres.model.robots.urdf`);
+- :mod:`redres.model.tasks`: Task, Circle, PoseTask, AxisTask, PathTask, and a robot driving a
+  task (its error and Jacobian, the projection onto the self-motion manifold);
+- :mod:`redres.model.world`: the link capsules, the obstacles (one module per shape), self-collision,
+  and the signed distances between them (:mod:`redres.model.world.geometry`);
+- :mod:`redres.model.ik`: inverse kinematics and start poses;
+- :mod:`redres.model.problem`: the immutable Problem, the checks of its fields, its settings
+  groups, the estimate of what a direct solve needs;
+- :mod:`redres.model.symbolic`: the CasADi Model built once per problem, its terms, the null-space
+  basis of the controls, their hold, the one sampler between the nodes, its store and result
+  types.
+
+Each public name is imported from its package (``from redres.model.world import BoxObstacle``)
+or from :mod:`redres` itself.
 """
 
-from .ik import IKCandidate, IKResult, inverse_kinematics, start_pose
-from .problem import Problem, inverse_manipulability
-from .robots import PlanarArm, Robot, SerialChain
-from .settings import Numerics, Penalties
-from .symbolic import (
-    FUNCTION_OPTIONS,
-    SAMPLES_PER_INTERVAL,
-    Cost,
-    Costates,
-    Gradient,
-    Model,
-    Samples,
-    Trajectory,
-)
-from .tasks import AxisTask, Circle, PathTask, PoseTask, Task, TaskKinematics, task_kinematics
-from .world import (
-    BallObstacle,
-    BoxObstacle,
-    Capsule,
-    CapsuleObstacle,
-    CircleObstacle,
-    HalfSpaceObstacle,
-    Obstacle,
-    SegmentObstacle,
-    SelfCollision,
-    SphereObstacle,
-)
+import warnings
 
-__all__ = [
-    "FUNCTION_OPTIONS",
-    "SAMPLES_PER_INTERVAL",
-    "AxisTask",
-    "BallObstacle",
-    "BoxObstacle",
-    "Capsule",
-    "CapsuleObstacle",
-    "Circle",
-    "CircleObstacle",
-    "Cost",
-    "Costates",
-    "Gradient",
-    "HalfSpaceObstacle",
-    "IKCandidate",
-    "IKResult",
-    "Model",
-    "Numerics",
-    "Obstacle",
-    "PathTask",
-    "Penalties",
-    "PlanarArm",
-    "PoseTask",
-    "Problem",
-    "Robot",
-    "Samples",
-    "SegmentObstacle",
-    "SelfCollision",
-    "SerialChain",
-    "SphereObstacle",
-    "Task",
-    "TaskKinematics",
-    "Trajectory",
-    "inverse_kinematics",
-    "inverse_manipulability",
-    "start_pose",
-    "task_kinematics",
-]
+from . import ik, problem, robots, symbolic, tasks, world
+
+__all__ = ["ik", "problem", "robots", "symbolic", "tasks", "world"]
+
+#: The names that redres 0.4 exported from ``redres.model``, and the package that holds each now.
+_MOVED = {
+    name: package
+    for package, names in {
+        "ik": "IKCandidate IKResult inverse_kinematics start_pose",
+        "problem": "Numerics Penalties Problem inverse_manipulability",
+        "robots": "PlanarArm Robot SerialChain",
+        "symbolic": "FUNCTION_OPTIONS SAMPLES_PER_INTERVAL Cost Costates Gradient Model Samples Trajectory",
+        "tasks": "AxisTask Circle PathTask PoseTask Task TaskKinematics task_kinematics",
+        "world": "BallObstacle BoxObstacle Capsule CapsuleObstacle CircleObstacle HalfSpaceObstacle Obstacle "
+        "SegmentObstacle SelfCollision SphereObstacle",
+    }.items()
+    for name in names.split()
+}
+
+
+def __getattr__(name: str):
+    """redres 0.4's ``redres.model.<name>``, with a DeprecationWarning naming its package now."""
+    if name not in _MOVED:
+        raise AttributeError(f"module 'redres.model' has no attribute {name!r}")
+    where = f"redres.model.{_MOVED[name]}"
+    warnings.warn(
+        f"redres.model.{name} is now {where}.{name} (or redres.{name})", DeprecationWarning, stacklevel=2
+    )
+    return getattr(globals()[_MOVED[name]], name)

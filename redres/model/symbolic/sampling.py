@@ -31,6 +31,7 @@ from typing import TYPE_CHECKING, NamedTuple
 import casadi as ca
 import numpy as np
 
+from ..tasks.kinematics import axial, oriented
 from ..tasks.rotations import vee
 
 if TYPE_CHECKING:
@@ -173,10 +174,10 @@ def build_measures(problem: ProblemFields) -> ca.Function:
     task = problem.task
     pose = task.has_orientation or task.has_axis
     position = ca.norm_2(err[:3] if pose else err)
-    if task.has_orientation:
+    if oriented(task):
         S = task.rotation(t) @ problem.robot.rotation(th).T
         orientation = ca.atan2(ca.norm_2(vee(S - S.T)) / 2, (ca.trace(S) - 1) / 2)
-    elif task.has_axis:
+    elif axial(task):
         a, d = problem.robot.rotation(th) @ ca.DM(task.axis), task.direction(t)
         orientation = ca.atan2(ca.norm_2(ca.cross(a, d)), ca.dot(a, d))
     else:

@@ -26,7 +26,9 @@ if TYPE_CHECKING:
 
 __all__ = [
     "TaskKinematics",
+    "axial",
     "mapped",
+    "oriented",
     "project_poses",
     "project_to_manifold",
     "sample_box",
@@ -49,12 +51,12 @@ class TaskKinematics(NamedTuple):
     jacobian: ca.Function
 
 
-def _oriented(task: Task) -> TypeGuard[PoseTask]:
+def oriented(task: Task) -> TypeGuard[PoseTask]:
     """Whether ``task`` has an orientation R_d(t) (the interface of a :class:`~redres.PoseTask`)."""
     return task.has_orientation
 
 
-def _axial(task: Task) -> TypeGuard[AxisTask]:
+def axial(task: Task) -> TypeGuard[AxisTask]:
     """Whether ``task`` has a tool axis (the interface of an :class:`~redres.AxisTask`)."""
     return task.has_axis
 
@@ -88,10 +90,10 @@ def task_kinematics(robot: Robot, task: Task) -> TaskKinematics:
         if R is not None:  # [ω_i]× = (∂R/∂θ_i) Rᵀ
             Jw = [vee(ca.jacobian(ca.vec(R), th[i]).reshape((3, 3)) @ R.T) for i in range(robot.n)]
             J = ca.vertcat(J, ca.horzcat(*Jw))
-    if R is not None and _oriented(task):
+    if R is not None and oriented(task):
         S = task.rotation(t) @ R.T
         err = ca.vertcat(err, 0.5 * vee(S - S.T))
-    elif R is not None and _axial(task):
+    elif R is not None and axial(task):
         a, d = R @ ca.DM(task.axis), task.direction(t)
         err = ca.vertcat(err, 2 * task.tangent_frame(d) @ ca.cross(a, d) / ca.fmax(1 + ca.dot(a, d), 1e-12))
         J = ca.vertcat(J[:3, :], task.tangent_frame(a) @ J[3:, :])

@@ -5,7 +5,7 @@ projection onto Γ = {e(θ) = 0} (:func:`project`), steps along Γ within the bo
 (:func:`manifold_descent`) and the null-space repair of a pose outside the joint limits or inside
 an obstacle (:func:`repair`, with the constraints c(θ) <= 0 of :class:`IKConstraints`), and the box
 helpers they share. ``target`` is any object with ``evaluate(θ) -> (e, J)``
-(:mod:`redres.model.targets`).
+(:mod:`redres.model.ik.targets`).
 """
 
 from __future__ import annotations
@@ -15,9 +15,9 @@ from collections.abc import Callable, Sequence
 import casadi as ca
 import numpy as np
 
-from .. import _checks
-from .robots import Robot
-from .world.obstacle import Obstacle
+from ... import _checks
+from ..robots import Robot
+from ..world.obstacle import Obstacle
 
 __all__ = [
     "IKConstraints",

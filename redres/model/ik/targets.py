@@ -16,10 +16,10 @@ from typing import TYPE_CHECKING
 import casadi as ca
 import numpy as np
 
-from .tasks.rotations import vee
+from ..tasks.rotations import vee
 
 if TYPE_CHECKING:
-    from .robots import Robot
+    from ..robots import Robot
 
 __all__ = ["PoseTarget", "TaskTarget", "axis_rotation_vector", "pose_function", "rotation_vector"]
 

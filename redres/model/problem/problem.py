@@ -12,12 +12,17 @@ from typing import Any, Literal
 
 import numpy as np
 
-from .. import _checks
-from .._casadi import function_hash
-from .._format import duration
-from ..exceptions import InvalidProblemError, JointLimitWarning, PoseError
-from .problem_checks import (
-    BOUNDARY_CONDITIONS,
+from ... import _checks
+from ..._casadi import function_hash
+from ...exceptions import InvalidProblemError, JointLimitWarning, PoseError
+from ..robots import Robot
+from ..symbolic.model import Model, model_for
+from ..symbolic.sampling import SAMPLES_PER_INTERVAL, SAMPLES_WITH_ACCELERATIONS
+from ..tasks.kinematics import TaskKinematics, project_to_manifold, task_kinematics
+from ..tasks.task import Task
+from ..world.capsule import Capsule
+from ..world.obstacle import Obstacle
+from .checks import (
     check_closed,
     check_pairing,
     check_task_finite,
@@ -25,49 +30,19 @@ from .problem_checks import (
     checked_directions,
     checked_grid,
     checked_volumes,
-    inverse_manipulability,
     option_values,
     penalty_weights,
     pose_cost_function,
     weight_matrix,
 )
-from .robots import Robot
+from .resources import check_resources, resource_estimate
 from .settings import Numerics, Penalties, group_fields, merge_group
-from .symbolic.model import Model, model_for
-from .symbolic.sampling import SAMPLES_PER_INTERVAL, SAMPLES_WITH_ACCELERATIONS
-from .tasks.kinematics import TaskKinematics, project_to_manifold, task_kinematics
-from .tasks.task import Task
-from .world.capsule import Capsule
-from .world.obstacle import Obstacle
 
-__all__ = [
-    "BOUNDARY_CONDITIONS",
-    "MAX_POSE_SHIFT",
-    "MEMORY_LIMIT",
-    "TIME_LIMIT",
-    "Problem",
-    "describe_differences",
-    "inverse_manipulability",
-]
+__all__ = ["MAX_POSE_SHIFT", "Problem", "describe_differences"]
 
-#: Largest estimated peak memory [bytes] of a direct solve that a Problem accepts (its N is
-#: refused above it, see :meth:`Problem.resource_estimate`). Raise it on a larger machine.
-MEMORY_LIMIT = 8e9
-#: Largest estimated time [s] of 10 IPOPT iterations of a direct solve that a Problem accepts.
-TIME_LIMIT = 3600.0
 #: Largest move [rad] (2-norm) of the projection of a given θ(t₀) onto Γ(x(t₀)): a pose that
 #: had to move farther is not the pose that was given, and is refused.
 MAX_POSE_SHIFT = 0.5
-
-# The resource model of Problem.resource_estimate. Memory: fitted to the paper's example (n = 3)
-# on a 2-core machine, direct solve of N = 100 ... 20 000 intervals: peak ~70 MB + 19-30 KB per
-# interval. Time (interpreted derivatives, unloaded 2-core machine): IPOPT time per
-# interval and iteration over n × instructions(J) was 1.4e-6 s (paper, N = 100), 1.2e-6 s
-# (panda_problem), 1.3e-6 s (panda_pose_problem) and 2.6e-6 s (planar_problem(20)); the model
-# takes the largest. The compiled kernels (redres.kernel_cache) are 5-10x faster than this.
-_BASE_BYTES = 70e6
-_BYTES_PER_INTERVAL = 28e3  # n = 3, scaled by (n/3)^1.5 (3- to 10-link arms and the Panda)
-_SECONDS_PER_INTERVAL = 3.0e-4  # n = 3, scaled by n * instructions(J) / (3 * 38)
 
 
 @dataclass(frozen=True, eq=False)
@@ -96,9 +71,10 @@ class Problem:
         t0: Start time [s].
         tf: Final time [s], > t0.
         N: Number of control intervals, >= 1, and small enough that a direct solve is estimated
-            to need at most :data:`MEMORY_LIMIT` bytes and its first 10 IPOPT iterations at most
-            :data:`TIME_LIMIT` seconds (see :meth:`resource_estimate`); a larger N is refused
-            before any work with the estimate in the message.
+            to need at most :data:`~redres.model.problem.resources.MEMORY_LIMIT` bytes and its
+            first 10 IPOPT iterations at most :data:`~redres.model.problem.resources.TIME_LIMIT`
+            seconds (see :meth:`resource_estimate`); a larger N is refused before any work with
+            the estimate in the message.
         velocity_weight: W, symmetric positive definite, shape (n, n) (or (n,) for a diagonal).
         pose_weight: k_h >= 0.
         pose_cost: p(θ): a callable ``(robot, theta_sx) -> SX`` or a CasADi Function of θ;
@@ -238,7 +214,7 @@ class Problem:
         set_(self, "kinematics", task_kinematics(self.robot, self.task))
         if self.null_directions is not None:
             set_(self, "null_directions", checked_directions(self.null_directions, self.n, self.m))
-        self._check_resources()
+        check_resources(self.n, self.N, self.kinematics.jacobian.n_instructions())
         check_task_finite(self.task, self.t, self.t0, self.tf)
         check_workspace(self.robot, self.task, self.t0, self.tf, self.N)
         if self.closes_positions:
@@ -408,15 +384,8 @@ class Problem:
         return function_hash(json.dumps(d, sort_keys=True))
 
     def resource_estimate(self, N: int | None = None) -> dict[str, float]:
-        """A rough estimate of what one direct solve (IPOPT, multiple shooting) of the problem needs.
-
-        A linear model in N fitted to measurements on a 2-core machine: the paper's example
-        (n = 3) peaked at ~70 MB + 19–30 KB per interval (N = 100 … 20 000), memory scaled by
-        (n/3)^1.5; IPOPT time per interval and iteration is 2.6e-6 s × n × the size of the task
-        Jacobian (instructions of its CasADi Function), the largest of the ratios measured on the
-        paper's example, the Panda (position and pose tasks) and a 20-link planar arm with
-        CasADi's interpreted derivatives (the others were 1.2–1.4e-6 s; compiled kernels are
-        5–10× faster). The indirect solvers need far less memory.
+        """A rough estimate of what one direct solve (IPOPT, multiple shooting) of the problem needs
+        (:mod:`redres.model.problem.resources`: a linear model in N fitted to measurements).
 
         Args:
             N: The number of intervals to estimate for; default the problem's.
@@ -426,14 +395,9 @@ class Problem:
             "solve_time": seconds of 10 IPOPT iterations}`` (the paper's example converges in
             9–10).
         """
-        N = self.N if N is None else N
-        per_interval = _SECONDS_PER_INTERVAL * self.n * self.kinematics.jacobian.n_instructions() / (3 * 38)
-        iteration = N * per_interval
-        return {
-            "memory": _BASE_BYTES + N * _BYTES_PER_INTERVAL * (self.n / 3) ** 1.5,
-            "iteration_time": iteration,
-            "solve_time": 10 * iteration,
-        }
+        return resource_estimate(
+            self.n, self.N if N is None else N, self.kinematics.jacobian.n_instructions()
+        )
 
     def __getstate__(self) -> dict:
         """Pickle without the cached model (it holds CasADi MX graphs); a worker rebuilds it."""
@@ -497,21 +461,6 @@ class Problem:
         }
 
     # -- helpers ----------------------------------------------------------------
-    def _check_resources(self) -> None:
-        """Refuse an N whose direct solve is estimated above MEMORY_LIMIT or TIME_LIMIT."""
-        est = self.resource_estimate()
-        if est["memory"] <= MEMORY_LIMIT and est["solve_time"] <= TIME_LIMIT:
-            return
-        one = self.resource_estimate(1)
-        per_mem, per_time = one["memory"] - _BASE_BYTES, one["solve_time"]
-        n_max = int(min((MEMORY_LIMIT - _BASE_BYTES) / per_mem, TIME_LIMIT / per_time))
-        raise InvalidProblemError(
-            f"N = {self.N} is too large for this problem: a direct solve is estimated to need "
-            f"{est['memory'] / 1e9:.3g} GB of memory and {duration(est['solve_time'])} for 10 IPOPT "
-            f"iterations (limits: {MEMORY_LIMIT / 1e9:g} GB, {duration(TIME_LIMIT)}); use N <= {n_max}, "
-            "or raise redres.problem.MEMORY_LIMIT / TIME_LIMIT on a larger machine"
-        )
-
     def task_error(self, theta, t: float) -> np.ndarray:
         """The task error x_d(t) − f(θ), shape (m,): position, and for a :class:`PoseTask` also the
         orientation error ½ vee(R_d Rᵀ − R R_dᵀ) (≈ the rotation vector from R to R_d, base frame)."""

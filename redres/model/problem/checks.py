@@ -9,27 +9,25 @@ Each function takes the fields it checks and returns the stored values (or raise
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import Any, Protocol
 
 import casadi as ca
 import numpy as np
 
-from .. import _checks
-from ..exceptions import InvalidProblemError
-from .robots import PlanarArm, Robot
-from .symbolic.hold import HOLDS
-from .tasks.task import AxisTask, PoseTask, Task
-from .world.capsule import Capsule, capsules_of
-from .world.obstacle import Obstacle
-from .world.self_collision import SelfCollision
-
-if TYPE_CHECKING:
-    from .problem import Problem
+from ... import _checks
+from ...exceptions import InvalidProblemError
+from ..robots import PlanarArm, Robot
+from ..symbolic.hold import HOLDS
+from ..tasks.task import AxisTask, PoseTask, Task
+from ..world.capsule import Capsule, capsules_of
+from ..world.obstacle import Obstacle
+from ..world.self_collision import SelfCollision
 
 __all__ = [
     "BOUNDARY_CONDITIONS",
     "OBSTACLE_PENALTIES",
     "OBSTACLE_SCALE_SHARE",
+    "GivenFields",
     "check_closed",
     "check_pairing",
     "check_task_finite",
@@ -49,6 +47,46 @@ BOUNDARY_CONDITIONS = ("periodic", "periodic-positions", "natural")
 OBSTACLE_PENALTIES = ("depth", "paper")
 #: The default obstacle scale ℓ is this share of the robot's reach (see ``Problem.obstacle_scale``).
 OBSTACLE_SCALE_SHARE = 0.1
+
+
+class GivenFields(Protocol):
+    """The fields of a :class:`~redres.Problem` that :func:`penalty_weights` and :func:`option_values`
+    check, as given (the robot and the state-constraint rows checked already)."""
+
+    @property
+    def robot(self) -> Robot: ...
+    @property
+    def state_constraint_names(self) -> tuple[str, ...]: ...
+    @property
+    def state_penalty_weights(self) -> Any: ...
+    @property
+    def velocity_penalty_weights(self) -> Any: ...
+    @property
+    def velocity_limits(self) -> Any: ...
+    @property
+    def acceleration_limits(self) -> Any: ...
+    @property
+    def acceleration_penalty_weights(self) -> Any: ...
+    @property
+    def periodic_weights(self) -> Any: ...
+    @property
+    def state_terminal_weight(self) -> Any: ...
+    @property
+    def boundary(self) -> Any: ...
+    @property
+    def hold(self) -> Any: ...
+    @property
+    def rate_periodic_weights(self) -> Any: ...
+    @property
+    def obstacle_penalty(self) -> Any: ...
+    @property
+    def obstacle_scale(self) -> Any: ...
+    @property
+    def pose_tolerance(self) -> Any: ...
+    @property
+    def damping(self) -> Any: ...
+    @property
+    def singularity_threshold(self) -> Any: ...
 
 
 def inverse_manipulability(robot: Robot, theta: ca.SX) -> ca.SX:
@@ -91,7 +129,7 @@ def checked_grid(t0, tf, N, substeps) -> tuple[float, float, int, int]:
     return t0, tf, _checks.integer("N", N, 1), _checks.integer("substeps", substeps, 1)
 
 
-def penalty_weights(problem: Problem) -> dict[str, Any]:
+def penalty_weights(problem: GivenFields) -> dict[str, Any]:
     """The penalty weights φ, K_t, K_a, K_f, k_f, K_r and the acceleration limits, checked against
     the problem's constraints (its state-constraint rows, velocity and acceleration limits), with
     the ``boundary`` and ``hold`` options; by field name."""
@@ -130,7 +168,7 @@ def penalty_weights(problem: Problem) -> dict[str, Any]:
     return out
 
 
-def option_values(problem: Problem) -> dict[str, Any]:
+def option_values(problem: GivenFields) -> dict[str, Any]:
     """The obstacle penalty and scale ℓ (default :data:`OBSTACLE_SCALE_SHARE` of the robot's
     reach), the pose tolerance, damping and singularity threshold checked; by field name."""
     _checks.choice("obstacle_penalty", problem.obstacle_penalty, OBSTACLE_PENALTIES)

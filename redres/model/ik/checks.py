@@ -7,10 +7,10 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from .. import _checks
-from ..exceptions import InvalidProblemError, PoseError
-from .ik_steps import IKConstraints, box_midpoint
-from .robots import Robot
+from ... import _checks
+from ...exceptions import InvalidProblemError, PoseError
+from ..robots import Robot
+from .steps import IKConstraints, box_midpoint
 
 __all__ = ["as_rng", "axis_target", "failure_error", "format_point", "orientation_target", "start_poses"]
 

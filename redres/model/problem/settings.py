@@ -15,7 +15,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, fields
 from typing import Any, ClassVar
 
-from ..exceptions import InvalidProblemError
+from ...exceptions import InvalidProblemError
 
 __all__ = ["Numerics", "Penalties", "group_fields", "merge_group"]
 

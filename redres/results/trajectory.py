@@ -56,7 +56,7 @@ import io
 import math
 import os
 from pathlib import Path
-from typing import TYPE_CHECKING, NamedTuple
+from typing import TYPE_CHECKING, NamedTuple, Protocol
 
 import numpy as np
 
@@ -67,10 +67,10 @@ from .verdict import Tolerances, measure_samples, verdict_of
 
 if TYPE_CHECKING:
     from ..model.problem import Problem
-    from .solution import Solution
 
 __all__ = [
     "JSON_LAYOUTS",
+    "NodeMotion",
     "SampledTrajectory",
     "TrajectoryCheck",
     "check",
@@ -86,6 +86,19 @@ __all__ = [
     "write_json_trajectory",
     "write_ros_trajectory",
 ]
+
+
+class NodeMotion(Protocol):
+    """What sampling reads of a :class:`~redres.Solution` (which has it): the node states, the node
+    controls and the problem that integrates between them."""
+
+    @property
+    def theta(self) -> np.ndarray: ...
+    @property
+    def v(self) -> np.ndarray: ...
+    @property
+    def problem(self) -> Problem | None: ...
+
 
 #: The ``layout=`` of :meth:`redres.Solution.to_json`: redres's own document, or a ROS
 #: ``trajectory_msgs/JointTrajectory``.
@@ -235,7 +248,7 @@ def _check_size(problem: Problem, rate: float, cycles: int, output: str) -> None
 
 
 def sample(
-    solution: Solution, rate: float = 500.0, cycles: int = 1, substeps: int | None = None
+    solution: NodeMotion, rate: float = 500.0, cycles: int = 1, substeps: int | None = None
 ) -> SampledTrajectory:
     """Sample a solution's motion at a fixed rate by integrating the model inside each interval.
 
@@ -260,7 +273,7 @@ def sample(
     return _sample(solution, rate, cycles, substeps, "sample")
 
 
-def _sample(solution: Solution, rate, cycles, substeps, output: str) -> SampledTrajectory:
+def _sample(solution: NodeMotion, rate, cycles, substeps, output: str) -> SampledTrajectory:
     """:func:`sample`, its size checked for ``output`` (a key of BYTES_PER_VALUE)."""
     problem = _problem_of(solution)
     rate, cycles, substeps = _options(problem, rate, cycles, substeps, output)
@@ -286,7 +299,7 @@ def _sample(solution: Solution, rate, cycles, substeps, output: str) -> SampledT
     )
 
 
-def check(solution: Solution, rate: float = 1000.0, substeps: int | None = None) -> TrajectoryCheck:
+def check(solution: NodeMotion, rate: float = 1000.0, substeps: int | None = None) -> TrajectoryCheck:
     """The joint limits, obstacles and joint-rate limits checked on the motion sampled at ``rate``.
 
     One cycle is checked (further cycles repeat it). The same constraint functions as
@@ -330,7 +343,7 @@ def csv_header(names: tuple[str, ...], default: bool) -> list[str]:
 
 def write_csv(
     path: str | os.PathLike,
-    solution: Solution,
+    solution: NodeMotion,
     rate: float = 500.0,
     cycles: int = 1,
     substeps: int | None = None,
@@ -382,7 +395,7 @@ def read_csv(path: str | os.PathLike) -> tuple[list[str], np.ndarray]:
     return header, data
 
 
-def to_dict(solution: Solution, traj: SampledTrajectory) -> dict:
+def to_dict(solution: NodeMotion, traj: SampledTrajectory) -> dict:
     """The JSON document of :func:`write_json_trajectory` for a sampled trajectory."""
     problem = _problem_of(solution)
     units = joint_units(problem.robot, problem.n)
@@ -409,7 +422,7 @@ def to_dict(solution: Solution, traj: SampledTrajectory) -> dict:
 
 def write_json_trajectory(
     path: str | os.PathLike,
-    solution: Solution,
+    solution: NodeMotion,
     rate: float = 500.0,
     cycles: int = 1,
     substeps: int | None = None,
@@ -472,7 +485,7 @@ def to_ros_dict(traj: SampledTrajectory) -> dict:
 
 def write_ros_trajectory(
     path: str | os.PathLike,
-    solution: Solution,
+    solution: NodeMotion,
     rate: float = 500.0,
     cycles: int = 1,
     substeps: int | None = None,
@@ -491,7 +504,7 @@ def write_ros_trajectory(
     return write_json(path, to_ros_dict(sample(solution, rate, cycles, substeps)))
 
 
-def _problem_of(solution: Solution) -> Problem:
+def _problem_of(solution: NodeMotion) -> Problem:
     if solution.problem is None:
         raise FileFormatError(
             "this Solution has no problem attached, which sampling needs (the model integrates the "

@@ -80,16 +80,7 @@ from .terms import (
 if TYPE_CHECKING:
     from .protocols import ProblemFields
 
-__all__ = [
-    "FUNCTION_OPTIONS",
-    "MODEL_SOURCES",
-    "Cost",
-    "Costates",
-    "Gradient",
-    "Model",
-    "Trajectory",
-    "model_for",
-]
+__all__ = ["FUNCTION_OPTIONS", "MODEL_SOURCES", "Model", "model_for"]
 
 
 class Model(StoredModel):

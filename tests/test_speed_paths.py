@@ -28,7 +28,7 @@ from redres.solvers import kernel_build, kernel_cache, kernel_store
 
 DATA = Path(__file__).parent / "data"
 TEST_FLAGS = ("-O0", "-fPIC", "-shared")
-needs_cc = pytest.mark.skipif(kernel_cache.find_compiler() is None, reason="no C compiler")
+needs_cc = pytest.mark.skipif(kernel_build.find_compiler() is None, reason="no C compiler")
 
 
 def _autodiff_jacobian(robot, orientation: bool) -> ca.Function:
@@ -175,7 +175,7 @@ def _solve(constraints: bool, mode: str, monkeypatch, **kw):
 def _compile_in_background(problem) -> Path:
     """Compile in a child process (so that this process never maps the library) and wait."""
     job = kernel_cache.compile_kernels(problem, background=True, flags=TEST_FLAGS)
-    assert job.wait(timeout=300) == 0, (kernel_cache.cache_dir() / "compile.log").read_text()
+    assert job.wait(timeout=300) == 0, (kernel_store.cache_dir() / "compile.log").read_text()
     meta = kernel_cache.entry_path(problem)
     assert meta.exists()
     return meta
@@ -307,7 +307,7 @@ def test_another_problems_library_under_this_key_fails_the_random_point_check(wa
 def test_no_compiler_falls_back_to_the_interpreted_path_with_one_note(cache, monkeypatch, tmp_path):
     monkeypatch.setenv("PATH", str(tmp_path))  # an empty directory: no gcc, cc, clang
     monkeypatch.delenv("CC", raising=False)
-    assert kernel_cache.find_compiler() is None
+    assert kernel_build.find_compiler() is None
     pb = rr.examples.paper_problem(False)
     with pytest.warns(UserWarning, match="no C compiler") as notes:
         assert kernel_cache.compile_kernels(pb) is None
@@ -327,11 +327,11 @@ def test_kernels_too_large_to_compile_are_not_compiled(cache, monkeypatch):
 def test_bad_mode_is_refused(monkeypatch):
     monkeypatch.setenv("REDRES_COMPILED", "sometimes")
     with pytest.raises(InvalidOptionError, match="REDRES_COMPILED"):
-        kernel_cache.resolve_mode(None)
+        kernel_store.resolve_mode(None)
     with pytest.raises(InvalidOptionError, match="compiled must be"):
-        kernel_cache.resolve_mode("yes")
+        kernel_store.resolve_mode("yes")
     monkeypatch.setenv("REDRES_COMPILED", "off")
-    assert kernel_cache.resolve_mode(None) is False and kernel_cache.resolve_mode(True) is True
+    assert kernel_store.resolve_mode(None) is False and kernel_store.resolve_mode(True) is True
 
 
 @needs_cc
@@ -408,12 +408,12 @@ def test_kernel_threads_give_the_same_optimum_and_workers_default_to_one(warm, m
     from concurrent.futures import ThreadPoolExecutor
 
     with ThreadPoolExecutor(1) as ex:  # a worker thread: stage 2 parallelizes over solves
-        assert ex.submit(kernel_cache.resolve_threads, None).result() == 1
+        assert ex.submit(kernel_store.resolve_threads, None).result() == 1
     monkeypatch.setenv("REDRES_THREADS", "3")
-    assert kernel_cache.resolve_threads(None) == 3
+    assert kernel_store.resolve_threads(None) == 3
     for bad in (0, 1.5, True, "two", "2"):
         with pytest.raises(InvalidOptionError, match="threads"):
-            kernel_cache.resolve_threads(bad)
+            kernel_store.resolve_threads(bad)
     monkeypatch.setenv("REDRES_THREADS", "zero")
     with pytest.raises(InvalidOptionError, match="REDRES_THREADS"):
         rr.solve_direct(pb)
@@ -423,11 +423,11 @@ def test_a_cc_that_is_not_found_is_named_and_the_cache_dir_expands_the_home(monk
     monkeypatch.setattr(kernel_store, "_noted", set())
     monkeypatch.setattr(kernel_cache, "_failed", set())
     monkeypatch.setenv("REDRES_CACHE", "~/redres-cache")
-    assert kernel_cache.cache_dir() == Path.home() / "redres-cache"
+    assert kernel_store.cache_dir() == Path.home() / "redres-cache"
     monkeypatch.setenv("CC", "/nonexistent/cc")
     if shutil.which("gcc") or shutil.which("cc") or shutil.which("clang"):
         with pytest.warns(UserWarning, match=r"\$CC = '/nonexistent/cc' is not a command"):
-            assert kernel_cache.find_compiler() is not None
+            assert kernel_build.find_compiler() is not None
 
 
 def test_a_failing_code_generation_is_a_note_and_the_solve_runs_interpreted(cache, monkeypatch):

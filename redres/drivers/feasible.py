@@ -29,7 +29,7 @@ from ..results.verdict import Tolerances, Verdict, measure, rank, worst_violatio
 from ..solvers.direct import solve_direct
 from ..solvers.registry import get_solver
 
-__all__ = ["STALL_RATIO", "START_WEIGHT", "rank", "solve_feasible", "worst_violation"]
+__all__ = ["STALL_RATIO", "START_WEIGHT", "solve_feasible"]
 
 #: The weight a violated group starts from when its weights are all 0 (the penalty off): the
 #: default of :class:`~redres.Problem`.

@@ -18,21 +18,14 @@ from ..exceptions import (
     InvalidOptionError,
 )
 from . import solution_file, trajectory
-from .singular import BASIS_THRESHOLD, DEGENERATE_BASIS, check_singular, warn_degenerate_basis
+from .singular import check_singular
 from .solution_file import FILE_KIND, FILE_VERSION
 from .verdict import Tolerances, Verdict, measure, verdict_of
 
 if TYPE_CHECKING:
     from ..model.problem import Problem
 
-__all__ = [
-    "BASIS_THRESHOLD",
-    "DEGENERATE_BASIS",
-    "STATUSES",
-    "Solution",
-    "ipopt_status",
-    "warn_degenerate_basis",
-]
+__all__ = ["STATUSES", "Solution", "ipopt_status"]
 
 #: The status words of every solver, with what they mean. The solver's own word (IPOPT's
 #: ``return_status``, ...) is kept beside it in :attr:`Solution.solver_status`.

@@ -23,9 +23,10 @@ import numpy as np
 from .. import _checks
 from ..exceptions import InvalidOptionError
 from ..model.problem import Problem
-from ..results.solution import Solution, guess_controls, ipopt_status, warn_degenerate_basis
+from ..results.singular import warn_degenerate_basis
+from ..results.solution import Solution, guess_controls, ipopt_status
 from ..results.verdict import Tolerances
-from . import kernel_cache
+from . import kernel_cache, kernel_nlp, kernel_store
 from .ipopt_call import call_nlpsol
 from .registry import SolverSpec, register_solver
 
@@ -155,8 +156,8 @@ def build_direct(
             f"ipopt_options must be a dict of IPOPT options, got {type(ipopt_options).__name__}"
         )
     opts = DEFAULT_IPOPT | dict(ipopt_options or {})
-    mode = kernel_cache.resolve_mode(compiled)
-    threads = kernel_cache.resolve_threads(threads, problem.N)
+    mode = kernel_store.resolve_mode(compiled)
+    threads = kernel_store.resolve_threads(threads, problem.N)
     uses_kernels = kernels_serve(problem, constraints, periodic, expand) and mode is not False
     instants = _instants(problem, constraints, hard_instants)
     key = (
@@ -245,7 +246,7 @@ def _build(
         f_rest = Dterms[1] + (Dterms[0] + Dterms[2] if periodic == "penalty" else 0)
         rest = [e for _, e, _, _ in groups[len(shooting) :]]
         inputs = [on_intervals[name] for name in step.name_in() if name != "t"]
-        f_k, g_k, derivatives = kernel_cache.kernel_nlp(
+        f_k, g_k, derivatives = kernel_nlp.kernel_nlp(
             kernels, w, inputs, [nexts[name] for name in shooting], pb.t[:-1], f_rest, rest, threads
         )
         nlp = {"x": w, "f": f_k, "g": g_k}
@@ -302,7 +303,7 @@ def _cost_and_groups(
     return f, Dterms, groups
 
 
-def _kernels(problem: Problem, constraints, periodic, expand, compiled) -> kernel_cache.Kernels | None:
+def _kernels(problem: Problem, constraints, periodic, expand, compiled) -> kernel_nlp.Kernels | None:
     """The compiled kernels this NLP runs on, or None (a one-line note when asked for in vain).
 
     The kernels integrate the penalized cost. The kernel NLP has CasADi's values (to 1e-15) and
@@ -314,8 +315,8 @@ def _kernels(problem: Problem, constraints, periodic, expand, compiled) -> kerne
     """
     if kernels_serve(problem, constraints, periodic, expand):
         return kernel_cache.kernels_for(problem, compiled)
-    if kernel_cache.resolve_mode(compiled):
-        kernel_cache.note(
+    if kernel_store.resolve_mode(compiled):
+        kernel_store.note(
             "penalty-only",
             "redres: compiled kernels serve only constraints='penalty', periodic='penalty', expand=False; "
             "this NLP runs on CasADi's derivatives",

@@ -48,7 +48,8 @@ from .._interrupts import raise_interrupts
 from ..exceptions import InvalidOptionError
 from ..model.problem import Problem
 from ..model.symbolic import Model
-from ..results.solution import Solution, guess_controls, warn_degenerate_basis
+from ..results.singular import warn_degenerate_basis
+from ..results.solution import Solution, guess_controls
 from ..results.verdict import Tolerances
 from .registry import SolverSpec, register_solver
 

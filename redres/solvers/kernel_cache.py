@@ -65,9 +65,8 @@ from .kernel_build import (
     compile_entry,
     decode_value,
     find_compiler,
-    kernel_functions,
 )
-from .kernel_nlp import Kernels, kernel_nlp
+from .kernel_nlp import Kernels
 from .kernel_store import (
     Entry,
     cache_dir,
@@ -76,7 +75,6 @@ from .kernel_store import (
     read_file,
     remove_entry,
     resolve_mode,
-    resolve_threads,
     trusted_dir,
     untrusted_reason,
 )
@@ -87,12 +85,8 @@ if TYPE_CHECKING:
 __all__ = [
     "BACKGROUND",
     "BACKGROUND_JOB",
-    "COMPILE_SECONDS_PER_INSTRUCTION",
-    "MAX_KERNEL_SIZE",
-    "Kernels",
     "background_allowed",
     "background_main",
-    "cache_dir",
     "cached_model",
     "compile_in_background",
     "compile_kernels",
@@ -100,15 +94,9 @@ __all__ = [
     "ensure_kernels",
     "entry_path",
     "entry_signature",
-    "find_compiler",
     "flags_of",
-    "kernel_functions",
-    "kernel_nlp",
     "kernels_for",
     "load_kernels",
-    "note",
-    "resolve_mode",
-    "resolve_threads",
     "start_background_compile",
 ]
 

@@ -25,7 +25,7 @@ import numpy as np
 from ..._interrupts import raise_interrupts
 from ...exceptions import JointLimitWarning, PoseError, SingularityWarning
 from ...model.problem import Problem
-from ...results.solution import DEGENERATE_BASIS
+from ...results.singular import DEGENERATE_BASIS
 from ...results.verdict import worst_violation
 from ...solvers.kernel_ship import KernelPackage, install_package
 from ...solvers.registry import get_solver

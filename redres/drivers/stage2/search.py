@@ -30,7 +30,8 @@ from ..._interrupts import is_interrupt, sigint_guard
 from ...exceptions import InvalidOptionError, MissingDependencyError
 from ...model.problem import Problem
 from ...solvers.direct import kernels_serve
-from ...solvers.kernel_cache import ensure_kernels, resolve_mode
+from ...solvers.kernel_cache import ensure_kernels
+from ...solvers.kernel_store import resolve_mode
 from ...solvers.registry import get_solver
 from . import cma, ep, grid, multistart, sweep  # noqa: F401  (each registers its method)
 from .auto import choose_method
@@ -41,7 +42,7 @@ from .methods import Method, get_method, method_names
 from .result import SearchResult, answer
 from .runner import Runner, ignore_per_start_warnings
 
-__all__ = ["MAX_EVALUATIONS", "Execution", "SearchOptions", "SearchResult", "search_initial_pose"]
+__all__ = ["MAX_EVALUATIONS", "Execution", "SearchOptions", "search_initial_pose"]
 
 #: Most stage-1 solves a search may ask for (grid: branches × points^(n − m)); a larger search
 #: is refused before any work, with the count and a time estimate in the message.

@@ -1,9 +1,11 @@
-"""The house in layers: every module's imports parsed, no cycle, no upward import, no private name
-of another module, in-function imports only for optional dependencies and the plotting backend.
+"""The house in layers: every module's imports parsed, no cycle (not even through ``TYPE_CHECKING``
+imports), no upward import, no private name of another module, in-function imports only for
+optional dependencies and the plotting backend, one import path per public name.
 
 Layers, lowest first: base (exceptions and private helpers) → model → results → solvers →
 drivers → reports → the package's top (``redres/__init__.py``, the CLI, the ``redres.plot`` alias).
-Imports inside ``if TYPE_CHECKING:`` blocks are annotations only and are left out.
+Imports inside ``if TYPE_CHECKING:`` blocks are annotations only: they are left out of the layer
+checks, not out of the cycle check.
 """
 
 from __future__ import annotations
@@ -71,14 +73,15 @@ def _resolve(module: str, node: ast.ImportFrom) -> str:
     return ".".join(base + ([node.module] if node.module else []))
 
 
-def imports(module: str):
-    """``(target, names, in_function)`` of every import of ``module`` outside TYPE_CHECKING blocks."""
+def imports(module: str, type_checking: bool = False):
+    """``(target, names, in_function)`` of every import of ``module`` outside TYPE_CHECKING blocks
+    (and inside them too with ``type_checking``)."""
     tree = ast.parse(MODULES[module].read_text())
     out = []
 
     def visit(node, in_function: bool):
         for child in ast.iter_child_nodes(node):
-            if isinstance(child, ast.If) and _is_type_checking(child):
+            if isinstance(child, ast.If) and _is_type_checking(child) and not type_checking:
                 continue
             inside = in_function or isinstance(child, ast.FunctionDef | ast.AsyncFunctionDef | ast.Lambda)
             if isinstance(child, ast.Import):
@@ -94,8 +97,28 @@ def imports(module: str):
     return out
 
 
-def graph() -> dict[str, set[str]]:
-    return {m: {t for t, _, _ in imports(m) if t in MODULES and t != m} for m in MODULES}
+def graph(type_checking: bool = False) -> dict[str, set[str]]:
+    return {m: {t for t, _, _ in imports(m, type_checking) if t in MODULES and t != m} for m in MODULES}
+
+
+def cycles(g: dict[str, set[str]]) -> list[str]:
+    state, stack, found = {}, [], []
+
+    def dfs(m):
+        state[m] = "open"
+        stack.append(m)
+        for t in sorted(g[m]):
+            if state.get(t) == "open":
+                found.append(" -> ".join([*stack[stack.index(t) :], t]))
+            elif t not in state:
+                dfs(t)
+        stack.pop()
+        state[m] = "done"
+
+    for m in sorted(g):
+        if m not in state:
+            dfs(m)
+    return found
 
 
 def test_every_module_is_in_a_layer():
@@ -114,23 +137,15 @@ def test_no_import_runs_back_up_a_layer():
 
 
 def test_there_is_no_import_cycle():
-    g, state, stack, cycles = graph(), {}, [], []
+    found = cycles(graph())
+    assert not found, "\n".join(found)
 
-    def dfs(m):
-        state[m] = "open"
-        stack.append(m)
-        for t in sorted(g[m]):
-            if state.get(t) == "open":
-                cycles.append(" -> ".join([*stack[stack.index(t) :], t]))
-            elif t not in state:
-                dfs(t)
-        stack.pop()
-        state[m] = "done"
 
-    for m in sorted(g):
-        if m not in state:
-            dfs(m)
-    assert not cycles, "\n".join(cycles)
+def test_there_is_no_import_cycle_even_through_type_checking_imports():
+    """Where a module needs another's type only, a protocol of what it reads breaks a circle
+    (``redres.model.symbolic.protocols``): no circle even counting the ``TYPE_CHECKING`` imports."""
+    found = cycles(graph(type_checking=True))
+    assert not found, "\n".join(found)
 
 
 def test_no_private_name_of_another_module_is_used():
@@ -193,3 +208,99 @@ def test_in_function_imports_are_optional_dependencies_or_the_plotting_backend()
 @pytest.mark.parametrize("module", sorted(set(MODULES) - {"redres.__main__"}))  # that one runs the CLI
 def test_every_module_imports(module):
     __import__(module)
+
+
+# -- one import path per public name ---------------------------------------------------------------
+def defined(module: str) -> set[str]:
+    """The names a module binds itself at its top level (functions, classes, assignments), not the
+    ones it imports."""
+    out: set[str] = set()
+
+    def visit(body):
+        for n in body:
+            if isinstance(n, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef):
+                out.add(n.name)
+            elif isinstance(n, ast.Assign):
+                out.update(x.id for t in n.targets for x in ast.walk(t) if isinstance(x, ast.Name))
+            elif isinstance(n, ast.AnnAssign) and isinstance(n.target, ast.Name):
+                out.add(n.target.id)
+            elif isinstance(n, ast.If | ast.Try):
+                visit(n.body)
+                visit(n.orelse)
+
+    visit(ast.parse(MODULES[module].read_text()).body)
+    return out
+
+
+def exported(module: str) -> list[str]:
+    """``__all__`` of a module (empty without one)."""
+    for n in ast.parse(MODULES[module].read_text()).body:
+        if isinstance(n, ast.Assign) and any(
+            isinstance(t, ast.Name) and t.id == "__all__" for t in n.targets
+        ):
+            return [e.value for e in n.value.elts]
+    return []
+
+
+def is_package(module: str) -> bool:
+    return MODULES[module].name == "__init__.py"
+
+
+def inside(package: str) -> list[str]:
+    """The modules inside a package, at any depth."""
+    return [m for m in MODULES if m.startswith(package + ".")]
+
+
+def may_provide(module: str, name: str) -> bool:
+    """Whether ``name`` may be imported from ``module``: a submodule of it; a name the module
+    defines; for a package, a name that a module inside it defines (a package's ``__init__``
+    re-exports the names of its own modules); anything for ``redres`` itself (the public API)."""
+    if f"{module}.{name}" in MODULES or name in defined(module) or module == "redres":
+        return True
+    return is_package(module) and any(name in defined(c) for c in inside(module))
+
+
+def test_a_module_lists_in_its___all___only_what_it_may_provide():
+    """No module other than a package's ``__init__`` re-exports another module's name: a module's
+    ``__all__`` holds the names it defines; a package's the names defined inside it."""
+    bad = [
+        f"{m}: __all__ lists {name!r}, defined elsewhere"
+        for m in MODULES
+        for name in exported(m)
+        if not may_provide(m, name)
+    ]
+    assert not bad, "\n".join(bad)
+
+
+def test_every_name_is_imported_from_its_module_or_its_package():
+    """Every ``from x import name`` in redres (``TYPE_CHECKING`` and in-function imports too) and
+    every ``module.name`` of an imported redres module names a module that may provide it: where
+    the name is defined, or the package of that module (or ``redres``)."""
+    bad = []
+    for m in MODULES:
+        bad += [
+            f"{m}: from {t} import {n}"
+            for t, names, _ in imports(m, type_checking=True)
+            if t in MODULES
+            for n in names
+            if n != "*" and not may_provide(t, n)
+        ]
+        tree = ast.parse(MODULES[m].read_text())
+        aliases = {}  # local name -> the redres module it is bound to
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom):
+                target = _resolve(m, node)
+                aliases.update({a.asname or a.name: f"{target}.{a.name}" for a in node.names})
+            elif isinstance(node, ast.Import):
+                aliases.update({a.asname: a.name for a in node.names if a.asname})
+        aliases = {k: v for k, v in aliases.items() if v in MODULES}
+        bad += [
+            f"{m}:{node.lineno}: {node.value.id}.{node.attr} ({aliases[node.value.id]})"
+            for node in ast.walk(tree)
+            if isinstance(node, ast.Attribute)
+            and isinstance(node.value, ast.Name)
+            and node.value.id in aliases
+            and not node.attr.startswith("__")
+            and not may_provide(aliases[node.value.id], node.attr)
+        ]
+    assert not bad, "\n".join(bad)

@@ -9,6 +9,8 @@ The package is layered, each layer importing only the ones below it:
 - :mod:`redres.reports`: comparisons, plots (``redres.plot``), ``redres paper``, ``redres bench``.
 """
 
+import warnings
+
 from . import examples
 from .drivers.convergence import ConvergenceStudy, convergence_study
 from .drivers.feasible import solve_feasible
@@ -39,7 +41,7 @@ from .exceptions import (
 from .model.ik import IKCandidate, IKResult, inverse_kinematics, start_pose
 from .model.problem import Numerics, Penalties, Problem, inverse_manipulability
 from .model.robots import PlanarArm, Robot, SerialChain
-from .model.symbolic import Cost, Costates, Gradient, Model, Samples, Trajectory
+from .model.symbolic import Cost, Costates, Gradient, Model, Rollout, Samples
 from .model.tasks import AxisTask, Circle, PathTask, PoseTask, Task, TaskKinematics, task_kinematics
 from .model.world import (
     BallObstacle,
@@ -108,6 +110,7 @@ __all__ = [
     "Problem",
     "RedresError",
     "Robot",
+    "Rollout",
     "SampledTrajectory",
     "Samples",
     "SearchError",
@@ -125,7 +128,6 @@ __all__ = [
     "Task",
     "TaskKinematics",
     "Tolerances",
-    "Trajectory",
     "TrajectoryCheck",
     "UnknownPointError",
     "Verdict",
@@ -147,3 +149,13 @@ __all__ = [
     "start_pose",
     "task_kinematics",
 ]
+
+
+def __getattr__(name: str):
+    """``redres.Trajectory``, the name of :class:`Rollout` in redres < 0.5, with a DeprecationWarning."""
+    if name == "Trajectory":
+        warnings.warn(
+            "redres.Trajectory is now redres.Rollout (the model's motion on the grid)", DeprecationWarning, 2
+        )
+        return Rollout
+    raise AttributeError(f"module 'redres' has no attribute {name!r}")

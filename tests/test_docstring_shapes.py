@@ -11,7 +11,8 @@ import pytest
 
 import redres as rr
 from redres.drivers.stage2.checkpoint import Evaluation
-from redres.model.symbolic import Costates, Gradient, Samples, Trajectory
+from redres.model.symbolic import Costates, Gradient, Samples
+from redres.model.symbolic import Rollout as Trajectory
 from redres.results.trajectory import SampledTrajectory
 
 K = 7  # samples asked for

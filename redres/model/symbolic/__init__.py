@@ -10,8 +10,10 @@ measures (:mod:`~redres.model.symbolic.sampling`), the memo and export of a buil
 (:mod:`~redres.model.symbolic.protocols`).
 """
 
+import warnings
+
 from .model import FUNCTION_OPTIONS, Model
-from .results import Cost, Costates, Gradient, Trajectory
+from .results import Cost, Costates, Gradient, Rollout
 from .sampling import SAMPLES_PER_INTERVAL, Samples
 
 __all__ = [
@@ -21,6 +23,14 @@ __all__ = [
     "Costates",
     "Gradient",
     "Model",
+    "Rollout",
     "Samples",
-    "Trajectory",
 ]
+
+
+def __getattr__(name: str):
+    """``Trajectory``, the name of :class:`Rollout` in redres < 0.5, with a DeprecationWarning."""
+    if name == "Trajectory":
+        warnings.warn("Trajectory is now Rollout (the model's motion on the grid)", DeprecationWarning, 2)
+        return Rollout
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

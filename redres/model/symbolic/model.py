@@ -65,7 +65,7 @@ import numpy as np
 from ...exceptions import InvalidOptionError
 from .hold import Hold
 from .null_space import null_directions, null_space
-from .results import Cost, Costates, Gradient, Trajectory
+from .results import Cost, Costates, Gradient, Rollout
 from .sampling import Samples, build_sampler, locate, rk4
 from .store import StoredModel
 from .terms import (
@@ -350,7 +350,7 @@ class Model(StoredModel):
             )
         return V.reshape(shape)
 
-    def rollout(self, theta0, V) -> Trajectory:
+    def rollout(self, theta0, V) -> Rollout:
         """Integrate the state equations (17)–(18) over the whole grid.
 
         Args:
@@ -359,7 +359,7 @@ class Model(StoredModel):
         """
         theta0, V = np.asarray(theta0, float), self._controls(V)
         th, te, c = self._rollout(theta0, 0.0, *self.hold.of(V), self.t[:-1][None, :])
-        return Trajectory(
+        return Rollout(
             theta=np.vstack([theta0, np.array(th).T]),
             penalty_state=np.concatenate([[0.0], np.array(te).ravel()]),
             running_cost=np.array(c).T,

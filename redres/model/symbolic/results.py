@@ -1,19 +1,20 @@
-"""The result types of the :class:`~redres.model.model.Model`'s evaluations: the motion of
-:meth:`~redres.model.model.Model.rollout`, Q* of :meth:`~redres.model.model.Model.cost`, its
-gradient of :meth:`~redres.model.model.Model.gradient` and the paper's costates of
-:meth:`~redres.model.model.Model.costates`."""
+"""The result types of the :class:`~redres.Model`'s evaluations: the motion of
+:meth:`~redres.Model.rollout` (a :class:`Rollout`, the nodes only: a controller's trajectory is
+:class:`~redres.SampledTrajectory`), Q* of :meth:`~redres.Model.cost`, its gradient of
+:meth:`~redres.Model.gradient` and the paper's costates of :meth:`~redres.Model.costates`."""
 
 from __future__ import annotations
 
+import warnings
 from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["Cost", "Costates", "Gradient", "Trajectory"]
+__all__ = ["Cost", "Costates", "Gradient", "Rollout"]
 
 
-class Trajectory(NamedTuple):
-    """States on the grid from :meth:`Model.rollout`.
+class Rollout(NamedTuple):
+    """States on the grid from :meth:`Model.rollout` (redres < 0.5: ``Trajectory``).
 
     Attributes:
         theta: Joint angles θ(t_k) [rad], shape (N+1, n).
@@ -33,12 +34,18 @@ class Cost(NamedTuple):
     Attributes:
         value: Q*.
         terms: ``velocity``, ``pose``, ``velocity_limit``, ``state_penalty``, ``periodic``.
-        trajectory: The motion it was computed on.
+        rollout: The motion it was computed on.
     """
 
     value: float
     terms: dict[str, float]
-    trajectory: Trajectory
+    rollout: Rollout
+
+    @property
+    def trajectory(self) -> Rollout:
+        """Deprecated name of :attr:`rollout` (redres < 0.5)."""
+        warnings.warn("Cost.trajectory is now Cost.rollout", DeprecationWarning, stacklevel=2)
+        return self.rollout
 
 
 class Gradient(NamedTuple):
@@ -50,7 +57,7 @@ class Gradient(NamedTuple):
         costates: The discrete costates λ_k = ∂Q*/∂θ_k (θ(t₀) in D held fixed), shape (N+1, n).
         initial_pose: dQ*/dθ(t₀) including D's dependence on θ(t₀), shape (n,).
         terms: The parts of Q* (as in :class:`Cost`).
-        trajectory: The motion.
+        rollout: The motion.
     """
 
     value: float
@@ -58,7 +65,13 @@ class Gradient(NamedTuple):
     costates: np.ndarray
     initial_pose: np.ndarray
     terms: dict[str, float]
-    trajectory: Trajectory
+    rollout: Rollout
+
+    @property
+    def trajectory(self) -> Rollout:
+        """Deprecated name of :attr:`rollout` (redres < 0.5)."""
+        warnings.warn("Gradient.trajectory is now Gradient.rollout", DeprecationWarning, stacklevel=2)
+        return self.rollout
 
 
 class Costates(NamedTuple):

@@ -11,7 +11,7 @@ from .exceptions import InvalidProblemError
 from .model.problem import Problem
 from .model.robots import PlanarArm, SerialChain
 from .model.tasks import Circle, PoseTask
-from .model.world import SphereObstacle
+from .model.world import BallObstacle
 
 __all__ = [
     "PAPER_FORMULATION",
@@ -83,7 +83,7 @@ def paper_problem(constraints: bool = True, **changes) -> Problem:
         pose_weight=1.0,
         joint_limits=(-np.array([1.7, 2.1, 2.1]), np.array([1.7, 2.1, 2.1])),
         velocity_limits=(-2.0 * np.ones(3), 2.0 * np.ones(3)),
-        obstacles=(SphereObstacle(center=(4.3, -3.0), radius=np.sqrt(2.0), point="link2_end", name="r7"),),
+        obstacles=(BallObstacle(center=(4.3, -3.0), radius=np.sqrt(2.0), name="r7", point="link2_end"),),
         periodic_weights=1000.0,
         state_terminal_weight=1000.0,
     )
@@ -171,8 +171,8 @@ def panda_problem(constraints: bool = True, **changes) -> Problem:
         tf=2.0,
         N=50,
         obstacles=(
-            SphereObstacle(
-                center=x0 + np.array([-0.15, 0.0, 0.2]), radius=0.1, point="joint4", name="sphere@elbow"
+            BallObstacle(
+                center=x0 + np.array([-0.15, 0.0, 0.2]), radius=0.1, name="sphere@elbow", point="joint4"
             ),
         ),
     )

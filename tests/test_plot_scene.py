@@ -14,6 +14,8 @@ from mpl_toolkits.mplot3d import proj3d
 
 import redres as rr
 from redres import plot
+from redres.model.world import box as boxes
+from redres.model.world import drawing
 from redres.reports import scene
 
 
@@ -66,7 +68,7 @@ def test_the_plane_patch_lies_on_the_plane_and_covers_the_scene(normal):
 def test_box_corners_and_faces_are_the_boxs():
     R = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])  # 90° about z
     box = rr.BoxObstacle(center=(0.5, 0.3, 0.15), half_extents=(0.1, 0.08, 0.15), rotation=R)
-    corners = scene.box_corners(box)
+    corners = boxes.box_corners(box)
     by_hand = {
         (0.5 + sy * 0.08, 0.3 + sx * 0.1, 0.15 + sz * 0.15)
         for sx in (-1, 1)
@@ -75,7 +77,7 @@ def test_box_corners_and_faces_are_the_boxs():
     }
     got = {tuple(np.round(c, 12) + 0.0) for c in corners}
     assert got == {tuple(np.round(c, 12) + 0.0) for c in by_hand}
-    faces = scene.box_faces(box)
+    faces = boxes.box_faces(box)
     assert len(faces) == 6
     for f in faces:  # a planar rectangle of four corners, its edges along the box's sides
         edges = np.linalg.norm(np.diff(np.vstack([f, f[:1]]), axis=0), axis=1)
@@ -86,16 +88,16 @@ def test_box_corners_and_faces_are_the_boxs():
 
 def test_capsule_wire_and_outline_vertices_are_at_the_radius():
     a, b = np.array([0.1, -0.2, 0.4]), np.array([0.5, 0.3, 0.2])
-    wire = scene.capsule_wire(a, b, 0.07)
+    wire = drawing.capsule_wire(a, b, 0.07)
     assert len(wire) == 5
     for line in wire:
         np.testing.assert_allclose(_segment_distance(line, a, b), 0.07, atol=1e-12)
         np.testing.assert_allclose(line[0], line[-1], atol=1e-12)  # closed
     a2, b2 = np.array([1.0, 2.0]), np.array([2.0, 1.5])
-    outline = scene.capsule_outline(a2, b2, 0.3)
+    outline = drawing.capsule_outline(a2, b2, 0.3)
     np.testing.assert_allclose(_segment_distance(outline, a2, b2), 0.3, atol=1e-12)
     assert outline[:, 0].max() == pytest.approx(b2[0] + 0.3, abs=1e-3)  # the cap round b reaches out
-    ball = scene.capsule_outline(a2, a2, 0.3)  # the same point twice: a circle
+    ball = drawing.capsule_outline(a2, a2, 0.3)  # the same point twice: a circle
     np.testing.assert_allclose(np.linalg.norm(ball - a2, axis=1), 0.3, atol=1e-12)
 
 
@@ -244,7 +246,7 @@ def test_plot_arm_in_3d_draws_the_table_the_box_and_the_capsules(panda_cell):
         assert len(segs) == 5 * len(pb.capsules)
         for i, c in enumerate(pb.capsules):
             a, b = (np.asarray(pb.robot.point(p, panda_cell.theta[k]), float).ravel() for p in c.points)
-            for j, wire in enumerate(scene.capsule_wire(a, b, c.radius)):
+            for j, wire in enumerate(drawing.capsule_wire(a, b, c.radius)):
                 np.testing.assert_allclose(_segment_distance(wire, a, b), c.radius, atol=1e-12)
                 np.testing.assert_allclose(segs[5 * i + j], _projected(ax, wire), atol=1e-9)
     plt.close(fig)
@@ -270,7 +272,7 @@ def test_plot_arm_in_3d_draws_capsule_and_ball_obstacles(panda_cell):
     fig.canvas.draw()
     (wire,) = [c for c in ax.collections if c.get_gid() == "capsule obstacle"]
     assert wire.get_label() == "obstacle bar (against forearm)"
-    expect = scene.capsule_wire(np.array(bar.a), np.array(bar.b), 0.04)
+    expect = drawing.capsule_wire(np.array(bar.a), np.array(bar.b), 0.04)
     assert len(wire.get_segments()) == 5
     for drawn, line in zip(wire.get_segments(), expect, strict=True):
         np.testing.assert_allclose(drawn, _projected(ax, line), atol=1e-9)

@@ -21,7 +21,7 @@ if TYPE_CHECKING:
     from mpl_toolkits.mplot3d.axes3d import Axes3D
 
 from ..exceptions import InvalidOptionError
-from ..model.world import BoxObstacle, CapsuleObstacle, HalfSpaceObstacle
+from ..model.world.drawing import Drawing, capsule_outline, capsule_wire
 from ..results.solution import Solution
 from ..results.trajectory import joint_units
 from . import scene
@@ -130,14 +130,8 @@ def _chain(pb, theta) -> np.ndarray:
     return np.array(list(pb.robot.points(theta).values()))
 
 
-def _on(ob) -> str:
-    return getattr(ob, "point", None) or "-".join(getattr(ob, "points", ()))
-
-
 def _label(ob) -> str:
-    if hasattr(ob, "links"):  # the work cell's volumes keep the robot's capsules out
-        return f"obstacle {ob.name} (against {'all capsules' if ob.links is None else ', '.join(ob.links)})"
-    return f"obstacle {ob.name} (on {_on(ob)})"
+    return f"obstacle {ob.name} ({ob.acts_on})"
 
 
 def _is_3d(ax) -> bool:
@@ -150,42 +144,52 @@ def _check_axes(ax, pb, what: str) -> None:
         raise InvalidOptionError(f"{what} of a robot with dim {pb.robot.dim} needs {need}")
 
 
-def _draw_ball(ax, c, r, label, three_d) -> None:
+def _draw_ball(ax, c, r, label, gid, three_d) -> None:
     if three_d:
         u, v = np.mgrid[0 : 2 * np.pi : 24j, 0 : np.pi : 12j]
         x, y, z = c[0] + r * np.cos(u) * np.sin(v), c[1] + r * np.sin(u) * np.sin(v), c[2] + r * np.cos(v)
-        ax.plot_wireframe(x, y, z, color="tab:gray", alpha=0.4, lw=0.6, label=label)
+        ax.plot_wireframe(x, y, z, color="tab:gray", alpha=0.4, lw=0.6, label=label, gid=gid)
     else:
-        ax.add_patch(plt.Circle(c[:2], r, color="tab:gray", alpha=0.45, label=label))
+        ax.add_patch(plt.Circle(c[:2], r, color="tab:gray", alpha=0.45, label=label, gid=gid))
 
 
-def _draw_volume(ax, ob, label, three_d) -> None:
-    """A box (faces in 3-D, its outline in 2-D) or a capsule obstacle (wireframe / outline)."""
-    if isinstance(ob, BoxObstacle):
-        faces = scene.box_faces(ob)
+def _draw_bounded(ax, drawing: Drawing, label: str | None, three_d: bool) -> None:
+    """A drawing's faces (filled), lines (a wireframe) and ball, whatever the shape; the legend
+    entry on its first artist, every artist's ``gid`` the drawing's kind."""
+    gid = drawing.kind
+    if drawing.faces:
         if three_d:
-            art = Poly3DCollection(faces, facecolor="tab:gray", edgecolor="k", alpha=0.3, lw=0.6)
+            art = Poly3DCollection(
+                list(drawing.faces), facecolor="tab:gray", edgecolor="k", alpha=0.3, lw=0.6
+            )
+            ax.add_collection3d(art)
+            art.set(label=label, gid=gid)
+        else:
+            for k, face in enumerate(drawing.faces):
+                ax.add_patch(
+                    plt.Polygon(
+                        face, closed=True, label=label if k == 0 else None, gid=gid, **_OBSTACLE_STYLE
+                    )
+                )
+        label = None
+    if drawing.lines:
+        if three_d:
+            art = Line3DCollection(list(drawing.lines), colors="tab:gray", lw=0.8)
             ax.add_collection3d(art)
         else:
-            art = ax.add_patch(plt.Polygon(faces[0], closed=True, **_OBSTACLE_STYLE))
-        art.set(label=label, gid="box")
-    elif three_d:
-        art = Line3DCollection(scene.capsule_wire(ob.a, ob.b, ob.radius), colors="tab:gray", lw=0.8)
-        ax.add_collection3d(art)
-        art.set(label=label, gid="capsule obstacle")
-    else:
-        outline = scene.capsule_outline(ob.a, ob.b, ob.radius)
-        ax.add_patch(
-            plt.Polygon(outline, closed=True, label=label, gid="capsule obstacle", **_OBSTACLE_STYLE)
-        )
+            art = ax.add_collection(LineCollection(list(drawing.lines), colors="tab:gray", lw=0.8))
+        art.set(label=label, gid=gid)
+        label = None
+    if drawing.ball is not None:
+        _draw_ball(ax, np.asarray(drawing.ball[0], float), float(drawing.ball[1]), label, gid, three_d)
 
 
 def _draw_scene(ax, pb, t_path) -> np.ndarray:
     """Draw the task path and the bounded obstacles; return the points they span, shape (k, dim).
 
-    Spatial robots (dim 3) are drawn in 3-D axes (spheres and the balls of segment obstacles as
-    wireframes, boxes by their faces, capsules by :func:`~redres.reports.scene.capsule_wire`); the
-    caller draws the half-spaces (:func:`_draw_planes`) and makes the 3-D aspect equal with
+    Every obstacle is drawn from its own :meth:`~redres.model.world.Obstacle.drawing` (an
+    obstacle without one is refused, never guessed at). Spatial robots (dim 3) are drawn in 3-D
+    axes; the caller draws the planes (:func:`_draw_planes`) and makes the 3-D aspect equal with
     :func:`_equal_3d` once the arm is drawn too.
     """
     x = pb.task.position(t_path)
@@ -194,14 +198,12 @@ def _draw_scene(ax, pb, t_path) -> np.ndarray:
     ax.plot(*x.T[:dims], "k--", lw=1.2, label="task path")
     span = [x[:, :dims]]
     for ob in pb.obstacles:
-        bound = scene.bounded_span(ob, dims)
-        if bound is None:  # a half-space (drawn by _draw_planes), the self-collision pairs
+        drawing = ob.drawing(dims)
+        bound = drawing.bounds
+        if bound is None:  # a plane (drawn by _draw_planes), the self-collision pairs
             continue
-        span.append(bound)
-        if isinstance(ob, BoxObstacle | CapsuleObstacle):
-            _draw_volume(ax, ob, _label(ob), three_d)
-        else:
-            _draw_ball(ax, np.asarray(ob.center, float), float(ob.radius), _label(ob), three_d)
+        span.append(bound[:, :dims])
+        _draw_bounded(ax, drawing, _label(ob), three_d)
     ax.set_xlabel("x [length units]")
     ax.set_ylabel("y [length units]")
     if three_d:
@@ -213,19 +215,22 @@ def _draw_scene(ax, pb, t_path) -> np.ndarray:
 
 
 def _draw_planes(ax, pb, points: np.ndarray) -> list[np.ndarray]:
-    """Draw each half-space's plane under ``points`` (k, dim) (:func:`~redres.reports.scene.plane_patch`:
+    """Draw each obstacle's plane under ``points`` (k, dim) (:func:`~redres.reports.scene.plane_patch`:
     a translucent patch in 3-D, a line in 2-D); return the patches' vertices."""
     patches = []
+    dims = 3 if _is_3d(ax) else 2
     for ob in pb.obstacles:
-        if not isinstance(ob, HalfSpaceObstacle):
+        drawing = ob.drawing(dims)
+        if drawing.plane is None:
             continue
-        patch = scene.plane_patch(ob.normal, ob.offset, points)
+        normal, offset = drawing.plane
+        patch = scene.plane_patch(normal, offset, points)
         if _is_3d(ax):
             art = Poly3DCollection([patch], facecolor=_TABLE_COLOR, edgecolor="saddlebrown", alpha=0.35)
             ax.add_collection3d(art)
-            art.set(label=_label(ob), gid="half-space")
+            art.set(label=_label(ob), gid=drawing.kind)
         else:
-            ax.plot(*patch.T, color="saddlebrown", lw=3, label=_label(ob), gid="half-space")
+            ax.plot(*patch.T, color="saddlebrown", lw=3, label=_label(ob), gid=drawing.kind)
         patches.append(patch)
     return patches
 
@@ -238,11 +243,11 @@ def _draw_capsules(ax, pb, theta, color) -> np.ndarray | None:
     ends = [scene.capsule_ends(pb.robot, c, theta) for c in pb.capsules]
     pairs = list(zip(ends, pb.capsules, strict=True))
     if _is_3d(ax):
-        lines = [w for (a, b), c in pairs for w in scene.capsule_wire(a, b, c.radius)]
+        lines = [w for (a, b), c in pairs for w in capsule_wire(a, b, c.radius)]
         art = Line3DCollection(lines, colors=[color], lw=0.5, alpha=0.45)
         ax.add_collection3d(art)
     else:
-        lines = [scene.capsule_outline(a, b, c.radius) for (a, b), c in pairs]
+        lines = [capsule_outline(a, b, c.radius) for (a, b), c in pairs]
         art = ax.add_collection(LineCollection(lines, colors=[color], lw=0.8, alpha=0.6))
     art.set_gid("capsules")
     radius = max(c.radius for c in pb.capsules)

@@ -9,9 +9,9 @@ of these on the motion itself, in natural units, at the nodes **and between them
 check                  unit           measured value (0 when satisfied)
 =====================  =============  ====================================================
 ``joint_limits``       rad            max(θᵢ − upperᵢ, lowerᵢ − θᵢ, 0)
-<obstacle name>        length units   penetration depth max(R − d, 0), d the distance of the
-                                      robot point (SphereObstacle) or link segment
-                                      (SegmentObstacle) from the center
+<obstacle name>        length units   penetration depth max(R − d, 0), d the distance of a
+                                      ball's robot point or link segment from its center (for
+                                      the capsules: minus each pair's signed distance)
 ``velocity_limits``    rad/s          max(θ̇ᵢ − upperᵢ, lowerᵢ − θ̇ᵢ, 0), θ̇ = g(θ, u, t)
 ``acceleration_limits`` rad/s²        max(θ̈ᵢ − upperᵢ, lowerᵢ − θ̈ᵢ, 0) (with acceleration limits)
 ``tracking``           length units   ‖x_d(t) − f(θ)‖ (the position part of a pose task)

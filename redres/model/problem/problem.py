@@ -421,7 +421,7 @@ class Problem:
             "pose_weight": self.pose_weight,
             "joint_limits": lim(self.joint_limits),
             "velocity_limits": lim(self.velocity_limits),
-            "obstacles": [repr(o) for o in self.obstacles],
+            "obstacles": [o.description() for o in self.obstacles],
             "state_penalty_weights": self.state_penalty_weights.tolist(),
             "velocity_penalty_weights": self.velocity_penalty_weights.tolist(),
             "periodic_weights": self.periodic_weights.tolist(),

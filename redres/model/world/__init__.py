@@ -1,17 +1,24 @@
 """The work cell: the robot's link capsules, the obstacles they stay out of, self-collision, and
 the signed distances between them (:mod:`redres.model.world.geometry`).
 
-Every obstacle is one class (:class:`Obstacle`; the world's volumes are :class:`Solid`\\ s) that
-measures itself against the robot, one module per shape: :mod:`~redres.model.world.ball`,
-:mod:`~redres.model.world.capsule_obstacle`, :mod:`~redres.model.world.half_space`,
-:mod:`~redres.model.world.box`; :mod:`~redres.model.world.self_collision` keeps the robot's own
-capsules (:mod:`~redres.model.world.capsule`) apart.
+Every obstacle is one class that measures itself against the robot and says what a figure draws
+of it (:class:`Obstacle`, :mod:`~redres.model.world.obstacle`; the volumes of the world that the
+link capsules (:mod:`~redres.model.world.capsule`) stay out of are :class:`Solid`\\ s, each its
+distance to a capsule, its :class:`Drawing` (:mod:`~redres.model.world.drawing`) and its name),
+one module per shape: :mod:`~redres.model.world.ball`, :mod:`~redres.model.world.box`,
+:mod:`~redres.model.world.capsule_obstacle`, :mod:`~redres.model.world.half_space`;
+:mod:`~redres.model.world.self_collision` keeps the robot's own capsules apart. A new shape is
+one such module and its line below (and in :mod:`redres`).
+
+``SphereObstacle``, ``CircleObstacle`` and ``SegmentObstacle`` are deprecated spellings of
+:class:`BallObstacle` against a robot point or segment (redres < 0.5).
 """
 
 from .ball import BallObstacle, CircleObstacle, SegmentObstacle, SphereObstacle
 from .box import BoxObstacle
 from .capsule import Capsule
 from .capsule_obstacle import CapsuleObstacle
+from .drawing import Drawing
 from .half_space import HalfSpaceObstacle
 from .obstacle import Obstacle, Solid
 from .self_collision import SelfCollision
@@ -22,6 +29,7 @@ __all__ = [
     "Capsule",
     "CapsuleObstacle",
     "CircleObstacle",
+    "Drawing",
     "HalfSpaceObstacle",
     "Obstacle",
     "SegmentObstacle",

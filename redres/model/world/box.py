@@ -4,15 +4,17 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from itertools import product
 
 import numpy as np
 
 from ... import _checks
 from ...exceptions import InvalidProblemError
+from .drawing import Drawing
 from .geometry import capsule_box_distance
 from .obstacle import Solid
 
-__all__ = ["BoxObstacle"]
+__all__ = ["BoxObstacle", "box_corners", "box_faces"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -49,3 +51,27 @@ class BoxObstacle(Solid):
 
     def distance(self, a, b, radius):
         return capsule_box_distance(a, b, radius, self.center, self.rotation, self.half_extents)
+
+    def drawing(self, dim: int) -> Drawing:
+        """Its six faces in 3-D, its outline in 2-D (:func:`box_faces`)."""
+        return Drawing("box", faces=tuple(box_faces(self)))
+
+
+def box_corners(box: BoxObstacle) -> np.ndarray:
+    """The box's 2^dim corners ``center + R·(±h)``, shape (2^dim, dim), in binary sign order."""
+    h = np.asarray(box.half_extents, float)
+    signs = np.array(list(product((-1.0, 1.0), repeat=h.size)))
+    return np.asarray(box.center, float) + (signs * h) @ np.asarray(box.rotation, float).T
+
+
+def box_faces(box: BoxObstacle) -> list[np.ndarray]:
+    """3-D: the six faces, each its four corners in order (4, 3); 2-D: the outline (one (4, 2))."""
+    c = box_corners(box)
+    if c.shape[1] == 2:
+        return [c[[0, 1, 3, 2]]]
+    faces = []
+    for axis in range(3):
+        for side in (0, 1):
+            idx = [i for i in range(8) if (i >> (2 - axis)) & 1 == side]  # bit of this axis's sign
+            faces.append(c[idx][[0, 1, 3, 2]])
+    return faces

@@ -6,6 +6,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from ... import _checks
+from .drawing import Drawing, capsule_outline, capsule_wire
 from .geometry import capsule_capsule_distance
 from .obstacle import Solid
 
@@ -37,3 +38,9 @@ class CapsuleObstacle(Solid):
 
     def distance(self, a, b, radius):
         return capsule_capsule_distance(self.a, self.b, self.radius, a, b, radius)
+
+    def drawing(self, dim: int) -> Drawing:
+        """Its wireframe in 3-D (:func:`~redres.model.world.drawing.capsule_wire`), its outline in 2-D."""
+        if dim == 3:
+            return Drawing("capsule obstacle", lines=tuple(capsule_wire(self.a, self.b, self.radius)))
+        return Drawing("capsule obstacle", faces=(capsule_outline(self.a, self.b, self.radius),))

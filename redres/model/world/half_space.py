@@ -9,6 +9,7 @@ import numpy as np
 
 from ... import _checks
 from ...exceptions import InvalidProblemError
+from .drawing import Drawing
 from .geometry import capsule_halfspace_distance
 from .obstacle import Solid
 
@@ -46,3 +47,7 @@ class HalfSpaceObstacle(Solid):
 
     def distance(self, a, b, radius):
         return capsule_halfspace_distance(a, b, radius, self.normal, self.offset)
+
+    def drawing(self, dim: int) -> Drawing:
+        """Its plane, unbounded: a figure draws the part of it under the scene."""
+        return Drawing("half-space", plane=(np.asarray(self.normal, float), float(self.offset)))

@@ -17,7 +17,6 @@ named) stay out of: one pair per capsule, each one signed distance d in length u
 
 from __future__ import annotations
 
-import warnings
 from collections.abc import Sequence
 
 import casadi as ca
@@ -25,6 +24,7 @@ import casadi as ca
 from ..._casadi import function_hash
 from ...exceptions import InvalidProblemError
 from .capsule import Capsule
+from .drawing import Drawing
 
 __all__ = ["Obstacle", "Solid"]
 
@@ -32,9 +32,10 @@ __all__ = ["Obstacle", "Solid"]
 class Obstacle:
     """Base of the obstacles: a named state constraint that measures itself.
 
-    A subclass defines :meth:`residual` (the penalty's r(θ), <= 0 when clear),
-    :meth:`penetration` (the depth [length units], <= 0 when clear), :attr:`robot_points` (the
-    robot points it concerns) and may refine :meth:`check`.
+    A subclass defines :meth:`penetration` (the depth [length units], <= 0 when clear, one row per
+    pair), :meth:`drawing` (what a figure draws of it) and, for an obstacle against robot points,
+    :attr:`robot_points`; one that defines the paper's distance measure also :meth:`residual`
+    (with :attr:`paper_measure` True). It may refine :meth:`check` and :meth:`pair_names`.
 
     Attributes:
         name: A label for reports.
@@ -43,9 +44,10 @@ class Obstacle:
     name: str
 
     @property
-    def robot_points(self) -> tuple[str, ...]:  # pragma: no cover - interface
-        """The names of the robot points the obstacle keeps out (one point, or a link's two ends)."""
-        raise NotImplementedError
+    def robot_points(self) -> tuple[str, ...]:
+        """The names of the robot points the obstacle keeps out (one point, or a link's two ends);
+        () for an obstacle against the robot's capsules."""
+        return ()
 
     @property
     def location(self) -> str:
@@ -53,28 +55,54 @@ class Obstacle:
         pts = self.robot_points
         return f"point {pts[0]}" if len(pts) == 1 else f"segment {'-'.join(pts)}"
 
+    @property
+    def acts_on(self) -> str:
+        """What of the robot it keeps out, for a figure's legend: ``"on ee"``, ``"on joint2-joint3"``."""
+        return f"on {'-'.join(self.robot_points)}"
+
     def pair_names(self, robot, capsules=()) -> tuple[str, ...]:
         """One name per row of :meth:`penetration` (a pair of the obstacle with a part of the robot);
         one row, :attr:`location`, for an obstacle against a point or a segment."""
         return (self.location,)
 
-    def residual(self, robot, theta, capsules=()):  # pragma: no cover - interface
+    @property
+    def paper_measure(self) -> bool:
+        """Whether :meth:`residual` is the paper's distance measure R² − d² (``obstacle_penalty="paper"``)."""
+        return False
+
+    def residual(self, robot, theta, capsules=()):
         """The penalty residual r(θ) (<= 0 when clear) as a CasADi expression of ``theta``, one row
-        per pair (``capsules``: the problem's link capsules, for obstacles that use them)."""
-        raise NotImplementedError
+        per pair, for an obstacle with the paper's distance measure (:attr:`paper_measure`).
+
+        Raises:
+            InvalidProblemError: The obstacle has none (use ``obstacle_penalty="depth"``).
+        """
+        raise InvalidProblemError(
+            f"{self.name}: the paper's distance measure R² − d² is defined for balls against robot "
+            "points only; use obstacle_penalty='depth'"
+        )
 
     def penetration(self, robot, theta, capsules=()):  # pragma: no cover - interface
         """The penetration depth [length units] (<= 0 when clear) as a CasADi expression of
-        ``theta``, one row per pair."""
+        ``theta``, one row per pair (``capsules``: the problem's link capsules, for obstacles that
+        act on them)."""
         raise NotImplementedError
 
-    #: Whether :meth:`residual` is the paper's distance measure R² − d² (``obstacle_penalty="paper"``).
-    paper_measure = False
+    def drawing(self, dim: int) -> Drawing:
+        """What a figure draws of the obstacle (:class:`~redres.model.world.drawing.Drawing`).
 
-    def constraint(self, robot, theta):
-        """Deprecated name of :meth:`residual` (redres < 0.4)."""
-        warnings.warn("Obstacle.constraint is now Obstacle.residual", DeprecationWarning, stacklevel=2)
-        return self.residual(robot, theta)
+        Args:
+            dim: The robot's dimension, 2 or 3.
+
+        Raises:
+            NotImplementedError: The obstacle's class defines no drawing: a figure refuses it
+                rather than guess a shape.
+        """
+        kind = type(self).__name__
+        raise NotImplementedError(
+            f"{kind} {self.name!r} has no drawing: define {kind}.drawing(dim) returning a "
+            "redres.model.world.Drawing (an empty Drawing() draws nothing)"
+        )
 
     def check(self, robot) -> None:
         """Raise if the robot lacks one of :attr:`robot_points`."""
@@ -83,13 +111,26 @@ class Obstacle:
             robot.point(p, th)  # raises UnknownPointError
 
     def fingerprint(self, robot, capsules=()) -> str:
-        """A content hash of the residual r(θ) on ``robot`` (what the cost depends on) and of the name."""
+        """A content hash of what the cost depends on, on ``robot``, and of the name: the residual
+        r(θ) of an obstacle with the paper's measure, else the penetration of its pairs."""
         th = ca.SX.sym("theta", robot.n)
-        return function_hash(ca.Function("r", [th], [self.residual(robot, th)]), self.name)
+        if self.paper_measure:
+            return function_hash(ca.Function("r", [th], [self.residual(robot, th)]), self.name)
+        return function_hash(ca.Function("d", [th], [self.penetration(robot, th, capsules)]), self.name)
+
+    def description(self) -> str:
+        """The obstacle's entry in :meth:`Problem.describe <redres.Problem.describe>` (and so in the
+        problem's fingerprint): its ``repr``."""
+        return repr(self)
 
 
 class Solid(Obstacle):
-    """An obstacle against capsules: one pair per capsule (see the module docstring)."""
+    """A volume of the world that the robot's capsules (all, or ``links``) stay out of: one pair per
+    capsule, its penetration minus the signed distance of the capsule from the volume.
+
+    A shape is one subclass (a frozen dataclass with ``links`` and ``name`` fields): its
+    :meth:`distance` to a capsule, its :meth:`drawing`, its name (the default of ``name``).
+    """
 
     links: tuple[str, ...] | None
 
@@ -110,8 +151,15 @@ class Solid(Obstacle):
         return tuple(f"capsule {c.name}" for c in self.applies_to(capsules))
 
     def distance(self, a, b, radius):  # pragma: no cover - interface
-        """The signed distance [length units] of a capsule (core a–b, radius) from the obstacle."""
+        """The signed distance [length units] of a capsule (core a–b, radius) from the volume:
+        positive when clear, minus a penetration depth when they overlap; a CasADi expression for
+        symbolic ends (smooth enough for IPOPT), a float for numbers."""
         raise NotImplementedError
+
+    @property
+    def acts_on(self) -> str:
+        """``"against all capsules"`` or ``"against <the capsules named>"``, for a figure's legend."""
+        return f"against {'all capsules' if self.links is None else ', '.join(self.links)}"
 
     def penetration(self, robot, theta, capsules: Sequence[Capsule] = ()):
         """−d of every pair (> 0 inside) [length units], shape (pairs,)."""
@@ -122,24 +170,6 @@ class Solid(Obstacle):
                 "Problem(capsules=[rr.Capsule(...)]) or read them from the URDF (collision=True)"
             )
         return ca.vertcat(*[-self.distance(*c.ends(robot, theta), c.radius) for c in caps])
-
-    def residual(self, robot, theta, capsules: Sequence[Capsule] = ()):
-        raise InvalidProblemError(
-            f"{self.name}: the paper's distance measure R² − d² is defined for spheres against robot "
-            "points only; use obstacle_penalty='depth'"
-        )
-
-    @property
-    def robot_points(self) -> tuple[str, ...]:
-        return ()
-
-    def check(self, robot) -> None:
-        """Nothing to check on the robot alone (the capsules are checked with the problem)."""
-
-    def fingerprint(self, robot, capsules: Sequence[Capsule] = ()) -> str:
-        """A content hash of the pairs' depths on ``robot`` and of the obstacle's name."""
-        th = ca.SX.sym("theta", robot.n)
-        return function_hash(ca.Function("d", [th], [self.penetration(robot, th, capsules)]), self.name)
 
     def _set_links(self, links) -> None:
         if links is not None:

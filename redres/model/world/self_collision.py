@@ -17,8 +17,9 @@ import numpy as np
 
 from ...exceptions import InvalidProblemError
 from .capsule import Capsule
+from .drawing import Drawing
 from .geometry import capsule_capsule_distance
-from .obstacle import Solid
+from .obstacle import Obstacle
 
 __all__ = ["ALWAYS_TOUCHING", "SELF_SAMPLES", "SelfCollision", "self_collision_pairs"]
 
@@ -30,7 +31,7 @@ SELF_SAMPLES = 200
 
 
 @dataclass(frozen=True, eq=False)
-class SelfCollision(Solid):
+class SelfCollision(Obstacle):
     """The robot's capsules kept apart: one pair per two capsules (see :func:`self_collision_pairs`).
 
     Args:
@@ -66,7 +67,12 @@ class SelfCollision(Solid):
             raise InvalidProblemError(f"self_collision: no capsule(s) {missing}; capsules: {list(by_name)}")
         return [(by_name[a], by_name[b]) for a, b in self.pairs]
 
+    def drawing(self, dim: int) -> Drawing:
+        """Nothing of its own: the figures draw the capsules with the arm."""
+        return Drawing()
+
     def penetration(self, robot, theta, capsules: Sequence[Capsule] = ()):
+        """−d of every pair of capsules (> 0 where they overlap) [length units], shape (pairs,)."""
         pairs = self._pairs(robot, capsules)
         if not pairs:
             return ca.SX(0, 1)

@@ -16,7 +16,7 @@ import numpy as np
 
 from ...model.problem import Problem
 from ...model.tasks import Circle, PoseTask
-from ...model.world import SphereObstacle
+from ...model.world import BallObstacle
 
 __all__ = [
     "FORMULATIONS",
@@ -229,8 +229,8 @@ def _state_penalty(pb: Problem, th: ca.SX, origins, p: ca.SX, key: dict) -> ca.S
         )
     key["obstacles"] = []
     for ob in pb.obstacles:
-        if not isinstance(ob, SphereObstacle):
-            raise NotImplementedError(f"expert peer: only sphere obstacles, got {type(ob).__name__}")
+        if not isinstance(ob, BallObstacle) or ob.point is None:
+            raise NotImplementedError(f"expert peer: only balls against a robot point, got {ob!r}")
         d = point_of(ob.point, origins, p) - ca.DM(ob.center)
         r.append(ob.radius**2 - ca.dot(d, d))
         key["obstacles"].append([np.asarray(ob.center).tolist(), ob.radius, ob.point])

@@ -36,7 +36,7 @@ def _problem(constraints: bool, changes: dict, **fields) -> Problem:
     """A Problem in the paper's formulation (:data:`PAPER_FORMULATION`) with the project's penalty
     weights on (100) or off (0), then the user's changes (an unknown field is refused before
     anything is built)."""
-    known = {f.name for f in dataclasses.fields(Problem) if f.init}
+    known = {f.name for f in dataclasses.fields(Problem) if f.init} | {"penalties"}  # deprecated, still taken
     if set(changes) - known:
         raise InvalidProblemError(
             f"Problem has no field(s) {sorted(set(changes) - known)}; its fields: {', '.join(sorted(known))}"

@@ -65,9 +65,9 @@ DEFAULT_MAX_ITER = {"paper": 5000, "armijo": 5000, "lbfgs": 2000}
 
 def default_gain(problem: Problem) -> float:
     """The default K_u of eq. (32): 1 / (‖W‖ + max K_t + max K_f (t_f − t₀)) (module docstring)."""
-    kf = float(problem.K_f.max()) if problem.closes_positions else 0.0
-    kt = float(problem.K_t.max(initial=0.0))
-    return float(1.0 / (np.linalg.norm(problem.W, 2) + kt + kf * (problem.tf - problem.t0)))
+    kf = float(problem.periodic_weights.max()) if problem.closes_positions else 0.0
+    kt = float(problem.velocity_penalty_weights.max(initial=0.0))
+    return float(1.0 / (np.linalg.norm(problem.velocity_weight, 2) + kt + kf * (problem.tf - problem.t0)))
 
 
 def solve_indirect(
@@ -191,7 +191,7 @@ def _attach_costates(sol: Solution, problem: Problem, start_pose: np.ndarray, co
     model = problem.model
     if costates == "discrete":
         sol.psi = model.gradient(start_pose, sol.v).costates
-        sol.penalty_costate = float(problem.k_f * sol.penalty_state[-1])
+        sol.penalty_costate = float(problem.state_terminal_weight * sol.penalty_state[-1])
     else:
         c = model.costates(sol.theta, sol.penalty_state, sol.v)
         sol.psi, sol.penalty_costate = c.psi, c.penalty_costate

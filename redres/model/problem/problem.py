@@ -6,7 +6,7 @@ import dataclasses
 import json
 import warnings
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import InitVar, dataclass, field
 from functools import cached_property
 from typing import Any, Literal
 
@@ -36,13 +36,25 @@ from .checks import (
     weight_matrix,
 )
 from .resources import check_resources, resource_estimate
-from .settings import Numerics, Penalties, group_fields, merge_group
+from .settings import Numerics, Penalties, group_fields, merge_group, penalties_of
 
 __all__ = ["MAX_POSE_SHIFT", "Problem", "describe_differences"]
 
 #: Largest move [rad] (2-norm) of the projection of a given θ(t₀) onto Γ(x(t₀)): a pose that
 #: had to move farther is not the pose that was given, and is refused.
 MAX_POSE_SHIFT = 0.5
+
+
+def _paper_alias(symbol: str, name: str) -> property:
+    """``problem.<symbol>``, the paper's symbol of the field ``name``: deprecated (redres < 0.5)."""
+
+    def get(self):
+        warnings.warn(
+            f"Problem.{symbol} is deprecated: read Problem.{name}", DeprecationWarning, stacklevel=2
+        )
+        return getattr(self, name)
+
+    return property(get, doc=f"Deprecated: :attr:`{name}` (the paper's {symbol}).")
 
 
 @dataclass(frozen=True, eq=False)
@@ -141,11 +153,10 @@ class Problem:
             conditioned over the task's self-motion manifolds
             (:func:`redres.kinematics.null_directions`). A Solution warns when the chosen
             directions degenerate along its motion. Any sequence of ints; kept as a tuple.
-        penalties: The penalty weights as one :class:`~redres.model.settings.Penalties` (or a
-            dict of its fields) instead of the four flat keywords; read back as
-            ``problem.penalties``.
+        penalties: Deprecated (redres < 0.5): the penalty weights as one
+            :class:`~redres.model.problem.settings.Penalties`; give them as the keywords above.
         numerics: substeps, pose_tolerance, damping, singularity_threshold and
-            null_directions as one :class:`~redres.model.settings.Numerics` (or a dict);
+            null_directions as one :class:`~redres.model.problem.settings.Numerics` (or a dict);
             read back as ``problem.numerics``.
     """
 
@@ -179,18 +190,25 @@ class Problem:
     null_directions: tuple[int, ...] | None = None
     capsules: Sequence[Capsule] | None = None
     self_collision: bool | Sequence[tuple[str, str]] | None = None
-    penalties: Penalties | dict | None = field(default=None, repr=False)
+    penalties: InitVar[Penalties | dict | None] = None  # deprecated; read back by the property below
     numerics: Numerics | dict | None = field(default=None, repr=False)
     theta0_given: np.ndarray | None = field(init=False, repr=False)
     obstacle_pairs: tuple[tuple[str, ...], ...] = field(init=False, repr=False)
     kinematics: TaskKinematics = field(init=False, repr=False)
 
-    def __post_init__(self):
+    def __post_init__(self, penalties):
         set_ = object.__setattr__
         defaults = {f.name: f.default for f in dataclasses.fields(self)}
-        for name, cls in (("penalties", Penalties), ("numerics", Numerics)):
+        if penalties is not None:
+            warnings.warn(
+                "Problem(penalties=...) is deprecated: give the weights as keywords "
+                "(state_penalty_weights=, velocity_penalty_weights=, periodic_weights=, ...)",
+                DeprecationWarning,
+                stacklevel=3,
+            )
+        for name, cls, group in (("penalties", Penalties, penalties), ("numerics", Numerics, self.numerics)):
             flat = {k: getattr(self, k) for k in group_fields(cls).values()}
-            for k, value in merge_group(name, getattr(self, name), cls, flat, defaults).items():
+            for k, value in merge_group(name, group, cls, flat, defaults).items():
                 set_(self, k, value)
         check_pairing(self.robot, self.task)
         n = self.robot.n
@@ -225,8 +243,7 @@ class Problem:
             given = _checks.vector("theta0", self.theta0, n)
             set_(self, "theta0_given", given)
             set_(self, "theta0", self._project(given))
-        for name, cls in (("penalties", Penalties), ("numerics", Numerics)):
-            set_(self, name, cls(**{a: getattr(self, k) for a, k in group_fields(cls).items()}))
+        set_(self, "numerics", Numerics(**{a: getattr(self, k) for a, k in group_fields(Numerics).items()}))
 
     # -- derived ----------------------------------------------------------------
     @property
@@ -290,15 +307,15 @@ class Problem:
         """Whether the velocity-limit penalty of eq. 15 is on (some K_t > 0)."""
         return bool(np.any(self.velocity_penalty_weights > 0))
 
-    # paper symbols, read-only
-    W = property(lambda self: self.velocity_weight, doc="W, the velocity weight (n, n).")
-    k_h = property(lambda self: self.pose_weight, doc="k_h, the pose-cost weight.")
-    phi = property(lambda self: self.state_penalty_weights, doc="φ, the state penalty weights.")
-    K_t = property(lambda self: self.velocity_penalty_weights, doc="diag(K_t), shape (2n,).")
-    K_a = property(lambda self: self.acceleration_penalty_weights, doc="diag(K_a), shape (2n,).")
-    K_f = property(lambda self: self.periodic_weights, doc="diag(K_f), shape (n,).")
-    K_r = property(lambda self: self.rate_periodic_weights, doc="diag(K_r), the seam's rate weights, (n,).")
-    k_f = property(lambda self: self.state_terminal_weight, doc="k_f of eq. 28.")
+    # the paper's symbols: deprecated aliases of the fields (one spelling each in the API)
+    W = _paper_alias("W", "velocity_weight")
+    k_h = _paper_alias("k_h", "pose_weight")
+    phi = _paper_alias("phi", "state_penalty_weights")
+    K_t = _paper_alias("K_t", "velocity_penalty_weights")
+    K_a = _paper_alias("K_a", "acceleration_penalty_weights")
+    K_f = _paper_alias("K_f", "periodic_weights")
+    K_r = _paper_alias("K_r", "rate_periodic_weights")
+    k_f = _paper_alias("k_f", "state_terminal_weight")
 
     @cached_property
     def cost_floor(self) -> float:
@@ -343,20 +360,21 @@ class Problem:
         When only ``theta0`` changes, the new problem shares this one's model: nothing in the
         model depends on θ(t₀).
         """
+        only_pose = set(changes) == {"theta0"}
         if "theta0" not in changes:
             changes["theta0"] = self.theta0_given
         if "obstacles" not in changes:  # the self-collision pairs follow the new capsules
             changes["obstacles"] = tuple(ob for ob in self.obstacles if not getattr(ob, "automatic", False))
-        changes.setdefault("penalties", None)  # the groups follow the flat fields
-        changes.setdefault("numerics", None)
-        bad = set(changes) - {f.name for f in dataclasses.fields(self) if f.init}
+        changes.setdefault("penalties", None)  # the deprecated group: not carried over
+        changes.setdefault("numerics", None)  # the group follows the flat fields
+        bad = set(changes) - {f.name for f in dataclasses.fields(self) if f.init} - {"penalties"}
         if bad:
             raise InvalidProblemError(f"Problem has no field(s) {sorted(bad)}")
         rows = {"obstacles", "capsules", "self_collision", "robot"} & set(changes)
-        if rows and "state_penalty_weights" not in changes:
+        if rows and not only_pose and "state_penalty_weights" not in changes:
             return self._with_rows(changes)
         new = dataclasses.replace(self, **changes)
-        if set(changes) == {"theta0"} and "model" in self.__dict__:
+        if only_pose and "model" in self.__dict__:
             new.__dict__["model"] = self.model
         return new
 
@@ -528,3 +546,17 @@ def describe_differences(first: dict, second: dict) -> list[str]:
         for k in sorted((set(first) | set(second)) - {"theta0"})
         if first.get(k, missing) != second.get(k, missing)
     ]
+
+
+def _penalties(problem: Problem) -> Penalties:
+    """``problem.penalties``: deprecated (redres < 0.5), the penalty weights as one group."""
+    warnings.warn(
+        "Problem.penalties is deprecated: read the weights' own fields (problem.state_penalty_weights, ...)",
+        DeprecationWarning,
+        stacklevel=2,
+    )
+    return penalties_of({k: getattr(problem, k) for k in group_fields(Penalties).values()})
+
+
+# the InitVar ``penalties`` is the deprecated keyword; reading it back is this property
+setattr(Problem, "penalties", property(_penalties, doc="Deprecated: the penalty weights, one group."))  # noqa: B010

@@ -1,28 +1,31 @@
 """The groups of a :class:`~redres.Problem`'s settings that belong together.
 
-A Problem takes each setting as a flat keyword (``Problem(..., damping=0.01)``) or in its group
-(``Problem(..., numerics=rr.Numerics(damping=0.01))``); both spellings make the same problem.
-``problem.penalties`` and ``problem.numerics`` read the groups back.
-
-- :class:`Penalties`: the weights of the paper's penalty formulation (φ, K_t, K_f, k_f);
 - :class:`Numerics`: how the problem is integrated and conditioned (substeps, tolerances of the
-  start pose, the damping of the pseudoinverse, the null-space directions).
+  start pose, the damping of the pseudoinverse, the null-space directions). A Problem takes each
+  of these as a flat keyword (``Problem(..., damping=0.01)``) or in the group
+  (``Problem(..., numerics=rr.Numerics(damping=0.01))``); both make the same problem, and
+  ``problem.numerics`` reads the group back.
+- :class:`Penalties`: deprecated (redres < 0.5). The penalty weights have one spelling, the
+  Problem's keywords (``state_penalty_weights``, ``velocity_penalty_weights``, ...), with the
+  paper's symbols (φ, K_t, K_f, k_f) in their documentation.
 """
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, fields
 from typing import Any, ClassVar
 
 from ...exceptions import InvalidProblemError
 
-__all__ = ["Numerics", "Penalties", "group_fields", "merge_group"]
+__all__ = ["Numerics", "Penalties", "group_fields", "merge_group", "penalties_of"]
 
 
 @dataclass(frozen=True)
 class Penalties:
-    """The penalty weights of eqs. 12, 15, 25 and 28 (validated by the Problem).
+    """Deprecated (redres < 0.5): the penalty weights of eqs. 12, 15, 25 and 28 as one group; give
+    them to the :class:`~redres.Problem` as the keywords named below.
 
     Attributes:
         state: φᵢ >= 0 (``state_penalty_weights``), scalar or one per state constraint.
@@ -50,6 +53,14 @@ class Penalties:
         "acceleration": "acceleration_penalty_weights",
     }
 
+    def __post_init__(self):
+        warnings.warn(
+            "redres.Penalties is deprecated: give the penalty weights to the Problem as keywords "
+            "(state_penalty_weights=, velocity_penalty_weights=, periodic_weights=, ...)",
+            DeprecationWarning,
+            stacklevel=3,
+        )
+
 
 @dataclass(frozen=True)
 class Numerics:
@@ -57,7 +68,7 @@ class Numerics:
 
     Attributes:
         substeps: RK4 steps per control interval.
-        hold: ``"linear"`` or ``"cubic"`` (:mod:`redres.model.hold`).
+        hold: ``"linear"`` or ``"cubic"`` (:mod:`redres.model.symbolic.hold`).
         pose_tolerance: Largest accepted |f(θ0) − x(t0)| before projection [length units].
         damping: λ >= 0 of the damped least-squares pseudoinverse.
         singularity_threshold: det(JJᵀ) below which a Solution warns.
@@ -106,12 +117,12 @@ def merge_group(
     """
     if group is None:
         return {}
+    defaults = {f.name: f.default for f in fields(cls)}
     if isinstance(group, dict):
-        bad = sorted(set(group) - {f.name for f in fields(cls)})
+        bad = sorted(set(group) - set(defaults))
         if bad:
-            names = [f.name for f in fields(cls)]
-            raise InvalidProblemError(f"{name} has no field(s) {bad}; fields: {names}")
-        group = cls(**group)
+            raise InvalidProblemError(f"{name} has no field(s) {bad}; fields: {list(defaults)}")
+        group = _quiet(cls, defaults | group)
     if not isinstance(group, cls):
         raise InvalidProblemError(
             f"{name} must be a redres {cls.__name__} or a dict, got {type(group).__name__}"
@@ -119,7 +130,7 @@ def merge_group(
     out = {}
     for attr, fld in group_fields(cls).items():
         value = getattr(group, attr)
-        if value is getattr(cls(), attr) or _same(value, getattr(cls(), attr)):
+        if value is defaults[attr] or _same(value, defaults[attr]):
             continue  # the group leaves this one at its default: the flat keyword decides
         if not _same(flat[fld], defaults[fld]) and not _same(flat[fld], value):
             raise InvalidProblemError(
@@ -134,3 +145,18 @@ def _same(a, b) -> bool:
         return bool(a == b) if not hasattr(a, "shape") and not hasattr(b, "shape") else False
     except (TypeError, ValueError):
         return False
+
+
+def _quiet(cls, values: dict):
+    """A group of ``{attribute: value}`` made without its constructor (a Penalties without its
+    deprecation warning)."""
+    group = object.__new__(cls)
+    for k, v in values.items():
+        object.__setattr__(group, k, v)
+    return group
+
+
+def penalties_of(values: dict[str, Any]) -> Penalties:
+    """The :class:`Penalties` of a Problem's penalty fields ``{field: value}``, without the warning
+    (what the deprecated ``problem.penalties`` returns)."""
+    return _quiet(Penalties, {attr: values[fld] for attr, fld in Penalties.FIELDS.items()})

@@ -37,12 +37,12 @@ def opti_peer(problem, ipopt_options: dict | None = None) -> tuple[float, float,
     g = Jp @ pb.task.velocity(t) + (ca.MX.eye(n) - Jp @ J) @ u
     lo, hi = pb.joint_limits
     r = [th - hi, lo - th] + [o.residual(pb.robot, th) for o in pb.obstacles]
-    ge = ca.sum1(ca.DM(pb.phi) * ca.fmax(ca.vertcat(*r), 0) ** 2)
+    ge = ca.sum1(ca.DM(pb.state_penalty_weights) * ca.fmax(ca.vertcat(*r), 0) ** 2)
     vlo, vhi = pb.velocity_limits
     L = (
         0.5 * ca.dot(g, g)
-        + pb.k_h / ca.sqrt(ca.det(J @ J.T))
-        + 0.5 * ca.sum1(ca.DM(pb.K_t) * ca.fmax(ca.vertcat(g - vhi, vlo - g), 0) ** 2)
+        + pb.pose_weight / ca.sqrt(ca.det(J @ J.T))
+        + 0.5 * ca.sum1(ca.DM(pb.velocity_penalty_weights) * ca.fmax(ca.vertcat(g - vhi, vlo - g), 0) ** 2)
     )
     f = ca.Function("f", [th, u, t], [ca.vertcat(g, ge, L)])
     X = ca.MX.sym("X", n + 2)
@@ -60,7 +60,7 @@ def opti_peer(problem, ipopt_options: dict | None = None) -> tuple[float, float,
         opti.subject_to(S[:, k + 1] == nxt[: n + 1])
         cost += nxt[n + 1]
     d = S[:n, N] - S[:n, 0]
-    cost += 0.5 * ca.dot(d, ca.DM(pb.K_f) * d) + 0.5 * pb.k_f * S[n, N] ** 2
+    cost += 0.5 * ca.dot(d, ca.DM(pb.periodic_weights) * d) + 0.5 * pb.state_terminal_weight * S[n, N] ** 2
     theta0 = pb.start_pose()
     opti.subject_to(S[:n, 0] == theta0)
     opti.set_initial(S[:n, :], np.tile(theta0[:, None], (1, N + 1)))  # θ = 0 is singular

@@ -18,6 +18,7 @@ from .ball import BallObstacle, CircleObstacle, SegmentObstacle, SphereObstacle
 from .box import BoxObstacle
 from .capsule import Capsule
 from .capsule_obstacle import CapsuleObstacle
+from .cylinder import CylinderObstacle
 from .drawing import Drawing
 from .half_space import HalfSpaceObstacle
 from .obstacle import Obstacle, Solid
@@ -29,6 +30,7 @@ __all__ = [
     "Capsule",
     "CapsuleObstacle",
     "CircleObstacle",
+    "CylinderObstacle",
     "Drawing",
     "HalfSpaceObstacle",
     "Obstacle",

@@ -117,12 +117,12 @@ def merge_group(
     """
     if group is None:
         return {}
-    defaults = {f.name: f.default for f in fields(cls)}
+    own = {f.name: f.default for f in fields(cls)}  # the group's defaults
     if isinstance(group, dict):
-        bad = sorted(set(group) - set(defaults))
+        bad = sorted(set(group) - set(own))
         if bad:
-            raise InvalidProblemError(f"{name} has no field(s) {bad}; fields: {list(defaults)}")
-        group = _quiet(cls, defaults | group)
+            raise InvalidProblemError(f"{name} has no field(s) {bad}; fields: {list(own)}")
+        group = _quiet(cls, own | group)
     if not isinstance(group, cls):
         raise InvalidProblemError(
             f"{name} must be a redres {cls.__name__} or a dict, got {type(group).__name__}"
@@ -130,7 +130,7 @@ def merge_group(
     out = {}
     for attr, fld in group_fields(cls).items():
         value = getattr(group, attr)
-        if value is defaults[attr] or _same(value, defaults[attr]):
+        if value is own[attr] or _same(value, own[attr]):
             continue  # the group leaves this one at its default: the flat keyword decides
         if not _same(flat[fld], defaults[fld]) and not _same(flat[fld], value):
             raise InvalidProblemError(

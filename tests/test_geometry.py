@@ -1,4 +1,4 @@
-"""redres.geometry against independent numpy references.
+"""redres.model.world.geometry against independent numpy references.
 
 The references never use the module's formulas:
 

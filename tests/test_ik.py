@@ -1,4 +1,5 @@
-"""Inverse kinematics (redres.ik): reachable points and poses, clear failures, start poses on Γ(x(t₀))."""
+"""Inverse kinematics (redres.model.ik): reachable points and poses, clear failures, start poses
+on Γ(x(t₀))."""
 
 import casadi as ca
 import numpy as np

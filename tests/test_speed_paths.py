@@ -2,7 +2,7 @@
 
 - closed-form Jacobians (PlanarArm, DH and URDF chains) against autodiff of the kinematics;
 - the model's one-Cholesky joint rate against J⁺ẋ + (I − J⁺J)u; CSE on and off;
-- compiled interval kernels (redres.kernel_cache) against the interpreted NLP: the same Q*, and a
+- compiled interval kernels (redres.solvers.kernel_cache) against the interpreted NLP: the same Q*, and a
   corrupted, stale or wrong cache entry is never used; no compiler: the interpreted path with
   a one-line note.
 

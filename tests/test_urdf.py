@@ -1,4 +1,4 @@
-"""URDFs as shipped: the native reader (redres.urdf) and SerialChain.from_urdf.
+"""URDFs as shipped: the native reader (redres.model.robots.urdf) and SerialChain.from_urdf.
 
 The fixtures under tests/data/urdf/ are checked against an independent product of 4×4
 transforms written here; the arms of example-robot-data are checked against pinocchio (both

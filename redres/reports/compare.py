@@ -20,7 +20,7 @@ class Comparison:
 
     The rows show each solution's convergence, its verdict (feasible, success and the failed
     checks) and the verdict's checks in natural units (obstacles as penetration depth), measured
-    at the nodes and between them (see :mod:`redres.verdict`).
+    at the nodes and between them (see :mod:`redres.results.verdict`).
 
     Attributes:
         names: Labels of the two solutions.

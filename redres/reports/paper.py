@@ -83,7 +83,7 @@ def _stage1(prob, name: str, quick: bool, v: dict, steps: list, save, plot) -> N
         f"{lbfgs.solve_time:.2f} s"
     )
     # the paper's fixed-gain steepest descent: the default gain diverges on the constrained
-    # example (see redres.indirect), 1e-5 is stable there
+    # example (see redres.solvers.indirect), 1e-5 is stable there
     gain = 1e-5 if constrained else None
     paper = solve_indirect(prob, "paper", gain=gain, max_iter=(300 if quick else 5000))
     _say(

@@ -178,7 +178,7 @@ class Solution:
 
         Every check (joint limits [rad], obstacle penetration depth [length units], joint rates
         [rad/s], tracking [length units] and orientation [rad], periodicity [rad]) is measured
-        at the nodes and at the sample instants between them (:mod:`redres.verdict`); the
+        at the nodes and at the sample instants between them (:mod:`redres.results.verdict`); the
         measurement is made once per solution, the verdict once per set of tolerances.
         ``str(solution.verdict)`` is a readable report.
 
@@ -393,14 +393,14 @@ class Solution:
             problem=problem,
         )
 
-    # -- trajectories out (redres.trajectory) -------------------------------------------------
+    # -- trajectories out (redres.results.trajectory) -----------------------------------------
     def sample(
         self, rate: float = 500.0, cycles: int = 1, substeps: int | None = None
     ) -> trajectory.SampledTrajectory:
         """Times, joint positions, velocities and accelerations at a controller's fixed rate.
 
         The model is integrated inside each interval from its node with the interval's held
-        control (RK4), not interpolated between nodes; see :mod:`redres.trajectory`.
+        control (RK4), not interpolated between nodes; see :mod:`redres.results.trajectory`.
 
         Args:
             rate: Samples per second [Hz].
@@ -410,7 +410,7 @@ class Solution:
                 samples at node times are then the nodes :attr:`theta` exactly).
 
         Returns:
-            A :class:`redres.trajectory.SampledTrajectory`: ``t`` (K,) [s], ``q``, ``qd``,
+            A :class:`redres.results.trajectory.SampledTrajectory`: ``t`` (K,) [s], ``q``, ``qd``,
             ``qdd`` (K, n) [rad, rad/s, rad/s²].
 
         Raises:
@@ -423,7 +423,7 @@ class Solution:
         self, path: str | os.PathLike, rate: float = 500.0, cycles: int = 1, substeps: int | None = None
     ) -> Path:
         """Write :meth:`sample` as CSV, atomically: a header line, then ``t`` [s], positions [rad],
-        velocities [rad/s], accelerations [rad/s²] per row (see :func:`redres.trajectory.write_csv`).
+        velocities [rad/s], accelerations [rad/s²] per row (see :func:`redres.results.trajectory.write_csv`).
 
         Returns:
             The path written.
@@ -445,11 +445,11 @@ class Solution:
             rate, cycles, substeps: As in :meth:`sample`.
             layout: ``"redres"``: ``joint_names``, ``units``, ``rate``, ``t``, ``position``,
                 ``velocity``, ``acceleration`` and ``problem_fingerprint`` (see
-                :func:`redres.trajectory.write_json_trajectory`). ``"ros"``: a ROS
+                :func:`redres.results.trajectory.write_json_trajectory`). ``"ros"``: a ROS
                 ``trajectory_msgs/JointTrajectory`` — ``joint_names`` and ``points`` with
                 ``positions``, ``velocities``, ``accelerations`` and ``time_from_start``
                 ``{"sec", "nanosec"}`` (ROS 2 ``builtin_interfaces/Duration``; see
-                :func:`redres.trajectory.to_ros_dict`), without importing ROS.
+                :func:`redres.results.trajectory.to_ros_dict`), without importing ROS.
 
         Returns:
             The path written.
@@ -470,7 +470,7 @@ class Solution:
             substeps: As in :meth:`sample`.
 
         Returns:
-            A :class:`redres.trajectory.TrajectoryCheck`: ``violations`` (the keys of
+            A :class:`redres.results.trajectory.TrajectoryCheck`: ``violations`` (the keys of
             :meth:`violations`: ``joint_limits`` [rad], ``velocity_limits`` [rad/s], one per
             obstacle), ``max_violation``, ``max_velocity`` [rad/s] and ``max_acceleration``
             [rad/s²] per joint, ``tracking_error``, ``rate``, ``samples``.

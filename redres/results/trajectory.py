@@ -146,7 +146,7 @@ class TrajectoryCheck(NamedTuple):
 
     Attributes:
         violations: The largest violation of each constraint group at the samples, with the keys
-            of :meth:`redres.Model.violations` (``joint_limits`` [rad], ``velocity_limits``
+            of :meth:`redres.Solution.violations` (``joint_limits`` [rad], ``velocity_limits``
             [rad/s], one per obstacle); 0 where satisfied.
         max_violation: The largest of ``violations`` (0 without constraints).
         max_velocity: max |q̇| of each joint over the samples [rad/s], shape (n,).
@@ -303,7 +303,7 @@ def check(solution: NodeMotion, rate: float = 1000.0, substeps: int | None = Non
     """The joint limits, obstacles and joint-rate limits checked on the motion sampled at ``rate``.
 
     One cycle is checked (further cycles repeat it). The same constraint functions as
-    :meth:`redres.Model.violations` are evaluated, at the samples of :func:`sample` instead of
+    :meth:`redres.Solution.violations` are evaluated, at the samples of :func:`sample` instead of
     ``SAMPLES_PER_INTERVAL`` points per interval; the samples include every node time that
     falls on the rate's grid, so the result is at least the largest violation at those nodes.
 

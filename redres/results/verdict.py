@@ -23,7 +23,7 @@ check                  unit           measured value (0 when satisfied)
 =====================  =============  ====================================================
 
 Between the nodes every interval is sampled by the model's one sampler
-(:mod:`redres.model.sampling`: integrated from its start node with its held control) at
+(:mod:`redres.model.symbolic.sampling`: integrated from its start node with its held control) at
 :data:`~redres.model.SAMPLES_PER_INTERVAL` equally spaced instants; the final node is measured
 too. An obstacle's value is its own :meth:`~redres.Obstacle.penetration` (length units), the
 number :meth:`Solution.violations <redres.Solution.violations>` and the plots report under the
@@ -319,7 +319,7 @@ def measure(problem: Problem, theta, v) -> Measurement:
 
 
 def measure_samples(problem: Problem, t, q, qd, qdd=None) -> Measurement:
-    """The raw measures (:func:`~redres.model.sampling.build_measures`) at samples of a motion.
+    """The raw measures (:func:`~redres.model.symbolic.sampling.build_measures`) at samples of a motion.
 
     Args:
         problem: The problem.

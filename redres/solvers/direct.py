@@ -124,7 +124,7 @@ def build_direct(
         ipopt_options: IPOPT options over :data:`DEFAULT_IPOPT`.
         expand: Expand the NLP to SX. Off by default: on the paper's example expanding costs
             2–3 s of build for no faster solve, while the mapped MX graph builds in ~0.05 s.
-        compiled: The compiled interval kernels of :mod:`redres.kernel_cache` (with
+        compiled: The compiled interval kernels of :mod:`redres.solvers.kernel_cache` (with
             ``constraints="penalty"``, ``periodic="penalty"``, ``expand=False``): ``None``
             (default, or ``$REDRES_COMPILED``) uses them if they are in the cache and compiles
             nothing; ``True`` compiles them first if they are not (once per problem
@@ -215,7 +215,7 @@ def _build(
     threads: int = 1,
     instants: tuple[int, ...] | None = None,
 ) -> DirectNLP:
-    """The NLP; its derivatives from the compiled interval kernels of :mod:`redres.kernel_cache` when
+    """The NLP; its derivatives from the compiled interval kernels of :mod:`redres.solvers.kernel_cache` when
     ``compiled`` (None: ``$REDRES_COMPILED``, default use a cached entry if there is one) allows."""
     t_start = time.perf_counter()
     model, pb = problem.model, problem
@@ -389,7 +389,7 @@ def solve_direct(
             first if needed, ``False`` never (see :func:`build_direct`).
         threads: Threads evaluating the compiled kernels (see :func:`build_direct`).
         tolerances: The :class:`~redres.Tolerances` (or a dict of some) that the Solution's
-            verdict judges by; default 1e-3 in every unit (see :mod:`redres.verdict`).
+            verdict judges by; default 1e-3 in every unit (see :mod:`redres.results.verdict`).
         hard_instants: The instants of ``constraints="hard"`` (see :func:`build_direct`).
 
     Returns:

@@ -106,7 +106,7 @@ def solve_indirect(
             ``"paper"`` and ``"armijo"``.
         callback: Called as ``callback(j, Q, T_c)`` after every iteration.
         tolerances: The :class:`~redres.Tolerances` (or a dict of some) that the Solution's
-            verdict judges by; default 1e-3 in every unit (see :mod:`redres.verdict`).
+            verdict judges by; default 1e-3 in every unit (see :mod:`redres.results.verdict`).
 
     Returns:
         A :class:`~redres.Solution` with ``psi`` (N+1, n), ``penalty_costate``, and ``history``

@@ -5,7 +5,7 @@ a Hessian-vector product, generated as C and compiled once per problem) give IPO
 and sparsity of CasADi's own derivatives (:mod:`redres.solvers.kernel_nlp`) several times
 faster. An entry of the cache (:mod:`redres.solvers.kernel_store`: where it is, whose it is, what
 its key is made of) also holds the problem's model, so that a process that finds it builds
-nothing symbolic: ``problem.model`` is restored from it (:data:`~redres.model.model.MODEL_SOURCES`),
+nothing symbolic: ``problem.model`` is restored from it (:data:`~redres.model.symbolic.model.MODEL_SOURCES`),
 its Functions deserialized on first use, and its rollouts run on the compiled step.
 
 **Never a wrong kernel.** An entry is used only if its metadata match the key, its files are this
@@ -220,7 +220,7 @@ def cached_model(problem: Problem) -> Model | None:
     None unless the mode allows the cache (not ``$REDRES_COMPILED=0``), the entry is valid
     (:func:`load_kernels`) and holds the model. Each Function is deserialized on first use, after
     its sha256 is checked; rollouts run on the compiled step. Registered in
-    :data:`~redres.model.model.MODEL_SOURCES`.
+    :data:`~redres.model.symbolic.model.MODEL_SOURCES`.
     """
     try:
         if resolve_mode(None) is False:

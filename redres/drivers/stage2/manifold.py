@@ -261,8 +261,8 @@ class SelfMotionManifold:
         """``count`` poses spread over all of Γ(x(t₀)) (every component, not one chart), (count, n).
 
         Random poses, uniform within the joint limits (revolute joints clipped to ±π; see
-        :func:`~redres.kinematics.sample_box`), are projected onto Γ
-        (:func:`~redres.kinematics.project_to_manifold`), revolute joints wrapped; with
+        :func:`~redres.model.tasks.kinematics.sample_box`), are projected onto Γ
+        (:func:`~redres.model.tasks.kinematics.project_to_manifold`), revolute joints wrapped; with
         ``feasible_only`` only poses within the joint limits and clear of the obstacles are kept.
         From those (the problem's own θ(t₀) first, when it qualifies) a farthest-point subset is
         taken greedily: each next pose is the candidate farthest (joint distance, revolute joints

@@ -126,7 +126,7 @@ class Problem:
             <redres.Robot.reach>`): 0.75 for the paper's arm (where R² − d² ≈ 2R·depth = 2.8·depth
             near its obstacle, depth/ℓ = 1.3·depth: the paper's weights mean about the same),
             0.099 m for the Panda. Kept as the float ℓ.
-        hold: How the node controls are held between the nodes (:mod:`redres.model.hold`):
+        hold: How the node controls are held between the nodes (:mod:`redres.model.symbolic.hold`):
             ``"linear"`` (the default; the joint rates are continuous, the accelerations jump at
             the nodes) or ``"cubic"`` (Catmull–Rom: the accelerations are continuous too, what a
             controller wants).
@@ -143,15 +143,15 @@ class Problem:
         singularity_threshold: A Solution warns (:class:`~redres.SingularityWarning`) when
             det(JJᵀ) falls below this at a node, naming the first such time.
         capsules: The volumes of the robot's links (:class:`~redres.Capsule`), against which the
-            world obstacles of :mod:`redres.model.volumes` act; None: the robot's own (read from
+            world obstacles of :mod:`redres.model.world` act; None: the robot's own (read from
             a URDF's collision geometry), else none.
         self_collision: Keep the capsules apart (:class:`~redres.SelfCollision`): None (the
             default) on when a capsule has a radius, True, False, or the pairs by name.
         null_directions: For n − m >= 2, the n − m joints (0-based, in order) whose directions,
             projected on null(J) and orthonormalized, are the null-space coordinates of the
-            controls (:func:`redres.kinematics.null_space`); default (None) the choice best
+            controls (:func:`redres.model.symbolic.null_space.null_space`); default (None) the choice best
             conditioned over the task's self-motion manifolds
-            (:func:`redres.kinematics.null_directions`). A Solution warns when the chosen
+            (:func:`redres.model.symbolic.null_space.null_directions`). A Solution warns when the chosen
             directions degenerate along its motion. Any sequence of ints; kept as a tuple.
         penalties: Deprecated (redres < 0.5): the penalty weights as one
             :class:`~redres.model.problem.settings.Penalties`; give them as the keywords above.
@@ -283,8 +283,8 @@ class Problem:
     @property
     def samples_per_interval(self) -> int:
         """The instants per interval at which the verdict measures a motion and the hard constraints
-        hold: :data:`~redres.model.sampling.SAMPLES_PER_INTERVAL`, or
-        :data:`~redres.model.sampling.SAMPLES_WITH_ACCELERATIONS` with acceleration limits."""
+        hold: :data:`~redres.model.symbolic.sampling.SAMPLES_PER_INTERVAL`, or
+        :data:`~redres.model.symbolic.sampling.SAMPLES_WITH_ACCELERATIONS` with acceleration limits."""
         return SAMPLES_PER_INTERVAL if self.acceleration_limits is None else SAMPLES_WITH_ACCELERATIONS
 
     @property
@@ -328,7 +328,7 @@ class Problem:
     @cached_property
     def model(self) -> Model:
         """The symbolic model, made once on first use and kept (it never depends on θ(t₀)): restored
-        from a saved one where :data:`~redres.model.model.MODEL_SOURCES` has it, else built."""
+        from a saved one where :data:`~redres.model.symbolic.model.MODEL_SOURCES` has it, else built."""
         return model_for(self)
 
     def start_pose(self, theta0=None) -> np.ndarray:

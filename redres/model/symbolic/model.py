@@ -1,4 +1,4 @@
-r"""The symbolic model, built once per :class:`~redres.ProblemFields` (Sections 2–3 of the paper).
+r"""The symbolic model, built once per :class:`~redres.Problem` (Sections 2–3 of the paper).
 
 Every solver calls the CasADi Functions made here; none rebuilds the physics. The Functions
 have named inputs and outputs (``theta``, ``u``, ``t``, ``psi``, ...):
@@ -195,7 +195,7 @@ class Model(StoredModel):
 
     @cached_property
     def hold(self) -> Hold:
-        """The :class:`~redres.model.hold.Hold` of the controls between the nodes."""
+        """The :class:`~redres.model.symbolic.hold.Hold` of the controls between the nodes."""
         return Hold(self._hold_kind, self.N, wrap=self._hold_wrap)
 
     _basis_nodes = cached_property(lambda self: self.null_basis.map(self.N + 1))
@@ -464,8 +464,9 @@ class Model(StoredModel):
     def sampler(
         self, substeps: int | None = None, accelerations: bool = False, jerk: bool = False
     ) -> ca.Function:
-        """The Function sampling one interval (:func:`redres.model.sampling.build_sampler`), built once
-        per (``substeps``, ``accelerations``, ``jerk``); ``substeps`` defaults to the problem's."""
+        """The Function sampling one interval (:func:`~redres.model.symbolic.sampling.build_sampler`),
+        built once per (``substeps``, ``accelerations``, ``jerk``); ``substeps`` defaults to the
+        problem's."""
         steps = self._substeps if substeps is None else substeps
         key = ("sampler", steps, bool(accelerations), bool(jerk))
         return self.memo(key, lambda: build_sampler(self, steps, bool(accelerations), bool(jerk)))
@@ -482,7 +483,7 @@ class Model(StoredModel):
         """The motion (node states ``theta``, node controls ``V``) at any times in [t₀, t_f].
 
         Each sample is integrated from the start node of its interval with the interval's held
-        control (:mod:`redres.model.sampling`), never interpolated between nodes.
+        control (:mod:`redres.model.symbolic.sampling`), never interpolated between nodes.
 
         Args:
             theta: Node states θ(t_k) [rad], shape (N+1, n).
@@ -495,7 +496,7 @@ class Model(StoredModel):
                 ``accelerations``).
 
         Returns:
-            The :class:`~redres.model.sampling.Samples`.
+            The :class:`~redres.model.symbolic.sampling.Samples`.
         """
         theta, V = np.asarray(theta, float), self._controls(V)
         times = np.asarray(times, float).reshape(-1)

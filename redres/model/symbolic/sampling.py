@@ -98,7 +98,7 @@ def build_sampler(model: ModelFunctions, steps: int, accelerations: bool, jerk: 
 
     Inputs ``theta`` (θ_k, (n,)), the interval's control inputs (``v``, ``v_next`` for the
     first-order hold, with ``v_prev`` and ``v_after`` for the cubic one, each (n − m,),
-    :mod:`redres.model.hold`),
+    :mod:`redres.model.symbolic.hold`),
     ``t`` (t_k [s]) and ``tau`` (the time into the interval [s], 0 <= τ <= h); outputs ``q`` and
     ``qd`` (n,) at t_k + τ, ``qdd`` (n,) with ``accelerations`` and ``qddd`` (n,), the jerk, with
     ``jerk`` as well.

@@ -1,4 +1,4 @@
-"""What a :class:`~redres.model.model.Model` keeps and how it is saved: the memo of what solvers
+"""What a :class:`~redres.model.symbolic.model.Model` keeps and how it is saved: the memo of what solvers
 build on it, pickling, and :meth:`~StoredModel.export` / :meth:`~StoredModel.restore` of a saved
 model whose Functions load on first use."""
 
@@ -18,7 +18,7 @@ _M = TypeVar("_M", bound="StoredModel")
 
 class StoredModel:
     """The memo, pickling and export/restore of a model (the base of
-    :class:`~redres.model.model.Model`)."""
+    :class:`~redres.model.symbolic.model.Model`)."""
 
     N: int
     _memo: dict

@@ -1,5 +1,5 @@
 r"""The symbolic terms of the formulation (Sections 2–3 of the paper) that the
-:class:`~redres.model.model.Model` makes its Functions of: the task Jacobian and its damped
+:class:`~redres.model.symbolic.model.Model` makes its Functions of: the task Jacobian and its damped
 pseudoinverse, the joint rates g (eq. 11), the state constraints r(θ) <= 0 and the penalty rate
 g_{n+1} (eqs. 6–8, 12), the running cost's terms (eq. 15), the Hamiltonian (eq. 16), the
 velocity- and acceleration-limit excess (eqs. 9–10) and the terminal cost D (eqs. 25, 28).

@@ -3,7 +3,7 @@ r"""Paths from data: splines through waypoints, or straight edges with blended c
 A :class:`PathTask` is a :class:`~redres.Task` whose x(t) is piecewise polynomial through given
 waypoints p₀ … p_{K−1} (closed or open, 2-D or 3-D), written as one CasADi ``SX`` expression of
 t (each piece's constant coefficients selected by the time, see
-:func:`redres.model.splines.select`), so the model differentiates it exactly: ẋ(t) is the
+:func:`redres.model.tasks.splines.select`), so the model differentiates it exactly: ẋ(t) is the
 path's own derivative, not a finite difference.
 
 **Geometry** (``corners``).
@@ -13,7 +13,7 @@ path's own derivative, not a finite difference.
   for a closed path, natural (x'' = 0 at both ends) for an open one. It passes through every
   waypoint and rounds every corner: 8 waypoints on a rectangle give an oval.
 * ``"blend"``: the straight edges between the waypoints, each corner replaced by a C² quintic
-  blend inside the ball of radius ``blend_radius`` about it (:mod:`redres.model.corners`).
+  blend inside the ball of radius ``blend_radius`` about it (:mod:`redres.model.tasks.corners`).
   Outside the blends the path is the polyline itself; x(t), ẋ(t) and ẍ(t) are continuous
   everywhere (the curvature is 0 where a blend meets an edge), only the jerk jumps there. The
   model integrates ẋ(t), which stays C¹, so its RK4 step (Simpson's rule on ẋ) keeps its order
@@ -22,7 +22,7 @@ path's own derivative, not a finite difference.
   0.155 r from a right-angle corner); a closed path starts there at waypoint 0.
 
 The solve of a spline's second derivatives is tridiagonal (cyclic for a closed path) and takes
-O(K) time and memory (:func:`redres.model.splines.cubic_spline`).
+O(K) time and memory (:func:`redres.model.tasks.splines.cubic_spline`).
 
 **Timing.**
 
@@ -394,7 +394,7 @@ class PathTask(Task):
         ``qx``, ``qy``, ``qz`` (all four or none: orientations, giving a PoseTask). Without a
         header and without ``columns``, 2 columns are x, y and 3 are x, y, z. Blank lines and
         lines starting with ``#`` are skipped, a UTF-8 byte-order mark and empty cells at the end
-        of a line are dropped (see :mod:`redres.model.waypoints`). For a closed path with a ``t``
+        of a line are dropped (see :mod:`redres.model.tasks.waypoints`). For a closed path with a ``t``
         column, a last row that repeats the first point carries the return time; else ``period``
         gives it.
 

@@ -1,4 +1,4 @@
-"""The public signed distances of :mod:`redres.model.geometry`: arguments checked, SX written
+"""The public signed distances of :mod:`redres.model.world.geometry`: arguments checked, SX written
 out, MX a call of a cached SX Function, numbers a float."""
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """The exact distances between the work cell's primitives, on SX column vectors (also MX).
 
-The elementary pieces, the candidates and the guards that :mod:`redres.model.geometry` documents;
-the checked public functions are in :mod:`redres.model.geometry.distances`.
+The elementary pieces, the candidates and the guards that :mod:`redres.model.world.geometry` documents;
+the checked public functions are in :mod:`redres.model.world.geometry.distances`.
 """
 
 from __future__ import annotations

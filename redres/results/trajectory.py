@@ -8,7 +8,7 @@ makes them from the model itself, never by interpolating the nodes:
   start node θ_k with the interval's held control u(θ, τ) = Z(θ)ᵀ((1 − s)v_k + s v_{k+1}),
   s = (τ − t_k)/h: ``substeps`` classical RK4 steps of length (τ − t_k)/substeps straight from
   t_k to each sample time τ. With ``substeps`` equal to the problem's (the default), a sample at
-  τ = t_{k+1} is exactly the model's :attr:`~redres.Model.step` (the node θ_{k+1} to round-off),
+  τ = t_{k+1} is exactly the model's ``step`` Function (the node θ_{k+1} to round-off),
   so the samples meet the nodes and the motion is continuous across them. With more substeps
   the samples are a finer integration of the same control, which differs from the model's
   nodes by the model's own integration error (and jumps by it at the nodes). Measured between

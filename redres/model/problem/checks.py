@@ -257,7 +257,7 @@ def check_workspace(robot: Robot, task: Task, t0: float, tf: float, N: int) -> N
     if not isinstance(robot, PlanarArm):
         return
     r_in, r_out = robot.workspace_radii
-    # 20 samples per interval, at most 200 001 (~0.2 s; 20N+1 took 12.7 s and 0.9 GB at N = 283 000)
+    # 20 samples per interval, at most 200 001 (bounded: 20N + 1 at a very large N takes seconds and GB)
     ts = np.linspace(t0, tf, max(N + 1, min(20 * N + 1, 200_001)))
     d = np.linalg.norm(task.position(ts) - robot.base, axis=1)
     bad = np.flatnonzero((d > r_out * (1 + 1e-12)) | (d < r_in * (1 - 1e-12)))

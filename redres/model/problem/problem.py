@@ -130,8 +130,8 @@ class Problem:
             ``"linear"`` (the default; the joint rates are continuous, the accelerations jump at
             the nodes) or ``"cubic"`` (Catmull–Rom: the accelerations are continuous too, what a
             controller wants).
-        substeps: RK4 steps per control interval of the integrator (default 1: measured, the
-            cost of the paper's example changes by < 1e-6 relative from 1 to 2 substeps).
+        substeps: RK4 steps per control interval of the integrator (default 1: a second one
+            changes the paper example's Q* by less than 1e-6 relative).
         pose_tolerance: Largest accepted |f(θ0) − x(t0)| before projection [length units].
             Whatever the tolerance, a pose that the projection moves by more than
             :data:`MAX_POSE_SHIFT` rad (2-norm) is refused (:class:`~redres.PoseError`): it is

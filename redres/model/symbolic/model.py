@@ -42,11 +42,10 @@ nodes, held to first order in between: on interval k, with s = (τ − t_k)/h,
 
 Z evaluated at every RK4 stage (:data:`null_basis`). The control is continuous, piecewise linear
 in v and always in the null space of J(θ(τ)), so nothing of it leaks into the task directions
-and no gauge is needed: every v is a distinct motion. Measured on the constrained paper example
-(see ``redres bench``), Q*(N) converges with order ≈ 2.5–4.6 (≈ 1.7 for controls held constant
-at the node): at N = 100 it is 3e-5 relative above the N → ∞ limit (7.9e-4 with
-piecewise-constant controls), in as many IPOPT iterations (10). Both solvers minimize this one discrete
-Q*(V); :attr:`Solution.u` holds the joint-space node values u_k = Z(θ_k)ᵀv_k.
+and no gauge is needed: every v is a distinct motion. Q*(N) converges faster than with controls
+held constant at the node (``redres bench``, :func:`redres.convergence_study`). Both solvers
+minimize this one discrete Q*(V); :attr:`Solution.u` holds the joint-space node values
+u_k = Z(θ_k)ᵀv_k.
 
 ``max(0, r)²`` is the paper's ``r² H(r)`` with the Heaviside step H (eq. 13); it is C¹, so
 autodiff of it is exact everywhere.

@@ -130,9 +130,8 @@ def cofactors(J: ca.SX) -> list:
     r"""The cofactors c_i = (−1)^i det(J without column i) of an m × (m + 1) SX matrix J, i = 0..m.
 
     The minors of the first k rows on every set of k columns are built from those of k − 1 rows
-    (Laplace expansion along row k, each minor once): Σ_k C(m+1, k)·k products in all. For a
-    6 × 7 J that is as many instructions after CSE as m + 1 determinants by cofactor expansion
-    (801), but four times faster to build.
+    (Laplace expansion along row k, each minor once): Σ_k C(m+1, k)·k products in all, as many
+    instructions after CSE as m + 1 determinants by cofactor expansion and faster to build.
     """
     m, n = J.shape
     minors: dict[tuple[int, ...], ca.SX] = {(): ca.SX(1)}

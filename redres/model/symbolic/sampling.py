@@ -53,8 +53,8 @@ __all__ = [
 #: constraints of the direct method are imposed).
 SAMPLES_PER_INTERVAL = 10
 #: The same with acceleration limits: the accelerations of a held control change faster between
-#: the nodes (measured: a 5 kHz sample of a motion held at 10 instants per interval peaked 6.8e-3
-#: rad/s² above its limit; at 40, within 1e-3).
+#: the nodes (a motion held to its limit at 10 instants per interval exceeded it by 6.8e-3 rad/s²
+#: between them, at 40 by less than the verdict's 1e-3).
 SAMPLES_WITH_ACCELERATIONS = 40
 #: Relative tolerance (of the interval length h) within which a sample time counts as a node time.
 SNAP = 1e-9

@@ -44,16 +44,10 @@ with the opposite sign) at the waypoints' times, normalized and turned into R(t)
 a :class:`~redres.PoseTask`. R(t) is orthonormal to rounding for every t.
 
 **Size and cost.** An evaluation of x(t) or ẋ(t) finds its piece by binary search, so its cost
-does not grow with the number of pieces; building grows linearly with K. Measured on a loop
-through K points timed by arc length, followed by a 3-link PlanarArm, N = 40 (medians of 3
-fresh processes, 2 shared cores, load 2–4): the path builds in 0.05, 0.24, 3.5 s for K = 10³,
-10⁴, 10⁵ (given times: 0.01, 0.08, 1.2 s); x(t) at 10⁴ times takes 31–35 ms whatever K; the
-problem's model builds in 0.19, 1.6, 17 s (CasADi's common-subexpression elimination
-serializes the path's tables once per model function) and ``solve_direct`` takes 0.25, 0.6,
-4.7 s; 73, 82, 260 MB in all. (A dense solve and a selection tree evaluated in full took, for
-K = 10³: 2.1 s to build, 3.4 s for x(t) at 10⁴ times, 5.7 s for the model, 5.8 s to solve.)
-At most :data:`MAX_WAYPOINTS` waypoints are taken. Detail finer than the control grid is lost
-on it anyway (see :meth:`PathTask.check_grid`): thin dense data out first.
+does not grow with the number of pieces; building the path and a model on it grows linearly
+with K (the measurements are in the README, *Measured choices*). At most
+:data:`MAX_WAYPOINTS` waypoints are taken. Detail finer than the control grid is lost on it
+anyway (see :meth:`PathTask.check_grid`): thin dense data out first.
 """
 
 from __future__ import annotations
@@ -77,8 +71,8 @@ __all__ = ["PathTask"]
 _CORNERS = ("spline", "blend")
 #: The most waypoints a path takes (see :func:`_check_size` for what more would cost).
 MAX_WAYPOINTS = 200_000
-#: Per waypoint of a loop timed by arc length (measured at K = 10⁵ and 10⁶, 2 shared cores):
-#: seconds and bytes to build the path, seconds to build a Problem's model on it.
+#: Per waypoint of a loop timed by arc length: seconds and bytes to build the path, seconds to
+#: build a Problem's model on it (measured at K = 10⁵ and 10⁶; for the message of a refusal).
 _BUILD_SECONDS, _BUILD_BYTES, _MODEL_SECONDS = 40e-6, 1000.0, 0.17e-3
 
 
@@ -489,8 +483,7 @@ class PathTask(Task):
           |x(b) − x(a) − h/6 (ẋ(a) + 4ẋ(m) + ẋ(b))| estimates the end-effector drift from
           the path that this alone causes; it is reported when it exceeds ``tolerance``.
           With blended corners the jerk jumps where each blend meets an edge and the estimate
-          falls only as h³ (measured on a 0.6 × 0.4 rectangle, r = 0.1, T = 4 s: 9.0e-5,
-          1.5e-5, 1.8e-6 at N = 80, 160, 240): each blend needs several intervals.
+          falls only as h³: each blend needs several intervals.
 
         Args:
             t0: Start time [s].
@@ -500,13 +493,8 @@ class PathTask(Task):
                 length.
 
         Returns:
-            Messages, each naming the problem, where it is and the N that would resolve it.
-
-        Measured (PlanarArm [1, 0.8, 0.6], u = 0, max node tracking error |f(θ) − x|): for a
-        4-waypoint loop timed by arc length the estimate is 1.5e-4 at N = 20, 9.8e-6 at N = 40
-        against tracking errors of 1.3e-4 and 8.7e-6; for 24 noisy points on a circle,
-        reported at N = 28 and 56, the tracking error (6.6e-4, 1.5e-4) is 20–70 times that of
-        the circle itself on the same grid.
+            Messages, each naming the problem, where it is and the N that would resolve it. The
+            drift estimate follows the tracking error it predicts (README, *Measured choices*).
         """
         t0, tf = _checks.scalar("t0", t0), _checks.scalar("tf", tf)
         if tf <= t0:

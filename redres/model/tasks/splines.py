@@ -40,10 +40,8 @@ _MAX_SUBINTERVALS = 1024
 _RATE_CHECKS = 65
 #: Sample points per block of vectorized work (bounds the temporaries to some tens of MB).
 _BLOCK = 1 << 17
-#: Rows up to which :func:`select` is a tree of ``if_else``; above, a binary search. Measured
-#: with callgrind, instructions per evaluation of a timed PathTask's x(t) and ẋ(t) (one select
-#: of K rows, CasADi's SX virtual machine): the tree 5.5k, 10.2k, 19.4k for K = 4, 8, 16 (1.15k
-#: per row), the search 14.3k whatever K; they cross near 12 rows.
+#: Rows up to which :func:`select` is a tree of ``if_else``; above, a binary search (the tree
+#: costs ∝ rows per evaluation, the search a constant: they cost the same near 12 rows).
 _TREE_ROWS = 12
 _GAUSS_X, _GAUSS_W = np.polynomial.legendre.leggauss(24)
 
@@ -330,7 +328,7 @@ def select(tau: ca.SX, starts: np.ndarray, rows: np.ndarray) -> ca.SX:
 
     Up to 12 rows, a balanced tree of ``if_else`` (depth log₂ of the number of rows): exact, and
     CasADi's reverse mode on it takes linear time (on a chain of P nested ``if_else`` it takes
-    time ∝ P², measured: 3.1 s against 0.1 s for P = 800 rows). An SX expression evaluates every
+    time ∝ P²). An SX expression evaluates every
     branch, so the tree costs time ∝ rows at every evaluation; above 12 rows the row is found by
     binary search instead, in two CasADi linear interpolants called from the expression (call
     nodes of the SX graph, O(log rows) each): the first maps tau to a fractional index whose

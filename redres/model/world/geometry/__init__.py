@@ -85,12 +85,9 @@ Smoothness
     conditioning of the problem in double precision (the value stays exact to ~1e-12).
 
 Cost
-    ``ca.Function(...).n_instructions()`` (casadi 3.8) of the value / its gradient / the upper
-    triangle of its Hessian, with respect to the robot points (the segments' ends), the obstacle
-    fixed: in 3-D point–segment 54 / 129 / 890, segment–segment 332 / 741 / 5871,
-    segment–half-space 6 / 14 / 4, point–box 60 / 135 / 367, segment–box 2991 / 3363 / 5915
-    (about the same with the box's data symbolic); in 2-D 40 / 93 / 466, 255 / 467 / 2517,
-    6 / 12 / 4, 37 / 85 / 201 and 926 / 1170 / 2307. A capsule or sphere adds one subtraction.
+    A segment–box distance is about ten times a segment–segment one (its 43 candidates), a
+    point's a few dozen instructions; the counts are in the README (*Measured choices*). A
+    capsule or sphere adds one subtraction.
 
 Functions
     :func:`point_segment_distance`, :func:`segment_segment_distance`,

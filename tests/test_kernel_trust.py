@@ -181,3 +181,23 @@ def test_a_compiler_that_hangs_is_killed_at_the_time_limit(cache, tmp_path, monk
     monkeypatch.setenv("REDRES_COMPILE_TIMEOUT", "soon")
     with pytest.raises(rr.InvalidOptionError, match="REDRES_COMPILE_TIMEOUT"):
         kernel_build.compile_timeout()
+
+
+def test_the_entry_key_covers_every_module_of_the_model_packages(monkeypatch):
+    """A change to any module of redres.model (one in a sub-package too) makes a new key: stale
+    kernels and saved models are never taken for the changed code's."""
+    before = kernel_store.source_hash()
+    read = Path.read_bytes
+
+    def edited(self):
+        data = read(self)
+        return data + b"# edited" if self.as_posix().endswith("model/world/geometry/exact.py") else data
+
+    monkeypatch.setattr(Path, "read_bytes", edited)
+    kernel_store.source_hash.cache_clear()
+    try:
+        assert kernel_store.source_hash() != before
+    finally:
+        monkeypatch.undo()
+        kernel_store.source_hash.cache_clear()
+    assert kernel_store.source_hash() == before

@@ -244,12 +244,13 @@ def resolve_threads(threads: int | None, intervals: int | None = None) -> int:
 @lru_cache(maxsize=1)
 def source_hash() -> str:
     """The sha256 (16 hex digits) of the code that builds a model and its kernels: every module of
-    :mod:`redres.model` and :mod:`redres.solvers.kernel_build` (about a millisecond, once)."""
+    :mod:`redres.model` (its packages' too) and :mod:`redres.solvers.kernel_build` (about a
+    millisecond, once)."""
     here = Path(__file__).resolve().parent
-    files = [*sorted((here.parent / "model").glob("*.py")), here / "kernel_build.py"]
+    files = [*sorted((here.parent / "model").rglob("*.py")), here / "kernel_build.py"]
     h = hashlib.sha256()
     for f in files:
-        h.update(f.name.encode() + b"\x00" + f.read_bytes() + b"\x00")
+        h.update(f.relative_to(here.parent).as_posix().encode() + b"\x00" + f.read_bytes() + b"\x00")
     return h.hexdigest()[:16]
 
 

@@ -60,7 +60,7 @@ NORM_GUARD = 1e-24
 def null_space(J: ca.SX, directions: tuple[int, ...] | None = None) -> NullSpace:
     r"""An orthonormal basis Z of null(J), J (m, n), smooth in θ wherever it is defined.
 
-    The controls of every interval are held in these coordinates (:mod:`redres.model`), so the
+    The controls of every interval are held in these coordinates (:mod:`redres.model.symbolic.model`), so the
     basis must not jump:
 
     - n − m = 1: the normalized generalized cross product of J's rows (the cofactors), smooth

@@ -6,7 +6,8 @@ of it (:class:`Obstacle`, :mod:`~redres.model.world.obstacle`; the volumes of th
 link capsules (:mod:`~redres.model.world.capsule`) stay out of are :class:`Solid`\\ s, each its
 distance to a capsule, its :class:`Drawing` (:mod:`~redres.model.world.drawing`) and its name),
 one module per shape: :mod:`~redres.model.world.ball`, :mod:`~redres.model.world.box`,
-:mod:`~redres.model.world.capsule_obstacle`, :mod:`~redres.model.world.half_space`;
+:mod:`~redres.model.world.capsule_obstacle`, :mod:`~redres.model.world.cylinder`,
+:mod:`~redres.model.world.half_space`;
 :mod:`~redres.model.world.self_collision` keeps the robot's own capsules apart. A new shape is
 one such module and its line below (and in :mod:`redres`).
 

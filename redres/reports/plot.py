@@ -278,10 +278,13 @@ def plot_arm(sol: Solution, frames: int = 12, ax=None, title: str | None = None)
     ``joint1`` ... ``ee``), a line with ``gid`` ``"arm"``, and the problem's link capsules at that
     pose (one collection with ``gid`` ``"capsules"``: 3-D wireframes, 2-D outlines).
 
-    The work cell is drawn with it: balls and spheres, boxes (``gid`` ``"box"``: faces in 3-D,
-    the outline in 2-D), capsule obstacles (``"capsule obstacle"``), and each half-space's plane
-    under the scene (``"half-space"``: a translucent rectangle in 3-D, a line in 2-D; see
-    :mod:`redres.reports.scene`). Self-collision has nothing to draw but the capsules.
+    The work cell is drawn with it, each obstacle from its own
+    :meth:`~redres.model.world.Obstacle.drawing` (the artists' ``gid`` its kind): balls (discs in
+    2-D, wire spheres in 3-D), boxes and cylinders (``"box"``, ``"cylinder"``: faces in 3-D, the
+    outline in 2-D), capsule obstacles (``"capsule obstacle"``: a wireframe, an outline), and
+    each half-space's plane under the scene (``"half-space"``: a translucent rectangle in 3-D, a
+    line in 2-D; see :mod:`redres.reports.scene`). Self-collision has nothing to draw but the
+    capsules; an obstacle without a drawing is refused (NotImplementedError), not guessed at.
 
     Args:
         sol: The solution.

@@ -2,12 +2,14 @@
 
 The package is layered, each layer importing only the ones below it:
 
-- :mod:`redres.model`: robots, tasks, obstacles, the validated Problem, its symbolic Model;
+- :mod:`redres.model`: robots, tasks, the work cell, the validated Problem, its symbolic Model;
 - :mod:`redres.results`: the Solution every solver returns, its verdict and trajectories;
 - :mod:`redres.solvers`: the stage-1 solvers behind one interface, registered by name;
 - :mod:`redres.drivers`: feasibility by continuation, the stage-2 search, convergence studies;
 - :mod:`redres.reports`: comparisons, plots (``redres.plot``), ``redres paper``, ``redres bench``.
 """
+
+import warnings
 
 from . import examples
 from .drivers.convergence import ConvergenceStudy, convergence_study
@@ -36,41 +38,23 @@ from .exceptions import (
     SingularityWarning,
     UnknownPointError,
 )
-from .model import (
-    AxisTask,
+from .model.ik import IKCandidate, IKResult, inverse_kinematics, start_pose
+from .model.problem import Numerics, Penalties, Problem, inverse_manipulability
+from .model.robots import PlanarArm, Robot, SerialChain
+from .model.symbolic import Cost, Costates, Gradient, Model, Rollout, Samples
+from .model.tasks import AxisTask, Circle, PathTask, PoseTask, Task, TaskKinematics, task_kinematics
+from .model.world import (
     BallObstacle,
     BoxObstacle,
     Capsule,
     CapsuleObstacle,
-    Circle,
     CircleObstacle,
-    Cost,
-    Costates,
-    Gradient,
+    CylinderObstacle,
     HalfSpaceObstacle,
-    IKCandidate,
-    IKResult,
-    Model,
-    Numerics,
     Obstacle,
-    PathTask,
-    Penalties,
-    PlanarArm,
-    PoseTask,
-    Problem,
-    Robot,
-    Samples,
     SegmentObstacle,
     SelfCollision,
-    SerialChain,
     SphereObstacle,
-    Task,
-    TaskKinematics,
-    Trajectory,
-    inverse_kinematics,
-    inverse_manipulability,
-    start_pose,
-    task_kinematics,
 )
 from .reports.compare import Comparison, compare
 from .results import STATUSES, SampledTrajectory, Solution, Tolerances, TrajectoryCheck, Verdict
@@ -102,6 +86,7 @@ __all__ = [
     "ConvergenceStudy",
     "Cost",
     "Costates",
+    "CylinderObstacle",
     "DirectNLP",
     "Evaluation",
     "Execution",
@@ -127,6 +112,7 @@ __all__ = [
     "Problem",
     "RedresError",
     "Robot",
+    "Rollout",
     "SampledTrajectory",
     "Samples",
     "SearchError",
@@ -144,7 +130,6 @@ __all__ = [
     "Task",
     "TaskKinematics",
     "Tolerances",
-    "Trajectory",
     "TrajectoryCheck",
     "UnknownPointError",
     "Verdict",
@@ -166,3 +151,13 @@ __all__ = [
     "start_pose",
     "task_kinematics",
 ]
+
+
+def __getattr__(name: str):
+    """``redres.Trajectory``, the name of :class:`Rollout` in redres < 0.5, with a DeprecationWarning."""
+    if name == "Trajectory":
+        warnings.warn(
+            "redres.Trajectory is now redres.Rollout (the model's motion on the grid)", DeprecationWarning, 2
+        )
+        return Rollout
+    raise AttributeError(f"module 'redres' has no attribute {name!r}")

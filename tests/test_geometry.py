@@ -1,4 +1,4 @@
-"""redres.geometry against independent numpy references.
+"""redres.model.world.geometry against independent numpy references.
 
 The references never use the module's formulas:
 
@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from redres.exceptions import InvalidProblemError
-from redres.model import geometry as geo
+from redres.model.world import geometry as geo
 
 TOL = 1e-9  # exact formulas against the sampling + zoom reference
 K = 400  # random cases per dimension

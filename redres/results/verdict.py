@@ -9,9 +9,9 @@ of these on the motion itself, in natural units, at the nodes **and between them
 check                  unit           measured value (0 when satisfied)
 =====================  =============  ====================================================
 ``joint_limits``       rad            max(θᵢ − upperᵢ, lowerᵢ − θᵢ, 0)
-<obstacle name>        length units   penetration depth max(R − d, 0), d the distance of the
-                                      robot point (SphereObstacle) or link segment
-                                      (SegmentObstacle) from the center
+<obstacle name>        length units   penetration depth max(R − d, 0), d the distance of a
+                                      ball's robot point or link segment from its center (for
+                                      the capsules: minus each pair's signed distance)
 ``velocity_limits``    rad/s          max(θ̇ᵢ − upperᵢ, lowerᵢ − θ̇ᵢ, 0), θ̇ = g(θ, u, t)
 ``acceleration_limits`` rad/s²        max(θ̈ᵢ − upperᵢ, lowerᵢ − θ̈ᵢ, 0) (with acceleration limits)
 ``tracking``           length units   ‖x_d(t) − f(θ)‖ (the position part of a pose task)
@@ -23,7 +23,7 @@ check                  unit           measured value (0 when satisfied)
 =====================  =============  ====================================================
 
 Between the nodes every interval is sampled by the model's one sampler
-(:mod:`redres.model.sampling`: integrated from its start node with its held control) at
+(:mod:`redres.model.symbolic.sampling`: integrated from its start node with its held control) at
 :data:`~redres.model.SAMPLES_PER_INTERVAL` equally spaced instants; the final node is measured
 too. An obstacle's value is its own :meth:`~redres.Obstacle.penetration` (length units), the
 number :meth:`Solution.violations <redres.Solution.violations>` and the plots report under the
@@ -43,7 +43,7 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 import numpy as np
 
 from ..exceptions import InvalidOptionError
-from ..model.sampling import build_measures, locate, verdict_times
+from ..model.symbolic.sampling import build_measures, locate, verdict_times
 
 if TYPE_CHECKING:
     from ..model.problem import Problem
@@ -319,7 +319,7 @@ def measure(problem: Problem, theta, v) -> Measurement:
 
 
 def measure_samples(problem: Problem, t, q, qd, qdd=None) -> Measurement:
-    """The raw measures (:func:`~redres.model.sampling.build_measures`) at samples of a motion.
+    """The raw measures (:func:`~redres.model.symbolic.sampling.build_measures`) at samples of a motion.
 
     Args:
         problem: The problem.

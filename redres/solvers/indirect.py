@@ -46,9 +46,10 @@ import numpy as np
 from .. import _checks
 from .._interrupts import raise_interrupts
 from ..exceptions import InvalidOptionError
-from ..model.model import Model
 from ..model.problem import Problem
-from ..results.solution import Solution, guess_controls, warn_degenerate_basis
+from ..model.symbolic import Model
+from ..results.singular import warn_degenerate_basis
+from ..results.solution import Solution, guess_controls
 from ..results.verdict import Tolerances
 from .registry import SolverSpec, register_solver
 
@@ -64,9 +65,9 @@ DEFAULT_MAX_ITER = {"paper": 5000, "armijo": 5000, "lbfgs": 2000}
 
 def default_gain(problem: Problem) -> float:
     """The default K_u of eq. (32): 1 / (‖W‖ + max K_t + max K_f (t_f − t₀)) (module docstring)."""
-    kf = float(problem.K_f.max()) if problem.closes_positions else 0.0
-    kt = float(problem.K_t.max(initial=0.0))
-    return float(1.0 / (np.linalg.norm(problem.W, 2) + kt + kf * (problem.tf - problem.t0)))
+    kf = float(problem.periodic_weights.max()) if problem.closes_positions else 0.0
+    kt = float(problem.velocity_penalty_weights.max(initial=0.0))
+    return float(1.0 / (np.linalg.norm(problem.velocity_weight, 2) + kt + kf * (problem.tf - problem.t0)))
 
 
 def solve_indirect(
@@ -105,7 +106,7 @@ def solve_indirect(
             ``"paper"`` and ``"armijo"``.
         callback: Called as ``callback(j, Q, T_c)`` after every iteration.
         tolerances: The :class:`~redres.Tolerances` (or a dict of some) that the Solution's
-            verdict judges by; default 1e-3 in every unit (see :mod:`redres.verdict`).
+            verdict judges by; default 1e-3 in every unit (see :mod:`redres.results.verdict`).
 
     Returns:
         A :class:`~redres.Solution` with ``psi`` (N+1, n), ``penalty_costate``, and ``history``
@@ -190,7 +191,7 @@ def _attach_costates(sol: Solution, problem: Problem, start_pose: np.ndarray, co
     model = problem.model
     if costates == "discrete":
         sol.psi = model.gradient(start_pose, sol.v).costates
-        sol.penalty_costate = float(problem.k_f * sol.penalty_state[-1])
+        sol.penalty_costate = float(problem.state_terminal_weight * sol.penalty_state[-1])
     else:
         c = model.costates(sol.theta, sol.penalty_state, sol.v)
         sol.psi, sol.penalty_costate = c.psi, c.penalty_costate

@@ -5,7 +5,7 @@ a Hessian-vector product, generated as C and compiled once per problem) give IPO
 and sparsity of CasADi's own derivatives (:mod:`redres.solvers.kernel_nlp`) several times
 faster. An entry of the cache (:mod:`redres.solvers.kernel_store`: where it is, whose it is, what
 its key is made of) also holds the problem's model, so that a process that finds it builds
-nothing symbolic: ``problem.model`` is restored from it (:data:`~redres.model.model.MODEL_SOURCES`),
+nothing symbolic: ``problem.model`` is restored from it (:data:`~redres.model.symbolic.model.MODEL_SOURCES`),
 its Functions deserialized on first use, and its rollouts run on the compiled step.
 
 **Never a wrong kernel.** An entry is used only if its metadata match the key, its files are this
@@ -55,7 +55,7 @@ from typing import TYPE_CHECKING
 import casadi as ca
 import numpy as np
 
-from ..model.model import MODEL_SOURCES, Model
+from ..model.symbolic.model import MODEL_SOURCES, Model
 from . import kernel_build, kernel_store
 from .kernel_build import (
     COMPILE_SECONDS_PER_INSTRUCTION,
@@ -65,9 +65,8 @@ from .kernel_build import (
     compile_entry,
     decode_value,
     find_compiler,
-    kernel_functions,
 )
-from .kernel_nlp import Kernels, kernel_nlp
+from .kernel_nlp import Kernels
 from .kernel_store import (
     Entry,
     cache_dir,
@@ -76,7 +75,6 @@ from .kernel_store import (
     read_file,
     remove_entry,
     resolve_mode,
-    resolve_threads,
     trusted_dir,
     untrusted_reason,
 )
@@ -87,12 +85,8 @@ if TYPE_CHECKING:
 __all__ = [
     "BACKGROUND",
     "BACKGROUND_JOB",
-    "COMPILE_SECONDS_PER_INSTRUCTION",
-    "MAX_KERNEL_SIZE",
-    "Kernels",
     "background_allowed",
     "background_main",
-    "cache_dir",
     "cached_model",
     "compile_in_background",
     "compile_kernels",
@@ -100,15 +94,9 @@ __all__ = [
     "ensure_kernels",
     "entry_path",
     "entry_signature",
-    "find_compiler",
     "flags_of",
-    "kernel_functions",
-    "kernel_nlp",
     "kernels_for",
     "load_kernels",
-    "note",
-    "resolve_mode",
-    "resolve_threads",
     "start_background_compile",
 ]
 
@@ -232,7 +220,7 @@ def cached_model(problem: Problem) -> Model | None:
     None unless the mode allows the cache (not ``$REDRES_COMPILED=0``), the entry is valid
     (:func:`load_kernels`) and holds the model. Each Function is deserialized on first use, after
     its sha256 is checked; rollouts run on the compiled step. Registered in
-    :data:`~redres.model.model.MODEL_SOURCES`.
+    :data:`~redres.model.symbolic.model.MODEL_SOURCES`.
     """
     try:
         if resolve_mode(None) is False:

@@ -1,0 +1,548 @@
+r"""Paths from data: splines through waypoints, or straight edges with blended corners, as tasks.
+
+A :class:`PathTask` is a :class:`~redres.Task` whose x(t) is piecewise polynomial through given
+waypoints p₀ … p_{K−1} (closed or open, 2-D or 3-D), written as one CasADi ``SX`` expression of
+t (each piece's constant coefficients selected by the time, see
+:func:`redres.model.tasks.splines.select`), so the model differentiates it exactly: ẋ(t) is the
+path's own derivative, not a finite difference.
+
+**Geometry** (``corners``).
+
+* ``"spline"`` (the default): a C² cubic spline in the chordal parameter s (knot spacing
+  hₖ = |pₖ₊₁ − pₖ|), periodic (C² across every knot, the last point joined back to the first)
+  for a closed path, natural (x'' = 0 at both ends) for an open one. It passes through every
+  waypoint and rounds every corner: 8 waypoints on a rectangle give an oval.
+* ``"blend"``: the straight edges between the waypoints, each corner replaced by a C² quintic
+  blend inside the ball of radius ``blend_radius`` about it (:mod:`redres.model.tasks.corners`).
+  Outside the blends the path is the polyline itself; x(t), ẋ(t) and ẍ(t) are continuous
+  everywhere (the curvature is 0 where a blend meets an edge), only the jerk jumps there. The
+  model integrates ẋ(t), which stays C¹, so its RK4 step (Simpson's rule on ẋ) keeps its order
+  inside each piece and loses it only on the intervals holding a blend's ends (see
+  :meth:`PathTask.check_grid`). A waypoint's time is the middle of its blend (the path passes
+  0.155 r from a right-angle corner); a closed path starts there at waypoint 0.
+
+The solve of a spline's second derivatives is tridiagonal (cyclic for a closed path) and takes
+O(K) time and memory (:func:`redres.model.tasks.splines.cubic_spline`).
+
+**Timing.**
+
+* By arc length (the default, and the only one for blended corners): x(t) = p(σ(t)) on each
+  piece, with σ(t) the inverse of the piece's arc-length function, so the speed |ẋ| is the
+  constant v = L / T. σ(t) is a quintic Hermite interpolant of the exact inverse (values, first
+  and second derivatives matched at sub-knots, so x(t) stays C²); each piece is split until the
+  speed deviates from v by at most ``speed_tolerance`` (relative, default 1e-6; the
+  sub-intervals are refined until 12 samples inside each are within half of it).
+* By given times t₀ < t₁ < … (splines only): the spline is built directly in t with these knots
+  (piecewise cubic in t), and the speed is whatever the data imply.
+
+A closed path wraps t modulo its period T (τ = t − T⌊(t − t₀)/T⌋), so it is valid for any
+number of cycles; an open path extends its end polynomials outside [t₀, t₀ + duration].
+
+**Orientations** (optional, for 3-D paths) are interpolated on SO(3) by a C² cubic spline of
+sign-consistent unit quaternions (periodic, or antiperiodic when the loop's quaternions close
+with the opposite sign) at the waypoints' times, normalized and turned into R(t); the result is
+a :class:`~redres.PoseTask`. R(t) is orthonormal to rounding for every t.
+
+**Size and cost.** An evaluation of x(t) or ẋ(t) finds its piece by binary search, so its cost
+does not grow with the number of pieces; building the path and a model on it grows linearly
+with K (the measurements are in the README, *Measured choices*). At most
+:data:`MAX_WAYPOINTS` waypoints are taken. Detail finer than the control grid is lost on it
+anyway (see :meth:`PathTask.check_grid`): thin dense data out first.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+
+import casadi as ca
+import numpy as np
+
+from ... import _checks
+from ...exceptions import InvalidProblemError
+from .corners import blended_polyline
+from .rotations import orientations_to_quaternions, quaternion_to_matrix
+from .splines import cubic_spline, horner, lengths, sampled_norms, select, time_maps
+from .task import PoseTask, Task
+from .waypoints import read_columns
+
+__all__ = ["PathTask"]
+
+_CORNERS = ("spline", "blend")
+#: The most waypoints a path takes (see :func:`_check_size` for what more would cost).
+MAX_WAYPOINTS = 200_000
+#: Per waypoint of a loop timed by arc length: seconds and bytes to build the path, seconds to
+#: build a Problem's model on it (measured at K = 10⁵ and 10⁶; for the message of a refusal).
+_BUILD_SECONDS, _BUILD_BYTES, _MODEL_SECONDS = 40e-6, 1000.0, 0.17e-3
+
+
+def _check_size(K: int) -> None:
+    """Refuse more than :data:`MAX_WAYPOINTS` waypoints, with what they would cost."""
+    if K > MAX_WAYPOINTS:
+        raise InvalidProblemError(
+            f"{K} waypoints are more than a path takes (at most {MAX_WAYPOINTS}): building the path "
+            f"would take about {K * _BUILD_SECONDS:.0f} s and {K * _BUILD_BYTES / 1e9:.1f} GB, and a "
+            f"Problem's model on it about {K * _MODEL_SECONDS / 60:.0f} min more; thin the data out "
+            "(detail finer than the control grid is lost on it anyway, see PathTask.check_grid)"
+        )
+
+
+def _knot_times(tv: np.ndarray, K: int, period, closed: bool) -> tuple[float, np.ndarray]:
+    """The duration and the K + 1 (closed) or K (open) knot times of given waypoint times."""
+    sizes = (K, K + 1) if closed else (K,)
+    if tv.size not in sizes:
+        allowed = " or ".join(str(s) for s in sizes)
+        raise InvalidProblemError(f"times must have {allowed} entries for {K} waypoints, got {tv.size}")
+    if np.any(np.diff(tv) <= 0):
+        i = int(np.flatnonzero(np.diff(tv) <= 0)[0])
+        raise InvalidProblemError(
+            f"times must be strictly increasing; times[{i}] = {tv[i]} >= times[{i + 1}] = {tv[i + 1]}"
+        )
+    if closed and tv.size == K:
+        if period is None:
+            raise InvalidProblemError(
+                "a closed path with one time per waypoint needs period (or the return time as "
+                "an extra entry of times)"
+            )
+        T = _checks.scalar("period", period, minimum=0, strict=True)
+        if tv[0] + T <= tv[-1]:
+            raise InvalidProblemError(
+                f"period {T} is too short: the last waypoint is at {tv[-1] - tv[0]} s after the first"
+            )
+        tv = np.append(tv, tv[0] + T)
+    T = float(tv[-1] - tv[0])
+    if period is not None:
+        given = _checks.scalar("period", period, minimum=0, strict=True)
+        if abs(given - T) > 1e-12 * max(1.0, abs(T)):
+            what = "loop time" if closed else "duration"
+            raise InvalidProblemError(f"period {given} disagrees with the {what} {T} that times give")
+    return T, tv
+
+
+# -- the task -------------------------------------------------------------------------
+
+
+class PathTask(Task):
+    r"""A path through waypoints: a C² cubic spline or straight edges with C² corner blends, timed
+    by arc length (or, for a spline, by given times).
+
+    Build one with :meth:`from_waypoints` (which also takes orientations) or :meth:`from_csv`;
+    the constructor takes the same arguments as :meth:`from_waypoints` without orientations.
+    See the module docstring for the construction.
+
+    Args:
+        points: Waypoints [length units], shape (K, 2) or (K, 3); K >= 3 for a closed path,
+            K >= 2 for an open one; no two consecutive points equal (nor the last and the first
+            of a closed path — except that a closed path whose last point repeats the first
+            exactly, within 1e-12 of the path's size, has that duplicate dropped, and its time,
+            if times are given, is the return time).
+        period: Closed: the time T > 0 [s] of one loop. Open: the duration [s] of the path.
+            May be None when ``times`` fixes it (it must agree with them if given).
+        closed: A closed loop (periodic spline; the last point connects back to the first) or
+            an open path (natural spline).
+        times: None (constant speed along the spline) or the time [s] of each waypoint, shape
+            (K,) strictly increasing; a closed path may also give the return time as a (K+1)-th
+            entry (else it is ``times[0] + period``). The path starts at t₀ = ``times[0]``
+            (t₀ = 0 without times).
+        name: A label for reports.
+        speed_tolerance: Relative uniformity of the speed under arc-length timing.
+        corners: ``"spline"`` (a C² spline through every waypoint) or ``"blend"`` (straight
+            edges joined by C² blends; timed by arc length, so ``times`` must be None).
+        blend_radius: For ``corners="blend"``: r > 0 [length units], the radius of the ball
+            about each corner inside which the path leaves the edges; at most half of every
+            edge between two blended corners (all of an open path's first or last edge).
+
+    Attributes:
+        waypoints: The waypoints, shape (K, dim) (without a dropped duplicate), read-only.
+        closed: Whether the path is a loop.
+        corners: ``"spline"`` or ``"blend"``.
+        knot_times: The time of each waypoint [s] (with blended corners, of the middle of its
+            blend); for a closed path one more entry, the return time t₀ + T. Read-only.
+        duration: Time of one loop (closed) or of the whole path (open) [s].
+        length: Arc length of the path (one loop) [length units], by Gauss–Legendre.
+        speed: The constant speed L / duration [length units/s] under arc-length timing; None
+            when times are given.
+        pieces: Number of polynomial pieces in x(t) (the time-map sub-intervals of every
+            segment, edge and half blend).
+        quaternions: The sign-consistent unit quaternions (w, x, y, z) at the waypoints, shape
+            (K, 4), when orientations were given (see :meth:`from_waypoints`), else None.
+    """
+
+    def __init__(
+        self,
+        points,
+        period: float | None = None,
+        closed: bool = True,
+        times=None,
+        name: str = "path",
+        speed_tolerance: float = 1e-6,
+        *,
+        corners: str = "spline",
+        blend_radius: float | None = None,
+        _orientations=None,
+    ):
+        self.closed = bool(closed)
+        self.corners = _checks.choice("corners", corners, _CORNERS)
+        P, T, tk, quats = self._validate(points, period, self.closed, times, _orientations)
+        if self.corners == "blend" and tk is not None:
+            raise InvalidProblemError("corners='blend' is timed by arc length: give period, not times")
+        if self.corners == "spline" and blend_radius is not None:
+            raise InvalidProblemError(
+                "blend_radius is for corners='blend' (the default corners='spline' has none)"
+            )
+        self.waypoints = _checks.frozen(P)
+        self.quaternions = None if quats is None else _checks.frozen(quats)
+        tol = _checks.scalar("speed_tolerance", speed_tolerance, minimum=0, strict=True)
+        K = P.shape[0]
+        Y = np.vstack([P, P[:1]]) if self.closed else P
+        if tk is not None:  # a spline in t through the waypoints at their times
+            coefs = cubic_spline(np.diff(tk), Y, self.closed)
+            self.length = float(lengths(coefs, np.diff(tk)).sum())
+            self.speed = None
+            self._map = None
+            starts = tk
+        else:  # a curve in a parameter σ, re-timed to constant speed
+            if self.corners == "blend":
+                coefs, h, marks, labels = blended_polyline(P, self.closed, blend_radius)
+                where = labels.__getitem__
+            else:  # the chordal spline
+                h = np.linalg.norm(np.diff(Y, axis=0), axis=1)
+                coefs, marks = cubic_spline(h, Y, self.closed), np.arange(len(Y))
+
+                def where(k):
+                    return f"between waypoints {k} and {(k + 1) % K}"
+
+            seg_len = lengths(coefs, h)
+            self.length = float(seg_len.sum())
+            self.speed = self.length / T
+            starts = np.concatenate([[0.0], np.cumsum(seg_len) / self.speed])
+            starts[-1] = T  # exact, so the loop closes at the period
+            piece, local, q = time_maps(coefs, h, np.diff(starts), self.speed, tol, where)
+            self._map = (starts[piece] + local, q)
+            tk = starts[marks]
+        self._coefs = coefs  # (pieces, degree + 1, d), in σ (arc-length timing) or in t − tₖ
+        self._starts = starts[:-1]  # the start time of each piece
+        self.knot_times = _checks.frozen(np.asarray(tk, dtype=float))
+        self.duration = float(tk[-1] - tk[0])
+        self.pieces = len(coefs) if self._map is None else len(self._map[0])
+        t0 = float(tk[0])
+
+        def position(t):
+            tau = t - self.duration * ca.floor((t - t0) / self.duration) if self.closed else t
+            return self._expression(tau)
+
+        super().__init__(position, period=self.duration if self.closed else None, name=name)
+
+    # -- construction ----------------------------------------------------------------
+
+    @staticmethod
+    def _validate(points, period, closed, times, orientations):
+        try:
+            P = np.array(points, dtype=float)
+        except (TypeError, ValueError) as e:
+            raise InvalidProblemError(
+                f"points must be an array of numbers, shape (K, 2) or (K, 3): {e}"
+            ) from e
+        if P.ndim != 2 or P.shape[1] not in (2, 3):
+            raise InvalidProblemError(
+                f"points must have shape (K, 2) or (K, 3), one waypoint per row; got shape {P.shape}"
+            )
+        _check_size(P.shape[0])
+        if not np.all(np.isfinite(P)):
+            row = int(_checks.nonfinite_rows(P)[0])
+            raise InvalidProblemError(f"points must be finite; row {row} is {P[row].tolist()}")
+        if orientations is not None and P.shape[1] != 3:
+            raise InvalidProblemError("orientations need 3-D waypoints, shape (K, 3)")
+        quats = None if orientations is None else orientations_to_quaternions(orientations, P.shape[0])
+        tv = None
+        if times is not None:
+            try:
+                tv = np.array(times, dtype=float).reshape(-1) if np.ndim(times) == 1 else None
+            except (TypeError, ValueError) as e:
+                raise InvalidProblemError(f"times must be a vector of numbers: {e}") from e
+            if tv is None:
+                raise InvalidProblemError(f"times must be a vector, got shape {np.shape(times)}")
+            if not np.all(np.isfinite(tv)):
+                raise InvalidProblemError(f"times must be finite, got {tv.tolist()}")
+        scale = max(1.0, float(np.abs(P).max())) if P.size else 1.0
+        if closed and P.shape[0] >= 2 and np.abs(P[-1] - P[0]).max() <= 1e-12 * scale:
+            if tv is not None and tv.size == P.shape[0] + 1:
+                raise InvalidProblemError(
+                    "the last waypoint repeats the first (the return point), so times may have one "
+                    f"entry per waypoint ({P.shape[0]}) but not {tv.size}"
+                )
+            if quats is not None and abs(abs(quats[-1] @ quats[0]) - 1) > 1e-9:
+                raise InvalidProblemError(
+                    "the last waypoint repeats the first (the return point) but its orientation differs"
+                )
+            P = P[:-1]
+            quats = None if quats is None else quats[:-1]
+        K, kmin = P.shape[0], 3 if closed else 2
+        if K < kmin:
+            kind = "closed" if closed else "open"
+            raise InvalidProblemError(f"a {kind} path needs at least {kmin} distinct waypoints, got {K}")
+        Y = np.vstack([P, P[:1]]) if closed else P
+        gaps = np.linalg.norm(np.diff(Y, axis=0), axis=1)
+        if np.any(gaps <= 1e-12 * scale):
+            i = int(np.flatnonzero(gaps <= 1e-12 * scale)[0])
+            j = (i + 1) % K
+            raise InvalidProblemError(
+                f"waypoints {i} and {j} are equal ({P[i].tolist()}): consecutive waypoints must differ"
+            )
+        if tv is None:
+            if period is None:
+                what = "the time of one loop" if closed else "the duration of the path"
+                raise InvalidProblemError(f"period ({what}) is required when times are not given")
+            T = _checks.scalar("period", period, minimum=0, strict=True)
+            return P, T, None, quats
+        T, tv = _knot_times(tv, K, period, closed)
+        return P, T, tv, quats
+
+    def _expression(self, tau: ca.SX) -> ca.SX:
+        """x(τ) for τ already wrapped into one period (closed paths)."""
+        n, k, d = self._coefs.shape
+        tk = self._starts
+        seg = select(tau, tk, np.hstack([tk[:, None], self._coefs.reshape(n, k * d)]))
+        if self._map is None:
+            sigma = tau - seg[0]
+        else:
+            starts, q = self._map
+            tm = select(tau, starts, np.hstack([starts[:, None], q]))
+            sigma = horner(tm[1:], tau - tm[0], 5)
+        return horner(seg[1:], sigma, k - 1, d)
+
+    # -- constructors ----------------------------------------------------------------
+
+    @classmethod
+    def from_waypoints(
+        cls,
+        points,
+        period: float | None = None,
+        closed: bool = True,
+        times=None,
+        orientations=None,
+        name: str = "path",
+        speed_tolerance: float = 1e-6,
+        *,
+        corners: str = "spline",
+        blend_radius: float | None = None,
+    ) -> PathTask | PoseTask:
+        r"""A path through waypoints, with optional orientations.
+
+        Args:
+            points, period, closed, times, name, speed_tolerance, corners, blend_radius: As for
+                :class:`PathTask`.
+            orientations: None, or one orientation per waypoint: rotation matrices, shape
+                (K, 3, 3) (orthonormal to 1e-6, det +1), or quaternions (w, x, y, z), shape
+                (K, 4) (any sign, normalized here). 3-D points only. Interpolated by a C²
+                spline of sign-consistent unit quaternions at the knot times, normalized:
+                R(t) passes through each given orientation at its waypoint's time and is
+                orthonormal for every t.
+
+        Returns:
+            A :class:`PathTask`, or with orientations a :class:`~redres.PoseTask` whose
+            ``translation`` is the PathTask (and whose period is the loop time when closed).
+
+        Raises:
+            InvalidProblemError: Wrong shapes, NaN, more than :data:`MAX_WAYPOINTS`, equal
+                consecutive waypoints, too few waypoints, times not increasing or disagreeing
+                with period, orientations that are not rotations or that turn too fast between
+                two waypoints (the quaternion spline would pass near zero), an unknown
+                ``corners``, a missing or too large ``blend_radius``, a path that (nearly)
+                stops and cannot be timed by arc length.
+        """
+        path = cls(
+            points,
+            period,
+            closed,
+            times,
+            name,
+            speed_tolerance,
+            corners=corners,
+            blend_radius=blend_radius,
+            _orientations=orientations,
+        )
+        if path.quaternions is None:
+            return path
+        return PoseTask(path, path._rotation_expression(path.quaternions), name=name)
+
+    @classmethod
+    def from_csv(
+        cls,
+        path: str | os.PathLike,
+        period: float | None = None,
+        closed: bool = True,
+        columns: Sequence[str] | None = None,
+        delimiter: str | None = None,
+        name: str | None = None,
+        speed_tolerance: float = 1e-6,
+        *,
+        corners: str = "spline",
+        blend_radius: float | None = None,
+    ) -> PathTask | PoseTask:
+        """A path from a file of waypoints, one per row (CSV, or separated by semicolons, tabs or
+        spaces).
+
+        Columns are named by a header row or by ``columns``: ``x``, ``y`` (required), ``z``
+        (a 3-D path), ``t`` (the waypoint times [s]; else arc-length timing) and ``qw``,
+        ``qx``, ``qy``, ``qz`` (all four or none: orientations, giving a PoseTask). Without a
+        header and without ``columns``, 2 columns are x, y and 3 are x, y, z. Blank lines and
+        lines starting with ``#`` are skipped, a UTF-8 byte-order mark and empty cells at the end
+        of a line are dropped (see :mod:`redres.model.tasks.waypoints`). For a closed path with a ``t``
+        column, a last row that repeats the first point carries the return time; else ``period``
+        gives it.
+
+        Args:
+            path: The file.
+            period: As for :meth:`from_waypoints` (not needed when the times fix it).
+            closed: A closed loop or an open path.
+            columns: The names of the file's columns, in order (for a file without a header,
+                or to override it).
+            delimiter: The cell separator: None (detected: tabs, semicolons, commas, else runs
+                of spaces), ``"whitespace"`` or one character.
+            name: A label (default: the file's stem).
+            speed_tolerance, corners, blend_radius: As for :meth:`from_waypoints`.
+
+        Raises:
+            FileFormatError: A missing file, an unknown or repeated column name, a row with the
+                wrong number of cells, a cell that is not a finite number, no data rows.
+            InvalidProblemError: More rows than :data:`MAX_WAYPOINTS` (before they are parsed),
+                a bad delimiter, data that :meth:`from_waypoints` refuses.
+        """
+        p, col = read_columns(path, columns, delimiter, check_rows=_check_size)
+        points = np.column_stack([col[c] for c in ("x", "y", "z") if c in col])
+        times = col.get("t")
+        if times is not None and closed and period is None and len(points) > 1:
+            scale = max(1.0, float(np.abs(points).max()))
+            if np.abs(points[-1] - points[0]).max() > 1e-12 * scale:
+                raise InvalidProblemError(
+                    f"{p}: a closed path with a t column needs period, or a last row that repeats "
+                    "the first point with the return time"
+                )
+        quats = np.column_stack([col[c] for c in ("qw", "qx", "qy", "qz")]) if "qw" in col else None
+        return cls.from_waypoints(
+            points,
+            period,
+            closed,
+            times,
+            quats,
+            name=p.stem if name is None else name,
+            speed_tolerance=speed_tolerance,
+            corners=corners,
+            blend_radius=blend_radius,
+        )
+
+    # -- orientation -----------------------------------------------------------------
+
+    def _rotation_expression(self, quaternions: np.ndarray):
+        """R(t) as a callable of an SX t: the normalized spline of ``quaternions`` (the path's, at the
+        knot times)."""
+        q = quaternions.copy()
+        dots = np.einsum("ij,ij->i", q[1:], q[:-1])
+        q[1:] *= np.cumprod(np.where(dots < 0, -1.0, 1.0))[:, None]  # sign-consistent along the path
+        tk = np.asarray(self.knot_times)
+        h = np.diff(tk)
+        if self.closed:
+            sign = 1.0 if q[-1] @ q[0] >= 0 else -1.0  # the loop closes on q or on -q
+            coefs = cubic_spline(h, np.vstack([q, sign * q[:1]]), True, sign)
+        else:
+            coefs = cubic_spline(h, q, False)
+        # guard: the spline of unit quaternions must stay away from 0 (else R(t) spins wildly)
+        norms, _ = sampled_norms(coefs, h, 33)
+        if norms.min() < 0.1:
+            k = int(np.argmin(norms))
+            angle = np.degrees(2 * np.arccos(min(1.0, abs(q[k] @ q[(k + 1) % len(q)]))))
+            raise InvalidProblemError(
+                f"the orientation turns too fast between waypoints {k} and {(k + 1) % len(q)} "
+                f"({angle:.0f} degrees): add waypoints in between"
+            )
+        self._qcoefs = coefs
+        n, t0, T = len(h), float(tk[0]), self.duration
+        rows = np.hstack([tk[:n, None], coefs.reshape(n, 16)])
+
+        def rotation(t):
+            tau = t - T * ca.floor((t - t0) / T) if self.closed else t
+            sel = select(tau, tk[:n], rows)
+            return quaternion_to_matrix(horner(sel[1:], tau - sel[0], 3, 4))
+
+        return rotation
+
+    # -- diagnostics -----------------------------------------------------------------
+
+    def check_grid(self, t0: float, tf: float, N: int, tolerance: float | None = None) -> list[str]:
+        r"""Report where a grid of N control intervals on [t0, tf] is too coarse for this path.
+
+        Two checks, each giving one message (an empty list means the grid resolves the path):
+
+        * **Short segments:** a segment between two waypoints that lasts less than two control
+          intervals h = (tf − t0)/N (the controls, constant per interval, cannot shape the
+          motion inside it).
+        * **Integration error of the path:** the model's RK4 step integrates ẋ over each
+          interval by Simpson's rule, which is exact for a cubic but not across a knot (where
+          x''' jumps) nor for the re-timed arc-length pieces. The sum over the intervals of
+          |x(b) − x(a) − h/6 (ẋ(a) + 4ẋ(m) + ẋ(b))| estimates the end-effector drift from
+          the path that this alone causes; it is reported when it exceeds ``tolerance``.
+          With blended corners the jerk jumps where each blend meets an edge and the estimate
+          falls only as h³: each blend needs several intervals.
+
+        Args:
+            t0: Start time [s].
+            tf: Final time [s], > t0.
+            N: Number of control intervals, >= 1.
+            tolerance: Largest accepted drift estimate [length units]; default 1e-5 × the path's
+                length.
+
+        Returns:
+            Messages, each naming the problem, where it is and the N that would resolve it. The
+            drift estimate follows the tracking error it predicts (README, *Measured choices*).
+        """
+        t0, tf = _checks.scalar("t0", t0), _checks.scalar("tf", tf)
+        if tf <= t0:
+            raise InvalidProblemError(f"tf must be > t0, got t0 = {t0}, tf = {tf}")
+        if isinstance(N, bool) or not isinstance(N, (int, np.integer)) or N < 1:
+            raise InvalidProblemError(f"N must be an integer >= 1, got {N!r}")
+        tol = 1e-5 * self.length if tolerance is None else _checks.scalar("tolerance", tolerance, minimum=0)
+        h = (tf - t0) / N
+        out = []
+        tk = np.asarray(self.knot_times)
+        a, b = tk[:-1], tk[1:]
+        if self.closed:  # any repetition a + sD, b + sD of a segment inside [t0, tf]
+            D = self.duration
+            s = np.floor((t0 - b) / D)
+            for _ in range(2):  # the least shift with b + sD > t0 (rounding: at most 2 above)
+                s = np.where(b + s * D > t0, s, s + 1)
+            hit = a + s * D < tf
+        else:
+            hit = (a < tf) & (b > t0)
+        short = np.flatnonzero(hit & (b - a < 2 * h))
+        if short.size:
+            k = int(short[np.argmin((b - a)[short])])
+            dt, j = b[k] - a[k], (k + 1) % len(self.waypoints)
+            need = int(np.ceil(2 * (tf - t0) / dt))
+            out.append(
+                f"{short.size} path segment(s) last less than 2 control intervals (h = {h:.4g} s); "
+                f"the shortest, waypoints {k} to {j}, lasts {dt:.4g} s: use N >= {need} or fewer waypoints"
+            )
+        ts = t0 + h * np.arange(N + 1)
+        X, V = self.position(ts), self.velocity(ts)
+        Vm = self.velocity(ts[:-1] + h / 2)
+        e = np.linalg.norm(X[1:] - X[:-1] - h / 6 * (V[:-1] + 4 * Vm + V[1:]), axis=1)
+        drift = float(e.sum())
+        if drift > tol:
+            i = int(np.argmax(e))
+            order = 3 if self.corners == "blend" else 4  # blends: jerk jumps of order v³κ/r
+            finer = int(np.ceil(N * (drift / tol) ** (1 / order))) if tol > 0 else None
+            hint = f"use N >= {finer} (the estimate falls as h^{order})" if finer else "refine the grid"
+            out.append(
+                f"the path's integration error on this grid is {drift:.3g} (tolerance {tol:.3g}), "
+                f"largest on the interval at t = {ts[i]:.4g} s: {hint}"
+            )
+        return out
+
+    def __repr__(self) -> str:
+        timing = "arc length" if self.speed is not None else "times"
+        corners = ", corners='blend'" if self.corners == "blend" else ""
+        return (
+            f"PathTask(name={self.name!r}, dim={self.dim}, waypoints={len(self.waypoints)}, "
+            f"closed={self.closed}, duration={self.duration:.6g}, timing={timing!r}{corners})"
+        )

@@ -11,7 +11,8 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-NAME = re.compile(r"(?<![\w.])redres(?:\.[A-Za-z_]\w*)+")
+#: a quoted "redres.x" is a value (a file's kind), not a reference
+NAME = re.compile(r"(?<![\w.\"'])redres(?:\.[A-Za-z_]\w*)+")
 
 
 def _texts() -> dict[str, str]:

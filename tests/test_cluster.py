@@ -8,8 +8,10 @@ import os
 import pytest
 
 import redres as rr
-from redres.solvers import kernel_build, kernel_cache, kernel_ship
-from redres.solvers.kernel_ship import KernelPackage, install_package, package_kernels
+from redres.solvers.kernels import KernelPackage, install_package, package_kernels
+from redres.solvers.kernels import build as kernel_build
+from redres.solvers.kernels import cache as kernel_cache
+from redres.solvers.kernels import ship as kernel_ship
 
 distributed = pytest.importorskip("distributed")
 needs_cc = pytest.mark.skipif(kernel_build.find_compiler() is None, reason="no C compiler")

@@ -86,7 +86,7 @@ def test_non_convergence_is_reported_not_raised(paper_con):
 
 
 def test_build_direct_exposes_the_nlp(paper_con):
-    nlp = rr.build_direct(paper_con, constraints="hard", periodic="exact")
+    nlp = rr.build_direct(paper_con, constraints="hard", closure="exact")
     names = [g for g, _ in nlp.constraint_groups]
     assert names == [
         "shooting theta",
@@ -96,14 +96,14 @@ def test_build_direct_exposes_the_nlp(paper_con):
         "periodicity",
     ]
     assert nlp.nlp["x"].numel() == 101 * 3 + 101 + 101 * 1  # θ, θ_{n+1}, v at every node
-    assert rr.build_direct(paper_con, constraints="hard", periodic="exact") is nlp  # cached per model
+    assert rr.build_direct(paper_con, constraints="hard", closure="exact") is nlp  # cached per model
 
 
 @pytest.mark.parametrize(
     ("kw", "message"),
     [
         (dict(constraints="soft"), "unknown constraints 'soft'; choose one of: penalty, hard"),
-        (dict(periodic="maybe"), "unknown periodic"),
+        (dict(closure="maybe"), "unknown closure"),
         (dict(initial_guess="x"), "initial_guess must be a Solution"),
     ],
 )
@@ -114,8 +114,8 @@ def test_bad_options(paper_free, kw, message):
 
 def test_exact_periodicity_needs_a_periodic_problem():
     p = rr.examples.paper_problem(False, boundary="natural")
-    with pytest.raises(rr.InvalidOptionError, match="periodic='exact' needs"):
-        rr.solve_direct(p, periodic="exact")
+    with pytest.raises(rr.InvalidOptionError, match="closure=.exact. needs"):
+        rr.solve_direct(p, closure="exact")
 
 
 def test_guess_on_another_grid_is_refused(paper_free, direct_free):

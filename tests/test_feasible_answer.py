@@ -165,7 +165,7 @@ def test_two_cycles_sampled_are_continuous_in_the_rates(cycle):
 
 
 def test_an_exact_cycle_closes_positions_and_rates():
-    sol = rr.solve_direct(rr.examples.paper_problem(N=20, boundary="periodic"), periodic="exact")
+    sol = rr.solve_direct(rr.examples.paper_problem(N=20, boundary="periodic"), closure="exact")
     assert sol.verdict["periodicity"].value < 1e-9 and sol.verdict["rate_periodicity"].value < 1e-9
 
 

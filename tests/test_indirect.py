@@ -127,7 +127,7 @@ def test_initial_pose_gradient_predicts_the_cost_change_along_the_manifold(paper
 @pytest.mark.parametrize(
     ("kw", "message"),
     [
-        (dict(method="newton"), "unknown method 'newton'; choose one of: paper, armijo, lbfgs"),
+        (dict(variant="newton"), "unknown variant 'newton'; choose one of: paper, armijo, lbfgs"),
         (dict(gain=-1.0), "gain must be > 0"),
         (dict(gain=[1.0, 2.0]), r"shape \(1,\)"),
         (dict(costates="adjoint"), "unknown costates 'adjoint'; choose one of: discrete, continuous"),

@@ -21,7 +21,9 @@ from pathlib import Path
 import pytest
 
 import redres as rr
-from redres.solvers import kernel_build, kernel_cache, kernel_store
+from redres.solvers.kernels import build as kernel_build
+from redres.solvers.kernels import cache as kernel_cache
+from redres.solvers.kernels import store as kernel_store
 
 needs_cc = pytest.mark.skipif(kernel_build.find_compiler() is None, reason="no C compiler")
 needs_root = pytest.mark.skipif(not hasattr(os, "geteuid") or os.geteuid() != 0, reason="chown needs root")

@@ -42,7 +42,7 @@ def test_the_cubic_hold_keeps_the_accelerations_continuous_at_the_nodes(start):
 
 
 def test_the_cubic_hold_closes_the_cycle_in_accelerations_too(start):
-    sol = rr.solve_direct(rr.Problem(ARM, TASK, theta0=start, N=20, hold="cubic"), periodic="exact")
+    sol = rr.solve_direct(rr.Problem(ARM, TASK, theta0=start, N=20, hold="cubic"), closure="exact")
     pb, f = sol.problem, sol.problem.model.sampler(accelerations=True)
     idx = pb.model.hold.indices()
     end = [np.array(x).ravel() for x in f(sol.theta[-2], *[sol.v[i[-1]] for i in idx], pb.t[-2], pb.h)]

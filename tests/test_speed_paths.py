@@ -24,7 +24,10 @@ import redres as rr
 from redres.exceptions import InvalidOptionError
 from redres.model import model as model_module
 from redres.model.kinematics import vee
-from redres.solvers import kernel_build, kernel_cache, kernel_store
+from redres.solvers import kernels
+from redres.solvers.kernels import build as kernel_build
+from redres.solvers.kernels import cache as kernel_cache
+from redres.solvers.kernels import store as kernel_store
 
 DATA = Path(__file__).parent / "data"
 TEST_FLAGS = ("-O0", "-fPIC", "-shared")
@@ -206,31 +209,23 @@ def test_compiled_kernels_give_the_same_optimum(constraints, warm, monkeypatch):
     # iterations, Q* 3e-5 apart, from derivatives that agree to 1e-15; unconstrained, CasADi's
     # stops after 146 with Error_In_Step_Computation)
     monkeypatch.setenv("REDRES_COMPILED", "auto")
-    exact = rr.build_direct(rr.examples.paper_problem(constraints), periodic="exact")
+    exact = rr.build_direct(rr.examples.paper_problem(constraints), closure="exact")
     assert exact.nlpsol.name() == "redres_direct"
 
 
 @needs_cc
 @pytest.mark.parametrize(
-    "kw", [{}, {"free_initial_pose": True}, {"periodic": "exact"}], ids=["fixed", "free-pose", "exact"]
+    "kw", [{}, {"free_initial_pose": True}, {"closure": "exact"}], ids=["fixed", "free-pose", "exact"]
 )
 @pytest.mark.slow  # over 1.5 s on a quiet 2-core machine (with its fixture)
 def test_the_kernel_nlp_has_casadis_values_and_sparsity(kw, warm):
     """What IPOPT evaluates (f, g, ∇f, ∂g/∂w, the Lagrangian's Hessian) on both NLPs at a random
     point: the same values to 1e-13 and the same sparsity (so that MUMPS pivots alike)."""
-    from redres.solvers.direct import DEFAULT_IPOPT, _build
-
     pb = rr.examples.paper_problem(True)
-    args = (
-        "penalty",
-        kw.get("periodic", "penalty"),
-        kw.get("free_initial_pose", False),
-        DEFAULT_IPOPT,
-        False,
-    )
-    plain = _build(pb, *args, compiled=False).nlpsol
-    fast = _build(pb, *args, compiled=None)
-    assert fast.nlpsol.name() == ("redres_direct" if kw.get("periodic") else "redres_direct_kernels")
+    args = ("penalty", kw.get("closure", "penalty"), kw.get("free_initial_pose", False))
+    plain = rr.build_direct(pb, *args, compiled=False).nlpsol
+    fast = rr.build_direct(pb, *args, compiled=None)
+    assert fast.nlpsol.name() == ("redres_direct" if kw.get("closure") else "redres_direct_kernels")
     rng = np.random.default_rng(5)
     th, te, _ = pb.model.rollout(pb.theta0, np.zeros((pb.N + 1, 1)))
     x = np.array(fast.pack(th.T, te[None, :], rng.normal(0, 0.3, (1, pb.N + 1)))).ravel()
@@ -408,12 +403,12 @@ def test_kernel_threads_give_the_same_optimum_and_workers_default_to_one(warm, m
     from concurrent.futures import ThreadPoolExecutor
 
     with ThreadPoolExecutor(1) as ex:  # a worker thread: stage 2 parallelizes over solves
-        assert ex.submit(kernel_cache.resolve_threads, None).result() == 1
+        assert ex.submit(kernels.resolve_threads, None).result() == 1
     monkeypatch.setenv("REDRES_THREADS", "3")
-    assert kernel_cache.resolve_threads(None) == 3
+    assert kernels.resolve_threads(None) == 3
     for bad in (0, 1.5, True, "two", "2"):
         with pytest.raises(InvalidOptionError, match="threads"):
-            kernel_cache.resolve_threads(bad)
+            kernels.resolve_threads(bad)
     monkeypatch.setenv("REDRES_THREADS", "zero")
     with pytest.raises(InvalidOptionError, match="REDRES_THREADS"):
         rr.solve_direct(pb)

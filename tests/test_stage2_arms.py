@@ -20,7 +20,8 @@ import pytest
 import redres as rr
 from redres.drivers.stage2 import search
 from redres.drivers.stage2.manifold import wrap
-from redres.drivers.stage2.sweep import local_minima
+from redres.drivers.stage2.methods import sweep
+from redres.drivers.stage2.methods.sweep import local_minima
 
 pytestmark = pytest.mark.slow  # stage-2 searches / whole pipelines: the full tier
 
@@ -167,7 +168,7 @@ def scan_data(pb, manifold, evaluations, seconds: dict, path: Path = SCAN, **not
     local minima within ``SWEEP_REFINE_WITHIN`` of the best (as the sweep refines them)."""
     refined = []
     minima = local_minima(evaluations)
-    for e in [e for e in minima if e.cost <= (1 + search.SWEEP_REFINE_WITHIN) * minima[0].cost][:3]:
+    for e in [e for e in minima if e.cost <= (1 + sweep.SWEEP_REFINE_WITHIN) * minima[0].cost][:3]:
         t = time.perf_counter()
         r = rr.solve_direct(
             pb, theta0=e.theta0, free_initial_pose=True, initial_guess=np.asarray(e.v), max_iter=300

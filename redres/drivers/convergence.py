@@ -27,8 +27,7 @@ from .. import _checks
 from ..exceptions import ConvergenceError, InvalidOptionError
 from ..model.problem import Problem
 from ..results.solution import Solution
-from ..solvers.direct import solve_direct
-from ..solvers.registry import get_solver
+from ..solvers.registry import DEFAULT_SOLVER, get_solver
 
 __all__ = ["ConvergenceStudy", "convergence_study", "richardson"]
 
@@ -138,8 +137,9 @@ def convergence_study(
     Args:
         problem: The problem; ``problem.replace(N=...)`` makes each grid (same start pose).
         Ns: At least three increasing grid sizes; the last three must be refined by one ratio.
-        solve: The solver: a registered solver's name (``"direct"``, ``"indirect"``) or a callable
-            ``solve(problem) -> Solution``; default :func:`~redres.solve_direct`.
+        solve: The solver: a registered solver's name (:func:`~redres.solvers.solver_names`; its
+            driver options included) or a callable ``solve(problem) -> Solution``; default the
+            registry's :data:`~redres.solvers.registry.DEFAULT_SOLVER`.
 
     Returns:
         A :class:`ConvergenceStudy`.
@@ -174,7 +174,7 @@ def _solver(problem: Problem, solve) -> Callable[[Problem], Solution]:
     if not isinstance(problem, Problem):
         raise InvalidOptionError(f"problem must be a redres Problem, got {type(problem).__name__}")
     if solve is None:
-        return solve_direct
+        return get_solver(DEFAULT_SOLVER)
     if isinstance(solve, str):
         return get_solver(solve)  # its driver options (e.g. indirect: method="lbfgs") included
     if not callable(solve):

@@ -4,8 +4,9 @@ r"""A motion that keeps every limit: penalties raised by continuation, then hard
 violated groups (φ, K_t, K_f and K_r for the cycle) by warm-started continuation — the exterior
 penalty method — until the :class:`~redres.Verdict` holds. Where raising the weights stops
 helping (the violations stall, or the rounds run out), it solves the problem with the limits as
-inequalities (IPOPT's own inequality handling, ``solve_direct(constraints="hard")``, the cycle
-closed exactly), warm-started from the best round. It returns the best motion it found, ranked
+inequalities (the NLP backend's own inequality handling: a solver whose spec declares
+``hard_constraints``, ``constraints="hard"``, the cycle closed exactly), warm-started from the
+best round. It returns the best motion it found, ranked
 by :func:`rank`: a feasible one before any infeasible one, feasible ones by their cost Q* at the
 problem's own weights, infeasible ones by their worst violation (in multiples of its tolerance).
 It says that a limit cannot be met only after the hard problem failed too, naming the checks the
@@ -26,8 +27,7 @@ from ..exceptions import InvalidOptionError
 from ..model.problem import Problem
 from ..results.solution import Solution
 from ..results.verdict import Tolerances, Verdict, measure, rank, worst_violation
-from ..solvers.direct import solve_direct
-from ..solvers.registry import get_solver
+from ..solvers.registry import COMMON_OPTIONS, DEFAULT_SOLVER, HARD_OPTIONS, SolverSpec, get_solver
 
 __all__ = ["STALL_RATIO", "START_WEIGHT", "rank", "solve_feasible", "worst_violation"]
 
@@ -146,7 +146,7 @@ def _stalled(rounds: list[dict], fixable: list[str]) -> bool:
 
 def solve_feasible(
     problem: Problem,
-    solver: str = "direct",
+    solver: str = DEFAULT_SOLVER,
     *,
     theta0=None,
     tolerances: Tolerances | Mapping[str, float] | None = None,
@@ -168,23 +168,24 @@ def solve_feasible(
     violation has fallen by less than :data:`STALL_RATIO` in each of the last two rounds
     (stalled), or after ``max_rounds`` rounds. Then, unless feasible, with ``hard`` the limits
     are imposed as inequalities at the verdict's instants and the cycle closed exactly
-    (:func:`~redres.solve_direct` with ``constraints="hard"``, ``periodic="exact"``),
-    warm-started from the best round.
+    (``constraints="hard"``, ``closure="exact"``: the solver itself where its spec declares
+    ``hard_constraints``, else the registry's default solver), warm-started from the best round.
 
     Args:
         problem: The problem, with its starting weights.
-        solver: A registered solver's name (:mod:`redres.solvers`) for the continuation:
-            ``"direct"`` (:func:`~redres.solve_direct`) or ``"indirect"`` (``method="lbfgs"``
-            unless given). The hard solve is always the direct one.
+        solver: A registered solver's name (:mod:`redres.solvers`) for the continuation (its
+            spec's driver options, e.g. the indirect ``variant="lbfgs"``, unless given); default
+            :data:`~redres.solvers.registry.DEFAULT_SOLVER`.
         theta0: The initial pose θ(t₀) [rad], shape (n,); default ``problem.theta0``.
         tolerances: :class:`~redres.Tolerances` (or a dict) of the verdict.
         max_rounds: The largest number of continuation rounds, >= 1.
         factor: The factor > 1 by which a violated group's weights rise per round.
         initial_guess: Controls (or a Solution) to start round 1 from.
         hard: Fall back on hard constraints when the continuation ends infeasible.
-        **options: Passed to the solver each round (e.g. ``max_iter``, ``ipopt_options``,
-            ``method``); not ``constraints``. ``max_iter`` and ``ipopt_options`` reach the hard
-            solve too.
+        **options: Passed to the solver each round (e.g. ``max_iter``, ``backend``,
+            ``solver_options``, ``variant``); not ``constraints``. Those the hard solve's solver
+            takes too reach it (``max_iter``, the backend and its options, ...), but the ones it
+            sets itself (the pose, guess, constraints, closure, instants, compiled).
 
     Returns:
         The best :class:`~redres.Solution` found (:func:`rank`), never a round worse than the
@@ -204,6 +205,10 @@ def solve_feasible(
             the solver does not take, or ``constraints`` among the options (all before any solve).
     """
     spec = get_solver(solver)
+    if "periodic" in options:  # the name of closure= before 0.5
+        options |= _checks.renamed(
+            "solve_feasible", {"periodic": options.pop("periodic")}, {"periodic": "closure"}
+        )
     max_rounds = _checks.integer("max_rounds", max_rounds, 1, InvalidOptionError)
     factor = _checks.positive("factor", factor, InvalidOptionError)
     if factor <= 1:
@@ -218,8 +223,9 @@ def solve_feasible(
     start = problem.start_pose(theta0)
     sols, rounds, stop = _continuation(problem, spec, start, tol, max_rounds, factor, initial_guess, options)
     best = min(range(len(sols)), key=lambda i: rank(sols[i].verdict, rounds[i]["cost_at_start_weights"]))
-    if hard and not sols[best].feasible and stop != "unfixable" and spec.name in ("direct", "indirect"):
-        hsol = _hard(problem, sols[best].problem, start, tol, sols[best], options)
+    hard_spec = hard_solver(spec)
+    if hard and not sols[best].feasible and stop != "unfixable" and hard_spec is not None:
+        hsol = _hard(problem, sols[best].problem, start, tol, sols[best], hard_spec, options)
         sols.append(hsol)
         rounds.append(_record(len(rounds) + 1, problem, problem, start, hsol, "hard"))
         if rank(hsol.verdict, rounds[-1]["cost_at_start_weights"]) < rank(
@@ -246,9 +252,9 @@ def _continuation(problem, spec, start, tol, max_rounds, factor, guess, options)
     sols: list[Solution] = []
     rounds: list[dict[str, Any]] = []
     pb, stop = problem, "max_rounds"
-    exact_cycle = options.get("periodic") == "exact"
+    exact_cycle = options.get("closure") == "exact"
     for k in range(max_rounds):
-        sol = spec(pb, theta0=start, initial_guess=guess, tolerances=tol, **options)
+        sol = spec(pb, theta0=start, initial_guess=spec.guess(guess), tolerances=tol, **options)
         sols.append(sol)
         rounds.append(_record(k + 1, problem, pb, start, sol, "penalties"))
         failed = rounds[-1]["failed"]
@@ -270,33 +276,51 @@ def _continuation(problem, spec, start, tol, max_rounds, factor, guess, options)
     return sols, rounds, stop
 
 
-def _hard(problem: Problem, pb: Problem, start, tol: Tolerances, guess: Solution, options: dict) -> Solution:
-    """The limits as inequalities, warm-started from ``guess`` (a round of ``pb``'s weights).
+def hard_solver(spec: SolverSpec) -> SolverSpec | None:
+    """The solver of the hard-constraint fallback after a continuation with ``spec``: ``spec``
+    itself where it declares ``hard_constraints``, else the registry's default solver where that
+    does; None when neither can."""
+    if spec.hard_constraints:
+        return spec
+    default = get_solver(DEFAULT_SOLVER)
+    return default if default.hard_constraints else None
+
+
+#: The options of the hard solve that :func:`_hard` sets itself (not passed on from the rounds').
+_HARD_SETS = (*COMMON_OPTIONS, *HARD_OPTIONS, "compiled", "free_initial_pose")
+
+
+def _hard(
+    problem: Problem, pb: Problem, start, tol: Tolerances, guess: Solution, spec: SolverSpec, options: dict
+) -> Solution:
+    """The limits as inequalities by the solver ``spec``, warm-started from ``guess`` (a round of
+    ``pb``'s weights).
 
     The limits are imposed where the motion comes near them (:func:`near_limits`), the cycle kept
     by ``pb``'s raised periodic weights; instants the solution still violates are added and the
     problem solved again (at most :data:`HARD_PASSES` times); a cycle that stays open while every
     other check holds is then closed exactly.
     """
-    passed: dict[str, Any] = {"max_iter": HARD_MAX_ITER} | {
-        k: options[k] for k in ("max_iter", "ipopt_options") if k in options
+    passed: dict[str, Any] = {"max_iter": options.get("max_iter", HARD_MAX_ITER)} | {
+        k: v for k, v in options.items() if spec.takes(k) and k not in _HARD_SETS
     }
+    if spec.compiled_kernels:
+        passed["compiled"] = False  # the hard NLP runs on CasADi's derivatives anyway: no cache
     instants = near_limits(problem, guess)
-    periodic: Literal["penalty", "exact"] = "penalty"
+    closure: Literal["penalty", "exact"] = "penalty"
     sol = guess
     for _ in range(HARD_PASSES):
-        sol = solve_direct(
+        sol = spec.solve(
             pb,
             theta0=start,
             constraints="hard",
-            periodic=periodic,
-            initial_guess=sol.v,
+            closure=closure,
+            initial_guess=spec.guess(sol),
             tolerances=tol,
             hard_instants=instants,
-            compiled=False,
             **passed,
         )
-        if not sol.converged:  # IPOPT found no motion that meets these limits: another pass will not
+        if not sol.converged:  # the backend found no motion that meets these limits: another pass will not
             break
         failed = {c.name for c in sol.verdict.failed}
         more = near_limits(problem, sol, failing_only=True) - instants
@@ -305,17 +329,18 @@ def _hard(problem: Problem, pb: Problem, start, tol: Tolerances, guess: Solution
         elif (  # the cycle alone is open: close it exactly (with other checks failing it cannot help)
             failed
             and failed <= {"periodicity", "rate_periodicity"}
-            and periodic == "penalty"
+            and closure == "penalty"
             and problem.closes_positions
         ):
-            periodic = "exact"
+            closure = "exact"
         else:
             break
     return sol
 
 
-#: IPOPT's iteration limit of each hard-constraint solve (unless ``max_iter`` is given): where no
-#: motion meets the limits IPOPT may otherwise spend its 1000 iterations in restoration.
+#: The iteration limit of each hard-constraint solve (unless ``max_iter`` is given): where no
+#: motion meets the limits an interior-point backend may otherwise spend its 1000 iterations in
+#: restoration.
 HARD_MAX_ITER = 300
 #: Solves of the hard fallback: the first at the instants near the limits, then (while IPOPT
 #: converges) with the instants that were still violated added, or the cycle closed exactly.
@@ -386,7 +411,7 @@ def _message(stop: str, rounds: list[dict], best: int, ver: Verdict, factor: flo
         return f"{penalties}; not feasible ({failed}){grid}; hard=False: no hard-constraint solve"
     h = rounds[-1]
     return (
-        f"{penalties}; then the limits as hard constraints could not be met either (IPOPT: "
-        f"{h['status']}, failed: {', '.join(h['failed']) or 'none'}): no motion of this grid meets these "
+        f"{penalties}; then the limits as hard constraints could not be met either ({h['status']}, "
+        f"failed: {', '.join(h['failed']) or 'none'}): no motion of this grid meets these "
         f"together from this initial pose; the least violating motion ({which}): {failed}{grid}"
     )

@@ -55,7 +55,6 @@ autodiff of it is exact everywhere.
 from __future__ import annotations
 
 import threading
-from collections.abc import Callable
 from functools import cached_property
 from typing import TYPE_CHECKING
 
@@ -82,13 +81,11 @@ if TYPE_CHECKING:
 
 __all__ = [
     "FUNCTION_OPTIONS",
-    "MODEL_SOURCES",
     "Cost",
     "Costates",
     "Gradient",
     "Model",
     "Trajectory",
-    "model_for",
 ]
 
 
@@ -527,18 +524,3 @@ FUNCTION_OPTIONS: dict = {"cse": True}
 
 def _function(name: str, inputs, outputs, names_in, names_out) -> ca.Function:
     return ca.Function(name, inputs, outputs, names_in, names_out, FUNCTION_OPTIONS)
-
-
-#: Where a problem's model may come from before it is built: callables ``problem -> Model | None``
-#: tried in order by :func:`model_for` (the compiled-kernel cache registers one that restores a
-#: saved model, :meth:`Model.restore`).
-MODEL_SOURCES: list[Callable[[Problem], Model | None]] = []
-
-
-def model_for(problem: Problem) -> Model:
-    """The problem's model: from the first of :data:`MODEL_SOURCES` that has it, else built."""
-    for source in MODEL_SOURCES:
-        model = source(problem)
-        if model is not None:
-            return model
-    return Model(problem)

@@ -16,7 +16,7 @@ from .. import _checks
 from .._format import duration
 from ..exceptions import InvalidProblemError, JointLimitWarning, PoseError
 from .kinematics import TaskKinematics, function_hash, project_to_manifold, task_kinematics
-from .model import Model, model_for
+from .model import Model
 from .obstacles import Obstacle
 from .problem_checks import (
     BOUNDARY_CONDITIONS,
@@ -333,9 +333,22 @@ class Problem:
 
     @cached_property
     def model(self) -> Model:
-        """The symbolic model, made once on first use and kept (it never depends on θ(t₀)): restored
-        from a saved one where :data:`~redres.model.model.MODEL_SOURCES` has it, else built."""
-        return model_for(self)
+        """The symbolic model, made once on first use and kept (it never depends on θ(t₀)), unless
+        one was handed in first (:meth:`use_model`)."""
+        return Model(self)
+
+    @property
+    def has_model(self) -> bool:
+        """Whether this problem's model is made (or was handed in) already."""
+        return "model" in self.__dict__
+
+    def use_model(self, model: Model) -> Model:
+        """Use ``model`` as this problem's model unless it has one already; returns the one in use.
+
+        The compiled-kernel cache stores a problem's model with its kernels: a solver hands the
+        restored one in here before anything builds one (:func:`redres.solvers.kernels.restore_model`).
+        """
+        return self.__dict__.setdefault("model", model)
 
     def start_pose(self, theta0=None) -> np.ndarray:
         """The initial pose θ(t₀) of a solve: ``theta0`` projected onto Γ(x(t₀)), or the default.

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import functools
 import json
 import os
+import warnings
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -30,12 +32,12 @@ __all__ = [
     "DEGENERATE_BASIS",
     "STATUSES",
     "Solution",
-    "ipopt_status",
     "warn_degenerate_basis",
 ]
 
 #: The status words of every solver, with what they mean. The solver's own word (IPOPT's
-#: ``return_status``, ...) is kept beside it in :attr:`Solution.solver_status`.
+#: ``return_status``, fatrop's return flag, ...) is kept beside it in :attr:`Solution.solver_status`;
+#: each solver (each NLP backend of the direct method) maps its own words onto these.
 STATUSES = {
     "converged": "the solver met its convergence test",
     "acceptable": "the solver stopped at its looser 'acceptable' tolerance",
@@ -46,29 +48,6 @@ STATUSES = {
     "interrupted": "the solve was interrupted (Ctrl-C)",
     "failed": "the solver failed for another reason (see solver_status and message)",
 }
-
-_IPOPT = {
-    "Solve_Succeeded": ("converged", "IPOPT converged to the requested tolerance"),
-    "Solved_To_Acceptable_Level": ("acceptable", "IPOPT stopped at its looser acceptable tolerance"),
-    "Maximum_Iterations_Exceeded": ("max_iter", "IPOPT did not converge: it reached its iteration limit"),
-    "Maximum_CpuTime_Exceeded": ("max_iter", "IPOPT did not converge: it reached its CPU time limit"),
-    "Maximum_WallTime_Exceeded": ("max_iter", "IPOPT did not converge: it reached its wall time limit"),
-    "Infeasible_Problem_Detected": (
-        "infeasible",
-        "IPOPT did not converge: it found the constraints locally infeasible",
-    ),
-    "Diverging_Iterates": ("diverged", "IPOPT did not converge: its iterates diverged"),
-    "Search_Direction_Becomes_Too_Small": (
-        "stalled",
-        "IPOPT did not converge: its search direction became too small",
-    ),
-    "User_Requested_Stop": ("interrupted", "the solve was stopped"),
-}
-
-
-def ipopt_status(raw: str) -> tuple[str, str]:
-    """``(status, message)`` of an IPOPT ``return_status`` in the vocabulary of :data:`STATUSES`."""
-    return _IPOPT.get(raw, ("failed", f"IPOPT did not converge: {raw}"))
 
 
 @dataclass(eq=False)
@@ -104,9 +83,9 @@ class Solution:
         problem: The problem solved (None for a loaded file without one).
         tolerances: The :class:`~redres.Tolerances` that :attr:`verdict` judges by (set per
             solve with ``tolerances=``; assign another to re-judge).
-        method: How the solver ran: ``"penalty"``, ``"hard"`` (with ``":free-pose"`` for a free
-            initial pose) for the direct solver, ``"paper"``, ``"armijo"``, ``"lbfgs"`` for the
-            indirect one.
+        formulation: How the solver ran: ``"penalty"``, ``"hard"`` (with ``":free-pose"`` for a
+            free initial pose) for the direct solver, ``"paper"``, ``"armijo"``, ``"lbfgs"`` (its
+            variant) for the indirect one. (``method`` is its deprecated name.)
     """
 
     t: np.ndarray
@@ -130,12 +109,13 @@ class Solution:
     extras: dict[str, Any] = field(default_factory=dict)
     problem: Problem | None = field(default=None, repr=False)
     tolerances: Tolerances = field(default_factory=Tolerances, repr=False)
-    method: str = ""
+    formulation: str = ""
 
     @property
     def label(self) -> str:
-        """``"<solver>:<method>"`` (e.g. ``"direct:penalty"``, ``"indirect:lbfgs"``), for tables and plots."""
-        return f"{self.solver}:{self.method}" if self.method else self.solver
+        """``"<solver>:<formulation>"`` (e.g. ``"direct:penalty"``, ``"indirect:lbfgs"``), for tables
+        and plots."""
+        return f"{self.solver}:{self.formulation}" if self.formulation else self.solver
 
     @classmethod
     def from_controls(cls, problem: Problem, v, theta0=None, **info) -> Solution:
@@ -270,7 +250,7 @@ class Solution:
         ``tolerances`` and ``verdict`` (:meth:`Verdict.summary <redres.Verdict.summary>`)."""
         out: dict[str, Any] = {
             "solver": self.solver,
-            "method": self.method,
+            "formulation": self.formulation,
             "success": self._success_or_none(),
             "converged": bool(self.converged),
             "feasible": None if self.problem is None else self.feasible,
@@ -328,7 +308,7 @@ class Solution:
             "solver_status": self.solver_status,
             "message": self.message,
             "solver": self.solver,
-            "method": self.method,
+            "formulation": self.formulation,
             "iterations": int(self.iterations),
             "solve_time": float(self.solve_time),
             "build_time": float(self.build_time),
@@ -373,9 +353,9 @@ class Solution:
         """
         data, meta = solution_file.read(path, problem)
         history = {k: data.pop(f"history.{k}") for k in meta["history_keys"]}
-        # files written before Solution.method held "<solver>:<method>" in "solver"
-        solver, _, method = str(meta["solver"]).partition(":")
-        method = str(meta.get("method", method))
+        # files of redres <= 0.4 hold the formulation as "method", those before it as "<solver>:<method>"
+        solver, _, formulation = str(meta["solver"]).partition(":")
+        formulation = str(meta.get("formulation", meta.get("method", formulation)))
         return cls(
             t=data["t"],
             theta=data["theta"],
@@ -390,7 +370,7 @@ class Solution:
             solver_status=meta.get("solver_status", ""),
             message=meta["message"],
             solver=solver,
-            method=method,
+            formulation=formulation,
             iterations=meta["iterations"],
             solve_time=meta["solve_time"],
             build_time=meta["build_time"],
@@ -483,6 +463,41 @@ class Solution:
             [rad/s²] per joint, ``tracking_error``, ``rate``, ``samples``.
         """
         return trajectory.check(self, rate, substeps)
+
+
+def _method_deprecated(stacklevel: int) -> None:
+    warnings.warn(
+        "Solution.method is now Solution.formulation (stage-2 searches keep method=)",
+        DeprecationWarning,
+        stacklevel=stacklevel + 1,
+    )
+
+
+def _get_method(self: Solution) -> str:
+    _method_deprecated(2)
+    return self.formulation
+
+
+def _set_method(self: Solution, value: str) -> None:
+    _method_deprecated(2)
+    self.formulation = value
+
+
+_dataclass_init = Solution.__init__
+
+
+@functools.wraps(_dataclass_init)
+def _init(self: Solution, *args, method: str | None = None, **kwargs) -> None:
+    if method is not None:  # the name of formulation= before 0.5
+        _method_deprecated(2)
+        kwargs.setdefault("formulation", method)
+    _dataclass_init(self, *args, **kwargs)
+
+
+# set after the dataclass is made, so that dataclasses.replace and fields() never see ``method``
+_METHOD = property(_get_method, _set_method, doc="Deprecated alias of :attr:`formulation`.")
+setattr(Solution, "method", _METHOD)  # noqa: B010  (mypy: no attribute to assign on the class)
+setattr(Solution, "__init__", _init)  # noqa: B010
 
 
 def _json_tolerances(tolerances) -> dict[str, float | str]:

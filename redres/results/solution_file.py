@@ -83,7 +83,8 @@ _FIELD_TYPES = {
     "solver_status": ("a string", lambda v: isinstance(v, str)),
     "message": ("a string", lambda v: isinstance(v, str)),
     "solver": ("a string", lambda v: isinstance(v, str)),
-    "method": ("a string", lambda v: isinstance(v, str)),
+    "method": ("a string", lambda v: isinstance(v, str)),  # the formulation, in files of redres <= 0.4
+    "formulation": ("a string", lambda v: isinstance(v, str)),
     "iterations": ("an integer >= 0", lambda v: isinstance(v, int) and not isinstance(v, bool) and v >= 0),
     "solve_time": ("a number >= 0", lambda v: _number(v) and v >= 0),
     "build_time": ("a number >= 0", lambda v: _number(v) and v >= 0),

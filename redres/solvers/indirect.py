@@ -1,12 +1,12 @@
 r"""Stage 1: the paper's indirect method (Section 4.1), and two faster descents of the same cost.
 
-All three methods work on the node controls V = (v_0 ... v_N) of the problem's grid (null-space
+All three variants work on the node controls V = (v_0 ... v_N) of the problem's grid (null-space
 coordinates held to first order between nodes, see :mod:`redres.model`) and call only the
 Model's Functions: ``step`` for the states; ``adjoint_step`` for the costates of the discrete
 problem (λ_k = ∂Q*/∂θ_k, its exact gradient); ``costate_step``/``dH_du`` for the continuous
 costates of eq. (19), when asked for.
 
-``method="paper"``
+``variant="paper"``
     Steps 1–4 of Section 4.1: integrate eqs. (17)–(18) forward, set the costates at t_f from the
     boundary conditions, integrate them backward, and update every node with eq. (32),
     :math:`v_k \leftarrow v_k - K_u\,\partial\mathcal H/\partial v(t_k)`, until
@@ -27,11 +27,11 @@ costates of eq. (19), when asked for.
       :math:`K_u/h` in Q*(V), whose largest curvature is about
       :math:`h(\lVert W\rVert + K_f(t_f - t_0))`).
 
-``method="armijo"``
+``variant="armijo"``
     The same direction with a backtracking (Armijo) line search on Q*: every accepted iteration
     decreases Q* by at least a fraction of the predicted decrease.
 
-``method="lbfgs"``
+``variant="lbfgs"``
     L-BFGS on the exact gradient of the discretized Q*(V). Its optimum is the direct method's.
 """
 
@@ -50,15 +50,18 @@ from ..model.model import Model
 from ..model.problem import Problem
 from ..results.solution import Solution, guess_controls, warn_degenerate_basis
 from ..results.verdict import Tolerances
+from . import kernels
 from .registry import SolverSpec, register_solver
 
-__all__ = ["METHODS", "initial_pose_gradient", "solve_indirect"]
+__all__ = ["METHODS", "VARIANTS", "initial_pose_gradient", "solve_indirect"]
 
-METHODS = ("paper", "armijo", "lbfgs")
+#: The variants of the indirect method (``variant=``).
+VARIANTS = ("paper", "armijo", "lbfgs")
+METHODS = VARIANTS  # their name before 0.5
 COSTATES = ("discrete", "continuous")
-#: Default termination constant ε of eq. (33) for each method (on T_c, in cost²·s units).
+#: Default termination constant ε of eq. (33) for each variant (on T_c, in cost²·s units).
 DEFAULT_EPSILON = {"paper": 1e-4, "armijo": 1e-6, "lbfgs": 1e-9}
-#: Default iteration limit M of eq. (33) for each method.
+#: Default iteration limit M of eq. (33) for each variant.
 DEFAULT_MAX_ITER = {"paper": 5000, "armijo": 5000, "lbfgs": 2000}
 
 
@@ -71,7 +74,7 @@ def default_gain(problem: Problem) -> float:
 
 def solve_indirect(
     problem: Problem,
-    method: str = "paper",
+    variant: str = "paper",
     *,
     theta0=None,
     gain: float | np.ndarray | None = None,
@@ -88,7 +91,8 @@ def solve_indirect(
 
     Args:
         problem: The problem.
-        method: ``"paper"``, ``"armijo"`` or ``"lbfgs"`` (see the module docstring).
+        variant: ``"paper"``, ``"armijo"`` or ``"lbfgs"`` (see the module docstring); ``method=``
+            is its deprecated name.
         theta0: The initial pose θ(t₀) [rad], shape (n,) (projected onto Γ(x(t₀))); default
             ``problem.theta0``.
         gain: K_u of eq. (32), the first gain of the safeguarded iteration: a scalar or the
@@ -102,7 +106,7 @@ def solve_indirect(
         memory: Number of L-BFGS correction pairs.
         costates: ``"discrete"`` (the adjoint of the integrator: the exact gradient of the
             discrete Q*) or ``"continuous"`` (eq. 19 integrated backward, the paper's), for
-            ``"paper"`` and ``"armijo"``.
+            the variants ``"paper"`` and ``"armijo"``.
         callback: Called as ``callback(j, Q, T_c)`` after every iteration.
         tolerances: The :class:`~redres.Tolerances` (or a dict of some) that the Solution's
             verdict judges by; default 1e-3 in every unit (see :mod:`redres.verdict`).
@@ -112,16 +116,18 @@ def solve_indirect(
         arrays ``cost``, ``T_c`` and ``step`` (one entry per iteration, the first for u⁽⁰⁾).
         ``converged`` is True when T_c <= ε was met, False when M was reached first.
     """
-    _checks.choice("method", method, METHODS, InvalidOptionError)
+    now = _checks.renamed("solve_indirect", renamed, {"tol": "epsilon", "variant": "variant"})
+    epsilon, variant = now.get("epsilon", epsilon), now.get("variant", variant)
+    variant = _checks.choice("variant", variant, VARIANTS, InvalidOptionError)
     _checks.choice("costates", costates, COSTATES, InvalidOptionError)
     tolerances = Tolerances.of(tolerances)
     N, r = problem.N, problem.n - problem.m
-    epsilon = _checks.renamed("solve_indirect", renamed, {"tol": "epsilon"}).get("epsilon", epsilon)
-    tol = DEFAULT_EPSILON[method] if epsilon is None else float(epsilon)
-    max_iter = DEFAULT_MAX_ITER[method] if max_iter is None else max_iter
+    tol = DEFAULT_EPSILON[variant] if epsilon is None else float(epsilon)
+    max_iter = DEFAULT_MAX_ITER[variant] if max_iter is None else max_iter
     if not np.isfinite(tol) or tol < 0:
         raise InvalidOptionError(f"epsilon must be finite and >= 0, got {tol}")
     max_iter = _checks.integer("max_iter", max_iter, 0, InvalidOptionError)
+    kernels.restore_model(problem)  # a cached entry's model, before anything builds one
     start_pose = problem.start_pose(theta0)
     warn_degenerate_basis(problem, start_pose, problem.t0)  # before a descent that may stall there
     K = default_gain(problem) if gain is None else np.asarray(gain, float)
@@ -132,15 +138,15 @@ def solve_indirect(
 
     start = time.perf_counter()
     with raise_interrupts():  # a Ctrl-C inside a CasADi call can surface as a SystemError
-        if method == "lbfgs":
+        if variant == "lbfgs":
             V, hist, status, info = _lbfgs(problem.model, start_pose, V0, K, tol, max_iter, memory, callback)
         else:
             direction = _Direction(problem.model, start_pose, costates)
-            V, hist, status, info = _steepest(direction, V0, K, tol, max_iter, method, callback)
+            V, hist, status, info = _steepest(direction, V0, K, tol, max_iter, variant, callback)
     solve_time = time.perf_counter() - start
 
     iters = len(hist["cost"]) - 1
-    message = _stop_message(status, hist["T_c"][-1], tol, iters, max_iter, method, costates)
+    message = _stop_message(status, hist["T_c"][-1], tol, iters, max_iter, variant, costates)
     sol = Solution.from_controls(
         problem,
         V,
@@ -150,7 +156,7 @@ def solve_indirect(
         solver_status=status,
         message=message,
         solver="indirect",
-        method=method,
+        formulation=variant,
         iterations=iters,
         solve_time=solve_time,
         tolerances=tolerances,
@@ -159,16 +165,16 @@ def solve_indirect(
             "epsilon": tol,
             "max_iter": int(max_iter),
             "gain": np.asarray(K).tolist(),
-            "costates": "discrete" if method == "lbfgs" else costates,
+            "costates": "discrete" if variant == "lbfgs" else costates,
             **info,
         },
     )
-    _attach_costates(sol, problem, start_pose, "discrete" if method == "lbfgs" else costates)
+    _attach_costates(sol, problem, start_pose, "discrete" if variant == "lbfgs" else costates)
     return sol
 
 
 def _stop_message(
-    status: str, Tc: float, tol: float, iters: int, max_iter: int, method: str, costates: str
+    status: str, Tc: float, tol: float, iters: int, max_iter: int, variant: str, costates: str
 ) -> str:
     """The Solution's message for the stopping ``status`` (converged, max_iter or stalled)."""
     return {
@@ -178,7 +184,7 @@ def _stop_message(
         + (
             "; with costates='continuous' this is the O(h) gap between the continuous and the discrete "
             "gradient: costates='discrete' descends the discrete Q* exactly"
-            if costates == "continuous" and method != "lbfgs"
+            if costates == "continuous" and variant != "lbfgs"
             else ""
         ),
     }[status]
@@ -217,7 +223,7 @@ class _Direction:
         return Q, V, c.dH_du, c.T_c
 
 
-def _steepest(direction: _Direction, V, K, tol, max_iter, method, callback):
+def _steepest(direction: _Direction, V, K, tol, max_iter, variant, callback):
     """Eq. (32) with a gain that backs off ("paper") or with an Armijo line search ("armijo").
 
     "paper": a step that does not decrease Q* is rejected and the gain halved; an accepted step
@@ -225,7 +231,7 @@ def _steepest(direction: _Direction, V, K, tol, max_iter, method, callback):
     K·T_c; it doubles after each success. Both stop ``stalled`` when the gain falls below 1e-14
     of its start.
     """
-    grow, accept = (1.2, 0.0) if method == "paper" else (2.0, 1e-4)
+    grow, accept = (1.2, 0.0) if variant == "paper" else (2.0, 1e-4)
     Q, V, d, Tc = direction(V)
     hist = {"cost": [Q], "T_c": [Tc], "step": [0.0]}
     step, K0 = K, float(np.max(K))
@@ -341,6 +347,13 @@ def initial_pose_gradient(solution: Solution) -> np.ndarray:
     return np.array(pb.model.null_basis(solution.theta[0])) @ grad
 
 
-register_solver(
-    SolverSpec("indirect", solve_indirect, search_options={"method": "lbfgs"}, search_max_iter=1000)
+SPEC = register_solver(
+    SolverSpec(
+        "indirect",
+        solve_indirect,
+        options=("variant", "gain", "epsilon", "memory", "costates", "callback"),
+        search_options={"variant": "lbfgs"},
+        search_max_iter=1000,
+        description="the paper's Pontryagin method: steepest descent (eq. 32), Armijo, L-BFGS",
+    )
 )

@@ -1,12 +1,12 @@
 """Stage 2: the initial pose of least cost on the self-motion manifold Γ(x(t₀)).
 
-:func:`search_initial_pose` (:mod:`~redres.drivers.stage2.search`) runs one registered method
-(:mod:`~redres.drivers.stage2.methods`; one module each: :mod:`~redres.drivers.stage2.grid`,
-:mod:`~redres.drivers.stage2.ep`, :mod:`~redres.drivers.stage2.cma`,
-:mod:`~redres.drivers.stage2.sweep`, :mod:`~redres.drivers.stage2.multistart`) over the
-:class:`~redres.SelfMotionManifold` (:mod:`~redres.drivers.stage2.manifold`) through the runner
-(:mod:`~redres.drivers.stage2.runner`) and its checkpoint (:mod:`~redres.drivers.stage2.checkpoint`),
-then refines its best (:mod:`~redres.drivers.stage2.refine`).
+:func:`search_initial_pose` (:mod:`~redres.drivers.stage2.search`) runs one method (one module
+each in :mod:`~redres.drivers.stage2.methods`, found there by its module: grid, ep, cma, sweep,
+multistart, lhs) over the :class:`~redres.SelfMotionManifold` (:mod:`~redres.drivers.stage2.manifold`)
+through the runner (:mod:`~redres.drivers.stage2.runner`) and its checkpoint
+(:mod:`~redres.drivers.stage2.checkpoint`), then refines its best as the method says
+(:mod:`~redres.drivers.stage2.refine`) and makes the answer feasible
+(:mod:`~redres.drivers.stage2.result`).
 """
 
 from .checkpoint import Evaluation

@@ -2,7 +2,7 @@
 
 A search hands its solves to an executor (:class:`~redres.drivers.stage2.runner.Runner`). Workers
 on other hosts have their own disks, so :func:`dispatch` sends them what the client compiled
-(:mod:`redres.solvers.kernel_ship`), by ``ship``:
+(:func:`redres.solvers.kernels.package_kernels`), by ``ship``:
 
 - ``"auto"`` (default): on dask (``Client.get_executor()``) a worker plugin that installs the
   kernels once on every worker (those that join later too); on a ``ProcessPoolExecutor`` (this
@@ -28,8 +28,7 @@ from typing import Any
 
 from ...exceptions import InvalidOptionError
 from ...model.problem import Problem
-from ...solvers import kernel_cache, kernel_store
-from ...solvers.kernel_ship import KernelPackage, install_package, package_kernels
+from ...solvers import kernels
 from .checkpoint import Evaluation
 
 __all__ = ["SHIP", "Dispatch", "dask_client", "dispatch", "kernel_plugin", "task_facts", "worker_summary"]
@@ -50,7 +49,7 @@ class Dispatch:
     """
 
     problem: Any
-    package: KernelPackage | None
+    package: kernels.KernelPackage | None
     how: str
     workers: int | None
 
@@ -61,7 +60,7 @@ def dask_client(executor):
     return client if type(client).__module__.startswith("distributed") else None
 
 
-def kernel_plugin(package: KernelPackage):
+def kernel_plugin(package: kernels.KernelPackage):
     """A dask ``WorkerPlugin`` that installs ``package`` on every worker (once; also on workers that
     join later)."""
     from distributed import WorkerPlugin  # optional dependency: a dask executor is in use
@@ -69,12 +68,12 @@ def kernel_plugin(package: KernelPackage):
     class KernelInstaller(WorkerPlugin):
         idempotent = True
 
-        def __init__(self, package: KernelPackage):
+        def __init__(self, package: kernels.KernelPackage):
             self.name = f"redres-kernels-{package.key[:16]}"
             self.package = package
 
         def setup(self, worker) -> None:
-            install_package(self.package)
+            kernels.install_package(self.package)
 
     return KernelInstaller(package)
 
@@ -93,7 +92,7 @@ def dispatch(executor, problem: Problem, ship: str = "auto") -> Dispatch:
     if ship == "plugin" and client is None:
         raise InvalidOptionError("ship_kernels='plugin' needs a dask executor (Client.get_executor())")
     same_host = isinstance(executor, cf.ProcessPoolExecutor) and ship == "auto"
-    package = None if ship == "none" or same_host else package_kernels(problem)
+    package = None if ship == "none" or same_host else kernels.package_kernels(problem)
     if client is None:
         how = "tasks" if package is not None else "none"
         return Dispatch(problem, package, how, getattr(executor, "_max_workers", None))
@@ -113,13 +112,12 @@ def worker_id() -> str:
 def task_facts(problem: Problem, solution, started: float) -> dict:
     """What a task reports besides its solve: the worker, the task's seconds on it, whether the
     solve ran on compiled kernels, and the kernels' events on this worker."""
-    key = kernel_store.entry_key(kernel_store.key_material(problem, kernel_cache.flags_of(None)))
-    kernels = solution.extras.get("kernels")
+    compiled = solution.extras.get("kernels")
     return {
         "worker": worker_id(),
         "task_time": time.perf_counter() - started,
-        "kernels": None if kernels is None else bool(kernels),
-        "kernel_events": kernel_store.events(key),
+        "kernels": None if compiled is None else bool(compiled),
+        "kernel_events": kernels.events(problem),
     }
 
 

@@ -19,7 +19,7 @@ from .checkpoint import Evaluation
 from .manifold import SelfMotionManifold
 from .runner import Runner
 
-__all__ = ["descend_along_manifold", "refine", "solution_of", "verified"]
+__all__ = ["descend_along_manifold", "refine", "refine_best", "solution_of", "verified"]
 
 
 def solution_of(problem: Problem, e: Evaluation, solver: str, message: str) -> Solution:
@@ -89,7 +89,7 @@ def refine(runner: Runner, picks: list[Evaluation], max_iter: int | str | None =
                 status=res["status"],
                 message=f"free-initial-pose refinement of alpha = {list(e.alpha)}, branch {e.branch}",
                 solver=spec.name,
-                method="penalty:free-pose",
+                formulation="penalty:free-pose",
                 iterations=res["iterations"],
                 solve_time=res["solve_time"],
             )
@@ -100,12 +100,25 @@ def refine(runner: Runner, picks: list[Evaluation], max_iter: int | str | None =
     return [found[i] for i in sorted(found)]
 
 
+def refine_best(runner: Runner, best_evaluation: Evaluation, best: Solution) -> Solution | None:
+    """The default refinement of a method: the best evaluation's pose refined (no iteration cap of
+    a search solve), kept when it converged and costs no more than ``best``; else None.
+
+    Raises:
+        KeyboardInterrupt: Interrupted.
+    """
+    found = refine(runner, [best_evaluation], max_iter=None)
+    if found and found[0].converged and found[0].cost <= best.cost:
+        return found[0]
+    return None
+
+
 def descend_along_manifold(
     pb: Problem, manifold: SelfMotionManifold, spec, guess: Solution, steps: int = 20
 ) -> Solution:
     """Descend Q*_min along Γ with the costate gradient (:func:`~redres.initial_pose_gradient`),
     each trial pose solved by the registered solver ``spec`` (warm-started)."""
-    sol = spec(pb, theta0=guess.theta[0], initial_guess=guess)
+    sol = spec(pb, theta0=guess.theta[0], initial_guess=spec.guess(guess))
     step = 0.05
     for _ in range(steps):
         g = initial_pose_gradient(sol)
@@ -118,7 +131,7 @@ def descend_along_manifold(
             except PoseError:
                 step /= 2
                 continue
-            trial = spec(pb, theta0=th, initial_guess=sol)
+            trial = spec(pb, theta0=th, initial_guess=spec.guess(sol))
             if trial.cost < sol.cost:
                 sol, step = trial, step * 1.5
                 break

@@ -5,9 +5,10 @@ Every evaluation carries the verdict on its motion. The answer is ranked by the 
 ones by their cost Q*, infeasible ones by their worst violation in multiples of its tolerance),
 never by the penalized cost alone:
 
-1. the penalized optimum is found as before — the best converged evaluation by Q*, its pose
-   refined (the free-initial-pose solve, or descent along Γ; a sweep refines its best few local
-   minima) — and kept as :attr:`SearchResult.penalized`;
+1. the penalized optimum is found as before — the best converged evaluation by Q*, refined as
+   its method says (:attr:`Method.refinement <redres.drivers.stage2.methods.Method.refinement>`:
+   by default its pose by the free-initial-pose solve or descent along Γ; a sweep refines its
+   best few local minima) — and kept as :attr:`SearchResult.penalized`;
 2. the search then *finishes*: the :data:`FINISH` best candidates by penalized cost that are
    not feasible (the refined optimum first) are made feasible from their poses by
    :func:`~redres.solve_feasible` (the penalties raised by continuation, then hard constraints
@@ -35,16 +36,12 @@ from ..feasible import penalized_tolerances, solve_feasible
 from .checkpoint import Evaluation
 from .cluster import worker_summary
 from .manifold import SelfMotionManifold
-from .refine import refine, solution_of, verified
+from .methods import Method
+from .refine import solution_of, verified
 from .runner import Runner
-from .sweep import local_minima
 
-__all__ = ["FINISH", "FINISH_ROUNDS", "SWEEP_REFINE", "SWEEP_REFINE_WITHIN", "SearchResult", "answer"]
+__all__ = ["FINISH", "FINISH_ROUNDS", "SearchResult", "answer"]
 
-#: Local minima of a sweep refined by the free-initial-pose solve (in parallel on the executor):
-#: at most this many, and only those within this relative margin of the best cost.
-SWEEP_REFINE = 3
-SWEEP_REFINE_WITHIN = 0.1
 #: Candidates the search makes feasible when they are not (the best by penalized cost).
 FINISH = 3
 #: Continuation rounds of each candidate before the hard-constraint fallback.
@@ -145,12 +142,24 @@ class SearchResult:
         }
 
 
-def answer(runner: Runner, method: str, complete: bool, refine: str | bool, finish: bool) -> SearchResult:
-    """The search's result from its evaluations: the penalized optimum (refined as the method
-    says: ``"best"``, ``"minima"``, ``"none"``, or False), then the finish (``finish``)."""
-    result = _penalized(runner, method, complete, refine == "best")
-    if refine == "minima" and result.complete:
-        result = _refine_minima(runner, result, SWEEP_REFINE)
+def answer(runner: Runner, method: Method, complete: bool, refine: bool, finish: bool) -> SearchResult:
+    """The search's result from its evaluations: the penalized optimum (refined by the method's
+    :attr:`~redres.drivers.stage2.methods.Method.refinement` when ``refine``), then the finish
+    (``finish``)."""
+    result = _penalized(runner, method.name, complete)
+    if refine and method.refinement is not None and result.complete:  # none after an interrupt
+        try:
+            better = method.refinement(runner, result.best_evaluation, result.best)
+        except (KeyboardInterrupt, SystemError) as err:
+            if not is_interrupt(err):
+                raise
+            warnings.warn(
+                "stage-2 refinement interrupted; returning the best evaluation unrefined", stacklevel=3
+            )
+            result = replace(result, complete=False)
+        else:
+            if better is not None:
+                result = _with_best(result, better, "refinement")
     result = replace(result, penalized=result.best)
     if finish and result.complete:
         result = _finish(runner, result)
@@ -159,8 +168,8 @@ def answer(runner: Runner, method: str, complete: bool, refine: str | bool, fini
     return result
 
 
-def _penalized(runner: Runner, method: str, complete: bool, refine_best: bool) -> SearchResult:
-    """The best evaluation by penalized cost (converged first), refined when asked."""
+def _penalized(runner: Runner, method: str, complete: bool) -> SearchResult:
+    """The best evaluation by penalized cost (converged first)."""
     done = [e for e in runner.evaluations if np.isfinite(e.cost)]
     if not done and not complete:
         raise KeyboardInterrupt  # interrupted before anything finished: nothing to return
@@ -170,20 +179,7 @@ def _penalized(runner: Runner, method: str, complete: bool, refine_best: bool) -
             f"{', '.join(sorted({e.status for e in runner.evaluations})) or 'none'})"
         )
     best_e = min(done, key=lambda e: (not e.converged, e.cost))
-    best = guess = verified(runner, best_e)  # a checkpoint's line is integrated again before it wins
-    origin = "evaluation"
-    if refine_best and complete:  # no refinement after an interrupt: return promptly
-        try:
-            found = refine(runner, [best_e], max_iter=None)
-        except (KeyboardInterrupt, SystemError) as err:
-            if not is_interrupt(err):
-                raise
-            complete, found = False, []
-            warnings.warn(
-                "stage-2 refinement interrupted; returning the best evaluation unrefined", stacklevel=4
-            )
-        if found and found[0].converged and found[0].cost <= guess.cost:
-            best, origin = found[0], "refinement"
+    best = verified(runner, best_e)  # a checkpoint's line is integrated again before it wins
     return _with_best(
         SearchResult(
             best=best,
@@ -203,7 +199,7 @@ def _penalized(runner: Runner, method: str, complete: bool, refine_best: bool) -
             workers=worker_summary(runner.evaluations, runner.worker_events),
         ),
         best,
-        origin,
+        "evaluation",
     )
 
 
@@ -212,32 +208,6 @@ def _with_best(result: SearchResult, best: Solution, origin: str) -> SearchResul
     return replace(
         result, best=best, alpha=alpha, branch=branch, theta0=best.theta[0].copy(), best_origin=origin
     )
-
-
-def _refine_minima(runner: Runner, result: SearchResult, count: int) -> SearchResult:
-    """Refine the ``count`` best local minima of a sweep (in parallel) and keep the best.
-
-    Only minima within :data:`SWEEP_REFINE_WITHIN` of the best cost are refined: a basin that
-    much worse is not won back by moving the pose within it. A refinement replaces ``best`` when
-    it converged, costs no more and succeeds (or ``best`` did not succeed either). Interrupted,
-    it returns ``result`` unrefined with ``complete=False``.
-    """
-    minima = local_minima(result.evaluations)
-    limit = (1 + SWEEP_REFINE_WITHIN) * min((e.cost for e in minima), default=np.inf)
-    picks = [e for e in minima if e.cost <= limit][:count]
-    if not picks:
-        return result
-    try:
-        found = refine(runner, picks)
-    except KeyboardInterrupt:
-        warnings.warn("stage-2 refinement interrupted; returning the best evaluation unrefined", stacklevel=4)
-        return replace(result, complete=False)
-    # never trade a successful best for a refinement that is not (e.g. a rate limit exceeded)
-    best_ok = result.best.success
-    better = [s for s in found if s.converged and s.cost <= result.best.cost and (s.success or not best_ok)]
-    if not better:
-        return result
-    return _with_best(result, min(better, key=lambda s: s.cost), "refinement")
 
 
 def _key(problem: Problem, sol: Solution) -> tuple[bool, float, int, float]:
@@ -269,7 +239,7 @@ def _on_problem(problem: Problem, made: Solution) -> Solution:
         solver_status=made.solver_status,
         message=made.message,
         solver=made.solver,
-        method=made.method,
+        formulation=made.formulation,
         iterations=made.iterations,
         solve_time=made.solve_time,
         build_time=made.build_time,

@@ -27,7 +27,7 @@ from ...exceptions import JointLimitWarning, PoseError, SingularityWarning
 from ...model.problem import Problem
 from ...results.solution import DEGENERATE_BASIS
 from ...results.verdict import worst_violation
-from ...solvers.kernel_ship import KernelPackage, install_package
+from ...solvers import kernels
 from ...solvers.registry import get_solver
 from ..feasible import penalized_tolerances
 from .checkpoint import Evaluation, evaluation_key
@@ -68,7 +68,7 @@ def solve_task(
     theta0,
     guess_v,
     options: Mapping[str, Any],
-    package: KernelPackage | None = None,
+    package: kernels.KernelPackage | None = None,
 ) -> dict:
     """One stage-1 solve of a search (run in a worker; module level so that it pickles).
 
@@ -79,6 +79,7 @@ def solve_task(
         theta0: The start pose [rad], shape (n,).
         guess_v: Node controls V (N+1, n − m) to warm-start from, or None.
         options: The solver's options (``max_iter``, ``compiled``, ``free_initial_pose``, ...).
+            ``guess_v`` reaches a solver that warm-starts from node controls only.
         package: The client's compiled kernels, installed in this worker's cache (once) first.
 
     Returns:
@@ -89,11 +90,13 @@ def solve_task(
     """
     started = time.perf_counter()
     if package is not None:
-        install_package(package)
+        kernels.install_package(package)
     problem = worker_problem(problem, fingerprint)
-    guess = None if guess_v is None else np.asarray(guess_v, float)
+    spec = get_solver(solver)
+    takes = guess_v is not None and "controls" in spec.warm_start
+    guess = np.asarray(guess_v, float) if takes else None
     with raise_interrupts():  # a Ctrl-C inside a CasADi call can surface as a SystemError
-        sol = get_solver(solver)(problem, theta0=np.asarray(theta0, float), initial_guess=guess, **options)
+        sol = spec(problem, theta0=np.asarray(theta0, float), initial_guess=guess, **options)
         verdict = sol.check(penalized_tolerances(problem, sol.tolerances))  # the limits it penalizes
     out = {
         "cost": float(sol.cost) if np.isfinite(sol.cost) else float("inf"),
@@ -122,7 +125,8 @@ class Runner:
         progress_bar: A tqdm-like bar (``update``, ``set_postfix``), or None.
         callback: Called with each finished :class:`Evaluation`, or None.
         skip_infeasible: Record starts outside the limits or in an obstacle without a solve.
-        compiled: ``compiled=`` of every solve by a solver that takes it.
+        options: The options of every stage-1 solve (the search's ``solver_options``, and
+            ``compiled`` for a solver that runs on compiled kernels).
     """
 
     def __init__(
@@ -135,16 +139,16 @@ class Runner:
         progress_bar,
         callback,
         skip_infeasible: bool,
-        compiled: bool | None = None,
         *,
         batch_size: int,
         seed: int,
+        options: Mapping[str, Any] | None = None,
     ):
         self.problem, self.manifold, self.solver = problem, manifold, solver
         #: Evaluations per batch of the grid, and the seed of the methods' own random draws.
         self.batch_size, self.seed = batch_size, seed
         self.spec = get_solver(solver)
-        self.compiled = compiled
+        self.options = dict(options or {})
         self.skip_infeasible = skip_infeasible
         self.executor, self.store, self.bar, self.callback = executor, checkpoint, progress_bar, callback
         self.evaluations: list[Evaluation] = []
@@ -160,13 +164,10 @@ class Runner:
 
     def solve_options(self, max_iter: int | str | None = "search", **options) -> dict:
         """The options of one stage-1 solve: ``max_iter`` (``"search"``: the solver's search
-        iteration limit; None: the solver's own default), ``compiled`` where the solver takes
-        it, and ``options``."""
+        iteration limit, :attr:`SolverSpec.search_max_iter <redres.SolverSpec.search_max_iter>`;
+        None: the solver's own default), the search's options, and ``options``."""
         limit = self.spec.search_max_iter if max_iter == "search" else max_iter
-        out = ({} if limit is None else {"max_iter": limit}) | options
-        if self.spec.accepts("compiled"):
-            out["compiled"] = self.compiled
-        return out
+        return ({} if limit is None else {"max_iter": limit}) | self.options | options
 
     def _period(self, branch) -> float:
         lo, hi = self.manifold.alpha_range(branch)

@@ -26,22 +26,29 @@ import numpy as np
 from ... import _checks
 from ..._format import duration
 from ..._interrupts import is_interrupt, sigint_guard
+from ..._io import jsonable
 from ...exceptions import InvalidOptionError, MissingDependencyError
 from ...model.kinematics import function_hash
 from ...model.problem import Problem
-from ...solvers.direct import kernels_serve
-from ...solvers.kernel_cache import ensure_kernels, resolve_mode
-from ...solvers.registry import get_solver
-from . import cma, ep, grid, multistart, sweep  # noqa: F401  (each registers its method)
+from ...solvers import kernels
+from ...solvers.registry import DEFAULT_SOLVER, get_solver, search_caps
 from .auto import choose_method
 from .checkpoint import Checkpoint, Evaluation
 from .cluster import SHIP, dispatch
 from .manifold import SelfMotionManifold
-from .methods import Method, get_method, method_names
+from .methods import BUILTIN_COUNTS, Method, count_names, get_method
 from .result import SearchResult, answer
 from .runner import Runner, ignore_per_start_warnings
 
-__all__ = ["MAX_EVALUATIONS", "Execution", "SearchOptions", "SearchResult", "search_initial_pose"]
+__all__ = [
+    "MAX_EVALUATIONS",
+    "Execution",
+    "SearchOptions",
+    "SearchResult",
+    "option_names",
+    "search_fingerprint",
+    "search_initial_pose",
+]
 
 #: Most stage-1 solves a search may ask for (grid: branches × points^(n − m)); a larger search
 #: is refused before any work, with the count and a time estimate in the message.
@@ -58,19 +65,27 @@ class SearchOptions:
         evaluations: ``ep``, ``cma``: stage-1 solves (default 48); ``sweep``: about this many
             (default 16).
         starts: ``multistart``: start poses, one free-initial-pose solve each (default 24).
+        counts: The counts of methods sized by a name of their own (``{name: count}``; flat
+            keywords of :func:`~redres.search_initial_pose` by that name land here).
         rng: Random state of EP, CMA-ES and the multistart's spread set: an int seed or a
             ``numpy.random.Generator``; the search is deterministic for an int.
-        solver: The registered stage-1 solver (:mod:`redres.solvers`): ``"direct"`` (IPOPT) or
-            ``"indirect"`` (L-BFGS on the discrete adjoint).
-        refine: Polish the best pose (the free-initial-pose solve, or descent along Γ).
+        solver: The registered stage-1 solver (:mod:`redres.solvers`), by default
+            :data:`~redres.solvers.registry.DEFAULT_SOLVER`; the search asks its spec what it can
+            do (a free initial pose, compiled kernels, its iteration cap).
+        solver_options: Options of every stage-1 solve (e.g. ``{"backend": "fatrop"}``), checked
+            against the solver's before any work; part of the checkpoint's fingerprint.
+        refine: Refine the best as the method says (its
+            :attr:`~redres.drivers.stage2.methods.Method.refinement`: by default the best pose by
+            the free-initial-pose solve or descent along Γ; a sweep its best local minima).
         skip_infeasible: Do not solve from poses outside the joint limits or inside an obstacle
             (recorded with status ``infeasible start``; EP re-draws them). Default: True when
             the problem penalizes the state constraints. Such starts cost 1e3–1e10 on the
             paper's example and most hit IPOPT's iteration limit.
-        compiled: With a solver that takes it (direct), compile the problem's interval kernels
-            before the search: None (default) when their estimated saving exceeds the compile
-            (:func:`redres.solvers.kernel_cache.compile_pays_off`), True always when not cached,
-            False (or ``$REDRES_COMPILED=0``) never, every solve interpreted.
+        compiled: With a solver that runs on compiled kernels (``SolverSpec.compiled_kernels``),
+            compile the problem's interval kernels before the search: None (default) when their
+            estimated saving exceeds the compile (:func:`redres.solvers.kernels.compile_pays_off`),
+            True always when not cached, False (or ``$REDRES_COMPILED=0``) never, every solve
+            interpreted.
         manifold: The :class:`~redres.SelfMotionManifold` to search; default
             ``SelfMotionManifold(problem)``.
         batch_size: Evaluations per batch of the grid (warm starts come from earlier batches).
@@ -83,8 +98,10 @@ class SearchOptions:
     grid_points: int | None = None
     evaluations: int | None = None
     starts: int | None = None
+    counts: Mapping[str, int] | None = None
     rng: int | np.random.Generator = 0
-    solver: str = "direct"
+    solver: str = DEFAULT_SOLVER
+    solver_options: Mapping[str, Any] | None = None
     refine: bool = True
     skip_infeasible: bool | None = None
     compiled: bool | None = None
@@ -93,8 +110,22 @@ class SearchOptions:
     finish: bool = True
 
     def count(self, method: Method) -> int | None:
-        """The number the method counts (``grid_points``, ``evaluations`` or ``starts``), if given."""
-        return getattr(self, method.counts)
+        """The number the method counts (its :attr:`~redres.drivers.stage2.methods.Method.counts`),
+        if given."""
+        return self.count_of(method.counts)
+
+    def count_of(self, name: str) -> int | None:
+        """The count ``name`` (``grid_points``, ``evaluations``, ``starts`` or a method's own), if
+        given."""
+        if name in BUILTIN_COUNTS:
+            return getattr(self, name)
+        return dict(self.counts or {}).get(name)
+
+    def with_count(self, name: str, value: int) -> SearchOptions:
+        """These options with the count ``name`` set to ``value``."""
+        if name in BUILTIN_COUNTS:
+            return replace(self, **{name: value})  # type: ignore[arg-type]  # a count field, by name
+        return replace(self, counts=dict(self.counts or {}) | {name: value})
 
 
 @dataclass(frozen=True)
@@ -151,15 +182,26 @@ def _options(options, execution, flat: dict) -> tuple[SearchOptions, Execution, 
             stacklevel=3,
         )
     names = {f.name for f in fields(SearchOptions)}, {f.name for f in fields(Execution)}
-    unknown = sorted(set(flat) - names[0] - names[1])
+    own = set(count_names()) - names[0]  # the counts of methods sized by a name of their own
+    unknown = sorted(set(flat) - names[0] - names[1] - own)
     if unknown:
         raise InvalidOptionError(
             f"search_initial_pose has no option(s) {', '.join(map(repr, unknown))}; options: "
-            f"{', '.join(sorted(names[0]))}; execution: {', '.join(sorted(names[1]))} (and budget, seed)"
+            f"{', '.join(sorted(names[0] | own))}; execution: {', '.join(sorted(names[1]))} "
+            "(and budget, seed)"
         )
     opts = replace(opts, **{k: v for k, v in flat.items() if k in names[0]})
+    for k in sorted(own & set(flat)):
+        opts = opts.with_count(k, flat[k])
     exe = replace(exe, **{k: v for k, v in flat.items() if k in names[1]})
     return opts, exe, budget
+
+
+def option_names() -> tuple[str, ...]:
+    """Every keyword of :func:`search_initial_pose`: the fields of :class:`SearchOptions` and
+    :class:`Execution`, and the counts of the registered methods."""
+    names = {f.name for f in fields(SearchOptions)} | {f.name for f in fields(Execution)}
+    return tuple(sorted(names | set(count_names())))
 
 
 def _build(cls, values: dict, what: str):
@@ -182,7 +224,11 @@ def _check_execution(opts: SearchOptions, exe: Execution) -> None:
         raise InvalidOptionError(f"ship_kernels must be one of {', '.join(SHIP)}, got {exe.ship_kernels!r}")
     if not isinstance(opts.rng, int | np.integer | np.random.Generator) or isinstance(opts.rng, bool):
         raise InvalidOptionError(f"rng must be an int seed or a numpy Generator, got {opts.rng!r}")
-    resolve_mode(opts.compiled)  # a bad value (or $REDRES_COMPILED) is refused before any work
+    kernels.resolve_mode(opts.compiled)  # a bad value (or $REDRES_COMPILED) is refused before any work
+    if opts.solver_options is not None and not isinstance(opts.solver_options, Mapping):
+        raise InvalidOptionError(
+            f"solver_options must be a dict of the solver's options, got {type(opts.solver_options).__name__}"
+        )
 
 
 def _prepare(problem, method: str, options, execution, keywords) -> tuple[Method, SearchOptions, Execution]:
@@ -194,7 +240,8 @@ def _prepare(problem, method: str, options, execution, keywords) -> tuple[Method
     opts, exe, budget = _options(options, execution, keywords)
     spec = get_solver(opts.solver)
     _check_execution(opts, exe)
-    given = {k: getattr(opts, k) for k in ("grid_points", "evaluations", "starts")}
+    spec.check_options(_solve_options(spec, opts), "search_initial_pose")
+    given = {k: opts.count_of(k) for k in count_names()}
     for name, count in [*given.items(), ("budget", budget)]:
         if count is not None:
             _checks.integer(name, count, 2, InvalidOptionError)
@@ -203,6 +250,7 @@ def _prepare(problem, method: str, options, execution, keywords) -> tuple[Method
         count = budget if budget is not None else given[m.counts]
         if count is not None:
             _check_evaluations(problem, m, count, 1, given_as="budget" if budget is not None else m.counts)
+    kernels.restore_model(problem, opts.compiled)  # a cached entry's model, before the manifold builds one
     manifold = opts.manifold or SelfMotionManifold(problem)
     m = get_method(choose_method(manifold, spec.free_initial_pose) if method == "auto" else method)
     if manifold.dim == 0 and m.name != "grid":
@@ -218,8 +266,16 @@ def _prepare(problem, method: str, options, execution, keywords) -> tuple[Method
             raise MissingDependencyError(f"method={m.name!r}", m.needs, "search") from e
     count = budget if budget is not None else given[m.counts]
     count = m.default(manifold) if count is None else count
-    counted: dict[str, Any] = {m.counts: count}  # the field the method counts, by name
-    return m, replace(opts, manifold=manifold, **counted), exe
+    return m, replace(opts, manifold=manifold).with_count(m.counts, count), exe
+
+
+def _solve_options(spec, opts: SearchOptions) -> dict:
+    """What every stage-1 solve of the search gets besides its pose, guess and cap: the
+    ``solver_options``, and ``compiled`` for a solver that runs on compiled kernels."""
+    out = dict(opts.solver_options or {})
+    if spec.compiled_kernels:
+        out["compiled"] = False if kernels.resolve_mode(opts.compiled) is False else None
+    return out
 
 
 def search_initial_pose(
@@ -274,19 +330,22 @@ def search_initial_pose(
     )
     skip = problem.has_state_penalty if opts.skip_infeasible is None else bool(opts.skip_infeasible)
     plan = m.plan(manifold, count, np.random.default_rng(seed), skip)
-    store = Checkpoint(
-        exe.checkpoint, search_fingerprint(problem, opts.solver, manifold, starts=plan), problem
+    fingerprint = search_fingerprint(
+        problem, opts.solver, manifold, method=m, plan=plan, solver_options=opts.solver_options
     )
-    mode = resolve_mode(opts.compiled)
+    store = Checkpoint(exe.checkpoint, fingerprint, problem)
+    mode = kernels.resolve_mode(opts.compiled)
     spec = get_solver(opts.solver)
-    if spec.accepts("compiled") and kernels_serve(problem, "penalty", "penalty", False):
-        ensure_kernels(problem, mode, total)  # once, here: sent to the workers (or found in the cache)
+    if spec.compiled_kernels and kernels.serve(problem):
+        kernels.ensure_kernels(
+            problem, mode, total
+        )  # once, here: sent to the workers (or found in the cache)
     bar = _progress_bar(total, exe.progress, f"stage 2 ({m.name})")
     runner = Runner(
         problem, manifold, opts.solver, exe.executor, store, bar, exe.callback, skip,
-        False if mode is False else None, batch_size=opts.batch_size, seed=seed,
+        batch_size=opts.batch_size, seed=seed, options=_solve_options(spec, opts),
     )  # fmt: skip
-    ship = exe.ship_kernels if spec.accepts("compiled") and mode is not False else "none"
+    ship = exe.ship_kernels if spec.compiled_kernels and mode is not False else "none"
     runner.dispatch = dispatch(exe.executor, problem, ship)
     complete = True
     with sigint_guard(first_only=True), warnings.catch_warnings():  # a repeated Ctrl-C waits for the wrap-up
@@ -305,7 +364,7 @@ def search_initial_pose(
         finally:
             if bar is not None:
                 bar.close()
-        return answer(runner, m.name, complete, refine=opts.refine and m.refines, finish=opts.finish)
+        return answer(runner, m, complete, refine=bool(opts.refine), finish=opts.finish)
 
 
 def _check_evaluations(
@@ -365,33 +424,43 @@ def _progress_bar(total, progress, desc):
     return tqdm(total=total, desc=desc, unit="solve")
 
 
-def search_fingerprint(problem: Problem, solver: str, manifold: SelfMotionManifold, *, starts=None) -> str:
-    """What a checkpoint's evaluations depend on: the problem, the stage-1 solver, the manifold.
+def search_fingerprint(
+    problem: Problem,
+    solver: str,
+    manifold: SelfMotionManifold,
+    *,
+    method: Method | str | None = None,
+    plan=None,
+    solver_options: Mapping[str, Any] | None = None,
+    starts=None,
+) -> str:
+    """What a checkpoint's evaluations depend on: the problem, the stage-1 solver (its name, its
+    search iteration cap, :func:`~redres.solvers.registry.search_caps`, and the ``solver_options``
+    when given), the manifold, and what the method planned.
 
     The manifold's part is its kind, the task's start point and its coordinates: the chart
     (reference pose and basis) for n − m >= 2, the traced components for the numeric n − m = 1,
-    so that an α is only ever reused for the pose it meant. A multistart's α is an index into its
-    spread set of start poses, ``starts`` (K, n), so that set is part of its fingerprint.
+    so that an α is only ever reused for the pose it meant. The method's part is its
+    :attr:`~redres.drivers.stage2.methods.Method.fingerprint` of its ``plan`` (a multistart's α
+    is an index into its spread set of start poses, so that set is part of it); ``starts=`` is
+    the multistart's plan, as 0.4 took it.
     """
+    if starts is not None:
+        method, plan = "multistart", starts
+    m = get_method(method) if isinstance(method, str) else method
+    planned = () if m is None or plan is None else m.fingerprint(plan)
     chart = (
         [manifold.reference, manifold.chart]
         if manifold.chart is not None
         else [c.poses for c in manifold.components]
     )
-    limits = {name: get_solver(name).search_max_iter for name in ("direct", "indirect")}
     return function_hash(
         problem.fingerprint(),
         solver,
-        json.dumps(limits, sort_keys=True),
+        json.dumps(search_caps(solver), sort_keys=True),
         manifold.kind,
         np.asarray(manifold.x0),
         *[np.asarray(a, float) for a in chart],
-        *(
-            ()
-            if starts is None
-            else ("multistart", multistart.MULTISTART_MAX_ITER, np.asarray(starts, float))
-        ),
+        *planned,
+        *(() if not solver_options else (json.dumps(jsonable(dict(solver_options)), sort_keys=True),)),
     )
-
-
-METHODS = method_names()

@@ -5,7 +5,7 @@ machine's other work is part of every number). Within a process the first solve 
 includes its model and NLP build (``build`` says how much of it). Every section runs on CasADi's
 interpreted derivatives (``REDRES_COMPILED=0``, what a first run on a cold kernel cache sees)
 except :data:`COMPILED_SECTIONS`, which time the compiled kernels of
-:mod:`redres.solvers.kernel_cache` beside them (their fresh processes set their own mode).
+:mod:`redres.solvers.kernels` beside them (their fresh processes set their own mode).
 
 One module per section: :mod:`~redres.reports.bench.paper` (the paper's example, the Opti
 peer), :mod:`~redres.reports.bench.convergence`, :mod:`~redres.reports.bench.scaling`,

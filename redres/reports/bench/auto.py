@@ -6,7 +6,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 from ... import examples
 from ...drivers.stage2.search import search_initial_pose
-from ...solvers.kernel_cache import compile_kernels
+from ...solvers.kernels import compile_kernels
 from .common import Report, timed
 
 __all__ = ["bench_auto"]

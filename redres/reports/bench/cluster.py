@@ -25,7 +25,7 @@ from ... import examples
 from ...drivers.stage2.cluster import dispatch
 from ...drivers.stage2.search import search_initial_pose
 from ...model.problem import Problem
-from ...solvers.kernel_cache import compile_kernels
+from ...solvers.kernels import compile_kernels
 from .common import Report, load_average
 
 __all__ = ["CLUSTER_SEARCHES", "bench_cluster", "echo_task", "own_cache_plugin", "task_round_trip"]

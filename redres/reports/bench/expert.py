@@ -18,7 +18,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ...solvers.kernel_store import cache_dir
+from ...solvers.kernels import cache_dir
 from ..expert.timing import benchmark
 from .common import Report, load_average
 

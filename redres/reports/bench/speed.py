@@ -10,9 +10,9 @@ import sys
 import numpy as np
 
 from ... import examples
-from ...solvers import kernel_cache
+from ...solvers import kernels
 from ...solvers.direct import build_direct, solve_direct
-from ...solvers.kernel_cache import compile_kernels
+from ...solvers.kernels import compile_kernels
 from .common import Report, peak_rss_mb, timed
 
 __all__ = ["SPEED_PROBLEMS", "bench_speed", "speed_child", "speed_run"]
@@ -45,7 +45,7 @@ def speed_run(name: str) -> dict:
     if nlp.nlpsol.name() == "redres_direct" and os.environ.get("REDRES_COMPILED", "auto") == "auto":
         return out
     if out["kernels"] == "redres_direct_kernels":  # what compiling the entry took, once
-        meta = json.loads(kernel_cache.entry_path(problem).read_text())
+        meta = json.loads(kernels.entry_path(problem).read_text())
         out["compile_s"], out["compile_cpu_s"] = float(meta["compile_s"]), float(meta["compile_cpu_s"])
     first, t_first = timed(solve_direct, problem)
     _, t_warm = timed(solve_direct, problem)

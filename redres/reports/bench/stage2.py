@@ -8,11 +8,11 @@ import numpy as np
 
 from ... import examples
 from ...drivers.stage2.manifold import SelfMotionManifold
-from ...drivers.stage2.multistart import MULTISTART_MAX_ITER
+from ...drivers.stage2.methods.multistart import MULTISTART_MAX_ITER
 from ...drivers.stage2.search import search_initial_pose
 from ...exceptions import PoseError
 from ...solvers.direct import solve_direct
-from ...solvers.kernel_cache import compile_kernels
+from ...solvers.kernels import compile_kernels
 from .common import Report, timed
 
 __all__ = ["bench_stage2", "random_poses"]

@@ -17,7 +17,7 @@ same continuous optimal-control problem with
   pose cost for both Panda problems) and D = ½ΔθᵀK_fΔθ + ½k_f θ_{n+1}(t_f)² (periodic) or
   ½k_f θ_{n+1}(t_f)²;
 - a CasADi **SX interval step mapped in an MX graph** (``Function.map(N)``), IPOPT with the exact
-  Hessian and redres's :data:`~redres.solvers.direct.DEFAULT_IPOPT` tolerances.
+  Hessian and redres's :data:`~redres.solvers.direct.backends.ipopt.DEFAULT_IPOPT` tolerances.
 
 **Formulations** (:data:`FORMULATIONS`; the task error is e = x_d(t) − f(θ) and, for a pose task,
 the orientation error ½ vee(R_d Rᵀ − R R_dᵀ)):

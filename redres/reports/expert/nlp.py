@@ -17,7 +17,7 @@ import numpy as np
 
 from ...drivers.convergence import richardson
 from ...model.problem import Problem
-from ...solvers.direct import DEFAULT_IPOPT
+from ...solvers.direct.backends.ipopt import DEFAULT_IPOPT
 from .formulation import Spec, spec_of
 
 __all__ = [
@@ -130,7 +130,7 @@ def build_expert(
         cache_dir: Where compiled libraries live; default a fresh temporary directory (compiled
             every time).
         formulation: One of :data:`FORMULATIONS` (see the module docstring).
-        ipopt_options: IPOPT options over :data:`~redres.solvers.direct.DEFAULT_IPOPT`.
+        ipopt_options: IPOPT options over :data:`~redres.solvers.direct.backends.ipopt.DEFAULT_IPOPT`.
 
     Returns:
         The :class:`ExpertNLP`.

@@ -23,7 +23,7 @@ library with the system's C compiler under a time limit (:func:`compile_timeout`
 still running then is killed with its children), checks the library against the interpreted
 kernels at random arguments, and stores it with the model's Functions (serialized, so that a
 process finding the entry builds nothing symbolic) and reference points (the kernels' values
-there, checked when the entry is loaded) in the cache (:mod:`redres.solvers.kernel_store`).
+there, checked when the entry is loaded) in the cache (:mod:`redres.solvers.kernels.store`).
 """
 
 from __future__ import annotations
@@ -44,12 +44,12 @@ from typing import TYPE_CHECKING, NamedTuple
 import casadi as ca
 import numpy as np
 
-from ..exceptions import InvalidOptionError
-from ..results.verdict import measure
-from .kernel_store import entry_key, key_material, note, trusted_dir, write_entry
+from ...exceptions import InvalidOptionError
+from ...results.verdict import measure
+from .store import entry_key, key_material, note, trusted_dir, write_entry
 
 if TYPE_CHECKING:
-    from ..model.problem import Problem
+    from ...model.problem import Problem
 
 __all__ = [
     "COMPILE_SECONDS_PER_INSTRUCTION",
@@ -179,7 +179,9 @@ def reference_points(problem: Problem, kernels: tuple[ca.Function, ...], seed: i
     rng = np.random.default_rng(seed)
     base = rng.uniform(-1.0, 1.0, problem.n) if problem.theta0 is None else np.asarray(problem.theta0)
     points = []
-    for spread, control in ((0.05, 0.3), (np.pi, 3.0), (np.pi, 3.0)):
+    draws = ((True, 0.05, 0.3), (False, np.pi, 3.0), (False, np.pi, 3.0))  # (near, spread, control)
+    for near, spread, control in draws:
+        found: list[tuple[int, np.ndarray, float, np.ndarray, np.ndarray]] = []
         for _ in range(20):
             parts = [
                 base + rng.uniform(-spread, spread, size)
@@ -187,10 +189,15 @@ def reference_points(problem: Problem, kernels: tuple[ca.Function, ...], seed: i
                 else rng.uniform(-control, control, size)
                 for nm, size in lay.inputs
             ]
-            z, t = np.concatenate(parts), float(rng.uniform(problem.t0, problem.tf - problem.h))
-            cost, F = (np.array(x, float).ravel() for x in kv(z, t))
-            if np.all(np.isfinite(cost)) and np.all(np.isfinite(F)):
-                break
+            z_, t_ = np.concatenate(parts), float(rng.uniform(problem.t0, problem.tf - problem.h))
+            c_, F_ = (np.array(x, float).ravel() for x in kv(z_, t_))
+            if np.all(np.isfinite(c_)) and np.all(np.isfinite(F_)):
+                found.append((_active(lay, z_, c_, F_), z_, t_, c_, F_))
+                if near or found[-1][0] == _active_max(lay):
+                    break
+        if not found:  # nothing finite: the last draw, as it is
+            found.append((0, z_, t_, c_, F_))
+        _, z, t, cost, F = max(found, key=lambda f: f[0])  # the first with the most terms active
         mu, sigma, d = rng.uniform(-1, 1, lay.nF), float(rng.uniform(0.5, 1.5)), rng.normal(size=lay.nz)
         args: dict[str, list[np.ndarray | float]] = {
             "kernel_v": [z, t],
@@ -207,6 +214,29 @@ def reference_points(problem: Problem, kernels: tuple[ca.Function, ...], seed: i
             }
         )
     return points
+
+
+def _active(lay: Layout, z: np.ndarray, cost: np.ndarray, F: np.ndarray) -> int:
+    """How many terms act at a reference point: nonzero running-cost terms and states that change
+    over the interval (the penalty state only grows where a limit is passed): kernels that differ
+    only in a penalty must differ at the far points."""
+    at = dict(
+        zip(
+            [nm for nm, _ in lay.inputs], np.split(z, np.cumsum([s for _, s in lay.inputs])[:-1]), strict=True
+        )
+    )
+    parts = np.split(F, np.cumsum([s for _, s in lay.states])[:-1])
+    changed = [
+        np.count_nonzero(part - at[nm.removesuffix("_next")])
+        for (nm, _), part in zip(lay.states, parts, strict=True)
+        if nm.removesuffix("_next") in at
+    ]
+    return int(np.count_nonzero(cost) + sum(changed))
+
+
+def _active_max(lay: Layout) -> int:
+    """The most terms :func:`_active` can count."""
+    return lay.cost + lay.nF
 
 
 def close(a, b, rtol: float) -> bool:

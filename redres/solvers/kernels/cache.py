@@ -1,15 +1,15 @@
 r"""Compiled interval kernels of the direct method, kept in an on-disk cache.
 
-The kernels (:mod:`redres.solvers.kernel_build`: the interval step, its reverse derivative and
+The kernels (:mod:`redres.solvers.kernels.build`: the interval step, its reverse derivative and
 a Hessian-vector product, generated as C and compiled once per problem) give IPOPT the values
-and sparsity of CasADi's own derivatives (:mod:`redres.solvers.kernel_nlp`) several times
-faster. An entry of the cache (:mod:`redres.solvers.kernel_store`: where it is, whose it is, what
+and sparsity of CasADi's own derivatives (:mod:`redres.solvers.kernels.nlp`) several times
+faster. An entry of the cache (:mod:`redres.solvers.kernels.store`: where it is, whose it is, what
 its key is made of) also holds the problem's model, so that a process that finds it builds
 nothing symbolic: ``problem.model`` is restored from it (:data:`~redres.model.model.MODEL_SOURCES`),
 its Functions deserialized on first use, and its rollouts run on the compiled step.
 
 **Never a wrong kernel.** An entry is used only if its metadata match the key, its files are this
-user's (:func:`~redres.solvers.kernel_store.untrusted_reason`), each file's sha256 matches the
+user's (:func:`~redres.solvers.kernels.store.untrusted_reason`), each file's sha256 matches the
 metadata (checked before it is loaded), the library loads, and at the entry's reference point
 its values equal those the interpreted kernels gave at three points when it was made (to 1e-9):
 milliseconds.
@@ -34,7 +34,7 @@ sends them to its executor's workers.
 Without a C compiler (``$CC``, ``gcc``, ``cc`` or ``clang`` on the PATH) nothing is compiled and
 the interpreted path is used, with a one-line note (a ``UserWarning``, once per process); cached
 kernels are still used. A compile that takes longer than ``$REDRES_COMPILE_TIMEOUT`` seconds
-(default :data:`~redres.solvers.kernel_build.COMPILE_TIMEOUT`) is killed, with a one-line note.
+(default :data:`~redres.solvers.kernels.build.COMPILE_TIMEOUT`) is killed, with a one-line note.
 Only ``constraints="penalty"`` with ``periodic="penalty"`` and without ``expand`` uses kernels
 (a fixed or a free initial pose); other builds are always interpreted.
 """
@@ -55,9 +55,10 @@ from typing import TYPE_CHECKING
 import casadi as ca
 import numpy as np
 
-from ..model.model import MODEL_SOURCES, Model
-from . import kernel_build, kernel_store
-from .kernel_build import (
+from ...model.model import Model
+from . import build as kernel_build
+from . import store as kernel_store
+from .build import (
     COMPILE_SECONDS_PER_INSTRUCTION,
     KERNEL_NAMES,
     MAX_KERNEL_SIZE,
@@ -65,10 +66,9 @@ from .kernel_build import (
     compile_entry,
     decode_value,
     find_compiler,
-    kernel_functions,
 )
-from .kernel_nlp import Kernels, kernel_nlp
-from .kernel_store import (
+from .nlp import Kernels
+from .store import (
     Entry,
     cache_dir,
     note,
@@ -76,40 +76,29 @@ from .kernel_store import (
     read_file,
     remove_entry,
     resolve_mode,
-    resolve_threads,
     trusted_dir,
     untrusted_reason,
 )
 
 if TYPE_CHECKING:
-    from ..model.problem import Problem
+    from ...model.problem import Problem
 
 __all__ = [
     "BACKGROUND",
     "BACKGROUND_JOB",
-    "COMPILE_SECONDS_PER_INSTRUCTION",
-    "MAX_KERNEL_SIZE",
-    "Kernels",
     "background_allowed",
     "background_main",
-    "cache_dir",
-    "cached_model",
     "compile_in_background",
     "compile_kernels",
     "compile_pays_off",
     "ensure_kernels",
     "entry_path",
     "entry_signature",
-    "find_compiler",
     "flags_of",
-    "kernel_functions",
-    "kernel_nlp",
     "kernels_for",
     "load_kernels",
-    "note",
-    "resolve_mode",
-    "resolve_threads",
     "start_background_compile",
+    "stored_model",
 ]
 
 _loaded: dict[tuple, Kernels] = {}  # per entry and state of its files: loaded once per process
@@ -119,7 +108,7 @@ _lock = threading.Lock()
 
 
 def flags_of(flags) -> tuple:
-    """The compiler flags: ``flags`` if given, else :data:`~redres.solvers.kernel_build.FLAGS`."""
+    """The compiler flags: ``flags`` if given, else :data:`~redres.solvers.kernels.build.FLAGS`."""
     return kernel_build.FLAGS if flags is None else tuple(flags)
 
 
@@ -130,7 +119,7 @@ def entry_path(problem: Problem, flags=None) -> Path:
 
 def entry_signature(problem: Problem, flags=None) -> tuple[int, int] | None:
     """(mtime [ns], size) of the problem's cache entry, None without one (see
-    :func:`redres.solvers.kernel_store.entry_signature`)."""
+    :func:`redres.solvers.kernels.store.entry_signature`)."""
     return kernel_store.entry_signature(problem, flags_of(flags))
 
 
@@ -226,13 +215,13 @@ def _reproduces(kernels: Kernels, points: list[dict]) -> bool:
     return True
 
 
-def cached_model(problem: Problem) -> Model | None:
+def stored_model(problem: Problem) -> Model | None:
     """The problem's model restored from its cache entry (nothing symbolic built), or None.
 
     None unless the mode allows the cache (not ``$REDRES_COMPILED=0``), the entry is valid
     (:func:`load_kernels`) and holds the model. Each Function is deserialized on first use, after
-    its sha256 is checked; rollouts run on the compiled step. Registered in
-    :data:`~redres.model.model.MODEL_SOURCES`.
+    its sha256 is checked; rollouts run on the compiled step. A solver hands it to the problem
+    (:meth:`Problem.use_model <redres.Problem.use_model>`) before anything builds one.
     """
     try:
         if resolve_mode(None) is False:
@@ -283,9 +272,6 @@ def _step_on(kernel_v: ca.Function, meta: dict) -> ca.Function:
         parts[nm], at = F[at : at + int(size)], at + int(size)
     ins, outs = [sym[nm] for nm in names_in], [parts[nm] for nm in names_out]
     return ca.Function("step", ins, outs, names_in, names_out)
-
-
-MODEL_SOURCES.append(cached_model)
 
 
 def kernels_for(problem: Problem, compiled: bool | None = None) -> Kernels | None:
@@ -391,7 +377,7 @@ def compile_kernels(
 # -- compiling in the background ------------------------------------------------------------------
 #: The child process of a background compile (``python -c``: ``-m`` would import this module twice).
 BACKGROUND_JOB = (
-    "import sys; from redres.solvers.kernel_cache import background_main; "
+    "import sys; from redres.solvers.kernels.cache import background_main; "
     "sys.exit(background_main(sys.argv[1:]))"
 )
 #: Background compiles started by this process (kept so that they can be waited for).

@@ -42,11 +42,11 @@ from typing import TYPE_CHECKING, NamedTuple
 import casadi as ca
 import numpy as np
 
-from ..exceptions import InvalidOptionError
-from ..model import model as model_module
+from ...exceptions import InvalidOptionError
+from ...model.model import FUNCTION_OPTIONS
 
 if TYPE_CHECKING:
-    from ..model.problem import Problem
+    from ...model.problem import Problem
 
 __all__ = [
     "ENTRY_FORMAT",
@@ -244,12 +244,15 @@ def resolve_threads(threads: int | None, intervals: int | None = None) -> int:
 @lru_cache(maxsize=1)
 def source_hash() -> str:
     """The sha256 (16 hex digits) of the code that builds a model and its kernels: every module of
-    :mod:`redres.model` and :mod:`redres.solvers.kernel_build` (about a millisecond, once)."""
+    :mod:`redres.model` (its subpackages too) and :mod:`redres.solvers.kernels.build` (about a
+    millisecond, once)."""
     here = Path(__file__).resolve().parent
-    files = [*sorted((here.parent / "model").glob("*.py")), here / "kernel_build.py"]
+    model = here.parents[1] / "model"
+    files = [(f.relative_to(model).as_posix(), f) for f in sorted(model.rglob("*.py"))]
+    files.append(("build.py", here / "build.py"))
     h = hashlib.sha256()
-    for f in files:
-        h.update(f.name.encode() + b"\x00" + f.read_bytes() + b"\x00")
+    for name, f in files:
+        h.update(name.encode() + b"\x00" + f.read_bytes() + b"\x00")
     return h.hexdigest()[:16]
 
 
@@ -264,7 +267,7 @@ def key_material(problem: Problem, flags: tuple) -> dict:
     return {
         "fingerprint": fingerprint,
         "source": source_hash(),
-        "function_options": repr(sorted(model_module.FUNCTION_OPTIONS.items())),
+        "function_options": repr(sorted(FUNCTION_OPTIONS.items())),
         "format": ENTRY_FORMAT,
         "flags": list(flags),
         "casadi": ca.__version__,  # type: ignore[attr-defined]  # absent from casadi's stubs

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...exceptions import InvalidOptionError
+from ....exceptions import InvalidOptionError
+from . import Method
 from .ep import DEFAULT_EVALUATIONS
-from .methods import Method, register_method
 
 __all__: list[str] = []
 
@@ -53,15 +53,13 @@ def check(manifold, spec) -> None:
         )
 
 
-register_method(
-    Method(
-        "cma",
-        run,
-        counts="evaluations",
-        default=lambda manifold: DEFAULT_EVALUATIONS,
-        solves=lambda count, branches, dim: count,
-        check=check,
-        needs="cma",
-        rank=2,
-    )
+METHOD = Method(
+    "cma",
+    run,
+    counts="evaluations",
+    default=lambda manifold: DEFAULT_EVALUATIONS,
+    solves=lambda count, branches, dim: count,
+    check=check,
+    needs="cma",
+    rank=2,
 )

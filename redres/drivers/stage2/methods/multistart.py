@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...exceptions import InvalidOptionError
-from .checkpoint import Evaluation, evaluation_key
-from .methods import Method, register_method
+from ....exceptions import InvalidOptionError
+from ....solvers.registry import solver_names
+from ..checkpoint import Evaluation, evaluation_key
+from . import Method
 
 __all__ = ["DEFAULT_STARTS", "MULTISTART_MAX_ITER"]
 
@@ -49,22 +50,27 @@ def run(runner, manifold, count: int, rng, starts: np.ndarray) -> None:
 def check(manifold, spec) -> None:
     """Every start is refined by the solver's own free-initial-pose solve."""
     if not spec.free_initial_pose:
+        able = solver_names(free_initial_pose=True)
         raise InvalidOptionError(
-            "method='multistart' refines every start with the free-initial-pose direct solve; "
-            "use solver='direct'"
+            f"method='multistart' refines every start with a free-initial-pose solve, which the "
+            f"{spec.name} solver does not do; use a solver that does: {', '.join(able) or 'none registered'}"
         )
 
 
-register_method(
-    Method(
-        "multistart",
-        run,
-        counts="starts",
-        default=lambda manifold: DEFAULT_STARTS,
-        solves=lambda count, branches, dim: count,
-        check=check,
-        plan=plan,
-        refines="none",
-        rank=4,
-    )
+def fingerprint(starts) -> tuple:
+    """The spread set (an evaluation's α is an index into it) and the cap of each solve."""
+    return ("multistart", MULTISTART_MAX_ITER, np.asarray(starts, float))
+
+
+METHOD = Method(
+    "multistart",
+    run,
+    counts="starts",
+    default=lambda manifold: DEFAULT_STARTS,
+    solves=lambda count, branches, dim: count,
+    check=check,
+    plan=plan,
+    fingerprint=fingerprint,
+    refinement=None,  # every solve optimizes its pose already
+    rank=4,
 )

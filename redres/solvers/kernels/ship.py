@@ -8,7 +8,7 @@ every file's sha256 against the metadata that came with it. Nothing is loaded th
 worker's first solve loads the entry as any cached one, which checks the values at its reference
 points; an entry that cannot be used there (another OS or CPU, another redres or CasADi: another
 key) is discarded, and the worker compiles its own in the background or solves interpreted.
-What happened is kept as the entry's events (:func:`~redres.solvers.kernel_store.events`), which
+What happened is kept as the entry's events (:func:`~redres.solvers.kernels.store.events`), which
 a search reports per worker.
 """
 
@@ -19,10 +19,11 @@ import threading
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from . import kernel_cache, kernel_store
+from . import cache as kernel_cache
+from . import store as kernel_store
 
 if TYPE_CHECKING:
-    from ..model.problem import Problem
+    from ...model.problem import Problem
 
 __all__ = ["KernelPackage", "install_package", "package_kernels"]
 

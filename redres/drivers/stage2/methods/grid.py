@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from .methods import Method, register_method
+from . import Method
 
 __all__ = ["DEFAULT_GRID", "DEFAULT_GRID_PER_DIMENSION"]
 
@@ -20,13 +20,11 @@ def run(runner, manifold, count: int, rng, plan) -> None:
         runner.run(cands[k : k + runner.batch_size])
 
 
-register_method(
-    Method(
-        "grid",
-        run,
-        counts="grid_points",
-        default=lambda manifold: DEFAULT_GRID if manifold.dim == 1 else DEFAULT_GRID_PER_DIMENSION,
-        solves=lambda count, branches, dim: branches * count**dim,
-        rank=0,
-    )
+METHOD = Method(
+    "grid",
+    run,
+    counts="grid_points",
+    default=lambda manifold: DEFAULT_GRID if manifold.dim == 1 else DEFAULT_GRID_PER_DIMENSION,
+    solves=lambda count, branches, dim: branches * count**dim,
+    rank=0,
 )

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...exceptions import PoseError
-from .methods import Method, register_method
+from ....exceptions import PoseError
+from . import Method
 
 __all__ = ["DEFAULT_EVALUATIONS"]
 
@@ -77,13 +77,11 @@ def run(runner, manifold, count: int, rng: np.random.Generator, plan) -> None:
         costs = [float(pcost[i]) for i in order]
 
 
-register_method(
-    Method(
-        "ep",
-        run,
-        counts="evaluations",
-        default=lambda manifold: DEFAULT_EVALUATIONS,
-        solves=lambda count, branches, dim: count,
-        rank=1,
-    )
+METHOD = Method(
+    "ep",
+    run,
+    counts="evaluations",
+    default=lambda manifold: DEFAULT_EVALUATIONS,
+    solves=lambda count, branches, dim: count,
+    rank=1,
 )

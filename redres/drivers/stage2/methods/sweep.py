@@ -4,14 +4,19 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...exceptions import InvalidOptionError, PoseError
-from .checkpoint import Evaluation
-from .methods import Method, register_method
+from ....exceptions import InvalidOptionError, PoseError
+from ..checkpoint import Evaluation
+from ..refine import refine
+from . import Method
 
-__all__ = ["DEFAULT_SWEEP", "local_minima"]
+__all__ = ["DEFAULT_SWEEP", "SWEEP_REFINE", "SWEEP_REFINE_WITHIN", "local_minima", "refine_minima"]
 
 #: Default number of stage-1 solves of a sweep (spread over the feasible length of every component).
 DEFAULT_SWEEP = 16
+#: Local minima of a sweep refined by the free-initial-pose solve (in parallel on the executor):
+#: at most this many, and only those within this relative margin of the best cost.
+SWEEP_REFINE = 3
+SWEEP_REFINE_WITHIN = 0.1
 
 
 def run(runner, manifold, count: int, rng, plan) -> None:
@@ -90,6 +95,29 @@ def local_minima(evaluations: list[Evaluation]) -> list[Evaluation]:
     return sorted(out, key=lambda e: (not e.converged, e.cost))
 
 
+def refine_minima(runner, best_evaluation: Evaluation, best):
+    """The sweep's refinement: its best local minima refined (in parallel), the best kept.
+
+    Only the :data:`SWEEP_REFINE` best minima within :data:`SWEEP_REFINE_WITHIN` of the best cost
+    are refined: a basin that much worse is not won back by moving the pose within it. A
+    refinement wins when it converged, costs no more than ``best`` and succeeds (or ``best`` did
+    not succeed either): a successful best is never traded for one that is not (e.g. a rate limit
+    exceeded). Returns None when none wins.
+
+    Raises:
+        KeyboardInterrupt: Interrupted.
+    """
+    minima = local_minima(runner.evaluations)
+    limit = (1 + SWEEP_REFINE_WITHIN) * min((e.cost for e in minima), default=np.inf)
+    picks = [e for e in minima if e.cost <= limit][:SWEEP_REFINE]
+    if not picks:
+        return None
+    found = refine(runner, picks)
+    best_ok = best.success
+    better = [s for s in found if s.converged and s.cost <= best.cost and (s.success or not best_ok)]
+    return min(better, key=lambda s: s.cost) if better else None
+
+
 def check(manifold, spec) -> None:
     """The sweep walks curves: n − m = 1 only."""
     if manifold.dim != 1:
@@ -99,15 +127,13 @@ def check(manifold, spec) -> None:
         )
 
 
-register_method(
-    Method(
-        "sweep",
-        run,
-        counts="evaluations",
-        default=lambda manifold: DEFAULT_SWEEP,
-        solves=lambda count, branches, dim: count,
-        check=check,
-        refines="minima",
-        rank=3,
-    )
+METHOD = Method(
+    "sweep",
+    run,
+    counts="evaluations",
+    default=lambda manifold: DEFAULT_SWEEP,
+    solves=lambda count, branches, dim: count,
+    check=check,
+    refinement=refine_minima,
+    rank=3,
 )

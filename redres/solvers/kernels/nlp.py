@@ -3,7 +3,7 @@ r"""The direct NLP's objective, constraints and derivatives assembled from the c
 The NLP is the one :mod:`redres.solvers.direct` builds: variables w, the objective
 Σ_k Σ c_k + ``f_rest`` and the constraints x_{k+1} − F_k (each state of ``step``, all k), then
 ``g_rest``. Its gradient, constraint Jacobian and Lagrangian Hessian come from the kernels of
-:mod:`redres.solvers.kernel_build` mapped over the intervals; the terms outside the intervals
+:mod:`redres.solvers.kernels.build` mapped over the intervals; the terms outside the intervals
 (D and the extra constraint groups) are differentiated by CasADi as on the interpreted path. It
 is the interpreted NLP evaluated by compiled code: the same values (to 1e-15), the same sparsity,
 the same iterates and optimum (Q* equal to rounding).
@@ -21,7 +21,7 @@ __all__ = ["Kernels", "kernel_nlp"]
 
 
 class Kernels(NamedTuple):
-    """The loaded kernels of one problem (:mod:`redres.solvers.kernel_build`).
+    """The loaded kernels of one problem (:mod:`redres.solvers.kernels.build`).
 
     Attributes:
         v: ``(z (nz,), t) -> (cost (nc,), F (nF,))``, differentiable once (reverse mode).

@@ -1,0 +1,175 @@
+""":func:`solve_direct`: the direct method's solve, registered as the solver ``"direct"``."""
+
+from __future__ import annotations
+
+import contextlib
+import time
+from typing import Literal
+
+import numpy as np
+
+from ... import _checks
+from ...exceptions import InvalidOptionError
+from ...model.problem import Problem
+from ...results.solution import Solution, guess_controls, warn_degenerate_basis
+from ...results.verdict import Tolerances
+from .. import kernels
+from ..ipopt_call import call_nlpsol
+from ..registry import SolverSpec, register_solver
+from .backends import DEFAULT_BACKEND, get_backend
+from .nlp import build_direct
+
+__all__ = ["solve_direct"]
+
+
+def solve_direct(
+    problem: Problem,
+    *,
+    theta0=None,
+    constraints: Literal["penalty", "hard"] = "penalty",
+    closure: Literal["penalty", "exact"] = "penalty",
+    free_initial_pose: bool = False,
+    initial_guess: Solution | np.ndarray | None = None,
+    max_iter: int | None = None,
+    backend: str = DEFAULT_BACKEND,
+    solver_options: dict | None = None,
+    ipopt_options: dict | None = None,
+    expand: bool = False,
+    compiled: bool | None = None,
+    threads: int | None = None,
+    tolerances: Tolerances | dict | None = None,
+    hard_instants=None,
+    **renamed,
+) -> Solution:
+    """Solve the problem by multiple shooting with an NLP backend (IPOPT by default).
+
+    Args:
+        problem: The problem.
+        theta0: The initial pose θ(t₀) [rad], shape (n,) (projected onto Γ(x(t₀))); default
+            ``problem.theta0``. The model and the NLP are reused for any start pose.
+        constraints: ``"penalty"`` (the same Q* as the indirect method) or ``"hard"``
+            (see :func:`~redres.build_direct`).
+        closure: ``"penalty"`` or ``"exact"`` (θ(t_f) = θ(t₀) as an equality); ``periodic=`` is its
+            deprecated name.
+        free_initial_pose: Optimize θ(t₀) on the self-motion manifold, starting at ``theta0``.
+        initial_guess: A Solution on the same grid, or node controls V of shape (N+1, n − m),
+            to start from (with ``free_initial_pose`` a Solution's θ and θ_{n+1} too); by default
+            the pseudoinverse motion (v = 0).
+        max_iter: The backend's iteration limit (over its options); default 1000.
+        backend: The NLP backend: ``"ipopt"`` (default) or ``"fatrop"``
+            (:mod:`redres.solvers.direct.backends`).
+        solver_options: The backend's options over its defaults (e.g. ``{"print_level": 5}``).
+        ipopt_options: IPOPT's options, as ``solver_options`` of the ``ipopt`` backend.
+        expand: Expand the NLP to SX.
+        compiled: Use the compiled interval kernels: ``None`` if cached, ``True`` compiling them
+            first if needed, ``False`` never (see :func:`~redres.build_direct`).
+        threads: Threads evaluating the compiled kernels (see :func:`~redres.build_direct`).
+        tolerances: The :class:`~redres.Tolerances` (or a dict of some) that the Solution's
+            verdict judges by; default 1e-3 in every unit (see :mod:`redres.verdict`).
+        hard_instants: The instants of ``constraints="hard"`` (see :func:`~redres.build_direct`).
+
+    Returns:
+        A :class:`~redres.Solution` whose ``cost`` is Q* of the problem (eq. 14), recomputed by
+        integrating the optimal controls from the optimal θ(t₀); ``extras["objective"]`` is
+        the NLP's own objective, ``extras["kernels"]`` whether the compiled kernels evaluated
+        it, ``extras["backend"]`` the backend. A solve that the backend does not finish returns
+        ``converged=False`` with the backend's status in ``solver_status``; it does not raise.
+
+    Raises:
+        KeyboardInterrupt: Ctrl-C during the solve (the backend stops early; that solve is not
+            returned). Threads may call this on one shared problem at once.
+    """
+    if renamed:
+        closure = _checks.renamed("solve_direct", renamed, {"periodic": "closure"}).get("closure", closure)
+    tolerances = Tolerances.of(tolerances)
+    if max_iter is not None:
+        max_iter = _checks.integer("max_iter", max_iter, 0, InvalidOptionError)
+    kernels.restore_model(problem, compiled)  # a cached entry's model, before anything builds one
+    start = problem.start_pose(theta0)
+    warn_degenerate_basis(problem, start, problem.t0)  # before a solve that may stall there
+    t0 = time.perf_counter()
+    nlp = build_direct(
+        problem,
+        constraints,
+        closure,
+        free_initial_pose,
+        ipopt_options,
+        expand,
+        compiled,
+        threads,
+        hard_instants,
+        backend=backend,
+        solver_options=solver_options,
+        max_iter=max_iter,
+    )
+    build_time = time.perf_counter() - t0  # ~0 when the model and this NLP were built before
+    model = problem.model
+    if initial_guess is None:
+        v0 = np.zeros((problem.N + 1, model.redundancy))
+    else:
+        v0 = guess_controls(initial_guess, problem)
+    if free_initial_pose and isinstance(initial_guess, Solution):
+        th, te = initial_guess.theta, initial_guess.penalty_state
+    else:  # the guess's controls from this solve's pose
+        th, te, _ = model.rollout(start, v0)
+    x0 = np.array(nlp.pack(th.T, te[None, :], v0.T)).ravel()
+    lbx, ubx = nlp.bounds(start)
+    nlp_backend = get_backend(nlp.backend)
+    t1 = time.perf_counter()
+    # on a memory object of its own (threads may share the NLP); an interrupt raises KeyboardInterrupt
+    with contextlib.nullcontext() if nlp_backend.thread_safe else nlp_backend.lock:
+        res, stats = call_nlpsol(nlp.nlpsol, x0=x0, lbx=lbx, ubx=ubx, lbg=nlp.lbg, ubg=nlp.ubg)
+    solve_time = time.perf_counter() - t1
+    if nlp.compile_after:  # the next solve of this problem (here or in another process) is compiled
+        kernels.start_background_compile(problem)
+    outcome = nlp_backend.outcome(stats)
+    TH, _, V = nlp.unpack(res["x"])
+    return Solution.from_controls(
+        problem,
+        np.array(V).T,
+        theta0=np.array(TH[:, 0]).ravel(),
+        converged=outcome.status == "converged",
+        status=outcome.status,
+        solver_status=outcome.raw,
+        message=outcome.message,
+        solver="direct",
+        formulation=constraints + (":free-pose" if free_initial_pose else ""),
+        iterations=outcome.iterations,
+        solve_time=solve_time,
+        build_time=build_time,
+        tolerances=tolerances,
+        extras={
+            "kernels": nlp.kernels,
+            "backend": nlp.backend,
+            "objective": float(res["f"]),
+            "t_wall_total": stats.get("t_wall_total"),
+            "constraint_groups": nlp.constraint_groups,
+            "lam_g": np.array(res["lam_g"]).ravel(),
+            "closure": closure,
+        },
+    )
+
+
+SPEC = register_solver(
+    SolverSpec(
+        "direct",
+        solve_direct,
+        options=(
+            "constraints",
+            "closure",
+            "free_initial_pose",
+            "backend",
+            "solver_options",
+            "ipopt_options",
+            "expand",
+            "compiled",
+            "threads",
+            "hard_instants",
+        ),
+        search_max_iter=300,
+        free_initial_pose=True,
+        hard_constraints=True,
+        compiled_kernels=True,
+        description="multiple shooting with an NLP backend (IPOPT, fatrop)",
+    )
+)

@@ -186,3 +186,135 @@ def test_in_function_imports_are_optional_dependencies_or_the_plotting_backend()
 @pytest.mark.parametrize("module", sorted(set(MODULES) - {"redres.__main__"}))  # that one runs the CLI
 def test_every_module_imports(module):
     __import__(module)
+
+
+# -- the registries the drivers trust (issue 28) -------------------------------------------------
+def _docstrings(tree: ast.Module) -> set[int]:
+    """The ids of the constant nodes that are docstrings (of the module, a class or a function)."""
+    out = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Module | ast.ClassDef | ast.FunctionDef | ast.AsyncFunctionDef):
+            body = node.body
+            if body and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant):
+                out.add(id(body[0].value))
+    return out
+
+
+def _solver_names_in(m: str, source: str, names) -> list[str]:
+    """The string literals of ``source`` (docstrings aside) that are, or quote, one of ``names``."""
+    tree = ast.parse(source)
+    docs = _docstrings(tree)
+    quoted = [f"'{n}'" for n in names] + [f'"{n}"' for n in names]
+    return [
+        f"{m}:{node.lineno}: {node.value!r}"
+        for node in ast.walk(tree)
+        if isinstance(node, ast.Constant)
+        and isinstance(node.value, str)
+        and id(node) not in docs
+        and (node.value in names or any(q in node.value for q in quoted))
+    ]
+
+
+def test_no_driver_module_names_a_registered_solver():
+    """The drivers ask a solver's spec what it can do: no string literal outside a docstring is a
+    registered solver's name ("direct", "indirect"), quoted in a message either."""
+    import redres.solvers
+
+    names = redres.solvers.solver_names()
+    assert {"direct", "indirect"} <= set(names)
+    bad = [
+        line
+        for m, path in MODULES.items()
+        if m.startswith("redres.drivers")
+        for line in _solver_names_in(m, path.read_text(), names)
+    ]
+    assert not bad, "\n".join(bad)
+
+
+#: Methods that change a container or an object in place.
+MUTATORS = {"append", "extend", "insert", "add", "update", "setdefault", "register", "__setitem__"}
+
+
+def _module_level(tree: ast.Module):
+    """The statements that run when the module is imported (function and class bodies left out,
+    ``if``/``try``/``with`` blocks at module level included)."""
+    todo = list(tree.body)
+    while todo:
+        node = todo.pop(0)
+        if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef):
+            continue
+        if isinstance(node, ast.If | ast.Try | ast.With | ast.For):
+            if isinstance(node, ast.If) and _is_type_checking(node):
+                continue
+            todo += [*node.body, *getattr(node, "orelse", []), *getattr(node, "finalbody", [])]
+            todo += [s for h in getattr(node, "handlers", []) for s in h.body]
+            continue
+        yield node
+
+
+def _root(node):
+    while isinstance(node, ast.Attribute | ast.Subscript | ast.Call):
+        node = node.func if isinstance(node, ast.Call) else node.value
+    return node.id if isinstance(node, ast.Name) else None
+
+
+def _registrations(m: str, tree: ast.Module) -> list[str]:
+    """What module ``m`` does on import to another layer's objects: calls of an imported
+    ``register*`` function, mutating methods, item or attribute assignments, ``setattr``."""
+    foreign: dict[str, str] = {}  # a name bound by a module-level import -> its module
+    for node in _module_level(tree):
+        if isinstance(node, ast.ImportFrom):
+            target = _resolve(m, node)
+            for a in node.names:
+                sub = f"{target}.{a.name}"
+                foreign[a.asname or a.name] = sub if sub in MODULES else target
+        elif isinstance(node, ast.Import):
+            for a in node.names:
+                foreign[a.asname or a.name.split(".")[0]] = a.name
+    other = {n: src for n, src in foreign.items() if src in MODULES and layer(src) != layer(m)}
+    bad = []
+    for node in _module_level(tree):
+        for sub in ast.walk(node):
+            if isinstance(sub, ast.Call):
+                f = sub.func
+                if isinstance(f, ast.Name) and f.id in other and f.id.startswith("register"):
+                    bad.append(f"{m}:{sub.lineno}: calls {other[f.id]}.{f.id} on import")
+                if isinstance(f, ast.Attribute) and f.attr in MUTATORS and _root(f.value) in other:
+                    bad.append(f"{m}:{sub.lineno}: {ast.unparse(f)}(...) on import")
+                if isinstance(f, ast.Name) and f.id == "setattr" and sub.args and _root(sub.args[0]) in other:
+                    bad.append(f"{m}:{sub.lineno}: setattr on {ast.unparse(sub.args[0])} on import")
+            if isinstance(sub, ast.Assign):
+                targets = sub.targets
+            elif isinstance(sub, ast.AugAssign | ast.AnnAssign):
+                targets = [sub.target]
+            else:
+                targets = []
+            for t in targets:
+                if isinstance(t, ast.Attribute | ast.Subscript) and _root(t) in other:
+                    bad.append(f"{m}:{sub.lineno}: assigns {ast.unparse(t)} on import")
+    return bad
+
+
+def test_no_import_time_registration_across_layers():
+    """Importing a module never registers into, or appends to, a global of another layer (as the
+    kernel cache of 0.4 appended to the model layer's MODEL_SOURCES, which changed what
+    ``Problem.model`` did): registration within a layer (a solver into the solvers' registry)
+    is the registry's business."""
+    bad = [line for m, path in MODULES.items() for line in _registrations(m, ast.parse(path.read_text()))]
+    assert not bad, "\n".join(bad)
+
+
+def test_the_registration_checks_find_what_they_forbid():
+    """The checks above on the code of 0.4 they were written against."""
+    cache = "from ..model.model import MODEL_SOURCES, Model\n\nMODEL_SOURCES.append(len)\n"
+    assert _registrations("redres.solvers.registry", ast.parse(cache)) == [
+        "redres.solvers.registry:3: MODEL_SOURCES.append(...) on import"
+    ]
+    same_layer = "from .kernels import note\nnote.update({})\n"  # within the solvers layer: allowed
+    assert _registrations("redres.solvers.registry", ast.parse(same_layer)) == []
+    feasible = (
+        'def f(spec):\n    """Direct or "indirect"."""\n    return spec.name in ("direct", "indirect")\n'
+    )
+    assert len(_solver_names_in("redres.drivers.feasible", feasible, ("direct", "indirect"))) == 2
+    message = "raise ValueError(\"use solver='direct'\")\n"
+    assert _solver_names_in("redres.drivers.x", message, ("direct",))

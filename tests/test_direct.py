@@ -114,7 +114,7 @@ def test_bad_options(paper_free, kw, message):
 
 def test_exact_periodicity_needs_a_periodic_problem():
     p = rr.examples.paper_problem(False, boundary="natural")
-    with pytest.raises(rr.InvalidOptionError, match="closure=.exact. needs"):
+    with pytest.raises(rr.InvalidOptionError, match="closure='exact' needs"):
         rr.solve_direct(p, closure="exact")
 
 

@@ -1,5 +1,14 @@
 """Stage-2 methods are one module each (issue 28): found by their module, sized by their own count,
-fingerprinted by what they plan, refined as they say."""
+fingerprinted by what they plan, refined as they say.
+
+The Latin hypercube here was a method of the package for one commit (``methods/lhs.py``, one file
+and this test); measured against EP it found no better pose, so it lives on here as the example
+of a method registered from another module: on the planar 4R (``planar_problem(4, True, N=40)``,
+36 solves, two seeds) its best evaluation was 1.5956 / 1.6854 against EP's 1.6119 / 1.5492, on
+``panda_problem()`` (24 evaluations, of which it solved 12 / 14, the others unreachable or
+infeasible starts it does not redraw) 47.05 / 47.88 against 47.46 / 47.24; refined, all reached
+the same answers (1.5329542, 45.119060) in about the same time (load 6–7).
+"""
 
 from __future__ import annotations
 
@@ -7,16 +16,52 @@ import numpy as np
 import pytest
 
 import redres as rr
-from redres.drivers.stage2 import SearchOptions
+from redres.drivers.stage2 import SearchOptions, methods
 from redres.drivers.stage2.methods import Method, count_names, get_method, method_names, register_method
-from redres.drivers.stage2.methods.lhs import latin_hypercube
 from redres.drivers.stage2.search import search_fingerprint
 
 QUICK = dict(progress=False, finish=False, compiled=False)
 
 
+# -- a Latin hypercube over the chart, as the one module of a method would define it ---------------
+def latin_hypercube(count: int, dim: int, lo: float, hi: float, rng: np.random.Generator) -> np.ndarray:
+    """``count`` points in [lo, hi)^dim, one in every stratum of every coordinate, shape (count, dim)."""
+    strata = np.stack([rng.permutation(count) for _ in range(dim)], axis=1)
+    return lo + (hi - lo) * (strata + rng.random((count, dim))) / count
+
+
+def _lhs(runner, manifold, count: int, rng: np.random.Generator, plan) -> None:
+    """A Latin hypercube of ``count`` points split over the branches, in batches (each warm-starts
+    from the nearest α of the earlier batches)."""
+    branches = manifold.branches
+    cands = []
+    for i, b in enumerate(branches):
+        k = count // len(branches) + (i < count % len(branches))
+        lo, hi = manifold.alpha_range(b)
+        cands += [(a, b) for a in latin_hypercube(k, manifold.dim, lo, hi, rng)] if k else []
+    for k in range(0, len(cands), runner.batch_size):
+        runner.run(cands[k : k + runner.batch_size])
+
+
+LHS = Method("lhs", _lhs, counts="evaluations", default=lambda manifold: 48, solves=lambda c, b, d: c, rank=5)
+
+
+@pytest.fixture
+def registered():
+    """Register methods for one test, undone after it."""
+    added = []
+
+    def register(method: Method) -> Method:
+        added.append(method.name)
+        return register_method(method)
+
+    yield register
+    for name in added:
+        methods._REGISTRY.pop(name)
+
+
 def test_every_module_of_the_package_is_a_method():
-    assert method_names() == ("grid", "ep", "cma", "sweep", "multistart", "lhs")
+    assert method_names() == ("grid", "ep", "cma", "sweep", "multistart")
     assert count_names() == ("grid_points", "evaluations", "starts")
     assert get_method("sweep").refinement is not get_method("grid").refinement  # its own: the minima
     assert get_method("multistart").refinement is None  # its solves optimize the pose already
@@ -29,7 +74,8 @@ def test_a_latin_hypercube_has_one_point_in_every_stratum():
     assert all(sorted(strata[:, j]) == list(range(7)) for j in range(3))
 
 
-def test_lhs_searches_every_branch_with_its_count(paper_free):
+def test_lhs_searches_every_branch_with_its_count(registered, paper_free):
+    registered(LHS)
     pb = paper_free.replace(N=20)
     res = rr.search_initial_pose(pb, "lhs", evaluations=8, refine=False, **QUICK)
     assert len(res.evaluations) == 8 and {e.branch for e in res.evaluations} == set(res.manifold.branches)
@@ -65,16 +111,8 @@ RINGS = Method(
 )
 
 
-@pytest.fixture
-def rings():
-    register_method(RINGS)
-    yield RINGS
-    from redres.drivers.stage2 import methods
-
-    methods._REGISTRY.pop("rings")  # a test's own registration, undone
-
-
-def test_a_method_registered_elsewhere_brings_its_own_count_and_fingerprint(rings, paper_free):
+def test_a_method_registered_elsewhere_brings_its_own_count_and_fingerprint(registered, paper_free):
+    rings = registered(RINGS)
     pb = paper_free.replace(N=20)
     assert "rounds" in count_names()
     res = rr.search_initial_pose(pb, "rings", rounds=3, **QUICK)

@@ -2,7 +2,7 @@
 
 :func:`search_initial_pose` (:mod:`~redres.drivers.stage2.search`) runs one method (one module
 each in :mod:`~redres.drivers.stage2.methods`, found there by its module: grid, ep, cma, sweep,
-multistart, lhs) over the :class:`~redres.SelfMotionManifold` (:mod:`~redres.drivers.stage2.manifold`)
+multistart) over the :class:`~redres.SelfMotionManifold` (:mod:`~redres.drivers.stage2.manifold`)
 through the runner (:mod:`~redres.drivers.stage2.runner`) and its checkpoint
 (:mod:`~redres.drivers.stage2.checkpoint`), then refines its best as the method says
 (:mod:`~redres.drivers.stage2.refine`) and makes the answer feasible

@@ -16,7 +16,6 @@ first time a method is asked for. A method defined elsewhere registers with
                           (:mod:`~redres.drivers.stage2.methods.sweep`)
 ``multistart``            free-initial-pose solves from poses spread over all of Γ
                           (:mod:`~redres.drivers.stage2.methods.multistart`)
-``lhs``                   a Latin hypercube over the chart (:mod:`~redres.drivers.stage2.methods.lhs`)
 ========================  ===============================================================
 """
 

@@ -116,7 +116,7 @@ def solve_indirect(
         arrays ``cost``, ``T_c`` and ``step`` (one entry per iteration, the first for u⁽⁰⁾).
         ``converged`` is True when T_c <= ε was met, False when M was reached first.
     """
-    now = _checks.renamed("solve_indirect", renamed, {"tol": "epsilon", "variant": "variant"})
+    now = _checks.renamed("solve_indirect", renamed, {"tol": "epsilon", "method": "variant"})
     epsilon, variant = now.get("epsilon", epsilon), now.get("variant", variant)
     variant = _checks.choice("variant", variant, VARIANTS, InvalidOptionError)
     _checks.choice("costates", costates, COSTATES, InvalidOptionError)

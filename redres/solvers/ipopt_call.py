@@ -1,16 +1,16 @@
 """Calling CasADi's NLP solvers safely from threads and under Ctrl-C.
 
-**Threads.** CasADi releases the GIL inside Function calls (casadi 3.8.2, measured: a spinning
-Python thread kept counting during a 3 s IPOPT solve, and four threads solving on separate solver
-instances used 4.7 s of CPU in 2.9 s of wall time on two cores). A lock would therefore serialize
-the solves. Instead: an ordinary call ``f(...)`` evaluates on the Function's memory object 0. A
-plain SX or MX Function keeps nothing there that a call depends on (work vectors are allocated
-per call; 1000 calls of every model helper from four threads at once gave bit-identical results),
-so the model's Functions need no lock; an ``nlpsol`` keeps its IPOPT application, work vectors
-and statistics in that memory, and four threads calling one solver aborted the process
-(``free(): invalid pointer``). :func:`call_nlpsol` evaluates through a ``casadi.FunctionBuffer``,
-which checks out a memory object of its own for the call (and releases it after), so threads
-share one solver without a lock, solve in parallel, and each gets its own statistics.
+**Threads.** CasADi releases the GIL inside Function calls (threads solving on separate solver
+instances run in parallel), so a lock would serialize the solves. Instead: an ordinary call
+``f(...)`` evaluates on the Function's memory object 0. A plain SX or MX Function keeps nothing
+there that a call depends on (work vectors are allocated per call), so the model's Functions need
+no lock; an ``nlpsol`` keeps its IPOPT application, work vectors and statistics in that memory,
+and four threads calling one solver aborted the process (``free(): invalid pointer``).
+:func:`call_nlpsol` evaluates through a ``casadi.FunctionBuffer``, which checks out a memory
+object of its own for the call (and releases it after), so threads share one solver without a
+lock, solve in parallel, and each gets its own statistics (a backend whose solver creation is
+not thread-safe serializes its calls itself: :attr:`NLPBackend.thread_safe
+<redres.solvers.direct.backends.NLPBackend.thread_safe>`).
 
 **Ctrl-C.** IPOPT catches SIGINT inside a solve and stops with ``NonIpopt_Exception_Thrown``: a
 plain call returns as if the solve had ended. :func:`call_nlpsol` raises the interrupt instead

@@ -1,7 +1,6 @@
 """``method="auto"``: the stage-2 method a problem's self-motion manifold calls for.
 
-The rule, from the measurements in ``redres bench`` (section ``stage2 auto``; the numbers are in
-the README):
+The rule, from the measurements of ``redres bench --only auto`` (and the README's table):
 
 =====================================  ==============  ============================================
 the manifold                           method          why
@@ -10,9 +9,9 @@ nothing to search (every self-motion   ``grid``        one pose: the joints left
 is an idle joint)
 a self-motion curve (n − m = 1: a     ``sweep``       every component walked with warm starts:
 planar 3-link arm's closed form, or                    the paper's example in 16 solves where the
-the traced curves of any arm)                          grid needs 144 (the same optimum, 21.6 s
-                                                       against 27.3 s, EP 39.6 s), the Panda pose
-                                                       task in 16 where the grid needs 576
+the traced curves of any arm)                          grid needs 144 (the same optimum), the
+                                                       Panda pose task in 16 where the grid
+                                                       needs 576
 a chart (n − m >= 2), a solver that    ``multistart``  free-pose solves from poses spread over all
 optimizes θ(t₀) itself (direct)                        of Γ, not one chart; no grid of 6^(n − m)
 a chart, another solver (indirect)     ``ep``          a budget of stage-1 solves, any dimension

@@ -12,11 +12,9 @@ interval's start time t_k. Three small kernels cover it:
 - ``kernel_hv``: ∇²_z(σ Σc_k + μᵀF_k) d, a Hessian-vector product (forward over reverse); the
   Hessian block is its product with the unit vectors.
 
-Small kernels compile in seconds and run fast. Measured on panda_pose_problem(): 6.6 k, 19 k and
-55 k instructions, 20–45 s of gcc at -O1 (an unloaded and a loaded machine), the Hessian in
-0.3 ms per interval; the fused Hessian kernel (307 k instructions in one C function) had taken
-gcc more than 11 minutes and 4.8 GB at -O1, and its code (compiled with CasADi's avoid_stack)
-took 75 ms.
+Three small kernels rather than one fused Hessian: gcc compiles small C functions in seconds,
+while one function of a few hundred thousand instructions took it many minutes and gigabytes
+(compile times and kernel speeds: ``redres bench --only speed``).
 
 :func:`compile_entry` writes them as C (CasADi's code generator), compiles them into one shared
 library with the system's C compiler under a time limit (:func:`compile_timeout`; a compiler
@@ -71,20 +69,19 @@ __all__ = [
     "step_layout",
 ]
 
-#: Compiler flags (part of the key). -O1 against -O0 on panda_pose_problem(): the Hessian 2.1× and
-#: the Jacobian 2.2× faster, for 35 s of compiler CPU against 5 s.
+#: Compiler flags (part of the key): -O1 makes the kernels about twice as fast as -O0 for a compile
+#: several times longer; -O2 compiles longer still for kernels no faster.
 FLAGS = ("-O1", "-fPIC", "-shared")
 
-#: Largest ``step`` (in CasADi instructions) whose kernels are compiled; ``kernel_hv`` is about 8×
-#: as large (panda_pose_problem(): 6 988 -> 58 627, 20 s of gcc at -O1; planar_problem(20):
-#: 5 617 -> 48 135, 17–22 s). -O2 took 96 s on planar_problem(20) for a Hessian no faster.
+#: Largest ``step`` (in CasADi instructions) whose kernels are compiled (``kernel_hv`` is about 8×
+#: as large): beyond it a compile would take minutes.
 MAX_KERNEL_SIZE = 30_000
 
-#: Seconds of gcc -O1 per instruction of ``step`` (panda_pose_problem(): 20 s for 6 988).
+#: Seconds of gcc -O1 per instruction of ``step``: the estimate of a compile's time.
 COMPILE_SECONDS_PER_INSTRUCTION = 3e-3
 
-#: Default time limit [s] of one compile (``$REDRES_COMPILE_TIMEOUT`` sets it): the kernels of the
-#: 7-dof arms and of planar_problem(20) took 9–40 s of gcc at -O1, up to ~100 s on a loaded machine.
+#: Default time limit [s] of one compile (``$REDRES_COMPILE_TIMEOUT`` sets it): a few times the
+#: longest compile of the examples on a loaded machine.
 COMPILE_TIMEOUT = 300.0
 
 #: The kernels' names, in the order they are compiled and loaded.

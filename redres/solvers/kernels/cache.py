@@ -5,8 +5,9 @@ a Hessian-vector product, generated as C and compiled once per problem) give IPO
 and sparsity of CasADi's own derivatives (:mod:`redres.solvers.kernels.nlp`) several times
 faster. An entry of the cache (:mod:`redres.solvers.kernels.store`: where it is, whose it is, what
 its key is made of) also holds the problem's model, so that a process that finds it builds
-nothing symbolic: ``problem.model`` is restored from it (:data:`~redres.model.model.MODEL_SOURCES`),
-its Functions deserialized on first use, and its rollouts run on the compiled step.
+nothing symbolic: :func:`stored_model` restores ``problem.model`` from it (a solver hands it to the
+problem, :func:`redres.solvers.kernels.restore_model`), its Functions deserialized on first use,
+and its rollouts run on the compiled step.
 
 **Never a wrong kernel.** An entry is used only if its metadata match the key, its files are this
 user's (:func:`~redres.solvers.kernels.store.untrusted_reason`), each file's sha256 matches the
@@ -21,9 +22,8 @@ rebuilt when compiling is allowed.
 - ``None`` (default, ``auto``): use the cached kernels when a valid entry exists; on a cold cache
   solve on the interpreted path and start compiling them in the background (a low-priority
   process, once per problem; ``$REDRES_BACKGROUND_COMPILE=0`` turns this off), so that a later
-  solve of the problem (any start pose, this process or another) uses them. Compiling took 0.8 s
-  for the paper's example, 9 s for panda_problem(), 20 s for panda_pose_problem() and 18 s for
-  planar_problem(20) on an unloaded 2-core machine;
+  solve of the problem (any start pose, this process or another) uses them (compile times:
+  ``redres bench --only speed``);
 - ``True``: use the entry, compiling it first (synchronously) if there is none;
 - ``False``: the interpreted path only; the cache is not read.
 
@@ -35,8 +35,9 @@ Without a C compiler (``$CC``, ``gcc``, ``cc`` or ``clang`` on the PATH) nothing
 the interpreted path is used, with a one-line note (a ``UserWarning``, once per process); cached
 kernels are still used. A compile that takes longer than ``$REDRES_COMPILE_TIMEOUT`` seconds
 (default :data:`~redres.solvers.kernels.build.COMPILE_TIMEOUT`) is killed, with a one-line note.
-Only ``constraints="penalty"`` with ``periodic="penalty"`` and without ``expand`` uses kernels
-(a fixed or a free initial pose); other builds are always interpreted.
+Only ``constraints="penalty"`` with ``closure="penalty"`` and without ``expand``, on a backend that
+takes derivative Functions (IPOPT), uses kernels (a fixed or a free initial pose); other builds are
+always interpreted.
 """
 
 from __future__ import annotations
@@ -126,10 +127,9 @@ def entry_signature(problem: Problem, flags=None) -> tuple[int, int] | None:
 def compile_pays_off(problem: Problem, solves: int) -> bool:
     """Whether compiling the kernels is estimated to cost less than ``solves`` interpreted solves.
 
-    A compile takes about 3e-3 s per instruction of the model's ``step`` at -O1 (measured: 0.8 s
-    for the paper's example, 9–22 s for the 7-dof arms and planar_problem(20)); an interpreted
-    solve about 10 IPOPT iterations of :meth:`~redres.Problem.resource_estimate`, of which the
-    kernels save most.
+    A compile is estimated at :data:`~redres.solvers.kernels.build.COMPILE_SECONDS_PER_INSTRUCTION`
+    per instruction of the model's ``step``; an interpreted solve at 10 IPOPT iterations of
+    :meth:`~redres.Problem.resource_estimate`, of which the kernels save most.
     """
     compile_s = COMPILE_SECONDS_PER_INSTRUCTION * problem.model.step.n_instructions()
     return 0.8 * solves * problem.resource_estimate()["solve_time"] > compile_s
@@ -309,8 +309,7 @@ def compile_kernels(
     """Compile the problem's interval kernels into the cache, unless it has a valid entry.
 
     Later direct builds of any problem with the same fingerprint use the entry (any θ(t₀),
-    stage-2 workers too). Measured on a shared 2-core machine: seconds for the paper's
-    example, 10–40 s for a 7-dof arm (see ``redres bench``).
+    stage-2 workers too). Compile times: ``redres bench --only speed``.
 
     Args:
         problem: The problem.

@@ -210,11 +210,8 @@ def resolve_threads(threads: int | None, intervals: int | None = None) -> int:
     ``threads`` if given (>= 1), else ``$REDRES_THREADS``, else 1 in a worker (a thread other
     than the main one, or a child process: stage 2 parallelizes over solves there), and in the
     main thread the cores this process may use that the machine's load leaves idle (at most 8),
-    for at least :data:`THREADS_FROM_INTERVALS` intervals (1 for fewer). Two threads took the
-    Hessian of planar_problem(20) from 97 to 54 ms on an idle 2-core machine; on one whose
-    cores were busy (load 5–6) two threads were slower at every N (panda_problem N = 14…100:
-    0.10 / 0.20 / 0.33 / 0.73 s on one thread, 0.13 / 0.22 / 0.39 / 0.92 s on two), and at
-    N = 13 already at load 1.6–1.9 (IPOPT 0.030 s against 0.062 s).
+    for at least :data:`THREADS_FROM_INTERVALS` intervals (1 for fewer): a second thread pays
+    on an idle core and costs on a busy one.
     """
     if threads is None:
         env = os.environ.get("REDRES_THREADS", "").strip()

@@ -13,8 +13,8 @@ __all__ = ["DEFAULT_STARTS", "MULTISTART_MAX_ITER"]
 
 #: Default number of start poses (free-initial-pose solves) of a multistart.
 DEFAULT_STARTS = 24
-#: Iteration limit of each free-initial-pose solve of a multistart: on panda_problem() (24 spread
-#: starts) those that converged took 7–86 IPOPT iterations; the three that failed ran into any limit.
+#: Iteration limit of each free-initial-pose solve of a multistart (part of its fingerprint): the
+#: starts that converge do so well within it; those that do not run into any limit.
 MULTISTART_MAX_ITER = 100
 
 

@@ -77,3 +77,5 @@ def test_bench_quick_runs_and_writes_json(tmp_path):
     assert data["paper"]["constrained"]["direct_penalty"]["status"] == "converged"
     assert data["scaling_N_exponent"] > 0 and len(data["scaling_n"]) == 2
     assert "fitted exponent" in proc.stdout
+    backends = data["backends"]["paper_problem()"]
+    assert backends["fatrop"]["cost"] == pytest.approx(backends["ipopt, interpreted"]["cost"], rel=1e-9)

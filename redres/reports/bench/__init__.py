@@ -9,7 +9,8 @@ except :data:`COMPILED_SECTIONS`, which time the compiled kernels of
 
 One module per section: :mod:`~redres.reports.bench.paper` (the paper's example, the Opti
 peer), :mod:`~redres.reports.bench.convergence`, :mod:`~redres.reports.bench.scaling`,
-:mod:`~redres.reports.bench.speed`, :mod:`~redres.reports.bench.stage2`, :mod:`~redres.reports.bench.auto`,
+:mod:`~redres.reports.bench.speed`, :mod:`~redres.reports.bench.backends` (the NLP backends),
+:mod:`~redres.reports.bench.stage2`, :mod:`~redres.reports.bench.auto`,
 :mod:`~redres.reports.bench.expert` (the 7-dof expert) and :mod:`~redres.reports.bench.cluster`
 (a local dask cluster).
 """
@@ -23,6 +24,7 @@ from pathlib import Path
 from ..._io import write_json
 from ...exceptions import InvalidOptionError
 from .auto import bench_auto
+from .backends import bench_backends
 from .cluster import bench_cluster
 from .common import Report, load_average, peak_rss_mb
 from .convergence import bench_convergence
@@ -43,13 +45,14 @@ SECTIONS = (
     bench_scaling_n,
     bench_panda,
     bench_speed,
+    bench_backends,
     bench_stage2,
     bench_auto,
     bench_expert,
     bench_cluster,
 )
 #: The sections that time the compiled kernels; the others run interpreted (REDRES_COMPILED=0).
-COMPILED_SECTIONS = (bench_speed, bench_stage2, bench_auto, bench_expert, bench_cluster)
+COMPILED_SECTIONS = (bench_speed, bench_backends, bench_stage2, bench_auto, bench_expert, bench_cluster)
 
 
 def section_names() -> list[str]:

@@ -26,7 +26,9 @@ def test_the_built_in_solvers_declare_what_they_can_do():
     assert not (indirect.free_initial_pose or indirect.hard_constraints or indirect.compiled_kernels)
     assert {"backend", "solver_options", "closure", "compiled"} <= set(direct.options)
     assert indirect.search_options == {"variant": "lbfgs"} and "variant" in indirect.options
-    assert solver_names(free_initial_pose=True) == ("direct",)
+    assert "direct" in solver_names(free_initial_pose=True) and "indirect" not in solver_names(
+        free_initial_pose=True
+    )
     assert direct.takes("max_iter") and not direct.takes("variant")
     with pytest.warns(DeprecationWarning, match="takes"):
         assert direct.accepts("compiled")

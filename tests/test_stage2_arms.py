@@ -70,7 +70,9 @@ def test_sweep_needs_one_dimension_and_multistart_the_direct_solver(paper_con):
     pb4 = rr.examples.planar_problem(5)
     with pytest.raises(rr.InvalidOptionError, match="n - m = 3: use 'multistart'"):
         rr.search_initial_pose(pb4, "sweep", progress=False)
-    with pytest.raises(rr.InvalidOptionError, match="use solver='direct'"):
+    with pytest.raises(
+        rr.InvalidOptionError, match="the indirect solver does not do; use a solver that does: direct"
+    ):
         rr.search_initial_pose(paper_con, "multistart", solver="indirect", progress=False)
 
 

@@ -38,7 +38,7 @@ def speed_run(name: str) -> dict:
     """
 
     problem = SPEED_PROBLEMS[name]()
-    _, t_model = timed(lambda: problem.model)
+    _, t_model = timed(lambda: (kernels.restore_model(problem), problem.model))  # as a solve gets it
     nlp, t_nlp = timed(build_direct, problem)
     out = {"problem": name, "model": t_model, "nlp": t_nlp, "build": t_model + t_nlp}
     out["kernels"] = nlp.nlpsol.name()

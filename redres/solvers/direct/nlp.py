@@ -191,6 +191,7 @@ def build_direct(
         raise InvalidOptionError(
             "closure='exact' needs a periodic boundary ('periodic' or 'periodic-positions')"
         )
+    kernels.restore_model(problem, compiled)  # a cached entry's model, before anything builds one
     nlp_backend = get_backend(backend)
     if not nlp_backend.available():
         raise InvalidOptionError(f"this CasADi ({ca.__version__}) has no {nlp_backend.plugin!r} plugin")  # type: ignore[attr-defined]

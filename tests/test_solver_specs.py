@@ -141,3 +141,11 @@ def test_solution_method_is_now_formulation(direct_free, tmp_path):
     arrays["meta"] = np.array(json.dumps(meta))
     np.savez(tmp_path / "old.npz", **arrays)
     assert rr.Solution.load(tmp_path / "old.npz", direct_free.problem).formulation == "penalty"
+
+
+def test_solve_feasible_takes_the_old_name_of_closure(paper_con):
+    pb = paper_con.replace(N=20)
+    with pytest.warns(DeprecationWarning, match="periodic= is now closure="):
+        old = rr.solve_feasible(pb, periodic="exact", max_rounds=1, hard=False)
+    new = rr.solve_feasible(pb, closure="exact", max_rounds=1, hard=False)
+    assert old.extras["closure"] == new.extras["closure"] == "exact" and old.cost == new.cost

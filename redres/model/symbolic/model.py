@@ -54,9 +54,8 @@ autodiff of it is exact everywhere.
 from __future__ import annotations
 
 import threading
-from collections.abc import Callable
 from functools import cached_property
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
@@ -79,7 +78,7 @@ from .terms import (
 if TYPE_CHECKING:
     from .protocols import ProblemFields
 
-__all__ = ["FUNCTION_OPTIONS", "MODEL_SOURCES", "Model", "model_for"]
+__all__ = ["FUNCTION_OPTIONS", "Model"]
 
 
 class Model(StoredModel):
@@ -522,18 +521,3 @@ FUNCTION_OPTIONS: dict = {"cse": True}
 
 def _function(name: str, inputs, outputs, names_in, names_out) -> ca.Function:
     return ca.Function(name, inputs, outputs, names_in, names_out, FUNCTION_OPTIONS)
-
-
-#: Where a problem's model may come from before it is built: callables ``problem -> Model | None``
-#: tried in order by :func:`model_for` (the compiled-kernel cache registers one that restores a
-#: saved model, :meth:`Model.restore`).
-MODEL_SOURCES: list[Callable[[Any], Model | None]] = []  # each takes a Problem
-
-
-def model_for(problem: ProblemFields) -> Model:
-    """The problem's model: from the first of :data:`MODEL_SOURCES` that has it, else built."""
-    for source in MODEL_SOURCES:
-        model = source(problem)
-        if model is not None:
-            return model
-    return Model(problem)

@@ -12,18 +12,16 @@ interval's start time t_k. Three small kernels cover it:
 - ``kernel_hv``: ∇²_z(σ Σc_k + μᵀF_k) d, a Hessian-vector product (forward over reverse); the
   Hessian block is its product with the unit vectors.
 
-Small kernels compile in seconds and run fast. Measured on panda_pose_problem(): 6.6 k, 19 k and
-55 k instructions, 20–45 s of gcc at -O1 (an unloaded and a loaded machine), the Hessian in
-0.3 ms per interval; the fused Hessian kernel (307 k instructions in one C function) had taken
-gcc more than 11 minutes and 4.8 GB at -O1, and its code (compiled with CasADi's avoid_stack)
-took 75 ms.
+Three small kernels rather than one fused Hessian: gcc compiles small C functions in seconds,
+while one function of a few hundred thousand instructions took it many minutes and gigabytes
+(compile times and kernel speeds: ``redres bench --only speed``).
 
 :func:`compile_entry` writes them as C (CasADi's code generator), compiles them into one shared
 library with the system's C compiler under a time limit (:func:`compile_timeout`; a compiler
 still running then is killed with its children), checks the library against the interpreted
 kernels at random arguments, and stores it with the model's Functions (serialized, so that a
 process finding the entry builds nothing symbolic) and reference points (the kernels' values
-there, checked when the entry is loaded) in the cache (:mod:`redres.solvers.kernel_store`).
+there, checked when the entry is loaded) in the cache (:mod:`redres.solvers.kernels.store`).
 """
 
 from __future__ import annotations
@@ -44,12 +42,12 @@ from typing import TYPE_CHECKING, NamedTuple
 import casadi as ca
 import numpy as np
 
-from ..exceptions import InvalidOptionError
-from ..results.verdict import measure
-from .kernel_store import entry_key, key_material, note, trusted_dir, write_entry
+from ...exceptions import InvalidOptionError
+from ...results.verdict import measure
+from .store import entry_key, key_material, note, trusted_dir, write_entry
 
 if TYPE_CHECKING:
-    from ..model.problem import Problem
+    from ...model.problem import Problem
 
 __all__ = [
     "COMPILE_SECONDS_PER_INSTRUCTION",
@@ -71,20 +69,19 @@ __all__ = [
     "step_layout",
 ]
 
-#: Compiler flags (part of the key). -O1 against -O0 on panda_pose_problem(): the Hessian 2.1× and
-#: the Jacobian 2.2× faster, for 35 s of compiler CPU against 5 s.
+#: Compiler flags (part of the key): -O1 makes the kernels about twice as fast as -O0 for a compile
+#: several times longer; -O2 compiles longer still for kernels no faster.
 FLAGS = ("-O1", "-fPIC", "-shared")
 
-#: Largest ``step`` (in CasADi instructions) whose kernels are compiled; ``kernel_hv`` is about 8×
-#: as large (panda_pose_problem(): 6 988 -> 58 627, 20 s of gcc at -O1; planar_problem(20):
-#: 5 617 -> 48 135, 17–22 s). -O2 took 96 s on planar_problem(20) for a Hessian no faster.
+#: Largest ``step`` (in CasADi instructions) whose kernels are compiled (``kernel_hv`` is about 8×
+#: as large): beyond it a compile would take minutes.
 MAX_KERNEL_SIZE = 30_000
 
-#: Seconds of gcc -O1 per instruction of ``step`` (panda_pose_problem(): 20 s for 6 988).
+#: Seconds of gcc -O1 per instruction of ``step``: the estimate of a compile's time.
 COMPILE_SECONDS_PER_INSTRUCTION = 3e-3
 
-#: Default time limit [s] of one compile (``$REDRES_COMPILE_TIMEOUT`` sets it): the kernels of the
-#: 7-dof arms and of planar_problem(20) took 9–40 s of gcc at -O1, up to ~100 s on a loaded machine.
+#: Default time limit [s] of one compile (``$REDRES_COMPILE_TIMEOUT`` sets it): a few times the
+#: longest compile of the examples on a loaded machine.
 COMPILE_TIMEOUT = 300.0
 
 #: The kernels' names, in the order they are compiled and loaded.
@@ -172,28 +169,33 @@ def kernel_functions(problem: Problem) -> tuple[tuple[ca.Function, ...], dict]:
 def reference_points(problem: Problem, kernels: tuple[ca.Function, ...], seed: int) -> list[dict]:
     """The kernels' inputs and outputs at random points where ``step`` is finite: what a loaded
     library must reproduce (to 1e-9). One point near ``problem.theta0`` with small controls (a
-    typical motion), one far from it with large ones, and one beyond every finite joint limit
-    (where the limits and penalties act, so that kernels that differ only in their penalties
-    differ at the points whatever the seed)."""
+    typical motion) and two far from it with large ones, each the first of its draws with the
+    most terms active (where the limits and penalties act, so that kernels that differ only in
+    their penalties differ at the points whatever the seed)."""
     kv = kernels[0]
     lay = step_layout(problem.model.step)
     rng = np.random.default_rng(seed)
     base = rng.uniform(-1.0, 1.0, problem.n) if problem.theta0 is None else np.asarray(problem.theta0)
     points = []
-    for spread, control, beyond in ((0.05, 0.3, False), (np.pi, 3.0, False), (np.pi, 3.0, True)):
+    draws = ((True, 0.05, 0.3), (False, np.pi, 3.0), (False, np.pi, 3.0))  # (near, spread, control)
+    for near, spread, control in draws:
+        found: list[tuple[int, np.ndarray, float, np.ndarray, np.ndarray]] = []
         for _ in range(20):
             parts = [
-                _beyond_limits(problem, base + rng.uniform(-spread, spread, size), rng)
-                if nm == "theta" and beyond
-                else base + rng.uniform(-spread, spread, size)
+                base + rng.uniform(-spread, spread, size)
                 if nm == "theta"
                 else rng.uniform(-control, control, size)
                 for nm, size in lay.inputs
             ]
-            z, t = np.concatenate(parts), float(rng.uniform(problem.t0, problem.tf - problem.h))
-            cost, F = (np.array(x, float).ravel() for x in kv(z, t))
-            if np.all(np.isfinite(cost)) and np.all(np.isfinite(F)):
-                break
+            z_, t_ = np.concatenate(parts), float(rng.uniform(problem.t0, problem.tf - problem.h))
+            c_, F_ = (np.array(x, float).ravel() for x in kv(z_, t_))
+            if np.all(np.isfinite(c_)) and np.all(np.isfinite(F_)):
+                found.append((_active(lay, z_, c_, F_), z_, t_, c_, F_))
+                if near or found[-1][0] == _active_max(lay):
+                    break
+        if not found:  # nothing finite: the last draw, as it is
+            found.append((0, z_, t_, c_, F_))
+        _, z, t, cost, F = max(found, key=lambda f: f[0])  # the first with the most terms active
         mu, sigma, d = rng.uniform(-1, 1, lay.nF), float(rng.uniform(0.5, 1.5)), rng.normal(size=lay.nz)
         args: dict[str, list[np.ndarray | float]] = {
             "kernel_v": [z, t],
@@ -212,22 +214,27 @@ def reference_points(problem: Problem, kernels: tuple[ca.Function, ...], seed: i
     return points
 
 
-def _beyond_limits(problem: Problem, theta: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-    """``theta`` with every joint that has a finite limit moved 0.05–0.5 past one of its sides."""
-    if problem.joint_limits is None:
-        return theta
-    lo, hi = problem.joint_limits
-    out = theta.copy()
-    past = rng.uniform(0.05, 0.5, theta.size)
-    upper = rng.random(theta.size) < 0.5
-    for i in range(theta.size):
-        side = (
-            hi[i] + past[i]
-            if (upper[i] and np.isfinite(hi[i])) or not np.isfinite(lo[i])
-            else lo[i] - past[i]
+def _active(lay: Layout, z: np.ndarray, cost: np.ndarray, F: np.ndarray) -> int:
+    """How many terms act at a reference point: nonzero running-cost terms and states that change
+    over the interval (the penalty state only grows where a limit is passed): kernels that differ
+    only in a penalty must differ at the far points."""
+    at = dict(
+        zip(
+            [nm for nm, _ in lay.inputs], np.split(z, np.cumsum([s for _, s in lay.inputs])[:-1]), strict=True
         )
-        out[i] = side if np.isfinite(side) else theta[i]
-    return out
+    )
+    parts = np.split(F, np.cumsum([s for _, s in lay.states])[:-1])
+    changed = [
+        np.count_nonzero(part - at[nm.removesuffix("_next")])
+        for (nm, _), part in zip(lay.states, parts, strict=True)
+        if nm.removesuffix("_next") in at
+    ]
+    return int(np.count_nonzero(cost) + sum(changed))
+
+
+def _active_max(lay: Layout) -> int:
+    """The most terms :func:`_active` can count."""
+    return lay.cost + lay.nF
 
 
 def close(a, b, rtol: float) -> bool:

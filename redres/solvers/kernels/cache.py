@@ -1,15 +1,16 @@
 r"""Compiled interval kernels of the direct method, kept in an on-disk cache.
 
-The kernels (:mod:`redres.solvers.kernel_build`: the interval step, its reverse derivative and
+The kernels (:mod:`redres.solvers.kernels.build`: the interval step, its reverse derivative and
 a Hessian-vector product, generated as C and compiled once per problem) give IPOPT the values
-and sparsity of CasADi's own derivatives (:mod:`redres.solvers.kernel_nlp`) several times
-faster. An entry of the cache (:mod:`redres.solvers.kernel_store`: where it is, whose it is, what
+and sparsity of CasADi's own derivatives (:mod:`redres.solvers.kernels.nlp`) several times
+faster. An entry of the cache (:mod:`redres.solvers.kernels.store`: where it is, whose it is, what
 its key is made of) also holds the problem's model, so that a process that finds it builds
-nothing symbolic: ``problem.model`` is restored from it (:data:`~redres.model.symbolic.model.MODEL_SOURCES`),
-its Functions deserialized on first use, and its rollouts run on the compiled step.
+nothing symbolic: :func:`stored_model` restores ``problem.model`` from it (a solver hands it to the
+problem, :func:`redres.solvers.kernels.restore_model`), its Functions deserialized on first use,
+and its rollouts run on the compiled step.
 
 **Never a wrong kernel.** An entry is used only if its metadata match the key, its files are this
-user's (:func:`~redres.solvers.kernel_store.untrusted_reason`), each file's sha256 matches the
+user's (:func:`~redres.solvers.kernels.store.untrusted_reason`), each file's sha256 matches the
 metadata (checked before it is loaded), the library loads, and at the entry's reference point
 its values equal those the interpreted kernels gave at three points when it was made (to 1e-9):
 milliseconds.
@@ -21,9 +22,8 @@ rebuilt when compiling is allowed.
 - ``None`` (default, ``auto``): use the cached kernels when a valid entry exists; on a cold cache
   solve on the interpreted path and start compiling them in the background (a low-priority
   process, once per problem; ``$REDRES_BACKGROUND_COMPILE=0`` turns this off), so that a later
-  solve of the problem (any start pose, this process or another) uses them. Compiling took 0.8 s
-  for the paper's example, 9 s for panda_problem(), 20 s for panda_pose_problem() and 18 s for
-  planar_problem(20) on an unloaded 2-core machine;
+  solve of the problem (any start pose, this process or another) uses them (compile times:
+  ``redres bench --only speed``);
 - ``True``: use the entry, compiling it first (synchronously) if there is none;
 - ``False``: the interpreted path only; the cache is not read.
 
@@ -34,9 +34,10 @@ sends them to its executor's workers.
 Without a C compiler (``$CC``, ``gcc``, ``cc`` or ``clang`` on the PATH) nothing is compiled and
 the interpreted path is used, with a one-line note (a ``UserWarning``, once per process); cached
 kernels are still used. A compile that takes longer than ``$REDRES_COMPILE_TIMEOUT`` seconds
-(default :data:`~redres.solvers.kernel_build.COMPILE_TIMEOUT`) is killed, with a one-line note.
-Only ``constraints="penalty"`` with ``periodic="penalty"`` and without ``expand`` uses kernels
-(a fixed or a free initial pose); other builds are always interpreted.
+(default :data:`~redres.solvers.kernels.build.COMPILE_TIMEOUT`) is killed, with a one-line note.
+Only ``constraints="penalty"`` with ``closure="penalty"`` and without ``expand``, on a backend that
+takes derivative Functions (IPOPT), uses kernels (a fixed or a free initial pose); other builds are
+always interpreted.
 """
 
 from __future__ import annotations
@@ -55,9 +56,10 @@ from typing import TYPE_CHECKING
 import casadi as ca
 import numpy as np
 
-from ..model.symbolic.model import MODEL_SOURCES, Model
-from . import kernel_build, kernel_store
-from .kernel_build import (
+from ...model.symbolic.model import Model
+from . import build as kernel_build
+from . import store as kernel_store
+from .build import (
     COMPILE_SECONDS_PER_INSTRUCTION,
     KERNEL_NAMES,
     MAX_KERNEL_SIZE,
@@ -66,8 +68,8 @@ from .kernel_build import (
     decode_value,
     find_compiler,
 )
-from .kernel_nlp import Kernels
-from .kernel_store import (
+from .nlp import Kernels
+from .store import (
     Entry,
     cache_dir,
     note,
@@ -80,14 +82,13 @@ from .kernel_store import (
 )
 
 if TYPE_CHECKING:
-    from ..model.problem import Problem
+    from ...model.problem import Problem
 
 __all__ = [
     "BACKGROUND",
     "BACKGROUND_JOB",
     "background_allowed",
     "background_main",
-    "cached_model",
     "compile_in_background",
     "compile_kernels",
     "compile_pays_off",
@@ -98,6 +99,7 @@ __all__ = [
     "kernels_for",
     "load_kernels",
     "start_background_compile",
+    "stored_model",
 ]
 
 _loaded: dict[tuple, Kernels] = {}  # per entry and state of its files: loaded once per process
@@ -107,7 +109,7 @@ _lock = threading.Lock()
 
 
 def flags_of(flags) -> tuple:
-    """The compiler flags: ``flags`` if given, else :data:`~redres.solvers.kernel_build.FLAGS`."""
+    """The compiler flags: ``flags`` if given, else :data:`~redres.solvers.kernels.build.FLAGS`."""
     return kernel_build.FLAGS if flags is None else tuple(flags)
 
 
@@ -118,17 +120,16 @@ def entry_path(problem: Problem, flags=None) -> Path:
 
 def entry_signature(problem: Problem, flags=None) -> tuple[int, int] | None:
     """(mtime [ns], size) of the problem's cache entry, None without one (see
-    :func:`redres.solvers.kernel_store.entry_signature`)."""
+    :func:`redres.solvers.kernels.store.entry_signature`)."""
     return kernel_store.entry_signature(problem, flags_of(flags))
 
 
 def compile_pays_off(problem: Problem, solves: int) -> bool:
     """Whether compiling the kernels is estimated to cost less than ``solves`` interpreted solves.
 
-    A compile takes about 3e-3 s per instruction of the model's ``step`` at -O1 (measured: 0.8 s
-    for the paper's example, 9–22 s for the 7-dof arms and planar_problem(20)); an interpreted
-    solve about 10 IPOPT iterations of :meth:`~redres.Problem.resource_estimate`, of which the
-    kernels save most.
+    A compile is estimated at :data:`~redres.solvers.kernels.build.COMPILE_SECONDS_PER_INSTRUCTION`
+    per instruction of the model's ``step``; an interpreted solve at 10 IPOPT iterations of
+    :meth:`~redres.Problem.resource_estimate`, of which the kernels save most.
     """
     compile_s = COMPILE_SECONDS_PER_INSTRUCTION * problem.model.step.n_instructions()
     return 0.8 * solves * problem.resource_estimate()["solve_time"] > compile_s
@@ -214,13 +215,13 @@ def _reproduces(kernels: Kernels, points: list[dict]) -> bool:
     return True
 
 
-def cached_model(problem: Problem) -> Model | None:
+def stored_model(problem: Problem) -> Model | None:
     """The problem's model restored from its cache entry (nothing symbolic built), or None.
 
     None unless the mode allows the cache (not ``$REDRES_COMPILED=0``), the entry is valid
     (:func:`load_kernels`) and holds the model. Each Function is deserialized on first use, after
-    its sha256 is checked; rollouts run on the compiled step. Registered in
-    :data:`~redres.model.symbolic.model.MODEL_SOURCES`.
+    its sha256 is checked; rollouts run on the compiled step. A solver hands it to the problem
+    (:meth:`Problem.use_model <redres.Problem.use_model>`) before anything builds one.
     """
     try:
         if resolve_mode(None) is False:
@@ -273,9 +274,6 @@ def _step_on(kernel_v: ca.Function, meta: dict) -> ca.Function:
     return ca.Function("step", ins, outs, names_in, names_out)
 
 
-MODEL_SOURCES.append(cached_model)
-
-
 def kernels_for(problem: Problem, compiled: bool | None = None) -> Kernels | None:
     """The kernels a direct build uses in mode ``compiled`` (see the module docstring), or None.
 
@@ -311,8 +309,7 @@ def compile_kernels(
     """Compile the problem's interval kernels into the cache, unless it has a valid entry.
 
     Later direct builds of any problem with the same fingerprint use the entry (any θ(t₀),
-    stage-2 workers too). Measured on a shared 2-core machine: seconds for the paper's
-    example, 10–40 s for a 7-dof arm (see ``redres bench``).
+    stage-2 workers too). Compile times: ``redres bench --only speed``.
 
     Args:
         problem: The problem.
@@ -379,7 +376,7 @@ def compile_kernels(
 # -- compiling in the background ------------------------------------------------------------------
 #: The child process of a background compile (``python -c``: ``-m`` would import this module twice).
 BACKGROUND_JOB = (
-    "import sys; from redres.solvers.kernel_cache import background_main; "
+    "import sys; from redres.solvers.kernels.cache import background_main; "
     "sys.exit(background_main(sys.argv[1:]))"
 )
 #: Background compiles started by this process (kept so that they can be waited for).

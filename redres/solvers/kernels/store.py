@@ -42,11 +42,11 @@ from typing import TYPE_CHECKING, NamedTuple
 import casadi as ca
 import numpy as np
 
-from ..exceptions import InvalidOptionError
-from ..model.symbolic import model as model_module
+from ...exceptions import InvalidOptionError
+from ...model.symbolic.model import FUNCTION_OPTIONS
 
 if TYPE_CHECKING:
-    from ..model.problem import Problem
+    from ...model.problem import Problem
 
 __all__ = [
     "ENTRY_FORMAT",
@@ -210,11 +210,8 @@ def resolve_threads(threads: int | None, intervals: int | None = None) -> int:
     ``threads`` if given (>= 1), else ``$REDRES_THREADS``, else 1 in a worker (a thread other
     than the main one, or a child process: stage 2 parallelizes over solves there), and in the
     main thread the cores this process may use that the machine's load leaves idle (at most 8),
-    for at least :data:`THREADS_FROM_INTERVALS` intervals (1 for fewer). Two threads took the
-    Hessian of planar_problem(20) from 97 to 54 ms on an idle 2-core machine; on one whose
-    cores were busy (load 5–6) two threads were slower at every N (panda_problem N = 14…100:
-    0.10 / 0.20 / 0.33 / 0.73 s on one thread, 0.13 / 0.22 / 0.39 / 0.92 s on two), and at
-    N = 13 already at load 1.6–1.9 (IPOPT 0.030 s against 0.062 s).
+    for at least :data:`THREADS_FROM_INTERVALS` intervals (1 for fewer): a second thread pays
+    on an idle core and costs on a busy one.
     """
     if threads is None:
         env = os.environ.get("REDRES_THREADS", "").strip()
@@ -244,13 +241,15 @@ def resolve_threads(threads: int | None, intervals: int | None = None) -> int:
 @lru_cache(maxsize=1)
 def source_hash() -> str:
     """The sha256 (16 hex digits) of the code that builds a model and its kernels: every module of
-    :mod:`redres.model` (its packages' too) and :mod:`redres.solvers.kernel_build` (about a
+    :mod:`redres.model` (its subpackages too) and :mod:`redres.solvers.kernels.build` (about a
     millisecond, once)."""
     here = Path(__file__).resolve().parent
-    files = [*sorted((here.parent / "model").rglob("*.py")), here / "kernel_build.py"]
+    model = here.parents[1] / "model"
+    files = [(f.relative_to(model).as_posix(), f) for f in sorted(model.rglob("*.py"))]
+    files.append(("build.py", here / "build.py"))
     h = hashlib.sha256()
-    for f in files:
-        h.update(f.relative_to(here.parent).as_posix().encode() + b"\x00" + f.read_bytes() + b"\x00")
+    for name, f in files:
+        h.update(name.encode() + b"\x00" + f.read_bytes() + b"\x00")
     return h.hexdigest()[:16]
 
 
@@ -265,7 +264,7 @@ def key_material(problem: Problem, flags: tuple) -> dict:
     return {
         "fingerprint": fingerprint,
         "source": source_hash(),
-        "function_options": repr(sorted(model_module.FUNCTION_OPTIONS.items())),
+        "function_options": repr(sorted(FUNCTION_OPTIONS.items())),
         "format": ENTRY_FORMAT,
         "flags": list(flags),
         "casadi": ca.__version__,  # type: ignore[attr-defined]  # absent from casadi's stubs

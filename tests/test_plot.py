@@ -36,7 +36,10 @@ def test_figures(direct_con, lbfgs, paper_con):
         assert isinstance(f, Figure) and f.axes
         data_axes = [ax for ax in f.axes if ax.has_data()]
         assert any(ax.get_xlabel() for ax in data_axes)  # axes are labelled, with units
-        assert all(ax.get_ylabel() for ax in data_axes)
+        # (the arm's time colorbar lies under it: labelled along its long axis, x)
+        assert all(
+            ax.get_ylabel() or (ax.get_label() == "<colorbar>" and ax.get_xlabel()) for ax in data_axes
+        )
     plt.close("all")
 
 
@@ -80,7 +83,8 @@ def test_plot_arm_in_3d_draws_stick_figures_through_the_robots_points(panda):
     ax = fig.axes[0]
     assert ax.name == "3d" and ax.get_zlabel() == "z [length units]"
     arms = _arm_lines(ax)
-    assert len(arms) == 4 and len(ax.lines) == 4 + 2  # snapshots, the task path, the base marker
+    # snapshots, the task path, the base marker (and the marks of the verdict: the cycle is open)
+    assert len(arms) == 4 and len([ln for ln in ax.lines if ln.get_gid() != "fault"]) == 4 + 2
     for line, k in zip(arms, [0, 3, 7, 10], strict=True):  # linspace(0, N, 4) rounded
         xyz = _xyz(line)
         np.testing.assert_array_equal(xyz, np.array(list(pb.robot.points(panda.theta[k]).values())))
@@ -133,10 +137,19 @@ def test_plot_solution_in_3d_puts_the_joint_plots_beside_the_arm(panda):
     assert len(rates.get_lines()) == 7 + 2 * 2  # one step line per joint, ±2.175 and ±2.61 rad/s
     # joints 1 and 7 have no position limit: no band, and finite axis limits around the data
     lo, hi = pb.joint_limits
+    open_cycle = np.abs(panda.theta[-1] - panda.theta[0]) > 1e-3  # the joints whose cycle is open
+    assert open_cycle.any() and "periodicity" in [c.name for c in panda.verdict.failed]
     for i in range(7):
         ax, free = angles[i], i in (0, 6)
         assert len(ax.collections) == (0 if free else 2)  # two shaded bands per limited joint
-        assert len(ax.lines) == (1 if free else 3)  # the curve, and the two limit lines
+        curves = [ln for ln in ax.lines if ln.get_gid() != "over limit"]
+        assert len(curves) == (1 if free else 3)  # the curve, and the two limit lines
+        # the open cycle marked at t_f on those joints (and nothing else: within the limits)
+        marked = [ln for ln in ax.lines if ln.get_gid() == "over limit"]
+        assert bool(marked) == open_cycle[i]
+        for ln in marked:
+            x = np.asarray(ln.get_xdata(), float)[np.isfinite(np.asarray(ln.get_ydata(), float))]
+            np.testing.assert_allclose(x, pb.tf)
         expect = (
             (panda.theta[:, i].min() - 0.3, panda.theta[:, i].max() + 0.3)
             if free

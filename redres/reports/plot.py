@@ -24,6 +24,7 @@ from ..exceptions import InvalidOptionError
 from ..model.volumes import BoxObstacle, CapsuleObstacle, HalfSpaceObstacle
 from ..results.solution import Solution
 from ..results.trajectory import joint_units
+from . import marks as _marks
 from . import scene
 
 __all__ = [
@@ -40,6 +41,19 @@ __all__ = [
 _LIMIT_STYLE = dict(color="tab:red", alpha=0.22, lw=0)
 _OBSTACLE_STYLE = dict(color="tab:gray", alpha=0.4)
 _TABLE_COLOR = "tan"
+#: The color of whatever the verdict fails: the arm at those instants, the offending points, the
+#: over-limit stretches of the joint curves (the arm's time colors, viridis, have no red).
+_FAULT_COLOR = "tab:red"
+_FAULT_ARM = "arm where a check fails"
+#: The marker of an offending robot point, by the kind of the failed check.
+_FAULT_MARKERS = {
+    "joint_limits": "o",
+    "velocity_limits": "s",
+    "acceleration_limits": "^",
+    "obstacles": "X",
+    "periodicity": "P",
+    "rate_periodicity": "P",
+}
 
 
 def _axes(ax, n_rows=1, figsize=(7, 4)):
@@ -86,19 +100,25 @@ def plot_joint_angles(sol: Solution, ax=None, label: str | None = None) -> Figur
         fig = axs[0].figure
     axs = np.atleast_1d(axs)
     units = joint_units(pb.robot, pb.n)
+    mk = _marks.marks_of(sol)
     for i, a in enumerate(axs[: pb.n]):
         a.plot(sol.t, sol.theta[:, i], label=label or sol.label)
         if pb.joint_limits is not None:
             lo, hi = float(pb.joint_limits[0][i]), float(pb.joint_limits[1][i])
             _bands(a, lo, hi, sol.t)
+            q = sol.theta[:, i] if mk is None else mk.theta[:, i]  # beyond a limit between the nodes too
             a.set_ylim(
-                (lo if np.isfinite(lo) else sol.theta[:, i].min()) - 0.3,
-                (hi if np.isfinite(hi) else sol.theta[:, i].max()) + 0.3,
+                (min(lo, q.min()) if np.isfinite(lo) else sol.theta[:, i].min()) - 0.3,
+                (max(hi, q.max()) if np.isfinite(hi) else sol.theta[:, i].max()) + 0.3,
             )
+        if mk is not None:
+            _stretches(a, mk, mk.where(("joint_limits", "periodicity"), joint=i), mk.theta.T)
         a.set_ylabel(f"{pb.robot.joint_names[i]} [{units[i]}]")
         a.grid(alpha=0.3)
     axs[min(pb.n, len(axs)) - 1].set_xlabel("t [s]")
-    axs[0].set_title("joint angles (shaded: beyond the joint limits)")
+    axs[0].set_title(
+        "joint angles (shaded: beyond the joint limits)\n" + _check_line(mk, "joint_limits", "joint limits")
+    )
     return fig
 
 
@@ -117,11 +137,19 @@ def plot_joint_rates(sol: Solution, ax=None, label: str | None = None) -> Figure
         lo, hi = pb.velocity_limits
         for b_lo, b_hi in {(float(a), float(b)) for a, b in zip(lo, hi, strict=True)}:
             _bands(ax, b_lo, b_hi, sol.t)
+    mk = _marks.marks_of(sol)
+    if mk is not None:
+        rates = np.asarray(sol._measurement.rate, float)  # the verdict's rates at its instants
+        faults = mk.where(("velocity_limits", "rate_periodicity"))
+        _stretches(ax, mk, faults, rates)
     ax.set_xlabel("t [s]")
     ax.set_ylabel("joint rate [rad/s]")
-    ax.set_title("joint rates (shaded: beyond the velocity limits)")
+    ax.set_title(
+        "joint rates (shaded: beyond the velocity limits)\n"
+        + _check_line(mk, "velocity_limits", "velocity limits")
+    )
     ax.grid(alpha=0.3)
-    ax.legend(loc="upper right", fontsize="small", ncol=pb.n)
+    _legend_outside(ax)
     return fig
 
 
@@ -230,9 +258,10 @@ def _draw_planes(ax, pb, points: np.ndarray) -> list[np.ndarray]:
     return patches
 
 
-def _draw_capsules(ax, pb, theta, color) -> np.ndarray | None:
+def _draw_capsules(ax, pb, theta, color, gid: str = "capsules") -> np.ndarray | None:
     """The robot's link capsules at the pose θ (3-D wireframes, 2-D outlines), one collection with
-    ``gid`` ``"capsules"``; return points bounding them, shape (4·capsules, dim), or None without any."""
+    ``gid`` ``"capsules"`` (or ``gid``); return points bounding them, shape (4·capsules, dim), or
+    None without any."""
     if not pb.capsules:
         return None
     ends = [scene.capsule_ends(pb.robot, c, theta) for c in pb.capsules]
@@ -244,7 +273,7 @@ def _draw_capsules(ax, pb, theta, color) -> np.ndarray | None:
     else:
         lines = [scene.capsule_outline(a, b, c.radius) for (a, b), c in pairs]
         art = ax.add_collection(LineCollection(lines, colors=[color], lw=0.8, alpha=0.6))
-    art.set_gid("capsules")
+    art.set_gid(gid)
     radius = max(c.radius for c in pb.capsules)
     cores = np.array([p for pair in ends for p in pair])
     return np.vstack([cores - radius, cores + radius])
@@ -262,6 +291,128 @@ def _equal_3d(ax, points: np.ndarray, pad: float = 0.05) -> None:
     ax.set_ylim(lo[1], hi[1])
     ax.set_zlim(lo[2], hi[2])
     ax.set_box_aspect(tuple(hi - lo))
+
+
+# -- the verdict's marks: where and when a check fails (redres.reports.marks) ------------------
+def _headline(mk: _marks.Marks | None) -> str:
+    """``feasible`` / ``infeasible: <failed checks>`` (or why there is no verdict to show)."""
+    return "verdict not measured (poses only)" if mk is None else mk.headline()
+
+
+def _faulty(mk: _marks.Marks | None, t: float) -> bool:
+    """Whether a check fails at the verdict's instant nearest to ``t``."""
+    return mk is not None and bool(mk.at(mk.index(t)))
+
+
+def _legend_outside(ax, **kw) -> None:
+    """The axes' legend to the right of it, outside the data (constrained layout makes room)."""
+    ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, fontsize="small", **kw)
+
+
+def _mark_points(ax, pb, mk: _marks.Marks, fault: _marks.Fault, k: int, labelled: set) -> list[np.ndarray]:
+    """Mark ``fault`` on the arm at the verdict's instant ``k`` (gid ``"fault"``): its points by the
+    check's kind (a ring for a joint limit, a square for a rate, a cross for an obstacle, ...) and
+    a thick line along its links; the first mark of each fault is labelled for the legend, with
+    the instant of its worst. Returns the points marked."""
+    theta, dims = mk.theta[k], pb.robot.dim
+    at = lambda names: np.array([np.asarray(pb.robot.point(p, theta), float).ravel()[:dims] for p in names])
+    out = []
+    for a, b in fault.links:
+        seg = at((a, b))
+        ax.plot(*seg.T, "-", color=_FAULT_COLOR, lw=6, alpha=0.4, gid="fault", zorder=4)
+        out.append(seg)
+    if fault.points:
+        xyz = at(fault.points)
+        label = f"{fault.label} (worst: t = {mk.t[fault.worst]:.3g} s)"
+        ax.plot(*xyz.T, ls="none", marker=_FAULT_MARKERS.get(fault.kind, "D"), ms=11, mfc="none",
+                mec=_FAULT_COLOR, mew=2.2, gid="fault", zorder=5,
+                label=label if fault.label not in labelled else "_nolegend_")  # fmt: skip
+        labelled.add(fault.label)
+        out.append(xyz)
+    return out
+
+
+def _draw_faults(ax, pb, mk: _marks.Marks | None, drawn: np.ndarray) -> list[np.ndarray]:
+    """Mark the verdict's failures on the arm: at the drawn instants ``drawn`` [s] where a check
+    fails (the caller draws those snapshots red), the offending points and links; then the arm at
+    the instants :meth:`Marks.instants <redres.reports.marks.Marks.instants>` adds (each failed
+    check's worst, each row's worst that no other shows; red, dashed, gid ``"arm at fault"``,
+    between the nodes where the verdict measured it there) with its offending points and links.
+    Returns the points drawn (for the limits of 3-D axes)."""
+    if mk is None or not mk.faults:
+        return []
+    dims = pb.robot.dim
+    shown = sorted({mk.index(t) for t in drawn})
+    out: list[np.ndarray] = []
+    labelled: set[str] = set()
+    arm_label = "_nolegend_" if any(mk.at(k) for k in shown) else _FAULT_ARM  # labelled by the caller
+    for k in shown:
+        for fault in mk.at(k):
+            out += _mark_points(ax, pb, mk, fault, k, labelled)
+    for k in mk.instants(shown):
+        theta = mk.theta[k]
+        p = _chain(pb, theta)[:, :dims]
+        ax.plot(*p.T, "--o", color=_FAULT_COLOR, lw=2, ms=3, alpha=0.9, gid="arm at fault", label=arm_label)
+        arm_label = "_nolegend_"
+        caps = _draw_capsules(ax, pb, theta, _FAULT_COLOR, gid="capsules at fault")
+        out += [p] if caps is None else [p, caps]
+        for fault in mk.at(k):
+            out += _mark_points(ax, pb, mk, fault, k, labelled)
+    return out
+
+
+def _fault_frames(pb, mk: _marks.Marks | None, t: np.ndarray) -> list[tuple[str, np.ndarray]]:
+    """For each node time of ``t``: the checks failing there (``""`` if none) and the offending
+    robot points there, shape (k, dim) (what :func:`animate` marks on each frame)."""
+    out = []
+    for tk in t:
+        if mk is None:
+            out.append(("", np.zeros((0, pb.robot.dim))))
+            continue
+        k = mk.index(tk)
+        faults = mk.at(k)
+        names = [p for f in faults for p in f.points]
+        xyz = [np.asarray(pb.robot.point(p, mk.theta[k]), float).ravel() for p in names]
+        checks = ", ".join(dict.fromkeys(f.check for f in faults))
+        out.append((checks, np.array(xyz).reshape(-1, pb.robot.dim)))
+    return out
+
+
+def _limit_lines(ax, pb, i: int) -> None:
+    """Joint ``i``'s finite position limits as dashed red lines (gid ``"limit"``)."""
+    if pb.joint_limits is None:
+        return
+    for bound in (pb.joint_limits[0][i], pb.joint_limits[1][i]):
+        if np.isfinite(bound):
+            ax.axhline(float(bound), color=_FAULT_COLOR, lw=0.8, ls="--", gid="limit")
+
+
+def _stretches(ax, mk: _marks.Marks, faults: list[_marks.Fault], series: np.ndarray) -> None:
+    """Highlight the over-limit stretches of the joints' ``faults`` on a panel against time: the
+    joint's curve ``series[joint]`` ((n, K): at the verdict's instants) drawn thick and red where
+    it is beyond (gid ``"over limit"``), and the stretches shaded (``axvspan``, gid ``"fault span"``)."""
+    for fault in faults:
+        y = np.where(fault.over, series[fault.joint], np.nan)
+        ax.plot(mk.t, y, "-", color=_FAULT_COLOR, lw=3.5, alpha=0.9, gid="over limit", solid_capstyle="round")
+        if fault.over.sum() == 1:  # one instant (a seam): a marker, or no line would show
+            k = int(np.flatnonzero(fault.over)[0])
+            ax.plot(mk.t[k], series[fault.joint][k], "o", color=_FAULT_COLOR, ms=7, gid="over limit")
+        for a, b in mk.spans(fault.over):
+            ax.axvspan(a, b, color=_FAULT_COLOR, alpha=0.12, lw=0, gid="fault span")
+
+
+def _check_line(mk: _marks.Marks | None, name: str, what: str) -> str:
+    """One line on a check of the verdict for a panel's title: failed (where, how much, when), held
+    or not measured."""
+    if mk is None:
+        return "verdict not measured (poses only)"
+    if name not in mk.verdict:
+        return f"no {what}"
+    c = mk.verdict[name]
+    if c.passed:
+        return f"{name} held"
+    worst = f", worst at t = {c.worst_time:.3g} s" if c.worst_time is not None else ""
+    return f"{name} FAILED: {c.detail} by {c.value:.2g} {c.unit}{worst}"
 
 
 def plot_arm(sol: Solution, frames: int = 12, ax=None, title: str | None = None) -> Figure:
@@ -290,7 +441,7 @@ def plot_arm(sol: Solution, frames: int = 12, ax=None, title: str | None = None)
     pb = _problem(sol)
     three_d = pb.robot.dim == 3
     if ax is None:
-        fig = plt.figure(figsize=(6.5, 6), constrained_layout=True)
+        fig = plt.figure(figsize=(9.5, 6), constrained_layout=True)
         ax = fig.add_subplot(projection="3d" if three_d else None)
     _check_axes(ax, pb, "plot_arm")
     fig = ax.figure
@@ -298,21 +449,34 @@ def plot_arm(sol: Solution, frames: int = 12, ax=None, title: str | None = None)
     idx = np.linspace(0, sol.t.size - 1, frames).round().astype(int)
     colors = plt.cm.viridis(np.linspace(0, 1, frames))
     dims = 3 if three_d else 2
+    mk, arm_label = _marks.marks_of(sol), _FAULT_ARM
     for c, k in zip(colors, idx, strict=True):
+        bad = _faulty(mk, sol.t[k])
         p = _chain(pb, sol.theta[k])
-        ax.plot(*p.T[:dims], "-o", color=c, lw=2, ms=3, alpha=0.85, gid="arm")
+        label, arm_label = (arm_label, "_nolegend_") if bad else ("_nolegend_", arm_label)
+        ax.plot(
+            *p.T[:dims],
+            "-o",
+            color=_FAULT_COLOR if bad else c,
+            lw=2,
+            ms=3,
+            alpha=0.85,
+            gid="arm",
+            label=label,
+        )
         span.append(p[:, :dims])
-        caps = _draw_capsules(ax, pb, sol.theta[k], c)
+        caps = _draw_capsules(ax, pb, sol.theta[k], _FAULT_COLOR if bad else c)
         if caps is not None:
             span.append(caps)
+    span += _draw_faults(ax, pb, mk, sol.t[idx])
     span += _draw_planes(ax, pb, np.vstack(span))
     sm = plt.cm.ScalarMappable(cmap="viridis", norm=plt.Normalize(sol.t[0], sol.t[-1]))
-    fig.colorbar(sm, ax=ax, label="t [s]", shrink=0.8)
+    fig.colorbar(sm, ax=ax, label="t [s]", shrink=0.8, location="bottom", aspect=40)
     ax.plot(*_chain(pb, sol.theta[0])[0, :dims].reshape(dims, 1), "ks", ms=8, label="base")
     if three_d:
         _equal_3d(ax, np.vstack(span))
-    ax.legend(loc="upper left" if three_d else "lower left", fontsize="small")
-    ax.set_title(title or f"{sol.label}: Q* = {sol.cost:.4g}")
+    _legend_outside(ax)
+    ax.set_title(f"{title or f'{sol.label}: Q* = {sol.cost:.4g}'}\n{_headline(mk)}")
     return fig
 
 
@@ -351,18 +515,25 @@ def animate(sol: Solution, interval: int = 40, trail: bool = True):
         (path,) = ax.plot([], [], "-", color="tab:orange", lw=1.5)
         label = ax.text(0.02, 0.95, "", transform=ax.transAxes)
     plt.close(fig)
+    faults = _fault_frames(pb, _marks.marks_of(sol), sol.t)
+    (spots,) = ax.plot(*([[]] * pb.robot.dim), "o", ms=12, mfc="none", mec=_FAULT_COLOR, mew=2.2, gid="fault")
 
     def draw(k):
+        bad, spot = faults[k]
         if three_d:
             cast("Line3D", arm).set_data_3d(*chain[k].T)
+            cast("Line3D", spots).set_data_3d(*spot.T)
             if trail:
                 cast("Line3D", path).set_data_3d(*chain[: k + 1, -1].T)
         else:
             arm.set_data(chain[k, :, 0], chain[k, :, 1])
+            spots.set_data(spot[:, 0], spot[:, 1])
             if trail:
                 path.set_data(chain[: k + 1, -1, 0], chain[: k + 1, -1, 1])
-        label.set_text(f"t = {sol.t[k]:.2f} s")
-        return arm, path, label
+        arm.set_color(_FAULT_COLOR if bad else "tab:blue")
+        label.set_text(f"t = {sol.t[k]:.2f} s" + (f"   {bad}" if bad else ""))
+        label.set_color(_FAULT_COLOR if bad else "k")
+        return arm, path, label, spots
 
     return animation.FuncAnimation(fig, draw, frames=sol.t.size, interval=interval, blit=not three_d)
 
@@ -407,12 +578,18 @@ def plot_overlay(a: Solution, b: Solution, labels: Sequence[str] | None = None) 
         pb.n + 1, 1, figsize=(7, 1.5 * (pb.n + 1) + 0.6), sharex=True, constrained_layout=True
     )
     units = joint_units(pb.robot, pb.n)
+    marks = [_marks.marks_of(a), _marks.marks_of(b)]
     for i in range(pb.n):
         axs[i].plot(a.t, a.theta[:, i], lw=2.5, alpha=0.6, label=la)
         axs[i].plot(b.t, b.theta[:, i], "--", color="k", lw=1, label=lb)
+        _limit_lines(axs[i], pb, i)
+        for mk in marks:
+            if mk is not None:
+                _stretches(axs[i], mk, mk.where(("joint_limits",), joint=i), mk.theta.T)
         axs[i].set_ylabel(f"{pb.robot.joint_names[i]} [{units[i]}]")
         axs[i].grid(alpha=0.3)
-    axs[0].legend(fontsize="small")
+    _legend_outside(axs[0])
+    axs[0].set_title(f"{la}: {_headline(marks[0])}\n{lb}: {_headline(marks[1])}", fontsize="medium")
     axs[-1].semilogy(a.t, np.abs(a.theta - b.theta).max(axis=1) + 1e-17)
     axs[-1].set_ylabel("max |Δθ| [rad]")
     axs[-1].set_xlabel("t [s]")
@@ -427,8 +604,8 @@ def plot_solution(sol: Solution) -> Figure:
     per joint angle and one for the joint rates on the right.
     """
     pb = _problem(sol)
-    fig = plt.figure(figsize=(13, max(5.5, 0.9 * (pb.n + 1) + 1.0)), constrained_layout=True)
-    gs = fig.add_gridspec(pb.n + 1, 2, width_ratios=[1.1, 1], height_ratios=[1] * pb.n + [2])
+    fig = plt.figure(figsize=(16, max(6.5, 1.0 * (pb.n + 1) + 1.5)), constrained_layout=True)
+    gs = fig.add_gridspec(pb.n + 1, 2, width_ratios=[1.3, 1], height_ratios=[1] * pb.n + [2])
     plot_arm(sol, ax=fig.add_subplot(gs[:, 0], projection="3d" if pb.robot.dim == 3 else None))
     first = fig.add_subplot(gs[0, 1])
     axs = [first] + [fig.add_subplot(gs[i, 1], sharex=first) for i in range(1, pb.n + 1)]
@@ -440,43 +617,129 @@ def plot_solution(sol: Solution) -> Figure:
     return fig
 
 
+#: How a stage-2 answer was made (``SearchResult.best_origin``), for the landscape's legend.
+_ORIGINS = {
+    "evaluation": "as solved",
+    "refinement": "its pose refined",
+    "penalties": "made feasible by raised penalties",
+    "hard": "made feasible by hard constraints",
+}
+
+
+def landscape_classes(evaluations) -> dict[str, np.ndarray]:
+    """What each stage-2 evaluation is, as :func:`plot_landscape` draws it: one boolean mask
+    (len(evaluations),) per class, the classes disjoint and covering every evaluation.
+
+    Solved (a finite Q*, drawn on the branch's curve): ``feasible`` (converged, and its motion's
+    verdict on the penalized limits holds: :attr:`Evaluation.feasible
+    <redres.drivers.stage2.checkpoint.Evaluation.feasible>`), ``infeasible`` (converged, the
+    verdict fails), ``unjudged`` (converged, no verdict recorded), ``unconverged`` (a finite Q*
+    from a solve that did not converge). Not solved (no Q*, a rug along the bottom):
+    ``infeasible_start`` (θ(t₀) violates a joint limit or an obstacle, so it was skipped:
+    status ``infeasible start``), ``unreachable`` (no pose has this α) and ``failed`` (the solve
+    raised or returned no cost).
+    """
+    cost = np.array([e.cost for e in evaluations], dtype=float)
+    converged = np.array([bool(e.converged) for e in evaluations], dtype=bool)
+    verdict = [e.feasible for e in evaluations]
+    status = np.array([e.status for e in evaluations], dtype=object)
+    solved = np.isfinite(cost)
+    judged = np.array([v is not None for v in verdict], dtype=bool)
+    feasible = np.array([v is True for v in verdict], dtype=bool)
+    skipped = ~solved & (status == "infeasible start")
+    unreachable = ~solved & (status == "unreachable")
+    return {
+        "feasible": solved & converged & feasible,
+        "infeasible": solved & converged & judged & ~feasible,
+        "unjudged": solved & converged & ~judged,
+        "unconverged": solved & ~converged,
+        "infeasible_start": skipped,
+        "unreachable": unreachable,
+        "failed": ~solved & ~skipped & ~unreachable,
+    }
+
+
+def _clear_bottom(ax, y: np.ndarray, share: float) -> None:
+    """Lower the bottom of the y axis (linear or log) so that the data ``y`` start above the
+    bottom ``share`` of the axes, where the rug of unsolved starts is drawn."""
+    y = y[np.isfinite(y)]
+    if not y.size:
+        return
+    log = ax.get_yscale() == "log"
+    f = (lambda v: np.log(v)) if log else (lambda v: v)
+    lo, hi = f(float(y.min())), f(ax.get_ylim()[1])
+    if hi <= lo:
+        hi = lo + 1.0
+    bottom = (lo - share * hi) / (1.0 - share)
+    ax.set_ylim(bottom=float(np.exp(bottom)) if log else float(bottom))
+
+
 def plot_landscape(result, ax=None) -> Figure:
-    """The stage-2 landscape Q*_min(α) over the self-motion manifold, feasible α marked.
+    """The stage-2 landscape Q*_min(α) over the self-motion manifold, each evaluation drawn as what
+    it is (:func:`landscape_classes`) and the answer marked.
+
+    On each branch's curve: a green dot where the solved motion is feasible (its verdict on the
+    penalized limits holds), a red cross where it violates one, a hollow diamond where the solve
+    did not converge. Starts that were not solved are a rug along the bottom, one row per
+    branch in the branch's color: ``|`` where θ(t₀) itself violates a limit or an obstacle
+    (skipped), ``1`` where no pose has this α, ``x`` where the solve failed. The star is
+    ``result.best`` (gold when feasible, white when not; the legend says how it was made, and
+    the title gives its verdict). The legend is outside the axes.
 
     Args:
         result: A :class:`~redres.SearchResult` (one-dimensional α).
     """
-    fig, ax = _axes(ax, figsize=(8, 4))
+    fig, ax = _axes(ax, figsize=(10, 4.5))
     ev = result.evaluations
-    alpha = np.array([e.alpha for e in ev], dtype=float)
+    alpha = np.array([e.alpha[0] for e in ev], dtype=float)
     cost = np.array([e.cost for e in ev], dtype=float)
-    feas = np.array([e.feasible for e in ev], dtype=bool)
     branch = np.array([e.branch for e in ev])
+    cls = landscape_classes(ev)
     solved = np.isfinite(cost)
-    for b in sorted(set(branch.tolist())):
-        sel = (branch == b) & solved
-        order = np.argsort(alpha[sel, 0])
-        ax.plot(alpha[sel, 0][order], cost[sel][order], "-", lw=1, label=f"branch {b:+d}")
-        ax.plot(alpha[sel & feas, 0], cost[sel & feas], "o", ms=4, color="tab:green")
-        ax.plot(alpha[sel & ~feas, 0], cost[sel & ~feas], "x", ms=5, color="tab:red")
-    # starts that were not solved (unreachable or infeasible): a rug along the bottom
-    rug = ~solved
-    ax.plot(
-        alpha[rug, 0],
-        np.full(rug.sum(), 0.03),
-        "|",
-        ms=10,
-        color="tab:red",
-        transform=ax.get_xaxis_transform(),
-    )
-    ax.plot([], [], "o", color="tab:green", label="start pose within limits, clear of obstacles")
-    ax.plot([], [], "x", color="tab:red", label="start pose violates a constraint")
-    ax.plot([], [], "|", ms=10, color="tab:red", label="not solved (unreachable or infeasible start)")
-    ax.plot(result.alpha[0], result.best.cost, "*", ms=16, color="gold", mec="k", label="best")
-    ax.set_yscale("log")
+    styles = {  # class: (marker, style, legend label)
+        "feasible": ("o", dict(ms=5, color="tab:green"), "solved: motion feasible (verdict holds)"),
+        "infeasible": ("x", dict(ms=6, mew=1.6, color="tab:red"), "solved: motion violates a limit"),
+        "unjudged": ("o", dict(ms=5, mfc="none", color="tab:gray"), "solved: not judged"),
+        "unconverged": ("D", dict(ms=5, mfc="none", color="tab:orange"), "solve did not converge"),
+    }
+    rugs = {
+        "infeasible_start": ("|", "not solved: start pose violates a limit or an obstacle"),
+        "unreachable": ("1", "not solved: no pose at this α"),
+        "failed": ("x", "not solved: the solve failed"),
+    }
+    branches = sorted(set(branch.tolist()))
+    for row, b in enumerate(branches):
+        on = branch == b
+        sel = on & solved
+        order = np.argsort(alpha[sel])
+        (curve,) = ax.plot(alpha[sel][order], cost[sel][order], "-", lw=1, label=f"branch {b:+d}")
+        for name, (marker, style, _) in styles.items():
+            pick = on & cls[name]
+            ax.plot(alpha[pick], cost[pick], marker, ls="none", gid=f"landscape {name}", **style)
+        for name, (marker, _) in rugs.items():
+            pick = on & cls[name]
+            rug = np.full(pick.sum(), 0.03 + 0.045 * row)  # axes fraction: a row per branch
+            ax.plot(alpha[pick], rug, marker, ms=9, mew=1.4, color=curve.get_color(),
+                    transform=ax.get_xaxis_transform(), gid=f"landscape {name}")  # fmt: skip
+    for name, (marker, style, label) in styles.items():  # the legend: the classes that occur
+        if cls[name].any():
+            ax.plot([], [], marker, ls="none", label=label, **style)
+    for name, (marker, label) in rugs.items():
+        if cls[name].any():
+            ax.plot([], [], marker, ms=9, mew=1.4, color="k", ls="none", label=f"{label} (a row per branch)")
+    best = result.best
+    ok = bool(best.feasible)
+    origin = _ORIGINS.get(result.best_origin, result.best_origin)
+    star = f"best: {'feasible' if ok else 'infeasible'}, Q* = {best.cost:.4g} ({origin})"
+    ax.plot(result.alpha[0], best.cost, "*", ms=18, mec="k", color="gold" if ok else "white",
+            gid="landscape best", label=star)  # fmt: skip
+    if (cost[solved] > 0).all() and best.cost > 0:
+        ax.set_yscale("log")
+    _clear_bottom(ax, np.append(cost[solved], best.cost), 0.06 + 0.045 * len(branches))
     ax.set_xlabel("α: absolute angle of the last link at t₀ [rad]")
     ax.set_ylabel("Q*_min(α)")
     ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize="small")
-    ax.set_title(f"stage 2 landscape ({result.method}, {len(ev)} evaluations)")
+    _legend_outside(ax)
+    verdict = "feasible" if ok else "infeasible: " + ", ".join(c.name for c in best.verdict.failed)
+    ax.set_title(f"stage 2 landscape ({result.method}, {len(ev)} evaluations)\nbest: {verdict}")
     return fig

@@ -475,6 +475,7 @@ def plot_arm(sol: Solution, frames: int = 12, ax=None, title: str | None = None)
     ax.plot(*_chain(pb, sol.theta[0])[0, :dims].reshape(dims, 1), "ks", ms=8, label="base")
     if three_d:
         _equal_3d(ax, np.vstack(span))
+    ax.set_anchor("W")  # an equal aspect shrinks the axes towards its legend, not away from it
     _legend_outside(ax)
     ax.set_title(f"{title or f'{sol.label}: Q* = {sol.cost:.4g}'}\n{_headline(mk)}")
     return fig

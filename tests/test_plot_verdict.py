@@ -423,7 +423,7 @@ def test_the_landscape_draws_each_evaluation_as_what_it_is(feasible):
     assert to_rgba(green.get_color()) == to_rgba("tab:green")
     texts = [tx.get_text() for tx in ax.get_legend().get_texts()]
     assert "solved: motion feasible (verdict holds)" in texts
-    assert "solved: motion violates a limit" in texts
+    assert "solved: motion infeasible (verdict fails)" in texts
     assert f"best: feasible, Q* = {feasible.cost:.4g} (made feasible by hard constraints)" in texts
     assert not any("start pose violates a constraint" in tx for tx in texts)  # the old, wrong label
     assert ax.get_title().endswith("\nbest: feasible")
@@ -434,6 +434,31 @@ def test_the_landscape_draws_each_evaluation_as_what_it_is(feasible):
     plt.close(fig)
 
 
+def test_the_landscape_judges_each_motion_by_its_whole_verdict(direct_free, feasible):
+    """Without penalties an evaluation's own ``feasible`` judges no limit at all: the landscape
+    judges each motion as the answer is judged, by every check."""
+    ev = [
+        Evaluation(
+            (-1.0,), 1, tuple(s.theta[0]), s.cost, True, "converged", True, v=s.v.tolist(), feasible=True
+        )
+        for s in (direct_free, feasible)
+    ]
+    result = types.SimpleNamespace(
+        evaluations=ev,
+        alpha=np.array([-1.0]),
+        best=feasible,
+        best_origin="evaluation",
+        method="grid",
+        manifold=types.SimpleNamespace(problem=direct_free.problem),  # the unconstrained example
+    )
+    ev[1] = dataclasses.replace(ev[1], alpha=(1.0,))
+    assert direct_free.verdict.failed and feasible.feasible
+    assert plot.landscape_verdicts(result) == [False, True]
+    drawn = _landscape_lines(plot.plot_landscape(result).axes[0])
+    assert drawn["infeasible"] == [-1.0] and drawn["feasible"] == [1.0]
+    plt.close("all")
+
+
 @pytest.mark.slow  # a stage-2 grid search and its finish
 def test_the_landscape_of_the_papers_search_shows_its_feasible_best():
     pb = rr.examples.paper_problem(N=50)
@@ -442,11 +467,10 @@ def test_the_landscape_of_the_papers_search_shows_its_feasible_best():
     ax = plot.plot_landscape(res).axes[0]
     drawn = _landscape_lines(ax)
     ev = res.evaluations
-    for name, mask in plot.landscape_classes(ev).items():
+    for name, mask in plot.landscape_classes(ev, plot.landscape_verdicts(res)).items():
         assert drawn.get(name, []) == sorted(e.alpha[0] for e, m in zip(ev, mask, strict=True) if m)
     # the skipped starts are those whose status says so, each on its own branch's row
     assert drawn["infeasible_start"] == sorted(e.alpha[0] for e in ev if e.status == "infeasible start")
-    assert "feasible" not in drawn or all(e.feasible for e in ev if e.alpha[0] in drawn["feasible"])
     # every solved evaluation is drawn on its curve as a motion, not as a start that violates
     solved = sorted(e.alpha[0] for e in ev if np.isfinite(e.cost))
     assert sorted(drawn.get("feasible", []) + drawn.get("infeasible", [])) == solved

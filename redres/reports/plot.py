@@ -627,22 +627,26 @@ _ORIGINS = {
 }
 
 
-def landscape_classes(evaluations) -> dict[str, np.ndarray]:
+def landscape_classes(evaluations, verdicts: Sequence[bool | None] | None = None) -> dict[str, np.ndarray]:
     """What each stage-2 evaluation is, as :func:`plot_landscape` draws it: one boolean mask
     (len(evaluations),) per class, the classes disjoint and covering every evaluation.
 
     Solved (a finite Q*, drawn on the branch's curve): ``feasible`` (converged, and its motion's
-    verdict on the penalized limits holds: :attr:`Evaluation.feasible
-    <redres.drivers.stage2.checkpoint.Evaluation.feasible>`), ``infeasible`` (converged, the
-    verdict fails), ``unjudged`` (converged, no verdict recorded), ``unconverged`` (a finite Q*
-    from a solve that did not converge). Not solved (no Q*, a rug along the bottom):
-    ``infeasible_start`` (θ(t₀) violates a joint limit or an obstacle, so it was skipped:
-    status ``infeasible start``), ``unreachable`` (no pose has this α) and ``failed`` (the solve
-    raised or returned no cost).
+    verdict holds), ``infeasible`` (converged, the verdict fails), ``unjudged`` (converged, no
+    verdict), ``unconverged`` (a finite Q* from a solve that did not converge). Not solved (no
+    Q*, a rug along the bottom): ``infeasible_start`` (θ(t₀) violates a joint limit or an
+    obstacle, so it was skipped: status ``infeasible start``), ``unreachable`` (no pose has this
+    α) and ``failed`` (the solve raised or returned no cost).
+
+    Args:
+        evaluations: The :class:`~redres.drivers.stage2.checkpoint.Evaluation` s.
+        verdicts: Whether each motion's verdict holds (None: not judged); default each
+            evaluation's own :attr:`~redres.drivers.stage2.checkpoint.Evaluation.feasible`
+            (its verdict on the limits the problem penalizes only).
     """
     cost = np.array([e.cost for e in evaluations], dtype=float)
     converged = np.array([bool(e.converged) for e in evaluations], dtype=bool)
-    verdict = [e.feasible for e in evaluations]
+    verdict = [e.feasible for e in evaluations] if verdicts is None else list(verdicts)
     status = np.array([e.status for e in evaluations], dtype=object)
     solved = np.isfinite(cost)
     judged = np.array([v is not None for v in verdict], dtype=bool)
@@ -658,6 +662,25 @@ def landscape_classes(evaluations) -> dict[str, np.ndarray]:
         "unreachable": unreachable,
         "failed": ~solved & ~skipped & ~unreachable,
     }
+
+
+def landscape_verdicts(result) -> list[bool | None]:
+    """Whether each evaluation's motion is feasible by its whole verdict, at the answer's
+    tolerances, as :attr:`SearchResult.best <redres.SearchResult>` is judged: the motion is
+    integrated again from its θ(t₀) and controls. An evaluation's own ``feasible`` judges only
+    the limits the problem penalizes (a search ranks by those); it is used where the controls
+    are not kept, or the result has no problem (``result.manifold.problem``)."""
+    problem = getattr(getattr(result, "manifold", None), "problem", None)
+    tolerances = result.best.tolerances
+    out: list[bool | None] = []
+    for e in result.evaluations:
+        if problem is None or e.v is None or not np.isfinite(e.cost):
+            out.append(e.feasible)
+            continue
+        info = dict(converged=e.converged, status=e.status, message="", solver="stage 2 evaluation")
+        sol = Solution.from_controls(problem, e.v, theta0=e.theta0, tolerances=tolerances, **info)
+        out.append(sol.feasible)
+    return out
 
 
 def _clear_bottom(ax, y: np.ndarray, share: float) -> None:
@@ -679,9 +702,9 @@ def plot_landscape(result, ax=None) -> Figure:
     """The stage-2 landscape Q*_min(α) over the self-motion manifold, each evaluation drawn as what
     it is (:func:`landscape_classes`) and the answer marked.
 
-    On each branch's curve: a green dot where the solved motion is feasible (its verdict on the
-    penalized limits holds), a red cross where it violates one, a hollow diamond where the solve
-    did not converge. Starts that were not solved are a rug along the bottom, one row per
+    On each branch's curve: a green dot where the solved motion is feasible (its whole verdict
+    holds, :func:`landscape_verdicts`), a red cross where it fails, a hollow diamond where the
+    solve did not converge. Starts that were not solved are a rug along the bottom, one row per
     branch in the branch's color: ``|`` where θ(t₀) itself violates a limit or an obstacle
     (skipped), ``1`` where no pose has this α, ``x`` where the solve failed. The star is
     ``result.best`` (gold when feasible, white when not; the legend says how it was made, and
@@ -695,11 +718,15 @@ def plot_landscape(result, ax=None) -> Figure:
     alpha = np.array([e.alpha[0] for e in ev], dtype=float)
     cost = np.array([e.cost for e in ev], dtype=float)
     branch = np.array([e.branch for e in ev])
-    cls = landscape_classes(ev)
+    cls = landscape_classes(ev, landscape_verdicts(result))
     solved = np.isfinite(cost)
     styles = {  # class: (marker, style, legend label)
         "feasible": ("o", dict(ms=5, color="tab:green"), "solved: motion feasible (verdict holds)"),
-        "infeasible": ("x", dict(ms=6, mew=1.6, color="tab:red"), "solved: motion violates a limit"),
+        "infeasible": (
+            "x",
+            dict(ms=6, mew=1.6, color="tab:red"),
+            "solved: motion infeasible (verdict fails)",
+        ),
         "unjudged": ("o", dict(ms=5, mfc="none", color="tab:gray"), "solved: not judged"),
         "unconverged": ("D", dict(ms=5, mfc="none", color="tab:orange"), "solve did not converge"),
     }

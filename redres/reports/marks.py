@@ -214,7 +214,7 @@ def marks_of(sol: Solution) -> Marks | None:
     pb = sol.problem
     if pb is None or np.shape(sol.v) != (pb.N + 1, pb.n - pb.m) or np.shape(sol.theta) != (pb.N + 1, pb.n):
         return None
-    m = sol._measurement  # the verdict's own measurement (made once per solution)
+    m = sol.measurement  # the verdict's own measurement (made once per solution)
     tol = Tolerances.of(sol.tolerances)
     verdict = sol.verdict
     K = m.t.size

@@ -139,7 +139,7 @@ def plot_joint_rates(sol: Solution, ax=None, label: str | None = None) -> Figure
             _bands(ax, b_lo, b_hi, sol.t)
     mk = _marks.marks_of(sol)
     if mk is not None:
-        rates = np.asarray(sol._measurement.rate, float)  # the verdict's rates at its instants
+        rates = np.asarray(sol.measurement.rate, float)  # the verdict's rates at its instants
         faults = mk.where(("velocity_limits", "rate_periodicity"))
         _stretches(ax, mk, faults, rates)
     ax.set_xlabel("t [s]")

@@ -20,7 +20,7 @@ from ..exceptions import (
 from . import solution_file, trajectory
 from .singular import BASIS_THRESHOLD, DEGENERATE_BASIS, check_singular, warn_degenerate_basis
 from .solution_file import FILE_KIND, FILE_VERSION
-from .verdict import Tolerances, Verdict, measure, verdict_of
+from .verdict import Measurement, Tolerances, Verdict, measure, verdict_of
 
 if TYPE_CHECKING:
     from ..model.problem import Problem
@@ -206,6 +206,18 @@ class Solution:
     @cached_property
     def _measurement(self):
         return measure(self._problem(), self.theta, self.v)
+
+    @property
+    def measurement(self) -> Measurement:
+        """What :attr:`verdict` judges: the raw measures (θ, rates, obstacle depths, tracking, the
+        seam; :class:`~redres.results.verdict.Measurement`) at every instant it checks, the nodes
+        and the samples between them; made once per solution (the figures mark the failures from
+        it, :mod:`redres.reports.marks`).
+
+        Raises:
+            FileFormatError: No problem is attached.
+        """
+        return self._measurement
 
     def _success_or_none(self) -> bool | None:
         """:attr:`success`, or None when no problem is attached to judge the motion."""

@@ -20,9 +20,7 @@ import pytest
 from matplotlib.colors import to_rgba
 
 import redres as rr
-from redres import plot
-from redres.drivers.stage2.checkpoint import Evaluation
-from redres.model.sampling import verdict_times
+from redres import Evaluation, plot
 from redres.reports import marks
 
 RED = to_rgba("tab:red")
@@ -51,7 +49,8 @@ def _by_hand(sol):
     """The failures at the verdict's instants, by hand: {name: (K,) bool} for the joint limits of
     each joint side, r7 (link2_end within √2 − tol of its center), each rate side; and the poses."""
     pb = sol.problem
-    t = verdict_times(pb.t, pb.samples_per_interval)
+    S = pb.samples_per_interval  # the verdict's instants: S per interval from its node, and t_f
+    t = np.concatenate([(pb.t[:-1, None] + np.arange(S) * (pb.h / S)).ravel(), pb.t[-1:]])
     smp = pb.model.sample(sol.theta, sol.v, t)
     lo, hi = pb.joint_limits
     vlo, vhi = pb.velocity_limits

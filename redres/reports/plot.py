@@ -2,6 +2,12 @@
 
 Every function returns the :class:`matplotlib.figure.Figure` it drew on (or the animation),
 so that notebooks show it and scripts can ``fig.savefig(...)`` it.
+
+Every figure of a motion shows its verdict (:mod:`redres.reports.marks`: each failed check, where
+and when): the arm red at the instants a check fails, with the offending joint, link or point
+marked, and at each failed check's worst instant; the over-limit stretches of the joint and rate
+curves red and shaded, beside the limit lines; ``feasible`` or ``infeasible: <failed checks>``
+in the title. Legends sit outside the axes, where they cover no data.
 """
 
 from __future__ import annotations
@@ -85,7 +91,11 @@ def plot_joint_angles(sol: Solution, ax=None, label: str | None = None) -> Figur
     labelled by the joint's name (:attr:`redres.Robot.joint_names`).
 
     A joint without a limit on a side (±inf) has no band there, and that side of its axis
-    follows the data.
+    follows the data; a limited side shows the motion beyond it too. Where the verdict finds a
+    joint beyond its limit (at the nodes or the samples between them), that stretch of the motion
+    is drawn thick and red (gid ``"over limit"``) and shaded (gid ``"fault span"``); an open cycle
+    is a red dot at t_f. The first axes' title says whether ``joint_limits`` held, or where it
+    failed, by how much and when.
 
     Args:
         sol: The solution.
@@ -127,6 +137,9 @@ def plot_joint_rates(sol: Solution, ax=None, label: str | None = None) -> Figure
 
     The rates are continuous (the controls are a first-order hold): they are drawn from the
     model integrated at eight samples per interval (:meth:`Solution.sample`), not from the nodes.
+    The limits are dashed lines; where the verdict finds a rate beyond its limit, that stretch is
+    drawn thick and red (gid ``"over limit"``) and shaded (gid ``"fault span"``), and the title
+    says where ``velocity_limits`` failed. The legend is outside the axes, on the right.
     """
     pb = _problem(sol)
     fig, ax = _axes(ax)
@@ -429,6 +442,15 @@ def plot_arm(sol: Solution, frames: int = 12, ax=None, title: str | None = None)
     under the scene (``"half-space"``: a translucent rectangle in 3-D, a line in 2-D; see
     :mod:`redres.reports.scene`). Self-collision has nothing to draw but the capsules.
 
+    The verdict is drawn with it (:mod:`redres.reports.marks`): a snapshot at an instant where a
+    check fails is red; at each failed check's worst instant that no snapshot shows, the arm is
+    drawn too (red, dashed, gid ``"arm at fault"``, between the nodes where the verdict measured
+    it there); on these the offending parts are marked (gid ``"fault"``): a ring at a joint beyond
+    its limit, a square at a joint over its rate limit, a cross at a point inside an obstacle, a
+    thick line along the link concerned, each named in the legend with its worst instant. The
+    title's second line is ``feasible`` or ``infeasible: <failed checks>``. The legend is outside
+    the axes, the time colorbar under them.
+
     Args:
         sol: The solution.
         frames: Number of snapshots, at regular node indices from t₀ to t_f.
@@ -488,6 +510,8 @@ def animate(sol: Solution, interval: int = 40, trail: bool = True):
     with equal scales (and without blitting, which 3-D axes do not support well).
     In a notebook show it with ``IPython.display.HTML(anim.to_jshtml())``; save it with
     ``anim.save("arm.gif", writer="pillow")`` (or ``"ffmpeg"`` for MP4 where installed).
+    At a node where a check of the verdict fails the arm is red, the offending points are
+    ringed and the failed checks follow the time.
 
     Args:
         sol: The solution.
@@ -572,7 +596,10 @@ def plot_convergence(
 
 
 def plot_overlay(a: Solution, b: Solution, labels: Sequence[str] | None = None) -> Figure:
-    """Joint angles of two solutions on the same axes, and their difference [rad]."""
+    """Joint angles of two solutions on the same axes, and their difference [rad].
+
+    The joint limits are dashed lines, each solution's over-limit stretches red (as in
+    :func:`plot_joint_angles`), and the title gives both verdicts."""
     pb = _problem(a)
     la, lb = labels or (a.label, b.label)
     fig, axs = plt.subplots(

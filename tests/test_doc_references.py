@@ -43,11 +43,13 @@ def resolves(name: str) -> bool:
             obj = importlib.import_module(".".join(parts[:k]))
         except ImportError:
             continue
-        try:
-            for attr in parts[k:]:
+        for attr in parts[k:]:
+            if hasattr(obj, attr):
                 obj = getattr(obj, attr)
-        except AttributeError:
-            return False
+            elif isinstance(obj, type) and attr in getattr(obj, "__annotations__", {}):
+                obj = None  # a field without a default (a dataclass's): nothing further to resolve
+            else:
+                return False
         return True
     return False
 
@@ -59,3 +61,21 @@ def test_there_are_references_to_check():
 @pytest.mark.parametrize(("where", "name"), references())
 def test_a_named_module_or_attribute_imports(where, name):
     assert resolves(name), f"{where} names {name}, which does not import"
+
+
+def test_the_readme_layout_names_every_module():
+    """The README's Layout table names every module and package of redres (by its last name)."""
+    text = (ROOT / "README.md").read_text()
+    layout = text[text.index("## Layout") :]
+    layout = layout[: layout.find("\n## ", 4) % (len(layout) + 1)]  # to the next section or the end
+    named = {part for token in re.findall(r"`([\w/]+)`", layout) for part in token.split("/")}
+    missing = sorted(
+        str(p.relative_to(ROOT))
+        for p in (ROOT / "redres").rglob("*.py")
+        if p.stem not in {"__init__", "__main__"} and p.stem not in named
+    ) + sorted(
+        str(p.relative_to(ROOT))
+        for p in (ROOT / "redres").rglob("__init__.py")
+        if p.parent != ROOT / "redres" and p.parent.name not in named
+    )
+    assert not missing, f"README's Layout omits {missing}"

@@ -8,9 +8,9 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from redres._casadi import function_hash
 
 import redres as rr
+from redres._casadi import function_hash
 from redres.drivers.feasible import hard_solver
 from redres.drivers.stage2 import SelfMotionManifold
 from redres.drivers.stage2.search import search_fingerprint

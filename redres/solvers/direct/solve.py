@@ -66,7 +66,7 @@ def solve_direct(
             first if needed, ``False`` never (see :func:`~redres.build_direct`).
         threads: Threads evaluating the compiled kernels (see :func:`~redres.build_direct`).
         tolerances: The :class:`~redres.Tolerances` (or a dict of some) that the Solution's
-            verdict judges by; default 1e-3 in every unit (see :mod:`redres.verdict`).
+            verdict judges by; default 1e-3 in every unit (see :mod:`redres.results.verdict`).
         hard_instants: The instants of ``constraints="hard"`` (see :func:`~redres.build_direct`).
 
     Returns:

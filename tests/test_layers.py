@@ -424,7 +424,7 @@ def test_no_import_time_registration_across_layers():
 
 def test_the_registration_checks_find_what_they_forbid():
     """The checks above on the code of 0.4 they were written against."""
-    cache = "from ..model.model import MODEL_SOURCES, Model\n\nMODEL_SOURCES.append(len)\n"
+    cache = "from ..model.symbolic.model import MODEL_SOURCES, Model\n\nMODEL_SOURCES.append(len)\n"
     assert _registrations("redres.solvers.registry", ast.parse(cache)) == [
         "redres.solvers.registry:3: MODEL_SOURCES.append(...) on import"
     ]

@@ -56,12 +56,18 @@ class SelfCollision(Obstacle):
             object.__setattr__(self, "pairs", pairs)
 
     def pair_names(self, robot, capsules: Sequence[Capsule] = ()) -> tuple[str, ...]:
-        return tuple(f"capsules {a.name}-{b.name}" for a, b in self._pairs(robot, capsules))
+        return tuple(f"capsules {a.name}-{b.name}" for a, b in self.pairs_of(robot, capsules))
 
-    def _pairs(self, robot, capsules) -> list[tuple[Capsule, Capsule]]:
+    def pairs_of(self, robot, capsules: Sequence[Capsule]) -> list[tuple[Capsule, Capsule]]:
+        """The capsule pairs kept apart on ``robot``: :attr:`pairs`, or the rule's
+        (:func:`self_collision_pairs`, sampled once per robot and capsules)."""
         by_name = {c.name: c for c in capsules}
-        if self.pairs is None:
-            return self_collision_pairs(robot, tuple(capsules))
+        if self.pairs is None:  # the rule samples 200 poses: once per robot and capsules
+            key = (id(robot), tuple(id(c) for c in capsules))
+            memo = self.__dict__.setdefault("_rule_pairs", {})
+            if key not in memo:
+                memo[key] = (robot, tuple(capsules), self_collision_pairs(robot, tuple(capsules)))
+            return list(memo[key][2])
         missing = sorted({k for p in self.pairs for k in p} - set(by_name))
         if missing:
             raise InvalidProblemError(f"self_collision: no capsule(s) {missing}; capsules: {list(by_name)}")
@@ -73,7 +79,7 @@ class SelfCollision(Obstacle):
 
     def penetration(self, robot, theta, capsules: Sequence[Capsule] = ()):
         """−d of every pair of capsules (> 0 where they overlap) [length units], shape (pairs,)."""
-        pairs = self._pairs(robot, capsules)
+        pairs = self.pairs_of(robot, capsules)
         if not pairs:
             return ca.SX(0, 1)
         return ca.vertcat(

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import time
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 
@@ -14,7 +14,7 @@ from ...model.problem import Problem
 from ...results.singular import warn_degenerate_basis
 from ...results.solution import Solution, guess_controls
 from ...results.verdict import Tolerances
-from .. import kernels
+from .. import kernels, screening
 from ..ipopt_call import call_nlpsol
 from ..registry import SolverSpec, register_solver
 from .backends import DEFAULT_BACKEND, get_backend
@@ -40,6 +40,8 @@ def solve_direct(
     threads: int | None = None,
     tolerances: Tolerances | dict | None = None,
     hard_instants=None,
+    pairs: Literal["screened", "all"] = "screened",
+    screen_margin: float | None = None,
     **renamed,
 ) -> Solution:
     """Solve the problem by multiple shooting with an NLP backend (IPOPT by default).
@@ -68,6 +70,13 @@ def solve_direct(
         tolerances: The :class:`~redres.Tolerances` (or a dict of some) that the Solution's
             verdict judges by; default 1e-3 in every unit (see :mod:`redres.results.verdict`).
         hard_instants: The instants of ``constraints="hard"`` (see :func:`~redres.build_direct`).
+        pairs: ``"screened"`` (the default): the NLP holds only the obstacle and self-collision
+            pairs that the initial motion comes within ``screen_margin`` of, and those its answer
+            comes near are added back and the NLP solved again (:mod:`redres.solvers.screening`);
+            the Solution is on the whole problem (its cost and verdict count every pair).
+            ``"all"``: every pair in the NLP.
+        screen_margin: The margin of ``pairs="screened"`` [length units]; default 5 % of the
+            robot's reach (0.055 m on the Panda).
 
     Returns:
         A :class:`~redres.Solution` whose ``cost`` is Q* of the problem (eq. 14), recomputed by
@@ -88,6 +97,28 @@ def solve_direct(
     kernels.restore_model(problem, compiled)  # a cached entry's model, before anything builds one
     start = problem.start_pose(theta0)
     warn_degenerate_basis(problem, start, problem.t0)  # before a solve that may stall there
+    if screening.screens(problem, pairs):
+        v_guess = (
+            np.zeros((problem.N + 1, problem.n - problem.m))
+            if initial_guess is None
+            else guess_controls(initial_guess, problem)
+        )
+        options: dict[str, Any] = {
+            "constraints": constraints,
+            "closure": closure,
+            "free_initial_pose": free_initial_pose,
+            "max_iter": max_iter,
+            "backend": backend,
+            "solver_options": solver_options,
+            "ipopt_options": ipopt_options,
+            "expand": expand,
+            "compiled": compiled,
+            "threads": threads,
+            "tolerances": tolerances,
+            "hard_instants": hard_instants,
+        }
+        margin = screening.screen_margin(problem, screen_margin)
+        return screening.screened_solve(problem, solve_direct, start, v_guess, margin, **options)
     t0 = time.perf_counter()
     nlp = build_direct(
         problem,
@@ -166,6 +197,8 @@ SPEC = register_solver(
             "compiled",
             "threads",
             "hard_instants",
+            "pairs",
+            "screen_margin",
         ),
         search_max_iter=300,
         free_initial_pose=True,

@@ -1,0 +1,88 @@
+"""The broad phase of the obstacle pairs (redres.model.world.screening) and the screened solve
+(redres.solvers.screening): the NLP holds the pairs its motions come near, the Solution is on the
+whole problem, and it is the solve on every pair."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import redres as rr
+from redres.model.world.screening import pair_clearances, pair_rows, screened_problem
+
+
+def _cell(**kw) -> rr.Problem:
+    """A planar 4R with a capsule per link, a box near the elbow's way, one far off, and the
+    self-collision of its capsules."""
+    arm = rr.PlanarArm([1.0, 0.8, 0.6, 0.4], joint_limits=([-2.5] * 4, [2.5] * 4))
+    task = rr.Circle(center=(1.4, 0.4), radius=0.3, period=2.0)
+    ends = ["joint1", "joint2", "joint3", "joint4", "ee"]
+    caps = tuple(rr.Capsule(f"link{i + 1}", (ends[i], ends[i + 1]), 0.05) for i in range(4))
+    near = rr.BoxObstacle(center=(0.9, 1.05), half_extents=(0.15, 0.15), name="near")
+    far = rr.BoxObstacle(center=(-2.5, -2.0), half_extents=(0.2, 0.2), name="far")
+    return rr.Problem(arm, task, tf=2.0, N=24, obstacles=(near, far), capsules=caps, **kw)
+
+
+@pytest.fixture(scope="module")
+def cell():
+    pb = _cell()
+    return pb, rr.start_pose(pb, near=[0.3, 0.6, 0.6, 0.6])
+
+
+def test_the_clearances_are_the_exact_distances_of_every_pair(cell):
+    pb, q0 = cell
+    rows = pair_rows(pb)
+    assert len(rows) == sum(len(p) for p in pb.obstacle_pairs) == 4 + 4 + 3  # 2 boxes x 4, 3 self pairs
+    d = pair_clearances(pb, np.array([q0, q0]))
+    far = [di for (i, _), di in zip(rows, d, strict=True) if pb.obstacles[i].name == "far"]
+    assert min(far) > 1.5  # the far box is meters away from every link
+    # at one pose, the broad phase's distance of a box pair is the geometry's own distance
+    link1 = pb.capsules[0]
+    a, b = (np.asarray(p, float).ravel() for p in link1.ends(pb.robot, q0))
+    exact = rr.model.world.geometry.capsule_box_distance(a, b, link1.radius, (0.9, 1.05), None, (0.15, 0.15))
+    assert d[rows.index((0, "capsule link1"))] == pytest.approx(exact, abs=1e-12)
+
+
+def test_the_screened_problem_keeps_the_chosen_pairs_and_their_weights(cell):
+    pb, _ = cell
+    weighted = pb.replace(state_penalty_weights=np.arange(1.0, 1.0 + len(pb.state_constraint_names)))
+    keep = {(0, "capsule link2"), (0, "capsule link3"), (2, "capsules link1-link3")}
+    sub = screened_problem(weighted, keep)
+    assert [ob.name for ob in sub.obstacles] == ["near", "self_collision"]
+    assert sub.obstacle_pairs == (("capsule link2", "capsule link3"), ("capsules link1-link3",))
+    phi = dict(zip(weighted.state_constraint_names, weighted.state_penalty_weights, strict=True))
+    for name, w in zip(sub.state_constraint_names, sub.state_penalty_weights, strict=True):
+        assert w == phi.get(name, phi.get(f"{name} capsules link1-link3")), name
+    assert screened_problem(pb, set(pair_rows(pb))) is pb  # every pair kept: the problem itself
+
+
+def test_a_screened_solve_is_the_solve_on_every_pair(cell):
+    pb, q0 = cell
+    every = rr.solve_direct(pb, theta0=q0, pairs="all")
+    screened = rr.solve_direct(pb, theta0=q0)
+    info = screened.extras["screening"]
+    assert info["of"] == 11 and info["pairs"] < 6  # the far box's pairs and most others left out
+    assert screened.problem is pb  # the answer is on the whole problem
+    assert screened.converged and every.converged
+    assert screened.cost == pytest.approx(every.cost, rel=1e-6)
+    np.testing.assert_allclose(screened.theta, every.theta, atol=1e-5)
+    assert screened.feasible == every.feasible
+    assert [c.name for c in screened.verdict.checks] == [c.name for c in every.verdict.checks]
+
+
+def test_a_pair_its_answer_comes_near_is_added_back(cell):
+    pb, q0 = cell
+    # a zero margin keeps only the pairs the initial motion penetrates; the answer then decides
+    sol = rr.solve_direct(pb, theta0=q0, screen_margin=0.0)
+    every = rr.solve_direct(pb, theta0=q0, pairs="all")
+    assert sol.cost == pytest.approx(every.cost, rel=1e-5)
+    d = pair_clearances(pb, sol.theta)
+    assert d.min() > -2e-3  # no pair left out is penetrated
+
+
+def test_bad_screening_options_are_refused_by_name(cell):
+    pb, q0 = cell
+    with pytest.raises(rr.InvalidOptionError, match="pairs"):
+        rr.solve_direct(pb, theta0=q0, pairs="some")
+    with pytest.raises(rr.InvalidOptionError, match="screen_margin"):
+        rr.solve_direct(pb, theta0=q0, screen_margin=-0.1)

@@ -6,6 +6,7 @@ __all__ = [
     "ConvergenceError",
     "FileAccessError",
     "FileFormatError",
+    "GridWarning",
     "ImmutableError",
     "InvalidOptionError",
     "InvalidProblemError",
@@ -123,3 +124,8 @@ class SingularityWarning(UserWarning):
 
 class JointLimitWarning(UserWarning):
     """An initial pose on the task's start but outside the joint limits (the motion starts infeasible)."""
+
+
+class GridWarning(UserWarning):
+    """A Problem whose control grid is too coarse for its path (:meth:`PathTask.check_grid
+    <redres.PathTask.check_grid>`): the message names the N it needs (``N=None`` picks one)."""

@@ -9,15 +9,18 @@ Each function takes the fields it checks and returns the stored values (or raise
 
 from __future__ import annotations
 
+import warnings
+import weakref
 from typing import Any, Protocol
 
 import casadi as ca
 import numpy as np
 
 from ... import _checks
-from ...exceptions import InvalidProblemError
+from ...exceptions import GridWarning, InvalidProblemError
 from ..robots import PlanarArm, Robot
 from ..symbolic.hold import HOLDS
+from ..tasks.path import waypoint_path
 from ..tasks.task import AxisTask, PoseTask, Task
 from ..world.capsule import Capsule, capsules_of
 from ..world.obstacle import Obstacle
@@ -25,6 +28,9 @@ from ..world.self_collision import SelfCollision
 
 __all__ = [
     "BOUNDARY_CONDITIONS",
+    "DEFAULT_N",
+    "GRID_TOLERANCE",
+    "MIN_PATH_N",
     "OBSTACLE_PENALTIES",
     "OBSTACLE_SCALE_SHARE",
     "GivenFields",
@@ -35,6 +41,7 @@ __all__ = [
     "checked_directions",
     "checked_grid",
     "checked_volumes",
+    "grid_of",
     "inverse_manipulability",
     "obstacle_tuple",
     "option_values",
@@ -127,6 +134,63 @@ def checked_grid(t0, tf, N, substeps) -> tuple[float, float, int, int]:
     if tf <= t0:
         raise InvalidProblemError(f"tf must be > t0, got t0 = {t0}, tf = {tf}")
     return t0, tf, _checks.integer("N", N, 1), _checks.integer("substeps", substeps, 1)
+
+
+#: N of a Problem whose task is not a path from waypoints when none is given (the paper's grid).
+DEFAULT_N = 100
+#: The drift estimate [length units] of :meth:`PathTask.check_grid <redres.PathTask.check_grid>`
+#: that a Problem's grid may leave on its path: a tenth of the verdict's default tracking tolerance
+#: (``Tolerances().tracking`` = 1e-3), the rest for the arm's own integration error.
+GRID_TOLERANCE = 1e-4
+#: The least N picked for a path from waypoints (a short smooth path needs fewer intervals to
+#: integrate, but its self-motion still wants some).
+MIN_PATH_N = 20
+#: The grids (t0, tf, N) each path was warned about already (once per path and grid: a Problem's
+#: ``replace`` and a search's many problems on the same path do not repeat it).
+_WARNED: weakref.WeakKeyDictionary[Any, set[tuple[float, float, int]]] = weakref.WeakKeyDictionary()
+
+
+def grid_of(task: Task, t0: float, tf: float, N: int | None) -> int:
+    """The Problem's N: given, checked against the task's path; None, picked from the path.
+
+    For a task made from waypoints (:func:`~redres.model.tasks.path.waypoint_path`) ``N=None``
+    picks the least N >= :data:`MIN_PATH_N` that :meth:`PathTask.check_grid
+    <redres.PathTask.check_grid>` accepts at the smaller of its own tolerance (1e-5 of the
+    path's length) and :data:`GRID_TOLERANCE` (:meth:`PathTask.grid_size
+    <redres.PathTask.grid_size>`); for any other task it is :data:`DEFAULT_N`. A given N that
+    check_grid refuses at :data:`GRID_TOLERANCE` is kept with a :class:`~redres.GridWarning`
+    naming the N that the path needs (once per path and grid).
+
+    Args:
+        task: The task.
+        t0: Start time [s] (checked).
+        tf: Final time [s] (checked, > t0).
+        N: The given number of intervals (checked), or None.
+
+    Returns:
+        N.
+    """
+    path = waypoint_path(task)
+    if path is None:
+        return DEFAULT_N if N is None else N
+    if N is None:
+        return path.grid_size(t0, tf, min(1e-5 * path.length, GRID_TOLERANCE), minimum=MIN_PATH_N)
+    warned = _WARNED.setdefault(path, set())
+    if (t0, tf, N) in warned:
+        return N
+    msgs = path.check_grid(t0, tf, N, GRID_TOLERANCE)
+    warned.add((t0, tf, N))
+    if msgs:
+        need = path.grid_size(t0, tf, GRID_TOLERANCE, minimum=N)
+        warnings.warn(
+            GridWarning(
+                f"N = {N} is too coarse for the path {path.name!r} on [{t0:g}, {tf:g}] s "
+                f"(PathTask.check_grid at {GRID_TOLERANCE:g}): {'; '.join(msgs)}. It needs N >= {need} "
+                "(N=None picks one from the path)"
+            ),
+            stacklevel=4,
+        )
+    return N
 
 
 def penalty_weights(problem: GivenFields) -> dict[str, Any]:

@@ -30,6 +30,7 @@ from .checks import (
     checked_directions,
     checked_grid,
     checked_volumes,
+    grid_of,
     option_values,
     penalty_weights,
     pose_cost_function,
@@ -86,7 +87,12 @@ class Problem:
             to need at most :data:`~redres.model.problem.resources.MEMORY_LIMIT` bytes and its
             first 10 IPOPT iterations at most :data:`~redres.model.problem.resources.TIME_LIMIT`
             seconds (see :meth:`resource_estimate`); a larger N is refused before any work with
-            the estimate in the message.
+            the estimate in the message. None (the default): for a path from waypoints
+            (:class:`~redres.PathTask`, or a pose or axis task on one) the least N that
+            :meth:`PathTask.check_grid <redres.PathTask.check_grid>` accepts (its segments,
+            corners and speed, :func:`~redres.model.problem.checks.grid_of`), else 100. A given
+            N too coarse for such a path is kept with a :class:`~redres.GridWarning` naming the N
+            it needs. Kept as the int.
         velocity_weight: W, symmetric positive definite, shape (n, n) (or (n,) for a diagonal).
         pose_weight: k_h >= 0.
         pose_cost: p(θ): a callable ``(robot, theta_sx) -> SX`` or a CasADi Function of θ;
@@ -165,7 +171,7 @@ class Problem:
     theta0: np.ndarray | None = None
     t0: float = 0.0
     tf: float = 1.0
-    N: int = 100
+    N: int = None  # type: ignore[assignment]  # None: picked by grid_of (from the path, else 100)
     velocity_weight: Any = None
     pose_weight: float = 1.0
     pose_cost: Any = None
@@ -212,8 +218,10 @@ class Problem:
                 set_(self, k, value)
         check_pairing(self.robot, self.task)
         n = self.robot.n
-        grid = checked_grid(self.t0, self.tf, self.N, self.substeps)
-        for k, value in zip(("t0", "tf", "N", "substeps"), grid, strict=True):
+        given = self.N
+        t0, tf, N, substeps = checked_grid(self.t0, self.tf, 1 if given is None else given, self.substeps)
+        N = grid_of(self.task, t0, tf, None if given is None else N)
+        for k, value in zip(("t0", "tf", "N", "substeps"), (t0, tf, N, substeps), strict=True):
             set_(self, k, value)
         set_(self, "velocity_weight", weight_matrix(self.velocity_weight, n))
         set_(self, "pose_weight", _checks.scalar("pose_weight (k_h)", self.pose_weight, minimum=0))

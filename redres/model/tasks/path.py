@@ -66,11 +66,13 @@ from .splines import cubic_spline, horner, lengths, sampled_norms, select, time_
 from .task import PoseTask, Task
 from .waypoints import read_columns
 
-__all__ = ["PathTask"]
+__all__ = ["MAX_GRID", "PathTask", "waypoint_path"]
 
 _CORNERS = ("spline", "blend")
 #: The most waypoints a path takes (see :func:`_check_size` for what more would cost).
 MAX_WAYPOINTS = 200_000
+#: The largest N that :meth:`PathTask.grid_size` returns (a finer grid is beyond any direct solve).
+MAX_GRID = 20_000
 #: Per waypoint of a loop timed by arc length: seconds and bytes to build the path, seconds to
 #: build a Problem's model on it (measured at K = 10⁵ and 10⁶; for the message of a refusal).
 _BUILD_SECONDS, _BUILD_BYTES, _MODEL_SECONDS = 40e-6, 1000.0, 0.17e-3
@@ -495,7 +497,44 @@ class PathTask(Task):
         Returns:
             Messages, each naming the problem, where it is and the N that would resolve it. The
             drift estimate follows the tracking error it predicts (README, *Measured choices*).
+            :meth:`grid_size` finds the least N with none.
         """
+        return self._grid_report(t0, tf, N, tolerance)[0]
+
+    def grid_size(self, t0: float, tf: float, tolerance: float | None = None, minimum: int = 1) -> int:
+        r"""The least N >= ``minimum`` (to within 5 %) whose grid :meth:`check_grid` accepts.
+
+        It follows from the path: the durations of its segments (the waypoints' spacing over the
+        speed; two intervals in the shortest), its corners and its speed (the drift estimate).
+        The estimate is not always in its asymptotic range (a spline through a polyline's corners
+        falls slower than h⁴ at first), so N grows from the advised value until the grid passes,
+        then is bisected down to within 5 % of the least passing N.
+
+        Args:
+            t0: Start time [s].
+            tf: Final time [s], > t0.
+            tolerance: As for :meth:`check_grid` [length units].
+            minimum: The least N returned, >= 1.
+
+        Returns:
+            N, at most :data:`MAX_GRID` (which is returned when even it is too coarse).
+        """
+        N = _checks.integer("minimum", minimum, 1)
+        lo = 0  # the largest N known to fail
+        while True:
+            msgs, need = self._grid_report(t0, tf, N, tolerance)
+            if not msgs:
+                break
+            if N >= MAX_GRID:
+                return MAX_GRID
+            lo, N = N, min(MAX_GRID, max(need, int(np.ceil(1.25 * N))))
+        while N - lo > max(1, N // 20):  # bisect: lo fails, N passes
+            mid = (lo + N) // 2
+            lo, N = (mid, N) if self._grid_report(t0, tf, mid, tolerance)[0] else (lo, mid)
+        return N
+
+    def _grid_report(self, t0, tf, N, tolerance) -> tuple[list[str], int]:
+        """:meth:`check_grid`'s messages, and the largest N they advise (N itself without any)."""
         t0, tf = _checks.scalar("t0", t0), _checks.scalar("tf", tf)
         if tf <= t0:
             raise InvalidProblemError(f"tf must be > t0, got t0 = {t0}, tf = {tf}")
@@ -503,7 +542,7 @@ class PathTask(Task):
             raise InvalidProblemError(f"N must be an integer >= 1, got {N!r}")
         tol = 1e-5 * self.length if tolerance is None else _checks.scalar("tolerance", tolerance, minimum=0)
         h = (tf - t0) / N
-        out = []
+        out, needed = [], int(N)
         tk = np.asarray(self.knot_times)
         a, b = tk[:-1], tk[1:]
         if self.closed:  # any repetition a + sD, b + sD of a segment inside [t0, tf]
@@ -519,6 +558,7 @@ class PathTask(Task):
             k = int(short[np.argmin((b - a)[short])])
             dt, j = b[k] - a[k], (k + 1) % len(self.waypoints)
             need = int(np.ceil(2 * (tf - t0) / dt))
+            needed = max(needed, need)
             out.append(
                 f"{short.size} path segment(s) last less than 2 control intervals (h = {h:.4g} s); "
                 f"the shortest, waypoints {k} to {j}, lasts {dt:.4g} s: use N >= {need} or fewer waypoints"
@@ -532,12 +572,47 @@ class PathTask(Task):
             i = int(np.argmax(e))
             order = 3 if self.corners == "blend" else 4  # blends: jerk jumps of order v³κ/r
             finer = int(np.ceil(N * (drift / tol) ** (1 / order))) if tol > 0 else None
+            needed = max(needed, finer or 2 * N)
             hint = f"use N >= {finer} (the estimate falls as h^{order})" if finer else "refine the grid"
             out.append(
                 f"the path's integration error on this grid is {drift:.3g} (tolerance {tol:.3g}), "
                 f"largest on the interval at t = {ts[i]:.4g} s: {hint}"
             )
-        return out
+        return out, needed
+
+    def waypoint_instants(self, t0: float, tf: float) -> tuple[np.ndarray, np.ndarray]:
+        """The instants in [t0, tf] at which the path is at a waypoint, in time order.
+
+        A closed path is at waypoint k at ``knot_times[k]`` + s·duration for every whole s (each
+        cycle inside [t0, tf]); an open one at ``knot_times[k]`` once. With blended corners the
+        instant is the middle of the corner's blend (the path passes inside the corner there).
+        Instants within 1e-9·(tf − t0) of t0 or tf count as t0 or tf.
+
+        Args:
+            t0: Start time [s].
+            tf: Final time [s], > t0.
+
+        Returns:
+            ``(index, t)``: the waypoint of each instant (0-based, a row of :attr:`waypoints`),
+            shape (W,) int, and the instants [s], shape (W,), increasing.
+        """
+        t0, tf = _checks.scalar("t0", t0), _checks.scalar("tf", tf)
+        if tf <= t0:
+            raise InvalidProblemError(f"tf must be > t0, got t0 = {t0}, tf = {tf}")
+        tk = np.asarray(self.knot_times)[: len(self.waypoints)]
+        index = np.arange(len(self.waypoints))
+        if self.closed:
+            D = self.duration
+            shifts = np.arange(np.floor((t0 - tk.max()) / D), np.ceil((tf - tk.min()) / D) + 1)
+            t = (tk[None, :] + D * shifts[:, None]).ravel()
+            index = np.tile(index, shifts.size)
+        else:
+            t = tk
+        snap = 1e-9 * (tf - t0)
+        keep = (t >= t0 - snap) & (t <= tf + snap)
+        t, index = np.clip(t[keep], t0, tf), index[keep]
+        order = np.argsort(t, kind="stable")
+        return index[order], t[order]
 
     def __repr__(self) -> str:
         timing = "arc length" if self.speed is not None else "times"
@@ -546,3 +621,14 @@ class PathTask(Task):
             f"PathTask(name={self.name!r}, dim={self.dim}, waypoints={len(self.waypoints)}, "
             f"closed={self.closed}, duration={self.duration:.6g}, timing={timing!r}{corners})"
         )
+
+
+def waypoint_path(task: Task) -> PathTask | None:
+    """The :class:`PathTask` that ``task`` is made from: the task itself, or the ``translation`` of
+    a :class:`~redres.PoseTask` or :class:`~redres.AxisTask` on one (what
+    :meth:`PathTask.from_waypoints` and :meth:`PathTask.from_csv` return with orientations); else
+    None."""
+    if isinstance(task, PathTask):
+        return task
+    inner = getattr(task, "translation", None)
+    return inner if isinstance(inner, PathTask) else None

@@ -40,6 +40,7 @@ def test_tolerances_have_documented_defaults_and_are_validated():
         "periodicity": 1e-3,
         "rate_periodicity": 1e-3,
         "acceleration_limits": 1e-3,
+        "joint_step": math.inf,  # measured on a path from waypoints, judged only when given
     }
     assert Tolerances.of(None) == t and Tolerances.of(t) is t
     assert Tolerances.of({"tracking": 0.01}).tracking == 0.01

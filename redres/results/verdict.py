@@ -17,6 +17,12 @@ check                  unit           measured value (0 when satisfied)
 ``tracking``           length units   ‖x_d(t) − f(θ)‖ (the position part of a pose task)
 ``orientation``        rad            angle of R_d Rᵀ (pose tasks only)
 ``axis``               rad            angle between the tool axis and d(t) (axis tasks only)
+``waypoint_tracking``  length units   ‖x_d(t_w) − f(θ(t_w))‖ at each waypoint instant t_w
+                                      (a path from waypoints only, see below)
+``waypoint_orientation`` rad          the orientation (``waypoint_axis``: tool-axis) error
+                                      there (a pose or axis task on waypoints)
+``joint_step``         rad            maxᵢ |θᵢ(t_{w+1}) − θᵢ(t_w)|, the largest joint change
+                                      between consecutive waypoints (not judged by default)
 ``periodicity``        rad            maxᵢ |θᵢ(t_f) − θᵢ(t₀)| (a periodic boundary only)
 ``rate_periodicity``   rad/s          maxᵢ |θ̇ᵢ(t_f) − θ̇ᵢ(t₀)|, the rate jump where the cycle
                                       restarts (``boundary="periodic"`` only)
@@ -27,7 +33,19 @@ Between the nodes every interval is sampled by the model's one sampler
 :data:`~redres.model.SAMPLES_PER_INTERVAL` equally spaced instants; the final node is measured
 too. An obstacle's value is its own :meth:`~redres.Obstacle.penetration` (length units), the
 number :meth:`Solution.violations <redres.Solution.violations>` and the plots report under the
-obstacle's name (the penalty acts on its residual, for the spheres the paper's R² − d²). A check
+obstacle's name (the penalty acts on its residual, for the spheres the paper's R² − d²).
+
+**A path from waypoints** (:meth:`PathTask.from_waypoints <redres.PathTask.from_waypoints>`,
+:meth:`~redres.PathTask.from_csv`, or a pose or axis task on one) is also measured as the user
+gave it: at every instant t_w at which the path is at a waypoint
+(:meth:`PathTask.waypoint_instants <redres.PathTask.waypoint_instants>`, every cycle of a closed
+one) the motion is sampled by the same sampler (integrated from the interval's start node with
+its held control, not interpolated), its tracking and orientation errors are checked at the
+``tracking`` and ``orientation`` (or ``axis``) tolerances (x_d(t_w) is the waypoint itself for a
+spline, R_d(t_w) its given orientation), and the largest joint change between consecutive
+waypoints is reported as ``joint_step`` (its tolerance is ``inf`` unless given, e.g.
+``Tolerances(joint_step=math.radians(7))``). Each names the worst waypoint (its index and
+instant) in :attr:`Check.detail`. A check
 passes when its value is at most its tolerance (:class:`Tolerances`); ``Solution.success`` is
 ``converged`` **and** ``feasible``. Making a motion feasible is a driver's job
 (:func:`redres.solve_feasible`, :mod:`redres.drivers.feasible`).
@@ -44,6 +62,7 @@ import numpy as np
 
 from ..exceptions import InvalidOptionError
 from ..model.symbolic.sampling import build_measures, locate, verdict_times
+from ..model.tasks.path import waypoint_path
 
 if TYPE_CHECKING:
     from ..model.problem import Problem
@@ -53,9 +72,11 @@ __all__ = [
     "Measurement",
     "Tolerances",
     "Verdict",
+    "WaypointMeasures",
     "judge",
     "measure",
     "measure_samples",
+    "measure_waypoints",
     "rank",
     "verdict_of",
     "worst_violation",
@@ -72,6 +93,7 @@ UNITS = {
     "periodicity": "rad",
     "rate_periodicity": "rad/s",
     "acceleration_limits": "rad/s²",
+    "joint_step": "rad",
 }
 
 
@@ -95,6 +117,13 @@ class Tolerances:
         rate_periodicity: maxᵢ |θ̇ᵢ(t_f) − θ̇ᵢ(t₀)|, the joint-rate jump at the cycle's seam for
             ``boundary="periodic"`` [rad/s] (default 1e-3).
         acceleration_limits: Joint accelerations beyond their limits [rad/s²] (default 1e-3).
+        joint_step: The largest joint change between consecutive waypoints of a path from
+            waypoints [rad] (default ``inf``: measured and reported, not judged; a benchmark's
+            "less than 7° between waypoints" is ``math.radians(7)``).
+
+    The orientation tolerances are in radians like the checks: ``math.radians(0.1)`` for 0.1°
+    (the report prints the degrees beside them). The tracking and orientation tolerances apply
+    between the waypoints and at them alike.
     """
 
     joint_limits: float = 1e-3
@@ -106,6 +135,7 @@ class Tolerances:
     periodicity: float = 1e-3
     rate_periodicity: float = 1e-3
     acceleration_limits: float = 1e-3
+    joint_step: float = math.inf
 
     def __post_init__(self):
         for f in fields(self):
@@ -157,18 +187,22 @@ class Check:
 
     Attributes:
         name: ``joint_limits``, ``velocity_limits``, ``tracking``, ``orientation``, ``axis``,
+            ``waypoint_tracking``, ``waypoint_orientation``, ``waypoint_axis``, ``joint_step``,
             ``periodicity``, ``rate_periodicity``, or an obstacle's name.
         kind: The :class:`Tolerances` field that applies (``obstacles`` for an obstacle).
-        value: The largest violation over the nodes and the sample instants between them, in
-            ``unit``; 0 when satisfied everywhere; inf if the motion is not finite there.
+        value: The largest violation over the nodes and the sample instants between them (for
+            the waypoint checks: over the waypoint instants), in ``unit``; 0 when satisfied
+            everywhere; inf if the motion is not finite there.
         tolerance: The largest value accepted.
         unit: ``rad``, ``rad/s`` or ``length units``.
         time: The first instant [s] at which the violation exceeds the tolerance, or None.
         worst_time: The instant [s] of the largest violation (None if it is 0).
-        at_nodes: The largest violation at the nodes t_k only.
+        at_nodes: The largest violation at the nodes t_k only (for a waypoint check at the
+            waypoint instants that are nodes; for ``joint_step`` the value itself).
         detail: What was worst, the joint by :attr:`redres.Robot.joint_names`: e.g.
             ``"arm_left_2_joint upper"`` (a URDF robot), ``"joint2 upper"``, ``"joint2 rate lower"``,
-            ``"joint3"`` (periodicity) or ``"point link2_end"``.
+            ``"joint3"`` (periodicity), ``"point link2_end"``, ``"waypoint 17 at t = 0.7688 s"``
+            or ``"panda_joint4 from waypoint 17 to 18 (t = 0.7688 to 0.8141 s)"``.
     """
 
     name: str
@@ -202,7 +236,12 @@ class Check:
 
     def __str__(self) -> str:
         rel = "<=" if self.passed else ">"
-        s = f"{self.name} {self.value:.3g} {self.unit} {rel} {self.tolerance:g}"
+        rad = self.unit == "rad"  # the degrees beside the radians
+        deg = lambda x: f" ({math.degrees(x):.3g}°)" if rad and math.isfinite(x) and x > 0 else ""
+        s = f"{self.name} {self.value:.3g} {self.unit}{deg(self.value)} {rel} {self.tolerance:g}"
+        s += deg(self.tolerance)
+        if self.passed and self.detail:
+            s += f" (worst: {self.detail})"
         if not self.passed:
             where = f"first at t = {self.time:.4g} s" if self.time is not None else ""
             if self.worst_time is not None and self.worst_time != self.time:
@@ -224,7 +263,8 @@ class Verdict:
 
     Attributes:
         checks: Every check, in a fixed order (joint limits, obstacles, rates, tracking,
-            orientation or axis, periodicity, rate periodicity; those that apply to the problem).
+            orientation or axis, the waypoint checks, periodicity, rate periodicity; those that
+            apply to the problem).
     """
 
     checks: tuple[Check, ...]
@@ -287,6 +327,17 @@ class Verdict:
 
 
 # -- measuring -------------------------------------------------------------------------------
+class WaypointMeasures(NamedTuple):
+    """The raw measures at the W instants at which a path from waypoints is at a waypoint."""
+
+    waypoint: np.ndarray  # (W,) int: the waypoint (a row of PathTask.waypoints)
+    t: np.ndarray  # (W,) its instant [s], increasing
+    node: np.ndarray  # (W,) bool: a node t_k
+    joint: np.ndarray  # (n, W) θ there, sampled as between the nodes
+    position: np.ndarray  # (W,) ‖position error‖ [length units]
+    orientation: np.ndarray | None  # (W,) angle [rad] (pose and axis tasks)
+
+
 class Measurement(NamedTuple):
     """The raw measures at every sample instant (K = N·S + 1 of them), before any tolerance."""
 
@@ -300,11 +351,13 @@ class Measurement(NamedTuple):
     periodicity: np.ndarray | None  # (n,) |θ_N − θ_0|, a periodic boundary only
     rate_jump: np.ndarray | None = None  # (n,) |θ̇(t_f) − θ̇(t₀)|, boundary="periodic" only
     acceleration: np.ndarray | None = None  # (n, K) q̈, with acceleration limits only
+    waypoints: WaypointMeasures | None = None  # a path from waypoints only
 
 
 def measure(problem: Problem, theta, v) -> Measurement:
     """The raw measures of a motion at its nodes and ``problem.samples_per_interval`` instants of every
-    interval: the model's sampler, then :func:`measure_samples`."""
+    interval: the model's sampler, then :func:`measure_samples`; for a path from waypoints also at
+    the waypoint instants (:func:`measure_waypoints`)."""
     theta = np.asarray(theta, float)
     limited = problem.acceleration_limits is not None
     smp = problem.model.sample(
@@ -315,7 +368,45 @@ def measure(problem: Problem, theta, v) -> Measurement:
         m = m._replace(periodicity=np.abs(theta[-1] - theta[0]))
     if problem.closes_rates:
         m = m._replace(rate_jump=np.abs(m.rate[:, -1] - m.rate[:, 0]))
-    return m
+    return m._replace(waypoints=measure_waypoints(problem, theta, v))
+
+
+def measure_waypoints(problem: Problem, theta, v) -> WaypointMeasures | None:
+    """The raw measures of a motion at the instants at which its path is at a waypoint.
+
+    The motion there is the model's sampler's (integrated from the interval's start node with its
+    held control, as between the nodes), measured by the verdict's own measures.
+
+    Args:
+        problem: The problem.
+        theta: Node states θ(t_k) [rad], shape (N+1, n).
+        v: Node controls in null-space coordinates, shape (N+1, n − m).
+
+    Returns:
+        The :class:`WaypointMeasures`, or None when the task is not a path from waypoints
+        (:func:`~redres.model.tasks.path.waypoint_path`) or no waypoint falls in [t₀, t_f].
+    """
+    path = waypoint_path(problem.task)
+    if path is None:
+        return None
+    index, tw = path.waypoint_instants(problem.t0, problem.tf)
+    if tw.size == 0:
+        return None
+    smp = problem.model.sample(np.asarray(theta, float), v, tw)
+    measures = problem.model.memo(("verdict_measures",), lambda: build_measures(problem))
+    _, _, position, orientation = (
+        np.array(a, float) for a in measures.map(tw.size)(smp.theta.T, tw[None, :])
+    )
+    _, tau = locate(problem.t, tw)
+    pose = problem.task.has_orientation or problem.task.has_axis
+    return WaypointMeasures(
+        waypoint=index,
+        t=tw,
+        node=(tau == 0.0) | (tau == problem.h),
+        joint=smp.theta.T,
+        position=position.ravel(),
+        orientation=orientation.ravel() if pose else None,
+    )
 
 
 def measure_samples(problem: Problem, t, q, qd, qdd=None) -> Measurement:
@@ -424,10 +515,39 @@ def verdict_of(problem: Problem, m: Measurement, tolerances: Tolerances) -> Verd
     if m.orientation is not None:
         kind = "axis" if problem.task.has_axis else "orientation"
         checks.append(_check(kind, kind, m.orientation, ts, node, getattr(tol, kind), "rad"))
+    if m.waypoints is not None:
+        checks += _waypoint_checks(problem, m.waypoints, tol)
     for name, jump in (("periodicity", m.periodicity), ("rate_periodicity", m.rate_jump)):
         if jump is not None:
             checks.append(_seam_check(name, jump, float(ts[-1]), getattr(tol, name), names))
     return Verdict(tuple(checks))
+
+
+def _waypoint_checks(problem: Problem, w: WaypointMeasures, tol: Tolerances) -> list[Check]:
+    """The checks at the waypoint instants: tracking, orientation (or axis), the joint step."""
+    at = lambda k: f"waypoint {w.waypoint[k]} at t = {w.t[k]:.4g} s"
+    checks = [
+        _check("waypoint_tracking", "tracking", w.position, w.t, w.node, tol.tracking, UNITS["tracking"], at)
+    ]
+    if w.orientation is not None:
+        kind = "axis" if problem.task.has_axis else "orientation"
+        name = f"waypoint_{kind}"
+        checks.append(_check(name, kind, w.orientation, w.t, w.node, getattr(tol, kind), "rad", at))
+    if w.t.size >= 2:
+        with np.errstate(invalid="ignore"):
+            steps = np.abs(np.diff(w.joint, axis=1))  # (n, W − 1)
+        steps = np.where(np.isnan(steps), np.inf, steps)
+        joint = steps.argmax(axis=0)
+        names = problem.robot.joint_names
+        step = lambda k: (
+            f"{names[joint[k]]} from waypoint {w.waypoint[k]} to {w.waypoint[k + 1]} "
+            f"(t = {w.t[k]:.4g} to {w.t[k + 1]:.4g} s)"
+        )
+        series, every = steps.max(axis=0), np.ones(w.t.size - 1, bool)
+        checks.append(
+            _check("joint_step", "joint_step", series, w.t[:-1], every, tol.joint_step, "rad", step)
+        )
+    return checks
 
 
 def _seam_check(name: str, jump: np.ndarray, tf: float, tolerance: float, joints) -> Check:

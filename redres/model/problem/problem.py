@@ -218,9 +218,9 @@ class Problem:
                 set_(self, k, value)
         check_pairing(self.robot, self.task)
         n = self.robot.n
-        given = self.N
-        t0, tf, N, substeps = checked_grid(self.t0, self.tf, 1 if given is None else given, self.substeps)
-        N = grid_of(self.task, t0, tf, None if given is None else N)
+        asked = self.N
+        t0, tf, N, substeps = checked_grid(self.t0, self.tf, 1 if asked is None else asked, self.substeps)
+        N = grid_of(self.task, t0, tf, None if asked is None else N)
         for k, value in zip(("t0", "tf", "N", "substeps"), (t0, tf, N, substeps), strict=True):
             set_(self, k, value)
         set_(self, "velocity_weight", weight_matrix(self.velocity_weight, n))

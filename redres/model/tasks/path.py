@@ -520,7 +520,7 @@ class PathTask(Task):
             N, at most :data:`MAX_GRID` (which is returned when even it is too coarse).
         """
         N = _checks.integer("minimum", minimum, 1)
-        lo = 0  # the largest N known to fail
+        lo = N - 1  # the largest N known to fail (or not to be taken)
         while True:
             msgs, need = self._grid_report(t0, tf, N, tolerance)
             if not msgs:

@@ -3,6 +3,7 @@ file, and written back to one."""
 
 from __future__ import annotations
 
+import os
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -56,7 +57,16 @@ class SerialChain(Robot):
     ``joint1`` ... ``joint{n}`` (on each joint's axis) and the end effector ``ee``, in 3-D;
     ``link{i}_end`` names the origin of joint i+1 (and ``ee`` for the last link). ``revolute``
     is as for :class:`Robot` (the default checks the end-effector transform too).
+
+    Attributes:
+        urdf_file: The URDF file a :meth:`from_urdf` chain was read from; None for a chain from
+            DH parameters or from URDF text.
+        package_dirs: The ``package_dirs`` given to :meth:`from_urdf` (where its meshes are
+            found), as a tuple of paths; () when none were given.
     """
+
+    urdf_file: Path | None = None
+    package_dirs: tuple[Path, ...] = ()
 
     def __init__(
         self,
@@ -287,7 +297,7 @@ class SerialChain(Robot):
 
         Returns:
             The chain; its attribute ``urdf`` is the :class:`redres.model.robots.urdf.Chain` it was
-            built from, and its :attr:`~Robot.joint_names` are the chain's movable joints.
+            built from (``urdf_file`` and ``package_dirs`` where it and its meshes are), and its :attr:`~Robot.joint_names` are the chain's movable joints.
 
         Raises:
             UnknownPointError: ``end_effector`` or ``root`` is not a link of the URDF.
@@ -321,4 +331,13 @@ class SerialChain(Robot):
         robot._volume_points = f.volume_points
         object.__setattr__(robot, "capsules", f.capsules)
         object.__setattr__(robot, "urdf", chain)  # part of the robot as made (it is sealed)
+        object.__setattr__(robot, "urdf_file", model.source)
+        dirs = (
+            []
+            if package_dirs is None
+            else [package_dirs]
+            if isinstance(package_dirs, (str, os.PathLike))
+            else package_dirs
+        )
+        object.__setattr__(robot, "package_dirs", tuple(Path(d) for d in dirs))
         return robot

@@ -1,0 +1,728 @@
+r"""A Solution checked against the URDF's own collision meshes (pinocchio + coal), beside its verdict.
+
+The verdict (:mod:`redres.results.verdict`) measures the link *capsules*. :func:`check_meshes`
+measures the same motion on the real geometry: the URDF's ``<collision>`` elements as pinocchio
+loads them (meshes as coal's triangle BVHs, primitives as coal shapes), placed by pinocchio's own
+forward kinematics of the URDF (an independent computation), at every sample of the motion:
+
+- against each obstacle of the problem (a box, a half-space, a ball, a capsule or a cylinder,
+  each converted to its coal shape), every link that the obstacle keeps out: the links of its
+  capsules (all of the chain's links with collision geometry for ``links=None``);
+- between links: the link pairs of the problem's self-collision pairs (each capsule pair mapped
+  to the two links the capsules belong to), and with ``srdf=`` every pair of links with collision
+  geometry that the SRDF does not disable (``<disable_collisions link1= link2=/>``).
+
+Each pair gets its smallest distance over the samples, when and where (the nearest points, in
+the chain's root frame), its capsule distance at the same samples (what the verdict measures) and
+a pass/fail against a margin (:class:`MeshReport`). The verdict itself is not changed.
+
+**The minimum, exactly, cheaply.** A coal distance between two triangle meshes costs 0.3–1 ms,
+so a motion of 1,000 samples and 40 pairs would take most of a minute. Each mesh's convex hull
+(coal's ``Convex``) contains it, so its distance (GJK, ~15 µs) is a lower bound of the mesh's; per
+pair the samples are visited in increasing order of that bound and the exact mesh distance is
+computed until the bound reaches the smallest distance found: the result is the exact minimum
+over the samples, usually after a handful of exact calls. ``geometry="convex"`` reports the
+hulls' distances themselves (signed: minus the depth when the hulls overlap).
+
+**What a mesh distance is.** Meshes are triangle soups: coal's distance is the distance between
+their triangles, 0 or below when triangles touch or cross (the depth is coal's per-triangle value,
+not the depth of the volume). A mesh entirely inside another geometry (a small ball inside a
+link's closed surface, one link's mesh inside another's) touches no triangle and is measured as
+clear; the convex hulls (``geometry="convex"``) do not have this blind spot.
+
+Lengths are in metres (a URDF's units), times in seconds.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import xml.etree.ElementTree as ET
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from functools import lru_cache
+from itertools import combinations
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ..exceptions import (
+    FileAccessError,
+    FileFormatError,
+    InvalidOptionError,
+    InvalidProblemError,
+    MissingDependencyError,
+)
+from ..model.robots.urdf.collision import attached_links
+from ..model.robots.urdf.reader import load
+from ..model.symbolic.sampling import verdict_times
+from ..model.world import (
+    BallObstacle,
+    BoxObstacle,
+    CapsuleObstacle,
+    CylinderObstacle,
+    HalfSpaceObstacle,
+    SelfCollision,
+)
+from ..results.verdict import measure_samples
+
+if TYPE_CHECKING:
+    from ..model.problem import Problem
+    from ..results.solution import Solution
+
+__all__ = [
+    "GEOMETRIES",
+    "MeshPair",
+    "MeshReport",
+    "MeshScene",
+    "capsule_link",
+    "check_meshes",
+    "obstacle_shape",
+    "srdf_disabled_pairs",
+]
+
+#: What ``geometry=`` measures: the meshes as loaded, or their convex hulls.
+GEOMETRIES = ("mesh", "convex")
+#: Slack [m] on the convex lower bound before it stops the exact search (coal's GJK tolerance).
+BOUND_SLACK = 1e-6
+
+
+def _imports():
+    """``(pinocchio, coal)``, or MissingDependencyError naming the ``robots`` extra."""
+    try:
+        import pinocchio
+    except ImportError as e:
+        raise MissingDependencyError("check_meshes", "pinocchio", "robots") from e
+    try:
+        import coal
+    except ImportError as e:  # pinocchio >= 3.4 brings coal; an older one hpp-fcl
+        raise MissingDependencyError("check_meshes", "coal", "robots") from e
+    return pinocchio, coal
+
+
+@lru_cache(maxsize=8)
+def _load(urdf: str, dirs: tuple[str, ...], stamp: float):
+    """pinocchio's model and collision GeometryModel of a URDF (cached by path, folders and mtime)."""
+    pin, _ = _imports()
+    try:
+        model = pin.buildModelFromUrdf(urdf)
+        geometry = pin.buildGeomFromUrdf(model, urdf, pin.GeometryType.COLLISION, package_dirs=list(dirs))
+    except (ValueError, RuntimeError, OSError) as e:  # pinocchio raises ValueError for a missing mesh
+        raise FileFormatError(f"{urdf}: pinocchio could not load its collision geometry: {e}") from e
+    return model, geometry
+
+
+def srdf_disabled_pairs(srdf: str | os.PathLike) -> set[frozenset[str]]:
+    """The link pairs an SRDF's ``<disable_collisions link1= link2=/>`` elements disable.
+
+    Raises:
+        FileAccessError: The file cannot be read.
+        FileFormatError: It is not XML.
+    """
+    path = Path(srdf)
+    try:
+        root = ET.parse(path).getroot()
+    except OSError as e:
+        raise FileAccessError(f"cannot read the SRDF {path}: {e}") from e
+    except ET.ParseError as e:
+        raise FileFormatError(f"{path}: not an SRDF (XML) file: {e}") from e
+    return {
+        frozenset((d.get("link1", ""), d.get("link2", "")))
+        for d in root.iter("disable_collisions")
+        if d.get("link1") and d.get("link2")
+    }
+
+
+class MeshScene:
+    """A URDF arm's collision geometry as pinocchio loads it, placed at poses θ of the redres robot.
+
+    Everything is in the frame of the chain's root link (where the robot's points are), lengths in
+    metres. Joints of the URDF outside the chain (fingers, another arm) stay at pinocchio's
+    neutral configuration.
+
+    Args:
+        robot: A :meth:`SerialChain.from_urdf <redres.SerialChain.from_urdf>` robot.
+        urdf: The URDF file; default the one the robot was read from.
+        package_dirs: Folders holding the packages of ``package://`` meshes (a folder or a list);
+            default the robot's, then the URDF's own folder and those above it.
+
+    Attributes:
+        urdf: The URDF file.
+        chain_links: The chain's links, root to end effector, each followed by the links fixed to it.
+        links: The chain's links that have collision geometry, root to end effector (links fixed
+            to a chain link included, as for the capsules).
+        all_links: Every link of the URDF with collision geometry (fingers too).
+
+    Raises:
+        InvalidProblemError: The robot is not from a URDF, or was read from URDF text and no
+            ``urdf=`` is given, or a chain joint is not a joint of the URDF.
+        MissingDependencyError: pinocchio or coal is not installed (the ``robots`` extra).
+        FileFormatError: pinocchio cannot load the URDF's collision geometry.
+    """
+
+    def __init__(self, robot, urdf: str | os.PathLike | None = None, package_dirs=None):
+        chain = getattr(robot, "urdf", None)
+        if chain is None or not hasattr(chain, "movable"):
+            raise InvalidProblemError(
+                f"check_meshes measures a robot read from a URDF (SerialChain.from_urdf); "
+                f"{robot!r} is not one"
+            )
+        path = urdf if urdf is not None else getattr(robot, "urdf_file", None)
+        if path is None:
+            raise InvalidProblemError(
+                f"{robot.name}: the robot was read from URDF text; pass urdf= the URDF file (its "
+                "meshes are found from it)"
+            )
+        path = Path(path).resolve()
+        if not path.is_file():
+            raise FileAccessError(f"no URDF file {path}")
+        given = getattr(robot, "package_dirs", ()) if package_dirs is None else package_dirs
+        given = [given] if isinstance(given, (str, os.PathLike)) else list(given)
+        dirs = tuple(str(Path(d)) for d in [*given, *path.parents])
+        self.pin, self.coal = _imports()
+        self.model, self.geometry = _load(str(path), dirs, path.stat().st_mtime)
+        self.urdf = path
+        self.data = self.model.createData()
+        self.geometry_data = self.pin.GeometryData(self.geometry)
+        self._q = []
+        for name in robot.joint_names:
+            if not self.model.existJointName(name):
+                raise InvalidProblemError(
+                    f"{path.name}: the chain's joint {name!r} is not a joint of the URDF"
+                )
+            joint = self.model.joints[self.model.getJointId(name)]
+            self._q.append((joint.idx_q, joint.nq))
+        self.n = len(self._q)
+        link_of = [self.model.frames[g.parentFrame].name for g in self.geometry.geometryObjects]
+        self._geoms: dict[str, list[int]] = {}
+        for i, link in enumerate(link_of):
+            self._geoms.setdefault(link, []).append(i)
+        self.all_links = tuple(self._geoms)
+        ordered = [link for link, _, _ in attached_links(load(path), chain)]
+        self.chain_links = tuple(ordered)
+        self.links = tuple(k for k in ordered if k in self._geoms)
+        self.root = chain.root
+        q0 = self.pin.neutral(self.model)
+        self.pin.framesForwardKinematics(self.model, self.data, q0)
+        root = self.data.oMf[self.model.getFrameId(self.root)]
+        self._root_inv = np.linalg.inv(root.homogeneous)
+        self._hulls: list[Any] | None = None
+
+    # -- placing ----------------------------------------------------------------------------
+    def configuration(self, theta) -> np.ndarray:
+        """pinocchio's configuration q of the robot's joint positions θ (others neutral): a
+        continuous joint is (cos θ, sin θ) there."""
+        q = self.pin.neutral(self.model)
+        for (i, nq), th in zip(self._q, np.asarray(theta, float).reshape(-1), strict=True):
+            if nq == 2:
+                q[i], q[i + 1] = math.cos(th), math.sin(th)
+            else:
+                q[i] = th
+        return q
+
+    def placements(self, theta) -> np.ndarray:
+        """Each collision geometry's placement at θ in the root frame, shape (geometries, 4, 4)."""
+        self.pin.forwardKinematics(self.model, self.data, self.configuration(theta))
+        self.pin.updateGeometryPlacements(self.model, self.data, self.geometry, self.geometry_data)
+        return np.array([self._root_inv @ M.homogeneous for M in self.geometry_data.oMg])
+
+    def geometries(self, link: str) -> list[int]:
+        """The indices of a link's collision geometries (pinocchio's order)."""
+        if link not in self._geoms:
+            raise InvalidProblemError(
+                f"{self.urdf.name}: link {link!r} has no collision geometry; those that do: "
+                f"{', '.join(self.all_links)}"
+            )
+        return self._geoms[link]
+
+    def vertices(self, link: str, theta) -> np.ndarray:
+        """Points of a link's collision geometry at θ in the root frame [m], shape (k, 3): a mesh's
+        vertices, a box's corners, points on a sphere's, cylinder's or capsule's surface."""
+        M = self.placements(theta)
+        out = []
+        for i in self.geometries(link):
+            P = _shape_points(self.geometry.geometryObjects[i].geometry)
+            out.append(P @ M[i][:3, :3].T + M[i][:3, 3])
+        return np.vstack(out)
+
+    def hull(self, i: int):
+        """Geometry i as a convex coal shape: a mesh's convex hull, a primitive itself."""
+        if self._hulls is None:
+            self._hulls = [None] * len(self.geometry.geometryObjects)
+        if self._hulls[i] is None:
+            g = self.geometry.geometryObjects[i].geometry
+            if isinstance(g, self.coal.BVHModelBase):
+                if g.convex is None:
+                    g.buildConvexRepresentation(False)
+                self._hulls[i] = g.convex
+            else:
+                self._hulls[i] = g
+        return self._hulls[i]
+
+    def shape(self, i: int, geometry: str = "mesh"):
+        """Geometry i as coal measures it: the loaded geometry (``"mesh"``) or its hull."""
+        return self.geometry.geometryObjects[i].geometry if geometry == "mesh" else self.hull(i)
+
+    def transform(self, M: np.ndarray):
+        """A 4×4 placement as a coal Transform3s."""
+        return self.coal.Transform3s(np.ascontiguousarray(M[:3, :3]), np.ascontiguousarray(M[:3, 3]))
+
+    def distance(self, shape1, M1, shape2, M2) -> tuple[float, np.ndarray, np.ndarray]:
+        """coal's distance [m] of two placed shapes and their nearest points (root frame)."""
+        res = self.coal.DistanceResult()
+        d = self.coal.distance(shape1, self.transform(M1), shape2, self.transform(M2), self._request(), res)
+        return float(d), np.array(res.getNearestPoint1()), np.array(res.getNearestPoint2())
+
+    def _request(self):
+        req = self.coal.DistanceRequest()
+        req.enable_nearest_points = True
+        return req
+
+    # -- distances at one pose --------------------------------------------------------------
+    def link_distance(self, a: str, b: str, theta, geometry: str = "mesh") -> float:
+        """The distance [m] between two links' collision geometries at θ (<= 0 in contact)."""
+        M = self.placements(theta)
+        return min(
+            self.distance(self.shape(i, geometry), M[i], self.shape(j, geometry), M[j])[0]
+            for i in self.geometries(a)
+            for j in self.geometries(b)
+        )
+
+    def obstacle_distance(self, link: str, obstacle, theta, geometry: str = "mesh") -> float:
+        """The distance [m] of a link's collision geometry from an obstacle at θ (<= 0 in contact).
+
+        Raises:
+            InvalidProblemError: The obstacle has no coal shape (:func:`obstacle_shape`).
+        """
+        shape, T = obstacle_shape(self.coal, obstacle)
+        M = self.placements(theta)
+        return min(self.distance(self.shape(i, geometry), M[i], shape, T)[0] for i in self.geometries(link))
+
+
+def _shape_points(g) -> np.ndarray:
+    """Points of a coal geometry in its own frame: vertices, corners or surface points, (k, 3)."""
+    if hasattr(g, "vertices"):
+        return np.asarray(g.vertices(), float).reshape(-1, 3)
+    kind = type(g).__name__
+    if kind == "Box":
+        h = np.asarray(g.halfSide, float)
+        return np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * h
+    u = np.random.default_rng(0).normal(size=(400, 3))
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    if kind == "Sphere":
+        return g.radius * u
+    if kind in ("Capsule", "Cylinder"):
+        r, h = float(g.radius), float(g.halfLength)
+        side = np.column_stack([r * u[:, :2] / np.linalg.norm(u[:, :2], axis=1, keepdims=True), h * u[:, 2]])
+        if kind == "Capsule":
+            caps = r * u + np.outer(np.sign(u[:, 2]), [0, 0, h])
+            return np.vstack([side, caps])
+        rim = side.copy()
+        rim[:, 2] = np.where(rim[:, 2] >= 0, h, -h)
+        return np.vstack([side, rim])
+    raise InvalidProblemError(f"no points for a coal {kind}")
+
+
+def _frame(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """A placement whose z axis runs from a to b, centered between them (4×4)."""
+    M = np.eye(4)
+    d = np.asarray(b, float) - np.asarray(a, float)
+    length = float(np.linalg.norm(d))
+    z = d / length if length > 0 else np.array([0.0, 0.0, 1.0])
+    x = np.cross(z, [1.0, 0.0, 0.0] if abs(z[0]) < 0.9 else [0.0, 1.0, 0.0])
+    x /= np.linalg.norm(x)
+    M[:3, :3] = np.column_stack([x, np.cross(z, x), z])
+    M[:3, 3] = 0.5 * (np.asarray(a, float) + np.asarray(b, float))
+    return M
+
+
+def obstacle_shape(coal, obstacle) -> tuple[Any, np.ndarray]:
+    """An obstacle as a coal shape and its placement (4×4, the robot's root frame).
+
+    Boxes, half-spaces, balls (against the capsules), capsules and cylinders convert exactly.
+
+    Raises:
+        InvalidProblemError: Any other obstacle (a ball against a robot point or segment keeps a
+            point out, not the links; a custom obstacle has no shape here).
+    """
+    M = np.eye(4)
+    if isinstance(obstacle, BoxObstacle) and len(obstacle.center) == 3:
+        M[:3, :3], M[:3, 3] = obstacle.rotation, obstacle.center
+        return coal.Box(*(2.0 * np.asarray(obstacle.half_extents, float))), M
+    if isinstance(obstacle, HalfSpaceObstacle) and len(obstacle.normal) == 3:
+        return coal.Halfspace(np.asarray(obstacle.normal, float), float(obstacle.offset)), M
+    if isinstance(obstacle, BallObstacle) and not obstacle.robot_points and len(obstacle.center) == 3:
+        M[:3, 3] = obstacle.center
+        return coal.Sphere(float(obstacle.radius)), M
+    if isinstance(obstacle, CapsuleObstacle) and len(obstacle.a) == 3:
+        length = float(np.linalg.norm(np.asarray(obstacle.b) - np.asarray(obstacle.a)))
+        return coal.Capsule(float(obstacle.radius), length), _frame(obstacle.a, obstacle.b)
+    if isinstance(obstacle, CylinderObstacle):
+        c, u, h = np.asarray(obstacle.center), np.asarray(obstacle.axis), 0.5 * obstacle.length
+        return coal.Cylinder(float(obstacle.radius), float(obstacle.length)), _frame(c - h * u, c + h * u)
+    what = (
+        "keeps a robot point out, not the links"
+        if getattr(obstacle, "robot_points", ())
+        else "has no coal shape"
+    )
+    raise InvalidProblemError(f"obstacle {obstacle.name!r} ({type(obstacle).__name__}) {what}")
+
+
+def capsule_link(name: str, links: Sequence[str]) -> str | None:
+    """The URDF link a capsule of :meth:`SerialChain.from_urdf <redres.SerialChain.from_urdf>`
+    belongs to: its name, or its name less a ``_<k>`` suffix (a link with several); None if neither
+    is one of ``links``."""
+    if name in links:
+        return name
+    stem, _, k = name.rpartition("_")
+    return stem if k.isdigit() and stem in links else None
+
+
+# -- the report -------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class MeshPair:
+    """One pair measured on the real geometry over a motion: a link and an obstacle, or two links.
+
+    Attributes:
+        kind: ``"obstacle"`` or ``"self"``.
+        name: The obstacle's name; for two links the self-collision obstacle's name, or
+            ``"srdf"`` for a pair only the SRDF asks for.
+        links: The link ``(link,)``, or the two links.
+        distance: The smallest distance over the samples [m]; <= 0 in contact.
+        time: When [s].
+        points: The nearest points then (on the link; on the obstacle or the second link), in the
+            chain's root frame [m], shape (3,) each.
+        capsule_distance: The smallest signed distance of the pair's capsules at the same samples
+            (what the verdict measures: minus its penetration) [m]; None for a pair without
+            capsules.
+        capsule_time: When [s] (None without capsules).
+        margin: The distance the pair must keep [m].
+    """
+
+    kind: str
+    name: str
+    links: tuple[str, ...]
+    distance: float
+    time: float
+    points: tuple[np.ndarray, np.ndarray] = field(repr=False)
+    capsule_distance: float | None
+    capsule_time: float | None
+    margin: float
+
+    @property
+    def passed(self) -> bool:
+        """Whether the meshes keep the margin over the whole motion."""
+        return self.distance >= self.margin
+
+    @property
+    def label(self) -> str:
+        """``"box: panda_link6"`` or ``"panda_link2 / panda_hand"``."""
+        return f"{self.name}: {self.links[0]}" if self.kind == "obstacle" else " / ".join(self.links)
+
+    def summary(self) -> dict[str, Any]:
+        """A JSON-able dict of the fields (points as lists) and ``passed``."""
+        return {
+            "kind": self.kind,
+            "name": self.name,
+            "links": list(self.links),
+            "distance": self.distance,
+            "time": self.time,
+            "points": [p.tolist() for p in self.points],
+            "capsule_distance": self.capsule_distance,
+            "capsule_time": self.capsule_time,
+            "margin": self.margin,
+            "passed": self.passed,
+        }
+
+    def __str__(self) -> str:
+        caps = "-" if self.capsule_distance is None else f"{self.capsule_distance * 1e3:+.1f} mm"
+        verdict = "passed" if self.passed else "FAILED"
+        return (
+            f"{self.label}: mesh {self.distance * 1e3:+.1f} mm at t = {self.time:.3f} s "
+            f"(capsules {caps}) {verdict}"
+        )
+
+
+@dataclass(frozen=True)
+class MeshReport:
+    """What :func:`check_meshes` found: every pair's smallest distance on the real geometry.
+
+    Attributes:
+        pairs: The obstacle pairs (problem order, then chain order), then the link pairs.
+        skipped: ``(obstacle name, why)`` for obstacles the check cannot measure.
+        margin: The distance every pair must keep [m].
+        geometry: ``"mesh"`` or ``"convex"``.
+        urdf: The URDF whose collision geometry was measured.
+        samples: How many instants were measured.
+        rate: Their rate [Hz], or None: the verdict's instants.
+        seconds: Wall time of the check [s].
+    """
+
+    pairs: tuple[MeshPair, ...]
+    skipped: tuple[tuple[str, str], ...]
+    margin: float
+    geometry: str
+    urdf: Path
+    samples: int
+    rate: float | None
+    seconds: float
+
+    @property
+    def passed(self) -> bool:
+        """Whether every pair keeps the margin."""
+        return all(p.passed for p in self.pairs)
+
+    @property
+    def failed(self) -> list[MeshPair]:
+        """The pairs closer than the margin."""
+        return [p for p in self.pairs if not p.passed]
+
+    def obstacles(self) -> dict[str, MeshPair]:
+        """The closest link of each obstacle measured: ``{obstacle name: pair}``."""
+        out: dict[str, MeshPair] = {}
+        for p in self.pairs:
+            if p.kind == "obstacle" and (p.name not in out or p.distance < out[p.name].distance):
+                out[p.name] = p
+        return out
+
+    @property
+    def self_pairs(self) -> list[MeshPair]:
+        """The link pairs, closest first."""
+        return sorted((p for p in self.pairs if p.kind == "self"), key=lambda p: p.distance)
+
+    def distance(self, name: str, link: str | None = None) -> float:
+        """The smallest mesh distance [m] of an obstacle (to ``link``, or to any link), or of two
+        links named ``"a / b"`` (either order)."""
+        return self[name if link is None else f"{name}: {link}"].distance
+
+    def __getitem__(self, label: str) -> MeshPair:
+        """The pair of a :attr:`MeshPair.label` (two links in either order), or an obstacle's
+        closest pair by the obstacle's name.
+
+        Raises:
+            KeyError: No such pair (the message lists the labels).
+        """
+        found = self.obstacles().get(label)
+        if found is not None:
+            return found
+        for p in self.pairs:
+            if p.label == label or (p.kind == "self" and " / ".join(p.links[::-1]) == label):
+                return p
+        raise KeyError(f"no pair {label!r}; the pairs: {', '.join(p.label for p in self.pairs)}")
+
+    def summary(self) -> dict[str, Any]:
+        """A JSON-able dict: ``passed``, the settings and each pair's :meth:`MeshPair.summary`."""
+        return {
+            "passed": self.passed,
+            "margin": self.margin,
+            "geometry": self.geometry,
+            "urdf": str(self.urdf),
+            "samples": self.samples,
+            "rate": self.rate,
+            "seconds": self.seconds,
+            "skipped": [list(s) for s in self.skipped],
+            "pairs": [p.summary() for p in self.pairs],
+        }
+
+    def __str__(self) -> str:
+        where = f"{self.samples} samples" + ("" if self.rate is None else f" at {self.rate:g} Hz")
+        head = "passed" if self.passed else f"FAILED: {len(self.failed)} of {len(self.pairs)} pairs"
+        lines = [
+            f"mesh check of {self.urdf.name} ({self.geometry}, {where}, margin {self.margin * 1e3:g} mm): "
+            f"{head}; {len(self.pairs)} pairs in {self.seconds:.2g} s"
+        ]
+        obstacles = self.obstacles()
+        if obstacles:
+            lines.append("  obstacles (closest link):")
+            lines += [f"    {p}" for p in obstacles.values()]
+        self_pairs = self.self_pairs
+        if self_pairs:
+            shown = [p for p in self_pairs if not p.passed] or self_pairs[:5]
+            shown = shown + [p for p in self_pairs[:5] if p not in shown]
+            lines.append(f"  links ({len(self_pairs)} pairs, closest first):")
+            lines += [f"    {p}" for p in shown]
+            if len(self_pairs) > len(shown):
+                rest = self_pairs[len(shown)]
+                lines.append(
+                    f"    ... {len(self_pairs) - len(shown)} more, all >= {rest.distance * 1e3:.1f} mm"
+                )
+        lines += [f"  not checked: {name} ({why})" for name, why in self.skipped]
+        return "\n".join(lines)
+
+
+# -- the check --------------------------------------------------------------------------------
+@dataclass
+class _Pair:
+    """A pair to measure: its identity, its geometry units and its capsule rows."""
+
+    kind: str
+    name: str
+    links: tuple[str, ...]
+    units: list[tuple[int, Any, Any]]  # (geometry i, other geometry j or None, (shape, placement) or None)
+    rows: list[int] = field(default_factory=list)
+
+
+def _pairs(scene: MeshScene, problem: Problem, srdf) -> tuple[list[_Pair], list[tuple[str, str]]]:
+    """What to measure: one pair per obstacle and link, one per two links (see the module docstring)."""
+    links = scene.chain_links
+    caps = {c.name: c for c in problem.capsules}
+    capsule_pairs = {f"capsules {a}-{b}": (a, b) for a in caps for b in caps if a != b}
+    pairs: dict[tuple, _Pair] = {}
+    skipped: list[tuple[str, str]] = []
+    row = 0
+    for ob, names in zip(problem.obstacles, problem.obstacle_pairs, strict=True):
+        rows = range(row, row + len(names))
+        row += len(names)
+        if isinstance(ob, SelfCollision):
+            for r, pname in zip(rows, names, strict=True):
+                a, b = (capsule_link(c, links) for c in capsule_pairs[pname])
+                if a is None or b is None or a == b or a not in scene.links or b not in scene.links:
+                    continue
+                key = ("self", *sorted((a, b), key=scene.links.index))
+                if key not in pairs:
+                    units = [(i, j, None) for i in scene.geometries(key[1]) for j in scene.geometries(key[2])]
+                    pairs[key] = _Pair("self", ob.name, key[1:], units)
+                pairs[key].rows.append(r)
+            continue
+        try:
+            shape = obstacle_shape(scene.coal, ob)
+        except InvalidProblemError as e:
+            skipped.append((ob.name, str(e).split(") ", 1)[-1]))
+            continue
+        for r, pname in zip(rows, names, strict=True):
+            link = capsule_link(pname.removeprefix("capsule "), links)
+            if link is None or link not in scene.links:
+                continue
+            key = ("obstacle", ob.name, link)
+            if key not in pairs:
+                pairs[key] = _Pair(
+                    "obstacle", ob.name, (link,), [(i, None, shape) for i in scene.geometries(link)]
+                )
+            pairs[key].rows.append(r)
+    if srdf is not None:
+        disabled = srdf_disabled_pairs(srdf)
+        name = "srdf"
+        for a, b in combinations(scene.all_links, 2):
+            if frozenset((a, b)) in disabled:
+                continue
+            order = scene.all_links.index
+            key = ("self", *sorted((a, b), key=order))
+            if key not in pairs and ("self", key[2], key[1]) not in pairs:
+                units = [(i, j, None) for i in scene.geometries(key[1]) for j in scene.geometries(key[2])]
+                pairs[key] = _Pair("self", name, key[1:], units)
+    return list(pairs.values()), skipped
+
+
+def _measure(scene: MeshScene, pair: _Pair, M: np.ndarray, k: int, geometry: str):
+    """The pair's distance at sample k (placements M (K, G, 4, 4)) with its nearest points."""
+    best = (math.inf, np.zeros(3), np.zeros(3))
+    for i, j, other in pair.units:
+        if j is None:
+            d = scene.distance(scene.shape(i, geometry), M[k, i], *other)
+        else:
+            d = scene.distance(scene.shape(i, geometry), M[k, i], scene.shape(j, geometry), M[k, j])
+        if d[0] < best[0]:
+            best = d
+    return best
+
+
+def _bounds(scene: MeshScene, pair: _Pair, M: np.ndarray) -> np.ndarray:
+    """The convex hulls' distance of the pair at every sample (a lower bound of the meshes'), (K,)."""
+    out = np.full(M.shape[0], math.inf)
+    for i, j, other in pair.units:
+        hi = scene.hull(i)
+        if j is None:
+            shape, T = other
+            d = [scene.distance(hi, M[k, i], shape, T)[0] for k in range(M.shape[0])]
+        else:
+            hj = scene.hull(j)
+            d = [scene.distance(hi, M[k, i], hj, M[k, j])[0] for k in range(M.shape[0])]
+        out = np.minimum(out, d)
+    return out
+
+
+def check_meshes(
+    solution: Solution,
+    urdf: str | os.PathLike | None = None,
+    package_dirs=None,
+    rate: float | None = None,
+    margin: float = 0.0,
+    srdf: str | os.PathLike | None = None,
+    geometry: str = "mesh",
+) -> MeshReport:
+    """A Solution's motion measured on its URDF's own collision geometry (see the module docstring).
+
+    Args:
+        solution: A solution on a :meth:`SerialChain.from_urdf <redres.SerialChain.from_urdf>`
+            robot, with its problem attached.
+        urdf: The URDF file; default the one the robot was read from.
+        package_dirs: Folders holding the packages of ``package://`` meshes; default the
+            robot's (``rr.examples.robot`` gives example-robot-data's).
+        rate: Samples per second [Hz] (:meth:`Solution.sample <redres.Solution.sample>`); None:
+            the verdict's own instants (its nodes and ``samples_per_interval`` per interval).
+        margin: The distance every pair must keep [m], >= 0 (default 0: no contact).
+        srdf: An SRDF file: also every pair of links with collision geometry (fingers too) that
+            its ``<disable_collisions>`` does not disable.
+        geometry: ``"mesh"`` (the geometry as loaded: exact triangle-mesh distances) or
+            ``"convex"`` (their convex hulls: signed, faster, conservative).
+
+    Returns:
+        The :class:`MeshReport`, one :class:`MeshPair` per obstacle and link and per two links.
+
+    Raises:
+        FileFormatError: The solution has no problem attached, or pinocchio cannot load the
+            URDF's collision geometry.
+        InvalidProblemError: The robot is not from a URDF file (pass ``urdf=`` for one read
+            from URDF text).
+        InvalidOptionError: A bad rate, margin or geometry.
+        MissingDependencyError: pinocchio or coal is missing (``pip install 'redres[robots]'``).
+    """
+    import time
+
+    start = time.perf_counter()
+    if geometry not in GEOMETRIES:
+        raise InvalidOptionError(f"geometry must be one of {', '.join(GEOMETRIES)}, got {geometry!r}")
+    if not (isinstance(margin, (int, float)) and math.isfinite(margin) and margin >= 0):
+        raise InvalidOptionError(f"margin must be a distance >= 0 [m], got {margin!r}")
+    problem = solution.problem
+    if problem is None:
+        raise FileFormatError("check_meshes needs the solution's problem: Solution.load(path, problem)")
+    scene = MeshScene(problem.robot, urdf, package_dirs)
+    if rate is None:
+        smp = problem.model.sample(
+            solution.theta, solution.v, verdict_times(problem.t, problem.samples_per_interval)
+        )
+        t, q, qd = smp.t, smp.theta, smp.rate
+    else:
+        traj = solution.sample(rate)
+        t, q, qd = traj.t, traj.q, traj.qd
+    depth = measure_samples(problem, t, q, qd).depth  # (capsule pairs, K)
+    M = np.array([scene.placements(theta) for theta in q])  # (K, G, 4, 4)
+    todo, skipped = _pairs(scene, problem, srdf)
+    out = []
+    for pair in todo:
+        bound = _bounds(scene, pair, M)
+        if geometry == "convex":
+            k = int(np.argmin(bound))
+            best, k_best = _measure(scene, pair, M, k, "convex"), k
+        else:
+            best, k_best = (math.inf, np.zeros(3), np.zeros(3)), 0
+            for k in np.argsort(bound, kind="stable"):
+                if bound[k] - BOUND_SLACK >= best[0]:
+                    break
+                d = _measure(scene, pair, M, int(k), "mesh")
+                if d[0] < best[0]:
+                    best, k_best = d, int(k)
+        cap, cap_t = None, None
+        if pair.rows:
+            series = -depth[pair.rows].max(axis=0)
+            cap, cap_t = float(series.min()), float(t[int(np.argmin(series))])
+        out.append(
+            MeshPair(pair.kind, pair.name, pair.links, float(best[0]), float(t[k_best]),
+                     (best[1], best[2]), cap, cap_t, float(margin))
+        )  # fmt: skip
+    return MeshReport(
+        tuple(out), tuple(skipped), float(margin), geometry, scene.urdf, int(t.size), rate,
+        time.perf_counter() - start,
+    )  # fmt: skip

@@ -24,6 +24,10 @@ computed until the bound reaches the smallest distance found: the result is the 
 over the samples, usually after a handful of exact calls. ``geometry="convex"`` reports the
 hulls' distances themselves (signed: minus the depth when the hulls overlap).
 
+**Against a half-space** the hulls are measured (the same vertices, so the same lowest point):
+coal 3.0's distance of a triangle mesh from a half-space over-reported it by up to 6.3 cm on the
+Panda's links at random poses, where the hull's is exact to 1e-16 m.
+
 **What a mesh distance is.** Meshes are triangle soups: coal's distance is the distance between
 their triangles, 0 or below when triangles touch or cross (the depth is coal's per-triangle value,
 not the depth of the volume). A mesh entirely inside another geometry (a small ball inside a
@@ -208,6 +212,7 @@ class MeshScene:
         root = self.data.oMf[self.model.getFrameId(self.root)]
         self._root_inv = np.linalg.inv(root.homogeneous)
         self._hulls: list[Any] | None = None
+        self._request = self.coal.DistanceRequest()
 
     # -- placing ----------------------------------------------------------------------------
     def configuration(self, theta) -> np.ndarray:
@@ -269,15 +274,17 @@ class MeshScene:
         return self.coal.Transform3s(np.ascontiguousarray(M[:3, :3]), np.ascontiguousarray(M[:3, 3]))
 
     def distance(self, shape1, M1, shape2, M2) -> tuple[float, np.ndarray, np.ndarray]:
-        """coal's distance [m] of two placed shapes and their nearest points (root frame)."""
+        """coal's distance [m] of two placed shapes (placements 4×4 or coal Transform3s) and their
+        nearest points (root frame)."""
+        T1 = M1 if isinstance(M1, self.coal.Transform3s) else self.transform(M1)
+        T2 = M2 if isinstance(M2, self.coal.Transform3s) else self.transform(M2)
         res = self.coal.DistanceResult()
-        d = self.coal.distance(shape1, self.transform(M1), shape2, self.transform(M2), self._request(), res)
+        d = self.coal.distance(shape1, T1, shape2, T2, self._request, res)
         return float(d), np.array(res.getNearestPoint1()), np.array(res.getNearestPoint2())
 
-    def _request(self):
-        req = self.coal.DistanceRequest()
-        req.enable_nearest_points = True
-        return req
+    def bound(self, shape1, T1, shape2, T2) -> float:
+        """coal's distance [m] of two placed shapes (coal Transform3s), the value only."""
+        return float(self.coal.distance(shape1, T1, shape2, T2, self._request, self.coal.DistanceResult()))
 
     # -- distances at one pose --------------------------------------------------------------
     def link_distance(self, a: str, b: str, theta, geometry: str = "mesh") -> float:
@@ -297,7 +304,14 @@ class MeshScene:
         """
         shape, T = obstacle_shape(self.coal, obstacle)
         M = self.placements(theta)
+        geometry = self.against(shape, geometry)
         return min(self.distance(self.shape(i, geometry), M[i], shape, T)[0] for i in self.geometries(link))
+
+    def against(self, shape, geometry: str) -> str:
+        """The geometry to measure against a coal ``shape``: a half-space measures the hulls
+        (exact: a mesh's lowest point along the normal is a vertex, and coal's triangle-mesh
+        distance to a half-space is not the meshes' distance)."""
+        return "convex" if isinstance(shape, self.coal.Halfspace) else geometry
 
 
 def _shape_points(g) -> np.ndarray:
@@ -614,30 +628,31 @@ def _pairs(scene: MeshScene, problem: Problem, srdf) -> tuple[list[_Pair], list[
     return list(pairs.values()), skipped
 
 
-def _measure(scene: MeshScene, pair: _Pair, M: np.ndarray, k: int, geometry: str):
-    """The pair's distance at sample k (placements M (K, G, 4, 4)) with its nearest points."""
+def _measure(scene: MeshScene, pair: _Pair, M: list, k: int, geometry: str):
+    """The pair's distance at sample k (placements M[k][i], coal Transform3s) with its nearest points."""
     best = (math.inf, np.zeros(3), np.zeros(3))
     for i, j, other in pair.units:
         if j is None:
-            d = scene.distance(scene.shape(i, geometry), M[k, i], *other)
+            d = scene.distance(scene.shape(i, scene.against(other[0], geometry)), M[k][i], *other)
         else:
-            d = scene.distance(scene.shape(i, geometry), M[k, i], scene.shape(j, geometry), M[k, j])
+            d = scene.distance(scene.shape(i, geometry), M[k][i], scene.shape(j, geometry), M[k][j])
         if d[0] < best[0]:
             best = d
     return best
 
 
-def _bounds(scene: MeshScene, pair: _Pair, M: np.ndarray) -> np.ndarray:
+def _bounds(scene: MeshScene, pair: _Pair, M: list) -> np.ndarray:
     """The convex hulls' distance of the pair at every sample (a lower bound of the meshes'), (K,)."""
-    out = np.full(M.shape[0], math.inf)
+    out = np.full(len(M), math.inf)
     for i, j, other in pair.units:
         hi = scene.hull(i)
         if j is None:
             shape, T = other
-            d = [scene.distance(hi, M[k, i], shape, T)[0] for k in range(M.shape[0])]
+            T = scene.transform(T)
+            d = [scene.bound(hi, Mk[i], shape, T) for Mk in M]
         else:
             hj = scene.hull(j)
-            d = [scene.distance(hi, M[k, i], hj, M[k, j])[0] for k in range(M.shape[0])]
+            d = [scene.bound(hi, Mk[i], hj, Mk[j]) for Mk in M]
         out = np.minimum(out, d)
     return out
 
@@ -698,7 +713,7 @@ def check_meshes(
         traj = solution.sample(rate)
         t, q, qd = traj.t, traj.q, traj.qd
     depth = measure_samples(problem, t, q, qd).depth  # (capsule pairs, K)
-    M = np.array([scene.placements(theta) for theta in q])  # (K, G, 4, 4)
+    M = [[scene.transform(P) for P in scene.placements(theta)] for theta in q]  # [K][G] coal placements
     todo, skipped = _pairs(scene, problem, srdf)
     out = []
     for pair in todo:

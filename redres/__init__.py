@@ -6,7 +6,8 @@ The package is layered, each layer importing only the ones below it:
 - :mod:`redres.results`: the Solution every solver returns, its verdict and trajectories;
 - :mod:`redres.solvers`: the stage-1 solvers behind one interface, registered by name;
 - :mod:`redres.drivers`: feasibility by continuation, the stage-2 search, convergence studies;
-- :mod:`redres.reports`: comparisons, plots (``redres.plot``), ``redres paper``, ``redres bench``.
+- :mod:`redres.reports`: comparisons, plots (``redres.plot``), the check of a motion against the
+  URDF's own collision meshes (``check_meshes``), ``redres paper``, ``redres bench``.
 """
 
 import warnings
@@ -57,6 +58,7 @@ from .model.world import (
     SphereObstacle,
 )
 from .reports.compare import Comparison, compare
+from .reports.meshes import MeshReport, check_meshes
 from .results import STATUSES, SampledTrajectory, Solution, Tolerances, TrajectoryCheck, Verdict
 from .solvers import (
     DirectNLP,
@@ -100,6 +102,7 @@ __all__ = [
     "InvalidOptionError",
     "InvalidProblemError",
     "JointLimitWarning",
+    "MeshReport",
     "MissingDependencyError",
     "Model",
     "Numerics",
@@ -135,6 +138,7 @@ __all__ = [
     "Verdict",
     "__version__",
     "build_direct",
+    "check_meshes",
     "compare",
     "compile_kernels",
     "convergence_study",

@@ -35,7 +35,7 @@ BASE = {
 }
 TOP = {"redres", "redres.cli", "redres.__main__", "redres.plot"}
 #: Third-party packages a function may import on first use (optional extras, the plotting backend).
-OPTIONAL = {"matplotlib", "cma", "tqdm", "dask", "distributed", "trimesh", "scipy", "pinocchio"}
+OPTIONAL = {"matplotlib", "cma", "tqdm", "dask", "distributed", "trimesh", "scipy", "pinocchio", "coal"}
 #: Underscored names that are public API elsewhere (NamedTuple's methods).
 PUBLIC_UNDERSCORED = {"_replace", "_asdict", "_fields", "_make"}
 

@@ -9,7 +9,7 @@ capsules come from.
 from __future__ import annotations
 
 import sys
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 import pytest
@@ -22,7 +22,7 @@ if not rr.examples.robot_package_dirs():
     pytest.skip("example-robot-data is not installed", allow_module_level=True)
 pytest.importorskip("trimesh")
 
-from redres.reports.meshes import MeshScene, capsule_link, check_meshes, obstacle_shape  # noqa: E402
+from redres.reports.meshes import MeshScene, capsule_link, check_meshes, obstacle_shape
 
 #: The shipped arms whose capsules are fitted to their meshes (the Kinova's COLLADA meshes take
 #: ~8 s to fit: the slow tier).
@@ -32,7 +32,7 @@ ARMS = ["panda", "xarm7", "ur10", pytest.param("kinova", marks=pytest.mark.slow)
 INSIDE = 1e-9
 
 
-@lru_cache(maxsize=None)
+@cache
 def arm(name: str):
     robot = rr.examples.robot(name, collision="mesh")
     return robot, MeshScene(robot)
@@ -187,7 +187,7 @@ def test_self_collision_capsules_are_at_most_the_mesh_distances(name):
 INFO = {"converged": True, "status": "converged", "message": "zero controls", "solver": "none"}
 
 
-@lru_cache(maxsize=None)
+@cache
 def panda_cell():
     """A Panda work cell (a box, a ball, a table under all but the base) and a motion on it: the
     start pose's motion with zero controls (no solve)."""
@@ -254,7 +254,7 @@ def test_the_mesh_minimum_is_the_minimum_over_the_samples():
 
 @pytest.mark.slow  # the Panda cell's problem and verdict measures, ~30 s once
 def test_a_margin_fails_the_close_pairs_and_convex_hulls_are_closer():
-    prob, sol = panda_cell()
+    _, sol = panda_cell()
     mesh = check_meshes(sol)
     closest = min(p.distance for p in mesh.pairs)
     strict = check_meshes(sol, margin=closest + 0.01)
@@ -266,7 +266,7 @@ def test_a_margin_fails_the_close_pairs_and_convex_hulls_are_closer():
 
 @pytest.mark.slow  # the Panda cell's problem and verdict measures, ~30 s once
 def test_an_srdf_adds_the_pairs_it_does_not_disable(tmp_path):
-    prob, sol = panda_cell()
+    _, sol = panda_cell()
     srdf = tmp_path / "panda.srdf"
     srdf.write_text(
         '<robot name="panda"><disable_collisions link1="panda_link0" link2="panda_link1" reason="Adjacent"/>'

@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import math
 import os
+import time
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -327,13 +328,15 @@ def _shape_points(g) -> np.ndarray:
     if kind == "Sphere":
         return g.radius * u
     if kind in ("Capsule", "Cylinder"):
-        r, h = float(g.radius), float(g.halfLength)
-        side = np.column_stack([r * u[:, :2] / np.linalg.norm(u[:, :2], axis=1, keepdims=True), h * u[:, 2]])
+        r, half = float(g.radius), float(g.halfLength)
+        side = np.column_stack(
+            [r * u[:, :2] / np.linalg.norm(u[:, :2], axis=1, keepdims=True), half * u[:, 2]]
+        )
         if kind == "Capsule":
-            caps = r * u + np.outer(np.sign(u[:, 2]), [0, 0, h])
+            caps = r * u + np.outer(np.sign(u[:, 2]), [0, 0, half])
             return np.vstack([side, caps])
         rim = side.copy()
-        rim[:, 2] = np.where(rim[:, 2] >= 0, h, -h)
+        rim[:, 2] = np.where(rim[:, 2] >= 0, half, -half)
         return np.vstack([side, rim])
     raise InvalidProblemError(f"no points for a coal {kind}")
 
@@ -371,7 +374,9 @@ def obstacle_shape(coal, obstacle) -> tuple[Any, np.ndarray]:
         return coal.Sphere(float(obstacle.radius)), M
     if isinstance(obstacle, CapsuleObstacle) and len(obstacle.a) == 3:
         length = float(np.linalg.norm(np.asarray(obstacle.b) - np.asarray(obstacle.a)))
-        return coal.Capsule(float(obstacle.radius), length), _frame(obstacle.a, obstacle.b)
+        return coal.Capsule(float(obstacle.radius), length), _frame(
+            np.asarray(obstacle.a, float), np.asarray(obstacle.b, float)
+        )
     if isinstance(obstacle, CylinderObstacle):
         c, u, h = np.asarray(obstacle.center), np.asarray(obstacle.axis), 0.5 * obstacle.length
         return coal.Cylinder(float(obstacle.radius), float(obstacle.length)), _frame(c - h * u, c + h * u)
@@ -580,7 +585,7 @@ class _Pair:
 def _pairs(scene: MeshScene, problem: Problem, srdf) -> tuple[list[_Pair], list[tuple[str, str]]]:
     """What to measure: one pair per obstacle and link, one per two links (see the module docstring)."""
     links = scene.chain_links
-    caps = {c.name: c for c in problem.capsules}
+    caps = {c.name: c for c in problem.capsules or ()}
     capsule_pairs = {f"capsules {a}-{b}": (a, b) for a in caps for b in caps if a != b}
     pairs: dict[tuple, _Pair] = {}
     skipped: list[tuple[str, str]] = []
@@ -693,8 +698,6 @@ def check_meshes(
         InvalidOptionError: A bad rate, margin or geometry.
         MissingDependencyError: pinocchio or coal is missing (``pip install 'redres[robots]'``).
     """
-    import time
-
     start = time.perf_counter()
     if geometry not in GEOMETRIES:
         raise InvalidOptionError(f"geometry must be one of {', '.join(GEOMETRIES)}, got {geometry!r}")

@@ -297,7 +297,8 @@ class SerialChain(Robot):
 
         Returns:
             The chain; its attribute ``urdf`` is the :class:`redres.model.robots.urdf.Chain` it was
-            built from (``urdf_file`` and ``package_dirs`` where it and its meshes are), and its :attr:`~Robot.joint_names` are the chain's movable joints.
+            built from (``urdf_file`` and ``package_dirs`` where it and its meshes are), and its
+            :attr:`~Robot.joint_names` are the chain's movable joints.
 
         Raises:
             UnknownPointError: ``end_effector`` or ``root`` is not a link of the URDF.

@@ -295,3 +295,47 @@ def test_check_meshes_refuses_what_it_cannot_measure(monkeypatch):
     monkeypatch.setitem(sys.modules, "pinocchio", None)  # as if it were not installed
     with pytest.raises(rr.MissingDependencyError, match=r"redres\[robots\]"):
         MeshScene(robot)
+
+
+@pytest.mark.slow  # one feasible solve of the Panda cell, ~60 s
+def test_a_solved_work_cell_is_clear_on_the_meshes_by_more_than_on_the_capsules():
+    """The verdict's capsule distances against coal's on a solved motion (N = 24). Measured: the
+    box 2.8 mm from the capsules, 43.9 mm from the meshes; the ball 65.9 / 94.7 mm; the table
+    132.9 / 137.4 mm; the closest link pair (link5 / link7) 3.6 / 21.6 mm."""
+    prob, _ = panda_cell()
+    prob = prob.replace(N=24)
+    sol = rr.solve_feasible(prob, theta0=panda_cell_start())
+    assert sol.feasible
+    report = check_meshes(sol)
+    assert report.passed
+    measured = measure_verdict_distances(sol)
+    for name in measured:
+        pairs = [p for p in report.pairs if p.name == name]
+        assert min(p.capsule_distance for p in pairs) == pytest.approx(
+            measured[name], abs=1e-9
+        )  # the verdict's
+        assert all(p.capsule_distance <= p.distance for p in pairs)
+
+
+def panda_cell_start():
+    """``rr.start_pose(prob, near=rr.examples.PANDA_READY)`` of the cell (~15 s)."""
+    return [
+        0.080044057892,
+        0.524189629491,
+        0.037958498115,
+        -1.964987000207,
+        -0.031268878707,
+        2.488628510741,
+        0.785398163397,
+    ]
+
+
+def measure_verdict_distances(sol) -> dict[str, float]:
+    """Each obstacle's smallest capsule distance at the verdict's instants (minus its deepest
+    penetration, from the verdict's measurement)."""
+    m, prob = sol.measurement, sol.problem
+    out, row = {}, 0
+    for ob, pairs in zip(prob.obstacles, prob.obstacle_pairs, strict=True):
+        out[ob.name] = float(-m.depth[row : row + len(pairs)].max())
+        row += len(pairs)
+    return out

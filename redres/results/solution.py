@@ -41,6 +41,9 @@ STATUSES = {
     "infeasible": "the solver found the constraints infeasible",
     "interrupted": "the solve was interrupted (Ctrl-C)",
     "failed": "the solver failed for another reason (see solver_status and message)",
+    "not_stationary": "loaded from a file whose controls fail the first-order check at load",
+    "unverified": "loaded from a file; convergence could not be re-established (no problem, or a "
+    "hard-constraint optimum whose multipliers a file cannot establish)",
 }
 
 
@@ -146,7 +149,8 @@ class Solution:
         Raises:
             FileFormatError: No problem is attached (the verdict needs it).
         """
-        return bool(self.converged) and self.feasible
+        feasible = self.feasible  # first: without a problem, unknown (raises) whatever converged says
+        return bool(self.converged) and feasible
 
     @property
     def feasible(self) -> bool:
@@ -350,6 +354,15 @@ class Solution:
         they are and ``success`` is unknown (None in :meth:`summary`). Every size is checked
         before anything is decompressed (:mod:`redres.results.solution_file`).
 
+        ``converged``, ``status`` and ``message`` are never the file's: they are re-established
+        by a first-order check at the loaded controls
+        (:func:`~redres.results.solution_file.establish`: T_c of the exact gradient of Q* at most
+        :data:`~redres.results.solution_file.STATIONARITY_TOLERANCE`), ``"not_stationary"`` where
+        it fails, ``"unverified"`` (not converged) where it cannot be established: without a
+        problem, or a hard-constraint optimum that needs its multipliers. The file's own flags are
+        kept as claims in ``extras["file_claims"]``; ``solver_status`` is empty (no solver ran).
+        ``success`` is then the check's ``converged`` and the recomputed verdict.
+
         Raises:
             FileFormatError: The file is not a redres Solution of a version this code reads
                 (truncated, not a zip, too large, a bad metadata field, missing arrays), it does
@@ -362,6 +375,18 @@ class Solution:
         # files of redres <= 0.4 hold the formulation as "method", those before it as "<solver>:<method>"
         solver, _, formulation = str(meta["solver"]).partition(":")
         formulation = str(meta.get("formulation", meta.get("method", formulation)))
+        extras = dict(meta["extras"])
+        closure = extras.get("closure")
+        flags = solution_file.establish(
+            data, meta, problem, formulation, closure if isinstance(closure, str) else None
+        )
+        extras["file_claims"] = {
+            "converged": meta.get("converged", meta["success"]),
+            "status": meta["status"],
+            "solver_status": meta.get("solver_status", ""),
+            "message": meta["message"],
+        }
+        extras["loaded_check"] = {"T_c": flags.stationarity, "pose": flags.pose_stationarity}
         return cls(
             t=data["t"],
             theta=data["theta"],
@@ -371,10 +396,10 @@ class Solution:
             psi=data.get("psi"),
             cost=meta["cost"],
             cost_terms=meta["cost_terms"],
-            converged=meta.get("converged", meta["success"]),
-            status=meta["status"],
-            solver_status=meta.get("solver_status", ""),
-            message=meta["message"],
+            converged=flags.converged,
+            status=flags.status,
+            solver_status="",
+            message=flags.message,
             solver=solver,
             formulation=formulation,
             iterations=meta["iterations"],
@@ -382,7 +407,7 @@ class Solution:
             build_time=meta["build_time"],
             penalty_costate=meta["psi_e"],
             history=history,
-            extras=meta["extras"],
+            extras=extras,
             problem=problem,
         )
 

@@ -15,6 +15,28 @@ Reading trusts nothing in it:
   :data:`COST_TOLERANCE` (relative). A file that was edited, or written by another model, is
   refused: its success is never judged on numbers that its controls do not produce. (A solve
   always stores the integration of its own controls, so a file it wrote agrees to round-off.)
+
+**Flags are earned, not read** (:func:`establish`): the file's ``converged``, ``status``,
+``solver_status`` and ``message`` are kept only as claims, in ``extras["file_claims"]``. The
+loaded Solution's own come from a first-order check at the loaded controls, by the model's exact
+gradient of the discretized Q* (:meth:`Model.gradient <redres.model.Model.gradient>`, the
+indirect solver's): T_c = Σ_k ‖∂Q*/∂v_k‖² / (h w_k) (eq. 33's test on the discrete costates) at
+most :data:`STATIONARITY_TOLERANCE`, and for a free-initial-pose solve also ‖Z(θ₀) ∂Q*/∂θ₀‖² (the
+pose's gradient along Γ). What that establishes, per formulation:
+
+- **penalty** (the direct ``"penalty"`` with the penalty closure, the indirect variants
+  ``"paper"``, ``"armijo"``, ``"lbfgs"``, any solver's motion judged on Q*): the check is the
+  optimality condition itself. It holds: ``converged=True``, status ``"converged"``; it fails:
+  ``converged=False``, status ``"not_stationary"`` (the message gives T_c).
+- **hard** (``"hard"``, or ``closure="exact"``): the optimum is stationary only together with the
+  constraints' multipliers, which a file cannot establish. Where the check holds anyway (no
+  constraint active, the closure met to the verdict's tolerance) the point is a KKT point with zero
+  multipliers: ``converged=True``; else ``converged=False``, status ``"unverified"`` (re-solve warm
+  from it to re-establish: ``solve_direct(problem, constraints="hard", initial_guess=sol)``).
+- **no problem given**: nothing can be checked: ``converged=False``, status ``"unverified"``.
+
+The verdict is always recomputed from the motion (never read), so ``success`` (converged and
+feasible) of a loaded Solution rests only on what was checked at load.
 """
 
 from __future__ import annotations
@@ -24,7 +46,7 @@ import math
 import os
 import zipfile
 import zlib
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
@@ -35,7 +57,17 @@ from ..model.problem import describe_differences
 if TYPE_CHECKING:
     from ..model.problem import Problem
 
-__all__ = ["COST_TOLERANCE", "FILE_KIND", "FILE_VERSION", "MAX_FILE_BYTES", "STATE_TOLERANCE", "read"]
+__all__ = [
+    "COST_TOLERANCE",
+    "FILE_KIND",
+    "FILE_VERSION",
+    "MAX_FILE_BYTES",
+    "STATE_TOLERANCE",
+    "STATIONARITY_TOLERANCE",
+    "Established",
+    "establish",
+    "read",
+]
 
 FILE_KIND = "redres.Solution"
 FILE_VERSION = 2  # 2: first-order-hold node controls v (redres 0.2)
@@ -47,6 +79,12 @@ MAX_FILE_BYTES = 2**30
 STATE_TOLERANCE = 1e-9
 #: Largest relative difference between a stored cost (or cost term) and its re-integration.
 COST_TOLERANCE = 1e-9
+#: Largest first-order measure T_c (and ‖Z ∂Q*/∂θ₀‖² for a free pose) at which a loaded motion is
+#: ``converged``: the paper's ε of eq. (33), the loosest convergence test of any redres solver
+#: (measured on the paper's example at N = 20 / 100: IPOPT's optimum 5e-17 / 2e-18, L-BFGS's
+#: 6e-10 / 8e-10, the paper's descent 9.7e-5 / 9.3e-5; IPOPT stopped after 3 iterations 8.4e3 /
+#: 2.2e5).
+STATIONARITY_TOLERANCE = 1e-4
 
 #: The arrays every file has, and the metadata fields every file has.
 ARRAYS = ("t", "theta", "theta_e", "u", "v")
@@ -280,3 +318,85 @@ def _check_motion(path, data: dict, meta: dict, problem: Problem) -> None:
             f"{path}: its cost term {term!r} = {meta['cost_terms'].get(term)!r} is not its motion's "
             f"{terms.get(term)!r}: {why}"
         )
+
+
+class Established(NamedTuple):
+    """The flags of a loaded Solution, from the check at load (:func:`establish`).
+
+    Attributes:
+        converged: Whether the loaded motion passed the first-order check.
+        status: ``"converged"``, ``"not_stationary"`` or ``"unverified"`` (:data:`redres.STATUSES`).
+        message: What was checked, with the numbers.
+        stationarity: T_c at the loaded controls (None without a problem).
+        pose_stationarity: ‖Z(θ₀) ∂Q*/∂θ₀‖² for a free-initial-pose solve, else None.
+    """
+
+    converged: bool
+    status: str
+    message: str
+    stationarity: float | None = None
+    pose_stationarity: float | None = None
+
+
+def establish(
+    data: dict[str, np.ndarray], meta: dict, problem: Problem | None, formulation: str, closure: str | None
+) -> Established:
+    """The ``converged``, ``status`` and ``message`` of a loaded file, re-established (module docstring).
+
+    Args:
+        data: The file's arrays (``theta``, ``v``), already checked against ``problem``.
+        meta: The file's metadata (only its claims are quoted in the message).
+        problem: The problem the file solves, or None.
+        formulation: The file's formulation (``"penalty"``, ``"hard:free-pose"``, ``"lbfgs"``...).
+        closure: The direct solve's closure (``"penalty"`` or ``"exact"``), or None.
+
+    Returns:
+        The flags, never the file's: converged only where the check at the loaded controls holds.
+    """
+    claim = f"the file says converged={meta.get('converged', meta['success'])}, status {meta['status']!r}"
+    if problem is None:
+        return Established(
+            False,
+            "unverified",
+            f"loaded without a problem, unverified ({claim}): load it with its problem to check it",
+        )
+    model = problem.model
+    theta0, V = np.asarray(data["theta"][0], float), np.asarray(data["v"], float)
+    grad = model.gradient(theta0, V)
+    tc = float(np.sum(grad.controls**2 / (model.h * model.node_weights[:, None])))
+    pose = None
+    if formulation.endswith(":free-pose"):
+        z = np.array(model.null_basis(theta0))
+        pose = float(np.sum((z @ grad.initial_pose) ** 2))
+    measured = f"T_c = {tc:.3g}" + ("" if pose is None else f", ‖Z ∂Q*/∂θ₀‖² = {pose:.3g}")
+    tol = STATIONARITY_TOLERANCE
+    if tc <= tol and (pose is None or pose <= tol):  # NaN fails
+        return Established(
+            True,
+            "converged",
+            f"loaded; first-order optimal at the loaded controls ({measured} <= STATIONARITY_TOLERANCE "
+            f"= {tol:g}); {claim}",
+            tc,
+            pose,
+        )
+    if formulation.startswith("hard") or closure == "exact":
+        hard = formulation.startswith("hard")
+        again = f"constraints={'hard' if hard else 'penalty'!r}, closure={closure or 'penalty'!r}"
+        return Established(
+            False,
+            "unverified",
+            f"loaded, unverified: {'a hard-constraint' if hard else 'an exact-closure'} optimum is "
+            f"stationary only with its constraints' multipliers, which a file cannot establish "
+            f"({measured} of Q* alone; {claim}); re-solve warm from it to re-establish it: "
+            f"solve_direct(problem, {again}, initial_guess=sol)",
+            tc,
+            pose,
+        )
+    return Established(
+        False,
+        "not_stationary",
+        f"loaded; not first-order optimal at the loaded controls ({measured} > STATIONARITY_TOLERANCE "
+        f"= {tol:g}; {claim}): re-solve warm from it, e.g. solve_direct(problem, initial_guess=sol)",
+        tc,
+        pose,
+    )

@@ -31,7 +31,7 @@ from ..._interrupts import is_interrupt
 from ...exceptions import SearchError
 from ...model.problem import Problem
 from ...results.solution import Solution
-from ...results.verdict import rank, worst_violation
+from ...results.verdict import rank
 from ..feasible import penalized_tolerances, solve_feasible
 from .checkpoint import Evaluation
 from .cluster import worker_summary
@@ -271,8 +271,10 @@ def _finish(runner: Runner, result: SearchResult) -> SearchResult:
     """Make the best few infeasible candidates feasible and rank everything again.
 
     First by raising the penalties (:func:`~redres.solve_feasible` without its hard fallback,
-    :data:`FINISH_ROUNDS` rounds) from each candidate; only when none became feasible, the least
-    violating of them by hard constraints as well. The limits the problem does not penalize are
+    :data:`FINISH_ROUNDS` rounds) from each candidate; only when none became feasible, by hard
+    constraints as well: the candidates by penalized cost, cheapest first, until the next one's
+    penalized cost (a lower bound of what it costs kept feasible) is no less than the best feasible
+    motion made. The limits the problem does not penalize are
     not enforced (:func:`~redres.drivers.feasible.penalized_tolerances`).
     """
     problem = runner.problem
@@ -305,11 +307,17 @@ def _finish(runner: Runner, result: SearchResult) -> SearchResult:
             best, origin = on, made.extras["feasible_by"] or "penalties"
 
     try:
-        for sol in _picks(problem, runner, result):
+        picks = _picks(problem, runner, result)
+        for sol in picks:
             attempt(sol, hard=False, rounds=FINISH_ROUNDS)
         if made_all and not any(m.feasible for m in made_all):  # the penalties stalled: hard constraints
-            least = min(made_all, key=lambda m: worst_violation(m.verdict))
-            attempt(_on_problem(problem, least), hard=True, rounds=1)
+            # by penalized cost, the cheapest first (not the least violating: a candidate 0.3 %
+            # dearer but less violating once won), until a candidate's penalized cost, a lower
+            # bound of its feasible cost, is no better than the best feasible motion made
+            for sol, made in sorted(zip(picks, made_all, strict=True), key=lambda p: p[0].cost):
+                if _key(problem, best)[0] is False and sol.cost >= best.cost:
+                    break
+                attempt(_on_problem(problem, made), hard=True, rounds=1)
     except (KeyboardInterrupt, SystemError) as err:
         if not is_interrupt(err):
             raise

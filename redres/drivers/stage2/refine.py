@@ -17,7 +17,7 @@ from ...results.solution_file import COST_TOLERANCE
 from ...solvers.indirect import initial_pose_gradient
 from .checkpoint import Evaluation
 from .manifold import SelfMotionManifold
-from .runner import Runner
+from .runner import START_TOLERANCE, OffStart, Runner, back_on_start
 
 __all__ = ["descend_along_manifold", "refine", "refine_best", "solution_of", "verified"]
 
@@ -64,7 +64,9 @@ def refine(runner: Runner, picks: list[Evaluation], max_iter: int | str | None =
     ``max_iter`` iterations (as :meth:`Runner.solve_options`).
 
     Returns:
-        The refined Solutions (those whose refinement raised are left out).
+        The refined Solutions (those whose refinement raised are left out, and those whose pose
+        ended off the task's start and does not project back onto it: noted in
+        ``runner.off_start``).
 
     Raises:
         KeyboardInterrupt: Interrupted (nothing refined is returned).
@@ -81,11 +83,19 @@ def refine(runner: Runner, picks: list[Evaluation], max_iter: int | str | None =
             raise KeyboardInterrupt
         if isinstance(res, dict):
             e = picks[i]
+            where = f"refinement of alpha={np.round(e.alpha, 6).tolist()}, branch {e.branch}"
+            pose, dist, why = back_on_start(problem, runner.manifold, res["theta0"])
+            if pose is None:  # a pose off the task's start that does not project: dropped
+                runner.off_start.append(OffStart(where, dist, "dropped", why))
+                return
+            off = dist > START_TOLERANCE
+            if off:
+                runner.off_start.append(OffStart(where, dist, "projected"))
             found[i] = Solution.from_controls(
                 problem,
                 np.asarray(res["v"]),
-                theta0=np.asarray(res["theta0"]),
-                converged=res["status"] == "converged",
+                theta0=pose,
+                converged=res["status"] == "converged" and not off,
                 status=res["status"],
                 message=f"free-initial-pose refinement of alpha = {list(e.alpha)}, branch {e.branch}",
                 solver=spec.name,

@@ -28,7 +28,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..._interrupts import is_interrupt
-from ...exceptions import SearchError
+from ...exceptions import PoseError, SearchError
 from ...model.problem import Problem
 from ...results.solution import Solution
 from ...results.verdict import rank
@@ -38,7 +38,7 @@ from .cluster import worker_summary
 from .manifold import SelfMotionManifold
 from .methods import Method
 from .refine import solution_of, verified
-from .runner import Runner
+from .runner import START_TOLERANCE, OffStart, Runner, back_on_start
 
 __all__ = ["FINISH", "FINISH_ROUNDS", "SearchResult", "answer"]
 
@@ -74,6 +74,10 @@ class SearchResult:
         workers: Per worker (``host:pid``): its solves, how many ran on compiled kernels and how
             many interpreted, their seconds, and what happened to the kernels there
             (:func:`~redres.drivers.stage2.cluster.worker_summary`).
+        off_start: The poses this search made off the task's start (a free-initial-pose solve
+            stopped mid-way, a refinement, a candidate of the finish), each projected back onto
+            Γ(x(t₀)) or dropped (:class:`~redres.drivers.stage2.runner.OffStart`); counted in
+            :meth:`summary`. None of them is ever solved from as it was.
     """
 
     best: Solution
@@ -94,6 +98,7 @@ class SearchResult:
     penalized: Solution | None = field(default=None, repr=False)
     finished: list[dict] = field(default_factory=list, repr=False)
     workers: dict[str, dict] = field(default_factory=dict, repr=False)
+    off_start: list[OffStart] = field(default_factory=list, repr=False)
 
     @property
     def feasible(self) -> bool:
@@ -139,6 +144,7 @@ class SearchResult:
             "unmet": self.unmet,
             "penalized_cost": float(pen.cost),
             "penalized_feasible": bool(pen.feasible),
+            "off_start": {k: sum(o.outcome == k for o in self.off_start) for k in ("projected", "dropped")},
         }
 
 
@@ -165,7 +171,7 @@ def answer(runner: Runner, method: Method, complete: bool, refine: bool, finish:
         result = _finish(runner, result)
     else:
         result = _best_judged(runner, result)
-    return result
+    return replace(result, off_start=list(runner.off_start))
 
 
 def _penalized(runner: Runner, method: str, complete: bool) -> SearchResult:
@@ -174,9 +180,16 @@ def _penalized(runner: Runner, method: str, complete: bool) -> SearchResult:
     if not done and not complete:
         raise KeyboardInterrupt  # interrupted before anything finished: nothing to return
     if not done:
+        dropped = [o for o in runner.off_start if o.outcome == "dropped"]
+        why = (
+            f"; {len(dropped)} solve(s) ended off the task's start and did not project back onto it "
+            f"({dropped[0].where}: {dropped[0].reason})"
+            if dropped
+            else ""
+        )
         raise SearchError(
             f"stage 2 found no initial pose it could solve from ({len(runner.evaluations)} evaluations: "
-            f"{', '.join(sorted({e.status for e in runner.evaluations})) or 'none'})"
+            f"{', '.join(sorted({e.status for e in runner.evaluations})) or 'none'}){why}"
         )
     best_e = min(done, key=lambda e: (not e.converged, e.cost))
     best = verified(runner, best_e)  # a checkpoint's line is integrated again before it wins
@@ -283,13 +296,29 @@ def _finish(runner: Runner, result: SearchResult) -> SearchResult:
     options = runner.solve_options()
     made_all: list[Solution] = []
 
-    def attempt(sol: Solution, hard: bool, rounds: int) -> None:
+    def attempt(sol: Solution, hard: bool, rounds: int) -> Solution | None:
         nonlocal best, origin
         tol = penalized_tolerances(problem, sol.tolerances)
-        made = solve_feasible(
-            problem, runner.solver, theta0=sol.theta[0], initial_guess=sol, tolerances=tol,
-            max_rounds=rounds, hard=hard, **options,
-        )  # fmt: skip
+        where = f"finish from Q* = {sol.cost:.8g}"
+        pose, dist, why = back_on_start(problem, runner.manifold, sol.theta[0])
+        if pose is not None and dist > START_TOLERANCE:
+            runner.off_start.append(OffStart(where, dist, "projected"))
+        try:
+            if pose is None:
+                raise PoseError(
+                    f"its pose is {dist:.4g} off the task's start and {why}", dist, START_TOLERANCE
+                )
+            made = solve_feasible(
+                problem, runner.solver, theta0=pose, initial_guess=sol, tolerances=tol,
+                max_rounds=rounds, hard=hard, **options,
+            )  # fmt: skip
+        except PoseError as err:  # a candidate the search made: dropped and reported, never raised
+            runner.off_start.append(OffStart(where, dist, "dropped", str(err)))
+            finished.append(
+                {"theta0": sol.theta[0].tolist(), "from_cost": float(sol.cost), "cost": float("inf"),
+                 "feasible": False, "feasible_by": None, "message": f"dropped: {err}"}
+            )  # fmt: skip
+            return None
         made_all.append(made)
         finished.append(
             {
@@ -305,16 +334,19 @@ def _finish(runner: Runner, result: SearchResult) -> SearchResult:
         on.tolerances = sol.tolerances
         if _key(problem, on) < _key(problem, best):
             best, origin = on, made.extras["feasible_by"] or "penalties"
+        return made
 
     try:
-        picks = _picks(problem, runner, result)
-        for sol in picks:
-            attempt(sol, hard=False, rounds=FINISH_ROUNDS)
+        tried = []
+        for sol in _picks(problem, runner, result):
+            made = attempt(sol, hard=False, rounds=FINISH_ROUNDS)
+            if made is not None:
+                tried.append((sol, made))
         if made_all and not any(m.feasible for m in made_all):  # the penalties stalled: hard constraints
             # by penalized cost, the cheapest first (not the least violating: a candidate 0.3 %
             # dearer but less violating once won), until a candidate's penalized cost, a lower
             # bound of its feasible cost, is no better than the best feasible motion made
-            for sol, made in sorted(zip(picks, made_all, strict=True), key=lambda p: p[0].cost):
+            for sol, made in sorted(tried, key=lambda p: p[0].cost):
                 if _key(problem, best)[0] is False and sol.cost >= best.cost:
                     break
                 attempt(_on_problem(problem, made), hard=True, rounds=1)

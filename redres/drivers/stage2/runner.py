@@ -18,15 +18,16 @@ import time
 import warnings
 from collections.abc import Callable, Hashable, Mapping
 from concurrent.futures import BrokenExecutor
-from typing import Any, TypeVar
+from typing import Any, NamedTuple, TypeVar
 
 import numpy as np
 
 from ..._interrupts import raise_interrupts
 from ...exceptions import JointLimitWarning, PoseError, SingularityWarning
 from ...model.problem import Problem
+from ...model.problem.problem import MAX_POSE_SHIFT
 from ...results.singular import DEGENERATE_BASIS
-from ...results.verdict import worst_violation
+from ...results.verdict import Tolerances, judge, worst_violation
 from ...solvers import kernels
 from ...solvers.registry import get_solver
 from ..feasible import penalized_tolerances
@@ -35,7 +36,68 @@ from .cluster import Dispatch, task_facts
 
 K = TypeVar("K", bound=Hashable)
 
-__all__ = ["Runner", "ignore_per_start_warnings", "solve_task", "worker_problem"]
+__all__ = [
+    "START_TOLERANCE",
+    "OffStart",
+    "Runner",
+    "back_on_start",
+    "ignore_per_start_warnings",
+    "solve_task",
+    "worker_problem",
+]
+
+#: Largest task error |x(t₀) − f(θ₀)| [length units] of the pose a free-initial-pose solve ended at
+#: whose solve keeps its ``converged``: IPOPT's ``constr_viol_tol``. A pose farther off the task's
+#: start (a solve stopped by its iteration limit mid-way) is projected back onto Γ(x(t₀)) and its
+#: controls integrated from there (its cost recomputed, not converged), or dropped when it does not
+#: project within MAX_POSE_SHIFT: a search never keeps, nor solves from, a pose off the task's start.
+START_TOLERANCE = 1e-4
+
+
+class OffStart(NamedTuple):
+    """A pose the search made off the task's start, and what became of it.
+
+    Attributes:
+        where: What made it (``"evaluation alpha=[...] branch b"``, ``"refinement ..."``, ``"finish ..."``).
+        distance: Its task error |x(t₀) − f(θ₀)| [length units].
+        outcome: ``"projected"`` (back onto Γ, the controls integrated from there) or ``"dropped"``.
+        reason: Why it was dropped (the projection's message), or "".
+    """
+
+    where: str
+    distance: float
+    outcome: str
+    reason: str = ""
+
+
+def back_on_start(problem: Problem, manifold, pose) -> tuple[np.ndarray | None, float, str]:
+    """``pose`` on the task's start: itself when within 1e-10, else projected onto Γ(x(t₀)).
+
+    Args:
+        problem: The problem.
+        manifold: Its :class:`~redres.SelfMotionManifold` (its projection is used).
+        pose: A pose [rad], shape (n,).
+
+    Returns:
+        (the pose on Γ, or None when it does not project within
+        :data:`~redres.model.problem.problem.MAX_POSE_SHIFT`; its task error before [length units];
+        why it was not projected, or "").
+    """
+    pose = np.asarray(pose, float)
+    dist = float(np.linalg.norm(problem.task_error(pose, problem.t0)))
+    if not np.isfinite(dist):
+        return None, dist, "the pose is not finite"
+    if dist <= 1e-10:
+        return pose, dist, ""
+    try:
+        th = manifold.project(pose)
+    except PoseError as err:
+        return None, dist, str(err)
+    shift = float(np.linalg.norm(th - pose))
+    if shift > MAX_POSE_SHIFT:
+        return None, dist, f"its projection onto the task's start moves it {shift:.3g} rad (> MAX_POSE_SHIFT)"
+    return th, dist, ""
+
 
 #: In a worker process: the first problem received with each fingerprint, so that its model and
 #: NLP are built once per worker, not once per task (a problem pickles without its model).
@@ -154,6 +216,8 @@ class Runner:
         self.evaluations: list[Evaluation] = []
         self.failures: list[Evaluation] = []
         self.n_computed = self.n_reused = self.retried = 0
+        #: Poses the search made off the task's start, projected back or dropped (:class:`OffStart`).
+        self.off_start: list[OffStart] = []
         #: What each task receives (:func:`~redres.drivers.stage2.cluster.dispatch`); None: the problem.
         self.dispatch: Dispatch | None = None
         #: Per worker, the kernels' events its tasks reported.
@@ -253,7 +317,15 @@ class Runner:
             fields = dict(result)
             seen = self.worker_events.setdefault(str(fields.get("worker")), [])
             seen += [x for x in fields.pop("kernel_events", ()) if x not in seen]
+            free = "theta0" in fields
             pose = np.asarray(fields.pop("theta0", th0), float)
+            if free:  # the pose the solve ended at: on the task's start, or projected back, or dropped
+                pose = self._on_start(
+                    fields,
+                    pose,
+                    np.asarray(th0, float),
+                    f"alpha={np.round(alpha, 6).tolist()}, branch {branch}",
+                )
             e = Evaluation(
                 tuple(alpha),
                 branch,
@@ -266,6 +338,35 @@ class Runner:
         self.record(i, e, out)
         if self.callback is not None:
             self.callback(e)
+
+    def _on_start(self, fields: dict, pose: np.ndarray, start: np.ndarray, where: str) -> np.ndarray:
+        """The pose of a free-initial-pose result, on the task's start (see :data:`START_TOLERANCE`);
+        ``fields`` (of :func:`solve_task`) updated to what the controls give from it; an
+        :class:`OffStart` noted in :attr:`off_start` when it was off the start.
+
+        A pose that does not project is dropped: the evaluation gets cost inf, status
+        ``"off start"``, no controls, and θ(t₀) its ``start`` pose (the pose it was solved from).
+        """
+        back, dist, why = back_on_start(self.problem, self.manifold, pose)
+        if back is None:
+            self.off_start.append(OffStart(where, dist, "dropped", why))
+            fields |= {"cost": float("inf"), "converged": False, "status": "off start", "v": None}
+            fields |= {"feasible": None, "violation": None}
+            return start
+        if back is pose:
+            return pose
+        if dist > START_TOLERANCE:
+            self.off_start.append(OffStart(where, dist, "projected"))
+            fields["converged"] = False  # its controls were optimal (if at all) for another pose
+        V = np.asarray(fields["v"], float)
+        Q, _, traj = self.problem.model.cost(back, V)
+        verdict = judge(self.problem, traj.theta, V, penalized_tolerances(self.problem, Tolerances()))
+        fields |= {
+            "cost": float(Q) if np.isfinite(Q) else float("inf"),
+            "feasible": bool(verdict.feasible),
+            "violation": float(min(worst_violation(verdict), 1e300)),
+        }
+        return back
 
     def record(self, i: Hashable, e: Evaluation, out: dict) -> None:
         """Keep evaluation ``e`` of job ``i`` in ``out`` and count it on the progress bar (solved,

@@ -19,7 +19,7 @@ Reading trusts nothing in it:
 **Flags are earned, not read** (:func:`establish`): the file's ``converged``, ``status``,
 ``solver_status`` and ``message`` are kept only as claims, in ``extras["file_claims"]``. The
 loaded Solution's own come from a first-order check at the loaded controls, by the model's exact
-gradient of the discretized Q* (:meth:`Model.gradient <redres.model.Model.gradient>`, the
+gradient of the discretized Q* (:meth:`Model.gradient <redres.model.symbolic.Model.gradient>`, the
 indirect solver's): T_c = Σ_k ‖∂Q*/∂v_k‖² / (h w_k) (eq. 33's test on the discrete costates) at
 most :data:`STATIONARITY_TOLERANCE`, and for a free-initial-pose solve also ‖Z(θ₀) ∂Q*/∂θ₀‖² (the
 pose's gradient along Γ). What that establishes, per formulation:

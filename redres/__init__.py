@@ -10,18 +10,9 @@ The package is layered, each layer importing only the ones below it:
 """
 
 import warnings
+from typing import TYPE_CHECKING
 
-from . import examples
-from .drivers.convergence import ConvergenceStudy, convergence_study
-from .drivers.feasible import solve_feasible
-from .drivers.stage2 import (
-    Evaluation,
-    Execution,
-    SearchOptions,
-    SearchResult,
-    SelfMotionManifold,
-    search_initial_pose,
-)
+from ._lazy import lazy_attributes
 from .exceptions import (
     ConvergenceError,
     FileAccessError,
@@ -38,37 +29,50 @@ from .exceptions import (
     SingularityWarning,
     UnknownPointError,
 )
-from .model.ik import IKCandidate, IKResult, inverse_kinematics, start_pose
-from .model.problem import Numerics, Penalties, Problem, inverse_manipulability
-from .model.robots import PlanarArm, Robot, SerialChain
-from .model.symbolic import Cost, Costates, Gradient, Model, Rollout, Samples
-from .model.tasks import AxisTask, Circle, PathTask, PoseTask, Task, TaskKinematics, task_kinematics
-from .model.world import (
-    BallObstacle,
-    BoxObstacle,
-    Capsule,
-    CapsuleObstacle,
-    CircleObstacle,
-    CylinderObstacle,
-    HalfSpaceObstacle,
-    Obstacle,
-    SegmentObstacle,
-    SelfCollision,
-    SphereObstacle,
-)
-from .reports.compare import Comparison, compare
-from .results import STATUSES, SampledTrajectory, Solution, Tolerances, TrajectoryCheck, Verdict
-from .solvers import (
-    DirectNLP,
-    SolverSpec,
-    build_direct,
-    compile_kernels,
-    get_solver,
-    initial_pose_gradient,
-    register_solver,
-    solve_direct,
-    solve_indirect,
-)
+
+if TYPE_CHECKING:
+    from . import examples
+    from .drivers.convergence import ConvergenceStudy, convergence_study
+    from .drivers.feasible import solve_feasible
+    from .drivers.stage2 import (
+        Evaluation,
+        Execution,
+        SearchOptions,
+        SearchResult,
+        SelfMotionManifold,
+        search_initial_pose,
+    )
+    from .model.ik import IKCandidate, IKResult, inverse_kinematics, start_pose
+    from .model.problem import Numerics, Penalties, Problem, inverse_manipulability
+    from .model.robots import PlanarArm, Robot, SerialChain
+    from .model.symbolic import Cost, Costates, Gradient, Model, Rollout, Samples
+    from .model.tasks import AxisTask, Circle, PathTask, PoseTask, Task, TaskKinematics, task_kinematics
+    from .model.world import (
+        BallObstacle,
+        BoxObstacle,
+        Capsule,
+        CapsuleObstacle,
+        CircleObstacle,
+        CylinderObstacle,
+        HalfSpaceObstacle,
+        Obstacle,
+        SegmentObstacle,
+        SelfCollision,
+        SphereObstacle,
+    )
+    from .reports.compare import Comparison, compare
+    from .results import STATUSES, SampledTrajectory, Solution, Tolerances, TrajectoryCheck, Verdict
+    from .solvers import (
+        DirectNLP,
+        SolverSpec,
+        build_direct,
+        compile_kernels,
+        get_solver,
+        initial_pose_gradient,
+        register_solver,
+        solve_direct,
+        solve_indirect,
+    )
 
 __version__ = "0.4.0"
 
@@ -153,11 +157,76 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str):
+#: Each public name (the exceptions aside) -> the module it is imported from on first use.
+_LAZY: dict[str, str] = {
+    **dict.fromkeys(["convergence_study", "ConvergenceStudy"], ".drivers.convergence"),
+    **dict.fromkeys(["solve_feasible"], ".drivers.feasible"),
+    **dict.fromkeys(
+        [
+            "Evaluation",
+            "Execution",
+            "search_initial_pose",
+            "SearchOptions",
+            "SearchResult",
+            "SelfMotionManifold",
+        ],
+        ".drivers.stage2",
+    ),
+    **dict.fromkeys(["IKCandidate", "IKResult", "inverse_kinematics", "start_pose"], ".model.ik"),
+    **dict.fromkeys(["inverse_manipulability", "Numerics", "Penalties", "Problem"], ".model.problem"),
+    **dict.fromkeys(["PlanarArm", "Robot", "SerialChain"], ".model.robots"),
+    **dict.fromkeys(["Cost", "Costates", "Gradient", "Model", "Rollout", "Samples"], ".model.symbolic"),
+    **dict.fromkeys(
+        ["AxisTask", "Circle", "PathTask", "PoseTask", "Task", "task_kinematics", "TaskKinematics"],
+        ".model.tasks",
+    ),
+    **dict.fromkeys(
+        [
+            "BallObstacle",
+            "BoxObstacle",
+            "Capsule",
+            "CapsuleObstacle",
+            "CircleObstacle",
+            "CylinderObstacle",
+            "HalfSpaceObstacle",
+            "Obstacle",
+            "SegmentObstacle",
+            "SelfCollision",
+            "SphereObstacle",
+        ],
+        ".model.world",
+    ),
+    **dict.fromkeys(["compare", "Comparison"], ".reports.compare"),
+    **dict.fromkeys(
+        ["SampledTrajectory", "Solution", "STATUSES", "Tolerances", "TrajectoryCheck", "Verdict"], ".results"
+    ),
+    **dict.fromkeys(
+        [
+            "build_direct",
+            "compile_kernels",
+            "DirectNLP",
+            "get_solver",
+            "initial_pose_gradient",
+            "register_solver",
+            "solve_direct",
+            "solve_indirect",
+            "SolverSpec",
+        ],
+        ".solvers",
+    ),
+}
+#: The subpackages and modules, imported on first use as ``redres.<name>``.
+_SUBMODULES = ("drivers", "examples", "exceptions", "model", "plot", "reports", "results", "solvers")
+
+
+def _deprecated(name: str):
     """``redres.Trajectory``, the name of :class:`Rollout` in redres < 0.5, with a DeprecationWarning."""
     if name == "Trajectory":
         warnings.warn(
-            "redres.Trajectory is now redres.Rollout (the model's motion on the grid)", DeprecationWarning, 2
+            "redres.Trajectory is now redres.Rollout (the model's motion on the grid)", DeprecationWarning, 3
         )
-        return Rollout
+        return __getattr__("Rollout")
     raise AttributeError(f"module 'redres' has no attribute {name!r}")
+
+
+__getattr__, __dir__ = lazy_attributes(__name__, globals(), _LAZY, _SUBMODULES, _deprecated)

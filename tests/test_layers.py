@@ -32,6 +32,7 @@ BASE = {
     "redres._io",
     "redres._format",
     "redres._interrupts",
+    "redres._lazy",
 }
 TOP = {"redres", "redres.cli", "redres.__main__", "redres.plot"}
 #: Third-party packages a function may import on first use (optional extras, the plotting backend).

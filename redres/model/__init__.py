@@ -20,8 +20,13 @@ or from :mod:`redres` itself.
 """
 
 import warnings
+from typing import TYPE_CHECKING
 
-from . import ik, problem, robots, symbolic, tasks, world
+from .._lazy import lazy_attributes
+
+if TYPE_CHECKING:
+    from . import ik, problem, robots, symbolic, tasks, world
+
 
 __all__ = ["ik", "problem", "robots", "symbolic", "tasks", "world"]
 
@@ -41,12 +46,20 @@ _MOVED = {
 }
 
 
-def __getattr__(name: str):
+def _deprecated(name: str):
     """redres 0.4's ``redres.model.<name>``, with a DeprecationWarning naming its package now."""
     if name not in _MOVED:
         raise AttributeError(f"module 'redres.model' has no attribute {name!r}")
     where = f"redres.model.{_MOVED[name]}"
     warnings.warn(
-        f"redres.model.{name} is now {where}.{name} (or redres.{name})", DeprecationWarning, stacklevel=2
+        f"redres.model.{name} is now {where}.{name} (or redres.{name})", DeprecationWarning, stacklevel=3
     )
-    return getattr(globals()[_MOVED[name]], name)
+    return getattr(__getattr__(_MOVED[name]), name)
+
+
+#: Each public name -> the module it is imported from on first use (:mod:`redres._lazy`).
+_LAZY: dict[str, str] = {}
+#: The submodules, imported on first use as attributes too.
+_SUBMODULES = ("ik", "problem", "robots", "symbolic", "tasks", "world")
+
+__getattr__, __dir__ = lazy_attributes(__name__, globals(), _LAZY, _SUBMODULES, _deprecated)

@@ -7,10 +7,16 @@ kernels of the direct method are behind one door, :mod:`~redres.solvers.kernels`
 thread- and Ctrl-C-safe calls of an ``nlpsol`` in :mod:`~redres.solvers.ipopt_call`.
 """
 
-from .direct import DirectNLP, backend_names, build_direct, solve_direct
-from .indirect import initial_pose_gradient, solve_indirect
-from .kernels import compile_kernels
-from .registry import DEFAULT_SOLVER, SolverSpec, get_solver, register_solver, solver_names
+from typing import TYPE_CHECKING
+
+from .._lazy import lazy_attributes
+
+if TYPE_CHECKING:
+    from .direct import DirectNLP, backend_names, build_direct, solve_direct
+    from .indirect import initial_pose_gradient, solve_indirect
+    from .kernels import compile_kernels
+    from .registry import DEFAULT_SOLVER, SolverSpec, get_solver, register_solver, solver_names
+
 
 __all__ = [
     "DEFAULT_SOLVER",
@@ -26,3 +32,18 @@ __all__ = [
     "solve_indirect",
     "solver_names",
 ]
+
+
+#: Each public name -> the module it is imported from on first use (:mod:`redres._lazy`).
+_LAZY: dict[str, str] = {
+    **dict.fromkeys(["DirectNLP", "backend_names", "build_direct", "solve_direct"], ".direct"),
+    **dict.fromkeys(["initial_pose_gradient", "solve_indirect"], ".indirect"),
+    **dict.fromkeys(["compile_kernels"], ".kernels"),
+    **dict.fromkeys(
+        ["DEFAULT_SOLVER", "SolverSpec", "get_solver", "register_solver", "solver_names"], ".registry"
+    ),
+}
+#: The submodules, imported on first use as attributes too.
+_SUBMODULES = ("baselines", "indirect", "ipopt_call", "registry", "direct", "kernels")
+
+__getattr__, __dir__ = lazy_attributes(__name__, globals(), _LAZY, _SUBMODULES)

@@ -19,6 +19,8 @@ and never the function's signature.
 
 from __future__ import annotations
 
+import importlib
+import threading
 import warnings
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -29,6 +31,7 @@ from ..exceptions import InvalidOptionError
 __all__ = [
     "COMMON_OPTIONS",
     "DEFAULT_SOLVER",
+    "BUILTIN_SOLVERS",
     "HARD_OPTIONS",
     "WARM_STARTS",
     "SolverSpec",
@@ -130,6 +133,22 @@ class SolverSpec:
 
 
 _REGISTRY: dict[str, SolverSpec] = {}
+#: The modules that register the built-in solvers, in the order they are listed: imported the first
+#: time the registry is read or written (``import redres`` imports none of them).
+BUILTIN_SOLVERS = ("redres.solvers.direct.solve", "redres.solvers.indirect")
+_found = threading.RLock()
+_discovered = False
+
+
+def _discover() -> None:
+    """Import the modules of :data:`BUILTIN_SOLVERS` once; each registers its solver."""
+    global _discovered
+    with _found:
+        if _discovered:
+            return
+        _discovered = True
+        for module in BUILTIN_SOLVERS:
+            importlib.import_module(module)
 
 #: The options each declared capability needs the solver to take.
 _NEEDS = {
@@ -158,6 +177,7 @@ def register_solver(spec: SolverSpec) -> SolverSpec:
             f"solver {spec.name!r}: warm_start must be some of {', '.join(WARM_STARTS)}, "
             f"got {spec.warm_start!r}"
         )
+    _discover()  # the built-in solvers first, so that a spec registered now replaces theirs
     _REGISTRY[spec.name] = spec
     return spec
 
@@ -168,6 +188,7 @@ def get_solver(name: str) -> SolverSpec:
     Raises:
         InvalidOptionError: No solver of that name ("unknown solver 'x'; choose one of: ...").
     """
+    _discover()
     if not isinstance(name, str) or name not in _REGISTRY:
         raise InvalidOptionError(f"unknown solver {name!r}; choose one of: {', '.join(solver_names())}")
     return _REGISTRY[name]
@@ -176,6 +197,7 @@ def get_solver(name: str) -> SolverSpec:
 def solver_names(**capabilities: bool) -> tuple[str, ...]:
     """The names of the registered solvers; with ``capabilities`` (e.g. ``free_initial_pose=True``)
     those whose spec declares them."""
+    _discover()
     return tuple(
         name
         for name, spec in _REGISTRY.items()

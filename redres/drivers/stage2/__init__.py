@@ -9,11 +9,17 @@ through the runner (:mod:`~redres.drivers.stage2.runner`) and its checkpoint
 (:mod:`~redres.drivers.stage2.result`).
 """
 
-from .checkpoint import Evaluation
-from .manifold import SelfMotionManifold
-from .methods import Method, get_method, method_names, register_method
-from .result import SearchResult
-from .search import Execution, SearchOptions, search_initial_pose
+from typing import TYPE_CHECKING
+
+from ..._lazy import lazy_attributes
+
+if TYPE_CHECKING:
+    from .checkpoint import Evaluation
+    from .manifold import SelfMotionManifold
+    from .methods import Method, get_method, method_names, register_method
+    from .result import SearchResult
+    from .search import Execution, SearchOptions, search_initial_pose
+
 
 __all__ = [
     "Evaluation",
@@ -27,3 +33,17 @@ __all__ = [
     "register_method",
     "search_initial_pose",
 ]
+
+
+#: Each public name -> the module it is imported from on first use (:mod:`redres._lazy`).
+_LAZY: dict[str, str] = {
+    **dict.fromkeys(["Evaluation"], ".checkpoint"),
+    **dict.fromkeys(["SelfMotionManifold"], ".manifold"),
+    **dict.fromkeys(["Method", "get_method", "method_names", "register_method"], ".methods"),
+    **dict.fromkeys(["SearchResult"], ".result"),
+    **dict.fromkeys(["Execution", "SearchOptions", "search_initial_pose"], ".search"),
+}
+#: The submodules, imported on first use as attributes too.
+_SUBMODULES = ("auto", "checkpoint", "cluster", "manifold", "refine", "result", "runner", "search", "methods")
+
+__getattr__, __dir__ = lazy_attributes(__name__, globals(), _LAZY, _SUBMODULES)

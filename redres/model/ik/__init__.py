@@ -8,7 +8,24 @@ the errors they drive to zero in :mod:`~redres.model.ik.targets`, their argument
 messages in :mod:`~redres.model.ik.checks`.
 """
 
-from .inverse import IKCandidate, IKResult, inverse_kinematics
-from .start import start_pose
+from typing import TYPE_CHECKING
+
+from ..._lazy import lazy_attributes
+
+if TYPE_CHECKING:
+    from .inverse import IKCandidate, IKResult, inverse_kinematics
+    from .start import start_pose
+
 
 __all__ = ["IKCandidate", "IKResult", "inverse_kinematics", "start_pose"]
+
+
+#: Each public name -> the module it is imported from on first use (:mod:`redres._lazy`).
+_LAZY: dict[str, str] = {
+    **dict.fromkeys(["IKCandidate", "IKResult", "inverse_kinematics"], ".inverse"),
+    **dict.fromkeys(["start_pose"], ".start"),
+}
+#: The submodules, imported on first use as attributes too.
+_SUBMODULES = ("checks", "inverse", "start", "steps", "targets")
+
+__getattr__, __dir__ = lazy_attributes(__name__, globals(), _LAZY, _SUBMODULES)

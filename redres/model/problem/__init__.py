@@ -6,8 +6,26 @@ its settings groups (:mod:`~redres.model.problem.settings`) and the estimate of 
 solve of it needs (:mod:`~redres.model.problem.resources`).
 """
 
-from .checks import inverse_manipulability
-from .problem import Problem, describe_differences
-from .settings import Numerics, Penalties
+from typing import TYPE_CHECKING
+
+from ..._lazy import lazy_attributes
+
+if TYPE_CHECKING:
+    from .checks import inverse_manipulability
+    from .problem import Problem, describe_differences
+    from .settings import Numerics, Penalties
+
 
 __all__ = ["Numerics", "Penalties", "Problem", "describe_differences", "inverse_manipulability"]
+
+
+#: Each public name -> the module it is imported from on first use (:mod:`redres._lazy`).
+_LAZY: dict[str, str] = {
+    **dict.fromkeys(["inverse_manipulability"], ".checks"),
+    **dict.fromkeys(["Problem", "describe_differences"], ".problem"),
+    **dict.fromkeys(["Numerics", "Penalties"], ".settings"),
+}
+#: The submodules, imported on first use as attributes too.
+_SUBMODULES = ("checks", "problem", "resources", "settings")
+
+__getattr__, __dir__ = lazy_attributes(__name__, globals(), _LAZY, _SUBMODULES)

@@ -7,8 +7,26 @@ parameters or a URDF, :mod:`~redres.model.robots.urdf`), with the joint frames t
 (:mod:`~redres.model.robots.frames`).
 """
 
-from .planar import PlanarArm
-from .robot import Robot
-from .serial_chain import SerialChain
+from typing import TYPE_CHECKING
+
+from ..._lazy import lazy_attributes
+
+if TYPE_CHECKING:
+    from .planar import PlanarArm
+    from .robot import Robot
+    from .serial_chain import SerialChain
+
 
 __all__ = ["PlanarArm", "Robot", "SerialChain"]
+
+
+#: Each public name -> the module it is imported from on first use (:mod:`redres._lazy`).
+_LAZY: dict[str, str] = {
+    **dict.fromkeys(["PlanarArm"], ".planar"),
+    **dict.fromkeys(["Robot"], ".robot"),
+    **dict.fromkeys(["SerialChain"], ".serial_chain"),
+}
+#: The submodules, imported on first use as attributes too.
+_SUBMODULES = ("frames", "planar", "robot", "serial_chain", "urdf")
+
+__getattr__, __dir__ = lazy_attributes(__name__, globals(), _LAZY, _SUBMODULES)

@@ -11,10 +11,15 @@ measures (:mod:`~redres.model.symbolic.sampling`), the memo and export of a buil
 """
 
 import warnings
+from typing import TYPE_CHECKING
 
-from .model import FUNCTION_OPTIONS, Model
-from .results import Cost, Costates, Gradient, Rollout
-from .sampling import SAMPLES_PER_INTERVAL, Samples
+from ..._lazy import lazy_attributes
+
+if TYPE_CHECKING:
+    from .model import FUNCTION_OPTIONS, Model
+    from .results import Cost, Costates, Gradient, Rollout
+    from .sampling import SAMPLES_PER_INTERVAL, Samples
+
 
 __all__ = [
     "FUNCTION_OPTIONS",
@@ -28,9 +33,31 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str):
+def _deprecated(name: str):
     """``Trajectory``, the name of :class:`Rollout` in redres < 0.5, with a DeprecationWarning."""
     if name == "Trajectory":
-        warnings.warn("Trajectory is now Rollout (the model's motion on the grid)", DeprecationWarning, 2)
-        return Rollout
+        warnings.warn("Trajectory is now Rollout (the model's motion on the grid)", DeprecationWarning, 3)
+        return __getattr__("Rollout")
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+#: Each public name -> the module it is imported from on first use (:mod:`redres._lazy`).
+_LAZY: dict[str, str] = {
+    **dict.fromkeys(["FUNCTION_OPTIONS", "Model"], ".model"),
+    **dict.fromkeys(["Cost", "Costates", "Gradient", "Rollout"], ".results"),
+    **dict.fromkeys(["SAMPLES_PER_INTERVAL", "Samples"], ".sampling"),
+}
+#: The submodules, imported on first use as attributes too.
+_SUBMODULES = (
+    "cholesky",
+    "hold",
+    "model",
+    "null_space",
+    "protocols",
+    "results",
+    "sampling",
+    "store",
+    "terms",
+)
+
+__getattr__, __dir__ = lazy_attributes(__name__, globals(), _LAZY, _SUBMODULES, _deprecated)

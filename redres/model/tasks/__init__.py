@@ -9,8 +9,26 @@ reading and orientations in :mod:`~redres.model.tasks.splines`,
 projection onto the self-motion manifold, in :mod:`~redres.model.tasks.kinematics`.
 """
 
-from .kinematics import TaskKinematics, task_kinematics
-from .path import PathTask
-from .task import AxisTask, Circle, PoseTask, Task
+from typing import TYPE_CHECKING
+
+from ..._lazy import lazy_attributes
+
+if TYPE_CHECKING:
+    from .kinematics import TaskKinematics, task_kinematics
+    from .path import PathTask
+    from .task import AxisTask, Circle, PoseTask, Task
+
 
 __all__ = ["AxisTask", "Circle", "PathTask", "PoseTask", "Task", "TaskKinematics", "task_kinematics"]
+
+
+#: Each public name -> the module it is imported from on first use (:mod:`redres._lazy`).
+_LAZY: dict[str, str] = {
+    **dict.fromkeys(["TaskKinematics", "task_kinematics"], ".kinematics"),
+    **dict.fromkeys(["PathTask"], ".path"),
+    **dict.fromkeys(["AxisTask", "Circle", "PoseTask", "Task"], ".task"),
+}
+#: The submodules, imported on first use as attributes too.
+_SUBMODULES = ("corners", "kinematics", "path", "rotations", "splines", "task", "waypoints")
+
+__getattr__, __dir__ = lazy_attributes(__name__, globals(), _LAZY, _SUBMODULES)

@@ -15,15 +15,21 @@ one such module and its line below (and in :mod:`redres`).
 :class:`BallObstacle` against a robot point or segment (redres < 0.5).
 """
 
-from .ball import BallObstacle, CircleObstacle, SegmentObstacle, SphereObstacle
-from .box import BoxObstacle
-from .capsule import Capsule
-from .capsule_obstacle import CapsuleObstacle
-from .cylinder import CylinderObstacle
-from .drawing import Drawing
-from .half_space import HalfSpaceObstacle
-from .obstacle import Obstacle, Solid
-from .self_collision import SelfCollision
+from typing import TYPE_CHECKING
+
+from ..._lazy import lazy_attributes
+
+if TYPE_CHECKING:
+    from .ball import BallObstacle, CircleObstacle, SegmentObstacle, SphereObstacle
+    from .box import BoxObstacle
+    from .capsule import Capsule
+    from .capsule_obstacle import CapsuleObstacle
+    from .cylinder import CylinderObstacle
+    from .drawing import Drawing
+    from .half_space import HalfSpaceObstacle
+    from .obstacle import Obstacle, Solid
+    from .self_collision import SelfCollision
+
 
 __all__ = [
     "BallObstacle",
@@ -40,3 +46,32 @@ __all__ = [
     "Solid",
     "SphereObstacle",
 ]
+
+
+#: Each public name -> the module it is imported from on first use (:mod:`redres._lazy`).
+_LAZY: dict[str, str] = {
+    **dict.fromkeys(["BallObstacle", "CircleObstacle", "SegmentObstacle", "SphereObstacle"], ".ball"),
+    **dict.fromkeys(["BoxObstacle"], ".box"),
+    **dict.fromkeys(["Capsule"], ".capsule"),
+    **dict.fromkeys(["CapsuleObstacle"], ".capsule_obstacle"),
+    **dict.fromkeys(["CylinderObstacle"], ".cylinder"),
+    **dict.fromkeys(["Drawing"], ".drawing"),
+    **dict.fromkeys(["HalfSpaceObstacle"], ".half_space"),
+    **dict.fromkeys(["Obstacle", "Solid"], ".obstacle"),
+    **dict.fromkeys(["SelfCollision"], ".self_collision"),
+}
+#: The submodules, imported on first use as attributes too.
+_SUBMODULES = (
+    "ball",
+    "box",
+    "capsule",
+    "capsule_obstacle",
+    "cylinder",
+    "drawing",
+    "half_space",
+    "obstacle",
+    "self_collision",
+    "geometry",
+)
+
+__getattr__, __dir__ = lazy_attributes(__name__, globals(), _LAZY, _SUBMODULES)

@@ -61,9 +61,15 @@ in a fresh process (a JSON line), ``--redres`` to time :func:`redres.solve_direc
 and ``--bench MODE@N,...`` for alternating fresh-process runs (see :func:`benchmark`).
 """
 
-from .formulation import FORMULATIONS, PandaKinematics, geometric_jacobian, panda_chain
-from .nlp import ExpertNLP, build_expert, expert_convergence, expert_solve
-from .timing import benchmark, main
+from typing import TYPE_CHECKING
+
+from ..._lazy import lazy_attributes
+
+if TYPE_CHECKING:
+    from .formulation import FORMULATIONS, PandaKinematics, geometric_jacobian, panda_chain
+    from .nlp import ExpertNLP, build_expert, expert_convergence, expert_solve
+    from .timing import benchmark, main
+
 
 __all__ = [
     "FORMULATIONS",
@@ -77,3 +83,15 @@ __all__ = [
     "main",
     "panda_chain",
 ]
+
+
+#: Each public name -> the module it is imported from on first use (:mod:`redres._lazy`).
+_LAZY: dict[str, str] = {
+    **dict.fromkeys(["FORMULATIONS", "PandaKinematics", "geometric_jacobian", "panda_chain"], ".formulation"),
+    **dict.fromkeys(["ExpertNLP", "build_expert", "expert_convergence", "expert_solve"], ".nlp"),
+    **dict.fromkeys(["benchmark", "main"], ".timing"),
+}
+#: The submodules, imported on first use as attributes too.
+_SUBMODULES = ("__main__", "formulation", "nlp", "timing")
+
+__getattr__, __dir__ = lazy_attributes(__name__, globals(), _LAZY, _SUBMODULES)

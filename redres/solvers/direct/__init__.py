@@ -14,9 +14,15 @@ r"""The direct method: a multiple-shooting transcription of the model, solved by
 ``solve_direct(problem, backend="fatrop", solver_options={...})`` selects a backend by its name.
 """
 
-from .backends import DEFAULT_BACKEND, NLPBackend, backend_names, get_backend
-from .nlp import CLOSURES, CONSTRAINTS, DirectNLP, build_direct, kernels_serve
-from .solve import solve_direct
+from typing import TYPE_CHECKING
+
+from ..._lazy import lazy_attributes
+
+if TYPE_CHECKING:
+    from .backends import DEFAULT_BACKEND, NLPBackend, backend_names, get_backend
+    from .nlp import CLOSURES, CONSTRAINTS, DirectNLP, build_direct, kernels_serve
+    from .solve import solve_direct
+
 
 __all__ = [
     "CLOSURES",
@@ -30,3 +36,15 @@ __all__ = [
     "kernels_serve",
     "solve_direct",
 ]
+
+
+#: Each public name -> the module it is imported from on first use (:mod:`redres._lazy`).
+_LAZY: dict[str, str] = {
+    **dict.fromkeys(["DEFAULT_BACKEND", "NLPBackend", "backend_names", "get_backend"], ".backends"),
+    **dict.fromkeys(["CLOSURES", "CONSTRAINTS", "DirectNLP", "build_direct", "kernels_serve"], ".nlp"),
+    **dict.fromkeys(["solve_direct"], ".solve"),
+}
+#: The submodules, imported on first use as attributes too.
+_SUBMODULES = ("nlp", "solve", "transcription", "backends")
+
+__getattr__, __dir__ = lazy_attributes(__name__, globals(), _LAZY, _SUBMODULES)

@@ -6,10 +6,16 @@ links and joints (:mod:`~redres.model.robots.urdf.reader`), a serial chain throu
 (:mod:`~redres.model.robots.urdf.functions`).
 """
 
-from .chain import Chain
-from .collision import LinkVolume, fit_capsule
-from .elements import GEOMETRIES, Collision, Joint, rpy_matrix
-from .reader import URDF, load
+from typing import TYPE_CHECKING
+
+from ...._lazy import lazy_attributes
+
+if TYPE_CHECKING:
+    from .chain import Chain
+    from .collision import LinkVolume, fit_capsule
+    from .elements import GEOMETRIES, Collision, Joint, rpy_matrix
+    from .reader import URDF, load
+
 
 __all__ = [
     "GEOMETRIES",
@@ -22,3 +28,16 @@ __all__ = [
     "load",
     "rpy_matrix",
 ]
+
+
+#: Each public name -> the module it is imported from on first use (:mod:`redres._lazy`).
+_LAZY: dict[str, str] = {
+    **dict.fromkeys(["Chain"], ".chain"),
+    **dict.fromkeys(["LinkVolume", "fit_capsule"], ".collision"),
+    **dict.fromkeys(["Collision", "GEOMETRIES", "Joint", "rpy_matrix"], ".elements"),
+    **dict.fromkeys(["URDF", "load"], ".reader"),
+}
+#: The submodules, imported on first use as attributes too.
+_SUBMODULES = ("chain", "collision", "elements", "functions", "reader")
+
+__getattr__, __dir__ = lazy_attributes(__name__, globals(), _LAZY, _SUBMODULES)

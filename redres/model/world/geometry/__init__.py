@@ -100,24 +100,30 @@ Functions
     capsule around a URDF collision primitive (numpy).
 """
 
-from .capsules import enclosing_capsule
-from .distances import (
-    capsule_box_distance,
-    capsule_capsule_distance,
-    capsule_halfspace_distance,
-    point_box_distance,
-    point_halfspace_distance,
-    point_segment_distance,
-    segment_box_distance,
-    segment_halfspace_distance,
-    segment_segment_distance,
-    segment_sphere_distance,
-    sphere_box_distance,
-    sphere_capsule_distance,
-    sphere_halfspace_distance,
-    sphere_sphere_distance,
-)
-from .exact import EPS, PARALLEL
+from typing import TYPE_CHECKING
+
+from ...._lazy import lazy_attributes
+
+if TYPE_CHECKING:
+    from .capsules import enclosing_capsule
+    from .distances import (
+        capsule_box_distance,
+        capsule_capsule_distance,
+        capsule_halfspace_distance,
+        point_box_distance,
+        point_halfspace_distance,
+        point_segment_distance,
+        segment_box_distance,
+        segment_halfspace_distance,
+        segment_segment_distance,
+        segment_sphere_distance,
+        sphere_box_distance,
+        sphere_capsule_distance,
+        sphere_halfspace_distance,
+        sphere_sphere_distance,
+    )
+    from .exact import EPS, PARALLEL
+
 
 __all__ = [
     "EPS",
@@ -138,3 +144,33 @@ __all__ = [
     "sphere_halfspace_distance",
     "sphere_sphere_distance",
 ]
+
+
+#: Each public name -> the module it is imported from on first use (:mod:`redres._lazy`).
+_LAZY: dict[str, str] = {
+    **dict.fromkeys(["enclosing_capsule"], ".capsules"),
+    **dict.fromkeys(
+        [
+            "capsule_box_distance",
+            "capsule_capsule_distance",
+            "capsule_halfspace_distance",
+            "point_box_distance",
+            "point_halfspace_distance",
+            "point_segment_distance",
+            "segment_box_distance",
+            "segment_halfspace_distance",
+            "segment_segment_distance",
+            "segment_sphere_distance",
+            "sphere_box_distance",
+            "sphere_capsule_distance",
+            "sphere_halfspace_distance",
+            "sphere_sphere_distance",
+        ],
+        ".distances",
+    ),
+    **dict.fromkeys(["EPS", "PARALLEL"], ".exact"),
+}
+#: The submodules, imported on first use as attributes too.
+_SUBMODULES = ("capsules", "distances", "exact")
+
+__getattr__, __dir__ = lazy_attributes(__name__, globals(), _LAZY, _SUBMODULES)

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
-import importlib.metadata
+import importlib
 from pathlib import Path
 from typing import Any
 
@@ -211,9 +211,10 @@ def panda_pose_problem(constraints: bool = True, **changes) -> Problem:
 def robot_package_dirs() -> list[Path]:
     """The folders that hold example-robot-data's ROS packages (for ``package://`` mesh paths), or
     ``[]`` when that package is not installed."""
+    metadata = importlib.import_module("importlib.metadata")  # ~0.1 s of imports, only here
     try:
-        files = importlib.metadata.files("example-robot-data") or []
-    except importlib.metadata.PackageNotFoundError:
+        files = metadata.files("example-robot-data") or []
+    except metadata.PackageNotFoundError:
         return []
     for f in files:
         parts = Path(str(f)).parts

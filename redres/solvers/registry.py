@@ -29,9 +29,9 @@ from typing import Any
 from ..exceptions import InvalidOptionError
 
 __all__ = [
+    "BUILTIN_SOLVERS",
     "COMMON_OPTIONS",
     "DEFAULT_SOLVER",
-    "BUILTIN_SOLVERS",
     "HARD_OPTIONS",
     "WARM_STARTS",
     "SolverSpec",
@@ -149,6 +149,7 @@ def _discover() -> None:
         _discovered = True
         for module in BUILTIN_SOLVERS:
             importlib.import_module(module)
+
 
 #: The options each declared capability needs the solver to take.
 _NEEDS = {

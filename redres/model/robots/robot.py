@@ -222,7 +222,7 @@ def revolute_joints(given, n: int, functions) -> np.ndarray:
     ``functions`` repeats after a turn of 2π (at two poses), or the given ones, checked."""
     at = lambda th: np.concatenate([np.array(x, float).ravel() for f in functions for x in f.call([th])])
     periodic = np.ones(n, bool)
-    for theta in np.random.default_rng(0).uniform(-np.pi, np.pi, (2, n)):
+    for theta in _probe_poses(n):
         base = at(theta)
         tol = 1e-9 * max(1.0, float(np.abs(base).max(initial=0.0)))
         for i in np.flatnonzero(periodic):
@@ -241,6 +241,14 @@ def revolute_joints(given, n: int, functions) -> np.ndarray:
             "moves the robot's points: such a joint is not revolute (declare it revolute=False)"
         )
     return _checks.frozen(flags.copy())
+
+
+def _probe_poses(n: int) -> np.ndarray:
+    """Two generic poses in [−π, π)ⁿ, shape (2, n): a fixed low-discrepancy sequence (the
+    fractional parts of a quadratic in k with irrational coefficients, equidistributed; numpy.random
+    is not imported for it)."""
+    k = np.arange(1, 2 * n + 1, dtype=float).reshape(2, n)
+    return 2 * np.pi * np.modf(k * (np.sqrt(5) - 1) / 2 + np.sqrt(2) * k**2)[0] - np.pi
 
 
 def _numeric(value, theta, matrix: bool = False):

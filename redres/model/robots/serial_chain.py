@@ -12,10 +12,9 @@ import numpy as np
 from ... import _checks
 from ..._io import atomic_write
 from ...exceptions import InvalidProblemError
+from . import urdf
 from .frames import frame_jacobian, rigid_transform
 from .robot import Robot, revolute_joints
-from .urdf.functions import chain_functions, urdf_limits
-from .urdf.reader import load
 
 __all__ = ["SerialChain"]
 
@@ -299,18 +298,18 @@ class SerialChain(Robot):
                 unreadable, or a mesh file is not found.
             MissingDependencyError: ``collision="mesh"`` without ``trimesh``.
         """
-        model = load(path_or_xml)
+        model = urdf.load(path_or_xml)
         if not end_effector:
             raise InvalidProblemError(
                 f"from_urdf needs end_effector=, a link name; the URDF has: {', '.join(model.links)}"
             )
         chain = model.chain(end_effector, joints, root)
-        f = chain_functions(model, chain, tool, collision, package_dirs)
+        f = urdf.chain_functions(model, chain, tool, collision, package_dirs)
         robot = cls(
             f.points,
             f.transform,
-            urdf_limits(joint_limits, *chain.position_limits()),
-            urdf_limits(velocity_limits, *chain.velocity_limits()),
+            urdf.urdf_limits(joint_limits, *chain.position_limits()),
+            urdf.urdf_limits(velocity_limits, *chain.velocity_limits()),
             name or model.name or "urdf chain",
             jacobian=f.jacobian,
             revolute=[j.type != "prismatic" for j in chain.movable],

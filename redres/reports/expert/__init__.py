@@ -92,6 +92,6 @@ _LAZY: dict[str, str] = {
     **dict.fromkeys(["benchmark", "main"], ".timing"),
 }
 #: The submodules, imported on first use as attributes too.
-_SUBMODULES = ("__main__", "formulation", "nlp", "timing")
+_SUBMODULES = ("formulation", "nlp", "timing")
 
 __getattr__, __dir__ = lazy_attributes(__name__, globals(), _LAZY, _SUBMODULES)

@@ -14,6 +14,7 @@ if TYPE_CHECKING:
     from .chain import Chain
     from .collision import LinkVolume, fit_capsule
     from .elements import GEOMETRIES, Collision, Joint, rpy_matrix
+    from .functions import chain_functions, urdf_limits
     from .reader import URDF, load
 
 
@@ -24,9 +25,11 @@ __all__ = [
     "Collision",
     "Joint",
     "LinkVolume",
+    "chain_functions",
     "fit_capsule",
     "load",
     "rpy_matrix",
+    "urdf_limits",
 ]
 
 
@@ -35,6 +38,7 @@ _LAZY: dict[str, str] = {
     **dict.fromkeys(["Chain"], ".chain"),
     **dict.fromkeys(["LinkVolume", "fit_capsule"], ".collision"),
     **dict.fromkeys(["Collision", "GEOMETRIES", "Joint", "rpy_matrix"], ".elements"),
+    **dict.fromkeys(["chain_functions", "urdf_limits"], ".functions"),  # for SerialChain.from_urdf
     **dict.fromkeys(["URDF", "load"], ".reader"),
 }
 #: The submodules, imported on first use as attributes too.

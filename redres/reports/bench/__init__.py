@@ -11,8 +11,9 @@ One module per section: :mod:`~redres.reports.bench.paper` (the paper's example,
 peer), :mod:`~redres.reports.bench.convergence`, :mod:`~redres.reports.bench.scaling`,
 :mod:`~redres.reports.bench.speed`, :mod:`~redres.reports.bench.backends` (the NLP backends),
 :mod:`~redres.reports.bench.stage2`, :mod:`~redres.reports.bench.auto`,
-:mod:`~redres.reports.bench.expert` (the 7-dof expert) and :mod:`~redres.reports.bench.cluster`
-(a local dask cluster).
+:mod:`~redres.reports.bench.expert` (the 7-dof expert), :mod:`~redres.reports.bench.cluster`
+(a local dask cluster) and :mod:`~redres.reports.bench.startup` (``import redres`` and a cached
+solve's phases in fresh processes).
 """
 
 from __future__ import annotations
@@ -33,6 +34,7 @@ from .paper import bench_paper, bench_peer, opti_peer
 from .scaling import bench_panda, bench_scaling_N, bench_scaling_n
 from .speed import bench_speed, speed_run
 from .stage2 import bench_stage2
+from .startup import bench_startup
 
 __all__ = ["COMPILED_SECTIONS", "SECTIONS", "opti_peer", "run_bench", "section_names", "speed_run"]
 
@@ -50,9 +52,18 @@ SECTIONS = (
     bench_auto,
     bench_expert,
     bench_cluster,
+    bench_startup,
 )
 #: The sections that time the compiled kernels; the others run interpreted (REDRES_COMPILED=0).
-COMPILED_SECTIONS = (bench_speed, bench_backends, bench_stage2, bench_auto, bench_expert, bench_cluster)
+COMPILED_SECTIONS = (
+    bench_speed,
+    bench_backends,
+    bench_stage2,
+    bench_auto,
+    bench_expert,
+    bench_cluster,
+    bench_startup,
+)
 
 
 def section_names() -> list[str]:

@@ -28,9 +28,9 @@ from __future__ import annotations
 
 import hashlib
 import json
-import multiprocessing as mp
 import os
 import stat
+import sys
 import tempfile
 import threading
 import warnings
@@ -220,7 +220,7 @@ def resolve_threads(threads: int | None, intervals: int | None = None) -> int:
                 threads = int(env)
             except ValueError:
                 raise InvalidOptionError(f"$REDRES_THREADS must be an integer >= 1, got {env!r}") from None
-        elif threading.current_thread() is not threading.main_thread() or mp.parent_process() is not None:
+        elif threading.current_thread() is not threading.main_thread() or _child_process():
             return 1
         elif intervals is not None and intervals < THREADS_FROM_INTERVALS:
             return 1
@@ -236,6 +236,13 @@ def resolve_threads(threads: int | None, intervals: int | None = None) -> int:
     if isinstance(threads, (bool, np.bool_)) or not isinstance(threads, (int, np.integer)) or threads < 1:
         raise InvalidOptionError(f"threads (or $REDRES_THREADS) must be an integer >= 1, got {threads!r}")
     return int(threads)
+
+
+def _child_process() -> bool:
+    """Whether this process is a multiprocessing child (one that never imported multiprocessing is
+    not: a child imports it before it runs anything, so ``import redres`` need not)."""
+    mp = sys.modules.get("multiprocessing")
+    return mp is not None and mp.parent_process() is not None
 
 
 @lru_cache(maxsize=1)

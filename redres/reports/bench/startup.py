@@ -1,0 +1,165 @@
+"""``redres bench`` section ``startup``: the first second of a process (issue 31).
+
+Two sets of rows, every number the median of fresh Python processes:
+
+- ``import redres``: what it adds to ``import casadi, numpy``, by ``python -X importtime`` (the
+  sum of the self times of every module imported after them) and by the wall of the whole
+  process (``python -c "import redres"`` against ``python -c "import casadi, numpy"``, run in
+  turn);
+- a cached solve of each Panda problem, phase by phase (:func:`startup_run`, its kernels
+  compiled once before): the imports, the problem, the model restored from the cache, the NLP,
+  the solve (IPOPT's own time, and what the solve does around it: the start, Q* recomputed and
+  the Solution), the verdict; and the whole process, measured from outside.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+from ... import examples
+from ...solvers.kernels import compile_kernels
+from .common import Report, fresh_python, load_average
+
+__all__ = [
+    "STARTUP_PROBLEMS",
+    "STARTUP_SCRIPT",
+    "bench_startup",
+    "import_seconds",
+    "import_walls",
+    "startup_run",
+]
+
+#: The problems of the cached-solve rows, by name.
+STARTUP_PROBLEMS = {
+    "panda_problem()": examples.panda_problem,
+    "panda_pose_problem()": examples.panda_pose_problem,
+}
+
+
+def import_seconds(code: str = "import redres") -> float:
+    """Seconds that ``code`` spends importing beyond ``import casadi, numpy``, in a fresh process:
+    the sum of the self times that ``python -X importtime`` reports for the modules imported
+    after casadi's."""
+    done = subprocess.run(
+        [sys.executable, "-X", "importtime", "-c", f"import casadi, numpy; {code}"],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    lines = [line for line in done.stderr.splitlines() if line.startswith("import time:")]
+    start = max(i for i, line in enumerate(lines) if line.rstrip().endswith("| casadi"))
+    total = 0
+    for line in lines[start + 1 :]:
+        self_us = line.split(":", 1)[1].split("|")[0].strip()
+        if self_us.isdigit():
+            total += int(self_us)
+    return total / 1e6
+
+
+def import_walls() -> tuple[float, float]:
+    """Whole-process walls [s] of ``python -c "import casadi, numpy"`` and ``python -c "import redres"``."""
+    out = []
+    for code in ("import casadi, numpy", "import redres"):
+        t = time.perf_counter()
+        subprocess.run([sys.executable, "-c", code], check=True)
+        out.append(time.perf_counter() - t)
+    return out[0], out[1]
+
+
+#: The script of one cached solve phase by phase, for a fresh process (``{name}``: a preset of
+#: :mod:`redres.examples`); it prints one JSON line (see :func:`startup_run`).
+STARTUP_SCRIPT = """
+import time
+t = [time.perf_counter()]
+import json
+import numpy as np
+import redres as rr
+from redres.solvers import kernels
+rr.solve_direct, rr.build_direct  # their modules imported here, as a solve's would be
+t.append(time.perf_counter())
+problem = rr.examples.{name}()
+t.append(time.perf_counter())
+restored = kernels.restore_model(problem)
+t.append(time.perf_counter())
+nlp = rr.build_direct(problem)
+t.append(time.perf_counter())
+sol = rr.solve_direct(problem)
+t.append(time.perf_counter())
+verdict = sol.verdict
+t.append(time.perf_counter())
+d = np.diff(t)
+print(json.dumps({{
+    "imports": d[0], "problem_s": d[1], "restore": d[2], "nlp": d[3], "ipopt": sol.solve_time,
+    "around_ipopt": d[4] - sol.solve_time, "verdict": d[5], "total": t[-1] - t[0],
+    "kernels": bool(nlp.kernels), "restored": bool(restored), "feasible": bool(verdict.feasible),
+    "cost": float(sol.cost),
+}}))
+"""
+
+
+def startup_run(name: str) -> dict | str:
+    """One solve of a :data:`STARTUP_PROBLEMS` problem in a fresh process, phase by phase; or the
+    last line of its error.
+
+    Seconds: ``imports`` (numpy, casadi, redres and the solver's modules: a script's first lines),
+    ``problem_s`` (the preset built), ``restore`` (the model stored with the cached kernels handed
+    to the problem; with no entry, nothing), ``nlp`` (the direct NLP built), ``ipopt`` (the solve's
+    own time), ``around_ipopt`` (the rest of :func:`~redres.solve_direct`: the start, Q*
+    recomputed, the Solution), ``verdict`` (its measurement and checks); ``total`` their sum,
+    ``wall`` the whole process from outside; ``kernels`` whether the kernels evaluated the NLP,
+    ``restored`` whether the model was the stored one.
+    """
+    return fresh_python(STARTUP_SCRIPT.format(name=name.removesuffix("()")))
+
+
+def bench_startup(rep: Report) -> None:
+    """``import redres`` beyond casadi and numpy, and a fresh-process cached solve phase by phase.
+
+    Medians of 7 (imports) and 3 (solves) fresh processes, run in turn; ``--quick``: 3 and one
+    solve of ``panda_problem()``.
+    """
+    repeats = 3 if rep.quick else 7
+    load = load_average()
+    seconds = [import_seconds() for _ in range(repeats)]
+    walls = np.array([import_walls() for _ in range(repeats)])
+    base, full = np.median(walls, axis=0)
+    entry: dict = {
+        "load": load,
+        "importtime_s": seconds,
+        "walls_casadi_numpy": walls[:, 0].tolist(),
+        "walls_redres": walls[:, 1].tolist(),
+    }
+    rep.row(
+        "startup: import redres",
+        f"{np.median(seconds):6.3f} s beyond casadi+numpy (-X importtime), wall {full:5.2f} s against "
+        f"{base:5.2f} s (+{np.median(walls[:, 1] - walls[:, 0]):5.3f} s), median of {repeats}, "
+        f"load {load[0] if load else float('nan'):.1f}",
+    )
+    entry["solves"] = {}
+    names = list(STARTUP_PROBLEMS)[:1] if rep.quick else list(STARTUP_PROBLEMS)
+    for name in names:
+        compile_kernels(STARTUP_PROBLEMS[name]())  # once; a rerun finds them cached
+        runs: list[dict] = []
+        for _ in range(1 if rep.quick else 3):
+            run = startup_run(name)
+            if isinstance(run, str):
+                rep.row(f"startup: {name}, cached", f"failed: {run}")
+                break
+            runs.append(run)
+        if not runs:
+            continue
+        keys = ["imports", "problem_s", "restore", "nlp", "ipopt", "around_ipopt", "verdict", "total", "wall"]
+        med = {k: float(np.median([r[k] for r in runs])) for k in keys}
+        entry["solves"][name] = {"runs": runs, "median": med}
+        rep.row(
+            f"startup: {name}, cached",
+            f"imports {med['imports']:.3f}, problem {med['problem_s']:.3f}, restore {med['restore']:.3f}, "
+            f"nlp {med['nlp']:.3f}, ipopt {med['ipopt']:.3f} + {med['around_ipopt']:.3f}, "
+            f"verdict {med['verdict']:.3f} = {med['total']:.3f} s ({med['wall']:.2f} s whole process; "
+            f"kernels {runs[0]['kernels']}, model restored {runs[0]['restored']}), median of {len(runs)}",
+        )
+    rep.data["startup"] = entry

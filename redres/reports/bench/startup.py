@@ -4,8 +4,9 @@ Two sets of rows, every number the median of fresh Python processes:
 
 - ``import redres``: what it adds to ``import casadi, numpy``, by ``python -X importtime`` (the
   sum of the self times of every module imported after them) and by the wall of the whole
-  process (``python -c "import redres"`` against ``python -c "import casadi, numpy"``, run in
-  turn);
+  process (``import casadi, numpy; import redres`` against ``import casadi, numpy``, run in
+  turn; ``import redres`` alone imports neither), and what a solving script imports
+  (:data:`SOLVE_IMPORTS`);
 - a cached solve of each Panda problem, phase by phase (:func:`startup_run`, its kernels
   compiled once before): the imports, the problem, the model restored from the cache, the NLP,
   the solve (IPOPT's own time, and what the solve does around it: the start, Q* recomputed and
@@ -25,6 +26,7 @@ from ...solvers.kernels import compile_kernels
 from .common import Report, fresh_python, load_average
 
 __all__ = [
+    "SOLVE_IMPORTS",
     "STARTUP_PROBLEMS",
     "STARTUP_SCRIPT",
     "bench_startup",
@@ -61,15 +63,18 @@ def import_seconds(code: str = "import redres") -> float:
 
 
 def import_walls() -> tuple[float, float]:
-    """Whole-process walls [s] of ``python -c "import casadi, numpy"`` and ``python -c "import redres"``."""
+    """Whole-process walls [s] of ``python -c "import casadi, numpy"`` and of the same with
+    ``import redres`` after them (``import redres`` alone imports neither)."""
     out = []
-    for code in ("import casadi, numpy", "import redres"):
+    for code in ("import casadi, numpy", "import casadi, numpy; import redres"):
         t = time.perf_counter()
         subprocess.run([sys.executable, "-c", code], check=True)
         out.append(time.perf_counter() - t)
     return out[0], out[1]
 
 
+#: What a script that solves imports: redres, its presets, the direct solver and the Solution.
+SOLVE_IMPORTS = "import redres as rr; rr.examples, rr.solve_direct, rr.build_direct, rr.Solution"
 #: The script of one cached solve phase by phase, for a fresh process (``{name}``: a preset of
 #: :mod:`redres.examples`); it prints one JSON line (see :func:`startup_run`).
 STARTUP_SCRIPT = """
@@ -125,19 +130,26 @@ def bench_startup(rep: Report) -> None:
     repeats = 3 if rep.quick else 7
     load = load_average()
     seconds = [import_seconds() for _ in range(repeats)]
+    solve_seconds = [import_seconds(SOLVE_IMPORTS) for _ in range(repeats)]
     walls = np.array([import_walls() for _ in range(repeats)])
     base, full = np.median(walls, axis=0)
     entry: dict = {
         "load": load,
         "importtime_s": seconds,
+        "importtime_solve_s": solve_seconds,
         "walls_casadi_numpy": walls[:, 0].tolist(),
         "walls_redres": walls[:, 1].tolist(),
     }
     rep.row(
         "startup: import redres",
-        f"{np.median(seconds):6.3f} s beyond casadi+numpy (-X importtime), wall {full:5.2f} s against "
-        f"{base:5.2f} s (+{np.median(walls[:, 1] - walls[:, 0]):5.3f} s), median of {repeats}, "
+        f"{np.median(seconds):6.3f} s beyond casadi+numpy (-X importtime); walls {full:5.2f} s with it, "
+        f"{base:5.2f} s without (+{np.median(walls[:, 1] - walls[:, 0]):5.3f} s), median of {repeats}, "
         f"load {load[0] if load else float('nan'):.1f}",
+    )
+    rep.row(
+        "startup: import what a solve needs",
+        f"{np.median(solve_seconds):6.3f} s beyond casadi+numpy (-X importtime: {SOLVE_IMPORTS}), "
+        f"median of {repeats}",
     )
     entry["solves"] = {}
     names = list(STARTUP_PROBLEMS)[:1] if rep.quick else list(STARTUP_PROBLEMS)

@@ -29,6 +29,7 @@ from .exceptions import (
     SearchError,
     SingularityError,
     SingularityWarning,
+    StaticContactWarning,
     UnknownPointError,
 )
 
@@ -136,6 +137,7 @@ __all__ = [
     "Solution",
     "SolverSpec",
     "SphereObstacle",
+    "StaticContactWarning",
     "Task",
     "TaskKinematics",
     "Tolerances",

@@ -17,6 +17,7 @@ __all__ = [
     "SearchError",
     "SingularityError",
     "SingularityWarning",
+    "StaticContactWarning",
     "UnknownPointError",
 ]
 
@@ -124,6 +125,11 @@ class SingularityWarning(UserWarning):
 
 class JointLimitWarning(UserWarning):
     """An initial pose on the task's start but outside the joint limits (the motion starts infeasible)."""
+
+
+class StaticContactWarning(UserWarning):
+    """A world obstacle that overlaps a capsule which no joint moves (a base on its table): the
+    pair is the same at every pose, so it is left out of the problem."""
 
 
 class GridWarning(UserWarning):

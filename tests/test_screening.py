@@ -86,3 +86,39 @@ def test_bad_screening_options_are_refused_by_name(cell):
         rr.solve_direct(pb, theta0=q0, pairs="some")
     with pytest.raises(rr.InvalidOptionError, match="screen_margin"):
         rr.solve_direct(pb, theta0=q0, screen_margin=-0.1)
+
+
+# -- pairs that no joint moves ----------------------------------------------------------------------
+def _mounted(**table_options):
+    arm = rr.PlanarArm([1.0, 0.8, 0.6, 0.4])
+    caps = (
+        rr.Capsule("base", ("joint1", "joint1"), 0.1),  # a ball at the base: no joint moves it
+        rr.Capsule("link2", ("joint2", "joint3"), 0.05),
+        rr.Capsule("link3", ("joint3", "joint4"), 0.05),
+    )
+    floor = rr.HalfSpaceObstacle((0.0, 1.0), -0.05, name="floor", **table_options)  # y <= -0.05
+    task = rr.Circle(center=(1.4, 0.6), radius=0.3, period=2.0)
+    return dict(robot=arm, task=task, tf=2.0, N=10, capsules=caps, obstacles=(floor,), self_collision=False)
+
+
+def test_a_base_on_its_table_is_left_out_with_a_warning():
+    with pytest.warns(rr.StaticContactWarning, match=r"floor overlaps capsule base by 0\.05 at every pose"):
+        pb = rr.Problem(**_mounted())
+    assert pb.obstacle_pairs == (("capsule link2", "capsule link3"),)
+    assert pb.obstacles[0].links == ("link2", "link3")
+
+
+def test_a_clear_static_pair_is_left_out_without_a_word():
+    options = _mounted()
+    options["obstacles"] = (rr.HalfSpaceObstacle((0.0, 1.0), -0.5, name="floor"),)  # 0.4 below the ball
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", rr.StaticContactWarning)
+        pb = rr.Problem(**options)
+    assert pb.obstacle_pairs == (("capsule link2", "capsule link3"),)
+
+
+def test_a_named_static_capsule_that_overlaps_is_refused():
+    with pytest.raises(rr.InvalidProblemError, match="leave base out of its links"):
+        rr.Problem(**_mounted(links=("base", "link2")))

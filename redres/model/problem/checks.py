@@ -9,6 +9,7 @@ Each function takes the fields it checks and returns the stored values (or raise
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 import weakref
 from typing import Any, Protocol
@@ -17,13 +18,13 @@ import casadi as ca
 import numpy as np
 
 from ... import _checks
-from ...exceptions import GridWarning, InvalidProblemError
+from ...exceptions import GridWarning, InvalidProblemError, StaticContactWarning
 from ..robots import PlanarArm, Robot
 from ..symbolic.hold import HOLDS
 from ..tasks.path import waypoint_path
 from ..tasks.task import AxisTask, PoseTask, Task
 from ..world.capsule import Capsule, capsules_of
-from ..world.obstacle import Obstacle
+from ..world.obstacle import Obstacle, Solid
 from ..world.self_collision import SelfCollision
 
 __all__ = [
@@ -269,6 +270,8 @@ def checked_volumes(
         sc = SelfCollision(pairs=None if own is True else own, automatic=True)
         if sc.pair_names(robot, capsules):
             obstacles += (sc,)
+    kept = (without_static_pairs(robot, ob, capsules) for ob in obstacles)
+    obstacles = tuple(ob for ob in kept if ob is not None)
     pairs = tuple(ob.pair_names(robot, capsules) for ob in obstacles)
     if obstacle_penalty == "paper" and not all(ob.paper_measure for ob in obstacles):
         bad = [ob.name for ob in obstacles if not ob.paper_measure]
@@ -277,6 +280,43 @@ def checked_volumes(
             "are not: use obstacle_penalty='depth'"
         )
     return obstacles, capsules, pairs
+
+
+def without_static_pairs(robot: Robot, ob: Obstacle, capsules: tuple[Capsule, ...]) -> Obstacle | None:
+    """``ob`` without the capsules that no joint moves (their distance to a world obstacle is the
+    same at every pose): an obstacle against all capsules leaves them out, with a
+    :class:`~redres.StaticContactWarning` where it overlaps one (a base on its table), and None if
+    no capsule is left; one that names an overlapping static capsule in ``links`` is refused (that
+    pair can never be met)."""
+    if not isinstance(ob, Solid) or ob.paper_measure:
+        return ob
+    th = ca.SX.sym("theta", robot.n)
+    static = {}
+    for c in ob.applies_to(capsules):
+        a, b = c.ends(robot, th)
+        if not ca.depends_on(ca.vertcat(a, b), th):
+            ends = [np.array(ca.evalf(e), float).ravel() for e in (a, b)]
+            static[c.name] = float(ob.distance(ends[0], ends[1], c.radius))
+    if not static:
+        return ob
+    overlap = {k: -d for k, d in static.items() if d <= 0}
+    if ob.links is not None:
+        if overlap:
+            k, depth = next(iter(overlap.items()))
+            raise InvalidProblemError(
+                f"{ob.name} overlaps capsule {k} by {depth:.4g} at every pose (no joint moves it): "
+                f"leave {k} out of its links"
+            )
+        return ob
+    for k, depth in overlap.items():
+        warnings.warn(
+            f"{ob.name} overlaps capsule {k} by {depth:.4g} at every pose (no joint moves it, as a "
+            f"base on its table): that pair is left out; give {ob.name} links= to choose its capsules",
+            StaticContactWarning,
+            stacklevel=6,
+        )
+    moving = tuple(c.name for c in ob.applies_to(capsules) if c.name not in static)
+    return dataclasses.replace(ob, links=moving) if moving else None  # type: ignore[type-var]
 
 
 def checked_directions(dirs, n: int, m: int) -> tuple[int, ...]:

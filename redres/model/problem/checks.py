@@ -155,8 +155,10 @@ def grid_of(task: Task, t0: float, tf: float, N: int | None) -> int:
     """The Problem's N: given, checked against the task's path; None, picked from the path.
 
     For a task made from waypoints (:func:`~redres.model.tasks.path.waypoint_path`) ``N=None``
-    picks the least N >= :data:`MIN_PATH_N` that :meth:`PathTask.check_grid
-    <redres.PathTask.check_grid>` accepts at the smaller of its own tolerance (1e-5 of the
+    picks the least N >= :data:`MIN_PATH_N` whose integration error :meth:`PathTask.check_grid
+    <redres.PathTask.check_grid>` accepts (``segments=False``: the drift a motion's tracking
+    follows; a straight run of dense waypoints needs no interval per waypoint) at the smaller of
+    its own tolerance (1e-5 of the
     path's length) and :data:`GRID_TOLERANCE` (:meth:`PathTask.grid_size
     <redres.PathTask.grid_size>`); for any other task it is :data:`DEFAULT_N`. A given N that
     check_grid refuses at :data:`GRID_TOLERANCE` is kept with a :class:`~redres.GridWarning`
@@ -175,14 +177,15 @@ def grid_of(task: Task, t0: float, tf: float, N: int | None) -> int:
     if path is None:
         return DEFAULT_N if N is None else N
     if N is None:
-        return path.grid_size(t0, tf, min(1e-5 * path.length, GRID_TOLERANCE), minimum=MIN_PATH_N)
+        tol = min(1e-5 * path.length, GRID_TOLERANCE)
+        return path.grid_size(t0, tf, tol, minimum=MIN_PATH_N, segments=False)
     warned = _WARNED.setdefault(path, set())
     if (t0, tf, N) in warned:
         return N
-    msgs = path.check_grid(t0, tf, N, GRID_TOLERANCE)
+    msgs = path.check_grid(t0, tf, N, GRID_TOLERANCE, segments=False)
     warned.add((t0, tf, N))
     if msgs:
-        need = path.grid_size(t0, tf, GRID_TOLERANCE, minimum=N)
+        need = path.grid_size(t0, tf, GRID_TOLERANCE, minimum=N, segments=False)
         warnings.warn(
             GridWarning(
                 f"N = {N} is too coarse for the path {path.name!r} on [{t0:g}, {tf:g}] s "

@@ -471,7 +471,9 @@ class PathTask(Task):
 
     # -- diagnostics -----------------------------------------------------------------
 
-    def check_grid(self, t0: float, tf: float, N: int, tolerance: float | None = None) -> list[str]:
+    def check_grid(
+        self, t0: float, tf: float, N: int, tolerance: float | None = None, *, segments: bool = True
+    ) -> list[str]:
         r"""Report where a grid of N control intervals on [t0, tf] is too coarse for this path.
 
         Two checks, each giving one message (an empty list means the grid resolves the path):
@@ -499,9 +501,11 @@ class PathTask(Task):
             drift estimate follows the tracking error it predicts (README, *Measured choices*).
             :meth:`grid_size` finds the least N with none.
         """
-        return self._grid_report(t0, tf, N, tolerance)[0]
+        return self._grid_report(t0, tf, N, tolerance, segments)[0]
 
-    def grid_size(self, t0: float, tf: float, tolerance: float | None = None, minimum: int = 1) -> int:
+    def grid_size(
+        self, t0: float, tf: float, tolerance: float | None = None, minimum: int = 1, *, segments: bool = True
+    ) -> int:
         r"""The least N >= ``minimum`` (to within 5 %) whose grid :meth:`check_grid` accepts.
 
         It follows from the path: the durations of its segments (the waypoints' spacing over the
@@ -515,6 +519,7 @@ class PathTask(Task):
             tf: Final time [s], > t0.
             tolerance: As for :meth:`check_grid` [length units].
             minimum: The least N returned, >= 1.
+            segments: As for :meth:`check_grid`.
 
         Returns:
             N, at most :data:`MAX_GRID` (which is returned when even it is too coarse).
@@ -522,7 +527,7 @@ class PathTask(Task):
         N = _checks.integer("minimum", minimum, 1)
         lo = N - 1  # the largest N known to fail (or not to be taken)
         while True:
-            msgs, need = self._grid_report(t0, tf, N, tolerance)
+            msgs, need = self._grid_report(t0, tf, N, tolerance, segments)
             if not msgs:
                 break
             if N >= MAX_GRID:
@@ -530,10 +535,10 @@ class PathTask(Task):
             lo, N = N, min(MAX_GRID, max(need, int(np.ceil(1.25 * N))))
         while N - lo > max(1, N // 20):  # bisect: lo fails, N passes
             mid = (lo + N) // 2
-            lo, N = (mid, N) if self._grid_report(t0, tf, mid, tolerance)[0] else (lo, mid)
+            lo, N = (mid, N) if self._grid_report(t0, tf, mid, tolerance, segments)[0] else (lo, mid)
         return N
 
-    def _grid_report(self, t0, tf, N, tolerance) -> tuple[list[str], int]:
+    def _grid_report(self, t0, tf, N, tolerance, segments: bool = True) -> tuple[list[str], int]:
         """:meth:`check_grid`'s messages, and the largest N they advise (N itself without any)."""
         t0, tf = _checks.scalar("t0", t0), _checks.scalar("tf", tf)
         if tf <= t0:
@@ -553,7 +558,7 @@ class PathTask(Task):
             hit = a + s * D < tf
         else:
             hit = (a < tf) & (b > t0)
-        short = np.flatnonzero(hit & (b - a < 2 * h))
+        short = np.flatnonzero(hit & (b - a < 2 * h)) if segments else np.zeros(0, int)
         if short.size:
             k = int(short[np.argmin((b - a)[short])])
             dt, j = b[k] - a[k], (k + 1) % len(self.waypoints)

@@ -12,8 +12,9 @@ peer), :mod:`~redres.reports.bench.convergence`, :mod:`~redres.reports.bench.sca
 :mod:`~redres.reports.bench.speed`, :mod:`~redres.reports.bench.backends` (the NLP backends),
 :mod:`~redres.reports.bench.stage2`, :mod:`~redres.reports.bench.auto`,
 :mod:`~redres.reports.bench.expert` (the 7-dof expert), :mod:`~redres.reports.bench.cluster`
-(a local dask cluster) and :mod:`~redres.reports.bench.startup` (``import redres`` and a cached
-solve's phases in fresh processes).
+(a local dask cluster), :mod:`~redres.reports.bench.startup` (``import redres`` and a cached
+solve's phases in fresh processes) and :mod:`~redres.reports.bench.workcell` (Cartesian-path
+benchmark cases, checked by pinocchio and coal).
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ from .scaling import bench_panda, bench_scaling_N, bench_scaling_n
 from .speed import bench_speed, speed_run
 from .stage2 import bench_stage2
 from .startup import bench_startup
+from .workcell import bench_workcell
 
 __all__ = ["COMPILED_SECTIONS", "SECTIONS", "opti_peer", "run_bench", "section_names", "speed_run"]
 
@@ -53,6 +55,7 @@ SECTIONS = (
     bench_expert,
     bench_cluster,
     bench_startup,
+    bench_workcell,
 )
 #: The sections that time the compiled kernels; the others run interpreted (REDRES_COMPILED=0).
 COMPILED_SECTIONS = (
@@ -63,6 +66,7 @@ COMPILED_SECTIONS = (
     bench_expert,
     bench_cluster,
     bench_startup,
+    bench_workcell,
 )
 
 

@@ -33,7 +33,7 @@ class DirectNLP:
     """The transcribed NLP, for inspection and reuse.
 
     Attributes:
-        nlp: CasADi's ``{"x", "f", "g"}`` dict (MX).
+        nlp: CasADi's ``{"x", "f", "g", "p"}`` dict (MX).
         nlpsol: The backend's ``nlpsol`` Function (expanded to SX when ``expand``).
         lbg, ubg: Bounds of the constraints ``g``.
         unpack: Function ``w -> (theta (n, N+1), theta_e (1, N+1), v (r, N+1))``.
@@ -49,6 +49,8 @@ class DirectNLP:
         free: Per variable, whether it is never bounded (see :attr:`Transcription.free
             <redres.solvers.direct.transcription.Transcription.free>`).
         structure: The stage structure (stage layout), else None.
+        cycle_scales: Whether the parameters p = (s_f, s_r) scale the cycle's terms of D
+            (``boundary="periodic"``, ``closure="penalty"``; :meth:`parameters`), else p is empty.
     """
 
     nlp: dict
@@ -67,6 +69,23 @@ class DirectNLP:
     kernels: bool = False
     free: np.ndarray | None = None
     structure: Structure | None = None
+    cycle_scales: bool = False
+
+    def parameters(self, positions: float = 1.0, rates: float = 1.0) -> np.ndarray:
+        """The parameters p of a solve: the scales of the cycle's terms of D, ½s_fΔθᵀK_fΔθ and
+        ½s_rΔθ̇ᵀK_rΔθ̇ (1, 1: the problem's Q*; ``rates=0``: the cycle closes in positions only),
+        where the NLP has them (:attr:`cycle_scales`), else empty (the scales must then be 1).
+
+        Raises:
+            InvalidOptionError: Scales other than 1 for an NLP that has none.
+        """
+        if self.cycle_scales:
+            return np.array([positions, rates], float)
+        if (positions, rates) != (1.0, 1.0):
+            raise InvalidOptionError(
+                "only boundary='periodic' with closure='penalty' scales the cycle's terms of D"
+            )
+        return np.zeros(0)
 
     @property
     def periodic(self) -> str:
@@ -266,11 +285,11 @@ def _build(
     nlp_opts |= backend.nlpsol_options(opts, nlp.structure) | nlp.derivatives
     try:
         name = "redres_direct" if found is None else "redres_direct_kernels"
-        nlpsol = ca.nlpsol(name, backend.plugin, {"x": nlp.x, "f": nlp.f, "g": nlp.g}, nlp_opts)
+        nlpsol = ca.nlpsol(name, backend.plugin, {"x": nlp.x, "f": nlp.f, "g": nlp.g, "p": nlp.p}, nlp_opts)
     except RuntimeError as e:  # the backend refused an option (unknown name, wrong type or value)
         raise InvalidOptionError(backend.refused(opts, e, given_as)) from e
     return DirectNLP(
-        nlp={"x": nlp.x, "f": nlp.f, "g": nlp.g},
+        nlp={"x": nlp.x, "f": nlp.f, "g": nlp.g, "p": nlp.p},
         nlpsol=nlpsol,
         lbg=nlp.lbg,
         ubg=nlp.ubg,
@@ -289,6 +308,7 @@ def _build(
         kernels=found is not None,
         free=nlp.free,
         structure=nlp.structure,
+        cycle_scales=int(nlp.p.numel()) == 2,
     )
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import time
+from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
@@ -18,7 +19,7 @@ from .. import kernels
 from ..ipopt_call import call_nlpsol
 from ..registry import SolverSpec, register_solver
 from .backends import DEFAULT_BACKEND, get_backend
-from .nlp import build_direct
+from .nlp import DirectNLP, build_direct
 
 __all__ = ["solve_direct"]
 
@@ -104,27 +105,12 @@ def solve_direct(
         max_iter=max_iter,
     )
     build_time = time.perf_counter() - t0  # ~0 when the model and this NLP were built before
-    model = problem.model
-    if initial_guess is None:
-        v0 = np.zeros((problem.N + 1, model.redundancy))
-    else:
-        v0 = guess_controls(initial_guess, problem)
-    if free_initial_pose and isinstance(initial_guess, Solution):
-        th, te = initial_guess.theta, initial_guess.penalty_state
-    else:  # the guess's controls from this solve's pose
-        th, te, _ = model.rollout(start, v0)
-    x0 = np.array(nlp.pack(th.T, te[None, :], v0.T)).ravel()
-    lbx, ubx = nlp.bounds(start)
-    nlp_backend = get_backend(nlp.backend)
-    t1 = time.perf_counter()
-    # on a memory object of its own (threads may share the NLP); an interrupt raises KeyboardInterrupt
-    with contextlib.nullcontext() if nlp_backend.thread_safe else nlp_backend.lock:
-        res, stats = call_nlpsol(nlp.nlpsol, x0=x0, lbx=lbx, ubx=ubx, lbg=nlp.lbg, ubg=nlp.ubg)
-    solve_time = time.perf_counter() - t1
+    run = _Run(problem, nlp, start, free_initial_pose)
+    res = run(initial_guess, nlp.parameters())
     if nlp.compile_after:  # the next solve of this problem (here or in another process) is compiled
         kernels.start_background_compile(problem)
-    outcome = nlp_backend.outcome(stats)
-    TH, _, V = nlp.unpack(res["x"])
+    outcome = get_backend(nlp.backend).outcome(res.stats)
+    TH, _, V = nlp.unpack(res.out["x"])
     return Solution.from_controls(
         problem,
         np.array(V).T,
@@ -136,19 +122,53 @@ def solve_direct(
         solver="direct",
         formulation=constraints + (":free-pose" if free_initial_pose else ""),
         iterations=outcome.iterations,
-        solve_time=solve_time,
+        solve_time=res.time,
         build_time=build_time,
         tolerances=tolerances,
         extras={
             "kernels": nlp.kernels,
             "backend": nlp.backend,
-            "objective": float(res["f"]),
-            "t_wall_total": stats.get("t_wall_total"),
+            "objective": float(res.out["f"]),
+            "t_wall_total": res.stats.get("t_wall_total"),
             "constraint_groups": nlp.constraint_groups,
-            "lam_g": np.array(res["lam_g"]).ravel(),
+            "lam_g": np.array(res.out["lam_g"]).ravel(),
             "closure": closure,
         },
     )
+
+
+@dataclass(frozen=True)
+class _Result:
+    """One backend call: its outputs, statistics and seconds."""
+
+    out: dict
+    stats: dict
+    time: float
+
+
+class _Run:
+    """The backend's solve of one built NLP from one start pose, from a guess and with parameters."""
+
+    def __init__(self, problem: Problem, nlp: DirectNLP, start: np.ndarray, free_initial_pose: bool):
+        self.problem, self.nlp, self.start, self.free = problem, nlp, start, free_initial_pose
+        self.bounds = nlp.bounds(start)
+
+    def __call__(self, guess: Solution | np.ndarray | None, p: np.ndarray) -> _Result:
+        """Solve from ``guess`` (a Solution or node controls; None: v = 0) with parameters ``p``."""
+        problem, nlp, model = self.problem, self.nlp, self.problem.model
+        v0 = np.zeros((problem.N + 1, model.redundancy)) if guess is None else guess_controls(guess, problem)
+        if self.free and isinstance(guess, Solution):
+            th, te = guess.theta, guess.penalty_state
+        else:  # the guess's controls from this solve's pose
+            th, te, _ = model.rollout(self.start, v0)
+        x0 = np.array(nlp.pack(th.T, te[None, :], v0.T)).ravel()
+        lbx, ubx = self.bounds
+        backend = get_backend(nlp.backend)
+        t1 = time.perf_counter()
+        # on a memory object of its own (threads may share the NLP); an interrupt raises KeyboardInterrupt
+        with contextlib.nullcontext() if backend.thread_safe else backend.lock:
+            out, stats = call_nlpsol(nlp.nlpsol, x0=x0, lbx=lbx, ubx=ubx, lbg=nlp.lbg, ubg=nlp.ubg, p=p)
+        return _Result(out, stats, time.perf_counter() - t1)
 
 
 SPEC = register_solver(

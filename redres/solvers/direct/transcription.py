@@ -34,7 +34,7 @@ from ...model.problem import Problem
 from .. import kernels as kernel_door
 from .backends import LAYOUTS, Structure
 
-__all__ = ["Formulation", "Transcription", "transcribe"]
+__all__ = ["Formulation", "Transcription", "scales_cycle", "transcribe"]
 
 
 @dataclass(frozen=True)
@@ -60,6 +60,9 @@ class Transcription:
 
     Attributes:
         x, f, g: The variables, objective and constraints (MX).
+        p: The NLP's parameters (MX): for ``boundary="periodic"`` with ``closure="penalty"`` the
+            scales (s_f, s_r) of the cycle's two terms of D, ½s_fΔθᵀK_fΔθ + ½s_rΔθ̇ᵀK_rΔθ̇ (1, 1:
+            the problem's Q*; s_r = 0: the paper's positions-only cycle), else empty.
         lbg, ubg: Bounds of ``g``.
         pack: ``(theta (n, N+1), penalty_state (1, N+1), v (r, N+1)) -> w``.
         unpack: ``w -> (theta, penalty_state, v)``.
@@ -74,6 +77,7 @@ class Transcription:
     x: ca.MX
     f: ca.MX
     g: ca.MX
+    p: ca.MX
     lbg: np.ndarray
     ubg: np.ndarray
     pack: ca.Function
@@ -252,7 +256,8 @@ def transcribe(
     ]
     n_shooting = len(groups)
     groups += var.extra
-    f, Dterms = _cost(problem, var, out, form, groups)
+    p = ca.MX.sym("cycle_scales", 2 if scales_cycle(problem, form.closure) else 0)
+    f, Dterms = _cost(problem, var, out, form, groups, p)
 
     g = ca.vertcat(*[grp.expr for grp in groups])
     lbg = np.concatenate([np.full(grp.expr.numel(), grp.lo) for grp in groups])
@@ -265,17 +270,18 @@ def transcribe(
     if order is not None:
         g = g[order.tolist()]
     elif kernels is not None:  # the same f and g, and their derivatives, by the compiled kernels
-        f_rest = Dterms[1] + (Dterms[0] + Dterms[2] if form.closure == "penalty" else 0)
+        f_rest = Dterms[1] + (_cycle_terms(Dterms, p) if form.closure == "penalty" else 0)
         rest = [grp.expr for grp in groups[n_shooting:]]
         inputs = [on_intervals[name] for name in step.name_in() if name != "t"]
         nxt = [nexts[name] for name in shooting]
         f, g, derivatives = kernel_door.kernel_nlp(
-            kernels, var.w, inputs, nxt, pb.t[:-1], f_rest, rest, threads
+            kernels, var.w, inputs, nxt, pb.t[:-1], f_rest, rest, threads, p
         )
     return Transcription(
         x=var.w,
         f=f,
         g=g,
+        p=p,
         lbg=lbg,
         ubg=ubg,
         pack=var.pack,
@@ -287,10 +293,24 @@ def transcribe(
     )
 
 
-def _cost(problem: Problem, var: _Variables, out, form: Formulation, groups: list[_Group]):
-    """The objective f and the terminal cost's terms D; appends the groups after the shooting gaps:
-    the sampled limits (``constraints="hard"``), the cycle (``closure="exact"``) and the initial
-    pose on the task (a free initial pose)."""
+def scales_cycle(problem: Problem, closure: str) -> bool:
+    """Whether the NLP's parameters scale the cycle's terms of D: ``boundary="periodic"`` (positions
+    and rates) with ``closure="penalty"``."""
+    return problem.closes_rates and closure == "penalty"
+
+
+def _cycle_terms(Dterms: ca.MX, p: ca.MX) -> ca.MX:
+    """The cycle's terms of D (positions, rates), scaled by the parameters ``p`` where it has two."""
+    if p.numel() == 2:
+        return p[0] * Dterms[0] + p[1] * Dterms[2]
+    return Dterms[0] + Dterms[2]
+
+
+def _cost(problem: Problem, var: _Variables, out, form: Formulation, groups: list[_Group], p: ca.MX):
+    """The objective f and the terminal cost's terms D (the cycle's scaled by the parameters ``p``,
+    see :attr:`Transcription.p`); appends the groups after the shooting gaps: the sampled limits
+    (``constraints="hard"``), the cycle (``closure="exact"``) and the initial pose on the task (a
+    free initial pose)."""
     model, pb = problem.model, problem
     TH, TE, V = var.TH, var.TE, var.V
     N = pb.N
@@ -311,7 +331,7 @@ def _cost(problem: Problem, var: _Variables, out, form: Formulation, groups: lis
                 _Group("rate periodicity", V[:, -1] - var.start_v, 0.0, 0.0, np.full(r, N), np.full(r, -1))
             )
     else:
-        f = f + Dterms[0] + Dterms[2]
+        f = f + _cycle_terms(Dterms, p)
     if form.free_initial_pose:
         e = model.task_error(TH[:, 0], pb.t0)
         groups.append(

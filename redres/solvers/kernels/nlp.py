@@ -143,6 +143,7 @@ def kernel_nlp(
     f_rest: ca.MX,
     g_rest: list[ca.MX],
     threads: int = 1,
+    p: ca.MX | None = None,
 ) -> tuple:
     """The direct NLP's objective, constraints and derivatives (nlpsol options), from the kernels.
 
@@ -157,6 +158,7 @@ def kernel_nlp(
         f_rest: The objective's terms outside the intervals (D), MX scalar.
         g_rest: The constraint groups after the shooting rows, MX column vectors.
         threads: Threads evaluating the Jacobian rows and the Hessian products (1: serially).
+        p: The NLP's parameters (MX symbol) that ``f_rest`` and ``g_rest`` may depend on; default none.
 
     Returns:
         ``(f, g, options)``: the objective and constraints (MX, for the nlp dict) and the
@@ -192,7 +194,7 @@ def kernel_nlp(
     mu = -ca.reshape(lam_g[row.T.ravel().tolist()], nF, N)
     L_rest = lam_f * f_rest + ca.dot(lam_g[n_shoot:], rest)
     hess = _hessian(kernels, grid, lam_f, mu) + ca.triu(ca.hessian(L_rest, w)[0])
-    p = ca.MX.sym("p", 0)
+    p = ca.MX.sym("p", 0) if p is None else p
     return (
         f,
         g,

@@ -16,6 +16,7 @@ from ...results.singular import warn_degenerate_basis
 from ...results.solution import Solution, guess_controls
 from ...results.verdict import Tolerances
 from .. import kernels
+from ..cycle import staged, stages
 from ..ipopt_call import call_nlpsol
 from ..registry import SolverSpec, register_solver
 from .backends import DEFAULT_BACKEND, get_backend
@@ -41,6 +42,7 @@ def solve_direct(
     threads: int | None = None,
     tolerances: Tolerances | dict | None = None,
     hard_instants=None,
+    phases: Literal["auto", "one"] = "auto",
     **renamed,
 ) -> Solution:
     """Solve the problem by multiple shooting with an NLP backend (IPOPT by default).
@@ -69,6 +71,11 @@ def solve_direct(
         tolerances: The :class:`~redres.Tolerances` (or a dict of some) that the Solution's
             verdict judges by; default 1e-3 in every unit (see :mod:`redres.results.verdict`).
         hard_instants: The instants of ``constraints="hard"`` (see :func:`~redres.build_direct`).
+        phases: ``"auto"`` (default): for ``boundary="periodic"`` with ``closure="penalty"`` the
+            staged solve of :mod:`redres.solvers.cycle` on the same NLP: without an initial guess
+            the cycle closed in positions first (the rate term off), then the problem itself
+            from there, then, if the verdict finds the cycle open, K_f and K_r raised ×10 per
+            round (at most ×1000) until it closes. ``"one"``: one solve of the problem as given.
 
     Returns:
         A :class:`~redres.Solution` whose ``cost`` is Q* of the problem (eq. 14), recomputed by
@@ -76,6 +83,9 @@ def solve_direct(
         the NLP's own objective, ``extras["kernels"]`` whether the compiled kernels evaluated
         it, ``extras["backend"]`` the backend. A solve that the backend does not finish returns
         ``converged=False`` with the backend's status in ``solver_status``; it does not raise.
+        A staged solve returns its last phase kept, ``iterations`` and ``solve_time`` summed over
+        the phases, ``extras["phases"]`` and ``extras["cycle_scales"]`` (the scales of the
+        phase returned; ``extras["objective"]`` is at those scales).
 
     Raises:
         KeyboardInterrupt: Ctrl-C during the solve (the backend stops early; that solve is not
@@ -106,35 +116,44 @@ def solve_direct(
     )
     build_time = time.perf_counter() - t0  # ~0 when the model and this NLP were built before
     run = _Run(problem, nlp, start, free_initial_pose)
-    res = run(initial_guess, nlp.parameters())
+    formulation = constraints + (":free-pose" if free_initial_pose else "")
+
+    def phase(guess, scales: tuple[float, float]) -> Solution:
+        res = run(guess, nlp.parameters(*scales))
+        outcome = get_backend(nlp.backend).outcome(res.stats)
+        TH, _, V = nlp.unpack(res.out["x"])
+        return Solution.from_controls(
+            problem,
+            np.array(V).T,
+            theta0=np.array(TH[:, 0]).ravel(),
+            converged=outcome.status == "converged",
+            status=outcome.status,
+            solver_status=outcome.raw,
+            message=outcome.message,
+            solver="direct",
+            formulation=formulation,
+            iterations=outcome.iterations,
+            solve_time=res.time,
+            build_time=build_time,
+            tolerances=tolerances,
+            extras={
+                "kernels": nlp.kernels,
+                "backend": nlp.backend,
+                "objective": float(res.out["f"]),
+                "t_wall_total": res.stats.get("t_wall_total"),
+                "constraint_groups": nlp.constraint_groups,
+                "lam_g": np.array(res.out["lam_g"]).ravel(),
+                "closure": closure,
+            },
+        )
+
+    if stages(problem, phases, nlp.cycle_scales):
+        sol = staged(phase, initial_guess)
+    else:
+        sol = phase(initial_guess, (1.0, 1.0))
     if nlp.compile_after:  # the next solve of this problem (here or in another process) is compiled
         kernels.start_background_compile(problem)
-    outcome = get_backend(nlp.backend).outcome(res.stats)
-    TH, _, V = nlp.unpack(res.out["x"])
-    return Solution.from_controls(
-        problem,
-        np.array(V).T,
-        theta0=np.array(TH[:, 0]).ravel(),
-        converged=outcome.status == "converged",
-        status=outcome.status,
-        solver_status=outcome.raw,
-        message=outcome.message,
-        solver="direct",
-        formulation=constraints + (":free-pose" if free_initial_pose else ""),
-        iterations=outcome.iterations,
-        solve_time=res.time,
-        build_time=build_time,
-        tolerances=tolerances,
-        extras={
-            "kernels": nlp.kernels,
-            "backend": nlp.backend,
-            "objective": float(res.out["f"]),
-            "t_wall_total": res.stats.get("t_wall_total"),
-            "constraint_groups": nlp.constraint_groups,
-            "lam_g": np.array(res.out["lam_g"]).ravel(),
-            "closure": closure,
-        },
-    )
+    return sol
 
 
 @dataclass(frozen=True)
@@ -186,6 +205,7 @@ SPEC = register_solver(
             "compiled",
             "threads",
             "hard_instants",
+            "phases",
         ),
         search_max_iter=300,
         free_initial_pose=True,

@@ -10,7 +10,8 @@ method the same NLP: the scales are its parameters, :meth:`DirectNLP.parameters
 
 1. ``"positions"`` (no initial guess given): the rate term off (scales (1, 0)), the paper's
    positions-only cycle;
-2. ``"cycle"``: the problem itself (scales (1, 1)), from phase 1;
+2. ``"cycle"``: the problem itself (scales (1, 1)), from phase 1 (where this does not
+   converge, also ``"plain"``: the problem from v = 0, the better of the two kept);
 3. ``"polish"`` (only where the verdict's ``periodicity`` or ``rate_periodicity`` check fails):
    both terms ×:data:`POLISH_FACTOR` per round, at most :data:`POLISH_ROUNDS` rounds, until the
    cycle closes within the verdict's tolerances (the finite weights K_f, K_r leave a residual
@@ -65,6 +66,11 @@ def cycle_open(sol: Solution) -> bool:
     return any(not ver[name].passed for name in ("periodicity", "rate_periodicity") if name in ver)
 
 
+def _rank(sol: Solution) -> tuple[bool, bool, float]:
+    """Converged first, then a closed cycle, then the lower Q*."""
+    return (not sol.converged, cycle_open(sol), float(sol.cost))
+
+
 def _record(name: str, scales: tuple[float, float], sol: Solution) -> dict[str, Any]:
     ver = sol.verdict
     seam = {name: float(ver[name].value) for name in ("periodicity", "rate_periodicity") if name in ver}
@@ -103,6 +109,11 @@ def staged(solve: PhaseSolve, initial_guess=None) -> Solution:
         guess = first if first.converged else None  # a failed phase 1 is no better than v = 0
     sol = solve(guess, (1.0, 1.0))
     records.append(_record("cycle", (1.0, 1.0), sol))
+    if guess is not None and initial_guess is None and not sol.converged:  # phase 1 led astray
+        plain = solve(None, (1.0, 1.0))
+        records.append(_record("plain", (1.0, 1.0), plain))
+        if _rank(plain) < _rank(sol):
+            sol = plain
     kept, scales = sol, (1.0, 1.0)
     polish = sol
     k = 1.0
@@ -125,12 +136,15 @@ def staged(solve: PhaseSolve, initial_guess=None) -> Solution:
 def _message(records: list[dict[str, Any]], scales: tuple[float, float]) -> str:
     """What the staged solve did, for the Solution's message."""
     it = {r["phase"]: 0 for r in records}
+    it.setdefault("cycle", 0)
     for r in records:
         it[r["phase"]] += r["iterations"]
     parts = []
     if "positions" in it:
         first, then = it["positions"], it["cycle"]
         parts.append(f"the cycle closed in positions first ({first} iterations), then in rates ({then})")
+        if "plain" in it:
+            parts.append(f"that did not converge: the problem from v = 0 too ({it['plain']} iterations)")
     else:
         parts.append("from the initial guess, the whole cycle")
     if "polish" in it:

@@ -52,6 +52,7 @@ from ..results.singular import warn_degenerate_basis
 from ..results.solution import Solution, guess_controls
 from ..results.verdict import Tolerances
 from . import kernels
+from .cycle import staged, stages
 from .registry import SolverSpec, register_solver
 
 __all__ = ["METHODS", "VARIANTS", "initial_pose_gradient", "solve_indirect"]
@@ -86,6 +87,7 @@ def solve_indirect(
     costates: str = "discrete",
     callback: Callable[[int, float, float], None] | None = None,
     tolerances: Tolerances | dict | None = None,
+    phases: str = "auto",
     **renamed,
 ) -> Solution:
     """Solve the first stage (θ(t₀) given) by the paper's steepest descent or a faster variant.
@@ -111,11 +113,19 @@ def solve_indirect(
         callback: Called as ``callback(j, Q, T_c)`` after every iteration.
         tolerances: The :class:`~redres.Tolerances` (or a dict of some) that the Solution's
             verdict judges by; default 1e-3 in every unit (see :mod:`redres.results.verdict`).
+        phases: ``"auto"`` (default): for ``boundary="periodic"`` the staged solve of
+            :mod:`redres.solvers.cycle`: without an initial guess the descent closes the cycle
+            in positions first (the rate term off), then descends the problem itself from there,
+            then, if the verdict finds the cycle open, with K_f and K_r raised ×10 per round (at
+            most ×1000) until it closes. ``"one"``: one descent of the problem as given.
 
     Returns:
         A :class:`~redres.Solution` with ``psi`` (N+1, n), ``penalty_costate``, and ``history``
         arrays ``cost``, ``T_c`` and ``step`` (one entry per iteration, the first for u⁽⁰⁾).
-        ``converged`` is True when T_c <= ε was met, False when M was reached first.
+        ``converged`` is True when T_c <= ε was met, False when M was reached first. A staged
+        solve returns its last phase kept (its ``history`` and T_c that phase's, at its scales),
+        ``iterations`` and ``solve_time`` summed over the phases, ``extras["phases"]`` and
+        ``extras["cycle_scales"]``.
     """
     now = _checks.renamed("solve_indirect", renamed, {"tol": "epsilon", "method": "variant"})
     epsilon, variant = now.get("epsilon", epsilon), now.get("variant", variant)
@@ -135,41 +145,45 @@ def solve_indirect(
     if np.shape(K) not in ((), (r,)) or not np.all(np.isfinite(K)) or np.any(K <= 0):
         raise InvalidOptionError(f"gain must be > 0, a scalar or shape ({r},), got {gain!r}")
     memory = _checks.integer("memory", memory, 1, InvalidOptionError)
-    V0 = np.zeros((N + 1, r)) if initial_guess is None else guess_controls(initial_guess, problem)
 
-    start = time.perf_counter()
-    with raise_interrupts():  # a Ctrl-C inside a CasADi call can surface as a SystemError
-        if variant == "lbfgs":
-            V, hist, status, info = _lbfgs(problem.model, start_pose, V0, K, tol, max_iter, memory, callback)
-        else:
-            direction = _Direction(problem.model, start_pose, costates)
-            V, hist, status, info = _steepest(direction, V0, K, tol, max_iter, variant, callback)
-    solve_time = time.perf_counter() - start
+    def phase(guess, scales: tuple[float, float]) -> Solution:
+        V0 = np.zeros((N + 1, r)) if guess is None else guess_controls(guess, problem)
+        start = time.perf_counter()
+        with raise_interrupts():  # a Ctrl-C inside a CasADi call can surface as a SystemError
+            if variant == "lbfgs":
+                V, hist, status, info = _lbfgs(
+                    problem.model, start_pose, V0, K, tol, max_iter, memory, callback, scales
+                )
+            else:
+                direction = _Direction(problem.model, start_pose, costates, scales)
+                V, hist, status, info = _steepest(direction, V0, K, tol, max_iter, variant, callback)
+        solve_time = time.perf_counter() - start
+        iters = len(hist["cost"]) - 1
+        message = _stop_message(status, hist["T_c"][-1], tol, iters, max_iter, variant, costates)
+        return Solution.from_controls(
+            problem,
+            V,
+            theta0=start_pose,
+            converged=status == "converged",
+            status=status,
+            solver_status=status,
+            message=message,
+            solver="indirect",
+            formulation=variant,
+            iterations=iters,
+            solve_time=solve_time,
+            tolerances=tolerances,
+            history={k: np.asarray(v, float) for k, v in hist.items()},
+            extras={
+                "epsilon": tol,
+                "max_iter": int(max_iter),
+                "gain": np.asarray(K).tolist(),
+                "costates": "discrete" if variant == "lbfgs" else costates,
+                **info,
+            },
+        )
 
-    iters = len(hist["cost"]) - 1
-    message = _stop_message(status, hist["T_c"][-1], tol, iters, max_iter, variant, costates)
-    sol = Solution.from_controls(
-        problem,
-        V,
-        theta0=start_pose,
-        converged=status == "converged",
-        status=status,
-        solver_status=status,
-        message=message,
-        solver="indirect",
-        formulation=variant,
-        iterations=iters,
-        solve_time=solve_time,
-        tolerances=tolerances,
-        history={k: np.asarray(v, float) for k, v in hist.items()},
-        extras={
-            "epsilon": tol,
-            "max_iter": int(max_iter),
-            "gain": np.asarray(K).tolist(),
-            "costates": "discrete" if variant == "lbfgs" else costates,
-            **info,
-        },
-    )
+    sol = staged(phase, initial_guess) if stages(problem, phases) else phase(initial_guess, (1.0, 1.0))
     _attach_costates(sol, problem, start_pose, "discrete" if variant == "lbfgs" else costates)
     return sol
 
@@ -211,16 +225,18 @@ def _tc(model: Model, dQdV: np.ndarray) -> float:
 class _Direction:
     """Q*(V) and the Pontryagin direction ∂𝓗/∂v at the nodes, with its T_c (eq. 31)."""
 
-    def __init__(self, model: Model, theta0: np.ndarray, costates: str):
-        self.model, self.theta0, self.costates = model, theta0, costates
+    def __init__(
+        self, model: Model, theta0: np.ndarray, costates: str, scales: tuple[float, float] = (1.0, 1.0)
+    ):
+        self.model, self.theta0, self.costates, self.scales = model, theta0, costates, scales
 
     def __call__(self, V: np.ndarray) -> tuple[float, np.ndarray, np.ndarray, float]:
         m = self.model
         if self.costates == "discrete":
-            gr = m.gradient(self.theta0, V)
+            gr = m.gradient(self.theta0, V, self.scales)
             return gr.value, V, gr.controls / (m.h * m.node_weights[:, None]), _tc(m, gr.controls)
-        Q, _, traj = m.cost(self.theta0, V)
-        c = m.costates(traj.theta, traj.penalty_state, V)
+        Q, _, traj = m.cost(self.theta0, V, self.scales)
+        c = m.costates(traj.theta, traj.penalty_state, V, self.scales)
         return Q, V, c.dH_du, c.T_c
 
 
@@ -265,13 +281,14 @@ def _steepest(direction: _Direction, V, K, tol, max_iter, variant, callback):
     return V, hist, status, {"rejected_steps": rejected}
 
 
-def _lbfgs(model, theta0, V, K, tol, max_iter, memory, callback):
-    """L-BFGS (two-loop recursion) with a backtracking Armijo line search on the exact gradient."""
+def _lbfgs(model, theta0, V, K, tol, max_iter, memory, callback, scales=(1.0, 1.0)):
+    """L-BFGS (two-loop recursion) with a backtracking Armijo line search on the exact gradient
+    (of Q* with D's cycle terms scaled by ``scales``)."""
     h = model.h
     w = np.repeat(model.node_weights, V.shape[1])
 
     def fg(x):
-        gr = model.gradient(theta0, x.reshape(V.shape))
+        gr = model.gradient(theta0, x.reshape(V.shape), scales)
         return gr.value, gr.controls.ravel()
 
     x = V.ravel().copy()
@@ -352,7 +369,7 @@ SPEC = register_solver(
     SolverSpec(
         "indirect",
         solve_indirect,
-        options=("variant", "gain", "epsilon", "memory", "costates", "callback"),
+        options=("variant", "gain", "epsilon", "memory", "costates", "callback", "phases"),
         search_options={"variant": "lbfgs"},
         search_max_iter=1000,
         description="the paper's Pontryagin method: steepest descent (eq. 32), Armijo, L-BFGS",

@@ -236,6 +236,35 @@ class Model(StoredModel):
         return self._adjoint_step()
 
     _backward = cached_property(lambda self: self.adjoint_step.mapaccum("adjoint", self.N, 2))
+
+    @cached_property
+    def _cycle_gradient(self) -> ca.Function:
+        """The gradients of D's two cycle terms (positions, rates) with respect to θ(t_f), θ(t₀),
+        v_N and v_0, from :attr:`terminal_cost` (so a restored model builds it too)."""
+        n, r = self.n, self.redundancy
+        thf, th0, vf, v0 = (
+            ca.SX.sym("theta_f", n),
+            ca.SX.sym("theta_0", n),
+            ca.SX.sym("v_f", r),
+            ca.SX.sym("v_0", r),
+        )
+        terms = self.terminal_cost(thf, 0.0, th0, 0.0, vf, v0)[1]
+        out = [ca.gradient(terms[i], x) for i in (0, 2) for x in (thf, th0, vf, v0)]
+        return ca.Function("cycle_gradient", [thf, th0, vf, v0], out)
+
+    def _terminal(self, theta, theta_e, V, cycle_scales) -> tuple[np.ndarray, ...]:
+        """∂D/∂(θ_f, θ_{n+1}(t_f), θ₀, v_N, v_0) with D's cycle terms scaled by ``cycle_scales``."""
+        grads = [
+            np.array(g, float).ravel()
+            for g in self._terminal_gradient(theta[-1], theta_e[-1], theta[0], V[-1], V[0])
+        ]
+        sf, sr = _scales(cycle_scales)
+        if (sf, sr) != (1.0, 1.0):
+            cg = [np.array(g, float).ravel() for g in self._cycle_gradient(theta[-1], theta[0], V[-1], V[0])]
+            for i, j in ((0, 0), (2, 1), (3, 2), (4, 3)):  # θ_f, θ₀, v_N, v_0
+                grads[i] = grads[i] + (sf - 1.0) * cg[j] + (sr - 1.0) * cg[4 + j]
+        return tuple(grads)
+
     _costate_sweep = cached_property(lambda self: self.costate_step.mapaccum("costate_sweep", self.N))
     _dHdu_nodes = cached_property(lambda self: self.dH_du.map(self.N + 1))
 
@@ -363,14 +392,19 @@ class Model(StoredModel):
             running_cost=np.array(c).T,
         )
 
-    def cost(self, theta0, V) -> Cost:
-        """Q* of eq. (14) for the controls V (N+1, n − m) from θ(t₀)."""
+    def cost(self, theta0, V, cycle_scales=(1.0, 1.0)) -> Cost:
+        """Q* of eq. (14) for the controls V (N+1, n − m) from θ(t₀).
+
+        ``cycle_scales`` (s_f, s_r) scale D's cycle terms, ½s_fΔθᵀK_fΔθ and ½s_rΔθ̇ᵀK_rΔθ̇ (the
+        staged solve of :mod:`redres.solvers.cycle`); default (1, 1), the problem's Q*.
+        """
         traj = self.rollout(theta0, V)
         theta, theta_e = traj.theta, traj.penalty_state
         V = self._controls(V)
         _, dterms = self.terminal_cost(theta[-1], theta_e[-1], theta[0], 0.0, V[-1], V[0])
         s = traj.running_cost.sum(axis=0)
-        dterms = np.array(dterms).ravel()
+        sf, sr = _scales(cycle_scales)
+        dterms = np.array(dterms).ravel() * np.array([sf, 1.0, sr])
         terms = {
             "velocity": float(s[0]),
             "pose": float(s[1]),
@@ -384,17 +418,18 @@ class Model(StoredModel):
             terms["periodic_rate"] = float(dterms[2])
         return Cost(float(sum(terms.values())), terms, traj)
 
-    def gradient(self, theta0, V) -> Gradient:
+    def gradient(self, theta0, V, cycle_scales=(1.0, 1.0)) -> Gradient:
         """Q*(V) and its exact gradient by the discrete costate recursion.
 
         Args:
             theta0: θ(t₀) [rad], shape (n,).
             V: The node controls, shape (N+1, n − m).
+            cycle_scales: The scales (s_f, s_r) of D's cycle terms (see :meth:`cost`).
         """
         V = self._controls(V)
-        Q, terms, traj = self.cost(theta0, V)
+        Q, terms, traj = self.cost(theta0, V, cycle_scales)
         theta, theta_e = traj.theta, traj.penalty_state
-        lamN, lameN, dD0, dDvf, dDv0 = self._terminal_gradient(theta[-1], theta_e[-1], theta[0], V[-1], V[0])
+        lamN, lameN, dD0, dDvf, dDv0 = self._terminal(theta, theta_e, V, cycle_scales)
         lam, _lame, *parts = self._backward(
             lamN,
             lameN,
@@ -430,7 +465,7 @@ class Model(StoredModel):
         Z = np.array(self._basis_nodes(np.asarray(theta, float).T))  # (r, n·(N+1))
         return Z.reshape(self.redundancy, self.N + 1, self.n)
 
-    def costates(self, theta, penalty_state, V) -> Costates:
+    def costates(self, theta, penalty_state, V, cycle_scales=(1.0, 1.0)) -> Costates:
         r"""The continuous costates and ∂𝓗/∂v of the paper's first stage (steps 2–3 of Section 4.1).
 
         ψ(t_f), ψ_{n+1}(t_f) come from the boundary conditions (∂D/∂θ_f, eqs. 26 and 29, or
@@ -442,12 +477,11 @@ class Model(StoredModel):
             theta: States θ(t_k), shape (N+1, n), from :meth:`rollout`.
             penalty_state: θ_{n+1}(t_k), shape (N+1,).
             V: Node controls, shape (N+1, n − m).
+            cycle_scales: The scales (s_f, s_r) of D's cycle terms (see :meth:`cost`).
         """
         V = self._controls(V)
-        psiN, psie, _, dDvf, dDv0 = self._terminal_gradient(
-            theta[-1], penalty_state[-1], theta[0], V[-1], V[0]
-        )
-        psie = float(psie)
+        psiN, psie_f, _, dDvf, dDv0 = self._terminal(theta, penalty_state, V, cycle_scales)
+        psie = float(psie_f[0])
         intervals = self.hold.of(V, reverse=True)
         psi = self._costate_sweep(psiN, theta[:0:-1].T, psie, *intervals, self.t[:0:-1][None, :])
         psi = np.vstack([np.array(psi).T[::-1], np.array(psiN).T])
@@ -517,6 +551,14 @@ class Model(StoredModel):
 #: Options of every SX Function of the model: common subexpression elimination (the kinematics
 #: appear in J, in the pose cost and in the null basis at every RK4 stage; CSE evaluates them once).
 FUNCTION_OPTIONS: dict = {"cse": True}
+
+
+def _scales(cycle_scales) -> tuple[float, float]:
+    """``(s_f, s_r)`` as floats, or InvalidOptionError."""
+    s = np.asarray(cycle_scales, float).ravel()
+    if s.size != 2 or not np.all(np.isfinite(s)) or np.any(s < 0):
+        raise InvalidOptionError(f"cycle_scales must be two finite numbers >= 0, got {cycle_scales!r}")
+    return float(s[0]), float(s[1])
 
 
 def _function(name: str, inputs, outputs, names_in, names_out) -> ca.Function:

@@ -17,9 +17,8 @@ method the same NLP: the scales are its parameters, :meth:`DirectNLP.parameters
    cycle closes within the verdict's tolerances (the finite weights K_f, K_r leave a residual
    gap ∝ 1/K that may exceed them); the result is kept only if it converged and closes.
 
-Measured on 46 random planar 4–6R arms on circles and ellipses (``/work/tmp/periodic``, see the
-CHANGELOG, 0.5.0): the closed-and-converged count rose from the plain solve's to every case the
-positions-only boundary closes, the Q* where both closed unchanged to 1e-6.
+Measured on 12 random planar 4–6R arms on circles and ellipses (N = 40, CHANGELOG 0.5.0): closed
+and converged 2 → 11 against the plain solve, none lost, the same Q* where both closed.
 
 The Solution is the last phase kept (its Q* at the problem's own weights); ``iterations`` and
 ``solve_time`` are the sums over every phase, ``extras["phases"]`` lists them and

@@ -77,7 +77,7 @@ def screened_solve(
     problem: Problem,
     solve: Callable[..., Solution],
     start: np.ndarray,
-    v0: np.ndarray,
+    v0: np.ndarray | None,
     margin: float,
     **options: Any,
 ) -> Solution:
@@ -88,7 +88,8 @@ def screened_solve(
         solve: The solver, called as ``solve(screened, theta0=, initial_guess=, pairs="all",
             **options)``.
         start: θ(t₀) [rad], shape (n,), on Γ(x(t₀)).
-        v0: The initial node controls, shape (N+1, n − m).
+        v0: The initial node controls, shape (N+1, n − m), or None (the solver's own start:
+            v = 0 for the screening).
         margin: The broad phase's margin [length units].
         **options: The solver's other options.
 
@@ -98,7 +99,8 @@ def screened_solve(
     """
     rows = pair_rows(problem)
     bare = _screened(problem, frozenset())
-    theta, _, _ = bare.model.rollout(start, v0)
+    controls = np.zeros((problem.N + 1, problem.n - problem.m)) if v0 is None else v0
+    theta, _, _ = bare.model.rollout(start, controls)
     d = pair_clearances(problem, theta)
     keep = frozenset(r for r, di in zip(rows, d, strict=True) if di < margin)
     guess, pose, total = v0, start, {"iterations": 0, "solve_time": 0.0, "build_time": 0.0}

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import time
+from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
@@ -15,10 +16,11 @@ from ...results.singular import warn_degenerate_basis
 from ...results.solution import Solution, guess_controls
 from ...results.verdict import Tolerances
 from .. import kernels, screening
+from ..cycle import staged, stages
 from ..ipopt_call import call_nlpsol
 from ..registry import SolverSpec, register_solver
 from .backends import DEFAULT_BACKEND, get_backend
-from .nlp import build_direct
+from .nlp import DirectNLP, build_direct
 
 __all__ = ["solve_direct"]
 
@@ -42,6 +44,7 @@ def solve_direct(
     hard_instants=None,
     pairs: Literal["screened", "all"] = "screened",
     screen_margin: float | None = None,
+    phases: Literal["auto", "one"] = "auto",
     **renamed,
 ) -> Solution:
     """Solve the problem by multiple shooting with an NLP backend (IPOPT by default).
@@ -77,6 +80,11 @@ def solve_direct(
             ``"all"``: every pair in the NLP.
         screen_margin: The margin of ``pairs="screened"`` [length units]; default 5 % of the
             robot's reach (0.055 m on the Panda).
+        phases: ``"auto"`` (default): for ``boundary="periodic"`` with ``closure="penalty"`` the
+            staged solve of :mod:`redres.solvers.cycle` on the same NLP: without an initial guess
+            the cycle closed in positions first (the rate term off), then the problem itself
+            from there, then, if the verdict finds the cycle open, K_f and K_r raised ×10 per
+            round (at most ×1000) until it closes. ``"one"``: one solve of the problem as given.
 
     Returns:
         A :class:`~redres.Solution` whose ``cost`` is Q* of the problem (eq. 14), recomputed by
@@ -84,6 +92,9 @@ def solve_direct(
         the NLP's own objective, ``extras["kernels"]`` whether the compiled kernels evaluated
         it, ``extras["backend"]`` the backend. A solve that the backend does not finish returns
         ``converged=False`` with the backend's status in ``solver_status``; it does not raise.
+        A staged solve returns its last phase kept, ``iterations`` and ``solve_time`` summed over
+        the phases, ``extras["phases"]`` and ``extras["cycle_scales"]`` (the scales of the
+        phase returned; ``extras["objective"]`` is at those scales).
 
     Raises:
         KeyboardInterrupt: Ctrl-C during the solve (the backend stops early; that solve is not
@@ -98,11 +109,7 @@ def solve_direct(
     start = problem.start_pose(theta0)
     warn_degenerate_basis(problem, start, problem.t0)  # before a solve that may stall there
     if screening.screens(problem, pairs):
-        v_guess = (
-            np.zeros((problem.N + 1, problem.n - problem.m))
-            if initial_guess is None
-            else guess_controls(initial_guess, problem)
-        )
+        v_guess = None if initial_guess is None else guess_controls(initial_guess, problem)
         options: dict[str, Any] = {
             "constraints": constraints,
             "closure": closure,
@@ -116,6 +123,7 @@ def solve_direct(
             "threads": threads,
             "tolerances": tolerances,
             "hard_instants": hard_instants,
+            "phases": phases,
         }
         margin = screening.screen_margin(problem, screen_margin)
         return screening.screened_solve(problem, solve_direct, start, v_guess, margin, **options)
@@ -135,51 +143,79 @@ def solve_direct(
         max_iter=max_iter,
     )
     build_time = time.perf_counter() - t0  # ~0 when the model and this NLP were built before
-    model = problem.model
-    if initial_guess is None:
-        v0 = np.zeros((problem.N + 1, model.redundancy))
+    run = _Run(problem, nlp, start, free_initial_pose)
+    formulation = constraints + (":free-pose" if free_initial_pose else "")
+
+    def phase(guess, scales: tuple[float, float]) -> Solution:
+        res = run(guess, nlp.parameters(*scales))
+        outcome = get_backend(nlp.backend).outcome(res.stats)
+        TH, _, V = nlp.unpack(res.out["x"])
+        return Solution.from_controls(
+            problem,
+            np.array(V).T,
+            theta0=np.array(TH[:, 0]).ravel(),
+            converged=outcome.status == "converged",
+            status=outcome.status,
+            solver_status=outcome.raw,
+            message=outcome.message,
+            solver="direct",
+            formulation=formulation,
+            iterations=outcome.iterations,
+            solve_time=res.time,
+            build_time=build_time,
+            tolerances=tolerances,
+            extras={
+                "kernels": nlp.kernels,
+                "backend": nlp.backend,
+                "objective": float(res.out["f"]),
+                "t_wall_total": res.stats.get("t_wall_total"),
+                "constraint_groups": nlp.constraint_groups,
+                "lam_g": np.array(res.out["lam_g"]).ravel(),
+                "closure": closure,
+            },
+        )
+
+    if stages(problem, phases, nlp.cycle_scales):
+        sol = staged(phase, initial_guess)
     else:
-        v0 = guess_controls(initial_guess, problem)
-    if free_initial_pose and isinstance(initial_guess, Solution):
-        th, te = initial_guess.theta, initial_guess.penalty_state
-    else:  # the guess's controls from this solve's pose
-        th, te, _ = model.rollout(start, v0)
-    x0 = np.array(nlp.pack(th.T, te[None, :], v0.T)).ravel()
-    lbx, ubx = nlp.bounds(start)
-    nlp_backend = get_backend(nlp.backend)
-    t1 = time.perf_counter()
-    # on a memory object of its own (threads may share the NLP); an interrupt raises KeyboardInterrupt
-    with contextlib.nullcontext() if nlp_backend.thread_safe else nlp_backend.lock:
-        res, stats = call_nlpsol(nlp.nlpsol, x0=x0, lbx=lbx, ubx=ubx, lbg=nlp.lbg, ubg=nlp.ubg)
-    solve_time = time.perf_counter() - t1
+        sol = phase(initial_guess, (1.0, 1.0))
     if nlp.compile_after:  # the next solve of this problem (here or in another process) is compiled
         kernels.start_background_compile(problem)
-    outcome = nlp_backend.outcome(stats)
-    TH, _, V = nlp.unpack(res["x"])
-    return Solution.from_controls(
-        problem,
-        np.array(V).T,
-        theta0=np.array(TH[:, 0]).ravel(),
-        converged=outcome.status == "converged",
-        status=outcome.status,
-        solver_status=outcome.raw,
-        message=outcome.message,
-        solver="direct",
-        formulation=constraints + (":free-pose" if free_initial_pose else ""),
-        iterations=outcome.iterations,
-        solve_time=solve_time,
-        build_time=build_time,
-        tolerances=tolerances,
-        extras={
-            "kernels": nlp.kernels,
-            "backend": nlp.backend,
-            "objective": float(res["f"]),
-            "t_wall_total": stats.get("t_wall_total"),
-            "constraint_groups": nlp.constraint_groups,
-            "lam_g": np.array(res["lam_g"]).ravel(),
-            "closure": closure,
-        },
-    )
+    return sol
+
+
+@dataclass(frozen=True)
+class _Result:
+    """One backend call: its outputs, statistics and seconds."""
+
+    out: dict
+    stats: dict
+    time: float
+
+
+class _Run:
+    """The backend's solve of one built NLP from one start pose, from a guess and with parameters."""
+
+    def __init__(self, problem: Problem, nlp: DirectNLP, start: np.ndarray, free_initial_pose: bool):
+        self.problem, self.nlp, self.start, self.free = problem, nlp, start, free_initial_pose
+        self.bounds = nlp.bounds(start)
+
+    def __call__(self, guess: Solution | np.ndarray | None, p: np.ndarray) -> _Result:
+        """Solve from ``guess`` (a Solution or node controls; None: v = 0) with parameters ``p``."""
+        problem, nlp, model = self.problem, self.nlp, self.problem.model
+        v0 = np.zeros((problem.N + 1, model.redundancy)) if guess is None else guess_controls(guess, problem)
+        if self.free and isinstance(guess, Solution):
+            th, te = guess.theta, guess.penalty_state
+        else:  # the guess's controls from this solve's pose
+            th, te, _ = model.rollout(self.start, v0)
+        x0 = np.array(nlp.pack(th.T, te[None, :], v0.T)).ravel()
+        lbx, ubx = self.bounds
+        backend = get_backend(nlp.backend)
+        t1 = time.perf_counter()
+        # on a memory object of its own (threads may share the NLP); an interrupt raises KeyboardInterrupt
+        with contextlib.nullcontext() if backend.thread_safe else backend.lock:
+            out, stats = call_nlpsol(nlp.nlpsol, x0=x0, lbx=lbx, ubx=ubx, lbg=nlp.lbg, ubg=nlp.ubg, p=p)
+        return _Result(out, stats, time.perf_counter() - t1)
 
 
 SPEC = register_solver(
@@ -199,6 +235,7 @@ SPEC = register_solver(
             "hard_instants",
             "pairs",
             "screen_margin",
+            "phases",
         ),
         search_max_iter=300,
         free_initial_pose=True,

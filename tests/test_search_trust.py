@@ -4,6 +4,8 @@ The finish ranks its hard-constraint fallbacks by cost; a candidate the search m
 start is projected back or dropped, counted and reported (issue 30, items 3 and 10).
 """
 
+import re
+
 import numpy as np
 import pytest
 
@@ -42,7 +44,7 @@ def test_a_multistart_solve_stopped_off_the_task_start_is_projected_back_and_cou
         assert np.linalg.norm(pb.task_error(e.theta0, pb.t0)) < 1e-9
         assert not e.converged
         assert e.cost == pytest.approx(pb.model.cost(e.theta0, e.v).value, rel=1e-12)
-    assert not res.feasible and res.unmet.startswith("periodicity 0.00378 rad > 0.001")
+    assert not res.feasible and re.match(r"periodicity 0\.00378 rad .*> 0\.001", res.unmet), res.unmet
 
 
 def test_a_pose_that_does_not_project_is_dropped_not_raised(monkeypatch):

@@ -44,6 +44,6 @@ _LAZY: dict[str, str] = {
     ),
 }
 #: The submodules, imported on first use as attributes too.
-_SUBMODULES = ("baselines", "indirect", "ipopt_call", "registry", "direct", "kernels")
+_SUBMODULES = ("baselines", "cycle", "indirect", "ipopt_call", "registry", "screening", "direct", "kernels")
 
 __getattr__, __dir__ = lazy_attributes(__name__, globals(), _LAZY, _SUBMODULES)

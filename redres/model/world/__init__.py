@@ -70,6 +70,7 @@ _SUBMODULES = (
     "drawing",
     "half_space",
     "obstacle",
+    "screening",
     "self_collision",
     "geometry",
 )

@@ -10,7 +10,7 @@ from __future__ import annotations
 import time
 import warnings
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import casadi as ca
 import numpy as np
@@ -20,7 +20,8 @@ from ...exceptions import InvalidOptionError
 from ...model.problem import Problem
 from .. import kernels
 from .backends import DEFAULT_BACKEND, NLPBackend, Structure, get_backend
-from .transcription import Formulation, transcribe
+from .transcription import Formulation, Transcription, transcribe
+from .watch import IterationWatch
 
 __all__ = ["CLOSURES", "CONSTRAINTS", "DirectNLP", "build_direct", "kernels_serve", "settings_of"]
 
@@ -69,6 +70,7 @@ class DirectNLP:
     kernels: bool = False
     free: np.ndarray | None = None
     structure: Structure | None = None
+    watch: IterationWatch | None = None
     cycle_scales: bool = False
 
     def parameters(self, positions: float = 1.0, rates: float = 1.0) -> np.ndarray:
@@ -281,8 +283,11 @@ def _build(
     backend.check(opts, given_as)
     found = _kernels(problem, form, backend, expand, compiled)
     nlp = transcribe(problem, form, backend.layout, found, threads)
-    nlp_opts = {"expand": expand, "print_time": False, "show_eval_warnings": False}
+    nlp_opts: dict[str, Any] = {"expand": expand, "print_time": False, "show_eval_warnings": False}
     nlp_opts |= backend.nlpsol_options(opts, nlp.structure) | nlp.derivatives
+    watch = _watch(problem, nlp) if backend.watched else None
+    if watch is not None:
+        nlp_opts["iteration_callback"] = watch
     try:
         name = "redres_direct" if found is None else "redres_direct_kernels"
         nlpsol = ca.nlpsol(name, backend.plugin, {"x": nlp.x, "f": nlp.f, "g": nlp.g, "p": nlp.p}, nlp_opts)
@@ -308,8 +313,27 @@ def _build(
         kernels=found is not None,
         free=nlp.free,
         structure=nlp.structure,
+        watch=watch,
         cycle_scales=int(nlp.p.numel()) == 2,
     )
+
+
+def _watch(problem: Problem, nlp: Transcription) -> IterationWatch:
+    """The iteration watch of a transcribed NLP: its node poses, the problem's joint limits and the
+    end effector's position error at the nodes (:mod:`redres.solvers.direct.watch`)."""
+    x = ca.MX.sym("x", nlp.x.numel())
+    nodes = ca.Function("nodes", [x], [nlp.unpack(x)[0]])
+    n, N1 = problem.n, problem.N + 1
+    lower, upper = (
+        (np.full(n, -np.inf), np.full(n, np.inf)) if problem.joint_limits is None else problem.joint_limits
+    )
+    th = ca.MX.sym("theta", n, N1)
+    err = problem.kinematics.error.map(N1)(th, ca.DM(problem.t).T)
+    dim = min(problem.robot.dim, problem.m)
+    off = ca.sqrt(ca.sum1(err[:dim, :] ** 2))
+    tracking = ca.Function("node_tracking", [th], [off])
+    sizes = (nlp.x.numel(), nlp.g.numel(), nlp.p.numel())
+    return IterationWatch("redres_watch", sizes, nodes, lower, upper, tracking, problem.robot.reach)
 
 
 def _kernels(

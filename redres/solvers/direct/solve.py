@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import time
 from dataclasses import dataclass
 from typing import Any, Literal
@@ -21,6 +22,7 @@ from ..ipopt_call import call_nlpsol
 from ..registry import SolverSpec, register_solver
 from .backends import DEFAULT_BACKEND, get_backend
 from .nlp import DirectNLP, build_direct
+from .watch import Runaway
 
 __all__ = ["solve_direct"]
 
@@ -148,7 +150,15 @@ def solve_direct(
 
     def phase(guess, scales: tuple[float, float]) -> Solution:
         res = run(guess, nlp.parameters(*scales))
+        if res.runaway is not None and guess is not None:  # retried from the path-following motion
+            res = run(None, nlp.parameters(*scales))
         outcome = get_backend(nlp.backend).outcome(res.stats)
+        if res.runaway is not None:
+            outcome = dataclasses.replace(
+                outcome,
+                status="diverged",
+                message=f"the solve was stopped at iteration {res.runaway.iteration}: {res.runaway.reason}",
+            )
         TH, _, V = nlp.unpack(res.out["x"])
         return Solution.from_controls(
             problem,
@@ -191,6 +201,7 @@ class _Result:
     out: dict
     stats: dict
     time: float
+    runaway: Runaway | None = None
 
 
 class _Run:
@@ -214,8 +225,11 @@ class _Run:
         t1 = time.perf_counter()
         # on a memory object of its own (threads may share the NLP); an interrupt raises KeyboardInterrupt
         with contextlib.nullcontext() if backend.thread_safe else backend.lock:
+            if nlp.watch is not None:
+                nlp.watch.begin()
             out, stats = call_nlpsol(nlp.nlpsol, x0=x0, lbx=lbx, ubx=ubx, lbg=nlp.lbg, ubg=nlp.ubg, p=p)
-        return _Result(out, stats, time.perf_counter() - t1)
+        runaway = nlp.watch.result() if nlp.watch is not None else None
+        return _Result(out, stats, time.perf_counter() - t1, runaway)
 
 
 SPEC = register_solver(

@@ -90,6 +90,8 @@ class NLPBackend:
             ``hess_lag`` of the kernel NLP).
         thread_safe: Whether threads may call one built solver at once (each call on a memory
             object of its own); otherwise its calls are serialized.
+        watched: Whether its solves are watched at every iteration
+            (:mod:`redres.solvers.direct.watch`: ``nlpsol``'s ``iteration_callback``).
         defaults: Its options unless the caller's override them.
         statuses: Its raw status -> (a word of :data:`redres.STATUSES`, a message).
     """
@@ -99,6 +101,7 @@ class NLPBackend:
     layout: ClassVar[str] = "blocks"
     kernels: ClassVar[bool] = True
     thread_safe: ClassVar[bool] = True
+    watched: ClassVar[bool] = False
     defaults: ClassVar[Mapping[str, Any]] = {}
     statuses: ClassVar[Mapping[str, tuple[str, str]]] = {}
 

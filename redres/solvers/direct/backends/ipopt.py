@@ -55,6 +55,7 @@ class Ipopt(NLPBackend):
     layout = "blocks"
     kernels = True
     thread_safe = True
+    watched = True
     defaults = DEFAULT_IPOPT
     statuses = IPOPT_STATUSES
 

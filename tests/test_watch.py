@@ -1,0 +1,72 @@
+"""The direct solve watched at every iteration (redres.solvers.direct.watch): a solve whose node
+poses leave the problem stops with the reason, a warm start that runs away is retried from the
+path-following motion, and a long solve reports its progress."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import redres as rr
+from redres.solvers.direct import watch
+
+
+@pytest.fixture(scope="module")
+def paper():
+    return rr.examples.paper_problem(constraints=True, N=30)
+
+
+def test_a_solve_within_bounds_is_not_stopped(paper):
+    sol = rr.solve_direct(paper)
+    assert sol.status == "converged" and sol.cost == pytest.approx(2.28626208, abs=1e-7)
+
+
+def test_a_solve_past_the_runaway_limit_stops_with_the_reason(paper, monkeypatch):
+    # the paper's optimum leaves joint 1 0.0059 rad past its lower limit: a 1e-3 rad "runaway"
+    # limit stops the solve at the first iterate past it, with the joint named
+    monkeypatch.setattr(watch, "RUNAWAY_JOINT", 1e-3)
+    sol = rr.solve_direct(paper, phases="one")
+    assert sol.status == "diverged" and not sol.converged and not sol.success
+    assert "joint 1" in sol.message and "past its limit" in sol.message
+    assert sol.iterations < 30
+
+
+def test_a_runaway_warm_start_is_retried_from_the_path_following_motion(paper, monkeypatch):
+    calls = []
+    real = watch.IterationWatch.runaway
+
+    def runaway(self, x):
+        calls.append(1)
+        return "a test runaway" if len(calls) == 1 else real(self, x)
+
+    monkeypatch.setattr(watch.IterationWatch, "runaway", runaway)
+    guess = np.full((paper.N + 1, 1), 5.0)
+    sol = rr.solve_direct(paper, initial_guess=guess, phases="one")
+    assert sol.status == "converged"  # the retry from v = 0
+    assert sol.cost == pytest.approx(rr.solve_direct(paper, phases="one").cost, rel=1e-9)
+
+
+def test_the_runaway_test_reads_joints_tracking_and_finiteness(paper):
+    nlp = rr.build_direct(paper)
+    w = nlp.watch
+    th = paper.model.rollout(paper.theta0, np.zeros((paper.N + 1, 1)))[0].T  # on the path
+    x = np.array(nlp.pack(th, np.zeros((1, paper.N + 1)), np.zeros((1, paper.N + 1)))).ravel()
+    assert w.runaway(x) is None
+    far = th.copy()
+    far[1, 7] = paper.joint_limits[1][1] + 7.0  # joint 2, 7 rad past its upper limit
+    x_far = np.array(nlp.pack(far, np.zeros((1, paper.N + 1)), np.zeros((1, paper.N + 1)))).ravel()
+    assert w.runaway(x_far) == "joint 2 7 rad past its limit at node 7"
+    still = np.tile(np.asarray(paper.theta0)[:, None], (1, paper.N + 1))  # the arm stands still
+    x_still = np.array(nlp.pack(still, np.zeros((1, paper.N + 1)), np.zeros((1, paper.N + 1)))).ravel()
+    assert w.runaway(x_still) == "the end effector 2 off the path at node 15"  # the circle's far side
+    x_nan = x.copy()
+    x_nan[3] = np.nan
+    assert w.runaway(x_nan) == "a non-finite iterate"
+
+
+def test_a_long_solve_reports_its_progress(paper, monkeypatch, capsys):
+    monkeypatch.setattr(watch, "PROGRESS_AFTER", 0.0)
+    monkeypatch.setattr(watch, "PROGRESS_EVERY", 0.0)
+    rr.solve_direct(paper, phases="one")
+    err = capsys.readouterr().err
+    assert "redres: direct solve, iteration 1, objective" in err

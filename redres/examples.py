@@ -19,6 +19,7 @@ __all__ = [
     "PAPER_FORMULATION",
     "PAPER_THETA0",
     "ROBOTS",
+    "SRDFS",
     "panda",
     "panda_pose_problem",
     "panda_problem",
@@ -26,6 +27,7 @@ __all__ = [
     "planar_problem",
     "robot",
     "robot_package_dirs",
+    "robot_srdf",
     "robot_urdf",
 ]
 
@@ -40,6 +42,14 @@ ROBOTS: dict[str, tuple[str, str]] = {
     "ur10": ("ur_description/urdf/ur10_robot.urdf", "tool0"),
     "xarm7": ("xarm_description/urdf/xarm7.urdf", "link_eef"),
     "kinova": ("kinova_description/robots/kinova.urdf", "j2s6s200_end_effector"),
+}
+#: The SRDFs example-robot-data ships with the :data:`ROBOTS` (under its ``robots/`` folder): the
+#: link pairs they disable are left out of the self-collision pairs (``from_urdf(srdf=...)``).
+SRDFS: dict[str, str] = {
+    "ur5": "ur_description/srdf/ur5.srdf",
+    "panda": "panda_description/srdf/panda.srdf",
+    "xarm7": "xarm_description/srdf/xarm7.srdf",
+    "kinova": "kinova_description/srdf/kinova.srdf",
 }
 
 #: The paper's initial pose θ(0) [rad] (Section 5, rounded to 3 decimals there).
@@ -244,14 +254,31 @@ def robot_urdf(name: str) -> Path:
     return dirs[0] / "example-robot-data" / "robots" / where
 
 
+def robot_srdf(name: str) -> Path | None:
+    """The SRDF of one of the :data:`ROBOTS` (:data:`SRDFS`), or None when it has none or
+    example-robot-data is not installed."""
+    if name not in ROBOTS:
+        raise InvalidOptionError(f"unknown robot {name!r}; choose one of: {', '.join(ROBOTS)}")
+    dirs = robot_package_dirs()
+    if name not in SRDFS or not dirs:
+        return None
+    path = dirs[0] / "example-robot-data" / "robots" / SRDFS[name]
+    return path if path.is_file() else None
+
+
 def robot(name: str, **options) -> SerialChain:
     """One of the :data:`ROBOTS` read from its URDF: :meth:`SerialChain.from_urdf
-    <redres.SerialChain.from_urdf>` with the robot's end-effector link and example-robot-data's
-    package folders for its meshes (``collision="mesh"``), over which ``options`` go.
+    <redres.SerialChain.from_urdf>` with the robot's end-effector link, example-robot-data's
+    package folders for its meshes (``collision="mesh"``) and its SRDF (:func:`robot_srdf`: the
+    link pairs it disables are no self-collision pairs), over which ``options`` go.
 
     Example: ``rr.examples.robot("panda", collision="mesh")`` (link capsules fitted to its
     collision meshes, with the ``collision`` extra).
     """
     path = robot_urdf(name)
-    options = {"end_effector": ROBOTS[name][1], "package_dirs": robot_package_dirs()} | options
+    options = {
+        "end_effector": ROBOTS[name][1],
+        "package_dirs": robot_package_dirs(),
+        "srdf": robot_srdf(name),
+    } | options
     return SerialChain.from_urdf(path, **options)

@@ -177,7 +177,9 @@ def test_a_problem_on_waypoints_picks_its_n_from_the_path():
     with warnings.catch_warnings():
         warnings.simplefilter("error", rr.GridWarning)
         pb = rr.Problem(ur5, line, tf=4.0, boundary="natural")
-    assert pb.N == 99 and line.check_grid(0, 4.0, pb.N) == []  # 49 segments
+    # a straight line is tracked on any grid: the intervals of at most MAX_PATH_STEP decide
+    assert pb.N == 40 and line.check_grid(0, 4.0, pb.N, segments=False) == []
+    assert line.check_grid(0, 4.0, pb.N) != []  # the short segments' advice stays in the report
     few = rr.PathTask.from_waypoints([(0.4, -0.1, 0.3), (0.4, 0.1, 0.3)], period=2.0, closed=False)
     assert rr.Problem(ur5, few, tf=2.0, boundary="natural").N == MIN_PATH_N  # a straight segment
     # README: N = 28 integrates its eight-point loop to 0.1 mm; N=None takes 44 (1e-5 of its length)
@@ -186,7 +188,7 @@ def test_a_problem_on_waypoints_picks_its_n_from_the_path():
     across, up = np.array([0, 1.0, 0]), np.array([-0.34, 0, 0.94])
     pts = [np.array([0.45, 0.0, 0.35]) + a * across + b * up for a, b in c8]
     readme = rr.PathTask.from_waypoints(pts, period=4.0)
-    assert rr.Problem(ur5, readme, tf=4.0).N == 44
+    assert rr.Problem(ur5, readme, tf=4.0).N == 45  # >= 40: intervals of at most MAX_PATH_STEP
     with warnings.catch_warnings():
         warnings.simplefilter("error", rr.GridWarning)
         assert rr.Problem(ur5, readme, tf=4.0, N=28).N == 28
@@ -200,12 +202,14 @@ def test_a_given_n_too_coarse_for_the_path_warns_with_the_n_it_needs():
     assert pb.N == 100  # kept: a test-size problem is still buildable
     text = str(rec[0].message)
     need = square.grid_size(0, 20, GRID_TOLERANCE, minimum=100)
-    assert f"It needs N >= {need}" in text and "integration error" in text and "segment(s)" in text
+    assert f"It needs N >= {need}" in text and "integration error" in text
     with warnings.catch_warnings():  # once per path and grid: replace() does not repeat it
         warnings.simplefilter("error", rr.GridWarning)
         pb.replace(pose_weight=0.5)
-    line = _line().translation
-    with pytest.warns(rr.GridWarning, match=r"199 path segment\(s\).*It needs N >= 399"):
+    line = _line().translation  # 199 segments shorter than 2 intervals, but straight: no warning
+    assert any("segment(s)" in m for m in line.check_grid(0.0, 9.0, 100))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", rr.GridWarning)
         rr.Problem(ur5, line, tf=9.0, N=100, boundary="natural")
 
 
@@ -221,7 +225,8 @@ def test_the_waypoint_errors_match_pinocchio_on_a_panda_line_of_200_waypoints():
     Rz = lambda g: np.array([[np.cos(g), -np.sin(g), 0], [np.sin(g), np.cos(g), 0], [0, 0, 1]])
     Rs = np.array([Rz(0.6 * x) @ np.asarray(arm.rotation(ready)) for x in s])  # turns 34° along it
     line = rr.PathTask.from_waypoints(pts, period=tf, closed=False, orientations=Rs, name="line")
-    with pytest.warns(rr.GridWarning, match="It needs N >= 399"):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", rr.GridWarning)
         prob = rr.Problem(arm, line, tf=tf, N=8, boundary="natural")  # coarse: errors to measure
     tol = rr.Tolerances(tracking=1e-4, orientation=math.radians(0.1), joint_step=math.radians(7))
     sol = rr.solve_direct(prob, theta0=rr.start_pose(prob, near=ready), tolerances=tol)

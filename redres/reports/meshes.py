@@ -42,7 +42,6 @@ from __future__ import annotations
 import math
 import os
 import time
-import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -61,6 +60,7 @@ from ..exceptions import (
 )
 from ..model.robots.urdf.collision import attached_links
 from ..model.robots.urdf.reader import load
+from ..model.robots.urdf.srdf import disabled_pairs
 from ..model.symbolic.sampling import verdict_times
 from ..model.world import (
     BallObstacle,
@@ -119,24 +119,14 @@ def _load(urdf: str, dirs: tuple[str, ...], stamp: float):
 
 
 def srdf_disabled_pairs(srdf: str | os.PathLike) -> set[frozenset[str]]:
-    """The link pairs an SRDF's ``<disable_collisions link1= link2=/>`` elements disable.
+    """The link pairs an SRDF's ``<disable_collisions link1= link2=/>`` elements disable
+    (:func:`redres.model.robots.urdf.srdf.disabled_pairs`).
 
     Raises:
         FileAccessError: The file cannot be read.
         FileFormatError: It is not XML.
     """
-    path = Path(srdf)
-    try:
-        root = ET.parse(path).getroot()
-    except OSError as e:
-        raise FileAccessError(f"cannot read the SRDF {path}: {e}") from e
-    except ET.ParseError as e:
-        raise FileFormatError(f"{path}: not an SRDF (XML) file: {e}") from e
-    return {
-        frozenset((d.get("link1", ""), d.get("link2", "")))
-        for d in root.iter("disable_collisions")
-        if d.get("link1") and d.get("link2")
-    }
+    return set(disabled_pairs(srdf))
 
 
 class MeshScene:

@@ -31,6 +31,7 @@ __all__ = [
     "BOUNDARY_CONDITIONS",
     "DEFAULT_N",
     "GRID_TOLERANCE",
+    "MAX_PATH_STEP",
     "MIN_PATH_N",
     "OBSTACLE_PENALTIES",
     "OBSTACLE_SCALE_SHARE",
@@ -146,6 +147,9 @@ GRID_TOLERANCE = 1e-4
 #: The least N picked for a path from waypoints (a short smooth path needs fewer intervals to
 #: integrate, but its self-motion still wants some).
 MIN_PATH_N = 20
+#: The longest interval [s] picked for a path from waypoints: the arm's own RK4 error follows h⁴
+#: (the Panda at 0.1 m/s tracks a line to 0.9 mm at h = 0.45 s, to 1e-7 m at h = 0.09 s).
+MAX_PATH_STEP = 0.1
 #: The grids (t0, tf, N) each path was warned about already (once per path and grid: a Problem's
 #: ``replace`` and a search's many problems on the same path do not repeat it).
 _WARNED: weakref.WeakKeyDictionary[Any, set[tuple[float, float, int]]] = weakref.WeakKeyDictionary()
@@ -155,10 +159,10 @@ def grid_of(task: Task, t0: float, tf: float, N: int | None) -> int:
     """The Problem's N: given, checked against the task's path; None, picked from the path.
 
     For a task made from waypoints (:func:`~redres.model.tasks.path.waypoint_path`) ``N=None``
-    picks the least N >= :data:`MIN_PATH_N` whose integration error :meth:`PathTask.check_grid
-    <redres.PathTask.check_grid>` accepts (``segments=False``: the drift a motion's tracking
-    follows; a straight run of dense waypoints needs no interval per waypoint) at the smaller of
-    its own tolerance (1e-5 of the
+    picks the least N >= :data:`MIN_PATH_N`, with intervals of at most :data:`MAX_PATH_STEP`,
+    whose integration error :meth:`PathTask.check_grid <redres.PathTask.check_grid>` accepts
+    (``segments=False``: the drift a motion's tracking follows; a straight run of dense
+    waypoints needs no interval per waypoint) at the smaller of its own tolerance (1e-5 of the
     path's length) and :data:`GRID_TOLERANCE` (:meth:`PathTask.grid_size
     <redres.PathTask.grid_size>`); for any other task it is :data:`DEFAULT_N`. A given N that
     check_grid refuses at :data:`GRID_TOLERANCE` is kept with a :class:`~redres.GridWarning`
@@ -178,7 +182,8 @@ def grid_of(task: Task, t0: float, tf: float, N: int | None) -> int:
         return DEFAULT_N if N is None else N
     if N is None:
         tol = min(1e-5 * path.length, GRID_TOLERANCE)
-        return path.grid_size(t0, tf, tol, minimum=MIN_PATH_N, segments=False)
+        least = max(MIN_PATH_N, int(np.ceil((tf - t0) / MAX_PATH_STEP - 1e-9)))
+        return path.grid_size(t0, tf, tol, minimum=least, segments=False)
     warned = _WARNED.setdefault(path, set())
     if (t0, tf, N) in warned:
         return N

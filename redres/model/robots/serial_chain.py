@@ -62,10 +62,14 @@ class SerialChain(Robot):
             DH parameters or from URDF text.
         package_dirs: The ``package_dirs`` given to :meth:`from_urdf` (where its meshes are
             found), as a tuple of paths; () when none were given.
+        disabled_collisions: The link pairs its SRDF disables (``from_urdf(srdf=...)``), each a
+            frozenset of two link names: the self-collision rule leaves out the capsule pairs
+            named so (:func:`redres.model.world.self_collision.self_collision_pairs`).
     """
 
     urdf_file: Path | None = None
     package_dirs: tuple[Path, ...] = ()
+    disabled_collisions: frozenset[frozenset[str]] = frozenset()
 
     def __init__(
         self,
@@ -249,6 +253,7 @@ class SerialChain(Robot):
         tool=None,
         collision: bool | str = False,
         package_dirs=None,
+        srdf: str | os.PathLike | None = None,
     ) -> SerialChain:
         """A chain from a URDF as shipped, read by :mod:`redres.model.robots.urdf` (no extra dependency).
 
@@ -293,6 +298,9 @@ class SerialChain(Robot):
             package_dirs: Folders holding the packages of ``package://`` mesh paths (a folder or
                 a list), searched before the URDF file's own folders
                 (:func:`redres.model.robots.urdf.collision.mesh_path`).
+            srdf: The robot's SRDF (MoveIt's semantic description), or None: the link pairs its
+                ``<disable_collisions>`` name (adjacent, never or always in contact) are left out
+                of the self-collision pairs (:attr:`disabled_collisions`).
 
         Returns:
             The chain; its attribute ``urdf`` is the :class:`redres.model.robots.urdf.Chain` it was
@@ -309,6 +317,7 @@ class SerialChain(Robot):
                 unreadable, or a mesh file is not found.
             MissingDependencyError: ``collision="mesh"`` without ``trimesh``.
         """
+        disabled = frozenset() if srdf is None else urdf.disabled_pairs(srdf)
         model = urdf.load(path_or_xml)
         if not end_effector:
             raise InvalidProblemError(
@@ -340,4 +349,5 @@ class SerialChain(Robot):
             else package_dirs
         )
         object.__setattr__(robot, "package_dirs", tuple(Path(d) for d in dirs))
+        object.__setattr__(robot, "disabled_collisions", disabled)
         return robot

@@ -90,15 +90,20 @@ class SelfCollision(Obstacle):
 
 def self_collision_pairs(robot, capsules: tuple[Capsule, ...], rng=0) -> list[tuple[Capsule, Capsule]]:
     """The pairs of capsules to keep apart: all but the adjacent ones (sharing a robot point, or
-    consecutive in the chain) and those touching at :data:`ALWAYS_TOUCHING` of
-    :data:`SELF_SAMPLES` random poses within the joint limits (±π without limits)."""
+    consecutive in the chain), those the robot's SRDF disables (by the capsules' link names,
+    :attr:`SerialChain.disabled_collisions <redres.SerialChain.disabled_collisions>`) and those
+    touching at :data:`ALWAYS_TOUCHING` of :data:`SELF_SAMPLES` random poses within the joint
+    limits (±π without limits)."""
     order = {p: i for i, p in enumerate(robot.point_names)}
     place = [min(order.get(p, 0) for p in c.points) for c in capsules]
     rank = np.argsort(np.argsort(place, kind="stable"), kind="stable")
+    disabled: frozenset[frozenset[str]] = getattr(robot, "disabled_collisions", frozenset())
     candidates = [
         (i, j)
         for i, j in combinations(range(len(capsules)), 2)
-        if not set(capsules[i].points) & set(capsules[j].points) and abs(int(rank[i]) - int(rank[j])) > 1
+        if not set(capsules[i].points) & set(capsules[j].points)
+        and abs(int(rank[i]) - int(rank[j])) > 1
+        and frozenset((capsules[i].name, capsules[j].name)) not in disabled
     ]
     if not candidates:
         return []

@@ -32,6 +32,7 @@ from ...model.tasks import PathTask, Task
 from ...model.world import BoxObstacle
 from ...model.world.screening import pair_rows
 from ...results.verdict import Tolerances
+from ..meshes import check_meshes
 from .common import Report, load_average
 
 __all__ = ["CRITERIA", "bench_workcell", "validate"]
@@ -106,8 +107,6 @@ def validate(sol, folder: Path, rate: float = 500.0) -> dict:
     the URDF's joint limits, and coal's mesh distances (:func:`~redres.reports.meshes.check_meshes`).
     """
     import pinocchio as pin
-
-    from ..meshes import check_meshes
 
     problem = sol.problem
     robot = problem.robot

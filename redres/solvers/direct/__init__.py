@@ -45,6 +45,6 @@ _LAZY: dict[str, str] = {
     **dict.fromkeys(["solve_direct"], ".solve"),
 }
 #: The submodules, imported on first use as attributes too.
-_SUBMODULES = ("nlp", "solve", "transcription", "backends")
+_SUBMODULES = ("nlp", "solve", "transcription", "watch", "backends")
 
 __getattr__, __dir__ = lazy_attributes(__name__, globals(), _LAZY, _SUBMODULES)

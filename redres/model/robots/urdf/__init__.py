@@ -3,7 +3,8 @@ links and joints (:mod:`~redres.model.robots.urdf.reader`), a serial chain throu
 (:mod:`~redres.model.robots.urdf.chain`), the capsules of its links' ``<collision>`` geometry
 (:mod:`~redres.model.robots.urdf.collision`) and the CasADi Functions that
 :meth:`SerialChain.from_urdf <redres.SerialChain.from_urdf>` is made of
-(:mod:`~redres.model.robots.urdf.functions`).
+(:mod:`~redres.model.robots.urdf.functions`), and the link pairs an SRDF disables
+(:mod:`~redres.model.robots.urdf.srdf`).
 """
 
 from typing import TYPE_CHECKING
@@ -16,6 +17,7 @@ if TYPE_CHECKING:
     from .elements import GEOMETRIES, Collision, Joint, rpy_matrix
     from .functions import chain_functions, urdf_limits
     from .reader import URDF, load
+    from .srdf import disabled_pairs
 
 
 __all__ = [
@@ -26,6 +28,7 @@ __all__ = [
     "Joint",
     "LinkVolume",
     "chain_functions",
+    "disabled_pairs",
     "fit_capsule",
     "load",
     "rpy_matrix",
@@ -40,8 +43,9 @@ _LAZY: dict[str, str] = {
     **dict.fromkeys(["Collision", "GEOMETRIES", "Joint", "rpy_matrix"], ".elements"),
     **dict.fromkeys(["chain_functions", "urdf_limits"], ".functions"),  # for SerialChain.from_urdf
     **dict.fromkeys(["URDF", "load"], ".reader"),
+    **dict.fromkeys(["disabled_pairs"], ".srdf"),
 }
 #: The submodules, imported on first use as attributes too.
-_SUBMODULES = ("chain", "collision", "elements", "functions", "reader")
+_SUBMODULES = ("chain", "collision", "elements", "functions", "reader", "srdf")
 
 __getattr__, __dir__ = lazy_attributes(__name__, globals(), _LAZY, _SUBMODULES)

@@ -222,14 +222,14 @@ def test_check_meshes_reports_every_obstacle_and_link_pair_beside_the_capsules()
     report = check_meshes(sol)
     assert report.samples == prob.N * prob.samples_per_interval + 1
     by_kind = {k: [p for p in report.pairs if p.kind == k] for k in ("obstacle", "self")}
-    assert len(by_kind["obstacle"]) == 8 + 9 + 9  # the table spares the base
+    assert len(by_kind["obstacle"]) == 8 + 8 + 8  # no obstacle acts on the base: no joint moves it
     assert {p.links[0] for p in by_kind["obstacle"] if p.name == "table"} == set(arm("panda")[1].links[1:])
     assert len(by_kind["self"]) == len(prob.obstacle_pairs[-1])  # one link per capsule on the Panda
     for p in report.pairs:  # the capsules are conservative, at the same samples
         assert p.capsule_distance is not None
         assert p.capsule_distance <= p.distance + 1e-6, p
     text = str(report)
-    assert "mesh check of panda.urdf" in text and "box" in text and "links (28 pairs" in text
+    assert "mesh check of panda.urdf" in text and "box" in text and f"links ({len(prob.obstacle_pairs[-1])} pairs" in text
     assert report["box"].distance == min(p.distance for p in by_kind["obstacle"] if p.name == "box")
     assert report.summary()["pairs"][0]["links"]
 

@@ -174,7 +174,7 @@ def _pair_points(problem: Problem) -> dict[str, tuple[str, ...]]:
         out[f"capsules {a.name}-{b.name}"] = (*a.points, *b.points)
         out[f"capsules {b.name}-{a.name}"] = (*b.points, *a.points)
     for ob in problem.obstacles:
-        if hasattr(ob, "links"):  # against capsules: named above
+        if hasattr(ob, "links") and not getattr(ob, "paper_measure", False):  # against capsules: above
             continue
         try:
             out.setdefault(ob.location, tuple(ob.robot_points))

@@ -13,7 +13,7 @@ from typing import IO
 
 import numpy as np
 
-from .exceptions import FileAccessError
+from .exceptions import FileAccessError, FileFormatError
 
 
 def atomic_write(path: str | os.PathLike, write: Callable[[IO[bytes]], object]) -> Path:
@@ -126,6 +126,32 @@ def access_error(path: str | os.PathLike, error: OSError, verb: str = "read") ->
         target = folder if verb == "write" else path
         return FileAccessError(f"{where}: no permission to {what} {str(target)!r}")
     return FileAccessError(f"{where}: {error.strerror or error}")
+
+
+def path_component(name: object, what: str) -> str:
+    """``name`` if it is one plain path component (a file name that stays in its folder).
+
+    Refused: a non-string, the empty string, ``.`` and ``..``, and any name holding a path
+    separator (``/``, ``\\``), a NUL or another control character.
+
+    Args:
+        name: The name that becomes a file name.
+        what: What it is, for the message (``"the kernel package's key"``).
+
+    Raises:
+        FileFormatError: Naming ``what`` and the name.
+    """
+    if (
+        not isinstance(name, str)
+        or name in ("", ".", "..")
+        or any(sep in name for sep in ("/", "\\", os.sep, os.altsep or "/"))
+        or any(ord(ch) < 32 or ord(ch) == 127 for ch in name)
+    ):
+        raise FileFormatError(
+            f"{what} {name!r} is not a plain file name (one path component, no '/', '\\', '..' or "
+            "control characters): it would name a file outside its folder"
+        )
+    return name
 
 
 def _mode(path: Path) -> int:

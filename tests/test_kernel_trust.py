@@ -203,3 +203,52 @@ def test_the_entry_key_covers_every_module_of_the_model_packages(monkeypatch):
         monkeypatch.undo()
         kernel_store.source_hash.cache_clear()
     assert kernel_store.source_hash() == before
+
+
+def _package(key: str | None = None, name: str | None = None, material: dict | None = None):
+    """A well-formed kernel package (made-up bytes, their true sha256) with ``key`` or a file
+    name put in its place."""
+    from redres.solvers.kernels import KernelPackage
+
+    material = {"fingerprint": "made up"} if material is None else material
+    real = kernel_store.entry_key(material)
+    key = real if key is None else key
+    data = b"\x7fELF not really"
+    sha = kernel_store.sha256_hex(data)
+    meta = {"material": material, "files": {"so": {"name": name or f"{real}-{sha[:12]}.so", "sha256": sha}}}
+    return KernelPackage(key, meta, {"so": data})
+
+
+@pytest.mark.parametrize(
+    ("key", "name", "why"),
+    [
+        ("../../outside", None, r"the cache entry's key '\.\./\.\./outside' is not a plain file name"),
+        ("a/b", None, r"is not a plain file name"),
+        ("0" * 32, None, r"is not that of the package's key material"),  # hex, but another entry's
+        (None, "../../outside.so", r"the so file's name '\.\./\.\./outside\.so' is not a file of the entry"),
+    ],
+)
+def test_a_package_whose_key_or_file_names_leave_the_cache_is_refused(cache, tmp_path, key, name, why):
+    """Before: a key holding ../ was written outside the worker's cache, 'received (sha256 checked)'."""
+    from redres.solvers.kernels import install_package
+    from redres.solvers.kernels import ship as kernel_ship
+
+    kernel_ship._installed.clear()
+    note = install_package(_package(key, name))
+    assert note.startswith("not installed: ") and __import__("re").search(why, note), note
+    assert sorted(p.name for p in tmp_path.rglob("*")) == []  # nothing written anywhere, the cache not made
+
+
+def test_a_well_formed_package_is_written_only_inside_the_cache(cache, tmp_path):
+    from redres.solvers.kernels import install_package
+    from redres.solvers.kernels import ship as kernel_ship
+
+    kernel_ship._installed.clear()
+    package = _package()
+    assert install_package(package).startswith("received from the client")
+    assert {p.parent for p in tmp_path.rglob("*")} == {tmp_path, cache}
+    assert sorted(p.suffix for p in cache.iterdir()) == [".json", ".so"]
+    with pytest.raises(rr.FileFormatError, match="not 32 lowercase hex digits"):
+        kernel_store.write_entry(cache, "x" * 32, {}, {"so": (".so", b"")})
+    with pytest.raises(rr.FileFormatError, match=r"must end '\.so', not '/\.\./x'"):
+        kernel_store.write_entry(cache, package.key, {}, {"so": ("/../x", b"")})

@@ -17,8 +17,10 @@ from __future__ import annotations
 import json
 import threading
 from dataclasses import dataclass
+from pathlib import Path
 from typing import TYPE_CHECKING
 
+from ...exceptions import FileFormatError
 from . import cache as kernel_cache
 from . import store as kernel_store
 
@@ -81,7 +83,10 @@ def install_package(package: KernelPackage) -> str:
 
 
 def _install(package: KernelPackage) -> str:
-    files = package.meta.get("files", {})
+    refused = _refusal(package)
+    if refused is not None:
+        return refused
+    files = package.meta["files"]
     for kind, data in package.files.items():
         if kernel_store.sha256_hex(data) != files.get(kind, {}).get("sha256"):
             return f"not installed: the {kind} file arrived with another sha256 than its metadata's"
@@ -95,9 +100,35 @@ def _install(package: KernelPackage) -> str:
         here = None
     if here == files and all((folder / f["name"]).exists() for f in files.values()):
         return "already cached here"
-    suffixes = {kind: "." + f["name"].rsplit(".", 1)[-1] for kind, f in files.items()}
     meta = {k: v for k, v in package.meta.items() if k != "files"}
     kernel_store.write_entry(
-        folder, package.key, meta, {kind: (suffixes[kind], data) for kind, data in package.files.items()}
+        folder,
+        package.key,
+        meta,
+        {kind: (kernel_store.SUFFIXES[kind], data) for kind, data in package.files.items()},
     )
     return f"received from the client ({package.size / 1e6:.1f} MB, sha256 checked)"
+
+
+def _refusal(package: KernelPackage) -> str | None:
+    """Why a package must not be written (its key or a file name would name a path outside the
+    cache folder, or the key is not that of its metadata), or None."""
+    key, meta = package.key, package.meta
+    try:
+        kernel_store.check_key(key)
+    except FileFormatError as e:
+        return f"not installed: {e}"
+    if not isinstance(meta, dict) or not isinstance(meta.get("material"), dict):
+        return "not installed: the package's metadata have no key material"
+    if kernel_store.entry_key(meta["material"]) != key:
+        return f"not installed: the key {key!r} is not that of the package's key material"
+    files = meta.get("files")
+    if not isinstance(files, dict) or set(package.files) != set(files) or not files:
+        return "not installed: the package's files are not those its metadata name"
+    for kind, f in files.items():
+        if kind not in kernel_store.SUFFIXES or not isinstance(f, dict):
+            return f"not installed: a file of unknown kind {kind!r}"
+        name = f.get("name")
+        if not isinstance(name, str) or Path(name).name != name or not name.startswith(key):
+            return f"not installed: the {kind} file's name {name!r} is not a file of the entry"
+    return None

@@ -42,7 +42,8 @@ from typing import TYPE_CHECKING, NamedTuple
 import casadi as ca
 import numpy as np
 
-from ...exceptions import InvalidOptionError
+from ..._io import path_component
+from ...exceptions import FileFormatError, InvalidOptionError
 from ...model.symbolic.model import FUNCTION_OPTIONS
 
 if TYPE_CHECKING:
@@ -50,9 +51,11 @@ if TYPE_CHECKING:
 
 __all__ = [
     "ENTRY_FORMAT",
+    "SUFFIXES",
     "THREADS_FROM_INTERVALS",
     "Entry",
     "cache_dir",
+    "check_key",
     "entry_key",
     "entry_path",
     "entry_signature",
@@ -276,6 +279,23 @@ def entry_key(material: dict) -> str:
     return hashlib.sha256(json.dumps(material, sort_keys=True).encode()).hexdigest()[:32]
 
 
+#: The suffix of each kind of an entry's files.
+SUFFIXES = {"so": ".so", "model": ".model"}
+
+
+def check_key(key: object) -> str:
+    """``key`` if it is an entry key (32 lowercase hex digits, as :func:`entry_key` makes): the
+    only names an entry's files are made of, so that none names a file outside the cache folder.
+
+    Raises:
+        FileFormatError: Naming the key.
+    """
+    path_component(key, "the cache entry's key")
+    if not isinstance(key, str) or len(key) != 32 or key.strip("0123456789abcdef"):
+        raise FileFormatError(f"the cache entry's key {key!r} is not 32 lowercase hex digits")
+    return key
+
+
 def entry_path(problem: Problem, flags: tuple) -> Path:
     """The metadata file of the problem's cache entry (it may not exist)."""
     return cache_dir() / f"{entry_key(key_material(problem, flags))}.json"
@@ -391,7 +411,15 @@ def write_entry(folder: Path, key: str, meta: dict, files: dict[str, tuple[str, 
 
     Returns:
         The metadata path.
+
+    Raises:
+        FileFormatError: ``key`` is not an entry key (:func:`check_key`) or a suffix is not one
+            of :data:`SUFFIXES` (nothing is written).
     """
+    check_key(key)
+    for kind, (suffix, _) in files.items():
+        if SUFFIXES.get(kind) != suffix:
+            raise FileFormatError(f"an entry's {kind!r} file must end {SUFFIXES.get(kind)!r}, not {suffix!r}")
     meta = dict(meta, files={})
     keep = set()
     for kind, (suffix, src) in files.items():

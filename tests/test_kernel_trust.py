@@ -5,7 +5,10 @@
   nothing is compiled into such a folder; the folder is created with mode 0700, its files 0600.
 - A background compile's job is never read from a place another user can write.
 - A compile that takes longer than ``$REDRES_COMPILE_TIMEOUT`` is killed (with the processes the
-  compiler started) and the solve runs interpreted, with a one-line note.
+  compiler started) and the solve runs interpreted, with a one-line note; a compiler dies with
+  the redres process that started it (a SIGKILL too), and the ``build-*`` folders of compiles
+  whose process is gone are removed when the next compile starts.
+- A kernel package whose key or file names would leave the worker's cache is not written.
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ import os
 import pickle
 import stat
 import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -252,3 +256,65 @@ def test_a_well_formed_package_is_written_only_inside_the_cache(cache, tmp_path)
         kernel_store.write_entry(cache, "x" * 32, {}, {"so": (".so", b"")})
     with pytest.raises(rr.FileFormatError, match=r"must end '\.so', not '/\.\./x'"):
         kernel_store.write_entry(cache, package.key, {}, {"so": ("/../x", b"")})
+
+
+KILLED_PARENT = """
+import sys
+from redres.solvers.kernels import build
+build.run_compiler([sys.argv[1]], 600)
+"""
+
+
+def test_a_compiler_dies_with_the_redres_process_that_started_it(tmp_path):
+    """Before: a SIGKILLed Python left its compiler running (16 minutes in one case)."""
+    pid_file = tmp_path / "child.pid"
+    cc = tmp_path / "slow-cc"
+    cc.write_text(f"#!/bin/sh\nsleep 60 &\necho $! > {pid_file}\nwait\n")
+    cc.chmod(0o755)
+    env = dict(os.environ, PYTHONPATH=str(Path(rr.__file__).parents[1]))
+    parent = subprocess.Popen([sys.executable, "-c", KILLED_PARENT, str(cc)], env=env)
+    for _ in range(200):
+        if pid_file.exists() and pid_file.read_text().strip():
+            break
+        time.sleep(0.05)
+    pid = int(pid_file.read_text())
+    assert _running(pid)
+    parent.kill()  # SIGKILL: nothing of redres runs after it
+    parent.wait()
+    t = time.perf_counter()
+    while _running(pid) and time.perf_counter() - t < 5:
+        time.sleep(0.05)
+    assert not _running(pid), f"the compiler's child {pid} outlived redres by 5 s"
+
+
+def _running(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (ProcessLookupError, FileNotFoundError):
+        return False
+    return state not in ("Z", "X")
+
+
+def test_stale_build_folders_are_removed_when_the_next_compile_starts(cache, tmp_path, monkeypatch):
+    """Before: a SIGKILLed compile's build-* folder stayed until a day later."""
+    cache.mkdir(mode=0o700)
+    dead = subprocess.Popen(["true"])
+    dead.wait()
+    host = __import__("socket").gethostname()
+    folders = {name: cache / f"build-{name}" for name in ("dead", "mine", "old", "young", "elsewhere")}
+    for f in folders.values():
+        f.mkdir()
+        (f / "kernels.c").write_text("int x;")
+    (folders["dead"] / "owner").write_text(f"{host} {dead.pid} 1\n")
+    kernel_build._claim(folders["mine"])  # this process: still compiling
+    (folders["elsewhere"] / "owner").write_text(f"another-host-{host} 1 1\n")
+    hour_ago = time.time() - 3600
+    os.utime(folders["old"], (hour_ago, hour_ago))  # no owner file (an older redres), an hour old
+    cc = tmp_path / "failing-cc"
+    cc.write_text("#!/bin/sh\necho 'error: no' >&2\nexit 1\n")
+    cc.chmod(0o755)
+    monkeypatch.setenv("CC", str(cc))
+    with pytest.warns(UserWarning, match="compiling the kernels with .* failed"):
+        assert rr.compile_kernels(rr.examples.paper_problem(False)) is None
+    assert sorted(p.name for p in cache.glob("build-*")) == ["build-elsewhere", "build-mine", "build-young"]

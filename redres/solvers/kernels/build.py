@@ -18,10 +18,13 @@ while one function of a few hundred thousand instructions took it many minutes a
 
 :func:`compile_entry` writes them as C (CasADi's code generator), compiles them into one shared
 library with the system's C compiler under a time limit (:func:`compile_timeout`; a compiler
-still running then is killed with its children), checks the library against the interpreted
-kernels at random arguments, and stores it with the model's Functions (serialized, so that a
-process finding the entry builds nothing symbolic) and reference points (the kernels' values
-there, checked when the entry is loaded) in the cache (:mod:`redres.solvers.kernels.store`).
+still running then is killed with its children) in a session of its own, under a watchdog that
+kills it when the redres process dies (:func:`run_compiler`; the ``build-*`` folders of compiles
+whose process is gone are removed when the next compile starts, :func:`remove_stale_builds`),
+checks the library against the interpreted kernels at random arguments, and stores it with the
+model's Functions (serialized, so that a process finding the entry builds nothing symbolic) and
+reference points (the kernels' values there, checked when the entry is loaded) in the cache
+(:mod:`redres.solvers.kernels.store`).
 """
 
 from __future__ import annotations
@@ -32,7 +35,9 @@ import os
 import resource
 import shutil
 import signal
+import socket
 import subprocess
+import sys
 import tempfile
 import time
 import warnings
@@ -55,6 +60,8 @@ __all__ = [
     "FLAGS",
     "KERNEL_NAMES",
     "MAX_KERNEL_SIZE",
+    "OWNER_FILE",
+    "WATCHDOG",
     "Layout",
     "close",
     "compile_entry",
@@ -65,6 +72,7 @@ __all__ = [
     "kernel_functions",
     "model_blob",
     "reference_points",
+    "remove_stale_builds",
     "run_compiler",
     "step_layout",
 ]
@@ -273,9 +281,42 @@ def compile_timeout() -> float:
     return value
 
 
+#: The compiler's watchdog (a small Python process, the compiler's parent, in the compiler's
+#: session): it kills the session (the compiler with its cc1, as, ld) as soon as the redres
+#: process that started it is gone, killed with SIGKILL too (Linux: a parent-death signal at
+#: once; elsewhere within a quarter of a second), and exits with the compiler's return code.
+WATCHDOG = r"""
+import os, signal, subprocess, sys
+parent = int(sys.argv[1])
+def stop(*_):
+    os.killpg(0, signal.SIGKILL)
+signal.signal(signal.SIGTERM, stop)
+try:
+    import ctypes
+    ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGTERM))  # PR_SET_PDEATHSIG
+except Exception:
+    pass
+if os.getppid() != parent:
+    stop()
+child = subprocess.Popen(sys.argv[2:])
+while True:
+    try:
+        code = child.wait(timeout=0.25)
+        break
+    except subprocess.TimeoutExpired:
+        if os.getppid() != parent:
+            stop()
+sys.exit(code if code >= 0 else 128 - code)
+"""
+
+
 def run_compiler(cmd: list[str], timeout: float) -> tuple[int | None, str]:
-    """Run a compiler command in a session of its own; ``(return code, stderr)``, or ``(None, "")``
-    when it ran out of time and was killed with its children (the compiler's cc1, as, ld)."""
+    """Run a compiler command in a session (process group) of its own, under a watchdog that kills
+    it when this process dies (:data:`WATCHDOG`; POSIX); ``(return code, stderr)``, or
+    ``(None, "")`` when it ran out of time and was killed with its children (the compiler's cc1,
+    as, ld)."""
+    if os.name == "posix" and sys.executable:
+        cmd = [sys.executable, "-I", "-S", "-c", WATCHDOG, str(os.getpid()), *cmd]
     proc = subprocess.Popen(
         cmd, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
         start_new_session=True,
@@ -298,6 +339,75 @@ def _kill(proc: subprocess.Popen) -> None:
     except (OSError, AttributeError):  # gone already, or no process groups (Windows)
         proc.kill()
     proc.communicate()
+
+
+#: The file in a compile's ``build-*`` folder that names its process: ``<host> <pid> <start>``.
+OWNER_FILE = "owner"
+
+
+def _process_start(pid: int) -> str:
+    """The start time of process ``pid`` (clock ticks since boot, from /proc), or "" unknown."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[19]
+    except (OSError, IndexError):
+        return ""
+
+
+def _claim(build: Path) -> None:
+    """Write the owner file of this process's ``build-*`` folder."""
+    pid = os.getpid()
+    (build / OWNER_FILE).write_text(f"{socket.gethostname()} {pid} {_process_start(pid)}\n")
+
+
+def _alive(owner: str) -> bool | None:
+    """Whether the process an owner file names still runs (None: another host's, unknown)."""
+    try:
+        host, pid_text, *start = owner.split()
+        pid = int(pid_text)
+    except ValueError:
+        return False
+    if host != socket.gethostname():
+        return None
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:  # another user's process: alive, not ours
+        return True
+    return not start or not _process_start(pid) or _process_start(pid) == start[0]
+
+
+def remove_stale_builds(folder: Path) -> list[Path]:
+    """Remove the ``build-*`` folders of compiles that are no longer running (their process is
+    gone: killed, a SIGKILL too), before a compile starts.
+
+    A folder whose owner file (:data:`OWNER_FILE`) names a process of this host that is gone is
+    removed at once; one without an owner file once it is older than the compile's time limit
+    plus a minute; another host's (a shared cache) after a day.
+
+    Returns:
+        The folders removed.
+    """
+    removed = []
+    now = time.time()
+    for build in folder.glob("build-*"):
+        try:
+            age = now - build.stat().st_mtime
+            owner = (build / OWNER_FILE).read_text()
+        except FileNotFoundError:
+            owner = None
+        except OSError:
+            continue
+        alive = None if owner is None else _alive(owner)
+        stale = (
+            alive is False
+            or (owner is None and age > compile_timeout() + 60)
+            or (alive is None and owner is not None and age > 86400)
+        )
+        if stale and build.is_dir() and not build.is_symlink():
+            shutil.rmtree(build, ignore_errors=True)
+            removed.append(build)
+    return removed
 
 
 def model_blob(problem: Problem) -> tuple[bytes, dict] | None:
@@ -382,7 +492,9 @@ def compile_entry(problem: Problem, cc: str, flags: tuple) -> Path | None:
     t0 = time.perf_counter()
     kernels, patterns = kernel_functions(problem)  # ca.external finds adj1_kernel_v as kernel_v's derivative
     t_symbolic = time.perf_counter() - t0
+    remove_stale_builds(folder)
     with tempfile.TemporaryDirectory(prefix="build-", dir=folder) as tmp:
+        _claim(Path(tmp))
         staged, t_compile, cpu = _build_library(kernels, Path(tmp), key, cc, flags)
         if staged is None:
             return None
@@ -406,9 +518,6 @@ def compile_entry(problem: Problem, cc: str, flags: tuple) -> Path | None:
         if blob is not None:
             files["model"] = (".model", blob[0])
         meta_path = write_entry(folder, key, meta, files)
-    for old in folder.glob("build-*"):  # left by compiles that were killed, a day ago or more
-        if time.time() - old.stat().st_mtime > 86400:
-            shutil.rmtree(old, ignore_errors=True)
     return meta_path.parent / json.loads(meta_path.read_text())["files"]["so"]["name"]
 
 

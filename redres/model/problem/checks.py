@@ -21,7 +21,7 @@ from ..symbolic.hold import HOLDS
 from ..tasks.task import AxisTask, PoseTask, Task
 from ..world.capsule import Capsule, capsules_of
 from ..world.obstacle import Obstacle
-from ..world.self_collision import SelfCollision
+from ..world.self_collision import SelfCollision, candidate_pairs, check_pair_count
 
 __all__ = [
     "BOUNDARY_CONDITIONS",
@@ -188,10 +188,13 @@ def option_values(problem: GivenFields) -> dict[str, Any]:
 
 
 def checked_volumes(
-    robot: Robot, obstacles, capsules, self_collision, obstacle_penalty: str
+    robot: Robot, obstacles, capsules, self_collision, obstacle_penalty: str, N: int = 1
 ) -> tuple[tuple[Obstacle, ...], tuple[Capsule, ...], tuple[tuple[str, ...], ...]]:
     """``(obstacles, capsules, pairs)``: the obstacles (and the self-collision pairs) checked against
-    the robot and the capsules, and each obstacle's pair names."""
+    the robot and the capsules, and each obstacle's pair names.
+
+    The automatic self-collision is estimated first (its candidate pairs, on a grid of N
+    intervals): refused or warned about with the estimate (:func:`check_pair_count`)."""
     obstacles = obstacle_tuple(obstacles)
     for ob in obstacles:
         if not isinstance(ob, Obstacle):
@@ -202,6 +205,8 @@ def checked_volumes(
     if own is None:  # on by default where the links have volumes
         own = any(c.radius > 0 for c in capsules)
     if own is not False and not any(isinstance(ob, SelfCollision) for ob in obstacles):
+        if own is True:
+            check_pair_count(capsules, len(candidate_pairs(robot, capsules)), N)
         sc = SelfCollision(pairs=None if own is True else own, automatic=True)
         if sc.pair_names(robot, capsules):
             obstacles += (sc,)

@@ -146,7 +146,10 @@ class Problem:
             world obstacles of :mod:`redres.model.world` act; None: the robot's own (read from
             a URDF's collision geometry), else none.
         self_collision: Keep the capsules apart (:class:`~redres.SelfCollision`): None (the
-            default) on when a capsule has a radius, True, False, or the pairs by name.
+            default) on when a capsule has a radius, True, False, or the pairs by name. The
+            automatic pairs warn with their estimate above
+            :data:`~redres.model.world.self_collision.WARN_SELF_PAIRS` candidate pairs and are
+            refused above :data:`~redres.model.world.self_collision.MAX_SELF_PAIRS`.
         null_directions: For n − m >= 2, the n − m joints (0-based, in order) whose directions,
             projected on null(J) and orthonormalized, are the null-space coordinates of the
             controls (:func:`redres.model.symbolic.null_space.null_space`); default (None) the choice best
@@ -223,7 +226,7 @@ class Problem:
         set_(self, "joint_limits", _checks.bounds("joint_limits", jl, n))
         set_(self, "velocity_limits", _checks.bounds("velocity_limits", vl, n))
         volumes = checked_volumes(
-            self.robot, self.obstacles, self.capsules, self.self_collision, self.obstacle_penalty
+            self.robot, self.obstacles, self.capsules, self.self_collision, self.obstacle_penalty, self.N
         )
         for k, value in zip(("obstacles", "capsules", "obstacle_pairs"), volumes, strict=True):
             set_(self, k, value)

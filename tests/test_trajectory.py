@@ -186,6 +186,9 @@ def test_a_rate_off_the_period_stops_before_tf(direct_con):
         # before: asked numpy for 7.28 TiB
         (lambda s, p: s.sample(cycles=10**9), r"500,000,000,001 samples .* use cycles <= 4,473 at 500 Hz"),
         (lambda s, p: s.to_json(p / "t.json", rate=1e6), r"writing them as JSON needs about 2\.09 GiB"),
+        # before: 700 kHz ran 169 s to 5.35 GB and a MemoryError (checked as plain samples)
+        (lambda s, p: s.to_json(p / "t.json", rate=1e6, layout="ros"),
+         r"writing them as a ROS JointTrajectory in JSON needs about 1\.34 GiB.*use rate <= 7\.457e\+05 Hz"),
         (lambda s, p: s.violations_at(rate=1e8), r"100,000,001 samples"),
     ],
 )  # fmt: skip
@@ -202,6 +205,16 @@ def test_the_size_limit_is_the_modules_constant(direct_con, monkeypatch):
     assert direct_con.sample(rate=100.0).t.size == 101  # exactly at the limit
     with pytest.raises(rr.InvalidOptionError, match="MAX_TRAJECTORY_BYTES"):
         direct_con.sample(rate=101.0)
+
+
+def test_the_ros_layout_is_streamed_as_the_document_it_writes(tmp_path, direct_con):
+    """The ROS file is the indented JSON of :func:`to_ros_dict`, written without a copy of it."""
+    path = direct_con.to_json(tmp_path / "ros.json", rate=40.0, layout="ros")
+    assert path.read_text() == json.dumps(tr.to_ros_dict(direct_con.sample(rate=40.0)), indent=2)
+    assert tr.BYTES_PER_VALUE["ros"] < tr.BYTES_PER_VALUE["json"]  # 122-133 measured, 435 before
+    (tmp_path / "link").symlink_to(tmp_path / "ros.json")
+    with pytest.raises(rr.FileAccessError, match="it is a symbolic link"):  # before the samples
+        direct_con.to_json(tmp_path / "link", rate=40.0, layout="ros")
 
 
 def test_csv_round_trip(tmp_path, direct_con):

@@ -53,6 +53,7 @@ from __future__ import annotations
 
 import csv
 import io
+import json
 import math
 import os
 from pathlib import Path
@@ -61,7 +62,7 @@ from typing import TYPE_CHECKING, NamedTuple, Protocol
 import numpy as np
 
 from .. import _checks
-from .._io import atomic_write, write_json
+from .._io import atomic_write, check_write_target, write_json
 from ..exceptions import FileFormatError, InvalidOptionError
 from .verdict import Tolerances, measure_samples, verdict_of
 
@@ -108,8 +109,9 @@ _SNAP = 1e-9
 #: Largest estimated working memory [bytes] of sampling (and writing) a trajectory: 1 GiB.
 MAX_TRAJECTORY_BYTES = 2**30
 #: Peak memory per value written [bytes], by output: measured on the paper's arm (n = 3) from
-#: 10⁵ to 10⁶ samples as 35–46 (sampled arrays), 68 (CSV) and 218 (JSON), rounded up.
-BYTES_PER_VALUE = {"sample": 48, "csv": 72, "json": 224}
+#: 10⁵ to 10⁶ samples as 35–46 (sampled arrays), 68 (CSV), 218 (JSON) and, for the ROS layout
+#: of JSON (a dict per sample, streamed to the file) 122–133, rounded up.
+BYTES_PER_VALUE = {"sample": 48, "csv": 72, "json": 224, "ros": 144}
 
 
 class SampledTrajectory(NamedTuple):
@@ -239,7 +241,12 @@ def _check_size(problem: Problem, rate: float, cycles: int, output: str) -> None
         if cycles == 1
         else f"use cycles <= {max(1, math.floor(most / (rate * period))):,} at {rate:g} Hz, or a lower rate"
     )
-    what = {"sample": "sampling them", "csv": "writing them as CSV", "json": "writing them as JSON"}[output]
+    what = {
+        "sample": "sampling them",
+        "csv": "writing them as CSV",
+        "json": "writing them as JSON",
+        "ros": "writing them as a ROS JointTrajectory in JSON",
+    }[output]
     raise InvalidOptionError(
         f"rate = {rate:g} Hz over {cycles:,} cycle(s) of {period:g} s is {count:,} samples of "
         f"{problem.n} joints; {what} needs about {need / 2**30:,.3g} GiB, more than "
@@ -493,6 +500,10 @@ def write_ros_trajectory(
     """Write the sampled trajectory as a ROS ``trajectory_msgs/JointTrajectory`` in JSON (see
     :func:`to_ros_dict`), atomically; floats as Python's shortest repr (they read back exactly).
 
+    Its size is checked against :data:`MAX_TRAJECTORY_BYTES` as this layout's
+    (``BYTES_PER_VALUE["ros"]``: a dict per sample, streamed to the file) before anything is
+    sampled, and so is the path (a symbolic link, a FIFO, a device or a folder is refused).
+
     Args:
         path: The file to write.
         solution: A solution with its problem attached.
@@ -501,7 +512,15 @@ def write_ros_trajectory(
     Returns:
         The path written.
     """
-    return write_json(path, to_ros_dict(sample(solution, rate, cycles, substeps)))
+    doc = to_ros_dict(_sample(solution, rate, cycles, substeps, "ros"))
+    check_write_target(path)
+
+    def write(f) -> None:  # streamed: no copy of the document, no string of the whole file
+        text = io.TextIOWrapper(f, encoding="utf-8", write_through=True)
+        json.dump(doc, text, indent=2)
+        text.detach()
+
+    return atomic_write(path, write)
 
 
 def _problem_of(solution: NodeMotion) -> Problem:

@@ -73,3 +73,25 @@ def test_the_automatic_self_collision_is_estimated_before_it_is_built():
     assert not any(
         isinstance(ob, rr.SelfCollision) for ob in few.obstacles
     )  # an explicit choice: no estimate
+
+
+def test_a_hard_solve_of_an_infeasible_task_stops_at_its_budget_and_says_what_was_not_met(monkeypatch):
+    """Before: solve_direct(constraints="hard") on an infeasible task ran past 120 s without a word."""
+    from redres.solvers.direct import solve as solve_module
+
+    pb = rr.examples.paper_problem(N=30)
+    assert solve_module.hard_time_budget(pb) == max(60.0, 50 * pb.resource_estimate()["solve_time"])
+    with pytest.warns(rr.JointLimitWarning):  # the task needs more
+        tight = pb.replace(joint_limits=(np.full(3, -0.3), np.full(3, 0.3)))
+    monkeypatch.setattr(solve_module, "HARD_MIN_SECONDS", 2.0)
+    t = time.perf_counter()
+    with pytest.warns(UserWarning) as caught:
+        sol = rr.solve_direct(tight, constraints="hard", compiled=False)
+    assert time.perf_counter() - t < 30  # the build, then 2 s of IPOPT
+    budget = [str(w.message) for w in caught if "time budget" in str(w.message)]
+    assert sol.solver_status == "Maximum_WallTime_Exceeded" and not sol.converged and len(budget) == 1
+    assert "stopped at its time budget after" in budget[0] and "ipopt_options={'max_wall_time'" in budget[0]
+    assert "not met: joint_limits" in budget[0] and "not met: joint_limits" in sol.message
+    assert sol.solve_time < 4
+    given = rr.solve_direct(tight, constraints="hard", compiled=False, ipopt_options={"max_iter": 2})
+    assert given.solver_status == "Maximum_Iterations_Exceeded"  # the user's options, no budget word

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import time
+import warnings
 from typing import Literal
 
 import numpy as np
@@ -20,7 +21,39 @@ from ..registry import SolverSpec, register_solver
 from .backends import DEFAULT_BACKEND, get_backend
 from .nlp import build_direct
 
-__all__ = ["solve_direct"]
+__all__ = ["HARD_BUDGET_FACTOR", "HARD_MIN_SECONDS", "hard_time_budget", "solve_direct"]
+
+#: The least wall-time budget [s] of a ``constraints="hard"`` solve with IPOPT.
+HARD_MIN_SECONDS = 60.0
+#: The budget's multiple of the problem's estimate of 10 IPOPT iterations
+#: (:meth:`~redres.Problem.resource_estimate`): a hard solve's iterations cost up to ~30× the
+#: estimate's (measured on the paper's arm, where an infeasible task ran 154 iterations in 60 s).
+HARD_BUDGET_FACTOR = 50.0
+
+
+def hard_time_budget(problem: Problem) -> float:
+    """The default wall-time budget [s] of a hard-constrained IPOPT solve (its ``max_wall_time``):
+    ``max(HARD_MIN_SECONDS, HARD_BUDGET_FACTOR × problem.resource_estimate()["solve_time"])``.
+    On an infeasible task IPOPT's restoration phase can run for many minutes; at the budget the
+    solve stops and its Solution (and a warning) name the limits that could not be met."""
+    return max(HARD_MIN_SECONDS, HARD_BUDGET_FACTOR * problem.resource_estimate()["solve_time"])
+
+
+def _budgeted(
+    problem: Problem, backend: str, solver_options, ipopt_options
+) -> tuple[dict | None, dict | None]:
+    """The options with the hard solve's ``max_wall_time`` added (IPOPT, when not given)."""
+    if backend != "ipopt":
+        return solver_options, ipopt_options
+    given = ipopt_options if ipopt_options is not None else solver_options
+    if isinstance(given, dict) and "max_wall_time" in given:
+        return solver_options, ipopt_options
+    if given is not None and not isinstance(given, dict):
+        return solver_options, ipopt_options  # refused by the build, by name
+    budget = {"max_wall_time": hard_time_budget(problem)}
+    if ipopt_options is not None:
+        return solver_options, {**ipopt_options, **budget}
+    return {**(solver_options or {}), **budget}, ipopt_options
 
 
 def solve_direct(
@@ -49,7 +82,9 @@ def solve_direct(
         theta0: The initial pose θ(t₀) [rad], shape (n,) (projected onto Γ(x(t₀))); default
             ``problem.theta0``. The model and the NLP are reused for any start pose.
         constraints: ``"penalty"`` (the same Q* as the indirect method) or ``"hard"``
-            (see :func:`~redres.build_direct`).
+            (see :func:`~redres.build_direct`). A hard solve with IPOPT stops at its wall-time
+            budget (:func:`hard_time_budget`, unless ``max_wall_time`` is given), with a warning;
+            one that gives up on the constraints names in its message the limits not met.
         closure: ``"penalty"`` or ``"exact"`` (θ(t_f) = θ(t₀) as an equality); ``periodic=`` is its
             deprecated name.
         free_initial_pose: Optimize θ(t₀) on the self-motion manifold, starting at ``theta0``.
@@ -88,6 +123,8 @@ def solve_direct(
     kernels.restore_model(problem, compiled)  # a cached entry's model, before anything builds one
     start = problem.start_pose(theta0)
     warn_degenerate_basis(problem, start, problem.t0)  # before a solve that may stall there
+    if constraints == "hard":
+        solver_options, ipopt_options = _budgeted(problem, backend, solver_options, ipopt_options)
     t0 = time.perf_counter()
     nlp = build_direct(
         problem,
@@ -125,7 +162,7 @@ def solve_direct(
         kernels.start_background_compile(problem)
     outcome = nlp_backend.outcome(stats)
     TH, _, V = nlp.unpack(res["x"])
-    return Solution.from_controls(
+    solution = Solution.from_controls(
         problem,
         np.array(V).T,
         theta0=np.array(TH[:, 0]).ravel(),
@@ -148,6 +185,39 @@ def solve_direct(
             "lam_g": np.array(res["lam_g"]).ravel(),
             "closure": closure,
         },
+    )
+    if constraints == "hard" and outcome.raw in _GAVE_UP:
+        _say_what_was_not_met(solution, outcome.raw, solve_time)
+    return solution
+
+
+#: IPOPT's statuses of a hard solve that gave up on the constraints (its budget, infeasibility).
+_GAVE_UP = {
+    "Maximum_WallTime_Exceeded": "stopped at its time budget",
+    "Maximum_CpuTime_Exceeded": "stopped at its CPU time limit",
+    "Infeasible_Problem_Detected": "found the constraints locally infeasible",
+    "Restoration_Failed": "failed to restore feasibility",
+}
+
+
+def _say_what_was_not_met(solution: Solution, raw: str, seconds: float) -> None:
+    """Put in the Solution's message which limits a hard solve could not meet, and warn when it
+    stopped at its time budget."""
+    failed = solution.verdict.failed
+    unmet = "; ".join(str(c) for c in failed) or "every limit is met; the optimality conditions are not"
+    solution.message = f"{solution.message}; not met: {unmet}"
+    if raw not in ("Maximum_WallTime_Exceeded", "Maximum_CpuTime_Exceeded"):
+        return
+    budget = (
+        " (max_wall_time, by default redres.solvers.direct.solve.hard_time_budget(problem); set "
+        "ipopt_options={'max_wall_time': seconds} to change it)"
+    )
+    warnings.warn(
+        f"solve_direct(constraints='hard') {_GAVE_UP[raw]} after {seconds:.3g} s{budget}; not met: {unmet}. "
+        "The limits may be infeasible along this task (loosen them, change the task or the start pose, "
+        "or solve with constraints='penalty' to see how far they are violated)",
+        UserWarning,
+        stacklevel=2,
     )
 
 

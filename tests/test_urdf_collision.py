@@ -265,3 +265,110 @@ def test_a_tool_transform_follows_pinocchios_flange_frame():
     assert robot.point("tool0", th) == pytest.approx(robot.point("flange", th), abs=0)
     offset = np.linalg.norm(robot.point("ee", th) - robot.point("flange", th))
     assert offset == pytest.approx(np.linalg.norm(xyz), abs=1e-12)
+
+
+#: A 1-dof arm whose link's collision is the mesh FILENAME (scaled by SCALE).
+MESH_ARM = """<robot name="meshy">
+  <link name="base"/>
+  <link name="l1"><collision><geometry><mesh filename="FILENAME" scale="SCALE"/></geometry></collision></link>
+  <link name="tip"/>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/>
+    <axis xyz="0 0 1"/><limit lower="-3" upper="3" velocity="2" effort="1"/></joint>
+  <joint name="j2" type="fixed"><parent link="l1"/><child link="tip"/><origin xyz="0.3 0 0"/></joint>
+</robot>"""
+
+CUBE_STL = (
+    "solid c\n"
+    + "".join(
+        f"facet normal 0 0 1\nouter loop\nvertex {a}\nvertex {b}\nvertex {c}\nendloop\nendfacet\n"
+        for a, b, c in [("0 0 0", "0.1 0 0", "0 0.1 0"), ("0 0 0.2", "0.1 0 0.2", "0 0.1 0.2")]
+    )
+    + "endsolid c\n"
+)
+
+
+def _mesh_arm(folder: Path, filename: str, scale: str = "1 1 1", **options):
+    pytest.importorskip("trimesh")
+    urdf = folder / "arm.urdf"
+    urdf.write_text(MESH_ARM.replace("FILENAME", filename).replace("SCALE", scale))
+    return rr.SerialChain.from_urdf(urdf, end_effector="tip", collision="mesh", **options)
+
+
+def test_a_mesh_inside_the_urdfs_folder_or_a_package_dir_is_read(tmp_path):
+    (tmp_path / "cube.stl").write_text(CUBE_STL)
+    assert _mesh_arm(tmp_path, "cube.stl").capsules[0].name == "l1"
+    assert _mesh_arm(tmp_path, f"file://{tmp_path / 'cube.stl'}").capsules[0].radius > 0
+    pkg = tmp_path / "elsewhere" / "my_robot" / "meshes"
+    pkg.mkdir(parents=True)
+    (pkg / "cube.stl").write_text(CUBE_STL)
+    urdf_dir = tmp_path / "urdf"
+    urdf_dir.mkdir()
+    robot = _mesh_arm(urdf_dir, "package://my_robot/meshes/cube.stl", package_dirs=tmp_path / "elsewhere")
+    assert robot.capsules[0].radius > 0
+
+
+@pytest.mark.parametrize(
+    ("filename", "message"),
+    [
+        ("/etc/passwd", r"mesh '/etc/passwd' is '/etc/passwd', outside the URDF's folder and package_dirs"),
+        ("file:///etc/shadow", r"is '/etc/shadow', outside the URDF's folder .*pass package_dirs=\['/etc'\]"),
+        ("../outside.stl", r"outside\.stl', outside the URDF's folder"),
+        ("package://robot/../../../etc/passwd", r"a package:// path must be .* without '\.\.'"),
+        ("package://../etc/passwd", r"a package:// path must be"),
+        ("link.stl", r"mesh 'link\.stl' is '/etc/passwd', outside"),  # a symbolic link out of the folder
+    ],
+)
+def test_a_mesh_outside_the_urdfs_folder_and_packages_is_not_read(tmp_path, filename, message):
+    """Before: /etc/passwd, file:///etc/shadow and package:// traversal were read."""
+    folder = tmp_path / "robot"
+    folder.mkdir()
+    (tmp_path / "outside.stl").write_text(CUBE_STL)
+    (folder / "link.stl").symlink_to("/etc/passwd")
+    with pytest.raises(rr.FileAccessError, match=message):
+        _mesh_arm(folder, filename)
+
+
+def test_archives_fifos_and_large_meshes_are_refused_before_they_are_parsed(tmp_path, monkeypatch):
+    """Before: a 6.8 MB .zip holding a 2 GB STL was decompressed into 3.9 GB of RAM."""
+    import os
+    import zipfile
+
+    import trimesh
+
+    from redres.model.robots.urdf import collision
+
+    monkeypatch.setattr(trimesh, "load", lambda *a, **k: pytest.fail("trimesh parsed a refused mesh"))
+    with zipfile.ZipFile(tmp_path / "bomb.zip", "w", zipfile.ZIP_DEFLATED) as z:
+        z.writestr("huge.stl", CUBE_STL * 100)
+    (tmp_path / "bomb.stl").write_bytes((tmp_path / "bomb.zip").read_bytes())
+    with pytest.raises(rr.FileFormatError, match=r"'\.zip' is not a mesh format redres reads \(\.stl, \.obj"):
+        _mesh_arm(tmp_path, "bomb.zip")
+    with pytest.raises(rr.FileFormatError, match=r"bomb\.stl' is a compressed archive, not a STL file"):
+        _mesh_arm(tmp_path, "bomb.stl")
+    os.mkfifo(tmp_path / "pipe.stl")
+    with pytest.raises(rr.FileAccessError, match=r"pipe\.stl', which is not a regular file"):
+        _mesh_arm(tmp_path, "pipe.stl")  # never opened: a FIFO would block
+    (tmp_path / "big.stl").write_text(CUBE_STL * 20)
+    monkeypatch.setattr(collision, "MAX_MESH_BYTES", 4096)
+    with pytest.raises(
+        rr.FileFormatError, match=r"big\.stl' is 0\.0 MiB, more than MAX_MESH_BYTES .*simplify it"
+    ):
+        _mesh_arm(tmp_path, "big.stl")
+
+
+def test_unreadable_meshes_and_overflowing_scales_are_clear_errors(tmp_path):
+    """Before: "No module named charset_normalizer" and a LinAlgError of a 1e300 scale."""
+    (tmp_path / "noise.stl").write_bytes(bytes(range(256)) * 7)
+    with pytest.raises(
+        rr.FileFormatError, match=r"noise\.stl' is not a STL file: its bytes are neither a binary"
+    ):
+        _mesh_arm(tmp_path, "noise.stl")
+    (tmp_path / "noise.obj").write_bytes(b"v 0 0 0\n\xff\xfe\x00")
+    with pytest.raises(rr.FileFormatError, match=r"noise\.obj' is not a OBJ file: .*UTF-8 text \(byte 8\)"):
+        _mesh_arm(tmp_path, "noise.obj")
+    (tmp_path / "cube.stl").write_text(CUBE_STL)
+    with pytest.raises(
+        rr.InvalidProblemError,
+        match=r"cube\.stl.: its vertices times scale=\[1e\+300.*reach 2e\+299 m, beyond MAX_MESH_EXTENT",
+    ):
+        _mesh_arm(tmp_path, "cube.stl", scale="1e300 1e300 1e300")

@@ -25,7 +25,9 @@ A link with one capsule gives it the link's name; a link with several numbers th
 from __future__ import annotations
 
 import importlib.util
+import io
 import os
+import stat
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -41,6 +43,9 @@ from .reader import URDF
 
 __all__ = [
     "CAP_TOLERANCE",
+    "MAX_MESH_BYTES",
+    "MAX_MESH_EXTENT",
+    "MESH_FORMATS",
     "LinkVolume",
     "attached_links",
     "chain_volumes",
@@ -190,42 +195,104 @@ def _capsule_elements(collisions: Sequence[Collision]) -> list[Collision | _Capp
 
 
 # -- meshes ---------------------------------------------------------------------------------
+#: Largest mesh file [bytes] read (checked before it is read or parsed): 64 MiB, several times
+#: a robot's largest collision mesh; parsing takes several times its size in memory.
+MAX_MESH_BYTES = 64 * 2**20
+
+#: Largest coordinate [m] of a mesh's vertices times its scale (a link is not a kilometer long).
+MAX_MESH_EXTENT = 1e3
+
+#: The mesh formats read, by suffix (trimesh's readers; COLLADA through pycollada). Archives
+#: (.zip, .zae, .tar.gz, ...) and scenes that name other files (.gltf, .glb, .3mf) are not.
+MESH_FORMATS = {".stl": "stl", ".obj": "obj", ".ply": "ply", ".off": "off", ".dae": "dae"}
+
+_ARCHIVE_MAGIC = (b"PK\x03\x04", b"\x1f\x8b", b"BZh", b"\xfd7zXZ\x00", b"7z\xbc\xaf\x27\x1c")
+
+
 def mesh_path(filename: str, source: Path | None, package_dirs=None) -> Path:
-    """The file a URDF ``<mesh filename=...>`` names.
+    """The file a URDF ``<mesh filename=...>`` names: a plain file inside the URDF's folder, a
+    folder of ``package_dirs`` or the package folder a ``package://`` path names.
 
     ``package://<package>/<rest>`` is looked for as ``<folder>/<package>/<rest>`` and
     ``<folder>/<rest>`` for each folder of ``package_dirs`` (the folders that hold packages, as
-    for pinocchio and ROS; or a package's own folder), then of the URDF file's folder and each
-    folder above it, nearest first; ``file://`` and plain paths are taken as they are, relative
-    ones from the URDF's folder.
+    for pinocchio and ROS; or a package's own folder), then as ``<folder>/<package>/<rest>`` for
+    the URDF file's folder and each folder above it, nearest first (and ``<folder>/<rest>`` for
+    one of them named ``<package>``): the file must stay inside that package folder (symbolic
+    links resolved), ``<package>`` is one path component and ``<rest>`` holds no ``..``.
+    ``file://`` and plain paths (relative ones from the URDF's folder) must resolve inside the
+    URDF's folder or a folder of ``package_dirs``. Only regular files are read (no FIFO, device
+    or folder).
 
     Args:
         filename: As written in the URDF.
-        source: The URDF file, or None (a URDF given as text: only ``package_dirs`` and
-            absolute paths are searched).
+        source: The URDF file, or None (a URDF given as text: only ``package_dirs`` are searched).
         package_dirs: A folder or a list of folders, or None.
 
     Raises:
-        FileAccessError: No such file (the places searched are listed).
+        FileAccessError: No such file (the places searched are listed), or one outside the
+            folders above (with the ``package_dirs=`` that would allow it).
     """
-    dirs = (
-        []
-        if package_dirs is None
-        else [package_dirs]
-        if isinstance(package_dirs, (str, os.PathLike))
-        else list(package_dirs)
-    )
-    here = [] if source is None else list(Path(source).parents)
+    dirs = [
+        Path(d)
+        for d in (
+            []
+            if package_dirs is None
+            else [package_dirs]
+            if isinstance(package_dirs, (str, os.PathLike))
+            else list(package_dirs)
+        )
+    ]
+    here = [] if source is None else list(Path(source).resolve().parents)
+    roots = [*dirs, *([] if source is None else [Path(source).resolve().parent])]
+    candidates: list[tuple[Path, list[Path]]] = []  # (path, the folders it must stay in)
     if filename.startswith("package://"):
         package, _, rest = filename[len("package://") :].partition("/")
-        candidates = [p for d in [*map(Path, dirs), *here] for p in (d / package / rest, d / rest)]
+        bad = not package or package in (".", "..") or "\\" in package or rest.startswith("/")
+        if bad or ".." in Path(rest).parts:
+            raise FileAccessError(
+                f"mesh {filename!r}: a package:// path must be package://<package>/<path inside it>, "
+                "without '..': redres reads meshes only inside their package"
+            )
+        for d in dirs:
+            candidates += [(d / package / rest, [d / package]), (d / rest, [d])]
+        for d in here:
+            candidates.append((d / package / rest, [d / package]))
+            if d.name == package:
+                candidates.append((d / rest, [d]))
     else:
         path = Path(filename[len("file://") :] if filename.startswith("file://") else filename)
-        candidates = [path] if path.is_absolute() or source is None else [Path(source).parent / path]
-    for p in candidates:
-        if p.is_file():
-            return p
-    shown = ", ".join(str(p) for p in candidates[:4]) + (", ..." if len(candidates) > 4 else "")
+        if not path.is_absolute() and source is not None:
+            path = Path(source).resolve().parent / path
+        candidates = [(path, roots)] if path.is_absolute() else []
+    outside: list[tuple[Path, list[Path]]] = []
+    for p, inside in candidates:
+        if not os.path.lexists(p):
+            continue
+        real = Path(os.path.realpath(p))
+        if not any(real.is_relative_to(Path(os.path.realpath(r))) for r in inside):
+            outside.append((real, inside))
+            if filename.startswith("package://"):
+                continue  # a link out of one folder's package: look on in the others
+            break
+        try:
+            st = real.stat()
+        except OSError as e:
+            raise access_error(real, e, "read the mesh") from e
+        if not stat.S_ISREG(st.st_mode):
+            raise FileAccessError(
+                f"mesh {filename!r} is {str(real)!r}, which is not a regular file (a folder, FIFO or "
+                "device): redres reads meshes only from plain files"
+            )
+        return real
+    if outside:
+        real, inside = outside[0]
+        allowed = ", ".join(repr(str(r)) for r in inside) or "none: the URDF was given as text"
+        raise FileAccessError(
+            f"mesh {filename!r} is {str(real)!r}, outside the URDF's folder and package_dirs "
+            f"({allowed}): redres reads meshes only there; pass package_dirs=[{str(real.parent)!r}] "
+            "(or the folder that holds its package) to allow it"
+        )
+    shown = ", ".join(str(p) for p, _ in candidates[:4]) + (", ..." if len(candidates) > 4 else "")
     raise FileAccessError(
         f"mesh {filename!r} not found (searched {shown or 'nowhere: the URDF was given as text'}); "
         "pass package_dirs= the folder that holds its package"
@@ -236,27 +303,93 @@ def mesh_vertices(path: Path, collision: Collision) -> np.ndarray:
     """The vertices of a ``<collision>`` mesh in the link frame [m], shape (k, 3): the file's
     vertices (every part of a scene, placed by its transforms) times ``scale``, then ``<origin>``.
 
+    The file is read by redres (at most :data:`MAX_MESH_BYTES`, its size checked before) and its
+    bytes are handed to trimesh with its format (:data:`MESH_FORMATS`, by suffix): trimesh opens
+    no other file, no archive.
+
     Raises:
         MissingDependencyError: ``trimesh`` (or, for a ``.dae`` file, ``pycollada``) is missing.
-        FileFormatError: The file is not a mesh trimesh reads, or has no vertices.
+        FileFormatError: The file is not of a mesh format read (an archive, say), is larger than
+            :data:`MAX_MESH_BYTES`, is not a mesh trimesh reads, or has no vertices.
+        InvalidProblemError: The vertices times ``scale`` reach beyond :data:`MAX_MESH_EXTENT`
+            (a scale of 1e300, or a millimeter file read as meters at 1e6).
     """
+    kind = MESH_FORMATS.get(path.suffix.lower())
+    if kind is None:
+        raise FileFormatError(
+            f"mesh {str(path)!r}: {path.suffix or 'no suffix'!r} is not a mesh format redres reads "
+            f"({', '.join(MESH_FORMATS)}); archives and scenes are not opened: extract or convert it"
+        )
     try:
         import trimesh
     except ImportError as e:
         raise MissingDependencyError("collision='mesh'", "trimesh", "collision") from e
-    if path.suffix.lower() == ".dae" and importlib.util.find_spec("collada") is None:  # trimesh's reader
+    if kind == "dae" and importlib.util.find_spec("collada") is None:  # trimesh's reader
         raise MissingDependencyError("collision='mesh' on a COLLADA (.dae) mesh", "pycollada", "collision")
+    data = _mesh_bytes(path)
+    if data.startswith(_ARCHIVE_MAGIC):
+        raise FileFormatError(
+            f"mesh {str(path)!r} is a compressed archive, not a {kind.upper()} file: redres does not "
+            "decompress meshes (extract it)"
+        )
+    if kind != "ply" and not (kind == "stl" and _binary_stl(data)):
+        try:
+            data.decode("utf-8")
+        except UnicodeDecodeError as e:
+            raise FileFormatError(
+                f"mesh {str(path)!r} is not a {kind.upper()} file: its bytes are neither "
+                f"{'a binary STL (84 + 50 × triangles bytes) nor ' if kind == 'stl' else ''}UTF-8 text "
+                f"(byte {e.start}); re-export the mesh"
+            ) from e
     try:
-        mesh = trimesh.load(str(path), force="mesh")
-    except OSError as e:
-        raise access_error(path, e, "read the mesh") from e
+        mesh = trimesh.load(io.BytesIO(data), file_type=kind, force="mesh")
     except Exception as e:  # trimesh raises many kinds on a file it cannot parse
-        raise FileFormatError(f"{path}: not a mesh trimesh can read ({type(e).__name__}: {e})") from e
+        raise FileFormatError(
+            f"mesh {str(path)!r}: not a {kind.upper()} mesh trimesh can read ({type(e).__name__}: "
+            f"{str(e)[:200]}); re-export the mesh"
+        ) from e
     vertices = np.asarray(getattr(mesh, "vertices", np.zeros((0, 3))), float).reshape(-1, 3)
     if not len(vertices) or not np.all(np.isfinite(vertices)):
-        raise FileFormatError(f"{path}: the mesh has no (finite) vertices")
-    V = vertices * np.asarray(collision.dims, float)
+        raise FileFormatError(f"mesh {str(path)!r}: the mesh has no (finite) vertices")
+    with np.errstate(over="ignore", invalid="ignore"):
+        V = vertices * np.asarray(collision.dims, float)
+        largest = float(np.max(np.abs(V)))
+    if not largest <= MAX_MESH_EXTENT:
+        raise InvalidProblemError(
+            f"mesh {str(path)!r}: its vertices times scale={np.asarray(collision.dims).tolist()} reach "
+            f"{largest:.3g} m, beyond MAX_MESH_EXTENT = {MAX_MESH_EXTENT:g} m; give the <mesh scale> of "
+            "the file's units (1 for meters, 0.001 for millimeters)"
+        )
     return V @ collision.origin[:3, :3].T + collision.origin[:3, 3]
+
+
+def _mesh_bytes(path: Path) -> bytes:
+    """The file's bytes, its size checked before they are read (and while)."""
+    try:
+        with open(path, "rb") as f:
+            size = os.fstat(f.fileno()).st_size
+            if size > MAX_MESH_BYTES:
+                raise FileFormatError(_too_large(path, size))
+            data = f.read(MAX_MESH_BYTES + 1)
+    except OSError as e:
+        raise access_error(path, e, "read the mesh") from e
+    if len(data) > MAX_MESH_BYTES:
+        raise FileFormatError(_too_large(path, len(data)))
+    return data
+
+
+def _too_large(path: Path, size: int) -> str:
+    return (
+        f"mesh {str(path)!r} is {size / 2**20:,.1f} MiB, more than MAX_MESH_BYTES = "
+        f"{MAX_MESH_BYTES / 2**20:g} MiB (redres.model.robots.urdf.collision): simplify it (a "
+        "collision mesh needs few triangles; a convex hull will do), give a <cylinder> or <capsule>, "
+        "or raise the limit"
+    )
+
+
+def _binary_stl(data: bytes) -> bool:
+    """Whether ``data`` is sized as a binary STL: 84 bytes, then 50 per triangle of its count."""
+    return len(data) >= 84 and len(data) == 84 + 50 * int.from_bytes(data[80:84], "little")
 
 
 def fit_capsule(points) -> tuple[np.ndarray, np.ndarray, float]:

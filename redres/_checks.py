@@ -71,6 +71,24 @@ def vector(name: str, value, size: int | None = None, *, infinite: bool = False)
     return frozen(a)
 
 
+def direction(name: str, value, size: int | None = None) -> tuple[np.ndarray, float, float]:
+    """A nonzero finite vector as ``(unit, largest, rest)``: its direction (unit length, read-only),
+    its largest absolute entry and the length of ``value / largest``, so that its length is
+    ``largest · rest`` without overflow or underflow (a normal of (1e300, 1e300) or
+    (1e-200, 1e-200) is a direction like any other).
+
+    Raises:
+        InvalidProblemError: Not a finite vector of ``size``, or all zeros.
+    """
+    a = vector(name, value, size)
+    largest = float(np.max(np.abs(a), initial=0.0))
+    if largest == 0:
+        raise InvalidProblemError(f"{name} must be nonzero (it is a direction), got {a.tolist()}")
+    scaled = a / largest
+    rest = float(np.linalg.norm(scaled))
+    return frozen(scaled / rest), largest, rest
+
+
 def broadcast(name: str, value, size: int) -> np.ndarray:
     """``vector(name, value, size)``, with a scalar repeated ``size`` times."""
     return vector(name, np.full(size, value, dtype=float) if np.ndim(value) == 0 else value, size)

@@ -122,9 +122,18 @@ def access_error(path: str | os.PathLike, error: OSError, verb: str = "read") ->
     if isinstance(error, FileNotFoundError):
         return FileAccessError(f"{where}: no such file")
     if isinstance(error, PermissionError):
-        what = "create files in" if verb == "write" else "read"
-        target = folder if verb == "write" else path
-        return FileAccessError(f"{where}: no permission to {what} {str(target)!r}")
+        if verb.split()[0] != "write":
+            what, target = "read", path
+        elif os.path.lexists(path):
+            what, target = "write", path
+        else:
+            what, target = "create files in", folder
+        return FileAccessError(
+            f"{where}: no permission to {what} {str(target)!r} (its permissions, or it is immutable); "
+            "choose a path you may write"
+            if what != "read"
+            else f"{where}: no permission to read {str(target)!r}"
+        )
     return FileAccessError(f"{where}: {error.strerror or error}")
 
 

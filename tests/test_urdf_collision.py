@@ -369,6 +369,6 @@ def test_unreadable_meshes_and_overflowing_scales_are_clear_errors(tmp_path):
     (tmp_path / "cube.stl").write_text(CUBE_STL)
     with pytest.raises(
         rr.InvalidProblemError,
-        match=r"cube\.stl.: its vertices times scale=\[1e\+300.*reach 2e\+299 m, beyond MAX_MESH_EXTENT",
+        match=r"cube\.stl.: its vertices times scale=\[1e\+300.*reach 2e\+299 m, beyond MAX_COLLISION_EXTENT",
     ):
         _mesh_arm(tmp_path, "cube.stl", scale="1e300 1e300 1e300")

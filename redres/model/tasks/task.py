@@ -146,10 +146,7 @@ class Circle(Task):
                 raise InvalidProblemError("normal is only for a circle in 3-D")
             e1, e2 = np.array([1.0, 0.0]), np.array([0.0, 1.0])
         else:
-            nv = _checks.vector("normal", (0.0, 0.0, 1.0) if normal is None else normal, 3)
-            if np.linalg.norm(nv) == 0:
-                raise InvalidProblemError("normal must not be zero")
-            nv = nv / np.linalg.norm(nv)
+            nv = _checks.direction("normal", (0.0, 0.0, 1.0) if normal is None else normal, 3)[0]
             ref = np.array([1.0, 0.0, 0.0]) if abs(nv[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
             e1 = ref - (ref @ nv) * nv
             e1 /= np.linalg.norm(e1)
@@ -304,14 +301,12 @@ class AxisTask(Task):
     ):
         if not isinstance(path, Task) or path.dim != 3 or getattr(path, "has_axis", False):
             raise InvalidProblemError("AxisTask needs a 3-D position task (e.g. a Circle with a 3-D center)")
-        a = _checks.vector("axis", axis, 3)
-        if not np.linalg.norm(a) > 0:
-            raise InvalidProblemError("axis must be a nonzero 3-vector")
+        a = _checks.direction("axis", axis, 3)[0]
         t = ca.SX.sym("t")
         d = _direction_expression(direction, t)
         self.direction_function = ca.Function("d", [t], [d], ["t"], ["d"])
         #: The tool axis in the end-effector frame, unit, shape (3,).
-        self.axis = _checks.frozen(a / np.linalg.norm(a))
+        self.axis = a
         d0 = self._reference(reference, path.period)
         #: The reference direction d₀ of the axis rows' frame, unit, shape (3,).
         self.reference = _checks.frozen(d0)
@@ -331,10 +326,7 @@ class AxisTask(Task):
 
     def _reference(self, reference, period) -> np.ndarray:
         if reference is not None:
-            d0 = _checks.vector("reference", reference, 3)
-            if not np.linalg.norm(d0) > 0:
-                raise InvalidProblemError("reference must be a nonzero 3-vector")
-            d0 = d0 / np.linalg.norm(d0)
+            d0 = np.array(_checks.direction("reference", reference, 3)[0])
         ts = np.linspace(0.0, period, 64, endpoint=False) if period else np.zeros(1)
         D = np.array(self.direction_function.map(ts.size)(ts[None, :]), float).T  # (64, 3)
         if reference is None:

@@ -127,7 +127,7 @@ class BallObstacle(Solid):
     def check(self, robot) -> None:
         """Against a point or segment: raise if the robot lacks a point, or the dimensions differ."""
         if not self.paper_measure:
-            return
+            return super().check(robot)
         th = ca.SX.sym("theta", robot.n)
         for p in self.robot_points:
             robot.point(p, th)  # raises UnknownPointError

@@ -160,12 +160,9 @@ class CylinderObstacle(Solid):
             raise InvalidProblemError(
                 f"a cylinder is 3-D: center must have 3 coordinates, got {c.size} (in 2-D: a BoxObstacle)"
             )
-        axis = _checks.vector("cylinder axis", self.axis, 3)
-        norm = float(np.linalg.norm(axis))
-        if norm == 0:
-            raise InvalidProblemError("cylinder axis must be nonzero")
+        axis = _checks.direction("cylinder axis", self.axis, 3)[0]
         object.__setattr__(self, "center", c)
-        object.__setattr__(self, "axis", _checks.frozen(axis / norm))
+        object.__setattr__(self, "axis", axis)
         object.__setattr__(self, "radius", _checks.positive("cylinder radius", self.radius))
         object.__setattr__(self, "length", _checks.scalar("cylinder length", self.length, minimum=0))
         self._set_links(self.links)

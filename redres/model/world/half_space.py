@@ -8,7 +8,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from ... import _checks
-from ...exceptions import InvalidProblemError
 from .drawing import Drawing
 from .geometry import capsule_halfspace_distance
 from .obstacle import Solid
@@ -37,12 +36,10 @@ class HalfSpaceObstacle(Solid):
     name: str = "half-space"
 
     def __post_init__(self):
-        normal = _checks.vector("half-space normal", self.normal)
-        length = float(np.linalg.norm(normal))
-        if length == 0:
-            raise InvalidProblemError("half-space normal must be nonzero")
-        object.__setattr__(self, "normal", _checks.frozen(normal / length))
-        object.__setattr__(self, "offset", _checks.scalar("half-space offset", self.offset) / length)
+        unit, largest, rest = _checks.direction("half-space normal", self.normal)
+        offset = _checks.scalar("half-space offset", self.offset) / largest / rest
+        object.__setattr__(self, "normal", unit)
+        object.__setattr__(self, "offset", offset)
         self._set_links(self.links)
 
     def distance(self, a, b, radius):

@@ -20,6 +20,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import casadi as ca
+import numpy as np
 
 from ..._casadi import function_hash
 from ...exceptions import InvalidProblemError
@@ -133,6 +134,18 @@ class Solid(Obstacle):
     """
 
     links: tuple[str, ...] | None
+
+    def check(self, robot) -> None:
+        """Raise if the shape's vectors (its center, normal, axis, extents) have another number of
+        coordinates than the robot's points (a 3-D half-space on a planar arm, say)."""
+        super().check(robot)
+        for field, value in vars(self).items():
+            if isinstance(value, np.ndarray) and value.ndim == 1 and value.size != robot.dim:
+                raise InvalidProblemError(
+                    f"{self.name}: its {field} has {value.size} coordinates, the robot's points have "
+                    f"{robot.dim}: give it {robot.dim}-D vectors (or a shape made in {robot.dim}-D)"
+                    + (" (a planar arm's world is its plane)" if robot.dim == 2 else "")
+                )
 
     def applies_to(self, capsules: Sequence[Capsule]) -> tuple[Capsule, ...]:
         """The capsules this obstacle keeps out (``links``, or all)."""

@@ -43,8 +43,8 @@ from .reader import URDF
 
 __all__ = [
     "CAP_TOLERANCE",
+    "MAX_COLLISION_EXTENT",
     "MAX_MESH_BYTES",
-    "MAX_MESH_EXTENT",
     "MESH_FORMATS",
     "LinkVolume",
     "attached_links",
@@ -130,6 +130,8 @@ def chain_volumes(
     skipped: list[str] = []
     for link, frame, T in attached_links(model, chain):
         found = []
+        for element in model.collisions(link):
+            _check_extent(link, element)
         for c in _capsule_elements(model.collisions(link)):
             if isinstance(c, _CappedCylinder):
                 a, b, r = c.a, c.b, c.radius
@@ -148,6 +150,18 @@ def chain_volumes(
             name = link if len(found) == 1 else f"{link}_{k + 1}"
             volumes.append(LinkVolume(name, link, frame, a, b, r, kind))
     return volumes, skipped
+
+
+def _check_extent(link: str, c: Collision) -> None:
+    """Refuse a primitive larger than :data:`MAX_COLLISION_EXTENT` (a 1e300 box), naming it."""
+    if c.kind == "mesh":  # its scale: checked with its vertices
+        return
+    dims = np.asarray(c.dims, float)
+    if dims.size and not float(np.max(np.abs(dims))) <= MAX_COLLISION_EXTENT:
+        raise InvalidProblemError(
+            f"link {link}: its <{c.kind}> of dimensions {dims.tolist()} is larger than "
+            f"MAX_COLLISION_EXTENT = {MAX_COLLISION_EXTENT:g} m; give its size in meters"
+        )
 
 
 @dataclass(frozen=True)
@@ -199,8 +213,9 @@ def _capsule_elements(collisions: Sequence[Collision]) -> list[Collision | _Capp
 #: a robot's largest collision mesh; parsing takes several times its size in memory.
 MAX_MESH_BYTES = 64 * 2**20
 
-#: Largest coordinate [m] of a mesh's vertices times its scale (a link is not a kilometer long).
-MAX_MESH_EXTENT = 1e3
+#: Largest size [m] of a link's collision geometry: a primitive's dimensions, a mesh's vertex
+#: coordinates times its scale (a link is not a kilometer long).
+MAX_COLLISION_EXTENT = 1e3
 
 #: The mesh formats read, by suffix (trimesh's readers; COLLADA through pycollada). Archives
 #: (.zip, .zae, .tar.gz, ...) and scenes that name other files (.gltf, .glb, .3mf) are not.
@@ -311,7 +326,7 @@ def mesh_vertices(path: Path, collision: Collision) -> np.ndarray:
         MissingDependencyError: ``trimesh`` (or, for a ``.dae`` file, ``pycollada``) is missing.
         FileFormatError: The file is not of a mesh format read (an archive, say), is larger than
             :data:`MAX_MESH_BYTES`, is not a mesh trimesh reads, or has no vertices.
-        InvalidProblemError: The vertices times ``scale`` reach beyond :data:`MAX_MESH_EXTENT`
+        InvalidProblemError: The vertices times ``scale`` reach beyond :data:`MAX_COLLISION_EXTENT`
             (a scale of 1e300, or a millimeter file read as meters at 1e6).
     """
     kind = MESH_FORMATS.get(path.suffix.lower())
@@ -354,11 +369,11 @@ def mesh_vertices(path: Path, collision: Collision) -> np.ndarray:
     with np.errstate(over="ignore", invalid="ignore"):
         V = vertices * np.asarray(collision.dims, float)
         largest = float(np.max(np.abs(V)))
-    if not largest <= MAX_MESH_EXTENT:
+    if not largest <= MAX_COLLISION_EXTENT:
         raise InvalidProblemError(
             f"mesh {str(path)!r}: its vertices times scale={np.asarray(collision.dims).tolist()} reach "
-            f"{largest:.3g} m, beyond MAX_MESH_EXTENT = {MAX_MESH_EXTENT:g} m; give the <mesh scale> of "
-            "the file's units (1 for meters, 0.001 for millimeters)"
+            f"{largest:.3g} m, beyond MAX_COLLISION_EXTENT = {MAX_COLLISION_EXTENT:g} m; give the "
+            "<mesh scale> of the file's units (1 for meters, 0.001 for millimeters)"
         )
     return V @ collision.origin[:3, :3].T + collision.origin[:3, 3]
 

@@ -41,12 +41,16 @@ def _tightest_capsule(rho: float, half: float) -> tuple[float, float]:
     Returns:
         ``(half_length, radius)`` of the capsule.
     """
-    roots = np.roots([5.0, -12 * half, 2 * rho**2 + 4 * half**2, -4 * rho**2 * half, rho**4])
-    real = roots.real[np.abs(roots.imag) <= 1e-9 * max(rho, half, 1e-300)]
-    u = np.concatenate([[0.0, half], np.clip(real, 0.0, half)])
-    radius = np.sqrt(rho**2 + u**2)
-    best = int(np.argmin(_capsule_volume(radius, half - u)))
-    return float(half - u[best]), float(radius[best])
+    scale = max(rho, half)
+    if not scale > 0:
+        return float(half), float(rho)
+    r, h = rho / scale, half / scale  # the same shape at size 1: the roots neither over- nor underflow
+    roots = np.roots([5.0, -12 * h, 2 * r**2 + 4 * h**2, -4 * r**2 * h, r**4])
+    real = roots.real[np.abs(roots.imag) <= 1e-9]
+    u = np.concatenate([[0.0, h], np.clip(real, 0.0, h)])
+    radius = np.sqrt(r**2 + u**2)
+    best = int(np.argmin(_capsule_volume(radius, h - u)))
+    return float((h - u[best]) * scale), float(radius[best] * scale)
 
 
 def enclosing_capsule(
@@ -111,7 +115,8 @@ def enclosing_capsule(
     else:
         h = size / 2
         fits = [_tightest_capsule(float(np.hypot(*np.delete(h, k))), float(h[k])) for k in range(3)]
-        axis = int(np.argmin([_capsule_volume(r, ell) for ell, r in fits]))
+        unit = max(float(h.max()), np.finfo(float).tiny)  # volumes compared at size 1: no overflow
+        axis = int(np.argmin([_capsule_volume(r / unit, ell / unit) for ell, r in fits]))
         half, radius = fits[axis]
     direction = np.zeros(3)
     direction[axis] = half

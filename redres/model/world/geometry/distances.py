@@ -92,6 +92,14 @@ def _numeric_argument(name: str, label: str, kind: str, value, n: int) -> np.nda
         a = a.reshape(n, 1)
         if kind == "normal" and not np.any(a):
             raise InvalidProblemError(f"{name}: {label} must be nonzero")
+        with np.errstate(over="ignore", under="ignore"):
+            square = float(np.sum(a * a))
+        if kind == "normal" and not np.finfo(float).tiny <= square < np.inf:
+            raise InvalidProblemError(
+                f"{name}: {label} {a.ravel().tolist()} is nonzero but its squared length "
+                f"{'overflows' if np.max(np.abs(a)) > 1 else 'underflows'}: divide it (and the offset) by "
+                f"its largest entry, {float(np.max(np.abs(a))):g}"
+            )
         if kind == "extents" and np.any(a < 0):
             raise InvalidProblemError(f"{name}: {label} must be >= 0, got {a.ravel().tolist()}")
         return a

@@ -69,6 +69,10 @@ def test_the_automatic_self_collision_is_estimated_before_it_is_built():
     with pytest.raises(rr.InvalidProblemError, match=refused):
         base.replace(N=12, capsules=_panda_capsules(12), obstacle_penalty="depth")
     assert time.perf_counter() - t < 2
+    with pytest.raises(rr.InvalidProblemError, match=refused):  # a SelfCollision() without pairs: the same
+        base.replace(
+            N=12, capsules=_panda_capsules(12), obstacle_penalty="depth", obstacles=(rr.SelfCollision(),)
+        )
     few = base.replace(N=12, capsules=_panda_capsules(12), self_collision=False)
     assert not any(
         isinstance(ob, rr.SelfCollision) for ob in few.obstacles

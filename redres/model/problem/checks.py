@@ -204,6 +204,9 @@ def checked_volumes(
     own = self_collision
     if own is None:  # on by default where the links have volumes
         own = any(c.radius > 0 for c in capsules)
+    for ob in obstacles:  # a SelfCollision() of the user's, its pairs the automatic ones
+        if isinstance(ob, SelfCollision) and ob.pairs is None:
+            check_pair_count(capsules, len(candidate_pairs(robot, capsules)), N)
     if own is not False and not any(isinstance(ob, SelfCollision) for ob in obstacles):
         if own is True:
             check_pair_count(capsules, len(candidate_pairs(robot, capsules)), N)

@@ -307,7 +307,7 @@ def test_stale_build_folders_are_removed_when_the_next_compile_starts(cache, tmp
         f.mkdir()
         (f / "kernels.c").write_text("int x;")
     (folders["dead"] / "owner").write_text(f"{host} {dead.pid} 1\n")
-    kernel_build._claim(folders["mine"])  # this process: still compiling
+    kernel_build.claim_build_folder(folders["mine"])  # this process: still compiling
     (folders["elsewhere"] / "owner").write_text(f"another-host-{host} 1 1\n")
     hour_ago = time.time() - 3600
     os.utime(folders["old"], (hour_ago, hour_ago))  # no owner file (an older redres), an hour old

@@ -63,6 +63,7 @@ __all__ = [
     "OWNER_FILE",
     "WATCHDOG",
     "Layout",
+    "claim_build_folder",
     "close",
     "compile_entry",
     "compile_timeout",
@@ -353,7 +354,7 @@ def _process_start(pid: int) -> str:
         return ""
 
 
-def _claim(build: Path) -> None:
+def claim_build_folder(build: Path) -> None:
     """Write the owner file of this process's ``build-*`` folder."""
     pid = os.getpid()
     (build / OWNER_FILE).write_text(f"{socket.gethostname()} {pid} {_process_start(pid)}\n")
@@ -494,7 +495,7 @@ def compile_entry(problem: Problem, cc: str, flags: tuple) -> Path | None:
     t_symbolic = time.perf_counter() - t0
     remove_stale_builds(folder)
     with tempfile.TemporaryDirectory(prefix="build-", dir=folder) as tmp:
-        _claim(Path(tmp))
+        claim_build_folder(Path(tmp))
         staged, t_compile, cpu = _build_library(kernels, Path(tmp), key, cc, flags)
         if staged is None:
             return None

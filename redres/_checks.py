@@ -84,6 +84,10 @@ def direction(name: str, value, size: int | None = None) -> tuple[np.ndarray, fl
     largest = float(np.max(np.abs(a), initial=0.0))
     if largest == 0:
         raise InvalidProblemError(f"{name} must be nonzero (it is a direction), got {a.tolist()}")
+    with np.errstate(over="ignore", under="ignore"):
+        length = float(np.linalg.norm(a))
+    if 1e-150 < length < 1e150:  # as before: a / |a| (the fingerprints of such vectors unchanged)
+        return frozen(a / length), 1.0, length
     scaled = a / largest
     rest = float(np.linalg.norm(scaled))
     return frozen(scaled / rest), largest, rest

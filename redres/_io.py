@@ -13,7 +13,7 @@ from typing import IO
 
 import numpy as np
 
-from .exceptions import FileAccessError
+from .exceptions import FileAccessError, FileFormatError
 
 
 def atomic_write(path: str | os.PathLike, write: Callable[[IO[bytes]], object]) -> Path:
@@ -122,10 +122,45 @@ def access_error(path: str | os.PathLike, error: OSError, verb: str = "read") ->
     if isinstance(error, FileNotFoundError):
         return FileAccessError(f"{where}: no such file")
     if isinstance(error, PermissionError):
-        what = "create files in" if verb == "write" else "read"
-        target = folder if verb == "write" else path
-        return FileAccessError(f"{where}: no permission to {what} {str(target)!r}")
+        if verb.split()[0] != "write":
+            what, target = "read", path
+        elif os.path.lexists(path):
+            what, target = "write", path
+        else:
+            what, target = "create files in", folder
+        return FileAccessError(
+            f"{where}: no permission to {what} {str(target)!r} (its permissions, or it is immutable); "
+            "choose a path you may write"
+            if what != "read"
+            else f"{where}: no permission to read {str(target)!r}"
+        )
     return FileAccessError(f"{where}: {error.strerror or error}")
+
+
+def path_component(name: object, what: str) -> str:
+    """``name`` if it is one plain path component (a file name that stays in its folder).
+
+    Refused: a non-string, the empty string, ``.`` and ``..``, and any name holding a path
+    separator (``/``, ``\\``), a NUL or another control character.
+
+    Args:
+        name: The name that becomes a file name.
+        what: What it is, for the message (``"the kernel package's key"``).
+
+    Raises:
+        FileFormatError: Naming ``what`` and the name.
+    """
+    if (
+        not isinstance(name, str)
+        or name in ("", ".", "..")
+        or any(sep in name for sep in ("/", "\\", os.sep, os.altsep or "/"))
+        or any(ord(ch) < 32 or ord(ch) == 127 for ch in name)
+    ):
+        raise FileFormatError(
+            f"{what} {name!r} is not a plain file name (one path component, no '/', '\\', '..' or "
+            "control characters): it would name a file outside its folder"
+        )
+    return name
 
 
 def _mode(path: Path) -> int:

@@ -5,7 +5,10 @@
   nothing is compiled into such a folder; the folder is created with mode 0700, its files 0600.
 - A background compile's job is never read from a place another user can write.
 - A compile that takes longer than ``$REDRES_COMPILE_TIMEOUT`` is killed (with the processes the
-  compiler started) and the solve runs interpreted, with a one-line note.
+  compiler started) and the solve runs interpreted, with a one-line note; a compiler dies with
+  the redres process that started it (a SIGKILL too), and the ``build-*`` folders of compiles
+  whose process is gone are removed when the next compile starts.
+- A kernel package whose key or file names would leave the worker's cache is not written.
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ import os
 import pickle
 import stat
 import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -203,3 +207,114 @@ def test_the_entry_key_covers_every_module_of_the_model_packages(monkeypatch):
         monkeypatch.undo()
         kernel_store.source_hash.cache_clear()
     assert kernel_store.source_hash() == before
+
+
+def _package(key: str | None = None, name: str | None = None, material: dict | None = None):
+    """A well-formed kernel package (made-up bytes, their true sha256) with ``key`` or a file
+    name put in its place."""
+    from redres.solvers.kernels import KernelPackage
+
+    material = {"fingerprint": "made up"} if material is None else material
+    real = kernel_store.entry_key(material)
+    key = real if key is None else key
+    data = b"\x7fELF not really"
+    sha = kernel_store.sha256_hex(data)
+    meta = {"material": material, "files": {"so": {"name": name or f"{real}-{sha[:12]}.so", "sha256": sha}}}
+    return KernelPackage(key, meta, {"so": data})
+
+
+@pytest.mark.parametrize(
+    ("key", "name", "why"),
+    [
+        ("../../outside", None, r"the cache entry's key '\.\./\.\./outside' is not a plain file name"),
+        ("a/b", None, r"is not a plain file name"),
+        ("0" * 32, None, r"is not that of the package's key material"),  # hex, but another entry's
+        (None, "../../outside.so", r"the so file's name '\.\./\.\./outside\.so' is not a file of the entry"),
+    ],
+)
+def test_a_package_whose_key_or_file_names_leave_the_cache_is_refused(cache, tmp_path, key, name, why):
+    """Before: a key holding ../ was written outside the worker's cache, 'received (sha256 checked)'."""
+    from redres.solvers.kernels import install_package
+    from redres.solvers.kernels import ship as kernel_ship
+
+    kernel_ship._installed.clear()
+    note = install_package(_package(key, name))
+    assert note.startswith("not installed: ") and __import__("re").search(why, note), note
+    assert sorted(p.name for p in tmp_path.rglob("*")) == []  # nothing written anywhere, the cache not made
+
+
+def test_a_well_formed_package_is_written_only_inside_the_cache(cache, tmp_path):
+    from redres.solvers.kernels import install_package
+    from redres.solvers.kernels import ship as kernel_ship
+
+    kernel_ship._installed.clear()
+    package = _package()
+    assert install_package(package).startswith("received from the client")
+    assert {p.parent for p in tmp_path.rglob("*")} == {tmp_path, cache}
+    assert sorted(p.suffix for p in cache.iterdir()) == [".json", ".so"]
+    with pytest.raises(rr.FileFormatError, match="not 32 lowercase hex digits"):
+        kernel_store.write_entry(cache, "x" * 32, {}, {"so": (".so", b"")})
+    with pytest.raises(rr.FileFormatError, match=r"must end '\.so', not '/\.\./x'"):
+        kernel_store.write_entry(cache, package.key, {}, {"so": ("/../x", b"")})
+
+
+KILLED_PARENT = """
+import sys
+from redres.solvers.kernels import build
+build.run_compiler([sys.argv[1]], 600)
+"""
+
+
+def test_a_compiler_dies_with_the_redres_process_that_started_it(tmp_path):
+    """Before: a SIGKILLed Python left its compiler running (16 minutes in one case)."""
+    pid_file = tmp_path / "child.pid"
+    cc = tmp_path / "slow-cc"
+    cc.write_text(f"#!/bin/sh\nsleep 60 &\necho $! > {pid_file}\nwait\n")
+    cc.chmod(0o755)
+    env = dict(os.environ, PYTHONPATH=str(Path(rr.__file__).parents[1]))
+    parent = subprocess.Popen([sys.executable, "-c", KILLED_PARENT, str(cc)], env=env)
+    for _ in range(200):
+        if pid_file.exists() and pid_file.read_text().strip():
+            break
+        time.sleep(0.05)
+    pid = int(pid_file.read_text())
+    assert _running(pid)
+    parent.kill()  # SIGKILL: nothing of redres runs after it
+    parent.wait()
+    t = time.perf_counter()
+    while _running(pid) and time.perf_counter() - t < 5:
+        time.sleep(0.05)
+    assert not _running(pid), f"the compiler's child {pid} outlived redres by 5 s"
+
+
+def _running(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (ProcessLookupError, FileNotFoundError):
+        return False
+    return state not in ("Z", "X")
+
+
+def test_stale_build_folders_are_removed_when_the_next_compile_starts(cache, tmp_path, monkeypatch):
+    """Before: a SIGKILLed compile's build-* folder stayed until a day later."""
+    cache.mkdir(mode=0o700)
+    dead = subprocess.Popen(["true"])
+    dead.wait()
+    host = __import__("socket").gethostname()
+    folders = {name: cache / f"build-{name}" for name in ("dead", "mine", "old", "young", "elsewhere")}
+    for f in folders.values():
+        f.mkdir()
+        (f / "kernels.c").write_text("int x;")
+    (folders["dead"] / "owner").write_text(f"{host} {dead.pid} 1\n")
+    kernel_build.claim_build_folder(folders["mine"])  # this process: still compiling
+    (folders["elsewhere"] / "owner").write_text(f"another-host-{host} 1 1\n")
+    hour_ago = time.time() - 3600
+    os.utime(folders["old"], (hour_ago, hour_ago))  # no owner file (an older redres), an hour old
+    cc = tmp_path / "failing-cc"
+    cc.write_text("#!/bin/sh\necho 'error: no' >&2\nexit 1\n")
+    cc.chmod(0o755)
+    monkeypatch.setenv("CC", str(cc))
+    with pytest.warns(UserWarning, match="compiling the kernels with .* failed"):
+        assert rr.compile_kernels(rr.examples.paper_problem(False)) is None
+    assert sorted(p.name for p in cache.glob("build-*")) == ["build-elsewhere", "build-mine", "build-young"]

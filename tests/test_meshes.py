@@ -229,7 +229,11 @@ def test_check_meshes_reports_every_obstacle_and_link_pair_beside_the_capsules()
         assert p.capsule_distance is not None
         assert p.capsule_distance <= p.distance + 1e-6, p
     text = str(report)
-    assert "mesh check of panda.urdf" in text and "box" in text and f"links ({len(prob.obstacle_pairs[-1])} pairs" in text
+    assert (
+        "mesh check of panda.urdf" in text
+        and "box" in text
+        and f"links ({len(prob.obstacle_pairs[-1])} pairs" in text
+    )
     assert report["box"].distance == min(p.distance for p in by_kind["obstacle"] if p.name == "box")
     assert report.summary()["pairs"][0]["links"]
 

@@ -35,9 +35,9 @@ def test_a_runaway_warm_start_is_retried_from_the_path_following_motion(paper, m
     calls = []
     real = watch.IterationWatch.runaway
 
-    def runaway(self, x):
+    def runaway(self, x, g=None):
         calls.append(1)
-        return "a test runaway" if len(calls) == 1 else real(self, x)
+        return "a test runaway" if len(calls) == 1 else real(self, x, g)
 
     monkeypatch.setattr(watch.IterationWatch, "runaway", runaway)
     guess = np.full((paper.N + 1, 1), 5.0)

@@ -333,7 +333,8 @@ def _watch(problem: Problem, nlp: Transcription) -> IterationWatch:
     off = ca.sqrt(ca.sum1(err[:dim, :] ** 2))
     tracking = ca.Function("node_tracking", [th], [off])
     sizes = (nlp.x.numel(), nlp.g.numel(), nlp.p.numel())
-    return IterationWatch("redres_watch", sizes, nodes, lower, upper, tracking, problem.robot.reach)
+    bounds = (nlp.lbg, nlp.ubg)
+    return IterationWatch("redres_watch", sizes, nodes, lower, upper, tracking, problem.robot.reach, bounds)
 
 
 def _kernels(

@@ -4,7 +4,9 @@ and a long one says how it is going.
 IPOPT calls :class:`IterationWatch` after each iteration with its iterate. The watch unpacks the
 node poses and stops the solve (``"diverged"``) when they leave the problem by orders of
 magnitude: a joint :data:`RUNAWAY_JOINT` rad past its limit, the end effector
-:data:`RUNAWAY_TRACKING` of the robot's reach off the path at a node, or a non-finite iterate. A
+:data:`RUNAWAY_TRACKING` of the robot's reach off the path at a node of a consistent iterate (its
+constraints met to :data:`CONSISTENT`: the motion itself is off, not an iterate between two), or
+a non-finite iterate. A
 0.4 solve of a closed square on too coarse a grid ran an hour to end 1.35 m off the path and
 21.5 rad past a joint limit; the watch stops it at the first such iterate. After
 :data:`PROGRESS_AFTER` seconds it prints a line every :data:`PROGRESS_EVERY` seconds (iteration,
@@ -23,6 +25,7 @@ import casadi as ca
 import numpy as np
 
 __all__ = [
+    "CONSISTENT",
     "PROGRESS_AFTER",
     "PROGRESS_EVERY",
     "RUNAWAY_JOINT",
@@ -35,6 +38,9 @@ __all__ = [
 RUNAWAY_JOINT = 2 * np.pi
 #: A node's end effector this share of the robot's reach off the path stops the solve.
 RUNAWAY_TRACKING = 0.25
+#: The largest constraint violation of an iterate whose nodes are the motion (the tracking test
+#: waits for it: while the shooting gaps are open a node may be anywhere).
+CONSISTENT = 1e-3
 #: Seconds a solve runs silently before it reports its progress.
 PROGRESS_AFTER = 10.0
 #: Seconds between two progress lines.
@@ -60,10 +66,12 @@ class IterationWatch(ca.Callback):
         tracking: ``θ (n, N+1) -> |position error|`` at the nodes [length units], shape (N+1,),
             or None.
         reach: The robot's reach [length units].
+        bounds: ``(lbg, ubg)`` of the constraints, shape (ng,) each.
     """
 
-    def __init__(self, name: str, sizes, nodes, lower, upper, tracking, reach: float):
+    def __init__(self, name: str, sizes, nodes, lower, upper, tracking, reach: float, bounds):
         ca.Callback.__init__(self)
+        self.lbg, self.ubg = (np.asarray(b, float).ravel() for b in bounds)
         self.nx, self.ng, self.np = (int(s) for s in sizes)
         self.nodes, self.tracking, self.reach = nodes, tracking, float(reach)
         self.lower, self.upper = np.asarray(lower, float), np.asarray(upper, float)
@@ -91,7 +99,7 @@ class IterationWatch(ca.Callback):
         state = self._state()
         state["iteration"] += 1
         x = np.array(arg[0], float).ravel()
-        reason = self.runaway(x)
+        reason = self.runaway(x, np.array(arg[2], float).ravel())
         if reason is not None:
             state["runaway"] = Runaway(state["iteration"], reason)
             return [1]
@@ -122,8 +130,9 @@ class IterationWatch(ca.Callback):
             self.begin()
         return self.local.state
 
-    def runaway(self, x: np.ndarray) -> str | None:
-        """What in the iterate ``x`` left the problem, or None."""
+    def runaway(self, x: np.ndarray, g: np.ndarray | None = None) -> str | None:
+        """What in the iterate ``x`` (with its constraint values ``g``; None: consistent) left
+        the problem, or None."""
         if not np.all(np.isfinite(x)):
             return "a non-finite iterate"
         th = np.array(self.nodes(x), float)
@@ -131,7 +140,8 @@ class IterationWatch(ca.Callback):
         if np.max(excess, initial=-np.inf) > RUNAWAY_JOINT:
             j, k = np.unravel_index(int(np.argmax(excess)), excess.shape)
             return f"joint {j + 1} {excess[j, k]:.3g} rad past its limit at node {k}"
-        if self.tracking is not None:
+        violation = 0.0 if g is None else float(np.max(np.maximum(self.lbg - g, g - self.ubg), initial=0.0))
+        if self.tracking is not None and violation <= CONSISTENT:
             off = np.array(self.tracking(th), float).ravel()
             if np.max(off, initial=0.0) > RUNAWAY_TRACKING * self.reach:
                 at = int(np.argmax(off))

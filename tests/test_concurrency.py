@@ -27,6 +27,7 @@ import pytest
 
 import redres as rr
 from redres._interrupts import is_interrupt
+from redres.solvers.direct import watch
 
 
 def _run_child(code: str, timeout: float = 300) -> dict:
@@ -200,7 +201,7 @@ def _interrupted_search(problem, path, fraction, again, capfd, **kw):
             started.append(e)
             stack.enter_context(sigints([fraction * e.solve_time]))
 
-    t0 = time.perf_counter()
+    t0, stopped = time.perf_counter(), watch.interrupts()
     try:
         with ctrl_c_again_on_warning(again) as shown, stack:
             part = rr.search_initial_pose(problem, checkpoint=path, callback=after_first, **(SEARCH | kw))
@@ -209,7 +210,8 @@ def _interrupted_search(problem, path, fraction, again, capfd, **kw):
     elapsed = time.perf_counter() - t0
     assert any("search interrupted" in m for m in shown)
     if kw.get("solver", "direct") == "direct":
-        assert "KeyboardInterruptException" in capfd.readouterr().err  # it reached IPOPT
+        # it reached IPOPT: IPOPT saw it, or the watch it calls after each iteration did
+        assert "KeyboardInterruptException" in capfd.readouterr().err or watch.interrupts() > stopped
     return part, elapsed
 
 
@@ -252,24 +254,34 @@ def test_ctrl_c_during_refinement_returns_the_unrefined_best(paper_free, clean_s
     path = tmp_path / "stage2.jsonl"
     shutil.copy(clean_search[1], path)  # every evaluation on file: the refinement is all that runs
     kw = SEARCH | {"refine": True, "finish": False}  # the refinement alone: the Ctrl-C lands in it
-    for _ in range(2):  # the first run builds the refinement's NLP; the second is timed
-        t0 = time.perf_counter()
-        refined = rr.search_initial_pose(paper_free, checkpoint=path, **kw)
-        elapsed = time.perf_counter() - t0
-        assert refined.complete and refined.n_computed == 0
-    with ctrl_c_again_on_warning(1) as shown, sigints([0.5 * elapsed]):
-        res = rr.search_initial_pose(paper_free, checkpoint=path, **kw)
-    assert any("refinement interrupted" in m for m in shown)
+    refined = rr.search_initial_pose(paper_free, checkpoint=path, **kw)  # builds the refinement's NLP
+    assert refined.complete and refined.n_computed == 0
+    from redres.solvers.direct import solve as direct_solve
+
+    real, calls = direct_solve.call_nlpsol, []
+
+    def interrupted(*args, **kwargs):  # the Ctrl-C inside the refinement's first solve, whatever the load
+        calls.append(1)
+        if len(calls) == 1:
+            os.kill(os.getpid(), signal.SIGINT)
+        return real(*args, **kwargs)
+
+    with ctrl_c_again_on_warning(1) as shown, pytest.MonkeyPatch.context() as mp:
+        mp.setattr(direct_solve, "call_nlpsol", interrupted)
+        with sigints([]):  # fails the test if a KeyboardInterrupt escapes the search
+            res = rr.search_initial_pose(paper_free, checkpoint=path, **kw)
+    assert calls and any("refinement interrupted" in m for m in shown)
     assert not res.complete and res.n_computed == 0
     assert res.best_origin == "evaluation"  # the best evaluation, unrefined
     assert res.best.cost == pytest.approx(res.best_evaluation.cost, rel=1e-12)
-    # (where the interrupt lands, inside IPOPT or between its calls, depends on the machine's load)
 
 
 def test_ctrl_c_during_a_direct_solve_raises_keyboard_interrupt(direct_con, paper_con, capfd):
+    stopped = watch.interrupts()
     with sigints([0.25 * direct_con.solve_time]), pytest.raises(KeyboardInterrupt):
         rr.solve_direct(paper_con)  # built already: the signal lands inside IPOPT
-    assert "KeyboardInterruptException" in capfd.readouterr().err
+    # IPOPT saw it, or the watch it calls after each iteration did (which one depends on the load)
+    assert "KeyboardInterruptException" in capfd.readouterr().err or watch.interrupts() > stopped
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
     again = rr.solve_direct(paper_con)  # the solver is fine afterwards
     assert again.cost == pytest.approx(direct_con.cost, abs=1e-12) and again.status == direct_con.status

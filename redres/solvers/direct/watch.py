@@ -11,7 +11,8 @@ a non-finite iterate. A
 21.5 rad past a joint limit; the watch stops it at the first such iterate. After
 :data:`PROGRESS_AFTER` seconds it prints a line every :data:`PROGRESS_EVERY` seconds (iteration,
 objective, the largest shooting gap) to stderr. Threads share a built NLP: each solve's state is
-the calling thread's.
+the calling thread's. A Ctrl-C that arrives while the watch runs stops IPOPT like one IPOPT sees
+itself (:func:`interrupts` counts them).
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ __all__ = [
     "RUNAWAY_TRACKING",
     "IterationWatch",
     "Runaway",
+    "interrupts",
 ]
 
 #: A node joint this far past its limit [rad] (2π: a whole turn) stops the solve.
@@ -45,6 +47,16 @@ CONSISTENT = 1e-3
 PROGRESS_AFTER = 10.0
 #: Seconds between two progress lines.
 PROGRESS_EVERY = 10.0
+
+
+_COUNT = threading.Lock()
+_INTERRUPTS = 0
+
+
+def interrupts() -> int:
+    """How many Ctrl-C a watch has stopped a solve on in this process (each then raised by the
+    solve's caller, :func:`redres.solvers.ipopt_call.call_nlpsol`, as KeyboardInterrupt)."""
+    return _INTERRUPTS
 
 
 @dataclass(frozen=True)
@@ -96,6 +108,15 @@ class IterationWatch(ca.Callback):
         return ca.Sparsity.dense(size[ca.nlpsol_out(i)], 1)
 
     def eval(self, arg):
+        try:
+            return self._watch(arg)
+        except KeyboardInterrupt:  # a Ctrl-C inside the solve: IPOPT stops, call_nlpsol raises it
+            global _INTERRUPTS
+            with _COUNT:
+                _INTERRUPTS += 1
+            return [1]
+
+    def _watch(self, arg):
         state = self._state()
         state["iteration"] += 1
         x = np.array(arg[0], float).ravel()

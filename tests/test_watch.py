@@ -70,3 +70,24 @@ def test_a_long_solve_reports_its_progress(paper, monkeypatch, capsys):
     rr.solve_direct(paper, phases="one")
     err = capsys.readouterr().err
     assert "redres: direct solve, iteration 1, objective" in err
+
+
+def test_a_ctrl_c_inside_the_watch_stops_the_solve_as_a_keyboard_interrupt(paper, monkeypatch):
+    import os
+    import signal
+    import time
+
+    real = watch.IterationWatch._watch
+
+    def ctrl_c(self, arg):  # the SIGINT arrives while the watch runs: its handler raises here
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(0.05)
+        return real(self, arg)
+
+    before = watch.interrupts()
+    monkeypatch.setattr(watch.IterationWatch, "_watch", ctrl_c)
+    with pytest.raises(KeyboardInterrupt):
+        rr.solve_direct(paper, phases="one")
+    assert watch.interrupts() == before + 1  # the watch stopped IPOPT; the solve raised it
+    monkeypatch.setattr(watch.IterationWatch, "_watch", real)
+    assert rr.solve_direct(paper, phases="one").status == "converged"  # the solver is fine afterwards

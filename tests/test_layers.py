@@ -32,6 +32,7 @@ BASE = {
     "redres._io",
     "redres._format",
     "redres._interrupts",
+    "redres._quiet",
     "redres._lazy",
 }
 TOP = {"redres", "redres.cli", "redres.__main__", "redres.plot"}

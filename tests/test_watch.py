@@ -91,3 +91,16 @@ def test_a_ctrl_c_inside_the_watch_stops_the_solve_as_a_keyboard_interrupt(paper
     assert watch.interrupts() == before + 1  # the watch stopped IPOPT; the solve raised it
     monkeypatch.setattr(watch.IterationWatch, "_watch", real)
     assert rr.solve_direct(paper, phases="one").status == "converged"  # the solver is fine afterwards
+
+
+def test_a_search_keeps_its_solves_progress_to_itself(paper, monkeypatch, capsys):
+    from redres._quiet import quiet_solves
+
+    monkeypatch.setattr(watch, "PROGRESS_AFTER", 0.0)
+    monkeypatch.setattr(watch, "PROGRESS_EVERY", 0.0)
+    with quiet_solves():  # as search_initial_pose runs its solves
+        rr.solve_direct(paper, phases="one")
+    assert "redres: direct solve" not in capsys.readouterr().err
+    free = rr.examples.paper_problem(N=20)
+    rr.search_initial_pose(free, "grid", grid_points=6, progress=False, refine=False, finish=False)
+    assert "redres: direct solve" not in capsys.readouterr().err

@@ -28,6 +28,7 @@ from ..._casadi import function_hash
 from ..._format import duration
 from ..._interrupts import is_interrupt, sigint_guard
 from ..._io import jsonable
+from ..._quiet import quiet_solves
 from ...exceptions import InvalidOptionError, MissingDependencyError
 from ...model.problem import Problem
 from ...solvers import kernels
@@ -347,7 +348,8 @@ def search_initial_pose(
     ship = exe.ship_kernels if spec.compiled_kernels and mode is not False else "none"
     runner.dispatch = dispatch(exe.executor, problem, ship)
     complete = True
-    with sigint_guard(first_only=True), warnings.catch_warnings():  # a repeated Ctrl-C waits for the wrap-up
+    # a repeated Ctrl-C waits for the wrap-up; the solves keep their progress lines to themselves
+    with sigint_guard(first_only=True), warnings.catch_warnings(), quiet_solves():
         ignore_per_start_warnings()  # each start's outcome is in its Evaluation
         try:
             m.run(runner, manifold, count, np.random.default_rng(seed), plan)

@@ -10,7 +10,8 @@ a non-finite iterate. A
 0.4 solve of a closed square on too coarse a grid ran an hour to end 1.35 m off the path and
 21.5 rad past a joint limit; the watch stops it at the first such iterate. After
 :data:`PROGRESS_AFTER` seconds it prints a line every :data:`PROGRESS_EVERY` seconds (iteration,
-objective, the largest shooting gap) to stderr. Threads share a built NLP: each solve's state is
+objective, the largest shooting gap) to stderr, unless a job that reports its own progress runs
+(a stage-2 search: :func:`redres._quiet.quiet_solves`). Threads share a built NLP: each solve's state is
 the calling thread's. A Ctrl-C that arrives while the watch runs stops IPOPT like one IPOPT sees
 itself (:func:`interrupts` counts them).
 """
@@ -24,6 +25,8 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
+
+from ..._quiet import solves_quiet
 
 __all__ = [
     "CONSISTENT",
@@ -125,7 +128,8 @@ class IterationWatch(ca.Callback):
             state["runaway"] = Runaway(state["iteration"], reason)
             return [1]
         now = time.perf_counter()
-        if now - state["start"] > PROGRESS_AFTER and now - state["shown"] > PROGRESS_EVERY:
+        due = now - state["start"] > PROGRESS_AFTER and now - state["shown"] > PROGRESS_EVERY
+        if due and not solves_quiet():
             state["shown"] = now
             gap = float(np.max(np.abs(np.array(arg[2], float)), initial=0.0))
             print(

@@ -22,7 +22,8 @@ if not rr.examples.robot_package_dirs():
     pytest.skip("example-robot-data is not installed", allow_module_level=True)
 pytest.importorskip("trimesh")
 
-from redres.reports.meshes import MeshScene, capsule_link, check_meshes, obstacle_shape
+from redres.reports.mesh_scene import MeshScene, capsule_link, obstacle_shape
+from redres.reports.meshes import check_meshes
 
 #: The shipped arms whose capsules are fitted to their meshes (the Kinova's COLLADA meshes take
 #: ~8 s to fit: the slow tier).

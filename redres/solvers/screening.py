@@ -15,7 +15,6 @@ constraint are inactive there: the answer is a stationary point of the whole pro
 
 from __future__ import annotations
 
-import threading
 from collections.abc import Callable
 from typing import Any
 
@@ -39,9 +38,6 @@ PAIRS = ("screened", "all")
 #: Most screened solves of one call (each adds back the pairs its answer came near).
 MAX_ROUNDS = 4
 
-_LOCK = threading.Lock()
-_SCREENED: dict[int, tuple[Problem, dict[frozenset, Problem]]] = {}
-
 
 def screen_margin(problem: Problem, margin: float | None) -> float:
     """The broad phase's margin [length units]: ``margin``, or :data:`SCREEN_MARGIN_SHARE` of the
@@ -61,16 +57,8 @@ def screens(problem: Problem, pairs: str) -> bool:
 
 
 def _screened(problem: Problem, keep: frozenset) -> Problem:
-    """:func:`screened_problem`, kept per problem and pair set (its model and NLP are reused)."""
-    with _LOCK:
-        held = _SCREENED.get(id(problem))
-        if held is None or held[0] is not problem:
-            if len(_SCREENED) > 32:
-                _SCREENED.pop(next(iter(_SCREENED)))
-            held = _SCREENED[id(problem)] = (problem, {})
-        if keep not in held[1]:
-            held[1][keep] = screened_problem(problem, set(keep))
-        return held[1][keep]
+    """:func:`screened_problem`, kept with the problem per pair set (its model and NLP are reused)."""
+    return problem.derived(("screened", keep), lambda: screened_problem(problem, set(keep)))
 
 
 def screened_solve(

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import threading
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Hashable, Sequence
 from dataclasses import InitVar, dataclass, field
 from functools import cached_property
 from typing import Any, Literal
@@ -441,10 +442,24 @@ class Problem:
             self.n, self.N if N is None else N, self.kinematics.jacobian.n_instructions()
         )
 
+    def derived(self, key: Hashable, build: Callable[[], Any]) -> Any:
+        """A value made from this problem once and kept with it: ``build()`` on the first call
+        with ``key`` (threads wait for it), the same object after. What a solver derives from the
+        problem without its model (:mod:`redres.solvers.screening`: its screened problems, the
+        clearances of its pairs); a :meth:`replace` starts afresh, a pickle leaves it out."""
+        lock = self.__dict__.setdefault("_derived_lock", threading.RLock())
+        with lock:
+            store = self.__dict__.setdefault("_derived", {})
+            if key not in store:
+                store[key] = build()
+            return store[key]
+
     def __getstate__(self) -> dict:
-        """Pickle without the cached model (it holds CasADi MX graphs); a worker rebuilds it."""
+        """Pickle without the cached model (it holds CasADi MX graphs) and the derived values; a
+        worker rebuilds them."""
         state = dict(self.__dict__)
-        state.pop("model", None)
+        for k in ("model", "_derived", "_derived_lock"):
+            state.pop(k, None)
         return state
 
     def describe(self) -> dict:

@@ -17,7 +17,6 @@ verdict count every pair.
 from __future__ import annotations
 
 import dataclasses
-import threading
 from typing import TYPE_CHECKING
 
 import casadi as ca
@@ -40,9 +39,6 @@ __all__ = [
 #: The default margin of the broad phase as a share of the robot's reach (0.055 m on the Panda).
 SCREEN_MARGIN_SHARE = 0.05
 
-_LOCK = threading.Lock()
-_FUNCTIONS: dict[int, tuple[object, ca.Function]] = {}
-
 
 def pair_rows(problem: Problem) -> list[tuple[int, str]]:
     """``(obstacle index, pair name)`` of every pair of the problem's volumes, in the order of
@@ -53,19 +49,16 @@ def pair_rows(problem: Problem) -> list[tuple[int, str]]:
 def pair_clearance_function(problem: Problem) -> ca.Function:
     """θ (n,) -> the signed distance of every pair [length units] (positive when clear), shape
     (pairs,), in the order of :func:`pair_rows`; built once per problem (a fraction of a second:
-    the distances are calls of their cached Functions)."""
-    with _LOCK:
-        held = _FUNCTIONS.get(id(problem))
-        if held is not None and held[0] is problem:
-            return held[1]
-    th = ca.SX.sym("theta", problem.n)
-    parts = [-ob.penetration(problem.robot, th, problem.capsules) for ob in problem.obstacles]
-    f = ca.Function("pair_clearance", [th], [ca.vertcat(*parts) if parts else ca.SX(0, 1)], {"cse": True})
-    with _LOCK:
-        if len(_FUNCTIONS) > 64:  # problems come and go: keep the recent ones
-            _FUNCTIONS.pop(next(iter(_FUNCTIONS)))
-        _FUNCTIONS[id(problem)] = (problem, f)
-    return f
+    the distances are calls of their cached Functions; :meth:`Problem.derived
+    <redres.Problem.derived>`)."""
+
+    def build() -> ca.Function:
+        th = ca.SX.sym("theta", problem.n)
+        parts = [-ob.penetration(problem.robot, th, problem.capsules) for ob in problem.obstacles]
+        d = ca.vertcat(*parts) if parts else ca.SX(0, 1)
+        return ca.Function("pair_clearance", [th], [d], {"cse": True})
+
+    return problem.derived(("pair_clearance",), build)
 
 
 def pair_clearances(problem: Problem, theta: np.ndarray, per_interval: int = 4) -> np.ndarray:

@@ -128,8 +128,8 @@ class JointLimitWarning(UserWarning):
 
 
 class StaticContactWarning(UserWarning):
-    """A world obstacle that overlaps a capsule which no joint moves (a base on its table): the
-    pair is the same at every pose, so it is left out of the problem."""
+    """A world obstacle that overlaps a capsule at a distance no joint changes (a base on its
+    table, a shoulder turning over it): the pair is the same at every pose, so it is left out."""
 
 
 class GridWarning(UserWarning):

@@ -298,40 +298,53 @@ def checked_volumes(
     return obstacles, capsules, pairs
 
 
+#: Random poses (within the joint limits, ±π without) at which a world obstacle's distance to each
+#: capsule is measured to find the pairs no joint changes.
+STATIC_SAMPLES = 64
+
+
 def without_static_pairs(robot: Robot, ob: Obstacle, capsules: tuple[Capsule, ...]) -> Obstacle | None:
-    """``ob`` without the capsules that no joint moves (their distance to a world obstacle is the
-    same at every pose): an obstacle against all capsules leaves them out, with a
-    :class:`~redres.StaticContactWarning` where it overlaps one (a base on its table), and None if
-    no capsule is left; one that names an overlapping static capsule in ``links`` is refused (that
-    pair can never be met)."""
+    """``ob`` without the capsules whose distance to it no joint changes (a base fixed to the
+    world; a UR shoulder, which turns about the vertical axis over its table): the same at
+    :data:`STATIC_SAMPLES` random poses to 1e-9. An obstacle against all capsules leaves them out,
+    with a :class:`~redres.StaticContactWarning` where it overlaps one (a base on its table), and
+    None if no capsule is left; one that names an overlapping static capsule in ``links`` is
+    refused (that pair can never be met)."""
     if not isinstance(ob, Solid) or ob.paper_measure:
         return ob
+    caps = ob.applies_to(capsules)
+    if not caps:
+        return ob
     th = ca.SX.sym("theta", robot.n)
-    static = {}
-    for c in ob.applies_to(capsules):
-        a, b = c.ends(robot, th)
-        if not ca.depends_on(ca.vertcat(a, b), th):
-            ends = [np.array(ca.evalf(e), float).ravel() for e in (a, b)]
-            static[c.name] = float(ob.distance(ends[0], ends[1], c.radius))
+    lo, hi = np.full(robot.n, -np.pi), np.full(robot.n, np.pi)
+    if robot.joint_limits is not None:
+        lo = np.where(np.isfinite(robot.joint_limits[0]), robot.joint_limits[0], -np.pi)
+        hi = np.where(np.isfinite(robot.joint_limits[1]), robot.joint_limits[1], np.pi)
+    poses = np.random.default_rng(0).uniform(lo, hi, (STATIC_SAMPLES, robot.n))
+    f = ca.Function("distances", [th], [-ob.penetration(robot, th, caps)])
+    d = np.array(f.map(STATIC_SAMPLES)(poses.T), float).reshape(len(caps), STATIC_SAMPLES)
+    fixed = np.ptp(d, axis=1) <= 1e-9 * (1.0 + np.abs(d).max(axis=1))
+    static = {c.name: float(d[i, 0]) for i, c in enumerate(caps) if fixed[i]}
     if not static:
         return ob
-    overlap = {k: -d for k, d in static.items() if d <= 0}
+    overlap = {k: -dk for k, dk in static.items() if dk <= 0}
     if ob.links is not None:
         if overlap:
             k, depth = next(iter(overlap.items()))
             raise InvalidProblemError(
-                f"{ob.name} overlaps capsule {k} by {depth:.4g} at every pose (no joint moves it): "
-                f"leave {k} out of its links"
+                f"{ob.name} overlaps capsule {k} by {depth:.4g} at every pose (no joint changes that "
+                f"distance): leave {k} out of its links"
             )
         return ob
     for k, depth in overlap.items():
         warnings.warn(
-            f"{ob.name} overlaps capsule {k} by {depth:.4g} at every pose (no joint moves it, as a "
-            f"base on its table): that pair is left out; give {ob.name} links= to choose its capsules",
+            f"{ob.name} overlaps capsule {k} by {depth:.4g} at every pose (no joint changes that "
+            f"distance, as a base on its table): that pair is left out; give {ob.name} links= to "
+            "choose its capsules",
             StaticContactWarning,
             stacklevel=6,
         )
-    moving = tuple(c.name for c in ob.applies_to(capsules) if c.name not in static)
+    moving = tuple(c.name for c in caps if c.name not in static)
     return dataclasses.replace(ob, links=moving) if moving else None  # type: ignore[type-var]
 
 

@@ -70,6 +70,19 @@ def test_a_screened_solve_is_the_solve_on_every_pair(cell):
     assert [c.name for c in screened.verdict.checks] == [c.name for c in every.verdict.checks]
 
 
+def test_a_screened_answer_is_judged_on_the_whole_problem_without_building_its_step(cell):
+    _, q0 = cell
+    fresh = _cell()  # nothing built on it yet
+    sol = rr.solve_direct(fresh, theta0=q0)
+    assert sol.problem is fresh and sol.extras["screening"]["pairs"] < 11
+    assert len(sol.measurement.depth) == 11  # the verdict measured every pair
+    assert "step" not in vars(fresh.model)  # the whole problem's step (every pair at every stage): not built
+    # the pairs left out are clear by half the margin: the whole model's Q* of the answer is its own
+    whole = fresh.model.cost(sol.theta[0], sol.v)
+    assert whole.value == pytest.approx(sol.cost, rel=1e-12)
+    np.testing.assert_allclose(whole.rollout.theta, sol.theta, atol=1e-12)
+
+
 def test_a_pair_its_answer_comes_near_is_added_back(cell):
     pb, q0 = cell
     # a zero margin keeps only the pairs the initial motion penetrates; the answer then decides

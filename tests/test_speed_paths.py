@@ -13,6 +13,7 @@ takes about 5 s of CPU for it).
 from __future__ import annotations
 
 import json
+import os
 import shutil
 from pathlib import Path
 
@@ -412,6 +413,19 @@ def test_kernel_threads_give_the_same_optimum_and_workers_default_to_one(warm, m
     monkeypatch.setenv("REDRES_THREADS", "zero")
     with pytest.raises(InvalidOptionError, match="REDRES_THREADS"):
         rr.solve_direct(pb)
+
+
+def test_the_interpreted_step_runs_on_every_core_whatever_the_load(monkeypatch):
+    monkeypatch.delenv("REDRES_THREADS", raising=False)
+    monkeypatch.setattr(os, "getloadavg", lambda: (50.0, 50.0, 50.0))  # a busy machine
+    cores = min(len(os.sched_getaffinity(0)), 8)
+    assert kernels.resolve_threads(None, 100, coarse=True) == cores  # milliseconds per interval
+    assert kernels.resolve_threads(None, 100) == 1  # the compiled kernels' microseconds: not here
+    assert kernels.resolve_threads(None, 20, coarse=True) == 1  # too few intervals
+    pb = rr.examples.panda_problem(N=48)
+    one, two = (rr.solve_direct(pb, threads=k, compiled=False, max_iter=3) for k in (1, 2))
+    assert two.extras["kernels"] is False and one.iterations == two.iterations
+    np.testing.assert_array_equal(one.v, two.v)  # the same iterates, bit for bit
 
 
 def test_a_cc_that_is_not_found_is_named_and_the_cache_dir_expands_the_home(monkeypatch):

@@ -111,7 +111,7 @@ def _record(k: int, problem: Problem, pb: Problem, start, sol: Solution, how: st
         "rate_periodic_weights": pb.rate_periodic_weights.tolist(),
         "acceleration_penalty_weights": pb.acceleration_penalty_weights.tolist(),
         "cost": float(sol.cost),
-        "cost_at_start_weights": float(problem.model.cost(start, sol.v).value),
+        "cost_at_start_weights": float(sol.cost if pb is problem else problem.model.cost(start, sol.v).value),
         "cost_terms": dict(sol.cost_terms),
         "violations": ver.values(),
         "worst_violation": worst_violation(ver),

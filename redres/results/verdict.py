@@ -394,9 +394,7 @@ def measure_waypoints(problem: Problem, theta, v) -> WaypointMeasures | None:
         return None
     smp = problem.model.sample(np.asarray(theta, float), v, tw)
     measures = problem.model.memo(("verdict_measures",), lambda: build_measures(problem))
-    _, _, position, orientation = (
-        np.array(a, float) for a in measures.map(tw.size)(smp.theta.T, tw[None, :])
-    )
+    _, position, orientation = (np.array(a, float) for a in measures.map(tw.size)(smp.theta.T, tw[None, :]))
     _, tau = locate(problem.t, tw)
     pose = problem.task.has_orientation or problem.task.has_axis
     return WaypointMeasures(
@@ -424,7 +422,7 @@ def measure_samples(problem: Problem, t, q, qd, qdd=None) -> Measurement:
     """
     t = np.asarray(t, float)
     measures = problem.model.memo(("verdict_measures",), lambda: build_measures(problem))
-    _, depth, position, orientation = (np.array(a, float) for a in measures.map(t.size)(q.T, t[None, :]))
+    depth, position, orientation = (np.array(a, float) for a in measures.map(t.size)(q.T, t[None, :]))
     _, tau = locate(problem.t, t)
     return Measurement(
         t=t,

@@ -6,8 +6,10 @@ whole problem.
 2. The screened problem is solved; every pair is measured again on its answer, and the pairs
    that came within half the margin are added back and the screened problem solved again from
    that answer (at most :data:`MAX_ROUNDS` rounds).
-3. The Solution is made on the whole problem from the answer's controls: its cost and verdict
-   count every pair; ``extras["screening"]`` says how many pairs the NLP held.
+3. The Solution is made on the whole problem: its verdict measures every pair; its motion and
+   cost are the screened answer's where every pair left out is clear of it by half the margin
+   (their penalty is zero there), else integrated again on the whole problem;
+   ``extras["screening"]`` says how many pairs the NLP held.
 
 A pair left out is clear of the answer by half the margin, so its penalty and its hard
 constraint are inactive there: the answer is a stationary point of the whole problem's NLP too.
@@ -15,6 +17,7 @@ constraint are inactive there: the answer is a stationary point of the whole pro
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from typing import Any
 
@@ -91,7 +94,8 @@ def screened_solve(
     theta, _, _ = bare.model.rollout(start, controls)
     d = pair_clearances(problem, theta)
     keep = frozenset(r for r, di in zip(rows, d, strict=True) if di < margin)
-    guess, pose, total = v0, start, {"iterations": 0, "solve_time": 0.0, "build_time": 0.0}
+    guess, pose = v0, start
+    total: dict[str, Any] = {"iterations": 0, "solve_time": 0.0, "build_time": 0.0}
     for rounds in range(1, MAX_ROUNDS + 1):
         sub = _screened(problem, keep)
         sol = solve(sub, theta0=pose, initial_guess=guess, pairs="all", **options)
@@ -106,11 +110,15 @@ def screened_solve(
         pose = pose if not options.get("free_initial_pose") else sol.theta[0]
     if sub is problem:
         return sol
-    info = {
-        k: getattr(sol, k)
-        for k in ("converged", "status", "solver_status", "message", "solver", "formulation", "tolerances")
-    }
     screening = {"pairs": len(keep), "of": len(rows), "rounds": rounds, "margin": margin}
-    full = Solution.from_controls(problem, sol.v, theta0=sol.theta[0], **info, **total, extras=sol.extras)
-    full.extras = {**sol.extras, "screening": screening}
-    return full
+    extras = {**sol.extras, "screening": screening}
+    if near:  # the last round left out pairs its answer came near: integrate on the whole problem
+        info = {k: getattr(sol, k) for k in _KEPT}
+        return Solution.from_controls(problem, sol.v, theta0=sol.theta[0], **info, **total, extras=extras)
+    # every pair left out is clear by half the margin: its penalty is zero along the motion, so the
+    # screened model's motion and cost are the whole problem's (its model is not built)
+    return dataclasses.replace(sol, problem=problem, extras=extras, **total)
+
+
+#: The fields of the screened solve's Solution that the whole problem's keeps as they are.
+_KEPT = ("converged", "status", "solver_status", "message", "solver", "formulation", "tolerances")

@@ -88,9 +88,13 @@ class Model(StoredModel):
         problem: The problem. Prefer ``problem.model``, which builds once and caches. Only the
             fields that shape the formulation are read (never ``theta0``).
 
-    Functions that a direct solve does not need (``pinv``, ``manipulability``, ``joint_rate``,
-    ``project``, ``rate_excess``, ``running_cost``, ``hamiltonian``) are built on first use;
-    ``restored`` says whether the model was made by :meth:`restore` (from a saved one).
+    The kinematics (``fk``, ``jacobian``), the hold's ``control``, the null basis and D are built
+    here; the other Functions on first use: ``step`` and ``state_constraints`` (every obstacle
+    pair's distance, the largest graphs of a work cell: what measures a motion on the whole
+    problem after a screened solve needs neither) and those a direct solve does not need
+    (``pinv``, ``manipulability``, ``joint_rate``, ``project``, ``rate_excess``,
+    ``running_cost``, ``hamiltonian``); ``restored`` says whether the model was made by
+    :meth:`restore` (from a saved one).
     """
 
     def __init__(self, problem: ProblemFields):
@@ -134,8 +138,8 @@ class Model(StoredModel):
         later["manipulability"] = lambda: fn("manipulability", [th], [ca.det(f.JJt)], ["theta"], ["det_JJt"])
         later["joint_rate"] = lambda: fn("joint_rate", [th, u, t], [f.g], ["theta", "u", "t"], ["g"])
         later["project"] = lambda: fn("project", [th, u], [f.u_null], ["theta", "u"], ["u_null"])
-        self.state_constraints = fn("state_constraints", [th], [f.r], ["theta"], ["r"])
-        self.penalty_rate = fn("penalty_rate", [th], [f.ge], ["theta"], ["penalty_rate"])
+        later["state_constraints"] = lambda: fn("state_constraints", [th], [f.r], ["theta"], ["r"])
+        later["penalty_rate"] = lambda: fn("penalty_rate", [th], [f.ge], ["theta"], ["penalty_rate"])
         later["rate_excess"] = lambda: fn(
             "rate_excess", [th, u, t], [f.excess], ["theta", "u", "t"], ["excess"]
         )
@@ -186,7 +190,9 @@ class Model(StoredModel):
             if pb.acceleration_limits is None
             else (pb.acceleration_limits, pb.acceleration_penalty_weights)
         )
-        self.step = self._step(th, te, t, f.g_null, f.ge, running_terms(pb, f.g_null, f.Lp)[1], u, limits)
+        terms = running_terms(pb, f.g_null, f.Lp)[1]
+        # the largest graph of a work cell (every pair's distance at every RK4 stage): built on first use
+        self.__dict__["_loaders"]["step"] = lambda: self._step(th, te, t, f.g_null, f.ge, terms, u, limits)
         self.accelerates = limits is not None  # the running cost holds the acceleration-limit term
 
     _rollout = cached_property(lambda self: self.step.mapaccum("rollout", self.N, 2))

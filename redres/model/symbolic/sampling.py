@@ -17,8 +17,8 @@ plots — samples the motion through :func:`build_sampler` (``Model.sampler``, `
 A sample at a node time t_k belongs to interval k (right-sided); one at t_f to interval N − 1 at
 τ = h. :func:`locate` finds the interval and the time into it of any time in [t₀, t_f].
 
-:func:`build_measures` makes the Function of what the verdict measures at one sample (θ, t): the
-state residuals r(θ) of the penalties, each obstacle's penetration depth [length units], the
+:func:`build_measures` makes the Function of what the verdict measures at one sample (θ, t): each
+obstacle pair's penetration depth [length units], the
 position error [length units] and, for a pose task, the orientation error angle [rad] (for an
 axis task the angle between the tool axis and its direction [rad]).
 """
@@ -159,15 +159,13 @@ def verdict_times(t_nodes: np.ndarray, per_interval: int = SAMPLES_PER_INTERVAL)
 def build_measures(problem: ProblemFields) -> ca.Function:
     """What the verdict measures at one sample, as one Function of (θ (n,), t).
 
-    Outputs ``r`` (the state residuals of the penalties, in the order of
-    ``problem.state_constraint_names``), ``depth`` (the penetration of each obstacle pair, in the
-    order of ``problem.obstacle_pairs`` [length units]),
+    Outputs ``depth`` (the penetration of each obstacle pair, in the order of
+    ``problem.obstacle_pairs`` [length units]),
     ``position`` (‖position error‖ [length units]) and ``orientation`` (the angle of R_d Rᵀ [rad],
     for an axis task the angle between the tool axis R(θ)a and d(t) [rad]; 0 for a task without
     either).
     """
     th, t = ca.SX.sym("theta", problem.n), ca.SX.sym("t")
-    r = problem.model.state_constraints(th)
     depths = [ob.penetration(problem.robot, th, problem.capsules) for ob in problem.obstacles]
     depth = ca.vertcat(*depths) if depths else ca.SX(0, 1)
     err = problem.kinematics.error(th, t)
@@ -185,7 +183,7 @@ def build_measures(problem: ProblemFields) -> ca.Function:
     return ca.Function(
         "measures",
         [th, t],
-        [r, depth, position, orientation],
+        [depth, position, orientation],
         ["theta", "t"],
-        ["r", "depth", "position", "orientation"],
+        ["depth", "position", "orientation"],
     )

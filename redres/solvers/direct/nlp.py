@@ -182,8 +182,9 @@ def build_direct(
             problem fingerprint, :func:`~redres.compile_kernels`); ``False`` never uses them.
             They give the same iterates and optimum as CasADi's own derivatives, several times
             faster.
-        threads: Threads that evaluate the compiled kernels' Jacobian and Hessian products in
-            each iteration; default ``$REDRES_THREADS``, else in the main thread the cores the
+        threads: Threads that evaluate the intervals' step and its derivatives in each
+            iteration (the compiled kernels' Jacobian and Hessian products, or CasADi's map of
+            the interpreted step); default ``$REDRES_THREADS``, else in the main thread the cores the
             machine's load leaves idle (N >= 40; 1 for fewer intervals) and 1 in a worker
             (:func:`redres.solvers.kernels.resolve_threads`).
         hard_instants: With ``constraints="hard"``, the verdict's instants at which the limits
@@ -218,10 +219,12 @@ def build_direct(
         raise InvalidOptionError(f"this CasADi ({ca.__version__}) has no {nlp_backend.plugin!r} plugin")  # type: ignore[attr-defined]
     opts, given_as = settings_of(nlp_backend, solver_options, ipopt_options, max_iter)
     mode = kernels.resolve_mode(compiled)
-    threads = kernels.resolve_threads(threads, problem.N)
     uses_kernels = (
         kernels_serve(problem, constraints, closure, expand) and nlp_backend.kernels and mode is not False
     )
+    signature = kernels.entry_signature(problem) if uses_kernels else None
+    compiled_step = uses_kernels and (signature is not None or mode is True)  # else the interpreted one
+    threads = kernels.resolve_threads(threads, problem.N, coarse=not compiled_step)
     form = Formulation(
         constraints, closure, bool(free_initial_pose), _instants(problem, constraints, hard_instants)
     )
@@ -234,7 +237,8 @@ def build_direct(
         repr(sorted(opts.items(), key=str)),  # a repr: an unhashable (wrong) value reaches nlpsol
         form.instants,
         # a build is not reused once the problem's cache entry appears, is replaced or is discarded
-        (mode, kernels.entry_signature(problem), threads) if uses_kernels else None,
+        (mode, signature) if uses_kernels else None,
+        threads,
         *(() if backend == DEFAULT_BACKEND else (backend,)),
     )
     return problem.model.memo(

@@ -106,7 +106,8 @@ def solve_direct(
         expand: Expand the NLP to SX.
         compiled: Use the compiled interval kernels: ``None`` if cached, ``True`` compiling them
             first if needed, ``False`` never (see :func:`~redres.build_direct`).
-        threads: Threads evaluating the compiled kernels (see :func:`~redres.build_direct`).
+        threads: Threads evaluating the intervals' step and its derivatives (see
+            :func:`~redres.build_direct`).
         tolerances: The :class:`~redres.Tolerances` (or a dict of some) that the Solution's
             verdict judges by; default 1e-3 in every unit (see :mod:`redres.results.verdict`).
         hard_instants: The instants of ``constraints="hard"`` (see :func:`~redres.build_direct`).

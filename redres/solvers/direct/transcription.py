@@ -240,7 +240,9 @@ def transcribe(
     on_intervals: dict[str, ca.MX] = {"theta": TH[:, :-1], "penalty_state": TE[:, :-1]} | held
     nexts = {"theta_next": TH[:, 1:], "penalty_state_next": TE[:, 1:]}
     step = model.step if kernels is None else kernels.step  # the compiled one: nothing symbolic to load
-    out = step.map(N, "serial").call({**on_intervals, "t": tk})
+    # the intervals on ``threads`` threads (CasADi's map; its derivatives are mapped the same way)
+    mapped = step.map(N, "thread", threads) if threads > 1 else step.map(N, "serial")
+    out = mapped.call({**on_intervals, "t": tk})
     shooting = [name for name in step.name_out() if name in nexts]
     k = np.arange(N)
     groups = [

@@ -207,14 +207,16 @@ def resolve_mode(compiled: bool | None) -> bool | None:
 THREADS_FROM_INTERVALS = 40
 
 
-def resolve_threads(threads: int | None, intervals: int | None = None) -> int:
-    """Threads that evaluate the kernels' Jacobian and Hessian products inside an IPOPT iteration.
+def resolve_threads(threads: int | None, intervals: int | None = None, coarse: bool = False) -> int:
+    """Threads that evaluate the step (its kernels, or the interpreted one) inside an IPOPT iteration.
 
     ``threads`` if given (>= 1), else ``$REDRES_THREADS``, else 1 in a worker (a thread other
     than the main one, or a child process: stage 2 parallelizes over solves there), and in the
-    main thread the cores this process may use that the machine's load leaves idle (at most 8),
-    for at least :data:`THREADS_FROM_INTERVALS` intervals (1 for fewer): a second thread pays
-    on an idle core and costs on a busy one.
+    main thread for at least :data:`THREADS_FROM_INTERVALS` intervals (1 for fewer) the cores
+    this process may use (at most 8): with ``coarse`` all of them (the interpreted step, a
+    millisecond or more per interval: a second thread paid 1.5x with one core busy, 33.5 s -> 22.7 s
+    on the closed square), else those the machine's load leaves idle (the compiled kernels, a few
+    microseconds per interval: a second thread pays on an idle core and costs on a busy one).
     """
     if threads is None:
         env = os.environ.get("REDRES_THREADS", "").strip()
@@ -232,7 +234,7 @@ def resolve_threads(threads: int | None, intervals: int | None = None) -> int:
                 os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else range(os.cpu_count() or 1)
             )
             try:
-                idle = cores - os.getloadavg()[0]
+                idle = cores if coarse else cores - os.getloadavg()[0]
             except OSError:  # no load average (Windows)
                 idle = cores
             return max(1, min(cores, int(idle + 0.5), 8))

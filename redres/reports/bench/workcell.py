@@ -34,8 +34,9 @@ from ...model.world.screening import pair_rows
 from ...results.verdict import Tolerances
 from ..meshes import check_meshes
 from .common import Report, load_average
+from .workcell_levers import bench_levers
 
-__all__ = ["CRITERIA", "bench_workcell", "validate"]
+__all__ = ["CRITERIA", "bench_workcell", "case_problem", "fresh_case", "validate"]
 
 #: The benchmark's success criteria: position [m], rotation [rad], joint step [rad].
 CRITERIA = {"position": 1e-4, "rotation": math.radians(0.1), "joint_step": math.radians(7.0)}
@@ -80,8 +81,21 @@ def _rz(a: float) -> np.ndarray:
     return np.array([[np.cos(a), -np.sin(a), 0.0], [np.sin(a), np.cos(a), 0.0], [0.0, 0.0, 1.0]])
 
 
-def _box(center, half) -> BoxObstacle:
-    return BoxObstacle(center=center, half_extents=(half,) * 3, name=f"box{center[1]:+.2f}")
+def case_problem(arm, make_task, tf: float, boxes) -> Problem:
+    """A case's Problem: ``arm`` on the task ``make_task()`` over [0, tf] among cubes given as
+    (center, half side) [m]; the periodic boundary for a closed path, the natural one otherwise."""
+    task = make_task()
+    closed = (task.translation if hasattr(task, "translation") else task).closed
+    cubes = tuple(BoxObstacle(center=c, half_extents=(h,) * 3, name=f"box{c[1]:+.2f}") for c, h in boxes)
+    return Problem(arm, task, tf=tf, obstacles=cubes, boundary="periodic" if closed else "natural")
+
+
+def fresh_case(name: str) -> tuple[Problem, np.ndarray]:
+    """Case ``name`` of :data:`CASES` made anew (nothing built on it) and its start pose near the
+    arm's home."""
+    robot_name, make_task, tf, boxes = CASES[name]
+    problem = case_problem(examples.robot(robot_name, collision="mesh"), make_task, tf, boxes)
+    return problem, start_pose(problem, near=HOME[robot_name])
 
 
 #: A 25 cm box beside the line, 12.5 cm from it.
@@ -173,10 +187,8 @@ def run_case(name: str, robot_name: str, make_task, tf: float, boxes, folder: Pa
     arm = examples.robot(robot_name, collision="mesh")
     wall["robot"] = time.perf_counter() - t
     t = time.perf_counter()
-    task = make_task()
-    closed = (task.translation if hasattr(task, "translation") else task).closed
-    boxes = tuple(_box(c, h) for c, h in boxes)
-    problem = Problem(arm, task, tf=tf, obstacles=boxes, boundary="periodic" if closed else "natural")
+    problem = case_problem(arm, make_task, tf, boxes)
+    task = problem.task
     wall["problem"] = time.perf_counter() - t
     t = time.perf_counter()
     q0 = start_pose(problem, near=HOME[robot_name])
@@ -237,3 +249,4 @@ def bench_workcell(rep: Report) -> None:
             f"limits +{ind['joint_limit_excess']:.2g} rad, "
             f"meshes {ind['mesh_world_min'] * 1e3:.1f} / {ind['mesh_self_min'] * 1e3:.1f} mm)",
         )
+    bench_levers(rep, fresh_case)

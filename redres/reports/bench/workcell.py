@@ -217,6 +217,8 @@ def run_case(name: str, robot_name: str, make_task, tf: float, boxes, folder: Pa
         "wall": wall,
         "total": sum(v for k, v in wall.items() if k != "validate"),
         "independent": checked,
+        "iteration_s": sol.solve_time / max(sol.iterations, 1),
+        "estimated_iteration_s": problem.resource_estimate()["iteration_time"],
         "load": load_average(),
     }
 
@@ -242,7 +244,8 @@ def bench_workcell(rep: Report) -> None:
         rep.row(
             f"workcell: {name}",
             f"{r['total']:.1f} s ({steps}); N = {r['N']}, pairs {r['pairs_in_nlp']}/{r['pairs']}, "
-            f"{r['iterations']} its, Q* = {r['cost']:.5g}, verdict {verdict}; independent: "
+            f"{r['iterations']} its ({r['iteration_s']:.2f} s each, estimated "
+            f"{r['estimated_iteration_s']:.2f}), Q* = {r['cost']:.5g}, verdict {verdict}; independent: "
             f"{'VALID' if ind['valid'] else 'NOT valid'} (pos {ind['position_max'] * 1e3:.3f} mm, "
             f"rot {math.degrees(ind['rotation_max']):.3f} deg, "
             f"step {math.degrees(ind['joint_step_max']):.2f} deg, "

@@ -135,3 +135,20 @@ def test_a_clear_static_pair_is_left_out_without_a_word():
 def test_a_named_static_capsule_that_overlaps_is_refused():
     with pytest.raises(rr.InvalidProblemError, match="leave base out of its links"):
         rr.Problem(**_mounted(links=("base", "link2")))
+
+
+def test_a_search_compiles_and_ships_the_kernels_its_screened_solves_run_on(cell, monkeypatch):
+    pb, _ = cell
+    spec = rr.get_solver("direct")
+    bare = spec.kernels_of(pb, {})
+    assert bare.obstacle_pairs == () and bare.N == pb.N  # the problem without its pairs
+    assert spec.kernels_of(pb, {}) is bare  # one per problem: the screened solves' own
+    assert spec.kernels_of(pb, {"pairs": "all"}) is pb
+    plain = rr.examples.paper_problem(N=24)
+    assert spec.kernels_of(plain, {}) is plain  # nothing to screen
+    from redres.drivers.stage2 import search as search_module
+
+    ensured = []
+    monkeypatch.setattr(search_module.kernels, "ensure_kernels", lambda p, mode, total: ensured.append(p))
+    rr.search_initial_pose(pb, "grid", grid_points=2, finish=False, refine=False, progress=False)
+    assert ensured == [bare]

@@ -15,6 +15,7 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import time
 from pathlib import Path
 
 import casadi as ca
@@ -496,6 +497,26 @@ def test_a_process_finding_the_entry_builds_nothing_symbolic(constraints, warm, 
     assert verdict.feasible == plain.verdict.feasible
     for name, value in verdict.violations().items():
         assert value == pytest.approx(plain.verdict.violations()[name], rel=1e-9, abs=1e-12)
+
+
+@needs_cc
+def test_a_solve_starts_no_background_compile_while_another_runs(cache, monkeypatch):
+    monkeypatch.setattr(kernel_cache, "_started", set())
+    monkeypatch.delenv("REDRES_BACKGROUND_COMPILE", raising=False)
+    started = []
+    monkeypatch.setattr(
+        kernel_cache, "compile_in_background", lambda pb, force, flags: started.append(pb) or pb
+    )
+    cache.mkdir(mode=0o700)
+    other = cache / ("0" * 32 + ".lock")  # another entry's compile, in this process or another
+    other.touch(mode=0o600)
+    pb = rr.examples.paper_problem(False)
+    assert kernel_cache.compile_running() and kernel_cache.start_background_compile(pb) is None
+    old = time.time() - kernel_build.compile_timeout() - 120
+    os.utime(other, (old, old))  # a lock its compile outlived (killed): not a running compile
+    assert not kernel_cache.compile_running()
+    assert kernel_cache.start_background_compile(pb) is pb and started == [pb]  # started now
+    assert kernel_cache.start_background_compile(pb) is None and started == [pb]  # once per process
 
 
 @needs_cc

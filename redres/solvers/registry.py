@@ -77,6 +77,9 @@ class SolverSpec:
         compiled_kernels: ``solve(..., compiled=None | True | False)`` runs on the compiled
             interval kernels (:mod:`redres.solvers.kernels`) where they serve the problem; a
             search compiles them first when that pays and ships them to its workers.
+        kernel_problem: ``kernel_problem(problem, options)``: the problem whose compiled kernels
+            a solve of ``problem`` with ``options`` runs on first (a screening solver's problem
+            without its pairs); a search compiles and ships those. None: ``problem`` itself.
         warm_start: What ``initial_guess`` may be (:data:`WARM_STARTS`): ``"controls"`` (node
             controls V), ``"solution"`` (a Solution on the problem's grid, its states too where
             the solver uses them); :meth:`guess` gives the one a solver takes.
@@ -91,8 +94,14 @@ class SolverSpec:
     free_initial_pose: bool = False
     hard_constraints: bool = False
     compiled_kernels: bool = False
+    kernel_problem: Callable[[Any, Mapping[str, Any]], Any] | None = None
     warm_start: tuple[str, ...] = WARM_STARTS
     description: str = ""
+
+    def kernels_of(self, problem, options: Mapping[str, Any]):
+        """The problem whose kernels a solve of ``problem`` with ``options`` runs on
+        (:attr:`kernel_problem`)."""
+        return problem if self.kernel_problem is None else self.kernel_problem(problem, options)
 
     def takes(self, option: str) -> bool:
         """Whether ``solve`` takes the keyword ``option`` (a common one or one it declares)."""

@@ -18,7 +18,7 @@ constraint are inactive there: the answer is a stationary point of the whole pro
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
@@ -34,7 +34,7 @@ from ..model.world.screening import (
 )
 from ..results.solution import Solution
 
-__all__ = ["MAX_ROUNDS", "PAIRS", "screen_margin", "screened_solve", "screens"]
+__all__ = ["MAX_ROUNDS", "PAIRS", "kernel_problem", "screen_margin", "screened_solve", "screens"]
 
 #: ``pairs=`` of a solver: ``"screened"`` (the default) or ``"all"``.
 PAIRS = ("screened", "all")
@@ -57,6 +57,13 @@ def screens(problem: Problem, pairs: str) -> bool:
     """Whether a solve with ``pairs=`` screens this problem (it has volume pairs to leave out)."""
     _checks.choice("pairs", pairs, PAIRS, InvalidOptionError)
     return pairs == "screened" and len(pair_rows(problem)) > 1
+
+
+def kernel_problem(problem: Problem, options: Mapping[str, Any]) -> Problem:
+    """The problem whose kernels a solve with ``options`` runs on first: without its pairs when
+    the solve screens it (most starts of a work cell come near none: one entry serves a search's
+    solves), else the problem itself."""
+    return _screened(problem, frozenset()) if screens(problem, options.get("pairs", "screened")) else problem
 
 
 def _screened(problem: Problem, keep: frozenset) -> Problem:

@@ -78,8 +78,12 @@ def kernel_plugin(package: kernels.KernelPackage):
     return KernelInstaller(package)
 
 
-def dispatch(executor, problem: Problem, ship: str = "auto") -> Dispatch:
-    """Send the problem and its cached kernels to the executor's workers (see the module docstring).
+def dispatch(
+    executor, problem: Problem, ship: str = "auto", kernel_problem: Problem | None = None
+) -> Dispatch:
+    """Send the problem and the cached kernels of ``kernel_problem`` (default ``problem``: those
+    its solves run on, :meth:`SolverSpec.kernels_of <redres.SolverSpec.kernels_of>`) to the
+    executor's workers (see the module docstring).
 
     Raises:
         InvalidOptionError: ``ship`` is not one of :data:`SHIP`, or ``"plugin"`` without dask.
@@ -92,7 +96,8 @@ def dispatch(executor, problem: Problem, ship: str = "auto") -> Dispatch:
     if ship == "plugin" and client is None:
         raise InvalidOptionError("ship_kernels='plugin' needs a dask executor (Client.get_executor())")
     same_host = isinstance(executor, cf.ProcessPoolExecutor) and ship == "auto"
-    package = None if ship == "none" or same_host else kernels.package_kernels(problem)
+    shipped = problem if kernel_problem is None else kernel_problem
+    package = None if ship == "none" or same_host else kernels.package_kernels(shipped)
     if client is None:
         how = "tasks" if package is not None else "none"
         return Dispatch(problem, package, how, getattr(executor, "_max_workers", None))

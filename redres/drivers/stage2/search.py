@@ -336,17 +336,17 @@ def search_initial_pose(
     store = Checkpoint(exe.checkpoint, fingerprint, problem)
     mode = kernels.resolve_mode(opts.compiled)
     spec = get_solver(opts.solver)
-    if spec.compiled_kernels and kernels.serve(problem):
-        kernels.ensure_kernels(
-            problem, mode, total
-        )  # once, here: sent to the workers (or found in the cache)
+    kernel_problem = spec.kernels_of(problem, opts.solver_options or {})  # a screened solve's: no pairs
+    if spec.compiled_kernels and kernels.serve(kernel_problem):
+        # once, here: sent to the workers (or found in the cache)
+        kernels.ensure_kernels(kernel_problem, mode, total)
     bar = _progress_bar(total, exe.progress, f"stage 2 ({m.name})")
     runner = Runner(
         problem, manifold, opts.solver, exe.executor, store, bar, exe.callback, skip,
         batch_size=opts.batch_size, seed=seed, options=_solve_options(spec, opts),
     )  # fmt: skip
     ship = exe.ship_kernels if spec.compiled_kernels and mode is not False else "none"
-    runner.dispatch = dispatch(exe.executor, problem, ship)
+    runner.dispatch = dispatch(exe.executor, problem, ship, kernel_problem)
     complete = True
     # a repeated Ctrl-C waits for the wrap-up; the solves keep their progress lines to themselves
     with sigint_guard(first_only=True), warnings.catch_warnings(), quiet_solves():

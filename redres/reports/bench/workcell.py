@@ -21,6 +21,7 @@ import math
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -188,7 +189,7 @@ def run_case(name: str, robot_name: str, make_task, tf: float, boxes, folder: Pa
     wall["robot"] = time.perf_counter() - t
     t = time.perf_counter()
     problem = case_problem(arm, make_task, tf, boxes)
-    task = problem.task
+    task: Any = problem.task  # a PathTask or a PoseTask of one
     wall["problem"] = time.perf_counter() - t
     t = time.perf_counter()
     q0 = start_pose(problem, near=HOME[robot_name])

@@ -326,6 +326,7 @@ SPEC = register_solver(
         free_initial_pose=True,
         hard_constraints=True,
         compiled_kernels=True,
+        kernel_problem=screening.kernel_problem,
         description="multiple shooting with an NLP backend (IPOPT, fatrop)",
     )
 )

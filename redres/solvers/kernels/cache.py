@@ -92,6 +92,7 @@ __all__ = [
     "compile_in_background",
     "compile_kernels",
     "compile_pays_off",
+    "compile_running",
     "ensure_kernels",
     "entry_path",
     "entry_signature",
@@ -390,11 +391,17 @@ def background_allowed() -> bool:
 
 def start_background_compile(problem: Problem) -> subprocess.Popen | None:
     """Start compiling the problem's kernels in the background, once per process and problem, when
-    allowed (:func:`background_allowed`), a compiler is found and the kernels are small enough;
-    quietly nothing otherwise."""
+    allowed (:func:`background_allowed`), a compiler is found, no other background compile runs
+    (:func:`compile_running`; a later call starts it) and the kernels are small enough; quietly
+    nothing otherwise."""
     if not background_allowed() or find_compiler() is None:
         return None
     key = kernel_store.entry_key(kernel_store.key_material(problem, flags_of(None)))
+    with _lock:
+        if key in _started:
+            return None
+    if compile_running():  # one at a time: a later solve of this problem starts it
+        return None
     with _lock:
         if key in _started:
             return None
@@ -405,6 +412,28 @@ def start_background_compile(problem: Problem) -> subprocess.Popen | None:
         return compile_in_background(problem, False, None)
     except OSError:  # a read-only cache, a full disk: the interpreted path is enough
         return None
+
+
+def compile_running() -> bool:
+    """Whether a background compile of any entry holds its lock in the cache folder (one younger
+    than the compile time limit plus a minute).
+
+    A solve starts its background compile only when none runs: on a 2-core machine each compile
+    of a work cell's kernels takes a core for half a minute and outlives the process that
+    started it, so that back-to-back runs of several problems (a benchmark's cases, a
+    search's screened problems) would otherwise compile side by side and slow every solve.
+    """
+    folder = trusted_dir()
+    if folder is None:
+        return False
+    limit, now = kernel_build.compile_timeout() + 60, time.time()
+    for lock in folder.glob("*.lock"):
+        try:
+            if now - lock.stat().st_mtime < limit:
+                return True
+        except OSError:  # finished meanwhile
+            continue
+    return False
 
 
 def compile_in_background(problem: Problem, force: bool, flags) -> subprocess.Popen | None:

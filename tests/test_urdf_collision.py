@@ -164,14 +164,49 @@ def test_a_problem_takes_the_robots_capsules_and_keeps_them_apart():
     assert rr.Problem(robot, task, N=4, capsules=[], boundary="natural").capsules == ()
 
 
-def test_mesh_collision_geometry_is_named_or_needs_trimesh(monkeypatch):
+def test_mesh_collision_geometry_is_named_or_needs_trimesh(monkeypatch, tmp_path):
     path = _robots_dir() / "ur_description/urdf/ur5_robot.urdf"
     with pytest.warns(UserWarning, match=r"7 link\(s\) with mesh collision geometry.*shoulder_link"):
         robot = rr.SerialChain.from_urdf(path, end_effector="tool0", collision=True)
     assert [c.name for c in robot.capsules] == ["ee_link"]  # its one primitive: a 1 cm box
     monkeypatch.setitem(sys.modules, "trimesh", None)  # as if it were not installed
+    fitted = rr.SerialChain.from_urdf(path, end_effector="tool0", collision="mesh")  # STL: read by redres
+    assert len(fitted.capsules) == 8
+    (tmp_path / "cube.obj").write_text("v 0 0 0\nv 0.1 0 0\nv 0 0.1 0\nf 1 2 3\n")
+    urdf = tmp_path / "arm.urdf"
+    urdf.write_text(MESH_ARM.replace("FILENAME", "cube.obj").replace("SCALE", "1 1 1"))
     with pytest.raises(rr.MissingDependencyError, match=r"pip install 'redres\[collision\]'"):
-        rr.SerialChain.from_urdf(path, end_effector="tool0", collision="mesh")
+        rr.SerialChain.from_urdf(urdf, end_effector="tip", collision="mesh")  # an OBJ: trimesh's
+
+
+def test_stl_meshes_are_read_without_trimesh_and_give_trimeshs_vertices(tmp_path):
+    """Before: every mesh went through trimesh (and the scipy it imports, about a second)."""
+    import subprocess
+
+    trimesh = pytest.importorskip("trimesh")
+    from redres.model.robots.urdf.stl import stl_vertices
+
+    robots = _robots_dir()
+    for mesh in (
+        "panda_description/meshes/collision/link0.stl",  # binary
+        "ur_description/meshes/ur3/collision/upperarm.stl",  # 6 vertices within 1e-8 of another
+    ):
+        data = (robots / mesh).read_bytes()
+        ours = np.unique(stl_vertices(data), axis=0)
+        theirs = np.unique(np.asarray(trimesh.load(robots / mesh, force="mesh").vertices), axis=0)
+        np.testing.assert_array_equal(ours, theirs)  # the capsule fit sees the same points
+    V = stl_vertices(CUBE_STL.encode())  # ASCII: 6 distinct vertices, in file order
+    np.testing.assert_array_equal(V[:3], [[0, 0, 0], [0.1, 0, 0], [0, 0.1, 0]])
+    assert V.shape == (6, 3)
+    (tmp_path / "broken.stl").write_text(CUBE_STL.replace("vertex 0 0 0\n", "", 1))
+    with pytest.raises(rr.FileFormatError, match=r"broken\.stl': not a STL mesh redres can read .*5 vertex"):
+        _mesh_arm(tmp_path, "broken.stl")
+    code = (
+        "import sys, redres as rr; r = rr.examples.robot('panda', collision='mesh'); "
+        "print(len(r.capsules), 'trimesh' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert out.stdout.split() == ["9", "False"], out.stderr  # the Panda's chain meshes are STL: no trimesh
 
 
 def test_mesh_collision_geometry_is_fitted_by_capsules_that_hold_every_vertex():

@@ -40,6 +40,7 @@ from ...world.geometry import enclosing_capsule
 from .chain import Chain
 from .elements import Collision
 from .reader import URDF
+from .stl import is_binary_stl, stl_vertices
 
 __all__ = [
     "CAP_TOLERANCE",
@@ -318,14 +319,16 @@ def mesh_vertices(path: Path, collision: Collision) -> np.ndarray:
     """The vertices of a ``<collision>`` mesh in the link frame [m], shape (k, 3): the file's
     vertices (every part of a scene, placed by its transforms) times ``scale``, then ``<origin>``.
 
-    The file is read by redres (at most :data:`MAX_MESH_BYTES`, its size checked before) and its
-    bytes are handed to trimesh with its format (:data:`MESH_FORMATS`, by suffix): trimesh opens
-    no other file, no archive.
+    The file is read by redres (at most :data:`MAX_MESH_BYTES`, its size checked before); an STL
+    file's vertices are parsed here (:func:`~redres.model.robots.urdf.stl.stl_vertices`, trimesh's
+    vertices without importing it), the bytes of the other formats (:data:`MESH_FORMATS`, by
+    suffix) handed to trimesh: it opens no other file, no archive.
 
     Raises:
-        MissingDependencyError: ``trimesh`` (or, for a ``.dae`` file, ``pycollada``) is missing.
+        MissingDependencyError: ``trimesh`` (or, for a ``.dae`` file, ``pycollada``) is missing
+            for a mesh that is not STL.
         FileFormatError: The file is not of a mesh format read (an archive, say), is larger than
-            :data:`MAX_MESH_BYTES`, is not a mesh trimesh reads, or has no vertices.
+            :data:`MAX_MESH_BYTES`, is not a mesh of its format, or has no vertices.
         InvalidProblemError: The vertices times ``scale`` reach beyond :data:`MAX_COLLISION_EXTENT`
             (a scale of 1e300, or a millimeter file read as meters at 1e6).
     """
@@ -335,10 +338,11 @@ def mesh_vertices(path: Path, collision: Collision) -> np.ndarray:
             f"mesh {str(path)!r}: {path.suffix or 'no suffix'!r} is not a mesh format redres reads "
             f"({', '.join(MESH_FORMATS)}); archives and scenes are not opened: extract or convert it"
         )
-    try:
-        import trimesh
-    except ImportError as e:
-        raise MissingDependencyError("collision='mesh'", "trimesh", "collision") from e
+    if kind != "stl":  # STL is read here (redres.model.robots.urdf.stl), the others by trimesh
+        try:
+            import trimesh
+        except ImportError as e:
+            raise MissingDependencyError("collision='mesh'", "trimesh", "collision") from e
     if kind == "dae" and importlib.util.find_spec("collada") is None:  # trimesh's reader
         raise MissingDependencyError("collision='mesh' on a COLLADA (.dae) mesh", "pycollada", "collision")
     data = _mesh_bytes(path)
@@ -347,7 +351,7 @@ def mesh_vertices(path: Path, collision: Collision) -> np.ndarray:
             f"mesh {str(path)!r} is a compressed archive, not a {kind.upper()} file: redres does not "
             "decompress meshes (extract it)"
         )
-    if kind != "ply" and not (kind == "stl" and _binary_stl(data)):
+    if kind != "ply" and not (kind == "stl" and is_binary_stl(data)):
         try:
             data.decode("utf-8")
         except UnicodeDecodeError as e:
@@ -357,13 +361,17 @@ def mesh_vertices(path: Path, collision: Collision) -> np.ndarray:
                 f"(byte {e.start}); re-export the mesh"
             ) from e
     try:
-        mesh = trimesh.load(io.BytesIO(data), file_type=kind, force="mesh")
+        if kind == "stl":
+            vertices = stl_vertices(data)
+        else:
+            mesh = trimesh.load(io.BytesIO(data), file_type=kind, force="mesh")
+            vertices = np.asarray(getattr(mesh, "vertices", np.zeros((0, 3))), float).reshape(-1, 3)
     except Exception as e:  # trimesh raises many kinds on a file it cannot parse
+        reader = "redres" if kind == "stl" else "trimesh"
         raise FileFormatError(
-            f"mesh {str(path)!r}: not a {kind.upper()} mesh trimesh can read ({type(e).__name__}: "
+            f"mesh {str(path)!r}: not a {kind.upper()} mesh {reader} can read ({type(e).__name__}: "
             f"{str(e)[:200]}); re-export the mesh"
         ) from e
-    vertices = np.asarray(getattr(mesh, "vertices", np.zeros((0, 3))), float).reshape(-1, 3)
     if not len(vertices) or not np.all(np.isfinite(vertices)):
         raise FileFormatError(f"mesh {str(path)!r}: the mesh has no (finite) vertices")
     with np.errstate(over="ignore", invalid="ignore"):
@@ -400,11 +408,6 @@ def _too_large(path: Path, size: int) -> str:
         "collision mesh needs few triangles; a convex hull will do), give a <cylinder> or <capsule>, "
         "or raise the limit"
     )
-
-
-def _binary_stl(data: bytes) -> bool:
-    """Whether ``data`` is sized as a binary STL: 84 bytes, then 50 per triangle of its count."""
-    return len(data) >= 84 and len(data) == 84 + 50 * int.from_bytes(data[80:84], "little")
 
 
 def fit_capsule(points) -> tuple[np.ndarray, np.ndarray, float]:

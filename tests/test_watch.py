@@ -86,8 +86,14 @@ def test_a_ctrl_c_inside_the_watch_stops_the_solve_as_a_keyboard_interrupt(paper
 
     before = watch.interrupts()
     monkeypatch.setattr(watch.IterationWatch, "_watch", ctrl_c)
-    with pytest.raises(KeyboardInterrupt):
-        rr.solve_direct(paper, phases="one")
+    # Python's own Ctrl-C handler, whatever this process inherited (a background job ignores
+    # SIGINT) or an earlier test left installed
+    inherited = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            rr.solve_direct(paper, phases="one")
+    finally:
+        signal.signal(signal.SIGINT, inherited)
     assert watch.interrupts() == before + 1  # the watch stopped IPOPT; the solve raised it
     monkeypatch.setattr(watch.IterationWatch, "_watch", real)
     assert rr.solve_direct(paper, phases="one").status == "converged"  # the solver is fine afterwards

@@ -1,7 +1,8 @@
 """Reading a URDF as shipped: its elements (:mod:`~redres.model.robots.urdf.elements`), the tree of
 links and joints (:mod:`~redres.model.robots.urdf.reader`), a serial chain through it
 (:mod:`~redres.model.robots.urdf.chain`), the capsules of its links' ``<collision>`` geometry
-(:mod:`~redres.model.robots.urdf.collision`) and the CasADi Functions that
+(:mod:`~redres.model.robots.urdf.collision`, STL meshes read by
+:mod:`~redres.model.robots.urdf.stl`) and the CasADi Functions that
 :meth:`SerialChain.from_urdf <redres.SerialChain.from_urdf>` is made of
 (:mod:`~redres.model.robots.urdf.functions`), and the link pairs an SRDF disables
 (:mod:`~redres.model.robots.urdf.srdf`).
@@ -46,6 +47,6 @@ _LAZY: dict[str, str] = {
     **dict.fromkeys(["disabled_pairs"], ".srdf"),
 }
 #: The submodules, imported on first use as attributes too.
-_SUBMODULES = ("chain", "collision", "elements", "functions", "reader", "srdf")
+_SUBMODULES = ("chain", "collision", "elements", "functions", "reader", "srdf", "stl")
 
 __getattr__, __dir__ = lazy_attributes(__name__, globals(), _LAZY, _SUBMODULES)

@@ -508,7 +508,7 @@ def test_a_dense_loop_builds_and_passes_through_its_waypoints():
 
 
 def test_too_many_waypoints_are_refused_before_any_work(tmp_path, monkeypatch):
-    from redres.model.tasks import path as paths
+    from redres.model.tasks import waypoints as paths  # where the waypoint limit lives
 
     big = paths.MAX_WAYPOINTS + 1
     with pytest.raises(rr.InvalidProblemError, match=rf"{big} waypoints are more .*at most {big - 1}.* GB"):

@@ -25,8 +25,9 @@ import numpy as np
 from .. import _checks
 from ..exceptions import InvalidOptionError
 from ..model.problem import Problem
+from ..results.measurement import measure
 from ..results.solution import Solution
-from ..results.verdict import Tolerances, Verdict, measure, rank, worst_violation
+from ..results.verdict import Tolerances, Verdict, rank, worst_violation
 from ..solvers.registry import COMMON_OPTIONS, DEFAULT_SOLVER, HARD_OPTIONS, SolverSpec, get_solver
 
 __all__ = ["STALL_RATIO", "START_WEIGHT", "solve_feasible"]

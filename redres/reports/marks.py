@@ -3,7 +3,7 @@
 :func:`marks_of` splits every check of a :class:`~redres.Verdict` into its rows (a joint's upper
 or lower limit, an obstacle's pair with a robot point, link or capsule, the end effector's
 tracking, a joint's seam) and says, at each instant the verdict measures (the nodes and the
-samples between them, :func:`redres.results.verdict.measure`), whether that row is beyond its
+samples between them, :func:`redres.results.measurement.measure`), whether that row is beyond its
 tolerance. A check fails exactly when one of its rows is beyond at some instant, so the figures
 of :mod:`redres.reports.plot` that draw these marks show what the verdict says, where it says it:
 

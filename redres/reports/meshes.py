@@ -59,7 +59,7 @@ from ..model.symbolic.sampling import verdict_times
 from ..model.world import (
     SelfCollision,
 )
-from ..results.verdict import measure_samples
+from ..results.measurement import measure_samples
 from .mesh_scene import GEOMETRIES, MeshScene, capsule_link, obstacle_shape
 
 if TYPE_CHECKING:

@@ -1,6 +1,7 @@
 """The results layer: the one result type every solver returns, its verdict and its trajectories.
 
 :mod:`~redres.results.solution` (:class:`~redres.Solution` and its ``.npz`` file),
+:mod:`~redres.results.measurement` (a motion's raw measures at every instant checked),
 :mod:`~redres.results.verdict` (whether a motion keeps its limits, in natural units) and
 :mod:`~redres.results.trajectory` (samples at a controller's rate, CSV and JSON).
 """
@@ -25,6 +26,6 @@ _LAZY: dict[str, str] = {
     **dict.fromkeys(["Check", "Tolerances", "Verdict"], ".verdict"),
 }
 #: The submodules, imported on first use as attributes too.
-_SUBMODULES = ("singular", "solution", "solution_file", "trajectory", "verdict")
+_SUBMODULES = ("measurement", "singular", "solution", "solution_file", "trajectory", "verdict")
 
 __getattr__, __dir__ = lazy_attributes(__name__, globals(), _LAZY, _SUBMODULES)

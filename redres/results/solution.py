@@ -20,9 +20,10 @@ from ..exceptions import (
     InvalidOptionError,
 )
 from . import solution_file, trajectory
+from .measurement import Measurement, measure
 from .singular import check_singular
 from .solution_file import FILE_KIND, FILE_VERSION
-from .verdict import Measurement, Tolerances, Verdict, measure, verdict_of
+from .verdict import Tolerances, Verdict, verdict_of
 
 if TYPE_CHECKING:
     from ..model.problem import Problem
@@ -188,7 +189,7 @@ class Solution:
     @property
     def measurement(self) -> Measurement:
         """What :attr:`verdict` judges: the raw measures (θ, rates, obstacle depths, tracking, the
-        seam; :class:`~redres.results.verdict.Measurement`) at every instant it checks, the nodes
+        seam; :class:`~redres.results.measurement.Measurement`) at every instant it checks, the nodes
         and the samples between them; made once per solution (the figures mark the failures from
         it, :mod:`redres.reports.marks`).
 

@@ -64,7 +64,8 @@ import numpy as np
 from .. import _checks
 from .._io import atomic_write, check_write_target, write_json
 from ..exceptions import FileFormatError, InvalidOptionError
-from .verdict import Tolerances, measure_samples, verdict_of
+from .measurement import measure_samples
+from .verdict import Tolerances, verdict_of
 
 if TYPE_CHECKING:
     from ..model.problem import Problem

@@ -39,8 +39,9 @@ from .checks import (
 )
 from .resources import check_resources, resource_estimate
 from .settings import Numerics, Penalties, group_fields, merge_group, penalties_of
+from .summary import describe
 
-__all__ = ["MAX_POSE_SHIFT", "Problem", "describe_differences"]
+__all__ = ["MAX_POSE_SHIFT", "Problem"]
 
 #: Largest move [rad] (2-norm) of the projection of a given θ(t₀) onto Γ(x(t₀)): a pose that
 #: had to move farther is not the pose that was given, and is refused.
@@ -463,59 +464,9 @@ class Problem:
         return state
 
     def describe(self) -> dict:
-        """A JSON-able summary of the problem's numbers (for reports and saved files)."""
-        lim = lambda b: None if b is None else [b[0].tolist(), b[1].tolist()]
-        return {
-            "robot": repr(self.robot),
-            "task": repr(self.task),
-            "n": self.n,
-            "m": self.m,
-            "t0": self.t0,
-            "tf": self.tf,
-            "N": self.N,
-            "theta0": None if self.theta0 is None else self.theta0.tolist(),
-            "velocity_weight": self.velocity_weight.tolist(),
-            "pose_weight": self.pose_weight,
-            "joint_limits": lim(self.joint_limits),
-            "velocity_limits": lim(self.velocity_limits),
-            "obstacles": [o.description() for o in self.obstacles],
-            "state_penalty_weights": self.state_penalty_weights.tolist(),
-            "velocity_penalty_weights": self.velocity_penalty_weights.tolist(),
-            "periodic_weights": self.periodic_weights.tolist(),
-            "state_terminal_weight": self.state_terminal_weight,
-            # redres < 0.4 called the paper's boundary "periodic" and knew only its obstacle form:
-            # the keys below keep those problems' descriptions (and their files and caches) as they were
-            "boundary": {"periodic-positions": "periodic", "periodic": "periodic+rates"}.get(
-                self.boundary, self.boundary
-            ),
-            **({"rate_periodic_weights": self.rate_periodic_weights.tolist()} if self.closes_rates else {}),
-            **(
-                {"obstacle_penalty": "depth", "obstacle_scale": self.obstacle_scale}
-                if self.obstacles and self.obstacle_penalty == "depth"
-                else {}
-            ),
-            "substeps": self.substeps,
-            **({"hold": self.hold} if self.hold != "linear" else {}),
-            **(
-                {
-                    "acceleration_limits": lim(self.acceleration_limits),
-                    "acceleration_penalty_weights": self.acceleration_penalty_weights.tolist(),
-                }
-                if self.acceleration_limits is not None
-                else {}
-            ),
-            "damping": self.damping,
-            "singularity_threshold": self.singularity_threshold,
-            **({} if self.null_directions is None else {"null_directions": list(self.null_directions)}),
-            # the symbolic parts, by content (two problems with equal hashes are the same problem)
-            "robot_hash": self.robot.fingerprint(),
-            "task_hash": self.task.fingerprint(),
-            "pose_cost_hash": function_hash(self.pose_cost),
-            "obstacles_hash": function_hash(
-                *(ob.fingerprint(self.robot, self.capsules) for ob in self.obstacles)
-            ),
-            **({"capsules": [repr(c) for c in self.capsules]} if self.capsules else {}),
-        }
+        """A JSON-able summary of the problem's numbers (for reports and saved files;
+        :func:`~redres.model.problem.summary.describe`)."""
+        return describe(self)
 
     # -- helpers ----------------------------------------------------------------
     def task_error(self, theta, t: float) -> np.ndarray:
@@ -572,19 +523,6 @@ class Problem:
             f"Problem(robot={self.robot!r}, task={self.task!r}, N={self.N}, "
             f"boundary={self.boundary!r}, theta0={th0})"
         )
-
-
-def describe_differences(first: dict, second: dict) -> list[str]:
-    """``"<key> <first value> vs <second value>"`` for each key in which two :meth:`Problem.describe`
-    dicts differ (θ(t₀) aside; compared as JSON), each value shortened to 40 characters."""
-    first, second = (json.loads(json.dumps(d)) for d in (first, second))
-    missing = object()
-    short = lambda v: "(none)" if v is missing else (r if len(r := repr(v)) <= 40 else r[:37] + "...")
-    return [
-        f"{k} {short(first.get(k, missing))} vs {short(second.get(k, missing))}"
-        for k in sorted((set(first) | set(second)) - {"theta0"})
-        if first.get(k, missing) != second.get(k, missing)
-    ]
 
 
 def _penalties(problem: Problem) -> Penalties:

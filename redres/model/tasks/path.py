@@ -46,8 +46,8 @@ a :class:`~redres.PoseTask`. R(t) is orthonormal to rounding for every t.
 **Size and cost.** An evaluation of x(t) or ẋ(t) finds its piece by binary search, so its cost
 does not grow with the number of pieces; building the path and a model on it grows linearly
 with K (the measurements are in the README, *Measured choices*). At most
-:data:`MAX_WAYPOINTS` waypoints are taken. Detail finer than the control grid is lost on it
-anyway (see :meth:`PathTask.check_grid`): thin dense data out first.
+:data:`~redres.model.tasks.waypoints.MAX_WAYPOINTS` waypoints are taken. Detail finer than the
+control grid is lost on it anyway (see :meth:`PathTask.check_grid`): thin dense data out first.
 """
 
 from __future__ import annotations
@@ -61,66 +61,16 @@ import numpy as np
 from ... import _checks
 from ...exceptions import InvalidProblemError
 from .corners import blended_polyline
-from .rotations import orientations_to_quaternions, quaternion_to_matrix
+from .rotations import quaternion_to_matrix
 from .splines import cubic_spline, horner, lengths, sampled_norms, select, time_maps
 from .task import PoseTask, Task
-from .waypoints import read_columns
+from .waypoints import check_size, checked_waypoints, read_columns
 
 __all__ = ["MAX_GRID", "PathTask", "waypoint_path"]
 
 _CORNERS = ("spline", "blend")
-#: The most waypoints a path takes (see :func:`_check_size` for what more would cost).
-MAX_WAYPOINTS = 200_000
 #: The largest N that :meth:`PathTask.grid_size` returns (a finer grid is beyond any direct solve).
 MAX_GRID = 20_000
-#: Per waypoint of a loop timed by arc length: seconds and bytes to build the path, seconds to
-#: build a Problem's model on it (measured at K = 10⁵ and 10⁶; for the message of a refusal).
-_BUILD_SECONDS, _BUILD_BYTES, _MODEL_SECONDS = 40e-6, 1000.0, 0.17e-3
-
-
-def _check_size(K: int) -> None:
-    """Refuse more than :data:`MAX_WAYPOINTS` waypoints, with what they would cost."""
-    if K > MAX_WAYPOINTS:
-        raise InvalidProblemError(
-            f"{K} waypoints are more than a path takes (at most {MAX_WAYPOINTS}): building the path "
-            f"would take about {K * _BUILD_SECONDS:.0f} s and {K * _BUILD_BYTES / 1e9:.1f} GB, and a "
-            f"Problem's model on it about {K * _MODEL_SECONDS / 60:.0f} min more; thin the data out "
-            "(detail finer than the control grid is lost on it anyway, see PathTask.check_grid)"
-        )
-
-
-def _knot_times(tv: np.ndarray, K: int, period, closed: bool) -> tuple[float, np.ndarray]:
-    """The duration and the K + 1 (closed) or K (open) knot times of given waypoint times."""
-    sizes = (K, K + 1) if closed else (K,)
-    if tv.size not in sizes:
-        allowed = " or ".join(str(s) for s in sizes)
-        raise InvalidProblemError(f"times must have {allowed} entries for {K} waypoints, got {tv.size}")
-    if np.any(np.diff(tv) <= 0):
-        i = int(np.flatnonzero(np.diff(tv) <= 0)[0])
-        raise InvalidProblemError(
-            f"times must be strictly increasing; times[{i}] = {tv[i]} >= times[{i + 1}] = {tv[i + 1]}"
-        )
-    if closed and tv.size == K:
-        if period is None:
-            raise InvalidProblemError(
-                "a closed path with one time per waypoint needs period (or the return time as "
-                "an extra entry of times)"
-            )
-        T = _checks.scalar("period", period, minimum=0, strict=True)
-        if tv[0] + T <= tv[-1]:
-            raise InvalidProblemError(
-                f"period {T} is too short: the last waypoint is at {tv[-1] - tv[0]} s after the first"
-            )
-        tv = np.append(tv, tv[0] + T)
-    T = float(tv[-1] - tv[0])
-    if period is not None:
-        given = _checks.scalar("period", period, minimum=0, strict=True)
-        if abs(given - T) > 1e-12 * max(1.0, abs(T)):
-            what = "loop time" if closed else "duration"
-            raise InvalidProblemError(f"period {given} disagrees with the {what} {T} that times give")
-    return T, tv
-
-
 # -- the task -------------------------------------------------------------------------
 
 
@@ -185,7 +135,7 @@ class PathTask(Task):
     ):
         self.closed = bool(closed)
         self.corners = _checks.choice("corners", corners, _CORNERS)
-        P, T, tk, quats = self._validate(points, period, self.closed, times, _orientations)
+        P, T, tk, quats = checked_waypoints(points, period, self.closed, times, _orientations)
         if self.corners == "blend" and tk is not None:
             raise InvalidProblemError("corners='blend' is timed by arc length: give period, not times")
         if self.corners == "spline" and blend_radius is not None:
@@ -237,69 +187,6 @@ class PathTask(Task):
 
     # -- construction ----------------------------------------------------------------
 
-    @staticmethod
-    def _validate(points, period, closed, times, orientations):
-        try:
-            P = np.array(points, dtype=float)
-        except (TypeError, ValueError) as e:
-            raise InvalidProblemError(
-                f"points must be an array of numbers, shape (K, 2) or (K, 3): {e}"
-            ) from e
-        if P.ndim != 2 or P.shape[1] not in (2, 3):
-            raise InvalidProblemError(
-                f"points must have shape (K, 2) or (K, 3), one waypoint per row; got shape {P.shape}"
-            )
-        _check_size(P.shape[0])
-        if not np.all(np.isfinite(P)):
-            row = int(_checks.nonfinite_rows(P)[0])
-            raise InvalidProblemError(f"points must be finite; row {row} is {P[row].tolist()}")
-        if orientations is not None and P.shape[1] != 3:
-            raise InvalidProblemError("orientations need 3-D waypoints, shape (K, 3)")
-        quats = None if orientations is None else orientations_to_quaternions(orientations, P.shape[0])
-        tv = None
-        if times is not None:
-            try:
-                tv = np.array(times, dtype=float).reshape(-1) if np.ndim(times) == 1 else None
-            except (TypeError, ValueError) as e:
-                raise InvalidProblemError(f"times must be a vector of numbers: {e}") from e
-            if tv is None:
-                raise InvalidProblemError(f"times must be a vector, got shape {np.shape(times)}")
-            if not np.all(np.isfinite(tv)):
-                raise InvalidProblemError(f"times must be finite, got {tv.tolist()}")
-        scale = max(1.0, float(np.abs(P).max())) if P.size else 1.0
-        if closed and P.shape[0] >= 2 and np.abs(P[-1] - P[0]).max() <= 1e-12 * scale:
-            if tv is not None and tv.size == P.shape[0] + 1:
-                raise InvalidProblemError(
-                    "the last waypoint repeats the first (the return point), so times may have one "
-                    f"entry per waypoint ({P.shape[0]}) but not {tv.size}"
-                )
-            if quats is not None and abs(abs(quats[-1] @ quats[0]) - 1) > 1e-9:
-                raise InvalidProblemError(
-                    "the last waypoint repeats the first (the return point) but its orientation differs"
-                )
-            P = P[:-1]
-            quats = None if quats is None else quats[:-1]
-        K, kmin = P.shape[0], 3 if closed else 2
-        if K < kmin:
-            kind = "closed" if closed else "open"
-            raise InvalidProblemError(f"a {kind} path needs at least {kmin} distinct waypoints, got {K}")
-        Y = np.vstack([P, P[:1]]) if closed else P
-        gaps = np.linalg.norm(np.diff(Y, axis=0), axis=1)
-        if np.any(gaps <= 1e-12 * scale):
-            i = int(np.flatnonzero(gaps <= 1e-12 * scale)[0])
-            j = (i + 1) % K
-            raise InvalidProblemError(
-                f"waypoints {i} and {j} are equal ({P[i].tolist()}): consecutive waypoints must differ"
-            )
-        if tv is None:
-            if period is None:
-                what = "the time of one loop" if closed else "the duration of the path"
-                raise InvalidProblemError(f"period ({what}) is required when times are not given")
-            T = _checks.scalar("period", period, minimum=0, strict=True)
-            return P, T, None, quats
-        T, tv = _knot_times(tv, K, period, closed)
-        return P, T, tv, quats
-
     def _expression(self, tau: ca.SX) -> ca.SX:
         """x(τ) for τ already wrapped into one period (closed paths)."""
         n, k, d = self._coefs.shape
@@ -346,9 +233,10 @@ class PathTask(Task):
             ``translation`` is the PathTask (and whose period is the loop time when closed).
 
         Raises:
-            InvalidProblemError: Wrong shapes, NaN, more than :data:`MAX_WAYPOINTS`, equal
-                consecutive waypoints, too few waypoints, times not increasing or disagreeing
-                with period, orientations that are not rotations or that turn too fast between
+            InvalidProblemError: Wrong shapes, NaN, more than
+                :data:`~redres.model.tasks.waypoints.MAX_WAYPOINTS`, equal consecutive
+                waypoints, too few waypoints, times not increasing or disagreeing with period,
+                orientations that are not rotations or that turn too fast between
                 two waypoints (the quaternion spline would pass near zero), an unknown
                 ``corners``, a missing or too large ``blend_radius``, a path that (nearly)
                 stops and cannot be timed by arc length.
@@ -408,10 +296,11 @@ class PathTask(Task):
         Raises:
             FileFormatError: A missing file, an unknown or repeated column name, a row with the
                 wrong number of cells, a cell that is not a finite number, no data rows.
-            InvalidProblemError: More rows than :data:`MAX_WAYPOINTS` (before they are parsed),
-                a bad delimiter, data that :meth:`from_waypoints` refuses.
+            InvalidProblemError: More rows than
+                :data:`~redres.model.tasks.waypoints.MAX_WAYPOINTS` (before they are parsed), a
+                bad delimiter, data that :meth:`from_waypoints` refuses.
         """
-        p, col = read_columns(path, columns, delimiter, check_rows=_check_size)
+        p, col = read_columns(path, columns, delimiter, check_rows=check_size)
         points = np.column_stack([col[c] for c in ("x", "y", "z") if c in col])
         times = col.get("t")
         if times is not None and closed and period is None and len(points) > 1:

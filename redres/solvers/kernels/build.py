@@ -48,7 +48,7 @@ import casadi as ca
 import numpy as np
 
 from ...exceptions import InvalidOptionError
-from ...results.verdict import measure
+from ...results.measurement import measure
 from .store import entry_key, key_material, note, trusted_dir, write_entry
 
 if TYPE_CHECKING:

@@ -29,6 +29,7 @@ from .exceptions import (
     SearchError,
     SingularityError,
     SingularityWarning,
+    SparseSearchWarning,
     StaticContactWarning,
     UnknownPointError,
 )
@@ -136,6 +137,7 @@ __all__ = [
     "SingularityWarning",
     "Solution",
     "SolverSpec",
+    "SparseSearchWarning",
     "SphereObstacle",
     "StaticContactWarning",
     "Task",

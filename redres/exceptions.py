@@ -17,6 +17,7 @@ __all__ = [
     "SearchError",
     "SingularityError",
     "SingularityWarning",
+    "SparseSearchWarning",
     "StaticContactWarning",
     "UnknownPointError",
 ]
@@ -135,3 +136,9 @@ class StaticContactWarning(UserWarning):
 class GridWarning(UserWarning):
     """A Problem whose control grid is too coarse for its path (:meth:`PathTask.check_grid
     <redres.PathTask.check_grid>`): the message names the N it needs (``N=None`` picks one)."""
+
+
+class SparseSearchWarning(UserWarning):
+    """A stage-2 search whose count does not resolve its answer: the same search at half its
+    count leads to another basin (:mod:`redres.drivers.stage2.resolution`); the message names
+    the count to use."""

@@ -38,6 +38,7 @@ from .cluster import worker_summary
 from .manifold import SelfMotionManifold
 from .methods import Method
 from .refine import solution_of, verified
+from .resolution import Resolution
 from .runner import START_TOLERANCE, OffStart, Runner, back_on_start
 
 __all__ = ["FINISH", "FINISH_ROUNDS", "SearchResult", "answer"]
@@ -78,6 +79,11 @@ class SearchResult:
             stopped mid-way, a refinement, a candidate of the finish), each projected back onto
             Γ(x(t₀)) or dropped (:class:`~redres.drivers.stage2.runner.OffStart`); counted in
             :meth:`summary`. None of them is ever solved from as it was.
+        resolution: The coarse-to-fine check of the search's count
+            (:class:`~redres.drivers.stage2.resolution.Resolution`: would half the count have
+            found the same basin?), or None where it does not apply (an interrupted search, a
+            single evaluation, a method without one); a search not resolved warns
+            :class:`~redres.SparseSearchWarning`.
     """
 
     best: Solution
@@ -99,6 +105,7 @@ class SearchResult:
     finished: list[dict] = field(default_factory=list, repr=False)
     workers: dict[str, dict] = field(default_factory=dict, repr=False)
     off_start: list[OffStart] = field(default_factory=list, repr=False)
+    resolution: Resolution | None = field(default=None, repr=False)
 
     @property
     def feasible(self) -> bool:
@@ -145,14 +152,19 @@ class SearchResult:
             "penalized_cost": float(pen.cost),
             "penalized_feasible": bool(pen.feasible),
             "off_start": {k: sum(o.outcome == k for o in self.off_start) for k in ("projected", "dropped")},
+            "resolved": None if self.resolution is None else self.resolution.resolved,
         }
 
 
-def answer(runner: Runner, method: Method, complete: bool, refine: bool, finish: bool) -> SearchResult:
+def answer(
+    runner: Runner, method: Method, count: int, complete: bool, refine: bool, finish: bool
+) -> SearchResult:
     """The search's result from its evaluations: the penalized optimum (refined by the method's
     :attr:`~redres.drivers.stage2.methods.Method.refinement` when ``refine``), then the finish
-    (``finish``)."""
+    (``finish``); its :attr:`~SearchResult.resolution` by the method's check at ``count``."""
     result = _penalized(runner, method.name, complete)
+    if complete and method.resolution is not None:
+        result = replace(result, resolution=method.resolution(runner.evaluations, count, runner.manifold))
     if refine and method.refinement is not None and result.complete:  # none after an interrupt
         try:
             better = method.refinement(runner, result.best_evaluation, result.best)

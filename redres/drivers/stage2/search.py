@@ -38,6 +38,7 @@ from .checkpoint import Checkpoint, Evaluation
 from .cluster import SHIP, dispatch
 from .manifold import SelfMotionManifold
 from .methods import BUILTIN_COUNTS, Method, count_names, get_method
+from .resolution import warn_if_sparse
 from .result import SearchResult, answer
 from .runner import Runner, ignore_per_start_warnings
 
@@ -367,7 +368,9 @@ def search_initial_pose(
                 if complete:  # a method may stop before its planned count (a sweep's walk ends)
                     bar.total = bar.n
                 bar.close()
-        return answer(runner, m, complete, refine=bool(opts.refine), finish=opts.finish)
+        result = answer(runner, m, count, complete, refine=bool(opts.refine), finish=opts.finish)
+    warn_if_sparse(result.resolution, m.name, m.counts, stacklevel=2)
+    return result
 
 
 def _check_evaluations(

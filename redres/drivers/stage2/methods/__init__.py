@@ -33,6 +33,7 @@ import numpy as np
 
 from ....exceptions import InvalidOptionError
 from ..refine import refine_best
+from ..resolution import half_sequence
 
 __all__ = ["BUILTIN_COUNTS", "Method", "count_names", "get_method", "method_names", "register_method"]
 
@@ -76,6 +77,11 @@ class Method:
             motion than ``best`` (the Solution of the best evaluation), or None; None for a method
             whose solves optimize the pose already. Default: the best pose refined
             (:func:`~redres.drivers.stage2.refine.refine_best`).
+        resolution: ``resolution(evaluations, count, manifold) -> Resolution | None``: the
+            coarse-to-fine check of its answer (:mod:`~redres.drivers.stage2.resolution`): by
+            default the first half of its evaluations against all
+            (:func:`~redres.drivers.stage2.resolution.half_sequence`); a lattice's every other
+            point (:func:`~redres.drivers.stage2.resolution.half_lattice`); None: not checked.
         needs: The optional package it imports, or None.
         rank: Where it is listed among the methods (lower first).
         refines: Deprecated: ``"best"``, ``"minima"`` or ``"none"`` (use ``refinement``).
@@ -90,6 +96,7 @@ class Method:
     plan: Callable[..., Any] = _no_plan
     fingerprint: Callable[[Any], tuple] = _no_fingerprint
     refinement: Callable[..., Any] | None = refine_best
+    resolution: Callable[..., Any] | None = half_sequence
     needs: str | None = None
     rank: int = 100
     refines: str | None = field(default=None, repr=False)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from ..resolution import half_lattice
 from . import Method
 
 __all__ = ["DEFAULT_GRID", "DEFAULT_GRID_PER_DIMENSION"]
@@ -26,5 +27,6 @@ METHOD = Method(
     counts="grid_points",
     default=lambda manifold: DEFAULT_GRID if manifold.dim == 1 else DEFAULT_GRID_PER_DIMENSION,
     solves=lambda count, branches, dim: branches * count**dim,
+    resolution=half_lattice,
     rank=0,
 )

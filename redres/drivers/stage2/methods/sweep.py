@@ -7,6 +7,7 @@ import numpy as np
 from ....exceptions import InvalidOptionError, PoseError
 from ..checkpoint import Evaluation
 from ..refine import refine
+from ..resolution import half_lattice
 from . import Method
 
 __all__ = ["DEFAULT_SWEEP", "SWEEP_REFINE", "SWEEP_REFINE_WITHIN", "local_minima", "refine_minima"]
@@ -135,5 +136,6 @@ METHOD = Method(
     solves=lambda count, branches, dim: count,
     check=check,
     refinement=refine_minima,
+    resolution=half_lattice,
     rank=3,
 )

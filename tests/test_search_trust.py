@@ -132,6 +132,10 @@ def test_the_lattice_check_finds_a_narrow_basin_that_half_the_grid_misses():
         [_evaluation([-np.pi + 2 * np.pi * i / 8], 1, c) for i, c in enumerate(cyc)], 8, _Lattice(1)
     )
     assert not res.resolved and res.half_cost == 1.1 and res.basin == 2
+    # the lattice is read from the spacing of the α, not from how many there are: without the
+    # unsolved point at index 5 (a walk that stopped there) the cycle is still one of 8
+    some = [_evaluation([-np.pi + 2 * np.pi * i / 8], 1, c) for i, c in enumerate(cyc) if i != 5]
+    assert half_lattice(some, 8, _Lattice(1)) == res
 
 
 def test_the_sequence_check_compares_the_first_half_of_a_search_with_all_of_it():

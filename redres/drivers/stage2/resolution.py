@@ -103,9 +103,8 @@ def half_lattice(evaluations: list[Evaluation], count: int, manifold) -> Resolut
     size: dict[int, int] = {}
     for b in {e.branch for e in evaluations}:
         on = [e for e in evaluations if e.branch == b]
-        k = round(len(on) ** (1 / max(manifold.dim, 1)))  # points per dimension on this branch
         lo, hi = manifold.alpha_range(b)
-        size[b] = k
+        size[b] = k = _points(np.array([e.alpha for e in on], float), hi - lo)
         for e in on:
             idx = tuple(int(i) % k for i in np.rint((np.asarray(e.alpha) - lo) / (hi - lo) * k))
             node = (b, *idx)
@@ -130,6 +129,14 @@ def half_lattice(evaluations: list[Evaluation], count: int, manifold) -> Resolut
     half_cost = cost[half] if half is not None else np.inf
     basin = sum(descend(p) == top for p in cost if np.isfinite(cost[p]))
     return Resolution(half == top or _same(half_cost, cost[top]), count, cost[top], half_cost, basin)
+
+
+def _points(alphas: np.ndarray, period: float) -> int:
+    """The lattice's points per dimension on one branch, from the spacing of its α (M, dim): the
+    period over the smallest gap between distinct coordinates (1 when there is none)."""
+    gaps = [np.diff(np.unique(np.round(a, 12))) for a in alphas.T]
+    smallest = min((g.min() for g in gaps if g.size), default=period)
+    return max(1, round(period / smallest))
 
 
 def warn_if_sparse(resolution: Resolution | None, method: str, counts: str, stacklevel: int) -> None:

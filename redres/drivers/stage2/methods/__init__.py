@@ -3,8 +3,9 @@
 A method is one module here that defines how it walks the self-motion manifold and declares
 itself as ``METHOD = Method(...)``: its name, its count (the option that sizes it, e.g.
 ``evaluations``; a new name becomes an option of :func:`~redres.search_initial_pose`), what it
-plans before any solve and how that enters the checkpoint's fingerprint, and how its best is
-refined. Nothing else needs an edit: the registry imports every module of this package the
+plans before any solve and how that enters the checkpoint's fingerprint, how its best is
+refined, and how its count is checked to resolve the answer (a lattice or a sequence,
+:mod:`~redres.drivers.stage2.resolution`). Nothing else needs an edit: the registry imports every module of this package the
 first time a method is asked for. A method defined elsewhere registers with
 :func:`register_method`.
 

@@ -540,3 +540,28 @@ def test_a_first_solve_starts_the_compile_in_the_background_and_the_next_uses_it
     assert kernel_cache.BACKGROUND[0].wait(timeout=300) == 0, (cache / "compile.log").read_text()
     second = rr.solve_direct(pb)
     assert second.extras["kernels"] and second.cost == pytest.approx(first.cost, rel=1e-9)
+
+
+@needs_cc
+@pytest.mark.slow  # a compile (-O0, ~1 s) and two solves at N = 200: ~4 s
+def test_a_long_cold_solve_compiles_the_quick_entry_first_and_the_full_one_after(cache, monkeypatch):
+    """A cold solve estimated long (10 interpreted iterations >= 1.5x the -O0 compile: N >= 172 on
+    the constants) compiles the quick -O0 entry first and runs on it, then starts the -O1 compile
+    in the background; a short one runs interpreted; with automatic compiles off, never."""
+    monkeypatch.delenv("REDRES_COMPILED", raising=False)
+    monkeypatch.setattr(kernel_build, "FLAGS", ("-O1", "-fPIC", "-shared"))  # the full entry's key
+    started = []
+    monkeypatch.setattr(kernels, "start_background_compile", started.append)
+    short, long = (rr.examples.paper_problem(False, N=N) for N in (100, 200))
+    monkeypatch.setenv("REDRES_BACKGROUND_COMPILE", "0")
+    assert not kernel_cache.compile_first(long)
+    monkeypatch.setenv("REDRES_BACKGROUND_COMPILE", "1")
+    assert not kernel_cache.compile_first(short) and kernel_cache.compile_first(long)
+    sol = rr.solve_direct(long)
+    assert sol.extras["kernels"] and started == [long]
+    assert kernel_cache.load_kernels(long, kernel_build.QUICK_FLAGS).quick
+    assert kernel_cache.load_kernels(long) is None  # the full entry: compiled in the background
+    assert kernel_cache.kernels_for(long).quick  # found in the cache until the full entry is there
+    monkeypatch.setenv("REDRES_COMPILED", "0")
+    plain = rr.solve_direct(rr.examples.paper_problem(False, N=200))
+    assert sol.iterations == plain.iterations and sol.cost == pytest.approx(plain.cost, rel=1e-9)

@@ -44,7 +44,8 @@ class DirectNLP:
         constraints, closure, free_initial_pose: The options it was built with.
         build_time: Seconds spent building.
         compile_after: Whether a solve on it starts compiling the kernels in the background once
-            it has finished (``auto`` mode, the kernels serve this NLP and were not cached).
+            it has finished (``auto`` mode, the kernels serve this NLP and were not cached, or only
+            their quick entry was).
         backend: The NLP backend's name (:mod:`~redres.solvers.direct.backends`).
         kernels: Whether the compiled kernels evaluate its derivatives.
         free: Per variable, whether it is never bounded (see :attr:`Transcription.free
@@ -309,7 +310,7 @@ def _build(
         closure=form.closure,
         free_initial_pose=form.free_initial_pose,
         build_time=time.perf_counter() - t_start,
-        compile_after=found is None
+        compile_after=(found is None or found.quick)
         and backend.kernels
         and kernels_serve(problem, form.constraints, form.closure, expand)
         and compiled is None,

@@ -58,9 +58,12 @@ __all__ = [
     "COMPILE_SECONDS_PER_INSTRUCTION",
     "COMPILE_TIMEOUT",
     "FLAGS",
+    "INTERPRETED_SECONDS_PER_INSTRUCTION",
     "KERNEL_NAMES",
     "MAX_KERNEL_SIZE",
     "OWNER_FILE",
+    "QUICK_COMPILE_SECONDS_PER_INSTRUCTION",
+    "QUICK_FLAGS",
     "WATCHDOG",
     "Layout",
     "claim_build_folder",
@@ -82,12 +85,24 @@ __all__ = [
 #: several times longer; -O2 compiles longer still for kernels no faster.
 FLAGS = ("-O1", "-fPIC", "-shared")
 
+#: Compiler flags of the quick entry a long solve compiles before it starts (part of the key):
+#: -O0 compiles 4–5× faster than :data:`FLAGS` for kernels about half as fast.
+QUICK_FLAGS = ("-O0", "-fPIC", "-shared")
+
 #: Largest ``step`` (in CasADi instructions) whose kernels are compiled (``kernel_hv`` is about 8×
 #: as large): beyond it a compile would take minutes.
 MAX_KERNEL_SIZE = 30_000
 
 #: Seconds of gcc -O1 per instruction of ``step``: the estimate of a compile's time.
 COMPILE_SECONDS_PER_INSTRUCTION = 3e-3
+#: The same at :data:`QUICK_FLAGS` (-O0): 6.9e-4 measured on a 7-dof arm's step of 5,195
+#: instructions (3.6 s), 9.3e-4 on one of 24,620 with 13 capsule pairs (22.9 s), a 2-core machine
+#: with one core busy.
+QUICK_COMPILE_SECONDS_PER_INSTRUCTION = 8e-4
+#: Seconds of one IPOPT iteration per interval and instruction of ``step`` on CasADi's interpreted
+#: derivatives (every core of a 2-core machine): 6.1e-7 measured on that 24,620-instruction step
+#: (N = 186, 2.8 s per iteration), 7.5e-7 on a 7-dof arm's pose path past a box (N = 90, 0.5 s).
+INTERPRETED_SECONDS_PER_INSTRUCTION = 7e-7
 
 #: Default time limit [s] of one compile (``$REDRES_COMPILE_TIMEOUT`` sets it): a few times the
 #: longest compile of the examples on a loaded machine.

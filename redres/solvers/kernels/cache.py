@@ -19,11 +19,15 @@ rebuilt when compiling is allowed.
 
 **Modes** (``compiled=`` of the direct build, or ``$REDRES_COMPILED``):
 
-- ``None`` (default, ``auto``): use the cached kernels when a valid entry exists; on a cold cache
-  solve on the interpreted path and start compiling them in the background (a low-priority
-  process, once per problem; ``$REDRES_BACKGROUND_COMPILE=0`` turns this off), so that a later
-  solve of the problem (any start pose, this process or another) uses them (compile times:
-  ``redres bench --only speed``);
+- ``None`` (default, ``auto``): use the cached kernels when a valid entry exists (the -O1 entry,
+  else the quick -O0 one); on a cold cache solve on the interpreted path and start compiling
+  them in the background (a low-priority process, once per problem;
+  ``$REDRES_BACKGROUND_COMPILE=0`` turns this and the next off), so that a later solve of the
+  problem (any start pose, this process or another) uses them (compile times:
+  ``redres bench --only speed``) — except a solve estimated long (:func:`compile_first`: a
+  long path's large N, a work cell's pairs): it compiles the quick entry
+  (:data:`~redres.solvers.kernels.build.QUICK_FLAGS`) first, solves on it, and starts the -O1
+  compile in the background after;
 - ``True``: use the entry, compiling it first (synchronously) if there is none;
 - ``False``: the interpreted path only; the cache is not read.
 
@@ -61,8 +65,11 @@ from . import build as kernel_build
 from . import store as kernel_store
 from .build import (
     COMPILE_SECONDS_PER_INSTRUCTION,
+    INTERPRETED_SECONDS_PER_INSTRUCTION,
     KERNEL_NAMES,
     MAX_KERNEL_SIZE,
+    QUICK_COMPILE_SECONDS_PER_INSTRUCTION,
+    QUICK_FLAGS,
     close,
     compile_entry,
     decode_value,
@@ -105,6 +112,7 @@ __all__ = [
 
 _loaded: dict[tuple, Kernels] = {}  # per entry and state of its files: loaded once per process
 _started: set[str] = set()  # keys whose background compile this process started
+_first = threading.Lock()  # one compile-first at a time in this process
 _failed: set[str] = set()  # keys whose compile failed in this process (not tried again here)
 _lock = threading.Lock()
 
@@ -134,6 +142,39 @@ def compile_pays_off(problem: Problem, solves: int) -> bool:
     """
     compile_s = COMPILE_SECONDS_PER_INSTRUCTION * problem.model.step.n_instructions()
     return 0.8 * solves * problem.resource_estimate()["solve_time"] > compile_s
+
+
+#: A solve compiles the quick entry first when its interpreted estimate is at least this many
+#: times the quick compile's (:func:`compile_first`).
+COMPILE_FIRST_RATIO = 1.5
+
+
+def compile_first(problem: Problem) -> bool:
+    """Whether a cold solve of ``problem`` compiles its quick entry before it starts.
+
+    When automatic compiles are allowed (:func:`background_allowed`), a C compiler is found and
+    the step is small enough to compile, the solve compiles first if 10 interpreted IPOPT
+    iterations, estimated at
+    :data:`~redres.solvers.kernels.build.INTERPRETED_SECONDS_PER_INSTRUCTION` per interval and
+    instruction of the step, cost :data:`COMPILE_FIRST_RATIO` times the quick compile
+    (:data:`~redres.solvers.kernels.build.QUICK_COMPILE_SECONDS_PER_INSTRUCTION` per instruction)
+    or more. Both grow with the step, so the rule is one of N: N >= 172 on these constants (a
+    closed square of 320 waypoints, a Kinova rectangle with rounded corners at N = 186), not the
+    examples or a short line (N <= 100), whose interpreted solves take a second or two.
+    """
+    if not background_allowed() or find_compiler() is None:
+        return False
+    size = problem.model.step.n_instructions()
+    if size > MAX_KERNEL_SIZE:
+        return False
+    interpreted = 10 * INTERPRETED_SECONDS_PER_INSTRUCTION * problem.N * size
+    return interpreted >= COMPILE_FIRST_RATIO * QUICK_COMPILE_SECONDS_PER_INSTRUCTION * size
+
+
+def cached_kernels(problem: Problem) -> Kernels | None:
+    """The problem's cached kernels: the -O1 entry, else the quick one, else None."""
+    found = load_kernels(problem)
+    return found if found is not None else load_kernels(problem, QUICK_FLAGS)
 
 
 def _discard(entry_or_path, why: Exception) -> None:
@@ -186,6 +227,7 @@ def load_kernels(problem: Problem, flags=None) -> Kernels | None:
             so,
             _rows_cols(pattern["jac"]),
             _rows_cols(pattern["hess"]),
+            flags is not None and tuple(flags) == QUICK_FLAGS,
         )
         if not _reproduces(kernels, entry.meta["reference"]):
             raise ValueError("wrong: its kernels disagree with the interpreted ones at its reference points")
@@ -280,15 +322,24 @@ def kernels_for(problem: Problem, compiled: bool | None = None) -> Kernels | Non
 
     In ``auto`` mode a cold cache gives None: the solve runs interpreted and starts the compile
     in the background once it has finished (:func:`start_background_compile`), so that the
-    compiler does not take the first solve's CPU.
+    compiler does not take the first solve's CPU; a solve estimated long (:func:`compile_first`)
+    compiles the quick entry first (one compile at a time in this process) and runs on it.
     """
     mode = resolve_mode(compiled)
     if mode is False:
         return None
-    found = load_kernels(problem)
-    if found is not None or mode is None:
+    found = load_kernels(problem) if mode else cached_kernels(problem)
+    if found is not None:
         return found
-    return None if compile_kernels(problem) is None else load_kernels(problem)
+    if mode is True:
+        return None if compile_kernels(problem) is None else load_kernels(problem)
+    if not compile_first(problem):
+        return None
+    with _first:
+        found = load_kernels(problem, QUICK_FLAGS)  # another thread's compile of it, meanwhile
+        if found is None and compile_kernels(problem, flags=QUICK_FLAGS) is not None:
+            found = load_kernels(problem, QUICK_FLAGS)
+    return found
 
 
 def ensure_kernels(problem: Problem, compiled: bool | None, solves: int) -> Kernels | None:

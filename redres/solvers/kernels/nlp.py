@@ -31,6 +31,8 @@ class Kernels(NamedTuple):
         path: The shared library they were loaded from.
         jac_pattern: The structural nonzeros (rows, cols) of ∂F/∂z, as CasADi finds them.
         hess_pattern: The structural nonzeros (rows <= cols) of the Hessian block.
+        quick: Whether they are the quick entry (compiled at
+            :data:`~redres.solvers.kernels.build.QUICK_FLAGS` before a long solve).
     """
 
     v: ca.Function
@@ -40,6 +42,7 @@ class Kernels(NamedTuple):
     path: Path
     jac_pattern: tuple[tuple[int, ...], tuple[int, ...]]
     hess_pattern: tuple[tuple[int, ...], tuple[int, ...]]
+    quick: bool = False
 
 
 def _scatter(

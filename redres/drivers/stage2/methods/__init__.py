@@ -5,8 +5,8 @@ itself as ``METHOD = Method(...)``: its name, its count (the option that sizes i
 ``evaluations``; a new name becomes an option of :func:`~redres.search_initial_pose`), what it
 plans before any solve and how that enters the checkpoint's fingerprint, how its best is
 refined, and how its count is checked to resolve the answer (a lattice or a sequence,
-:mod:`~redres.drivers.stage2.resolution`). Nothing else needs an edit: the registry imports every module of this package the
-first time a method is asked for. A method defined elsewhere registers with
+:mod:`~redres.drivers.stage2.resolution`). Nothing else needs an edit: the registry imports
+every module of this package the first time a method is asked for. A method defined elsewhere registers with
 :func:`register_method`.
 
 ========================  ===============================================================

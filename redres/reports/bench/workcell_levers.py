@@ -12,6 +12,9 @@ pose the pipeline finds, with the other levers as they are by default:
 - **kernels**: the compile of the line's screened kernels at ``-O0`` and at the default
   :data:`~redres.solvers.kernels.build.FLAGS`, and the solve interpreted against the solve on
   the cached kernels;
+- **compile first** (:func:`~redres.solvers.kernels.compile_first`): on the closed square's
+  screened problem in an empty cache, the quick ``-O0`` entry compiled and solved on, against
+  the interpreted solve of the threads row;
 - **stage 2**: the default ``search_initial_pose`` on the line past a box (n − m = 1: the sweep,
   kernels cached by the kernels row) against a dense scan of the same curve (a sweep of
   :data:`DENSE_SCAN` evaluations): wall time, Q*, the gap.
@@ -19,6 +22,8 @@ pose the pipeline finds, with the other levers as they are by default:
 
 from __future__ import annotations
 
+import os
+import tempfile
 import time
 from collections.abc import Callable
 from typing import Any
@@ -30,7 +35,7 @@ from ...model.problem import Problem
 from ...model.world.screening import screened_problem
 from ...solvers.direct import solve_direct
 from ...solvers.kernels import build as kernel_build
-from ...solvers.kernels.cache import compile_kernels
+from ...solvers.kernels.cache import compile_first, compile_kernels
 from .common import Report, load_average
 
 __all__ = ["DENSE_SCAN", "bench_levers"]
@@ -89,6 +94,9 @@ def bench_levers(rep: Report, fresh_case: Callable[[str], tuple[Problem, np.ndar
         f"one thread {_say(one)}; every core {_say(cores)}: {one['seconds'] / cores['seconds']:.1f}x",
     )
 
+    out["compile_first"] = _compile_first(sub, q_sq, cores)
+    rep.row("workcell lever: compile first (square, empty cache)", out["compile_first"]["row"])
+
     sub = screened_problem(pb, set())
     quick_flags = ("-O0", *kernel_build.FLAGS[1:])
     compile_s = {}
@@ -127,3 +135,31 @@ def bench_levers(rep: Report, fresh_case: Callable[[str], tuple[Problem, np.ndar
         f"({'feasible' if default.best.feasible else 'infeasible'}); dense scan ({DENSE_SCAN} evaluations) "
         f"{t_dense:.1f} s, Q* = {dense.best.cost:.6g}; gap {100 * gap:+.2f} %",
     )
+
+
+def _compile_first(sub: Problem, q0, interpreted: dict) -> dict:
+    """The quick entry of ``sub`` compiled into an empty cache and solved on, against
+    ``interpreted`` (the same solve on CasADi's derivatives); no background compile after."""
+    saved = {k: os.environ.get(k) for k in ("REDRES_CACHE", "REDRES_BACKGROUND_COMPILE")}
+    with tempfile.TemporaryDirectory(prefix="redres_first_") as cache:
+        os.environ["REDRES_CACHE"] = os.path.join(cache, "cache")
+        os.environ["REDRES_BACKGROUND_COMPILE"] = "1"
+        try:
+            decided = compile_first(sub)
+            t = time.perf_counter()
+            compile_kernels(sub, flags=kernel_build.QUICK_FLAGS)
+            compile_s = time.perf_counter() - t
+            os.environ["REDRES_BACKGROUND_COMPILE"] = "0"  # the solve finds the quick entry
+            quick = _solve(sub, q0, compiled=None)
+        finally:
+            for k, v in saved.items():
+                if v is None:
+                    os.environ.pop(k, None)
+                else:
+                    os.environ[k] = v
+    first = compile_s + quick["seconds"]
+    row = (
+        f"compile_first={decided} (N = {sub.N}); -O0 compile {compile_s:.1f} s + {_say(quick)} = "
+        f"{first:.1f} s against interpreted {_say(interpreted)}: {interpreted['seconds'] / first:.2f}x"
+    )
+    return {"decided": decided, "compile_s": compile_s, "quick": quick, "first_s": first, "row": row}

@@ -5,7 +5,8 @@ each in :mod:`~redres.drivers.stage2.methods`, found there by its module: grid, 
 multistart) over the :class:`~redres.SelfMotionManifold` (:mod:`~redres.drivers.stage2.manifold`)
 through the runner (:mod:`~redres.drivers.stage2.runner`) and its checkpoint
 (:mod:`~redres.drivers.stage2.checkpoint`), then refines its best as the method says
-(:mod:`~redres.drivers.stage2.refine`) and makes the answer feasible
+(:mod:`~redres.drivers.stage2.refine`), checks that its count resolves it
+(:mod:`~redres.drivers.stage2.resolution`) and makes the answer feasible
 (:mod:`~redres.drivers.stage2.result`).
 """
 
@@ -44,6 +45,9 @@ _LAZY: dict[str, str] = {
     **dict.fromkeys(["Execution", "SearchOptions", "search_initial_pose"], ".search"),
 }
 #: The submodules, imported on first use as attributes too.
-_SUBMODULES = ("auto", "checkpoint", "cluster", "manifold", "refine", "result", "runner", "search", "methods")
+_SUBMODULES = (
+    "auto", "checkpoint", "cluster", "manifold", "refine", "resolution", "result", "runner", "search",
+    "methods",
+)  # fmt: skip
 
 __getattr__, __dir__ = lazy_attributes(__name__, globals(), _LAZY, _SUBMODULES)

@@ -23,10 +23,12 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from .build import COMPILE_TIMEOUT, FLAGS, MAX_KERNEL_SIZE, find_compiler
+from .build import COMPILE_TIMEOUT, FLAGS, MAX_KERNEL_SIZE, QUICK_FLAGS, find_compiler
 from .cache import (
     BACKGROUND,
     background_allowed,
+    cached_kernels,
+    compile_first,
     compile_kernels,
     compile_pays_off,
     ensure_kernels,
@@ -51,10 +53,13 @@ __all__ = [
     "COMPILE_TIMEOUT",
     "FLAGS",
     "MAX_KERNEL_SIZE",
+    "QUICK_FLAGS",
     "KernelPackage",
     "Kernels",
     "background_allowed",
     "cache_dir",
+    "cached_kernels",
+    "compile_first",
     "compile_kernels",
     "compile_pays_off",
     "ensure_kernels",

@@ -95,13 +95,15 @@ MAX_KERNEL_SIZE = 30_000
 
 #: Seconds of gcc -O1 per instruction of ``step``: the estimate of a compile's time.
 COMPILE_SECONDS_PER_INSTRUCTION = 3e-3
-#: The same at :data:`QUICK_FLAGS` (-O0): 6.9e-4 measured on a 7-dof arm's step of 5,195
-#: instructions (3.6 s), 9.3e-4 on one of 24,620 with 13 capsule pairs (22.9 s), a 2-core machine
-#: with one core busy.
+#: The same at :data:`QUICK_FLAGS` (-O0): 6.9e-4 measured on a 6-dof arm's step of 5,195
+#: instructions without pairs (3.6 s), 9.3e-4 on one of 24,620 with 13 capsule pairs (22.9 s), a
+#: 2-core machine with one core busy.
 QUICK_COMPILE_SECONDS_PER_INSTRUCTION = 8e-4
 #: Seconds of one IPOPT iteration per interval and instruction of ``step`` on CasADi's interpreted
-#: derivatives (every core of a 2-core machine): 6.1e-7 measured on that 24,620-instruction step
-#: (N = 186, 2.8 s per iteration), 7.5e-7 on a 7-dof arm's pose path past a box (N = 90, 0.5 s).
+#: derivatives (every core of a 2-core machine), on steps without volume pairs: 7.5e-7 on the
+#: Panda's pose path past a box screened to none (7,429 instructions, N = 90, 0.5 s per
+#: iteration), 6.7e-7 on its closed square (N = 300, 1.5 s). A step with many pairs costs less
+#: per instruction (2.7e-7 on a Kinova cell's 56,232 with 19 pairs, N = 186, 2.8 s).
 INTERPRETED_SECONDS_PER_INSTRUCTION = 7e-7
 
 #: Default time limit [s] of one compile (``$REDRES_COMPILE_TIMEOUT`` sets it): a few times the

@@ -25,7 +25,7 @@ rebuilt when compiling is allowed.
   ``$REDRES_BACKGROUND_COMPILE=0`` turns this and the next off), so that a later solve of the
   problem (any start pose, this process or another) uses them (compile times:
   ``redres bench --only speed``) — except a solve estimated long (:func:`compile_first`: a
-  long path's large N, a work cell's pairs): it compiles the quick entry
+  long path's large N): it compiles the quick entry
   (:data:`~redres.solvers.kernels.build.QUICK_FLAGS`) first, solves on it, and starts the -O1
   compile in the background after;
 - ``True``: use the entry, compiling it first (synchronously) if there is none;
@@ -159,8 +159,10 @@ def compile_first(problem: Problem) -> bool:
     instruction of the step, cost :data:`COMPILE_FIRST_RATIO` times the quick compile
     (:data:`~redres.solvers.kernels.build.QUICK_COMPILE_SECONDS_PER_INSTRUCTION` per instruction)
     or more. Both grow with the step, so the rule is one of N: N >= 172 on these constants (a
-    closed square of 320 waypoints, a Kinova rectangle with rounded corners at N = 186), not the
-    examples or a short line (N <= 100), whose interpreted solves take a second or two.
+    closed square of 320 waypoints), not the examples or a short line (N <= 100), whose
+    interpreted solves take a second or two. A step with many pairs is cheaper per instruction
+    interpreted than the constant says (see it), so there the rule compiles more eagerly than
+    measured to pay.
     """
     if not background_allowed() or find_compiler() is None:
         return False

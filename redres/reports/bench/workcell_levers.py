@@ -27,6 +27,7 @@ import tempfile
 import time
 from collections.abc import Callable
 from typing import Any
+from unittest import mock
 
 import numpy as np
 
@@ -140,23 +141,15 @@ def bench_levers(rep: Report, fresh_case: Callable[[str], tuple[Problem, np.ndar
 def _compile_first(sub: Problem, q0, interpreted: dict) -> dict:
     """The quick entry of ``sub`` compiled into an empty cache and solved on, against
     ``interpreted`` (the same solve on CasADi's derivatives); no background compile after."""
-    saved = {k: os.environ.get(k) for k in ("REDRES_CACHE", "REDRES_BACKGROUND_COMPILE")}
-    with tempfile.TemporaryDirectory(prefix="redres_first_") as cache:
+    with tempfile.TemporaryDirectory(prefix="redres_first_") as cache, mock.patch.dict(os.environ):
         os.environ["REDRES_CACHE"] = os.path.join(cache, "cache")
         os.environ["REDRES_BACKGROUND_COMPILE"] = "1"
-        try:
-            decided = compile_first(sub)
-            t = time.perf_counter()
-            compile_kernels(sub, flags=kernel_build.QUICK_FLAGS)
-            compile_s = time.perf_counter() - t
-            os.environ["REDRES_BACKGROUND_COMPILE"] = "0"  # the solve finds the quick entry
-            quick = _solve(sub, q0, compiled=None)
-        finally:
-            for k, v in saved.items():
-                if v is None:
-                    os.environ.pop(k, None)
-                else:
-                    os.environ[k] = v
+        decided = compile_first(sub)
+        t = time.perf_counter()
+        compile_kernels(sub, flags=kernel_build.QUICK_FLAGS)
+        compile_s = time.perf_counter() - t
+        os.environ["REDRES_BACKGROUND_COMPILE"] = "0"  # the solve finds the quick entry
+        quick = _solve(sub, q0, compiled=None)
     first = compile_s + quick["seconds"]
     row = (
         f"compile_first={decided} (N = {sub.N}); -O0 compile {compile_s:.1f} s + {_say(quick)} = "

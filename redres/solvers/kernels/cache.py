@@ -166,11 +166,11 @@ def compile_first(problem: Problem) -> bool:
     """
     if not background_allowed() or find_compiler() is None:
         return False
-    size = problem.model.step.n_instructions()
-    if size > MAX_KERNEL_SIZE:
+    # both estimates are per instruction of the step: decided by N before the step is built
+    interpreted = 10 * INTERPRETED_SECONDS_PER_INSTRUCTION * problem.N
+    if interpreted < COMPILE_FIRST_RATIO * QUICK_COMPILE_SECONDS_PER_INSTRUCTION:
         return False
-    interpreted = 10 * INTERPRETED_SECONDS_PER_INSTRUCTION * problem.N * size
-    return interpreted >= COMPILE_FIRST_RATIO * QUICK_COMPILE_SECONDS_PER_INSTRUCTION * size
+    return problem.model.step.n_instructions() <= MAX_KERNEL_SIZE
 
 
 def cached_kernels(problem: Problem) -> Kernels | None:

@@ -275,9 +275,23 @@ def test_ctrl_c_during_refinement_returns_the_unrefined_best(paper_free, clean_s
     assert res.best.cost == pytest.approx(res.best_evaluation.cost, rel=1e-12)
 
 
-def test_ctrl_c_during_a_direct_solve_raises_keyboard_interrupt(direct_con, paper_con, capfd):
-    with sigints([0.25 * direct_con.solve_time]), pytest.raises(KeyboardInterrupt):
-        rr.solve_direct(paper_con)  # built already: the signal lands inside the solve
+def test_ctrl_c_during_a_direct_solve_raises_keyboard_interrupt(direct_con, paper_con, capfd, monkeypatch):
+    from redres.solvers.direct.watch import IterationWatch
+
+    real, calls = IterationWatch.eval, []
+
+    def pressed_at_the_third_iteration(self, arg):  # inside the solve, whatever the machine's load
+        calls.append(1)
+        if len(calls) == 3:
+            os.kill(os.getpid(), signal.SIGINT)
+        return real(self, arg)
+
+    rr.solve_direct(paper_con)  # built already
+    monkeypatch.setattr(IterationWatch, "eval", pressed_at_the_third_iteration)
+    signal.signal(signal.SIGINT, signal.default_int_handler)  # a background job inherits SIG_IGN
+    with pytest.raises(KeyboardInterrupt):
+        rr.solve_direct(paper_con)
+    monkeypatch.undo()
     capfd.readouterr()  # IPOPT's own word, the watch's stop or the Python around it: the load decides
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
     again = rr.solve_direct(paper_con)  # the solver is fine afterwards

@@ -7,16 +7,19 @@ Two sets of rows, every number the median of fresh Python processes:
   process (``import casadi, numpy; import redres`` against ``import casadi, numpy``, run in
   turn; ``import redres`` alone imports neither), and what a solving script imports
   (:data:`SOLVE_IMPORTS`);
-- a cached solve of each Panda problem, phase by phase (:func:`startup_run`, its kernels
-  compiled once before): the imports, the problem, the model restored from the cache, the NLP,
-  the solve (IPOPT's own time, and what the solve does around it: the start, Q* recomputed and
-  the Solution), the verdict; and the whole process, measured from outside.
+- a solve of each Panda problem, phase by phase (:func:`startup_run`), with its kernels cached
+  (compiled once before) and on an empty cache (no background compile): the imports, the
+  problem, the model restored from the cache, the model's step (deserialized, or built
+  symbolically), the NLP (on an empty cache CasADi's derivatives of it: most of its time), the
+  solve (IPOPT's own time, and what the solve does around it: the start, Q* recomputed and the
+  Solution), the verdict; and the whole process, measured from outside.
 """
 
 from __future__ import annotations
 
 import subprocess
 import sys
+import tempfile
 import time
 
 import numpy as np
@@ -26,6 +29,7 @@ from ...solvers.kernels import compile_kernels
 from .common import Report, fresh_python, load_average
 
 __all__ = [
+    "PHASES",
     "SOLVE_IMPORTS",
     "STARTUP_PROBLEMS",
     "STARTUP_SCRIPT",
@@ -35,7 +39,11 @@ __all__ = [
     "startup_run",
 ]
 
-#: The problems of the cached-solve rows, by name.
+#: The phases of a solve's row, in order (see :func:`startup_run`), and the whole process.
+PHASES = (
+    "imports", "problem_s", "restore", "step", "nlp", "ipopt", "around_ipopt", "verdict", "total", "wall",
+)  # fmt: skip
+#: The problems of the solve rows, by name.
 STARTUP_PROBLEMS = {
     "panda_problem()": examples.panda_problem,
     "panda_pose_problem()": examples.panda_pose_problem,
@@ -90,6 +98,8 @@ problem = rr.examples.{name}()
 t.append(time.perf_counter())
 restored = kernels.restore_model(problem)
 t.append(time.perf_counter())
+problem.model.step
+t.append(time.perf_counter())
 nlp = rr.build_direct(problem)
 t.append(time.perf_counter())
 sol = rr.solve_direct(problem)
@@ -98,34 +108,47 @@ verdict = sol.verdict
 t.append(time.perf_counter())
 d = np.diff(t)
 print(json.dumps({{
-    "imports": d[0], "problem_s": d[1], "restore": d[2], "nlp": d[3], "ipopt": sol.solve_time,
-    "around_ipopt": d[4] - sol.solve_time, "verdict": d[5], "total": t[-1] - t[0],
+    "imports": d[0], "problem_s": d[1], "restore": d[2], "step": d[3], "nlp": d[4],
+    "ipopt": sol.solve_time, "around_ipopt": d[5] - sol.solve_time, "verdict": d[6], "total": t[-1] - t[0],
     "kernels": bool(nlp.kernels), "restored": bool(restored), "feasible": bool(verdict.feasible),
     "cost": float(sol.cost),
 }}))
 """
 
 
-def startup_run(name: str) -> dict | str:
+def startup_run(name: str, empty_cache: bool = False) -> dict | str:
     """One solve of a :data:`STARTUP_PROBLEMS` problem in a fresh process, phase by phase; or the
     last line of its error.
 
-    Seconds: ``imports`` (numpy, casadi, redres and the solver's modules: a script's first lines),
-    ``problem_s`` (the preset built), ``restore`` (the model stored with the cached kernels handed
-    to the problem; with no entry, nothing), ``nlp`` (the direct NLP built), ``ipopt`` (the solve's
-    own time), ``around_ipopt`` (the rest of :func:`~redres.solve_direct`: the start, Q*
-    recomputed, the Solution), ``verdict`` (its measurement and checks); ``total`` their sum,
-    ``wall`` the whole process from outside; ``kernels`` whether the kernels evaluated the NLP,
-    ``restored`` whether the model was the stored one.
+    Args:
+        name: The problem's name in :data:`STARTUP_PROBLEMS`.
+        empty_cache: Run in an empty ``$REDRES_CACHE`` of its own, with no background compile
+            (the process a newcomer's first script is); else in this process's cache.
+
+    Returns:
+        Seconds: ``imports`` (numpy, casadi, redres and the solver's modules: a script's first
+        lines), ``problem_s`` (the preset built), ``restore`` (the model stored with the cached
+        kernels handed to the problem; with no entry, nothing), ``step`` (the model's one-interval
+        step: deserialized from the entry, else built symbolically), ``nlp`` (the direct NLP
+        built: on an empty cache mostly CasADi's derivatives of it), ``ipopt`` (the solve's own
+        time), ``around_ipopt`` (the rest of :func:`~redres.solve_direct`: the start, Q*
+        recomputed, the Solution), ``verdict`` (its measurement and checks); ``total`` their sum,
+        ``wall`` the whole process from outside; ``kernels`` whether the kernels evaluated the
+        NLP, ``restored`` whether the model was the stored one.
     """
-    return fresh_python(STARTUP_SCRIPT.format(name=name.removesuffix("()")))
+    code = STARTUP_SCRIPT.format(name=name.removesuffix("()"))
+    if not empty_cache:
+        return fresh_python(code)
+    with tempfile.TemporaryDirectory(prefix="redres_startup_") as folder:
+        return fresh_python(code, env={"REDRES_CACHE": folder, "REDRES_BACKGROUND_COMPILE": "0"})
 
 
 def bench_startup(rep: Report) -> None:
-    """``import redres`` beyond casadi and numpy, and a fresh-process cached solve phase by phase.
+    """``import redres`` beyond casadi and numpy, and fresh-process solves phase by phase, cached
+    and on an empty cache.
 
     Medians of 7 (imports) and 3 (solves) fresh processes, run in turn; ``--quick``: 3 and one
-    solve of ``panda_problem()``.
+    solve of ``panda_problem()`` each way.
     """
     repeats = 3 if rep.quick else 7
     load = load_average()
@@ -155,23 +178,25 @@ def bench_startup(rep: Report) -> None:
     names = list(STARTUP_PROBLEMS)[:1] if rep.quick else list(STARTUP_PROBLEMS)
     for name in names:
         compile_kernels(STARTUP_PROBLEMS[name]())  # once; a rerun finds them cached
-        runs: list[dict] = []
-        for _ in range(1 if rep.quick else 3):
-            run = startup_run(name)
-            if isinstance(run, str):
-                rep.row(f"startup: {name}, cached", f"failed: {run}")
-                break
-            runs.append(run)
-        if not runs:
-            continue
-        keys = ["imports", "problem_s", "restore", "nlp", "ipopt", "around_ipopt", "verdict", "total", "wall"]
-        med = {k: float(np.median([r[k] for r in runs])) for k in keys}
-        entry["solves"][name] = {"runs": runs, "median": med}
-        rep.row(
-            f"startup: {name}, cached",
-            f"imports {med['imports']:.3f}, problem {med['problem_s']:.3f}, restore {med['restore']:.3f}, "
-            f"nlp {med['nlp']:.3f}, ipopt {med['ipopt']:.3f} + {med['around_ipopt']:.3f}, "
-            f"verdict {med['verdict']:.3f} = {med['total']:.3f} s ({med['wall']:.2f} s whole process; "
-            f"kernels {runs[0]['kernels']}, model restored {runs[0]['restored']}), median of {len(runs)}",
-        )
+        for empty, label in ((False, "cached"), (True, "empty cache")):
+            runs: list[dict] = []
+            for _ in range(1 if rep.quick else 3):
+                run = startup_run(name, empty_cache=empty)
+                if isinstance(run, str):
+                    rep.row(f"startup: {name}, {label}", f"failed: {run}")
+                    break
+                runs.append(run)
+            if not runs:
+                continue
+            med = {k: float(np.median([r[k] for r in runs])) for k in PHASES}
+            entry["solves"][f"{name}, {label}"] = {"runs": runs, "median": med}
+            rep.row(
+                f"startup: {name}, {label}",
+                f"imports {med['imports']:.3f}, problem {med['problem_s']:.3f}, "
+                f"restore {med['restore']:.3f}, step {med['step']:.3f}, nlp {med['nlp']:.3f}, "
+                f"ipopt {med['ipopt']:.3f} + "
+                f"{med['around_ipopt']:.3f}, verdict {med['verdict']:.3f} = {med['total']:.3f} s "
+                f"({med['wall']:.2f} s whole process; kernels {runs[0]['kernels']}, model restored "
+                f"{runs[0]['restored']}), median of {len(runs)}",
+            )
     rep.data["startup"] = entry

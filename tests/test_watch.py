@@ -43,7 +43,14 @@ def test_a_runaway_warm_start_is_retried_from_the_path_following_motion(paper, m
     guess = np.full((paper.N + 1, 1), 5.0)
     sol = rr.solve_direct(paper, initial_guess=guess, phases="one")
     assert sol.status == "converged"  # the retry from v = 0
-    assert sol.cost == pytest.approx(rr.solve_direct(paper, phases="one").cost, rel=1e-9)
+    plain = rr.solve_direct(paper, phases="one")
+    assert sol.cost == pytest.approx(plain.cost, rel=1e-9)
+    # the run that was stopped counts: its iteration (the first callback is iteration 0) and seconds
+    first = sol.extras["retried"]
+    assert first["reason"] == "a test runaway" and first["iteration"] == 0 and first["iterations"] == 0
+    assert 0 < first["seconds"] < sol.solve_time
+    assert sol.iterations == plain.iterations + first["iterations"]
+    assert "retried" not in plain.extras
 
 
 def test_the_runaway_test_reads_joints_tracking_and_finiteness(paper):

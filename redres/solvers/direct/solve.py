@@ -132,7 +132,10 @@ def solve_direct(
         ``converged=False`` with the backend's status in ``solver_status``; it does not raise.
         A staged solve returns its last phase kept, ``iterations`` and ``solve_time`` summed over
         the phases, ``extras["phases"]`` and ``extras["cycle_scales"]`` (the scales of the
-        phase returned; ``extras["objective"]`` is at those scales).
+        phase returned; ``extras["objective"]`` is at those scales). A solve from a guess that
+        ran away (:mod:`redres.solvers.direct.watch`) and was retried from the path-following
+        motion counts both runs in ``iterations`` and ``solve_time``; ``extras["retried"]`` says
+        where and why the first stopped, and its iterations and seconds.
 
     Raises:
         KeyboardInterrupt: Ctrl-C during the solve (the backend stops early; that solve is not
@@ -188,7 +191,11 @@ def solve_direct(
 
     def phase(guess, scales: tuple[float, float]) -> Solution:
         res = run(guess, nlp.parameters(*scales))
+        retried: dict[str, Any] = {}
         if res.runaway is not None and guess is not None:  # retried from the path-following motion
+            ran = get_backend(nlp.backend).outcome(res.stats).iterations
+            retried = {"iteration": res.runaway.iteration, "reason": res.runaway.reason}
+            retried |= {"iterations": ran, "seconds": res.time}
             res = run(None, nlp.parameters(*scales))
         outcome = get_backend(nlp.backend).outcome(res.stats)
         if res.runaway is not None:
@@ -208,8 +215,8 @@ def solve_direct(
             message=outcome.message,
             solver="direct",
             formulation=formulation,
-            iterations=outcome.iterations,
-            solve_time=res.time,
+            iterations=outcome.iterations + retried.get("iterations", 0),  # the run stopped counts
+            solve_time=res.time + retried.get("seconds", 0.0),
             build_time=build_time,
             tolerances=tolerances,
             extras={
@@ -220,7 +227,8 @@ def solve_direct(
                 "constraint_groups": nlp.constraint_groups,
                 "lam_g": np.array(res.out["lam_g"]).ravel(),
                 "closure": closure,
-            },
+            }
+            | ({"retried": retried} if retried else {}),
         )
         if constraints == "hard" and outcome.raw in _GAVE_UP:
             _say_what_was_not_met(solution, outcome.raw, res.time)

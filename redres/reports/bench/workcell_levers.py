@@ -12,6 +12,9 @@ pose the pipeline finds, with the other levers as they are by default:
 - **kernels**: the compile of the line's screened kernels at ``-O0`` and at the default
   :data:`~redres.solvers.kernels.build.FLAGS`, and the solve interpreted against the solve on
   the cached kernels;
+- **fatrop** (:mod:`redres.solvers.direct.backends`): the line's screened problem on CasADi's
+  structure-exploiting backend (it takes no compiled kernels) against IPOPT interpreted and on
+  the cached kernels of the kernels row;
 - **compile first** (:func:`~redres.solvers.kernels.compile_first`): on the closed square's
   screened problem in an empty cache, the quick ``-O0`` entry compiled and solved on, against
   the interpreted solve of the threads row;
@@ -113,6 +116,12 @@ def bench_levers(rep: Report, fresh_case: Callable[[str], tuple[Problem, np.ndar
         "compile "
         + ", ".join(f"{k} {v:.1f} s" for k, v in compile_s.items())
         + f"; interpreted {_say(interpreted)}; cached {_say(cached)}",
+    )
+    fatrop = _solve(sub, q0, backend="fatrop")
+    out["fatrop"] = fatrop
+    rep.row(
+        "workcell lever: fatrop (line)",
+        f"fatrop {_say(fatrop)}; IPOPT interpreted {_say(interpreted)}, on kernels {_say(cached)}",
     )
 
     pb, _ = fresh_case(line)

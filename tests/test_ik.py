@@ -150,8 +150,40 @@ def test_obstacles_are_respected(arm):
 
 def test_a_point_inside_an_obstacle(arm):
     ob = rr.SphereObstacle(center=(4.0, 0.0), radius=0.3, point="ee", name="blocker")
-    with pytest.raises(rr.PoseError, match=r"hits an obstacle.*blocker with r = 0\.09"):
+    with pytest.raises(rr.PoseError, match=r"hits an obstacle.*blocker with r = 0\.09") as info:
         inverse_kinematics(arm, (4.0, 0.0), obstacles=[ob])
+    # the same row at every pose: named, with what to do (not "more starts")
+    assert "blocker is violated at every one of the" in str(info.value)
+    assert "it blocks the task's start; move it or the path" in str(info.value)
+
+
+def test_a_self_collision_pair_in_the_way_at_every_pose_is_named_with_the_fix():
+    # the UR10's fitted base and upper-arm capsules overlap at every pose that reaches this point
+    # with the tool down (by 23-39 mm), where its meshes are apart: no start helps; the way out
+    # (leave the pair out) is named
+    ur10 = rr.examples.robot("ur10", collision="mesh")
+    task = rr.AxisTask(
+        rr.Circle((0.6, 0.2, 0.3), 0.1, normal=(0, 0, 1)), axis=(0, 0, 1), direction=(0, 0, -1)
+    )
+    with pytest.warns(rr.StaticContactWarning):
+        problem = rr.Problem(
+            ur10, task, tf=4.0, obstacles=(rr.HalfSpaceObstacle((0, 0, 1), 0.0, name="table"),)
+        )
+    with pytest.raises(rr.PoseError) as info:
+        start_pose(problem, near=np.array([0.0, -1.57, 1.57, -1.57, -1.57, 0.0]))
+    text = str(info.value)
+    assert "self_collision capsules base_link-upper_arm_link is violated at every one of the" in text
+    assert "srdf=" in text and "self_collision=" in text and "more starts" not in text
+    # leaving that pair out, as the message says, finds a start
+    kept = [
+        tuple(name.removeprefix("capsules ").split("-"))
+        for name in problem.obstacle_pairs[-1]
+        if name != "capsules base_link-upper_arm_link"
+    ]
+    q0 = start_pose(
+        problem.replace(self_collision=kept), near=np.array([0.0, -1.57, 1.57, -1.57, -1.57, 0.0])
+    )
+    assert np.linalg.norm(problem.task_error(q0, problem.t0)[:3]) < 1e-6
 
 
 @pytest.mark.parametrize(

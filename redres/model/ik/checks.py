@@ -93,6 +93,29 @@ def format_point(x: np.ndarray) -> str:
     return "[" + ", ".join(f"{v:.6g}" for v in a) + "]"
 
 
+def _blocking_advice(constraints: IKConstraints, poses) -> str:
+    """What to try when every pose found within the limits hits an obstacle: a row violated at
+    every one of them is named (a self-collision pair there is most often a capsule fit too coarse
+    for two links that the meshes keep apart), else more starts or another guess."""
+    values = np.array([constraints.obstacle_values(c.theta) for c in poses])  # (poses, rows)
+    everywhere = np.flatnonzero(np.all(values > 0, axis=0))
+    if everywhere.size == 0:
+        return "try more starts= or another guess="
+    i = int(everywhere[np.argmax(values[:, everywhere].min(axis=0))])
+    where = (
+        f"{constraints.names[i]} is violated at every one of the {len(poses)} poses found (r from "
+        f"{values[:, i].min():.3g} to {values[:, i].max():.3g})"
+    )
+    if constraints.self_rows[i]:
+        return (
+            f"{where}: the capsules fitted to those two links may be too coarse to keep them apart "
+            "where their meshes are clear; leave that pair out with the robot's SRDF "
+            "(SerialChain.from_urdf(..., srdf=...) disables the pairs it lists), with "
+            "Problem(self_collision=[the pairs to keep, by capsule name]), or self_collision=False"
+        )
+    return f"{where}: it blocks the task's start; move it or the path, or give another guess="
+
+
 def failure_error(
     robot, what: str, x, candidates, constraints: IKConstraints, lo, hi, tol, count
 ) -> PoseError:
@@ -107,7 +130,7 @@ def failure_error(
         message = (
             f"inverse_kinematics: every pose found for {what} within the joint limits hits an "
             f"obstacle ({count} starts); the least violation is {constraints.names[int(np.argmax(r))]} "
-            f"with r = {r.max():.3g} > 0; try more starts= or another guess="
+            f"with r = {r.max():.3g} > 0; {_blocking_advice(constraints, in_box)}"
         )
         return PoseError(message, c.residual, tol)
     if outside:

@@ -18,6 +18,7 @@ import numpy as np
 from ... import _checks
 from ..robots import Robot
 from ..world.obstacle import Obstacle
+from ..world.self_collision import SelfCollision
 
 __all__ = [
     "IKConstraints",
@@ -42,12 +43,15 @@ class IKConstraints:
 
     def __init__(self, robot: Robot, obstacles: Sequence[Obstacle], lo=None, hi=None, capsules=()):
         n = robot.n
-        self.names = tuple(
-            ob.name if len(pairs) == 1 else f"{ob.name} {pair}"
+        named = [
+            (ob.name if len(pairs) == 1 else f"{ob.name} {pair}", isinstance(ob, SelfCollision))
             for ob in obstacles
             for pairs in [ob.pair_names(robot, capsules)]
             for pair in pairs
-        )
+        ]
+        self.names = tuple(name for name, _ in named)
+        #: Per row, whether it is a pair of the robot's own capsules (self-collision).
+        self.self_rows = np.array([own for _, own in named], bool)
         th = ca.SX.sym("theta", n)
         # the spheres' paper residual R² − d², the others' penetration depth (<= 0: clear)
         rows = [

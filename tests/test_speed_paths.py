@@ -485,7 +485,10 @@ def test_a_process_finding_the_entry_builds_nothing_symbolic(constraints, warm, 
     assert pb.model.restored  # from the entry
     assert rr.build_direct(pb).nlpsol.name() == "redres_direct_kernels"
     assert made["SX.sym"] == 0 and made["SX Function"] == 0, made
-    assert 0 < made["deserialized"] <= 6, made  # D, the basis, det(JJᵀ), the sampler, the measures
+    assert 0 < made["deserialized"] <= 4, made  # D, the basis, det(JJᵀ)
+    # the Solution's sampling and its verdict run on the library's compiled Functions
+    for key in (("sampler", 1, False, False), ("verdict_measures",)):
+        assert pb.model.memo(key, None).class_name() == "External", key
     monkeypatch.undo()
     monkeypatch.setenv("REDRES_COMPILED", "0")  # the cache is not read: the model is built
     plain_pb = rr.examples.paper_problem(constraints)

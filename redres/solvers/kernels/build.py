@@ -22,7 +22,8 @@ still running then is killed with its children) in a session of its own, under a
 kills it when the redres process dies (:func:`run_compiler`; the ``build-*`` folders of compiles
 whose process is gone are removed when the next compile starts, :func:`remove_stale_builds`),
 checks the library against the interpreted kernels at random arguments, and stores it with the
-model's Functions (serialized, so that a process finding the entry builds nothing symbolic) and
+model's Functions (serialized, so that a process finding the entry builds nothing symbolic; the
+samplers and the verdict's measures compiled into the library too, :func:`verdict_functions`) and
 reference points (the kernels' values there, checked when the entry is loaded) in the cache
 (:mod:`redres.solvers.kernels.store`).
 """
@@ -61,6 +62,7 @@ __all__ = [
     "INTERPRETED_SECONDS_PER_INSTRUCTION",
     "KERNEL_NAMES",
     "MAX_KERNEL_SIZE",
+    "MAX_VERDICT_SIZE",
     "OWNER_FILE",
     "QUICK_COMPILE_SECONDS_PER_INSTRUCTION",
     "QUICK_FLAGS",
@@ -79,6 +81,7 @@ __all__ = [
     "remove_stale_builds",
     "run_compiler",
     "step_layout",
+    "verdict_functions",
 ]
 
 #: Compiler flags (part of the key): -O1 makes the kernels about twice as fast as -O0 for a compile
@@ -462,6 +465,28 @@ def model_blob(problem: Problem) -> tuple[bytes, dict] | None:
     return b"".join(parts), {"index": index, "values": encoded}
 
 
+#: Largest sampler or measures Function (CasADi instructions) compiled with the kernels: the
+#: verdict's at one sample (a work cell's with every pair can be larger; it stays interpreted).
+MAX_VERDICT_SIZE = 10_000
+
+
+def verdict_functions(problem: Problem) -> dict[tuple, ca.Function]:
+    """The Functions a Solution's sampling and verdict run on (the model's samplers and the
+    verdict's measures, as :meth:`~redres.Model.memo` keeps them, by key), each an SX Function of
+    at most :data:`MAX_VERDICT_SIZE` instructions, renamed for the library (``sampler_1_0_0``,
+    ``verdict_measures``): compiled with the kernels, a cached solve's verdict runs on them."""
+    out = {}
+    for key, f in problem.model.export()[1].items():
+        if not (key[:1] == ("sampler",) or key == ("verdict_measures",)):
+            continue
+        if not f.is_a("SXFunction") or f.n_instructions() > MAX_VERDICT_SIZE:
+            continue
+        name = "_".join(str(int(x)) if isinstance(x, bool) else str(x) for x in key)
+        ins = f.sx_in()
+        out[key] = ca.Function(name, ins, f.call(ins), f.name_in(), f.name_out(), {"cse": True})
+    return out
+
+
 def encode_value(value):
     """A model field as JSON (tuples, arrays and numpy scalars tagged); TypeError for anything else."""
     if value is None or isinstance(value, bool | int | float | str):
@@ -510,13 +535,14 @@ def compile_entry(problem: Problem, cc: str, flags: tuple) -> Path | None:
     t0 = time.perf_counter()
     kernels, patterns = kernel_functions(problem)  # ca.external finds adj1_kernel_v as kernel_v's derivative
     t_symbolic = time.perf_counter() - t0
+    blob = model_blob(problem)  # builds the verdict's Functions, compiled with the kernels below
+    verdict = {} if blob is None else verdict_functions(problem)
     remove_stale_builds(folder)
     with tempfile.TemporaryDirectory(prefix="build-", dir=folder) as tmp:
         claim_build_folder(Path(tmp))
-        staged, t_compile, cpu = _build_library(kernels, Path(tmp), key, cc, flags)
+        staged, t_compile, cpu = _build_library((*kernels, *verdict.values()), Path(tmp), key, cc, flags)
         if staged is None:
             return None
-        blob = model_blob(problem)
         meta = {
             "material": material,
             "layout": step_layout(problem.model.step)._asdict(),
@@ -528,7 +554,8 @@ def compile_entry(problem: Problem, cc: str, flags: tuple) -> Path | None:
             "symbolic_s": round(t_symbolic, 2),
             "compile_s": round(t_compile, 2),
             "compile_cpu_s": round(cpu, 2),
-            "instructions": {k.name(): k.n_instructions() for k in kernels},
+            "instructions": {k.name(): k.n_instructions() for k in (*kernels, *verdict.values())},
+            "compiled_memo": [{"key": list(k), "symbol": f.name()} for k, f in verdict.items()],
             "created": time.strftime("%Y-%m-%dT%H:%M:%S"),
             "problem": f"{problem.robot!r}, {problem.task!r}, N={problem.N}",
         }

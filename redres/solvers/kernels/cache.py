@@ -265,7 +265,9 @@ def stored_model(problem: Problem) -> Model | None:
 
     None unless the mode allows the cache (not ``$REDRES_COMPILED=0``), the entry is valid
     (:func:`load_kernels`) and holds the model. Each Function is deserialized on first use, after
-    its sha256 is checked; rollouts run on the compiled step. A solver hands it to the problem
+    its sha256 is checked, but for the samplers and the verdict's measures compiled with the
+    kernels (:func:`~redres.solvers.kernels.build.verdict_functions`), which load from the
+    library; rollouts run on the compiled step. A solver hands it to the problem
     (:meth:`Problem.use_model <redres.Problem.use_model>`) before anything builds one.
     """
     try:
@@ -285,6 +287,8 @@ def stored_model(problem: Problem) -> Model | None:
         values = decode_value(stored["values"])
         functions = {p["name"]: _part_loader(blob, p) for p in stored["index"]["functions"]}
         memo = {tuple(p["name"]): _part_loader(blob, p) for p in stored["index"]["memo"]}
+        for part in entry.meta.get("compiled_memo", ()):  # the verdict's Functions in the library
+            memo[tuple(part["key"])] = _library_loader(kernels.path, str(part["symbol"]))
     except (OSError, KeyError, TypeError, ValueError) as e:
         _discard(entry, ValueError(f"corrupted model: {e}"))
         return None
@@ -303,6 +307,12 @@ def _part_loader(blob: bytes, part: dict):
         return ca.Function.deserialize(data.decode())
 
     return load
+
+
+def _library_loader(path: Path, symbol: str):
+    """A loader of one Function compiled into an entry's library (checked with it: its sha256 when
+    the kernels were loaded, its values against the interpreted Function when it was compiled)."""
+    return lambda: ca.external(symbol, str(path))
 
 
 def _step_on(kernel_v: ca.Function, meta: dict) -> ca.Function:

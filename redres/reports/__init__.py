@@ -1,5 +1,5 @@
 """The reports: what a person reads. :mod:`~redres.reports.compare` (tables of differences),
-:mod:`~redres.reports.plot` (figures; the only module that imports matplotlib),
+:mod:`~redres.reports.plot` (figures; the only package that imports matplotlib),
 :mod:`~redres.reports.scene` (the work cell's volumes as the figures draw them, in numpy),
 :mod:`~redres.reports.meshes` (a motion measured on the URDF's own collision meshes, with
 pinocchio and coal, on the scene of :mod:`~redres.reports.mesh_scene`),

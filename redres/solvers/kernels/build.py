@@ -62,10 +62,10 @@ __all__ = [
     "INTERPRETED_SECONDS_PER_INSTRUCTION",
     "KERNEL_NAMES",
     "MAX_KERNEL_SIZE",
-    "MAX_VERDICT_SIZE",
     "OWNER_FILE",
     "QUICK_COMPILE_SECONDS_PER_INSTRUCTION",
     "QUICK_FLAGS",
+    "VERDICT_SHARE",
     "WATCHDOG",
     "Layout",
     "claim_build_folder",
@@ -465,22 +465,27 @@ def model_blob(problem: Problem) -> tuple[bytes, dict] | None:
     return b"".join(parts), {"index": index, "values": encoded}
 
 
-#: Largest sampler or measures Function (CasADi instructions) compiled with the kernels: the
-#: verdict's at one sample (a work cell's with every pair can be larger; it stays interpreted).
-MAX_VERDICT_SIZE = 10_000
+#: The verdict's Functions compiled with the kernels may add at most this share of the kernels'
+#: instructions (the compile's time grows with them): a work cell's measures of many pairs stay
+#: interpreted where they would lengthen the compile more.
+VERDICT_SHARE = 0.25
 
 
-def verdict_functions(problem: Problem) -> dict[tuple, ca.Function]:
-    """The Functions a Solution's sampling and verdict run on (the model's samplers and the
-    verdict's measures, as :meth:`~redres.Model.memo` keeps them, by key), each an SX Function of
-    at most :data:`MAX_VERDICT_SIZE` instructions, renamed for the library (``sampler_1_0_0``,
-    ``verdict_measures``): compiled with the kernels, a cached solve's verdict runs on them."""
+def verdict_functions(problem: Problem, kernels: tuple[ca.Function, ...]) -> dict[tuple, ca.Function]:
+    """The Functions a Solution's sampling and verdict run on (the model's samplers, then the
+    verdict's measures, as :meth:`~redres.Model.memo` keeps them, by key), as many SX Functions as
+    fit in :data:`VERDICT_SHARE` of the ``kernels``' instructions, renamed for the library
+    (``sampler_1_0_0``, ``verdict_measures``): compiled with the kernels, a cached solve's
+    Solution samples and judges on them."""
+    budget = VERDICT_SHARE * sum(k.n_instructions() for k in kernels)
+    memo = problem.model.export()[1]
+    keys = [*sorted((k for k in memo if k[:1] == ("sampler",)), key=str), ("verdict_measures",)]
     out = {}
-    for key, f in problem.model.export()[1].items():
-        if not (key[:1] == ("sampler",) or key == ("verdict_measures",)):
+    for key in keys:
+        f = memo.get(key)
+        if f is None or not f.is_a("SXFunction") or f.n_instructions() > budget:
             continue
-        if not f.is_a("SXFunction") or f.n_instructions() > MAX_VERDICT_SIZE:
-            continue
+        budget -= f.n_instructions()
         name = "_".join(str(int(x)) if isinstance(x, bool) else str(x) for x in key)
         ins = f.sx_in()
         out[key] = ca.Function(name, ins, f.call(ins), f.name_in(), f.name_out(), {"cse": True})
@@ -536,7 +541,7 @@ def compile_entry(problem: Problem, cc: str, flags: tuple) -> Path | None:
     kernels, patterns = kernel_functions(problem)  # ca.external finds adj1_kernel_v as kernel_v's derivative
     t_symbolic = time.perf_counter() - t0
     blob = model_blob(problem)  # builds the verdict's Functions, compiled with the kernels below
-    verdict = {} if blob is None else verdict_functions(problem)
+    verdict = {} if blob is None else verdict_functions(problem, kernels)
     remove_stale_builds(folder)
     with tempfile.TemporaryDirectory(prefix="build-", dir=folder) as tmp:
         claim_build_folder(Path(tmp))

@@ -29,6 +29,28 @@ def test_a_task_outside_the_workspace_is_refused_with_its_first_time():
         )
 
 
+def test_a_path_that_leaves_a_spatial_arms_reach_is_refused_when_the_problem_is_made():
+    # the Panda's links add up to 1.0897 m from its first joint (it reaches 0.95 m): a line that
+    # starts within reach and runs 1.5 m out is refused at once, not after a long solve
+    arm = rr.examples.robot("panda")
+    center = arm.point("joint1", np.zeros(7))
+    chain = [arm.point(p, np.zeros(7)) for p in [*(f"joint{i}" for i in range(1, 8)), arm.end_effector]]
+    reach = float(np.linalg.norm(np.diff(chain, axis=0), axis=1).sum())
+    assert reach == pytest.approx(1.0897, abs=1e-4)
+    K = 100
+    points = np.column_stack([np.linspace(0.4, 1.9, K), np.zeros(K), np.full(K, 0.4)])
+    path = rr.PathTask.from_waypoints(points, period=15.0, closed=False)
+    with pytest.raises(rr.InvalidProblemError, match="leaves the workspace at t = ") as info:
+        rr.Problem(arm, path, tf=15.0, boundary="natural")
+    t = float(str(info.value).split("t = ")[1].split(" s")[0])
+    x = path.position(np.array([t]))[0]
+    assert np.linalg.norm(x - center) == pytest.approx(reach, abs=2e-3)  # the first sample past it
+    assert "the arm reaches at most 1.08966 (the sum of its links' lengths)" in str(info.value)
+    # the same line kept within reach is a problem
+    near = rr.PathTask.from_waypoints(points[:40], period=6.0, closed=False)
+    assert rr.Problem(arm, near, tf=6.0, boundary="natural").N > 0
+
+
 def test_a_singular_start_raises_a_singularity_error_naming_the_time(stretched):
     for solve in (lambda p: rr.solve_indirect(p, "lbfgs"), rr.solve_direct):
         with pytest.raises(rr.SingularityError, match=r"not finite from t = 0\.02 s") as info:

@@ -19,7 +19,7 @@ import numpy as np
 
 from ... import _checks
 from ...exceptions import GridWarning, InvalidProblemError, StaticContactWarning
-from ..robots import PlanarArm, Robot
+from ..robots import PlanarArm, Robot, SerialChain
 from ..symbolic.hold import HOLDS
 from ..tasks.path import waypoint_path
 from ..tasks.task import AxisTask, PoseTask, Task
@@ -386,20 +386,53 @@ def check_task_finite(task: Task, t: np.ndarray, t0: float, tf: float) -> None:
 
 
 def check_workspace(robot: Robot, task: Task, t0: float, tf: float, N: int) -> None:
-    """Refuse a task that leaves a planar arm's reachable annulus, naming the first such time."""
-    if not isinstance(robot, PlanarArm):
+    """Refuse a task that leaves the arm's reach, naming the first such time.
+
+    A planar arm: its reachable annulus. A serial chain of rotational joints
+    (:attr:`~redres.Robot.revolute` all): the ball about its first joint's origin (which no joint
+    moves) whose radius is the sum of the distances between consecutive joint origins and to the
+    end effector — each fixed, as both ends sit on one link, so by the triangle inequality no
+    pose reaches farther. That bound is loose (the Panda reaches 0.95 m of its 1.09), so only a
+    task clearly out of reach is refused; :func:`~redres.start_pose` finds the others.
+    """
+    bound = _reach_ball(robot)
+    if bound is None:
         return
-    r_in, r_out = robot.workspace_radii
+    center, r_in, r_out, what = bound
     # 20 samples per interval, at most 200 001 (bounded: 20N + 1 at a very large N takes seconds and GB)
     ts = np.linspace(t0, tf, max(N + 1, min(20 * N + 1, 200_001)))
-    d = np.linalg.norm(task.position(ts) - robot.base, axis=1)
+    d = np.linalg.norm(task.position(ts)[:, : center.size] - center, axis=1)
     bad = np.flatnonzero((d > r_out * (1 + 1e-12)) | (d < r_in * (1 - 1e-12)))
     if bad.size:
         k = int(bad[0])
+        reaches = (
+            f"[{r_in:.6g}, {r_out:.6g}]"
+            if r_in > 0
+            else f"at most {r_out:.6g} (the sum of its links' lengths)"
+        )
         raise InvalidProblemError(
             f"the task leaves the workspace at t = {ts[k]:.6g} s: the end effector would be "
-            f"{d[k]:.6g} from the base, the arm reaches [{r_in:.6g}, {r_out:.6g}]"
+            f"{d[k]:.6g} from {what}, the arm reaches {reaches}"
         )
+
+
+def _reach_ball(robot: Robot) -> tuple[np.ndarray, float, float, str] | None:
+    """(center, inner radius, outer radius, what the center is) of the region the end effector
+    stays in (see :func:`check_workspace`), or None when none is known."""
+    if isinstance(robot, PlanarArm):
+        r_in, r_out = robot.workspace_radii
+        return np.asarray(robot.base, float), float(r_in), float(r_out), "the base"
+    names = [f"joint{i}" for i in range(1, robot.n + 1)]
+    if (
+        not isinstance(robot, SerialChain)
+        or not robot.revolute.all()
+        or not set(names) <= set(robot.point_names)
+    ):
+        return None
+    zero = np.zeros(robot.n)
+    chain = np.array([robot.point(nm, zero) for nm in [*names, robot.end_effector]], float)
+    reach = float(np.linalg.norm(np.diff(chain, axis=0), axis=1).sum())
+    return chain[0], 0.0, reach, "its first joint"
 
 
 def check_closed(task: Task, t0: float, tf: float) -> None:

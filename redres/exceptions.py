@@ -12,6 +12,7 @@ __all__ = [
     "InvalidProblemError",
     "JointLimitWarning",
     "MissingDependencyError",
+    "PathSpanWarning",
     "PoseError",
     "RedresError",
     "SearchError",
@@ -136,6 +137,11 @@ class StaticContactWarning(UserWarning):
 class GridWarning(UserWarning):
     """A Problem whose control grid is too coarse for its path (:meth:`PathTask.check_grid
     <redres.PathTask.check_grid>`): the message names the N it needs (``N=None`` picks one)."""
+
+
+class PathSpanWarning(UserWarning):
+    """A Problem on an open path from waypoints that ends before the path does: it tracks only
+    the waypoints up to t_f (the message says how many)."""
 
 
 class SparseSearchWarning(UserWarning):

@@ -121,7 +121,7 @@ def test_tolerances_flow_through_the_solve_and_solve_feasible():
 
 
 def test_a_pose_path_has_a_waypoint_orientation_check():
-    pts = np.c_[0.5 * PLANAR, np.full(4, 0.3)]
+    pts = np.c_[0.3 * PLANAR, np.full(4, 0.3)]  # within the Panda's reach (0.5 × is not: 1.09 m out)
     Rs = [np.eye(3)] * 4
     task = rr.PathTask.from_waypoints(pts, 2.0, orientations=Rs)
     pb = rr.Problem(rr.examples.robot("panda"), task, tf=2.0)
@@ -259,3 +259,25 @@ def test_the_waypoint_errors_match_pinocchio_on_a_panda_line_of_200_waypoints():
         pin.framesForwardKinematics(model, data, np.r_[q, np.zeros(model.nq - 7)])
         off.append(np.linalg.norm(pts[k] - data.oMf[frame].translation))
     assert max(off) > 1e-3
+
+
+def test_a_window_past_an_open_paths_end_is_refused_and_one_short_of_it_warns():
+    # a 0.6 m line of 200 waypoints lasting 6 s (period= is an open path's duration)
+    arm = rr.PlanarArm([1.0, 1.0, 1.0])
+    K = 200
+    points = np.column_stack([np.full(K, 1.5), np.linspace(-0.3, 0.3, K)])
+    path = rr.PathTask.from_waypoints(points, period=6.0, closed=False)
+    with pytest.raises(
+        rr.InvalidProblemError, match=r"runs past the open path, which runs from t = 0 to 6 s"
+    ) as info:
+        rr.Problem(arm, path, tf=9.0, boundary="natural")
+    assert "extrapolated 0.3 beyond its last waypoint" in str(info.value) and "give tf <= 6" in str(
+        info.value
+    )
+    with pytest.warns(rr.PathSpanWarning, match="tracks 100 of its 200 waypoints; give tf = 6"):
+        short = rr.Problem(arm, path, tf=3.0, boundary="natural")
+    assert short.N == 30
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", rr.PathSpanWarning)
+        short.replace(N=40)  # once per path and window
+        rr.Problem(arm, path, tf=6.0, boundary="natural")  # the whole path: nothing to say

@@ -18,7 +18,7 @@ import casadi as ca
 import numpy as np
 
 from ... import _checks
-from ...exceptions import GridWarning, InvalidProblemError, StaticContactWarning
+from ...exceptions import GridWarning, InvalidProblemError, PathSpanWarning, StaticContactWarning
 from ..robots import PlanarArm, Robot, SerialChain
 from ..symbolic.hold import HOLDS
 from ..tasks.path import waypoint_path
@@ -38,6 +38,7 @@ __all__ = [
     "GivenFields",
     "check_closed",
     "check_pairing",
+    "check_path_span",
     "check_task_finite",
     "check_workspace",
     "checked_directions",
@@ -383,6 +384,41 @@ def check_task_finite(task: Task, t: np.ndarray, t0: float, tf: float) -> None:
                 f"{np.round(values[k], 6).tolist()} ({bad.size} of the {t.size} grid times); a task "
                 f"must be finite on [t0, tf] = [{t0:g}, {tf:g}]"
             )
+
+
+def check_path_span(task: Task, t0: float, tf: float) -> None:
+    """Refuse a window [t0, tf] that runs past either end of an open path from waypoints (it would
+    be extrapolated beyond its first or last waypoint), and warn (:class:`~redres.PathSpanWarning`)
+    when it ends before the path does, naming how many waypoints it tracks."""
+    path = waypoint_path(task)
+    if path is None or path.closed:
+        return
+    start, end = float(path.knot_times[0]), float(path.knot_times[-1])
+    eps = 1e-9 * max(1.0, abs(end - start))
+    if t0 < start - eps or tf > end + eps:
+        late = tf > end + eps
+        t, which = (tf, "last") if late else (t0, "first")
+        beyond = task.position(np.array([t]))[0] - path.waypoints[-1 if late else 0]
+        gap = float(np.linalg.norm(beyond))
+        raise InvalidProblemError(
+            f"[t0, tf] = [{t0:g}, {tf:g}] s runs past the open path, which runs from t = {start:g} to "
+            f"{end:g} s: at t = {t:g} s it would be extrapolated {gap:.4g} beyond its {which} waypoint; "
+            + (
+                f"give tf <= {end:g} (the path's end: its period= is its duration)"
+                if late
+                else f"give t0 >= {start:g}"
+            )
+        )
+    warned = _WARNED.setdefault(path, set())
+    if tf < end - eps and (t0, tf, -1) not in warned:
+        warned.add((t0, tf, -1))  # once per path and window (a search makes many problems on it)
+        tracked = int(np.count_nonzero(np.asarray(path.knot_times) <= tf + eps))
+        warnings.warn(
+            f"tf = {tf:g} s ends before the open path does (t = {end:g} s): the problem tracks "
+            f"{tracked} of its {len(path.knot_times)} waypoints; give tf = {end:g} for all of them",
+            PathSpanWarning,
+            stacklevel=4,
+        )
 
 
 def check_workspace(robot: Robot, task: Task, t0: float, tf: float, N: int) -> None:

@@ -26,6 +26,7 @@ from ..world.obstacle import Obstacle
 from .checks import (
     check_closed,
     check_pairing,
+    check_path_span,
     check_task_finite,
     check_workspace,
     checked_directions,
@@ -225,6 +226,7 @@ class Problem:
         n = self.robot.n
         asked = self.N
         t0, tf, N, substeps = checked_grid(self.t0, self.tf, 1 if asked is None else asked, self.substeps)
+        check_path_span(self.task, t0, tf)
         N = grid_of(self.task, t0, tf, None if asked is None else N)
         for k, value in zip(("t0", "tf", "N", "substeps"), (t0, tf, N, substeps), strict=True):
             set_(self, k, value)

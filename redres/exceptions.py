@@ -50,10 +50,11 @@ class UnknownPointError(InvalidProblemError, KeyError):
 
 
 class PoseError(InvalidProblemError):
-    """An initial pose that does not put the end effector on the task's start point.
+    """An initial pose that does not put the end effector on the task's start point (or, given to
+    :func:`~redres.solve_feasible`, one that puts the robot into an obstacle).
 
     Attributes:
-        distance: Distance between f(theta0) and x(t0) [task units].
+        distance: Distance between f(theta0) and x(t0) [task units] (the obstacle's: the depth).
         tolerance: The tolerance it exceeded.
         result: The :class:`~redres.IKResult` (every candidate) when raised by
             :func:`~redres.inverse_kinematics` or :func:`~redres.start_pose`, else None.

@@ -557,3 +557,17 @@ def test_tasks_and_robots_cannot_change_under_a_problem(small):
     chain = rr.examples.panda()
     with pytest.raises(rr.ImmutableError):
         chain.dh = {}
+
+
+def test_solve_feasible_refuses_a_fixed_start_inside_an_obstacle_before_any_solve():
+    # the pose at t0 is fixed: no round and no hard solve can take the elbow out of the ball
+    # (a TIAGo start inside a box took 279 s of solves to end infeasible)
+    arm = rr.PlanarArm([1.0, 1.0, 1.0])
+    theta0 = np.array([-1.3041, 1.3701, 1.0507])
+    ball = rr.BallObstacle(arm.point("joint2", theta0), 0.2, point="joint2", name="post")
+    pb = rr.Problem(arm, rr.Circle((1.5, 0.0), 0.2), theta0=theta0, obstacles=(ball,), N=20)
+    with pytest.raises(rr.PoseError, match=r"theta0 puts the robot 0\.2 into post at t0 = 0 s") as info:
+        rr.solve_feasible(pb)
+    assert info.value.distance == pytest.approx(0.2, abs=1e-4) and "free_initial_pose=True" in str(info.value)
+    far = rr.BallObstacle(arm.point("joint2", theta0) + 3.0, 0.2, point="joint2", name="post")
+    assert rr.solve_feasible(pb.replace(obstacles=(far,))).feasible  # a start clear of it: solved

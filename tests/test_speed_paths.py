@@ -488,7 +488,7 @@ def test_a_process_finding_the_entry_builds_nothing_symbolic(constraints, warm, 
     assert 0 < made["deserialized"] <= 4, made  # D, the basis, det(JJᵀ)
     # the Solution's sampling and its verdict run on the library's compiled Functions
     for key in (("sampler", 1, False, False), ("verdict_measures",)):
-        assert pb.model.memo(key, None).class_name() == "External", key
+        assert pb.model.numeric(key, None).class_name() == "External", key
     monkeypatch.undo()
     monkeypatch.setenv("REDRES_COMPILED", "0")  # the cache is not read: the model is built
     plain_pb = rr.examples.paper_problem(constraints)

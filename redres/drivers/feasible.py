@@ -23,9 +23,9 @@ from typing import Any, Literal
 import numpy as np
 
 from .. import _checks
-from ..exceptions import InvalidOptionError
+from ..exceptions import InvalidOptionError, PoseError
 from ..model.problem import Problem
-from ..results.measurement import measure
+from ..results.measurement import measure, measure_samples
 from ..results.solution import Solution
 from ..results.verdict import Tolerances, Verdict, rank, worst_violation
 from ..solvers.registry import COMMON_OPTIONS, DEFAULT_SOLVER, HARD_OPTIONS, SolverSpec, get_solver
@@ -204,6 +204,8 @@ def solve_feasible(
     Raises:
         InvalidOptionError: An unknown solver, a bad ``max_rounds`` or ``factor``, an option
             the solver does not take, or ``constraints`` among the options (all before any solve).
+        PoseError: θ(t₀), not free, is off the task's start or puts the robot into an obstacle
+            deeper than ``tolerances.obstacles`` (no motion from it can keep clear), before any solve.
     """
     spec = get_solver(solver)
     if "periodic" in options:  # the name of closure= before 0.5
@@ -222,6 +224,8 @@ def solve_feasible(
     spec.check_options(options, "solve_feasible")
     tol = Tolerances.of(tolerances)
     start = problem.start_pose(theta0)
+    if not options.get("free_initial_pose"):
+        _refuse_a_start_in_an_obstacle(problem, start, tol)
     sols, rounds, stop = _continuation(problem, spec, start, tol, max_rounds, factor, initial_guess, options)
     best = min(range(len(sols)), key=lambda i: rank(sols[i].verdict, rounds[i]["cost_at_start_weights"]))
     hard_spec = hard_solver(spec)
@@ -246,6 +250,31 @@ def solve_feasible(
     sol.build_time = sum(r["build_time"] for r in rounds)
     sol.message = f"{sol.message}; {_message(stop, rounds, best, sol.verdict, factor, hard)}"
     return sol
+
+
+def _refuse_a_start_in_an_obstacle(problem: Problem, start: np.ndarray, tol: Tolerances) -> None:
+    """Raise PoseError when θ(t₀) puts the robot into an obstacle deeper than the verdict's
+    tolerance: the pose at t₀ is fixed, so no round and no hard solve can make such a motion
+    feasible (they took minutes to say so)."""
+    if not problem.obstacles:
+        return
+    t0, zero = np.array([problem.t0]), np.zeros((1, problem.n))
+    depth = measure_samples(problem, t0, start[None, :], zero).depth[:, 0]
+    if depth.size == 0 or float(depth.max()) <= tol.obstacles:
+        return
+    names = [
+        f"{ob.name} ({pair})" if len(pairs) > 1 else ob.name
+        for ob, pairs in zip(problem.obstacles, problem.obstacle_pairs, strict=True)
+        for pair in pairs
+    ]
+    k = int(np.argmax(depth))
+    raise PoseError(
+        f"solve_feasible: theta0 puts the robot {depth[k]:.4g} into {names[k]} at t0 = {problem.t0:g} s "
+        f"(tolerance {tol.obstacles:g}): the pose at t0 is fixed, so no motion from it keeps clear; "
+        "start from a pose clear of it (rr.start_pose(problem)) or pass free_initial_pose=True",
+        float(depth[k]),
+        tol.obstacles,
+    )
 
 
 def _continuation(problem, spec, start, tol, max_rounds, factor, guess, options):

@@ -137,5 +137,6 @@ def measure_samples(problem: Problem, t, q, qd, qdd=None) -> Measurement:
 
 
 def _measures(problem: Problem) -> ca.Function:
-    """The problem's measures Function at one sample, built once and kept with its model."""
-    return problem.model.memo(("verdict_measures",), lambda: build_measures(problem))
+    """The problem's measures Function at one sample, built once and kept with its model (its
+    compiled copy where the cache holds one: the verdict evaluates it on numbers only)."""
+    return problem.model.numeric(("verdict_measures",), lambda: build_measures(problem))

@@ -505,9 +505,12 @@ class Model(StoredModel):
         """The Function sampling one interval (:func:`~redres.model.symbolic.sampling.build_sampler`),
         built once per (``substeps``, ``accelerations``, ``jerk``); ``substeps`` defaults to the
         problem's."""
-        steps = self._substeps if substeps is None else substeps
-        key = ("sampler", steps, bool(accelerations), bool(jerk))
-        return self.memo(key, lambda: build_sampler(self, steps, bool(accelerations), bool(jerk)))
+        key = self._sampler_key(substeps, accelerations, jerk)
+        return self.memo(key, lambda: build_sampler(self, *key[1:]))
+
+    def _sampler_key(self, substeps: int | None, accelerations: bool, jerk: bool) -> tuple:
+        """The memo key of a sampler: ``("sampler", substeps, accelerations, jerk)``."""
+        return ("sampler", self._substeps if substeps is None else substeps, bool(accelerations), bool(jerk))
 
     def sample(
         self,
@@ -540,7 +543,8 @@ class Model(StoredModel):
         times = np.asarray(times, float).reshape(-1)
         k, tau = locate(self.t, times)
         jerk = bool(jerk and accelerations)
-        f = self.sampler(substeps, accelerations, jerk).map(times.size)
+        key = self._sampler_key(substeps, accelerations, jerk)
+        f = self.numeric(key, lambda: self.sampler(substeps, accelerations, jerk)).map(times.size)
         controls = [V[idx[k]].T for idx in self.hold.indices()]  # each sample's interval's inputs
         out = f(theta[k].T, *controls, self.t[k][None, :], tau[None, :])
         out = [np.array(o, float).T.reshape(times.size, self.n) for o in out]

@@ -40,6 +40,15 @@ class StoredModel:
                 self._deferred.discard(key)
             return self._memo[key]
 
+    def numeric(self, key, build: Callable[[], Any]) -> Any:
+        """The Function kept under ``key`` (:meth:`memo`, built by ``build`` if not yet), or
+        its compiled copy when a cache entry holds one (kept under ``("compiled", *key)`` by
+        :meth:`restore`): for evaluating on numbers only, as compiled code has no derivatives."""
+        with self._memo_lock:
+            if ("compiled", *key) in self._memo:
+                return self.memo(("compiled", *key), build)
+        return self.memo(key, build)
+
     def __getstate__(self) -> dict:
         """Pickle without what solvers built on the model (NLP solvers are rebuilt where needed)."""
         for name in list(self.__dict__.get("_loaders", ())):

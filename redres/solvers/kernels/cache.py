@@ -265,9 +265,10 @@ def stored_model(problem: Problem) -> Model | None:
 
     None unless the mode allows the cache (not ``$REDRES_COMPILED=0``), the entry is valid
     (:func:`load_kernels`) and holds the model. Each Function is deserialized on first use, after
-    its sha256 is checked, but for the samplers and the verdict's measures compiled with the
-    kernels (:func:`~redres.solvers.kernels.build.verdict_functions`), which load from the
-    library; rollouts run on the compiled step. A solver hands it to the problem
+    its sha256 is checked; the samplers and the verdict's measures compiled with the kernels
+    (:func:`~redres.solvers.kernels.build.verdict_functions`) load from the library, beside
+    them, for the sampling and the verdict (:meth:`~redres.Model.numeric`); rollouts run on the
+    compiled step. A solver hands it to the problem
     (:meth:`Problem.use_model <redres.Problem.use_model>`) before anything builds one.
     """
     try:
@@ -287,8 +288,10 @@ def stored_model(problem: Problem) -> Model | None:
         values = decode_value(stored["values"])
         functions = {p["name"]: _part_loader(blob, p) for p in stored["index"]["functions"]}
         memo = {tuple(p["name"]): _part_loader(blob, p) for p in stored["index"]["memo"]}
-        for part in entry.meta.get("compiled_memo", ()):  # the verdict's Functions in the library
-            memo[tuple(part["key"])] = _library_loader(kernels.path, str(part["symbol"]))
+        for part in entry.meta.get("compiled_memo", ()):  # the verdict's Functions in the library,
+            # beside the differentiable ones (a hard NLP differentiates the sampler)
+            compiled = ("compiled", *part["key"])
+            memo[compiled] = _library_loader(kernels.path, str(part["symbol"]))
     except (OSError, KeyError, TypeError, ValueError) as e:
         _discard(entry, ValueError(f"corrupted model: {e}"))
         return None

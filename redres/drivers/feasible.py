@@ -25,7 +25,8 @@ import numpy as np
 from .. import _checks
 from ..exceptions import InvalidOptionError, PoseError
 from ..model.problem import Problem
-from ..results.measurement import measure, measure_samples
+from ..model.world.screening import pair_clearances, pair_rows
+from ..results.measurement import measure
 from ..results.solution import Solution
 from ..results.verdict import Tolerances, Verdict, rank, worst_violation
 from ..solvers.registry import COMMON_OPTIONS, DEFAULT_SOLVER, HARD_OPTIONS, SolverSpec, get_solver
@@ -256,20 +257,15 @@ def _refuse_a_start_in_an_obstacle(problem: Problem, start: np.ndarray, tol: Tol
     """Raise PoseError when θ(t₀) puts the robot into an obstacle deeper than the verdict's
     tolerance: the pose at t₀ is fixed, so no round and no hard solve can make such a motion
     feasible (they took minutes to say so)."""
-    if not problem.obstacles:
-        return
-    t0, zero = np.array([problem.t0]), np.zeros((1, problem.n))
-    depth = measure_samples(problem, t0, start[None, :], zero).depth[:, 0]
+    depth = -pair_clearances(problem, start[None, :])
     if depth.size == 0 or float(depth.max()) <= tol.obstacles:
         return
-    names = [
-        f"{ob.name} ({pair})" if len(pairs) > 1 else ob.name
-        for ob, pairs in zip(problem.obstacles, problem.obstacle_pairs, strict=True)
-        for pair in pairs
-    ]
     k = int(np.argmax(depth))
+    i, pair = pair_rows(problem)[k]
+    name = problem.obstacles[i].name
+    where = name if len(problem.obstacle_pairs[i]) == 1 else f"{name} ({pair})"
     raise PoseError(
-        f"solve_feasible: theta0 puts the robot {depth[k]:.4g} into {names[k]} at t0 = {problem.t0:g} s "
+        f"solve_feasible: theta0 puts the robot {depth[k]:.4g} into {where} at t0 = {problem.t0:g} s "
         f"(tolerance {tol.obstacles:g}): the pose at t0 is fixed, so no motion from it keeps clear; "
         "start from a pose clear of it (rr.start_pose(problem)) or pass free_initial_pose=True",
         float(depth[k]),

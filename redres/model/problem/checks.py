@@ -154,6 +154,8 @@ MAX_PATH_STEP = 0.1
 #: The grids (t0, tf, N) each path was warned about already (once per path and grid: a Problem's
 #: ``replace`` and a search's many problems on the same path do not repeat it).
 _WARNED: weakref.WeakKeyDictionary[Any, set[tuple[float, float, int]]] = weakref.WeakKeyDictionary()
+#: The windows (t0, tf) each open path was warned about ending early already (:func:`check_path_span`).
+_SHORT_WARNED: weakref.WeakKeyDictionary[Any, set[tuple[float, float]]] = weakref.WeakKeyDictionary()
 
 
 def grid_of(task: Task, t0: float, tf: float, N: int | None) -> int:
@@ -409,9 +411,9 @@ def check_path_span(task: Task, t0: float, tf: float) -> None:
                 else f"give t0 >= {start:g}"
             )
         )
-    warned = _WARNED.setdefault(path, set())
-    if tf < end - eps and (t0, tf, -1) not in warned:
-        warned.add((t0, tf, -1))  # once per path and window (a search makes many problems on it)
+    warned = _SHORT_WARNED.setdefault(path, set())
+    if tf < end - eps and (t0, tf) not in warned:
+        warned.add((t0, tf))  # once per path and window (a search makes many problems on it)
         tracked = int(np.count_nonzero(np.asarray(path.knot_times) <= tf + eps))
         warnings.warn(
             f"tf = {tf:g} s ends before the open path does (t = {end:g} s): the problem tracks "

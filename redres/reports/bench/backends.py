@@ -10,13 +10,14 @@ takes no derivative Functions, so the kernels cannot serve it).
 from __future__ import annotations
 
 import time
+from functools import partial
 
 import numpy as np
 
 from ... import examples
 from ...solvers.direct import build_direct, solve_direct
 from ...solvers.kernels import compile_kernels
-from .common import Report, fresh_python
+from .common import Report, fresh_python, fresh_runs
 
 __all__ = ["BACKEND_PROBLEMS", "BACKEND_RUNS", "backend_run", "bench_backends"]
 
@@ -72,13 +73,8 @@ def bench_backends(rep: Report) -> None:
                 "import json; from redres.reports.bench.backends import backend_run; "
                 f"print(json.dumps(backend_run({problem!r}, {backend!r})))"
             )
-            runs = []
-            for _ in range(repeats):
-                run = fresh_python(code, {"REDRES_COMPILED": mode, "REDRES_BACKGROUND_COMPILE": "0"})
-                if isinstance(run, str):
-                    rep.row(f"backends: {problem}, {label}", f"failed: {run}")
-                    break
-                runs.append(run)
+            env = {"REDRES_COMPILED": mode, "REDRES_BACKGROUND_COMPILE": "0"}
+            runs = fresh_runs(rep, f"backends: {problem}, {label}", partial(fresh_python, code, env), repeats)
             if not runs:
                 continue
             med = {k: float(np.median([r[k] for r in runs])) for k in ("build", "first_solve", "warm_solve")}

@@ -8,11 +8,12 @@ import resource
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["Report", "fresh_python", "load_average", "peak_rss_mb", "time_to", "timed"]
+__all__ = ["Report", "fresh_python", "fresh_runs", "load_average", "peak_rss_mb", "time_to", "timed"]
 
 
 def timed(fn, *a, **k):
@@ -81,3 +82,16 @@ def fresh_python(code: str, env: dict | None = None, timeout: float | None = Non
     if done.returncode != 0:
         return (done.stderr.strip().splitlines() or ["no output"])[-1]
     return json.loads(done.stdout.strip().splitlines()[-1]) | {"wall": wall, "load": load}
+
+
+def fresh_runs(rep: Report, label: str, run: Callable[[], dict | str], repeats: int) -> list[dict]:
+    """``run()`` (a :func:`fresh_python` measurement) ``repeats`` times; at its first failure the
+    row ``label`` says so and the runs so far are returned."""
+    runs: list[dict] = []
+    for _ in range(repeats):
+        got = run()
+        if isinstance(got, str):
+            rep.row(label, f"failed: {got}")
+            break
+        runs.append(got)
+    return runs

@@ -21,12 +21,13 @@ import subprocess
 import sys
 import tempfile
 import time
+from functools import partial
 
 import numpy as np
 
 from ... import examples
 from ...solvers.kernels import compile_kernels
-from .common import Report, fresh_python, load_average
+from .common import Report, fresh_python, fresh_runs, load_average
 
 __all__ = [
     "PHASES",
@@ -179,13 +180,8 @@ def bench_startup(rep: Report) -> None:
     for name in names:
         compile_kernels(STARTUP_PROBLEMS[name]())  # once; a rerun finds them cached
         for empty, label in ((False, "cached"), (True, "empty cache")):
-            runs: list[dict] = []
-            for _ in range(1 if rep.quick else 3):
-                run = startup_run(name, empty_cache=empty)
-                if isinstance(run, str):
-                    rep.row(f"startup: {name}, {label}", f"failed: {run}")
-                    break
-                runs.append(run)
+            run = partial(startup_run, name, empty_cache=empty)
+            runs = fresh_runs(rep, f"startup: {name}, {label}", run, 1 if rep.quick else 3)
             if not runs:
                 continue
             med = {k: float(np.median([r[k] for r in runs])) for k in PHASES}

@@ -5,6 +5,8 @@ is how the kernels are made, kept and sent:
 
 - :mod:`~redres.solvers.kernels.build`: the kernels of one problem (the interval step, its
   reverse derivative, a Hessian-vector product), generated as C and compiled into an entry;
+- :mod:`~redres.solvers.kernels.model_entry`: what an entry keeps of the model (its Functions
+  serialized, the verdict's compiled with the kernels);
 - :mod:`~redres.solvers.kernels.store`: the on-disk cache (where it is, whose it is, an entry's
   key and files);
 - :mod:`~redres.solvers.kernels.cache`: loading an entry (never a wrong one), compiling one

@@ -72,9 +72,9 @@ from .build import (
     QUICK_FLAGS,
     close,
     compile_entry,
-    decode_value,
     find_compiler,
 )
+from .model_entry import decode_value
 from .nlp import Kernels
 from .store import (
     Entry,
@@ -266,7 +266,7 @@ def stored_model(problem: Problem) -> Model | None:
     None unless the mode allows the cache (not ``$REDRES_COMPILED=0``), the entry is valid
     (:func:`load_kernels`) and holds the model. Each Function is deserialized on first use, after
     its sha256 is checked; the samplers and the verdict's measures compiled with the kernels
-    (:func:`~redres.solvers.kernels.build.verdict_functions`) load from the library, beside
+    (:func:`~redres.solvers.kernels.model_entry.verdict_functions`) load from the library, beside
     them, for the sampling and the verdict (:meth:`~redres.Model.numeric`); rollouts run on the
     compiled step. A solver hands it to the problem
     (:meth:`Problem.use_model <redres.Problem.use_model>`) before anything builds one.

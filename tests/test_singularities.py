@@ -68,3 +68,28 @@ def test_damping_keeps_the_motion_finite_and_warns_where_it_is_singular(stretche
 def test_pose_cost_is_guarded_at_a_singularity(stretched):
     p = float(stretched.pose_cost(np.zeros(3)))
     assert np.isfinite(p) and p == pytest.approx(1e6)
+
+
+@pytest.mark.parametrize(
+    ("lengths", "center", "radius", "angle"),
+    [
+        ([1.0, 1.0, 0.5], (2.375, -1.7516230804060213e-46), 0.125, 1.401298464324817e-45),
+        ([1.0, 1.0, 1.0], (2.5000152587114526, -0.0039062102636914157), 0.5, 0.0078125),
+    ],
+)
+def test_a_start_at_a_singularity_is_a_singularity_error_from_every_solver(lengths, center, radius, angle):
+    # the arm stretched at t0 on a circle that touches its reach (found by the property test):
+    # the pseudoinverse motion's cost overflows there; every solver says singularity (before:
+    # an overflow RuntimeWarning in L-BFGS, "a term of the cost overflows" from the direct solve)
+    n = 3
+    pb = rr.Problem(
+        rr.PlanarArm(lengths),
+        rr.Circle(np.array(center), radius, start_angle=angle),
+        theta0=np.array([0.0, 0.0, 6.15e-148]),
+        N=12,
+        joint_limits=(-2.0 * np.ones(n), 2.0 * np.ones(n)),
+        velocity_limits=(-4.0 * np.ones(n), 4.0 * np.ones(n)),
+    )
+    for solve in (lambda: rr.solve_indirect(pb, "lbfgs", max_iter=300), lambda: rr.solve_direct(pb)):
+        with pytest.raises(rr.SingularityError, match="singular"):
+            solve()

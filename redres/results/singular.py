@@ -26,6 +26,13 @@ BASIS_THRESHOLD = 1e-3
 DEGENERATE_BASIS = "the null-space coordinates degenerate"
 
 
+def _first_singular_node(problem: Problem, theta: np.ndarray) -> int | None:
+    """The first node at which det(J Jᵀ) falls below the problem's singularity threshold, or None."""
+    det = np.array(problem.model.manipulability.map(theta.shape[0])(theta.T)).ravel()
+    low = np.flatnonzero(det < problem.singularity_threshold)
+    return int(low[0]) if low.size else None
+
+
 def check_singular(problem: Problem, theta: np.ndarray, Q: float, v=None) -> None:
     """Raise on a non-finite motion, warn near a singularity; both name the first time.
 
@@ -41,14 +48,18 @@ def check_singular(problem: Problem, theta: np.ndarray, Q: float, v=None) -> Non
     bad = nonfinite_rows(theta)
     if bad.size or not np.isfinite(Q):
         _check_nonfinite_cause(problem, theta, Q)
-        if not bad.size:
-            raise InvalidProblemError(
-                f"the cost Q* = {Q} is not finite although the motion is: a term of the cost overflows "
-                "between the nodes (check the pose cost and the penalty weights)"
-            )
-        k = int(bad[0]) if bad.size else 0
+        if bad.size:
+            k, what = int(bad[0]), "the motion is not finite"
+        else:
+            near = _first_singular_node(problem, theta)
+            if near is None:
+                raise InvalidProblemError(
+                    f"the cost Q* = {Q} is not finite although the motion is: a term of the cost "
+                    "overflows between the nodes (check the pose cost and the penalty weights)"
+                )
+            k, what = near, "the cost is not finite, the motion singular"
         raise SingularityError(
-            f"the motion is not finite from t = {t[k]:.6g} s on (Q* = {Q}): the task drives the arm "
+            f"{what} from t = {t[k]:.6g} s on (Q* = {Q}): the task drives the arm "
             "through a singularity; use Problem(damping=...) or another initial pose",
             time=float(t[k]),
         )

@@ -293,7 +293,11 @@ def _lbfgs(model, theta0, V, K, tol, max_iter, memory, callback, scales=(1.0, 1.
 
     x = V.ravel().copy()
     Q, g = fg(x)
-    hist = {"cost": [Q], "T_c": [float(g @ (g / w) / h)], "step": [0.0]}
+    with np.errstate(over="ignore", invalid="ignore"):
+        T_c = float(g @ (g / w) / h)
+    hist = {"cost": [Q], "T_c": [T_c], "step": [0.0]}
+    if not (np.isfinite(Q) and np.isfinite(T_c)):  # no descent from there: the Solution says why
+        return x.reshape(V.shape), hist, "stalled", {"evaluations": 1}
     S: deque = deque(maxlen=memory)
     Y: deque = deque(maxlen=memory)
     evals = 1

@@ -544,7 +544,7 @@ class Model(StoredModel):
         k, tau = locate(self.t, times)
         jerk = bool(jerk and accelerations)
         key = self._sampler_key(substeps, accelerations, jerk)
-        f = self.numeric(key, lambda: self.sampler(substeps, accelerations, jerk)).map(times.size)
+        f = self.numeric(key, lambda: build_sampler(self, *key[1:])).map(times.size)
         controls = [V[idx[k]].T for idx in self.hold.indices()]  # each sample's interval's inputs
         out = f(theta[k].T, *controls, self.t[k][None, :], tau[None, :])
         out = [np.array(o, float).T.reshape(times.size, self.n) for o in out]

@@ -193,9 +193,12 @@ def solve_direct(
         res = run(guess, nlp.parameters(*scales))
         retried: dict[str, Any] = {}
         if res.runaway is not None and guess is not None:  # retried from the path-following motion
-            ran = get_backend(nlp.backend).outcome(res.stats).iterations
-            retried = {"iteration": res.runaway.iteration, "reason": res.runaway.reason}
-            retried |= {"iterations": ran, "seconds": res.time}
+            retried = {
+                "iteration": res.runaway.iteration,
+                "reason": res.runaway.reason,
+                "iterations": get_backend(nlp.backend).outcome(res.stats).iterations,
+                "seconds": res.time,
+            }
             res = run(None, nlp.parameters(*scales))
         outcome = get_backend(nlp.backend).outcome(res.stats)
         if res.runaway is not None:
